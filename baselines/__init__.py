@@ -1,0 +1,1 @@
+"""Baselines: naive marcher wrapper, Embree (embreex) builder, obvhs Rust binary wrapper."""

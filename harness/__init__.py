@@ -1,0 +1,1 @@
+"""bvhbench harness: suites, runner, timing, image comparison, results store, reports and the CLI."""
