@@ -1,0 +1,22 @@
+"""bvhbench engine: LBVH for sparse volumes (Zellmann, Hellmann, Lang 2019) on CUDA and on the
+CPU (Thrust OpenMP) from one source, with naive, BVH and brick-sequence ray marchers whose
+images are equal bit for bit (DESIGN.md, the exact-equality contract).
+
+    vol = engine.Volume(array, spacing, origin, brick_size=8, backend="cpu")
+    tf = engine.TransferFunction(table, domain)
+    tree, info = engine.build_lbvh(vol, tf, mode="range")
+    img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
+"""
+from ._backend import available_backends, device_info
+from .build import PHASES, BuildInfo, build_lbvh
+from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
+from .render import RenderInfo, ray_setup, render
+from .transfer_function import TransferFunction
+from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
+from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
+
+__all__ = [
+    "available_backends", "device_info", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
+    "rotation_matrix", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
+    "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
+]

@@ -1,0 +1,72 @@
+// bind_render.cpp — render (naive, bvh, brick sequence) and per-pixel ray setup.
+#include "common.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+void bind_render(nb::module_& m) {
+    using I64 = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+    using I32 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+    m.def(
+        "render",
+        [](VolumeCore& v, TableArray table, float lo, float hi, nb::dict cam_d, const TreeCore* tree,
+           std::optional<I64> seq_offsets, std::optional<I32> seq_bricks, int path, float step, float ert,
+           bool pixel_stats) {
+            TransferFunctionData tf = tf_from(table, lo, hi);
+            CameraParams cam = camera_from(cam_d);
+            RenderParams p;
+            p.path = static_cast<RenderPath>(path);
+            p.step = step;
+            p.ert = ert;
+            p.pixel_stats = pixel_stats;
+            BrickSequenceData seq;
+            if (seq_offsets && seq_bricks) {
+                seq.offsets = seq_offsets->data();
+                seq.bricks = seq_bricks->data();
+                seq.n_rays = static_cast<int64_t>(seq_offsets->shape(0)) - 1;
+            }
+            RenderOutput out;
+            {
+                nb::gil_scoped_release release;
+                out = v.render(tf, cam, tree, seq_offsets ? &seq : nullptr, p);
+            }
+            size_t h = cam.height, w = cam.width;
+            nb::dict d;
+            d["image"] = to_numpy(std::move(out.image), {h, w, 4});
+            d["ms"] = out.ms;
+            d["samples"] = out.total_samples;
+            d["nodes"] = out.total_nodes;
+            d["leaves"] = out.total_leaves;
+            d["rays_hit"] = out.rays_hit;
+            if (pixel_stats) {
+                d["pixel_samples"] = to_numpy(std::move(out.samples), {h, w});
+                d["pixel_nodes"] = to_numpy(std::move(out.nodes), {h, w});
+                d["pixel_leaves"] = to_numpy(std::move(out.leaves), {h, w});
+            }
+            return d;
+        },
+        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
+        nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
+        nb::arg("pixel_stats"), "Render one image; returns image, time and traversal statistics.");
+    m.def(
+        "ray_setup",
+        [](VolumeCore& v, nb::dict cam_d, float step) {
+            CameraParams cam = camera_from(cam_d);
+            RaySetupOutput out;
+            {
+                nb::gil_scoped_release release;
+                out = v.ray_setup(cam, step);
+            }
+            size_t h = cam.height, w = cam.width;
+            nb::dict d;
+            d["entry"] = to_numpy(std::move(out.entry), {h, w, 3});
+            d["dir"] = to_numpy(std::move(out.dir), {h, w, 3});
+            d["length"] = to_numpy(std::move(out.length), {h, w});
+            d["samples"] = to_numpy(std::move(out.samples), {h, w});
+            return d;
+        },
+        nb::arg("volume"), nb::arg("camera"), nb::arg("step"), "Voxel-space ray segment of every pixel.");
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh

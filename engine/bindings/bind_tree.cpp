@@ -1,0 +1,75 @@
+// bind_tree.cpp — TreeCore: upload of host arrays and download to numpy.
+#include "common.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+void bind_tree(nb::module_& m) {
+    using F3 = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+    using I1 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+    nb::class_<TreeCore>(m, "TreeCore", "A common Tree resident on this backend.")
+        .def_static(
+            "from_host",
+            [](F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_ids) {
+                size_t n = lo.shape(0);
+                std::vector<Node> nodes(n);
+                for (size_t i = 0; i < n; ++i) {
+                    for (int a = 0; a < 3; ++a) {
+                        nodes[i].lo[a] = lo.data()[3 * i + a];
+                        nodes[i].hi[a] = hi.data()[3 * i + a];
+                    }
+                    nodes[i].left = left.data()[i];
+                    nodes[i].right = right.data()[i];
+                }
+                return TreeCore::from_host(nodes.data(), n, prims.data(), prims.shape(0), brick_ids.data(),
+                                           brick_ids.shape(0));
+            },
+            nb::arg("lo"), nb::arg("hi"), nb::arg("left"), nb::arg("right"), nb::arg("prims"), nb::arg("brick_ids"))
+        .def_prop_ro("node_count", &TreeCore::node_count)
+        .def_prop_ro("prim_count", &TreeCore::prim_count)
+        .def_prop_ro("brick_count", &TreeCore::brick_count)
+        .def("brick_ids",
+             [](const TreeCore& t) {
+                 std::vector<int32_t> ids(t.brick_count());
+                 t.copy_brick_ids(ids.data());
+                 size_t n = ids.size();
+                 return to_numpy(std::move(ids), {n});
+             },
+             "Linear ids of the bricks the tree indexes (its BrickSet order).")
+        .def("to_host",
+             [](const TreeCore& t) {
+                 size_t n = t.node_count();
+                 std::vector<Node> nodes(n);
+                 t.copy_nodes(nodes.data());
+                 std::vector<float> lo(3 * n), hi(3 * n);
+                 std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
+                 for (size_t i = 0; i < n; ++i) {
+                     for (int a = 0; a < 3; ++a) {
+                         lo[3 * i + a] = nodes[i].lo[a];
+                         hi[3 * i + a] = nodes[i].hi[a];
+                     }
+                     left[i] = nodes[i].left;
+                     right[i] = nodes[i].right;
+                 }
+                 t.copy_prims(prims.data());
+                 t.copy_brick_ids(ids.data());
+                 nb::dict d;
+                 size_t np = prims.size(), nbk = ids.size();
+                 d["lo"] = to_numpy(std::move(lo), {n, 3});
+                 d["hi"] = to_numpy(std::move(hi), {n, 3});
+                 d["left"] = to_numpy(std::move(left), {n});
+                 d["right"] = to_numpy(std::move(right), {n});
+                 d["prims"] = to_numpy(std::move(prims), {np});
+                 d["brick_ids"] = to_numpy(std::move(ids), {nbk});
+                 if (t.has_world_boxes()) {
+                     std::vector<float> w(6 * n);
+                     t.copy_world_boxes(w.data());
+                     d["world"] = to_numpy(std::move(w), {n, 6});
+                 }
+                 return d;
+             },
+             "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh

@@ -1,0 +1,127 @@
+// api.h — the engine's C++ interface between the nanobind bindings (host compiler) and the
+// pipeline (.cu sources compiled by nvcc for CUDA or by the host compiler for Thrust/OpenMP).
+// No Thrust type appears here, so the bindings never see device code.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "camera.h"
+#include "records.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
+enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
+enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
+enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2 };
+
+// Phase name -> milliseconds, in pipeline order.
+using PhaseTimes = std::vector<std::pair<std::string, double>>;
+
+// Host copy of a transfer function: raw table (alpha per voxel of distance) and domain.
+struct TransferFunctionData {
+    std::vector<Rgba> table;
+    float lo = 0.0f, hi = 1.0f;
+};
+
+// A BVH held by one backend: nodes, prims, world-space boxes and the brick ids it indexes.
+class TreeCore {
+public:
+    TreeCore();
+    ~TreeCore();
+    // Uploads a tree given on the host (used for imported trees and for backend transfers).
+    static std::shared_ptr<TreeCore> from_host(const Node* nodes, int64_t n_nodes, const int32_t* prims,
+                                               int64_t n_prims, const int32_t* brick_ids, int64_t n_bricks);
+    int64_t node_count() const;
+    int64_t prim_count() const;
+    int64_t brick_count() const;
+    void copy_nodes(Node* out) const;
+    void copy_prims(int32_t* out) const;
+    void copy_brick_ids(int32_t* out) const;
+    // World boxes (6 floats per node) exist for trees built by build_lbvh.
+    bool has_world_boxes() const;
+    void copy_world_boxes(float* out) const;
+
+    struct Impl;
+    std::unique_ptr<Impl> impl;
+};
+
+// Result of build_lbvh.
+struct BuildOutput {
+    std::shared_ptr<TreeCore> tree;
+    PhaseTimes times;
+    bool cached = false;     // the classification equalled the previous one: tree reused
+    int64_t bricks_total = 0;
+    int64_t bricks_nonempty = 0;
+    int key_bits = 30;       // Morton code width used
+};
+
+// Per-ray ordered brick lists (CSR), brick ids are linear brick indices.
+struct BrickSequenceData {
+    const int64_t* offsets = nullptr;  // rays + 1 entries
+    const int32_t* bricks = nullptr;   // offsets[rays] entries
+    int64_t n_rays = 0;
+};
+
+// Render options.
+struct RenderParams {
+    RenderPath path = RenderPath::naive;
+    float step = 0.5f;       // sample spacing in voxels
+    float ert = 2.0f;        // early termination threshold (> 1: off)
+    bool pixel_stats = false;
+};
+
+// Rendered image, its time and traversal statistics.
+struct RenderOutput {
+    std::vector<float> image;  // H*W*4 RGBA
+    std::vector<int32_t> samples, nodes, leaves;  // per pixel, when asked for
+    int64_t total_samples = 0, total_nodes = 0, total_leaves = 0, rays_hit = 0;
+    double ms = 0.0;
+};
+
+// Voxel-space ray segments of every pixel.
+struct RaySetupOutput {
+    std::vector<float> entry, dir;  // H*W*3
+    std::vector<float> length;      // H*W
+    std::vector<int64_t> samples;   // H*W
+};
+
+// A volume resident on one backend: voxels, brick grid, per-brick value ranges, the
+// rebuild cache.
+class VolumeCore {
+public:
+    VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],
+               const double spacing[3]);
+    ~VolumeCore();
+
+    int brick_dims(int axis) const;
+    int64_t brick_count() const;
+    double upload_ms() const;
+    double ranges_ms() const;
+    void copy_brick_ranges(BrickRange* out) const;
+
+    // Non-empty brick linear ids (ascending) and the classification time.
+    std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms);
+    BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache);
+    void clear_cache();
+    RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,
+                        const BrickSequenceData* seq, const RenderParams& params);
+    RaySetupOutput ray_setup(const CameraParams& cam, float step);
+
+    struct Impl;
+    std::unique_ptr<Impl> impl;
+};
+
+// Devices this backend can run on (cpu: 1; cuda: CUDA device count, 0 without a GPU).
+int device_count();
+// Human-readable name of the device in use.
+std::string device_name();
+// Worker threads (cpu: OpenMP threads; cuda: 0).
+int thread_count();
+
+}  // namespace BVH_NS
+}  // namespace bvh

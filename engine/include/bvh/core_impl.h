@@ -1,0 +1,142 @@
+// core_impl.h — backend state behind VolumeCore/TreeCore (Thrust containers), shared by
+// the .cu translation units of one backend. Included only from .cu files.
+#pragma once
+
+#include <thrust/device_vector.h>
+#include <thrust/host_vector.h>
+#include <thrust/execution_policy.h>
+
+#include <chrono>
+#include <stdexcept>
+
+#include "api.h"
+#include "bricks.h"
+#include "grid.h"
+#include "ray.h"
+#include "transfer_function.h"
+
+#if defined(__CUDACC__)
+#include <cuda_runtime.h>
+#endif
+
+namespace bvh {
+namespace BVH_NS {
+
+template <class T>
+T* raw(thrust::device_vector<T>& v) {
+    return thrust::raw_pointer_cast(v.data());
+}
+template <class T>
+const T* raw(const thrust::device_vector<T>& v) {
+    return thrust::raw_pointer_cast(v.data());
+}
+
+#if defined(__CUDACC__)
+inline void cuda_check(cudaError_t e, const char* what) {
+    if (e != cudaSuccess) throw std::runtime_error(std::string(what) + ": " + cudaGetErrorString(e));
+}
+#endif
+
+// Wall time of one pipeline phase: device events on CUDA, steady clock on the CPU.
+class PhaseTimer {
+public:
+    PhaseTimer() {
+#if defined(__CUDACC__)
+        cuda_check(cudaEventCreate(&a_), "cudaEventCreate");
+        cuda_check(cudaEventCreate(&b_), "cudaEventCreate");
+#endif
+    }
+    ~PhaseTimer() {
+#if defined(__CUDACC__)
+        cudaEventDestroy(a_);
+        cudaEventDestroy(b_);
+#endif
+    }
+    PhaseTimer(const PhaseTimer&) = delete;
+    PhaseTimer& operator=(const PhaseTimer&) = delete;
+
+    void start() {
+#if defined(__CUDACC__)
+        cuda_check(cudaEventRecord(a_), "cudaEventRecord");
+#else
+        t0_ = std::chrono::steady_clock::now();
+#endif
+    }
+    // Milliseconds since start(); waits for the device.
+    double stop() {
+#if defined(__CUDACC__)
+        cuda_check(cudaEventRecord(b_), "cudaEventRecord");
+        cuda_check(cudaEventSynchronize(b_), "cudaEventSynchronize");
+        cuda_check(cudaGetLastError(), "kernel");
+        float ms = 0.0f;
+        cuda_check(cudaEventElapsedTime(&ms, a_, b_), "cudaEventElapsedTime");
+        return ms;
+#else
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0_).count();
+#endif
+    }
+
+private:
+#if defined(__CUDACC__)
+    cudaEvent_t a_, b_;
+#else
+    std::chrono::steady_clock::time_point t0_;
+#endif
+};
+
+// Device copy of a transfer function: table (raw or opacity-corrected) and alpha prefix.
+struct DeviceTF {
+    thrust::device_vector<Rgba> rgba;
+    thrust::device_vector<int32_t> nonzero;
+    TFTable view;
+
+    // step <= 0: raw table (classification); step > 0: opacity-corrected for that step.
+    DeviceTF(const TransferFunctionData& tf, float step);
+};
+
+struct TreeCore::Impl {
+    thrust::device_vector<Node> nodes;
+    thrust::device_vector<int32_t> prims;
+    thrust::device_vector<int32_t> brick_ids;
+    thrust::device_vector<float> world;
+};
+
+// One rebuild-cache slot: the classification a tree was built from.
+struct BuildCacheEntry {
+    thrust::device_vector<uint8_t> flags;
+    std::shared_ptr<TreeCore> tree;
+    int key_bits = 30;
+};
+
+struct VolumeCore::Impl {
+    VoxelType type;
+    int nx, ny, nz;
+    BrickGrid grid;
+    VolumeFrame frame;
+    thrust::device_vector<uint8_t> voxels;
+    thrust::device_vector<BrickRange> ranges;
+    thrust::device_vector<uint8_t> flags;
+    BuildCacheEntry cache[3][2];  // [ClassifyMode][RefitMode]
+    double upload_ms = 0.0, ranges_ms = 0.0;
+
+    template <class T>
+    VoxelGrid<T> voxel_grid() const {
+        return {reinterpret_cast<const T*>(raw(voxels)), nx, ny, nz};
+    }
+
+    // Calls f(T{}) with the voxel type of this volume.
+    template <class F>
+    void with_voxel_type(F&& f) const {
+        switch (type) {
+            case VoxelType::u8: f(uint8_t{}); break;
+            case VoxelType::u16: f(uint16_t{}); break;
+            case VoxelType::f32: f(float{}); break;
+        }
+    }
+
+    // Fills `flags` (one byte per brick) by the given classification mode.
+    void classify_into_flags(const TFTable& tf, ClassifyMode mode);
+};
+
+}  // namespace BVH_NS
+}  // namespace bvh

@@ -1,0 +1,57 @@
+// platform.h — the one place that knows whether a translation unit is built for CUDA or
+// for the Thrust CPU (OpenMP) backend: host/device qualifiers, the backend namespace and
+// a few portable intrinsics.
+#pragma once
+
+#include <cstdint>
+#include <cmath>
+
+#if defined(__CUDACC__)
+#define BVH_HD __host__ __device__
+#else
+#define BVH_HD
+#endif
+
+// Host/device inline function qualifier used by every shared functor and helper.
+#define BVH_HDI BVH_HD inline
+
+// Each backend gets its own namespace so the cpu and cuda extension modules never share a
+// C++ type name (nanobind registers types by their typeid).
+#if defined(BVH_BACKEND_CUDA)
+#define BVH_NS cuda_backend
+#define BVH_BACKEND_NAME "cuda"
+#else
+#define BVH_NS cpu_backend
+#define BVH_BACKEND_NAME "cpu"
+#endif
+
+namespace bvh {
+
+// Count of leading zero bits of a 32-bit key (32 for zero).
+BVH_HDI int clz_key(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+    return __clz(x);
+#else
+    return x ? __builtin_clz(x) : 32;
+#endif
+}
+
+// Count of leading zero bits of a 64-bit key (64 for zero).
+BVH_HDI int clz_key(uint64_t x) {
+#if defined(__CUDA_ARCH__)
+    return __clzll(static_cast<long long>(x));
+#else
+    return x ? __builtin_clzll(x) : 64;
+#endif
+}
+
+template <class T>
+BVH_HDI T min_of(T a, T b) { return b < a ? b : a; }
+
+template <class T>
+BVH_HDI T max_of(T a, T b) { return a < b ? b : a; }
+
+template <class T>
+BVH_HDI T clamp_to(T v, T lo, T hi) { return v < lo ? lo : (hi < v ? hi : v); }
+
+}  // namespace bvh

@@ -1,0 +1,119 @@
+// ray.h — a camera ray mapped into voxel space and clipped to the volume box, and the
+// conservative ray/box interval test every traverser uses.
+//
+// Ray setup (double): o_v = (o - origin)/spacing, d_v = normalize(d/spacing); direction
+// components under 1e-20 in magnitude are flushed to exactly 0; the ray is clipped to
+// [0,nx]x[0,ny]x[0,nz] (closed), t_in clamped to 0. Marching then uses a segment that
+// starts at the entry point e (float), so the parameter s in [0, L) is voxel-space arc
+// length from the entry and stays small even for cameras far from the volume.
+//
+// Box test (float): a slab test whose per-axis interval is widened by 1e-6 relative,
+// far more than the rounding of (lo - e) * (1/d), so it contains the exact interval.
+// For a zero direction component the ray is inside [lo, hi] on that axis iff
+// lo <= e < hi, or e == hi == the volume extent: half-open, so that a ray lying exactly
+// in a face plane shared by two bricks belongs to one of them only, and sibling boxes
+// that touch in that plane stay ordered along the ray.
+#pragma once
+
+#include "camera.h"
+
+namespace bvh {
+
+// Volume placement: world = origin + voxel * spacing; dims in voxels.
+struct VolumeFrame {
+    double origin[3];
+    double spacing[3];
+    int dims[3];
+};
+
+// Ray segment inside the volume box, in voxel space.
+struct RaySegment {
+    V3f e;      // entry point
+    V3f d;      // direction (unit, tiny components flushed to 0)
+    V3f inv;    // 1/d per axis (0 where d is 0)
+    V3f ext;    // volume extent (nx, ny, nz)
+    float L;    // segment length; samples at s_k = k*dt < L
+    int64_t K;  // number of samples
+};
+
+// Offset of sample k along the segment: the one formula for s_k on every path.
+BVH_HDI float sample_offset(int64_t k, float dt) {
+    return static_cast<float>(static_cast<double>(k) * static_cast<double>(dt));
+}
+
+// Number of samples k >= 0 with sample_offset(k) < L.
+BVH_HDI int64_t sample_count(float L, float dt) {
+    if (!(L > 0.0f)) return 0;
+    int64_t k = static_cast<int64_t>(ceil(static_cast<double>(L) / static_cast<double>(dt)));
+    while (k > 0 && sample_offset(k - 1, dt) >= L) --k;
+    while (sample_offset(k, dt) < L) ++k;
+    return k;
+}
+
+// Voxel-space segment of a world ray; K == 0 when it misses the volume.
+BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt) {
+    RaySegment r;
+    double ov[3], dv[3];
+    for (int a = 0; a < 3; ++a) {
+        ov[a] = (w.o[a] - f.origin[a]) / f.spacing[a];
+        dv[a] = w.d[a] / f.spacing[a];
+    }
+    double n = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+    double t_in = 0.0, t_out = INFINITY;
+    bool hit = n > 0.0;
+    for (int a = 0; a < 3; ++a) {
+        dv[a] = hit ? dv[a] / n : 0.0;
+        if (fabs(dv[a]) < 1e-20) dv[a] = 0.0;
+        double ext = f.dims[a];
+        if (dv[a] == 0.0) {
+            if (ov[a] < 0.0 || ov[a] > ext) hit = false;
+        } else {
+            double t0 = (0.0 - ov[a]) / dv[a], t1 = (ext - ov[a]) / dv[a];
+            if (t0 > t1) {
+                double t = t0;
+                t0 = t1;
+                t1 = t;
+            }
+            t_in = t0 > t_in ? t0 : t_in;
+            t_out = t1 < t_out ? t1 : t_out;
+        }
+    }
+    float e[3], d[3], inv[3];
+    for (int a = 0; a < 3; ++a) {
+        double p = ov[a] + dv[a] * (hit && t_in < t_out ? t_in : 0.0);
+        e[a] = clamp_to(static_cast<float>(p), 0.0f, static_cast<float>(f.dims[a]));
+        d[a] = static_cast<float>(dv[a]);
+        inv[a] = d[a] != 0.0f ? 1.0f / d[a] : 0.0f;
+    }
+    r.e = {e[0], e[1], e[2]};
+    r.d = {d[0], d[1], d[2]};
+    r.inv = {inv[0], inv[1], inv[2]};
+    r.ext = {static_cast<float>(f.dims[0]), static_cast<float>(f.dims[1]), static_cast<float>(f.dims[2])};
+    r.L = (hit && t_in < t_out) ? static_cast<float>(t_out - t_in) : 0.0f;
+    r.K = sample_count(r.L, dt);
+    return r;
+}
+
+// Conservative interval [t0, t1] of the segment inside box [lo, hi]; false if none.
+BVH_HDI bool box_interval(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
+    t0 = 0.0f;
+    t1 = r.L;
+    for (int a = 0; a < 3; ++a) {
+        float e = r.e[a];
+        if (r.d[a] == 0.0f) {
+            bool inside = lo[a] <= e && (e < hi[a] || (e == hi[a] && hi[a] == r.ext[a]));
+            if (!inside) return false;
+        } else {
+            float ta = (lo[a] - e) * r.inv[a];
+            float tb = (hi[a] - e) * r.inv[a];
+            float tn = min_of(ta, tb), tf = max_of(ta, tb);
+            tn -= fabsf(tn) * 1e-6f;
+            tf += fabsf(tf) * 1e-6f;
+            t0 = max_of(t0, tn);
+            t1 = min_of(t1, tf);
+        }
+    }
+    return t0 <= t1;
+}
+
+}  // namespace bvh

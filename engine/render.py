@@ -1,0 +1,118 @@
+"""render: naive marching, BVH traversal or brick-sequence marching of one image."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _backend
+from .tree import BrickSequence, Tree
+from .volume import Volume, check_tf
+
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE = 0, 1, 2
+MAX_SAMPLES_PER_RAY = 2**31 - 1
+
+
+@dataclass
+class RenderInfo:
+    """Time and traversal statistics of one render."""
+    ms: float
+    path: str            # "naive", "bvh", "sequence", or "naive (all bricks non-empty)"
+    samples: int         # samples taken over all rays
+    nodes: int           # node boxes tested
+    leaves: int          # leaves (or sequence bricks) marched
+    rays: int
+    rays_hit: int        # rays that took at least one sample
+    backend: str
+    pixel_stats: dict | None = None
+
+    @property
+    def samples_per_ray(self) -> float:
+        """Mean samples per ray that hit the volume."""
+        return self.samples / self.rays_hit if self.rays_hit else 0.0
+
+
+def _check_step(volume, step):
+    step = float(step)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be positive and finite, got {step!r}")
+    diag = math.sqrt(sum(d * d for d in volume.dims))
+    if diag / step >= MAX_SAMPLES_PER_RAY:
+        raise ValueError(f"step {step} gives more than 2^31 samples on a ray through {volume.dims}")
+    return step
+
+
+def _check_ert(ert):
+    if ert is None or ert is False or ert == 0:
+        return 2.0
+    ert = float(ert)
+    if not 0 < ert <= 1:
+        raise ValueError(f"ert (early termination opacity) must be in (0, 1] or None, got {ert!r}")
+    return ert
+
+
+def _check_camera(camera):
+    if not hasattr(camera, "params"):
+        raise TypeError(f"expected an engine camera, got {type(camera).__name__}")
+    return camera.params()
+
+
+def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, force_bvh: bool = False,
+           pixel_stats: bool = False):
+    """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
+
+    accel: None (naive marching), a Tree (BVH traversal) or a BrickSequence. A tree whose
+    bricks are all non-empty renders with the naive path unless `force_bvh`. `step` is in
+    voxels; `ert` is the early-termination opacity (None: off).
+    """
+    if not isinstance(volume, Volume):
+        raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
+    check_tf(tf)
+    step = _check_step(volume, step)
+    ert = _check_ert(ert)
+    cam = _check_camera(camera)
+    module = _backend.core(volume.backend)
+    tree_core, seq_offsets, seq_bricks = None, None, None
+    path, path_name = PATH_NAIVE, "naive"
+    if isinstance(accel, Tree):
+        _check_grid(volume, accel.bricks)
+        stats = accel.validate()
+        if not stats.separable:
+            raise ValueError(f"tree {accel.builder!r} has {stats.overlapping_siblings} internal nodes whose children "
+                             "overlap; the stack traversal is exact only for separable siblings")
+        if accel.bricks.count == accel.bricks.total and accel.bricks.total > 0 and not force_bvh:
+            path_name = "naive (all bricks non-empty)"
+        else:
+            path, path_name = PATH_BVH, "bvh"
+            tree_core = accel.core_for(volume.backend)
+    elif isinstance(accel, BrickSequence):
+        _check_grid(volume, accel.bricks)
+        if accel.rays != cam["width"] * cam["height"]:
+            raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
+        path, path_name = PATH_SEQUENCE, "sequence"
+        seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
+    elif accel is not None:
+        raise TypeError(f"accel must be None, an engine.Tree or an engine.BrickSequence, got {type(accel).__name__}")
+    out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets, seq_bricks,
+                        path, step, ert, bool(pixel_stats))
+    per_pixel = None
+    if pixel_stats:
+        per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "nodes", "leaves")}
+    info = RenderInfo(ms=float(out["ms"]), path=path_name, samples=int(out["samples"]), nodes=int(out["nodes"]),
+                      leaves=int(out["leaves"]), rays=cam["width"] * cam["height"], rays_hit=int(out["rays_hit"]),
+                      backend=volume.backend, pixel_stats=per_pixel)
+    return out["image"], info
+
+
+def _check_grid(volume, bricks):
+    if bricks.brick_dims != volume.brick_dims or bricks.brick_size != volume.brick_size:
+        raise ValueError(f"accelerator was built for brick grid {bricks.brick_dims} (size {bricks.brick_size}), "
+                         f"the volume has {volume.brick_dims} (size {volume.brick_size})")
+
+
+def ray_setup(volume: Volume, camera, step: float = 0.5) -> dict:
+    """Voxel-space segment of every pixel's ray: entry (H,W,3), dir (H,W,3), length (H,W), samples (H,W)."""
+    step = _check_step(volume, step)
+    module = _backend.core(volume.backend)
+    return dict(module.ray_setup(volume._core, _check_camera(camera), step))

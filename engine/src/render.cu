@@ -1,0 +1,153 @@
+// render.cu — one functor per pixel, run by thrust::for_each on either backend: the naive
+// marcher, the BVH traversal (Algorithm 1 of Zellmann, Hellmann and Lang 2019) and the
+// brick-sequence marcher (per-ray ordered brick lists, e.g. from Embree). All three share
+// ray setup, sampling, classification and compositing (marcher.h), so their images are
+// equal bit for bit on one backend.
+#include <thrust/copy.h>
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
+#include <thrust/reduce.h>
+#include <thrust/transform_reduce.h>
+
+#include "bvh/core_impl.h"
+#include "bvh/traversal.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+// Everything a pixel functor reads; the path decides how the samples are visited.
+template <class T>
+struct PixelRenderer {
+    VoxelGrid<T> grid;
+    TFTable tf;
+    CameraParams cam;
+    VolumeFrame frame;
+    float dt, ert;
+    RenderPath path;
+    const Node* nodes;
+    int64_t n_nodes;
+    BrickGrid bricks;
+    const int64_t* seq_offsets;
+    const int32_t* seq_bricks;
+    Rgba* image;
+    int32_t* samples;
+    int32_t* nodes_visited;
+    int32_t* leaves_visited;
+
+    BVH_HD void operator()(int64_t pix) const {
+        int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
+        RaySegment r = ray_segment(camera_ray(cam, ix, iy), frame, dt);
+        MarchState st = march_start();
+        TraversalCounts cnt{0, 0};
+        if (r.K > 0) {
+            if (path == RenderPath::naive) {
+                march_range(r, 0, r.K, grid, tf, dt, ert, st);
+            } else if (path == RenderPath::bvh) {
+                traverse_bvh(nodes, n_nodes, r, grid, tf, dt, ert, st, cnt);
+            } else {
+                for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
+                    float lo[3], hi[3];
+                    bricks.box(bricks.coord(seq_bricks[q]), lo, hi);
+                    ++cnt.leaves;
+                    march_box(r, lo, hi, grid, tf, dt, ert, st);
+                }
+            }
+        }
+        image[pix] = {st.r, st.g, st.b, st.a};
+        samples[pix] = static_cast<int32_t>(st.samples);
+        nodes_visited[pix] = cnt.nodes;
+        leaves_visited[pix] = cnt.leaves;
+    }
+};
+
+// Ray segment of each pixel, for callers that enumerate bricks themselves.
+struct RaySetupFunctor {
+    CameraParams cam;
+    VolumeFrame frame;
+    float dt;
+    float* entry;
+    float* dir;
+    float* length;
+    int64_t* count;
+
+    BVH_HD void operator()(int64_t pix) const {
+        int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
+        RaySegment r = ray_segment(camera_ray(cam, ix, iy), frame, dt);
+        for (int a = 0; a < 3; ++a) {
+            entry[3 * pix + a] = r.e[a];
+            dir[3 * pix + a] = r.d[a];
+        }
+        length[pix] = r.K > 0 ? r.L : 0.0f;
+        count[pix] = r.K;
+    }
+};
+
+struct PositiveCount {
+    BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
+};
+
+RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraParams& cam, const TreeCore* tree,
+                                const BrickSequenceData* seq, const RenderParams& params) {
+    Impl& s = *impl;
+    int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
+    DeviceTF tf(tfd, params.step);
+    thrust::device_vector<Rgba> image(n_pix);
+    thrust::device_vector<int32_t> samples(n_pix), nodes(n_pix), leaves(n_pix);
+    thrust::device_vector<int64_t> seq_offsets;
+    thrust::device_vector<int32_t> seq_bricks;
+    if (params.path == RenderPath::sequence) {
+        if (!seq || seq->n_rays != n_pix) throw std::invalid_argument("brick sequence must hold one list per pixel");
+        seq_offsets.assign(seq->offsets, seq->offsets + n_pix + 1);
+        seq_bricks.assign(seq->bricks, seq->bricks + seq->offsets[n_pix]);
+    }
+    if (params.path == RenderPath::bvh && !tree) throw std::invalid_argument("bvh path needs a tree");
+    RenderOutput out;
+    PhaseTimer timer;
+    s.with_voxel_type([&](auto tag) {
+        using T = decltype(tag);
+        PixelRenderer<T> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, params.ert, params.path,
+                           tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
+                           raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
+        timer.start();
+        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
+                         thrust::counting_iterator<int64_t>(n_pix), f);
+        out.ms = timer.stop();
+    });
+    out.image.resize(4 * n_pix);
+    thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
+    out.total_samples = thrust::reduce(thrust::device, samples.begin(), samples.end(), int64_t(0));
+    out.total_nodes = thrust::reduce(thrust::device, nodes.begin(), nodes.end(), int64_t(0));
+    out.total_leaves = thrust::reduce(thrust::device, leaves.begin(), leaves.end(), int64_t(0));
+    out.rays_hit = thrust::transform_reduce(thrust::device, samples.begin(), samples.end(), PositiveCount{},
+                                            int64_t(0), thrust::plus<int64_t>());
+    if (params.pixel_stats) {
+        out.samples.resize(n_pix);
+        out.nodes.resize(n_pix);
+        out.leaves.resize(n_pix);
+        thrust::copy(samples.begin(), samples.end(), out.samples.begin());
+        thrust::copy(nodes.begin(), nodes.end(), out.nodes.begin());
+        thrust::copy(leaves.begin(), leaves.end(), out.leaves.begin());
+    }
+    return out;
+}
+
+RaySetupOutput VolumeCore::ray_setup(const CameraParams& cam, float step) {
+    int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
+    thrust::device_vector<float> entry(3 * n_pix), dir(3 * n_pix), length(n_pix);
+    thrust::device_vector<int64_t> count(n_pix);
+    thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n_pix),
+                     RaySetupFunctor{cam, impl->frame, step, raw(entry), raw(dir), raw(length), raw(count)});
+    RaySetupOutput out;
+    out.entry.resize(3 * n_pix);
+    out.dir.resize(3 * n_pix);
+    out.length.resize(n_pix);
+    out.samples.resize(n_pix);
+    thrust::copy(entry.begin(), entry.end(), out.entry.begin());
+    thrust::copy(dir.begin(), dir.end(), out.dir.begin());
+    thrust::copy(length.begin(), length.end(), out.length.begin());
+    thrust::copy(count.begin(), count.end(), out.samples.begin());
+    return out;
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh

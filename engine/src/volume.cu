@@ -1,0 +1,159 @@
+// volume.cu — volume upload, the once-per-volume brick value ranges (brick + one-voxel
+// apron), device transfer-function tables, and backend/device queries.
+#include <thrust/copy.h>
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
+
+#include <cmath>
+
+#include "bvh/core_impl.h"
+
+#if !defined(__CUDACC__)
+#include <omp.h>
+#endif
+
+namespace bvh {
+namespace BVH_NS {
+
+// Min/max over the voxels of one brick and its apron (one thread per brick).
+template <class T>
+struct BrickValueRanges {
+    VoxelGrid<T> g;
+    BrickGrid bg;
+    BrickRange* out;
+
+    BVH_HD void operator()(int64_t b) const {
+        int lo[3], hi[3];
+        bg.apron(bg.coord(b), lo, hi);
+        float vmin = INFINITY, vmax = -INFINITY;
+        for (int k = lo[2]; k <= hi[2]; ++k)
+            for (int j = lo[1]; j <= hi[1]; ++j)
+                for (int i = lo[0]; i <= hi[0]; ++i) {
+                    float v = g.at(i, j, k);
+                    vmin = min_of(vmin, v);
+                    vmax = max_of(vmax, v);
+                }
+        out[b] = {vmin, vmax};
+    }
+};
+
+static size_t voxel_bytes(VoxelType t) { return t == VoxelType::u8 ? 1 : (t == VoxelType::u16 ? 2 : 4); }
+
+VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size,
+                       const double origin[3], const double spacing[3])
+    : impl(new Impl) {
+    Impl& s = *impl;
+    s.type = type;
+    s.nx = nx;
+    s.ny = ny;
+    s.nz = nz;
+    s.grid = BrickGrid::make(nx, ny, nz, brick_size);
+    for (int a = 0; a < 3; ++a) {
+        s.frame.origin[a] = origin[a];
+        s.frame.spacing[a] = spacing[a];
+    }
+    s.frame.dims[0] = nx;
+    s.frame.dims[1] = ny;
+    s.frame.dims[2] = nz;
+    size_t bytes = static_cast<size_t>(nx) * ny * nz * voxel_bytes(type);
+    PhaseTimer timer;
+    timer.start();
+    s.voxels.resize(bytes);
+    const uint8_t* src = static_cast<const uint8_t*>(data);
+#if defined(__CUDACC__)
+    cuda_check(cudaMemcpy(raw(s.voxels), src, bytes, cudaMemcpyHostToDevice), "upload voxels");
+#else
+    uint8_t* dst = raw(s.voxels);
+    int64_t chunk = 1 << 22;
+    int64_t chunks = (static_cast<int64_t>(bytes) + chunk - 1) / chunk;
+#pragma omp parallel for schedule(static)
+    for (int64_t c = 0; c < chunks; ++c) {
+        int64_t a = c * chunk, e = std::min<int64_t>(a + chunk, bytes);
+        std::copy(src + a, src + e, dst + a);
+    }
+#endif
+    s.upload_ms = timer.stop();
+    s.ranges.resize(s.grid.count());
+    s.flags.resize(s.grid.count());
+    timer.start();
+    BrickRange* out = raw(s.ranges);
+    BrickGrid bg = s.grid;
+    s.with_voxel_type([&](auto tag) {
+        using T = decltype(tag);
+        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
+                         thrust::counting_iterator<int64_t>(bg.count()),
+                         BrickValueRanges<T>{s.voxel_grid<T>(), bg, out});
+    });
+    s.ranges_ms = timer.stop();
+}
+
+VolumeCore::~VolumeCore() = default;
+
+int VolumeCore::brick_dims(int axis) const {
+    return axis == 0 ? impl->grid.bnx : (axis == 1 ? impl->grid.bny : impl->grid.bnz);
+}
+int64_t VolumeCore::brick_count() const { return impl->grid.count(); }
+double VolumeCore::upload_ms() const { return impl->upload_ms; }
+double VolumeCore::ranges_ms() const { return impl->ranges_ms; }
+
+void VolumeCore::copy_brick_ranges(BrickRange* out) const {
+    thrust::copy(impl->ranges.begin(), impl->ranges.end(), out);
+}
+
+void VolumeCore::clear_cache() {
+    for (auto& row : impl->cache)
+        for (auto& e : row) e = BuildCacheEntry{};
+}
+
+DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
+    int n = static_cast<int>(tf.table.size());
+    thrust::host_vector<Rgba> table(tf.table.begin(), tf.table.end());
+    thrust::host_vector<int32_t> prefix(n + 1);
+    prefix[0] = 0;
+    for (int i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + (tf.table[i].a > 0.0f ? 1 : 0);
+    if (step > 0.0f) {
+        for (int i = 0; i < n; ++i) {
+            double a = tf.table[i].a;
+            table[i].a = a >= 1.0 ? 1.0f : static_cast<float>(1.0 - std::pow(1.0 - a, static_cast<double>(step)));
+        }
+    }
+    rgba = table;
+    nonzero = prefix;
+    view = {raw(rgba), raw(nonzero), n, tf.lo, static_cast<float>((n - 1) / (static_cast<double>(tf.hi) - tf.lo))};
+}
+
+int device_count() {
+#if defined(__CUDACC__)
+    int n = 0;
+    if (cudaGetDeviceCount(&n) != cudaSuccess) {
+        cudaGetLastError();
+        return 0;
+    }
+    return n;
+#else
+    return 1;
+#endif
+}
+
+std::string device_name() {
+#if defined(__CUDACC__)
+    cudaDeviceProp p;
+    int dev = 0;
+    cuda_check(cudaGetDevice(&dev), "cudaGetDevice");
+    cuda_check(cudaGetDeviceProperties(&p, dev), "cudaGetDeviceProperties");
+    return p.name;
+#else
+    return "cpu (Thrust OpenMP, " + std::to_string(omp_get_max_threads()) + " threads)";
+#endif
+}
+
+int thread_count() {
+#if defined(__CUDACC__)
+    return 0;
+#else
+    return omp_get_max_threads();
+#endif
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh

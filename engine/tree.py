@@ -1,0 +1,268 @@
+"""BrickSet (the non-empty bricks), the common Tree every traverser accepts, its validation,
+and BrickSequence (per-ray ordered brick lists)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _backend
+
+STACK_SIZE = 64  # engine/include/bvh/traversal.h kTraversalStackSize
+
+
+class BrickSet:
+    """Non-empty bricks of a volume: ascending linear brick ids (x fastest) and their grid."""
+
+    def __init__(self, ids, brick_dims, brick_size, dims, classify_ms=None, mode=None):
+        self.ids = np.ascontiguousarray(ids, dtype=np.int32)
+        self.brick_dims = tuple(int(v) for v in brick_dims)
+        self.brick_size = int(brick_size)
+        self.dims = tuple(int(v) for v in dims)
+        self.classify_ms = classify_ms
+        self.mode = mode
+
+    @property
+    def count(self) -> int:
+        """Number of non-empty bricks."""
+        return int(self.ids.size)
+
+    @property
+    def total(self) -> int:
+        """Number of bricks in the grid."""
+        bx, by, bz = self.brick_dims
+        return bx * by * bz
+
+    @property
+    def fraction(self) -> float:
+        """Share of non-empty bricks (0 for an empty grid)."""
+        return self.count / self.total if self.total else 0.0
+
+    @property
+    def coords(self) -> np.ndarray:
+        """(n, 3) int32 brick coordinates (x, y, z)."""
+        bx, by, _ = self.brick_dims
+        ids = self.ids.astype(np.int64)
+        return np.stack([ids % bx, (ids // bx) % by, ids // (bx * by)], axis=1).astype(np.int32)
+
+    def boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Voxel-space boxes (lo, hi), each (n, 3) float32; partial at the far faces."""
+        c = self.coords.astype(np.int64)
+        lo = c * self.brick_size
+        hi = np.minimum(lo + self.brick_size, np.array(self.dims))
+        return lo.astype(np.float32), hi.astype(np.float32)
+
+    def mask(self) -> np.ndarray:
+        """(bnz, bny, bnx) bool grid, True for non-empty bricks."""
+        bx, by, bz = self.brick_dims
+        m = np.zeros(bx * by * bz, dtype=bool)
+        m[self.ids] = True
+        return m.reshape(bz, by, bx)
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, BrickSet) and self.brick_dims == other.brick_dims
+                and self.brick_size == other.brick_size and np.array_equal(self.ids, other.ids))
+
+    def __repr__(self) -> str:
+        return f"BrickSet({self.count}/{self.total} non-empty, brick_size={self.brick_size})"
+
+
+@dataclass
+class TreeStats:
+    """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability."""
+    nodes: int
+    leaves: int
+    internal: int
+    bricks: int
+    max_depth: int
+    depth_histogram: list = field(default_factory=list)  # leaves per depth (root depth 0)
+    sah_cost: float = 0.0
+    separable: bool = True
+    overlapping_siblings: int = 0
+
+    def as_dict(self) -> dict:
+        """Plain dict for result rows."""
+        return dict(self.__dict__)
+
+
+class Tree:
+    """The common BVH: node boxes in voxel space, child links, leaf -> brick ranges.
+
+    Arrays: lo, hi (M, 3) float32; left, right (M,) int32; prims (P,) int32. Node 0 is the
+    root; an internal node has right >= 0 (children left, right); a leaf has right < 0 and
+    holds bricks prims[left : left - right], indices into `bricks`.
+    """
+
+    def __init__(self, core, backend, bricks: BrickSet, builder="lbvh", arrays=None):
+        self._core = core
+        self.backend = backend
+        self.bricks = bricks
+        self.builder = builder
+        self._arrays = arrays
+        self._stats = None
+        self._cores = {backend: core}
+
+    @classmethod
+    def from_arrays(cls, lo, hi, left, right, prims, bricks: BrickSet, backend="cpu", builder="imported"):
+        """Imports a tree built elsewhere; it is validated (ValueError if malformed) and uploaded."""
+        arrays = {
+            "lo": np.ascontiguousarray(lo, dtype=np.float32).reshape(-1, 3),
+            "hi": np.ascontiguousarray(hi, dtype=np.float32).reshape(-1, 3),
+            "left": np.ascontiguousarray(left, dtype=np.int32).reshape(-1),
+            "right": np.ascontiguousarray(right, dtype=np.int32).reshape(-1),
+            "prims": np.ascontiguousarray(prims, dtype=np.int32).reshape(-1),
+        }
+        tree = cls(None, backend, bricks, builder=builder, arrays=arrays)
+        tree._stats = validate_arrays(arrays, bricks)
+        tree._core = tree._upload(backend)
+        tree._cores[backend] = tree._core
+        return tree
+
+    def _upload(self, backend):
+        a = self.arrays
+        return _backend.core(backend).TreeCore.from_host(a["lo"], a["hi"], a["left"], a["right"], a["prims"],
+                                                         self.bricks.ids)
+
+    @property
+    def arrays(self) -> dict:
+        """Host copies of lo, hi, left, right, prims (and world boxes for built trees)."""
+        if self._arrays is None:
+            self._arrays = dict(self._core.to_host())
+        return self._arrays
+
+    @property
+    def node_count(self) -> int:
+        """Number of nodes."""
+        return int(self.arrays["left"].size)
+
+    def core_for(self, backend):
+        """This tree's engine object on `backend` (uploaded on first use)."""
+        if backend not in self._cores:
+            self._cores[backend] = self._upload(backend)
+        return self._cores[backend]
+
+    def validate(self) -> TreeStats:
+        """Checks structure, containment, brick coverage and depth; returns TreeStats."""
+        if self._stats is None:
+            self._stats = validate_arrays(self.arrays, self.bricks)
+        return self._stats
+
+    @property
+    def stats(self) -> TreeStats:
+        """Validation statistics (computed once)."""
+        return self.validate()
+
+    def __repr__(self) -> str:
+        return f"Tree(builder={self.builder!r}, nodes={self.node_count}, bricks={self.bricks.count}, backend={self.backend!r})"
+
+
+def _surface(lo, hi):
+    e = np.maximum(hi.astype(np.float64) - lo, 0.0)
+    return 2.0 * (e[..., 0] * e[..., 1] + e[..., 1] * e[..., 2] + e[..., 2] * e[..., 0])
+
+
+def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
+    """Validates tree arrays against a BrickSet; raises ValueError naming the first problem."""
+    lo, hi, left, right, prims = a["lo"], a["hi"], a["left"], a["right"], a["prims"]
+    m = left.size
+    if not (lo.shape == hi.shape == (m, 3) and right.size == m):
+        raise ValueError(f"tree arrays disagree in length: lo {lo.shape}, hi {hi.shape}, left {left.shape}, right {right.shape}")
+    if m == 0:
+        if bricks.count:
+            raise ValueError(f"empty tree but {bricks.count} non-empty bricks")
+        return TreeStats(0, 0, 0, 0, 0, [], 0.0, True, 0)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValueError("tree has non-finite box coordinates")
+    if np.any(lo > hi):
+        raise ValueError(f"node {int(np.nonzero(np.any(lo > hi, axis=1))[0][0])} has lo > hi")
+    leaf = right < 0
+    internal = ~leaf
+    for name, child in (("left", left), ("right", right)):
+        bad = internal & ((child <= 0) | (child >= m))
+        if np.any(bad):
+            i = int(np.nonzero(bad)[0][0])
+            raise ValueError(f"node {i}: {name} child index {int(child[i])} out of range [1, {m})")
+    # Reachability: breadth-first from the root; every node must be reached exactly once.
+    seen = np.zeros(m, dtype=np.int32)
+    depth = np.zeros(m, dtype=np.int32)
+    frontier = np.array([0])
+    seen[0] = 1
+    level = 0
+    while frontier.size:
+        if level > m:
+            raise ValueError("tree has a cycle")
+        inner = frontier[internal[frontier]]
+        children = np.concatenate([left[inner], right[inner]])
+        np.add.at(seen, children, 1)
+        if np.any(seen[children] > 1):
+            raise ValueError(f"node {int(children[seen[children] > 1][0])} is reached more than once (shared child or cycle)")
+        level += 1
+        depth[children] = level
+        frontier = children
+    if np.any(seen == 0):
+        raise ValueError(f"{int(np.count_nonzero(seen == 0))} nodes are not reachable from the root")
+    inner = np.nonzero(internal)[0]
+    for name, child in (("left", left[inner]), ("right", right[inner])):
+        bad = np.any(lo[child] < lo[inner], axis=1) | np.any(hi[child] > hi[inner], axis=1)
+        if np.any(bad):
+            i = int(inner[np.nonzero(bad)[0][0]])
+            raise ValueError(f"node {i} does not contain its {name} child {int(child[np.nonzero(bad)[0][0]])}")
+    # Leaves -> bricks: every brick exactly once, inside its leaf box.
+    leaves = np.nonzero(leaf)[0]
+    first, count = left[leaves].astype(np.int64), -right[leaves].astype(np.int64)
+    if np.any(first < 0) or np.any(first + count > prims.size):
+        raise ValueError(f"a leaf's prim range lies outside prims[0:{prims.size}]")
+    owner = np.repeat(leaves, count)
+    starts = np.cumsum(count) - count
+    idx = np.arange(int(count.sum()), dtype=np.int64) + np.repeat(first - starts, count)
+    listed = prims[idx]
+    if np.any(listed < 0) or np.any(listed >= bricks.count):
+        raise ValueError(f"a leaf lists a brick index outside [0, {bricks.count})")
+    hits = np.bincount(listed, minlength=bricks.count)
+    if np.any(hits == 0):
+        raise ValueError(f"brick {int(np.nonzero(hits == 0)[0][0])} is missing from the tree")
+    if np.any(hits > 1):
+        raise ValueError(f"brick {int(np.nonzero(hits > 1)[0][0])} is listed more than once")
+    blo, bhi = bricks.boxes()
+    if np.any(blo[listed] < lo[owner]) or np.any(bhi[listed] > hi[owner]):
+        raise ValueError("a leaf box does not contain one of its bricks")
+    max_depth = int(depth[leaves].max())
+    if max_depth >= STACK_SIZE:
+        raise ValueError(f"tree depth {max_depth} exceeds the traversal stack ({STACK_SIZE})")
+    a_lo, a_hi, b_lo, b_hi = lo[left[inner]], hi[left[inner]], lo[right[inner]], hi[right[inner]]
+    separated = np.any((a_hi <= b_lo) | (b_hi <= a_lo), axis=1)
+    root_area = _surface(lo[0], hi[0])
+    sah = 0.0
+    if root_area > 0:
+        sah = float((_surface(lo[inner], hi[inner]).sum() + (_surface(lo[leaves], hi[leaves]) * count).sum()) / root_area)
+    return TreeStats(
+        nodes=int(m), leaves=int(leaves.size), internal=int(inner.size), bricks=bricks.count, max_depth=max_depth,
+        depth_histogram=np.bincount(depth[leaves]).tolist(), sah_cost=sah,
+        separable=bool(np.all(separated)), overlapping_siblings=int(np.count_nonzero(~separated)),
+    )
+
+
+class BrickSequence:
+    """Per-ray ordered brick lists in CSR form: ray r visits bricks[offsets[r]:offsets[r+1]],
+    indices into `bricks` (a BrickSet), front to back; rays in pixel order (row-major)."""
+
+    def __init__(self, offsets, brick_indices, bricks: BrickSet, builder="sequence"):
+        self.offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+        self.brick_indices = np.ascontiguousarray(brick_indices, dtype=np.int32)
+        self.bricks = bricks
+        self.builder = builder
+        if self.offsets.ndim != 1 or self.offsets.size < 1 or self.offsets[0] != 0:
+            raise ValueError("offsets must be a 1-D array starting at 0")
+        if np.any(np.diff(self.offsets) < 0) or self.offsets[-1] != self.brick_indices.size:
+            raise ValueError("offsets must be non-decreasing and end at len(brick_indices)")
+        if self.brick_indices.size and (self.brick_indices.min() < 0 or self.brick_indices.max() >= bricks.count):
+            raise ValueError(f"brick indices must lie in [0, {bricks.count})")
+
+    @property
+    def rays(self) -> int:
+        """Number of rays."""
+        return self.offsets.size - 1
+
+    def linear_ids(self) -> np.ndarray:
+        """Brick linear ids of every list entry (what the engine marches)."""
+        return self.bricks.ids[self.brick_indices]
