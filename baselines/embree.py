@@ -1,0 +1,248 @@
+"""Embree baseline: Embree's SAH BVH over the brick boxes, enumerated front to back per ray.
+
+Algorithms: Embree's binned SAH BVH builder (Wald, "On fast Construction of SAH-based
+Bounding Volume Hierarchies", IEEE RT 2007; Wald, Woop, Benthin, Johnson, Ernst, "Embree: A
+Kernel Framework for Efficient CPU Ray Tracing", ACM TOG 33(4), 2014), driven through
+embreex, over 12 triangles per brick box. The brick lists it produces are the ones defined in
+``baselines.brick_sequences`` (same rule as the engine's traversal), so the engine can march
+them under the exact-equality contract.
+
+Why not a single scene of shrunk boxes. embreex only returns the closest hit with tnear fixed
+at 0, so enumerating all bricks on a ray means recasting from a point past the last brick
+found. With every brick in one scene and boxes shrunk by a delta (so that a recast from a
+shared face does not hit the brick just left), a ray whose path through a brick stays within
+delta of the brick's faces (a corner clipped, or a ray running almost parallel to a face, as
+axis-aligned and slightly rotated views produce) misses the brick, and its samples are lost.
+Instead the bricks are split into the 8 parity classes of their coordinates
+(bx % 2, by % 2, bz % 2). Two bricks of one class share no point: a whole brick (at least one
+voxel wide) lies between them on some axis. Each class gets its own Embree scene whose boxes
+are *grown* by ``BOX_PAD`` (1/64 voxel), which keeps them disjoint and makes every hit test
+conservative. Per class and per ray: cast from the current point; a hit names brick
+primID // 12; step to the far face of that brick's grown box plus ``STEP_PAST`` (1/8 voxel,
+less than the gap to the next brick of the class, so no brick is skipped) and cast again,
+batched over the still-active rays, until a cast misses or the step passes the ray's length.
+Casts are unbounded (no tfar): from a point inside a grown box the only hit is that box's
+far face, which may lie past the ray's length while the brick itself does not. Every
+candidate (ray, brick) pair is then checked with the exact rule (true box, float64 slab test,
+half-open planes for zero direction components) and the survivors of all 8 classes are
+merged by entry t.
+
+Timings: ``mesh`` is building the vertex/index arrays and embreex's TriangleMesh (the
+geometry upload) for all scenes; ``commit`` is the scene commit, i.e. Embree's BVH build,
+forced by an empty ``run`` (embreex commits lazily on the first ``run``). Ray casts run on
+as many Python threads as there are cores; embreex's ``run`` releases the GIL around its
+per-ray loop (``baselines.bench_builders`` measures the scaling).
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from baselines.brick_sequences import BrickSequences, as_ray_arrays, ray_brick_intervals
+
+BOX_PAD = 1.0 / 64.0
+STEP_PAST = 1.0 / 8.0
+PARITY_CLASSES = 8
+TRIANGLES_PER_BOX = 12
+
+# Corner k of a box is (lo or hi) per axis by bits (x: bit 0, y: bit 1, z: bit 2).
+_BOX_CORNER_BITS = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=bool)
+# Two triangles per face over the corners above (-x, +x, -y, +y, -z, +z).
+_BOX_TRIANGLES = np.array(
+    [
+        [0, 4, 6], [0, 6, 2],
+        [1, 3, 7], [1, 7, 5],
+        [0, 1, 5], [0, 5, 4],
+        [2, 6, 7], [2, 7, 3],
+        [0, 2, 3], [0, 3, 1],
+        [4, 5, 7], [4, 7, 6],
+    ],
+    dtype=np.int32,
+)
+
+
+def _import_embreex():
+    try:
+        from embreex.mesh_construction import TriangleMesh
+        from embreex.rtcore_scene import EmbreeScene
+    except ImportError as err:
+        raise RuntimeError(
+            "the Embree baseline needs the embreex package (pip install embreex)"
+        ) from err
+    return EmbreeScene, TriangleMesh
+
+
+def default_thread_count() -> int:
+    """Return the number of cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+def box_mesh(lo: np.ndarray, hi: np.ndarray):
+    """Return (vertices (8n, 3) float32, triangles (12n, 3) int32) of n boxes; triangle 12i+j is on box i."""
+    lo = np.asarray(lo, dtype=np.float32).reshape(-1, 3)
+    hi = np.asarray(hi, dtype=np.float32).reshape(-1, 3)
+    vertices = np.where(_BOX_CORNER_BITS[None, :, :], hi[:, None, :], lo[:, None, :]).reshape(-1, 3)
+    base = (np.arange(lo.shape[0], dtype=np.int32) * 8)[:, None, None]
+    triangles = (base + _BOX_TRIANGLES[None]).reshape(-1, 3)
+    return np.ascontiguousarray(vertices, dtype=np.float32), np.ascontiguousarray(triangles, dtype=np.int32)
+
+
+def parity_class(coords: np.ndarray) -> np.ndarray:
+    """Return each brick's parity class (bx % 2) + 2 (by % 2) + 4 (bz % 2), (n,) int64."""
+    coords = np.asarray(coords, dtype=np.int64).reshape(-1, 3)
+    return (coords[:, 0] & 1) + 2 * (coords[:, 1] & 1) + 4 * (coords[:, 2] & 1)
+
+
+@dataclass
+class _ClassScene:
+    scene: object
+    bricks: np.ndarray  # (m,) int32 global brick indices of this class, in primitive order
+    lo_pad: np.ndarray  # (m, 3) float64 grown boxes, as given to Embree
+    hi_pad: np.ndarray
+
+
+@dataclass
+class EmbreeBrickScene:
+    """Embree scenes over the non-empty brick boxes; ``sequences`` enumerates bricks front to back."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    extent: tuple
+    timings_ms: dict = field(default_factory=dict)
+    _classes: list = field(default_factory=list, repr=False)
+
+    @classmethod
+    def build(cls, lo: np.ndarray, hi: np.ndarray, coords: np.ndarray, extent, robust: bool = True):
+        """Build the 8 parity-class scenes over boxes [lo, hi] of bricks at ``coords``; times mesh and commit."""
+        EmbreeScene, TriangleMesh = _import_embreex()
+        lo = np.ascontiguousarray(lo, dtype=np.float32).reshape(-1, 3)
+        hi = np.ascontiguousarray(hi, dtype=np.float32).reshape(-1, 3)
+        coords = np.asarray(coords).reshape(-1, 3)
+        if not (lo.shape == hi.shape == coords.shape):
+            raise ValueError(f"lo {lo.shape}, hi {hi.shape} and coords {coords.shape} must agree")
+        if np.any(lo > hi):
+            raise ValueError("a brick box has lo > hi")
+        result = cls(lo=lo, hi=hi, extent=tuple(float(v) for v in extent))
+        klass = parity_class(coords)
+        mesh_ms = 0.0
+        commit_ms = 0.0
+        empty = np.zeros((0, 3), dtype=np.float32)
+        for c in range(PARITY_CLASSES):
+            members = np.nonzero(klass == c)[0].astype(np.int32)
+            if members.size == 0:
+                continue
+            lo_pad = lo[members].astype(np.float64) - BOX_PAD
+            hi_pad = hi[members].astype(np.float64) + BOX_PAD
+            start = time.perf_counter()
+            vertices, triangles = box_mesh(lo_pad, hi_pad)
+            scene = EmbreeScene(robust=robust)
+            TriangleMesh(scene, vertices, triangles)
+            mesh_ms += (time.perf_counter() - start) * 1e3
+            start = time.perf_counter()
+            scene.run(empty, empty)
+            commit_ms += (time.perf_counter() - start) * 1e3
+            result._classes.append(_ClassScene(scene=scene, bricks=members, lo_pad=lo_pad, hi_pad=hi_pad))
+        result.timings_ms = {"mesh": mesh_ms, "commit": commit_ms}
+        return result
+
+    @classmethod
+    def from_brick_set(cls, bricks, extent, robust: bool = True):
+        """Build from an engine BrickSet (``.boxes()`` and ``.coords``) in a volume of ``extent`` (nx, ny, nz)."""
+        lo, hi = bricks.boxes()
+        return cls.build(lo, hi, bricks.coords, extent, robust=robust)
+
+    @property
+    def brick_count(self) -> int:
+        """Number of bricks in the scenes."""
+        return int(self.lo.shape[0])
+
+    def stats(self) -> dict:
+        """Return scene statistics: bricks, triangles, scenes."""
+        return {
+            "bricks": self.brick_count,
+            "triangles": self.brick_count * TRIANGLES_PER_BOX,
+            "scenes": len(self._classes),
+        }
+
+    def _candidates_of_class(self, part: _ClassScene, e, d, length, inv_norm):
+        """Cast rays repeatedly in one class scene; return candidate (ray, brick) index arrays."""
+        rays_found, bricks_found = [], []
+        active = np.nonzero(length > 0)[0]
+        t = np.zeros(active.shape[0], dtype=np.float64)
+        lo_pad, hi_pad = part.lo_pad, part.hi_pad
+        while active.size:
+            ea = e[active].astype(np.float64)
+            da = d[active].astype(np.float64)
+            origins = np.ascontiguousarray(ea + t[:, None] * da, dtype=np.float32)
+            prim = part.scene.run(origins, np.ascontiguousarray(d[active]))
+            hit = prim >= 0
+            active, t, ea, da = active[hit], t[hit], ea[hit], da[hit]
+            local = prim[hit] // TRIANGLES_PER_BOX
+            rays_found.append(active)
+            bricks_found.append(part.bricks[local])
+            zero = da == 0.0
+            safe = np.where(zero, 1.0, da)
+            far = np.maximum((lo_pad[local] - ea) / safe, (hi_pad[local] - ea) / safe)
+            exit_t = np.where(zero, np.inf, far).min(axis=1)
+            t = np.maximum(exit_t, t) + STEP_PAST * inv_norm[active]
+            keep = t < length[active]
+            active, t = active[keep], t[keep]
+        if not rays_found:
+            return np.zeros(0, np.int64), np.zeros(0, np.int32)
+        return np.concatenate(rays_found), np.concatenate(bricks_found)
+
+    def _sequence_pairs(self, e, d, length):
+        """Return exact (ray, brick, t_in) triples of a chunk of rays, over all classes."""
+        norm = np.linalg.norm(d.astype(np.float64), axis=1)
+        inv_norm = 1.0 / np.where(norm > 0, norm, 1.0)
+        rays, bricks = [], []
+        for part in self._classes:
+            r, b = self._candidates_of_class(part, e, d, length, inv_norm)
+            rays.append(r)
+            bricks.append(b)
+        if not rays:
+            return np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float64)
+        rays = np.concatenate(rays)
+        bricks = np.concatenate(bricks)
+        t_in, _, on = ray_brick_intervals(e[rays], d[rays], length[rays], self.lo[bricks], self.hi[bricks], self.extent)
+        return rays[on], bricks[on], t_in[on]
+
+    def sequences(self, entry, direction, length, threads: int | None = None, chunk: int = 16384) -> BrickSequences:
+        """Return each ray's bricks front to back (the rule of ``baselines.brick_sequences``) as CSR.
+
+        ``entry``/``direction``/``length`` are the engine's voxel-space rays (any leading shape,
+        flattened in C order). Chunks of ``chunk`` rays are cast on ``threads`` Python threads
+        (default: one per core).
+        """
+        e, d, length = as_ray_arrays(entry, direction, length)
+        if not np.all(np.isfinite(e)) or not np.all(np.isfinite(d)) or not np.all(np.isfinite(length)):
+            raise ValueError("rays must be finite")
+        ray_count = e.shape[0]
+        if np.any((length > 0) & np.all(d == 0, axis=1)):
+            raise ValueError("a ray with positive length has a zero direction")
+        threads = default_thread_count() if threads is None else max(1, int(threads))
+        starts = list(range(0, ray_count, max(1, chunk)))
+
+        def run_chunk(start):
+            sl = slice(start, min(ray_count, start + chunk))
+            r, b, t_in = self._sequence_pairs(e[sl], d[sl], length[sl])
+            return r + start, b, t_in
+
+        if threads == 1 or len(starts) <= 1:
+            parts = [run_chunk(s) for s in starts]
+        else:
+            with ThreadPoolExecutor(max_workers=threads) as pool:
+                parts = list(pool.map(run_chunk, starts))
+        if not parts:
+            return BrickSequences(np.zeros(ray_count + 1, np.int64), np.zeros(0, np.int32))
+        rays = np.concatenate([p[0] for p in parts])
+        bricks = np.concatenate([p[1] for p in parts])
+        t_in = np.concatenate([p[2] for p in parts])
+        return BrickSequences.from_pairs(ray_count, rays, bricks, t_in)
