@@ -1,0 +1,160 @@
+"""Builder registry: every space-skipping structure behind one call, ``build(name, volume, tf)``.
+
+Registered builders:
+
+- ``naive``: no accelerator (the engine's naive marcher, the reference for equality);
+- ``lbvh``: the engine's LBVH (Zellmann, Hellmann, Lang 2019) on the volume's backend;
+  options ``refit`` ("bottom_up" | "walk_to_root") and ``cache`` (default False, so that
+  every call really builds);
+- ``embree``: Embree's SAH BVH over the brick boxes (``baselines.embree``); its accelerator
+  is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists;
+- ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
+  Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree; option
+  ``max_prims_per_leaf``.
+
+Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``build_ms`` is the
+construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
+classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
+classify + the builder call for obvhs (file I/O, the process start and the import are listed
+apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
+max_depth, depth_histogram, sah_cost, separable, overlapping_siblings) plus
+``baselines.tree_arrays.sibling_overlap``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from baselines import obvhs
+from baselines.embree import EmbreeBrickScene
+from baselines.tree_arrays import TreeArrays, sibling_overlap
+
+OBVHS_PRESETS = ("fastest", "fast", "medium", "slow")
+
+
+@dataclass
+class BuildResult:
+    """One build: the accelerator, its phase timings (ms) and statistics."""
+
+    builder: str
+    backend: str
+    mode: str | None
+    accelerator: object  # engine.Tree, EmbreeBrickScene, or None for naive
+    bricks: object  # engine.BrickSet the accelerator covers (None for naive)
+    timings_ms: dict = field(default_factory=dict)
+    build_phases: tuple = ()
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def build_ms(self) -> float:
+        """Construction time: the sum of the phases in ``build_phases``."""
+        return float(sum(self.timings_ms[p] for p in self.build_phases))
+
+
+_BUILDERS: dict[str, Callable] = {}
+
+
+def register(name: str):
+    """Decorator: register ``fn(volume, tf, mode, **options) -> BuildResult`` under ``name``."""
+
+    def wrap(fn):
+        if name in _BUILDERS:
+            raise ValueError(f"builder {name!r} is registered twice")
+        _BUILDERS[name] = fn
+        return fn
+
+    return wrap
+
+
+def builder_names() -> list[str]:
+    """Names of the registered builders, in registration order."""
+    return list(_BUILDERS)
+
+
+def build(name: str, volume, tf, mode: str = "range", **options) -> BuildResult:
+    """Build accelerator ``name`` for ``volume`` under transfer function ``tf`` and classification ``mode``."""
+    if name not in _BUILDERS:
+        raise ValueError(f"unknown builder {name!r}; registered: {', '.join(_BUILDERS)}")
+    return _BUILDERS[name](volume, tf, mode, **options)
+
+
+def tree_stats(tree, arrays=None) -> dict:
+    """Engine tree statistics plus sibling overlap, as one dict."""
+    stats = tree.validate().as_dict()
+    if arrays is None:
+        a = tree.arrays
+        arrays = TreeArrays(a["lo"], a["hi"], a["left"], a["right"], a["prims"])
+    stats.update(sibling_overlap(arrays))
+    return stats
+
+
+@register("naive")
+def _build_naive(volume, tf, mode, **options) -> BuildResult:
+    if options:
+        raise TypeError(f"naive takes no options, got {sorted(options)}")
+    return BuildResult(builder="naive", backend=volume.backend, mode=None, accelerator=None, bricks=None)
+
+
+@register("lbvh")
+def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False) -> BuildResult:
+    import engine
+
+    tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache)
+    return BuildResult(
+        builder="lbvh",
+        backend=volume.backend,
+        mode=mode,
+        accelerator=tree,
+        bricks=tree.bricks,
+        timings_ms=dict(info.phases),
+        build_phases=tuple(info.phases),
+        stats={**tree_stats(tree), "refit": refit, "cached": info.cached},
+    )
+
+
+@register("embree")
+def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
+    bricks = volume.classify(tf, mode=mode)
+    scene = EmbreeBrickScene.from_brick_set(bricks, volume.dims, robust=robust)
+    timings = {"classify": float(bricks.classify_ms), **scene.timings_ms}
+    return BuildResult(
+        builder="embree",
+        backend=volume.backend,
+        mode=mode,
+        accelerator=scene,
+        bricks=bricks,
+        timings_ms=timings,
+        build_phases=("classify", "commit"),
+        stats=scene.stats(),
+    )
+
+
+def _build_obvhs(preset: str):
+    def builder(volume, tf, mode, max_prims_per_leaf: int | None = None, repeats: int = 1) -> BuildResult:
+        bricks = volume.classify(tf, mode=mode)
+        lo, hi = bricks.boxes()
+        result = obvhs.build(lo, hi, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats)
+        start = time.perf_counter()
+        tree = result.tree.to_engine(bricks, backend=volume.backend, builder=f"obvhs-{preset}")
+        import_ms = (time.perf_counter() - start) * 1e3
+        timings = {"classify": float(bricks.classify_ms), **result.timings_ms, "import": import_ms}
+        stats = tree_stats(tree, result.tree)
+        stats["preset_params"] = result.report.get("params", {})
+        stats["build_threads"] = result.report.get("build_threads")
+        return BuildResult(
+            builder=f"obvhs-{preset}",
+            backend=volume.backend,
+            mode=mode,
+            accelerator=tree,
+            bricks=bricks,
+            timings_ms=timings,
+            build_phases=("classify", "builder"),
+            stats=stats,
+        )
+
+    return builder
+
+
+for _preset in OBVHS_PRESETS:
+    register(f"obvhs-{_preset}")(_build_obvhs(_preset))

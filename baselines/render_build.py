@@ -1,0 +1,43 @@
+"""Render one frame with any builder's result: the engine marches the tree, the brick lists, or naively.
+
+For ``embree`` results the frame is two steps: the engine's ray setup gives each pixel's
+voxel-space segment, ``EmbreeBrickScene.sequences`` lists its bricks front to back, and the
+engine marches those lists (``engine.BrickSequence``). Its frame time is therefore
+``enumerate_ms`` (ray setup + Embree casts) plus the engine's ``render_ms``.
+"""
+from __future__ import annotations
+
+import time
+
+from baselines.embree import EmbreeBrickScene
+from baselines.registry import BuildResult
+
+
+def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert=0.99, threads: int | None = None):
+    """Return (float32 RGBA image (H, W, 4), info dict) of ``camera``'s view with ``result``'s accelerator.
+
+    info: path, render_ms (engine), enumerate_ms (Embree ray setup + casts, 0 otherwise),
+    frame_ms (their sum), samples, nodes, leaves, rays, rays_hit.
+    """
+    import engine
+
+    enumerate_ms = 0.0
+    accel = result.accelerator
+    if isinstance(accel, EmbreeBrickScene):
+        start = time.perf_counter()
+        rays = engine.ray_setup(volume, camera, step=step)
+        lists = accel.sequences(rays["entry"], rays["dir"], rays["length"], threads=threads)
+        enumerate_ms = (time.perf_counter() - start) * 1e3
+        accel = engine.BrickSequence(lists.offsets, lists.bricks, result.bricks, builder=result.builder)
+    image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert)
+    return image, {
+        "path": info.path,
+        "render_ms": info.ms,
+        "enumerate_ms": enumerate_ms,
+        "frame_ms": info.ms + enumerate_ms,
+        "samples": info.samples,
+        "nodes": info.nodes,
+        "leaves": info.leaves,
+        "rays": info.rays,
+        "rays_hit": info.rays_hit,
+    }
