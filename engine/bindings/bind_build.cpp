@@ -25,6 +25,27 @@ void bind_build(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), "Classify and build an LBVH; returns tree, phase times and counts.");
+    using Coords = nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+    using Keys = nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+    m.def(
+        "morton_codes",
+        [](Coords xyz, int bits) {
+            if (xyz.shape(1) != 3) throw std::invalid_argument("coordinates must have shape (n, 3)");
+            if (bits != 30 && bits != 63) throw std::invalid_argument("bits must be 30 or 63");
+            size_t n = xyz.shape(0);
+            return to_numpy(morton_codes(xyz.data(), n, bits), {n});
+        },
+        nb::arg("xyz"), nb::arg("bits"), "Morton codes computed by this backend (test hook).");
+    m.def(
+        "karras_links",
+        [](Keys keys, int bits) {
+            std::vector<int32_t> left, right, parent;
+            karras_links(keys.data(), keys.shape(0), bits, left, right, parent);
+            size_t m = left.size();
+            return nb::make_tuple(to_numpy(std::move(left), {m}), to_numpy(std::move(right), {m}),
+                                  to_numpy(std::move(parent), {m}));
+        },
+        nb::arg("keys"), nb::arg("bits"), "Karras child links and parents over sorted keys (test hook).");
 }
 
 }  // namespace BVH_NS

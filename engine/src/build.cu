@@ -149,5 +149,64 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     return out;
 }
 
+// Morton code of explicit coordinates (test hook).
+template <class Key>
+struct CoordMorton {
+    const int32_t* xyz;
+    uint64_t* out;
+    BVH_HD void operator()(int64_t i) const {
+        BrickCoord c{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
+        if constexpr (sizeof(Key) == 4)
+            out[i] = morton30(c);
+        else
+            out[i] = morton63(c);
+    }
+};
+
+std::vector<uint64_t> morton_codes(const int32_t* xyz, int64_t n, int bits) {
+    thrust::device_vector<int32_t> c(xyz, xyz + 3 * n);
+    thrust::device_vector<uint64_t> codes(n);
+    auto first = thrust::counting_iterator<int64_t>(0);
+    if (bits == 30)
+        thrust::for_each(thrust::device, first, first + n, CoordMorton<uint32_t>{raw(c), raw(codes)});
+    else
+        thrust::for_each(thrust::device, first, first + n, CoordMorton<uint64_t>{raw(c), raw(codes)});
+    std::vector<uint64_t> out(n);
+    thrust::copy(codes.begin(), codes.end(), out.begin());
+    return out;
+}
+
+template <class Key>
+static void karras_links_typed(const uint64_t* keys, int64_t n, std::vector<int32_t>& left,
+                               std::vector<int32_t>& right, std::vector<int32_t>& parent) {
+    thrust::host_vector<Key> hk(n);
+    for (int64_t i = 0; i < n; ++i) hk[i] = static_cast<Key>(keys[i]);
+    thrust::device_vector<Key> dk = hk;
+    int64_t m = n > 0 ? 2 * n - 1 : 0;
+    thrust::device_vector<Node> nodes(m);
+    thrust::device_vector<int32_t> par(m, -1);
+    if (n > 1)
+        thrust::for_each(thrust::device, thrust::counting_iterator<int>(0),
+                         thrust::counting_iterator<int>(static_cast<int>(n - 1)),
+                         KarrasSplit<Key>{raw(dk), static_cast<int>(n), raw(nodes), raw(par)});
+    thrust::host_vector<Node> hn = nodes;
+    left.assign(m, -1);
+    right.assign(m, -1);
+    for (int64_t i = 0; i + 1 < n; ++i) {
+        left[i] = hn[i].left;
+        right[i] = hn[i].right;
+    }
+    parent.resize(m);
+    thrust::copy(par.begin(), par.end(), parent.begin());
+}
+
+void karras_links(const uint64_t* keys, int64_t n, int bits, std::vector<int32_t>& left, std::vector<int32_t>& right,
+                  std::vector<int32_t>& parent) {
+    if (bits == 30)
+        karras_links_typed<uint32_t>(keys, n, left, right, parent);
+    else
+        karras_links_typed<uint64_t>(keys, n, left, right, parent);
+}
+
 }  // namespace BVH_NS
 }  // namespace bvh

@@ -116,6 +116,13 @@ public:
     std::unique_ptr<Impl> impl;
 };
 
+// Single pipeline stages on this backend, for tests against Python references:
+// Morton codes of brick coordinates (x,y,z triples) with 30 or 63 bits.
+std::vector<uint64_t> morton_codes(const int32_t* xyz, int64_t n, int bits);
+// Karras hierarchy over n sorted unique keys: child links and parents of all 2n-1 nodes.
+void karras_links(const uint64_t* keys, int64_t n, int bits, std::vector<int32_t>& left, std::vector<int32_t>& right,
+                  std::vector<int32_t>& parent);
+
 // Devices this backend can run on (cpu: 1; cuda: CUDA device count, 0 without a GPU).
 int device_count();
 // Human-readable name of the device in use.

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Compiles every CUDA source of the engine for sm_90 with PyPI's nvcc (compile only: no GPU
+# is needed or used). Usage: .ci/compile_cuda.sh [python]  (the python whose site-packages
+# hold nvidia-cuda-nvcc, nvidia-cuda-runtime, nvidia-cuda-crt and nvidia-cuda-cccl).
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+py=${1:-python3}
+cu=$("$py" -c "import os, nvidia.cu13 as m; print(list(m.__path__)[0])")
+nvcc="$cu/bin/nvcc"
+[ -x "$nvcc" ] || { echo "nvcc not found under $cu/bin (pip install nvidia-cuda-nvcc)"; exit 1; }
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+"$nvcc" --version | tail -1
+status=0
+for src in "$here"/engine/src/*.cu; do
+  name=$(basename "$src" .cu)
+  if "$nvcc" -std=c++17 -O3 -arch=sm_90 --fmad=false --expt-relaxed-constexpr -Xcompiler=-ffp-contract=off \
+       -DBVH_BACKEND_CUDA=1 -I"$here/engine/include" -I"$cu/include" \
+       -c "$src" -o "$out/$name.o"; then
+    echo "compiled $name.cu for sm_90 ($(stat -c %s "$out/$name.o") bytes)"
+  else
+    echo "FAILED to compile $name.cu"
+    status=1
+  fi
+done
+exit $status

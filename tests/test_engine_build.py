@@ -1,0 +1,101 @@
+"""build_lbvh: phases, rebuild cache, refit variants, edge cases, thread-count determinism."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import engine
+from volumes import blobs, dense_tf, threshold_tf
+
+
+def test_phases_named_and_timed(backend):
+    v = engine.Volume(blobs(), backend=backend)
+    tree, info = engine.build_lbvh(v, threshold_tf(), cache=False)
+    assert list(info.phases) == list(engine.PHASES)
+    assert all(ms >= 0 for ms in info.phases.values())
+    assert not info.cached and info.bricks_total == v.brick_count
+    assert info.bricks_nonempty == tree.bricks.count == v.classify(threshold_tf()).count
+
+
+def test_rebuild_cache(backend):
+    v = engine.Volume(blobs(), backend=backend)
+    tf = threshold_tf(60)
+    t1, i1 = engine.build_lbvh(v, tf)
+    t2, i2 = engine.build_lbvh(v, tf)
+    assert i2.cached and t2 is t1 and list(i2.phases) == ["classify", "cache_check"]
+    # A different table with the same non-empty bricks is a cache hit too.
+    t3, i3 = engine.build_lbvh(v, engine.TransferFunction(tf.table * np.float32(0.5), tf.domain))
+    assert i3.cached and t3 is t1
+    t4, i4 = engine.build_lbvh(v, threshold_tf(150))
+    assert not i4.cached and t4.bricks.count < t1.bricks.count
+    t5, i5 = engine.build_lbvh(v, tf, mode="vote")
+    assert not i5.cached
+    _, i6 = engine.build_lbvh(v, tf, cache=False)
+    assert not i6.cached
+
+
+def test_refit_variants_agree(backend):
+    v = engine.Volume(blobs((50, 41, 37), count=9), backend=backend)
+    a, _ = engine.build_lbvh(v, threshold_tf(), refit="bottom_up", cache=False)
+    b, _ = engine.build_lbvh(v, threshold_tf(), refit="walk_to_root", cache=False)
+    for k in ("lo", "hi", "left", "right", "prims"):
+        assert np.array_equal(a.arrays[k], b.arrays[k]), k
+    with pytest.raises(ValueError, match="refit"):
+        engine.build_lbvh(v, threshold_tf(), refit="top_down")
+
+
+def test_no_one_and_all_bricks(backend):
+    arr = np.zeros((16, 16, 16), np.uint8)
+    v = engine.Volume(arr, backend=backend)
+    tree, info = engine.build_lbvh(v, threshold_tf())
+    assert info.bricks_nonempty == 0 and tree.validate().nodes == 0
+    arr[3, 3, 3] = 255
+    v = engine.Volume(arr, backend=backend)
+    tree, info = engine.build_lbvh(v, threshold_tf())
+    assert info.bricks_nonempty == 1 and tree.validate().nodes == 1
+    tree, info = engine.build_lbvh(v, dense_tf())
+    assert info.bricks_nonempty == 8 and tree.validate().leaves == 8
+
+
+def test_repeated_builds_identical(backend):
+    v = engine.Volume(blobs((60, 50, 40), count=12), backend=backend)
+    trees = [engine.build_lbvh(v, threshold_tf(), cache=False)[0] for _ in range(3)]
+    for t in trees[1:]:
+        for k in ("lo", "hi", "left", "right", "prims"):
+            assert np.array_equal(trees[0].arrays[k], t.arrays[k])
+
+
+DIGEST_SCRIPT = r"""
+import hashlib, json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import engine
+from volumes import blobs, threshold_tf
+v = engine.Volume(blobs((48, 40, 44), count=10), spacing=(1, 1.3, 0.7))
+tf = threshold_tf()
+out = {}
+for mode in ("range", "vote", "paper"):
+    tree, _ = engine.build_lbvh(v, tf, mode=mode, cache=False)
+    h = hashlib.sha256()
+    for k in ("lo", "hi", "left", "right", "prims"):
+        h.update(np.ascontiguousarray(tree.arrays[k]).tobytes())
+    cam = engine.PerspectiveCamera.fit(v, 48, 40, (20, 30, 40))
+    img, _ = engine.render(v, tf, cam, tree)
+    naive, _ = engine.render(v, tf, cam)
+    out[mode] = [h.hexdigest(), hashlib.sha256(img.tobytes()).hexdigest(), hashlib.sha256(naive.tobytes()).hexdigest()]
+print(json.dumps(out))
+"""
+
+
+def test_identical_with_one_and_two_threads():
+    results = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=threads)
+        proc = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent)], env=env,
+                              capture_output=True, text=True, check=True)
+        results.append(json.loads(proc.stdout))
+    assert results[0] == results[1]

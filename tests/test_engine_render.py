@@ -1,0 +1,198 @@
+"""Renderers: BVH and brick-sequence images equal naive marching bit for bit (modes vote and
+range), on axis-aligned views whose rays run inside brick face planes and on rotated views."""
+import numpy as np
+import pytest
+
+import engine
+from conftest import assert_images_equal
+from volumes import band_tf, blobs, dense_tf, noise_cubes, shell, threshold_tf
+
+VOLUMES = {
+    "blobs-u8": (lambda: blobs((45, 39, 50)), threshold_tf(), (1.0, 1.0, 1.0)),
+    "shell-u16": (lambda: shell((40, 37, 42)), band_tf(150 * 257, 30 * 257, (0, 65535)), (1.0, 1.0, 1.0)),
+    "cubes-f32": (lambda: noise_cubes((33, 24, 17)), threshold_tf(100), (1.0, 1.0, 1.0)),
+    "blobs-aniso": (lambda: blobs((30, 41, 35), seed=5), threshold_tf(40), (0.7, 1.3, 2.0)),
+}
+
+
+def face_plane_camera(volume, axis, sign, pixel=1.0):
+    """Orthographic view along +-axis whose pixel centres lie on multiples of `pixel` in voxel
+    space: with pixel 1 every ray runs inside voxel and brick face planes, some on the volume's faces."""
+    dims = np.array(volume.dims)
+    forward = np.zeros(3)
+    forward[axis] = sign
+    up_axis = (axis + 1) % 3
+    up = np.zeros(3)
+    up[up_axis] = 1.0
+    right = np.cross(forward, up)
+    r_axis = int(np.nonzero(right)[0][0])
+    w = int(dims[r_axis] / pixel) + 4
+    h = int(dims[up_axis] / pixel) + 4
+    w += w % 2
+    h += h % 2
+    eye = np.zeros(3)
+    eye[axis] = -5.0 if sign > 0 else dims[axis] + 5.0
+    eye[r_axis] = np.floor(dims[r_axis] / 2) + 0.5 * pixel
+    eye[up_axis] = np.floor(dims[up_axis] / 2) + 0.5 * pixel
+    eye = np.array(volume.origin) + eye * np.array(volume.spacing)
+    return engine.OrthoCamera(eye, forward, up, w, h, pixel * volume.spacing[r_axis])
+
+
+def cameras(volume):
+    cams = {
+        "z+": face_plane_camera(volume, 2, 1.0),
+        "x-": face_plane_camera(volume, 0, -1.0),
+        "y+half": face_plane_camera(volume, 1, 1.0, pixel=0.5),
+        "ortho-rot": engine.OrthoCamera.fit(volume, 64, 48, (30, 40, 10)),
+        "persp-rot": engine.PerspectiveCamera.fit(volume, 56, 64, (-25, 130, 70)),
+        "persp-axis": engine.PerspectiveCamera.fit(volume, 48, 48, (0, 90, 0)),
+    }
+    return cams
+
+
+@pytest.mark.parametrize("name", list(VOLUMES))
+@pytest.mark.parametrize("mode", ["vote", "range"])
+def test_bvh_equals_naive(backend, name, mode):
+    make, tf, spacing = VOLUMES[name]
+    volume = engine.Volume(make(), spacing=spacing, backend=backend)
+    tree, info = engine.build_lbvh(volume, tf, mode=mode)
+    assert 0 < info.bricks_nonempty < info.bricks_total
+    for cam_name, cam in cameras(volume).items():
+        for ert in (0.95, None):
+            naive, ni = engine.render(volume, tf, cam, None, step=0.5, ert=ert)
+            img, bi = engine.render(volume, tf, cam, tree, step=0.5, ert=ert)
+            assert bi.path == "bvh"
+            assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{cam_name}-ert{ert}")
+            assert bi.samples <= ni.samples
+            assert naive[..., 3].max() > 0.05, "view must see the volume"
+
+
+def test_inside_face_planes_hits_brick_borders(backend):
+    """The z+ camera's rays include x and y on brick faces (multiples of 8) and the volume faces."""
+    make, tf, spacing = VOLUMES["cubes-f32"]
+    volume = engine.Volume(make(), backend=backend)
+    rays = engine.ray_setup(volume, face_plane_camera(volume, 2, 1.0))
+    hit = rays["length"] > 0
+    xs = rays["entry"][..., 0][hit]
+    ys = rays["entry"][..., 1][hit]
+    assert np.any(xs == 8) and np.any(xs == 16) and np.any(xs == 0) and np.any(xs == volume.dims[0])
+    assert np.any(ys == 8) and np.any(ys == volume.dims[1])
+    assert np.all(rays["dir"][..., :2][hit] == 0)
+
+
+@pytest.mark.parametrize("step", [1.0, 0.25, 0.3])
+def test_steps_and_camera_inside_volume(backend, step):
+    arr = blobs((40, 40, 40), count=8, radius=5)
+    volume = engine.Volume(arr, backend=backend)
+    tf = threshold_tf(30)
+    tree, _ = engine.build_lbvh(volume, tf, mode="range")
+    k, j, i = np.unravel_index(np.argmax(arr), arr.shape)
+    inside = engine.PerspectiveCamera((i + 0.3, j + 0.6, k + 0.2), (0.3, -0.5, 0.8), (0, 1, 0), 40, 36, fovy=90)
+    for cam in (inside, engine.OrthoCamera.fit(volume, 40, 40, (12, 0, 77))):
+        naive, _ = engine.render(volume, tf, cam, None, step=step)
+        img, _ = engine.render(volume, tf, cam, tree, step=step)
+        assert_images_equal(img, naive, f"{backend}-inside-step{step}")
+
+
+def test_brick_sequence_equals_naive(backend):
+    make, tf, spacing = VOLUMES["blobs-u8"]
+    volume = engine.Volume(make(), backend=backend)
+    bricks = volume.classify(tf, "range")
+    cam = engine.PerspectiveCamera.fit(volume, 40, 30, (35, -50, 20))
+    rays = engine.ray_setup(volume, cam)
+    lo, hi = bricks.boxes()
+    e = rays["entry"].reshape(-1, 1, 3).astype(np.float64)
+    d = rays["dir"].reshape(-1, 1, 3).astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (lo[None] - e) / d
+        t1 = (hi[None] - e) / d
+    tn = np.nanmax(np.minimum(t0, t1), axis=2)
+    tf_ = np.nanmin(np.maximum(t0, t1), axis=2)
+    length = rays["length"].reshape(-1, 1)
+    hit = (tn <= tf_) & (tf_ >= 0) & (tn <= length) & (length > 0)
+    lists = [np.nonzero(hit[r])[0][np.argsort(tn[r][hit[r]], kind="stable")] for r in range(hit.shape[0])]
+    offsets = np.concatenate([[0], np.cumsum([len(x) for x in lists])])
+    seq = engine.BrickSequence(offsets, np.concatenate(lists), bricks)
+    naive, _ = engine.render(volume, tf, cam)
+    img, info = engine.render(volume, tf, cam, seq)
+    assert info.path == "sequence" and 0 < info.leaves <= offsets[-1]
+    assert_images_equal(img, naive, f"{backend}-sequence")
+
+
+def test_paper_mode_difference_is_measured(backend, capsys):
+    """The published per-voxel vote misses samples at brick borders; the difference is reported."""
+    rows = []
+    for name, (make, tf, spacing) in VOLUMES.items():
+        volume = engine.Volume(make(), spacing=spacing, backend=backend)
+        tree, _ = engine.build_lbvh(volume, tf, mode="paper")
+        cam = engine.OrthoCamera.fit(volume, 64, 64, (20, 30, 0))
+        naive, _ = engine.render(volume, tf, cam)
+        img, _ = engine.render(volume, tf, cam, tree)
+        diff = np.abs(img - naive)
+        rows.append((name, int(np.any(diff > 0, axis=-1).sum()), float(diff.max())))
+    with capsys.disabled():
+        print("\npaper mode vs naive (pixels differing, max abs diff):", rows)
+    assert all(r[1] >= 0 for r in rows)
+
+
+def test_rays_that_miss_cost_nothing(backend):
+    volume = engine.Volume(blobs((20, 20, 20)), backend=backend)
+    tf = threshold_tf()
+    away = engine.OrthoCamera((10, 10, -50), (0, 0, -1), (0, 1, 0), 16, 16, 1.0)
+    img, info = engine.render(volume, tf, away, pixel_stats=True)
+    assert info.samples == 0 and info.rays_hit == 0 and not img.any()
+    wide = engine.OrthoCamera((10, 10, -50), (0, 0, 1), (0, 1, 0), 64, 64, 1.0)
+    _, info = engine.render(volume, tf, wide, pixel_stats=True)
+    assert info.pixel_stats["samples"][0, 0] == 0 and info.rays_hit == 20 * 20
+
+
+def test_dense_scene_takes_naive_path_unless_forced(backend):
+    volume = engine.Volume(blobs((24, 24, 24)), backend=backend)
+    tf = dense_tf()
+    tree, info = engine.build_lbvh(volume, tf)
+    assert info.bricks_nonempty == info.bricks_total
+    cam = engine.OrthoCamera.fit(volume, 32, 32, (10, 20, 30))
+    naive, ni = engine.render(volume, tf, cam)
+    img, di = engine.render(volume, tf, cam, tree)
+    forced, fi = engine.render(volume, tf, cam, tree, force_bvh=True)
+    assert di.path.startswith("naive") and fi.path == "bvh"
+    assert_images_equal(img, naive, f"{backend}-dense-default")
+    assert_images_equal(forced, naive, f"{backend}-dense-forced")
+
+
+@pytest.mark.parametrize("case", ["empty", "one-voxel", "corner"])
+def test_edge_volumes(backend, case):
+    arr = np.zeros((17, 9, 8), np.uint8)
+    if case == "one-voxel":
+        arr[8, 4, 3] = 255
+    elif case == "corner":
+        arr[-1, -1, -1] = 255
+    volume = engine.Volume(arr, backend=backend)
+    tf = threshold_tf(10)
+    tree, info = engine.build_lbvh(volume, tf)
+    for cam in (engine.OrthoCamera.fit(volume, 24, 24, (0, 0, 0)), engine.PerspectiveCamera.fit(volume, 24, 24, (30, 60, 0))):
+        naive, _ = engine.render(volume, tf, cam)
+        img, _ = engine.render(volume, tf, cam, tree)
+        assert_images_equal(img, naive, f"{backend}-edge-{case}")
+        if case == "empty":
+            assert not img.any()
+
+
+def test_render_argument_errors():
+    volume = engine.Volume(blobs((10, 10, 10)))
+    tf = threshold_tf()
+    cam = engine.OrthoCamera.fit(volume, 8, 8)
+    with pytest.raises(ValueError, match="step"):
+        engine.render(volume, tf, cam, step=0)
+    with pytest.raises(ValueError, match="2\\^31"):
+        engine.render(volume, tf, cam, step=1e-9)
+    with pytest.raises(ValueError, match="ert"):
+        engine.render(volume, tf, cam, ert=1.5)
+    with pytest.raises(TypeError, match="accel"):
+        engine.render(volume, tf, cam, accel="bvh")
+    other = engine.Volume(blobs((30, 10, 10)))
+    tree, _ = engine.build_lbvh(other, tf)
+    with pytest.raises(ValueError, match="brick grid"):
+        engine.render(volume, tf, cam, tree)
+    with pytest.raises(ValueError, match="image size"):
+        engine.OrthoCamera.fit(volume, 0, 8)

@@ -1,0 +1,107 @@
+"""Volume input checks, bricking and per-brick value ranges (brick + one-voxel apron)."""
+import numpy as np
+import pytest
+
+import engine
+from volumes import blobs, threshold_tf
+
+
+def reference_ranges(arr, b):
+    """(bnz, bny, bnx, 2) min/max over brick + apron, by brute force."""
+    nz, ny, nx = arr.shape
+    bz, by, bx = (-(-nz // b), -(-ny // b), -(-nx // b))
+    out = np.zeros((bz, by, bx, 2), np.float32)
+    for k in range(bz):
+        for j in range(by):
+            for i in range(bx):
+                blk = arr[max(k * b - 1, 0): min(k * b + b + 1, nz), max(j * b - 1, 0): min(j * b + b + 1, ny),
+                          max(i * b - 1, 0): min(i * b + b + 1, nx)]
+                out[k, j, i] = blk.min(), blk.max()
+    return out
+
+
+@pytest.mark.parametrize("shape,b", [((1, 1, 1), 8), ((7, 9, 13), 4), ((17, 8, 9), 8), ((33, 31, 5), 16), ((40, 3, 64), 32)])
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_brick_value_ranges(backend, shape, b, dtype):
+    rng = np.random.default_rng(11)
+    arr = (rng.uniform(0, 250, shape)).astype(dtype)
+    v = engine.Volume(arr, brick_size=b, backend=backend)
+    assert v.brick_dims == (-(-shape[2] // b), -(-shape[1] // b), -(-shape[0] // b))
+    assert np.array_equal(v.brick_value_ranges(), reference_ranges(arr.astype(np.float32), b))
+
+
+def test_non_contiguous_arrays_are_copied_not_misread():
+    arr = blobs((20, 30, 40))
+    view = arr.transpose(0, 2, 1)[:, ::2, :]
+    assert not view.flags.c_contiguous
+    a = engine.Volume(view)
+    b = engine.Volume(np.ascontiguousarray(view))
+    assert a.dims == (30, 20, 20)
+    assert np.array_equal(a.brick_value_ranges(), b.brick_value_ranges())
+
+
+def test_big_endian_input_is_converted():
+    arr = (np.arange(8 * 8 * 9) % 1000).astype(">u2").reshape(8, 8, 9)
+    v = engine.Volume(arr)
+    assert v.dtype == np.uint16
+    assert np.array_equal(v.brick_value_ranges(), reference_ranges(arr.astype(np.float32), 8))
+
+
+@pytest.mark.parametrize("array,message", [
+    (np.zeros((4, 4), np.uint8), "3-D"),
+    (np.zeros((4, 4, 4, 1), np.uint8), "3-D"),
+    (np.zeros((4, 0, 4), np.uint8), "zero-size"),
+    (np.zeros((4, 4, 4), np.int32), "unsupported voxel dtype"),
+    (np.zeros((4, 4, 4), np.float64), "unsupported voxel dtype"),
+    (np.zeros((4, 4, 4), bool), "unsupported voxel dtype"),
+])
+def test_bad_arrays(array, message):
+    with pytest.raises(ValueError, match=message):
+        engine.Volume(array)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nonfinite_voxels(bad):
+    arr = np.ones((5, 6, 7), np.float32)
+    arr[2, 3, 4] = bad
+    with pytest.raises(ValueError, match=r"NaN/Inf voxels \(first at x=4, y=3, z=2\)"):
+        engine.Volume(arr)
+    v = engine.Volume(arr, nonfinite=0.0)
+    assert v.brick_value_ranges()[..., 0].min() == 0.0
+    with pytest.raises(ValueError, match="finite"):
+        engine.Volume(arr, nonfinite=np.nan)
+    with pytest.raises(ValueError, match="nonfinite"):
+        engine.Volume(arr, nonfinite="zero")
+
+
+@pytest.mark.parametrize("spacing", [(0, 1, 1), (1, -1, 1), (1, 1, np.nan), (1, np.inf, 1), (1, 1)])
+def test_bad_spacing(spacing):
+    with pytest.raises(ValueError, match="spacing"):
+        engine.Volume(np.zeros((4, 4, 4), np.uint8), spacing=spacing)
+
+
+def test_bad_origin():
+    with pytest.raises(ValueError, match="origin"):
+        engine.Volume(np.zeros((4, 4, 4), np.uint8), origin=(0, np.nan, 0))
+
+
+@pytest.mark.parametrize("brick_size", [0, 1, 2, 3, 6, 12, 64, 8.5, True, "8"])
+def test_bad_brick_size(brick_size):
+    with pytest.raises(ValueError, match="brick_size"):
+        engine.Volume(np.zeros((4, 4, 4), np.uint8), brick_size=brick_size)
+
+
+def test_unknown_backend_and_mode():
+    with pytest.raises(ValueError, match="unknown backend"):
+        engine.Volume(np.zeros((4, 4, 4), np.uint8), backend="metal")
+    v = engine.Volume(np.zeros((4, 4, 4), np.uint8))
+    with pytest.raises(ValueError, match="classification mode"):
+        v.classify(threshold_tf(), mode="fast")
+    with pytest.raises(TypeError, match="TransferFunction"):
+        v.classify("tf")
+
+
+def test_world_bounds_anisotropic():
+    v = engine.Volume(np.zeros((4, 5, 6), np.uint8), spacing=(0.5, 2.0, 3.0), origin=(1, 2, 3))
+    lo, hi = v.world_bounds()
+    assert np.allclose(lo, [1, 2, 3]) and np.allclose(hi, [4, 12, 15])
