@@ -7,7 +7,8 @@ Hierarchy Optimization", CGF 37(2), 2018) and leaf collapse, with the crate's pr
 
 The crate lives in ``baselines/obvhs_bvh``; ``ensure_binary`` builds it with
 ``cargo build --release`` on first use (or when its sources are newer than the binary). The
-binary is never committed.
+binary is never committed. ``BVHBENCH_OBVHS_BINARY=/path/to/obvhs_bvh`` uses a binary built
+elsewhere (a machine without cargo) and skips the build.
 
 File formats (little-endian, no padding), also documented at the top of ``src/main.rs``:
 
@@ -81,6 +82,11 @@ def ensure_binary(rebuild: bool = False) -> Path:
 
     Raises RuntimeError if cargo is missing or the build fails (with cargo's output).
     """
+    prebuilt = os.environ.get("BVHBENCH_OBVHS_BINARY")
+    if prebuilt:
+        if not Path(prebuilt).is_file():
+            raise RuntimeError(f"BVHBENCH_OBVHS_BINARY={prebuilt} is not a file")
+        return Path(prebuilt)
     path = binary_path()
     with _build_lock:
         if not rebuild and path.is_file():

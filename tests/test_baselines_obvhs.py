@@ -205,3 +205,11 @@ def test_missing_cargo_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setattr(obvhs.Path, "home", staticmethod(lambda: tmp_path))
     with pytest.raises(RuntimeError, match="needs cargo"):
         obvhs.ensure_binary(rebuild=True)
+
+
+def test_prebuilt_binary_from_the_environment(monkeypatch, tmp_path, binary):
+    monkeypatch.setenv("BVHBENCH_OBVHS_BINARY", str(binary))
+    assert obvhs.ensure_binary() == binary
+    monkeypatch.setenv("BVHBENCH_OBVHS_BINARY", str(tmp_path / "absent"))
+    with pytest.raises(RuntimeError, match="not a file"):
+        obvhs.ensure_binary()
