@@ -10,7 +10,7 @@ from . import _backend
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-PATH_NAIVE, PATH_BVH, PATH_SEQUENCE = 0, 1, 2
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED = 0, 1, 2, 3
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
 
@@ -18,7 +18,7 @@ MAX_SAMPLES_PER_RAY = 2**31 - 1
 class RenderInfo:
     """Time and traversal statistics of one render."""
     ms: float
-    path: str            # "naive", "bvh", "sequence", or "naive (all bricks non-empty)"
+    path: str            # "naive", "bvh", "bvh-ordered", "sequence", or "naive (all bricks non-empty)"
     samples: int         # samples taken over all rays
     nodes: int           # node boxes tested
     leaves: int          # leaves (or sequence bricks) marched
@@ -63,6 +63,8 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
     accel: None (naive marching), a Tree (BVH traversal) or a BrickSequence. A tree whose
+    siblings all separate by a plane uses the stack traversal; one with overlapping siblings
+    (PLOC trees) the ordered best-first traversal, whose leaves must be disjoint. A tree whose
     bricks are all non-empty renders with the naive path unless `force_bvh`. `step` is in
     voxels; `ert` is the early-termination opacity (None: off).
     """
@@ -78,13 +80,13 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     if isinstance(accel, Tree):
         _check_grid(volume, accel.bricks)
         stats = accel.validate()
-        if not stats.separable:
-            raise ValueError(f"tree {accel.builder!r} has {stats.overlapping_siblings} internal nodes whose children "
-                             "overlap; the stack traversal is exact only for separable siblings")
+        if not stats.separable and not stats.disjoint_leaves:
+            raise ValueError(f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
+                             "overlapping leaves: no front-to-back order exists")
         if accel.bricks.count == accel.bricks.total and accel.bricks.total > 0 and not force_bvh:
             path_name = "naive (all bricks non-empty)"
         else:
-            path, path_name = PATH_BVH, "bvh"
+            path, path_name = (PATH_BVH, "bvh") if stats.separable else (PATH_BVH_ORDERED, "bvh-ordered")
             tree_core = accel.core_for(volume.backend)
     elif isinstance(accel, BrickSequence):
         _check_grid(volume, accel.bricks)
@@ -96,6 +98,9 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
         raise TypeError(f"accel must be None, an engine.Tree or an engine.BrickSequence, got {type(accel).__name__}")
     out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets, seq_bricks,
                         path, step, ert, bool(pixel_stats))
+    if out["queue_overflows"]:
+        raise RuntimeError(f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
+                           "deep or overlapping for exact ordered traversal")
     per_pixel = None
     if pixel_stats:
         per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "nodes", "leaves")}

@@ -79,6 +79,7 @@ class TreeStats:
     sah_cost: float = 0.0
     separable: bool = True
     overlapping_siblings: int = 0
+    disjoint_leaves: bool = True  # no two leaf boxes share a brick cell (needed by the ordered traversal)
 
     def as_dict(self) -> dict:
         """Plain dict for result rows."""
@@ -239,7 +240,23 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
         nodes=int(m), leaves=int(leaves.size), internal=int(inner.size), bricks=bricks.count, max_depth=max_depth,
         depth_histogram=np.bincount(depth[leaves]).tolist(), sah_cost=sah,
         separable=bool(np.all(separated)), overlapping_siblings=int(np.count_nonzero(~separated)),
+        disjoint_leaves=_leaves_disjoint(lo[leaves], hi[leaves], bricks),
     )
+
+
+def _leaves_disjoint(lo, hi, bricks: BrickSet) -> bool:
+    """True if no brick-grid cell lies in two leaf boxes (each box widened to whole cells)."""
+    b = bricks.brick_size
+    c0 = np.floor(lo / b).astype(np.int64)
+    c1 = np.maximum(np.ceil(hi / b).astype(np.int64), c0 + 1)
+    extent = c1 - c0
+    if np.all(extent == 1):
+        keys = (c0[:, 2] * (bricks.brick_dims[1] + 1) + c0[:, 1]) * (bricks.brick_dims[0] + 1) + c0[:, 0]
+        return bool(np.unique(keys).size == keys.size)
+    grid = np.zeros(tuple(int(v) + 1 for v in np.max(c1, axis=0)[::-1]), dtype=np.int32)
+    for (x0, y0, z0), (x1, y1, z1) in zip(c0, c1):
+        grid[z0:z1, y0:y1, x0:x1] += 1
+    return bool(grid.max() <= 1)
 
 
 class BrickSequence:

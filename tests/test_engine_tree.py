@@ -100,7 +100,52 @@ def test_multi_brick_leaf_and_overlap_flag():
     hi = [[24, 8, 8], [16, 8, 8], [24, 8, 8]]
     t = engine.Tree.from_arrays(lo, hi, [1, 0, 2], [2, -2, -1], [0, 1, 2], bricks=bricks)
     s = t.validate()
-    assert s.leaves == 2 and not s.separable and s.overlapping_siblings == 1
+    assert s.leaves == 2 and not s.separable and s.overlapping_siblings == 1 and not s.disjoint_leaves
     v = engine.Volume(np.zeros((8, 8, 24), np.uint8))
     with pytest.raises(ValueError, match="overlap"):
         engine.render(v, threshold_tf(), engine.OrthoCamera.fit(v, 8, 8), t)
+
+
+def overlapping_tree(bricks, seed):
+    """A valid tree whose siblings overlap: random pairing of single-brick leaves."""
+    rng = np.random.default_rng(seed)
+    lo_b, hi_b = bricks.boxes()
+    nodes = [(lo_b[i], hi_b[i], i, -1) for i in range(bricks.count)]
+    ids = list(range(bricks.count))
+    out_lo, out_hi, out_l, out_r = [], [], [], []
+    for i, (lo, hi, first, count) in enumerate(nodes):
+        out_lo.append(lo), out_hi.append(hi), out_l.append(first), out_r.append(count)
+    while len(ids) > 1:
+        rng.shuffle(ids)
+        a, b = ids.pop(), ids.pop()
+        out_lo.append(np.minimum(out_lo[a], out_lo[b]))
+        out_hi.append(np.maximum(out_hi[a], out_hi[b]))
+        out_l.append(a), out_r.append(b)
+        ids.append(len(out_l) - 1)
+    root = ids[0]
+    order = [root] + [i for i in range(len(out_l)) if i != root]
+    remap = {old: new for new, old in enumerate(order)}
+    lo = np.array([out_lo[i] for i in order])
+    hi = np.array([out_hi[i] for i in order])
+    left = np.array([remap[out_l[i]] if out_r[i] >= 0 else out_l[i] for i in order])
+    right = np.array([remap[out_r[i]] if out_r[i] >= 0 else out_r[i] for i in order])
+    return engine.Tree.from_arrays(lo, hi, left, right, np.arange(bricks.count), bricks=bricks)
+
+
+def test_ordered_traversal_for_overlapping_siblings(backend):
+    from conftest import assert_images_equal
+
+    v = engine.Volume(blobs((30, 26, 35), count=5), backend=backend)
+    tf = threshold_tf()
+    bricks = v.classify(tf)
+    tree = overlapping_tree(bricks, seed=3)
+    s = tree.validate()
+    assert not s.separable and s.disjoint_leaves
+    from test_engine_render import face_plane_camera
+
+    cams = [engine.PerspectiveCamera.fit(v, 40, 32, rot) for rot in ((0, 0, 0), (25, 35, 5), (0, 90, 0))]
+    for rot, cam in enumerate(cams + [face_plane_camera(v, 2, 1.0), face_plane_camera(v, 0, -1.0)]):
+        naive, _ = engine.render(v, tf, cam)
+        img, info = engine.render(v, tf, cam, tree)
+        assert info.path == "bvh-ordered"
+        assert_images_equal(img, naive, f"{backend}-ordered-{rot}")

@@ -38,6 +38,7 @@ void bind_render(nb::module_& m) {
             d["nodes"] = out.total_nodes;
             d["leaves"] = out.total_leaves;
             d["rays_hit"] = out.rays_hit;
+            d["queue_overflows"] = out.queue_overflows;
             if (pixel_stats) {
                 d["pixel_samples"] = to_numpy(std::move(out.samples), {h, w});
                 d["pixel_nodes"] = to_numpy(std::move(out.nodes), {h, w});

@@ -44,6 +44,8 @@ struct PixelRenderer {
                 march_range(r, 0, r.K, grid, tf, dt, ert, st);
             } else if (path == RenderPath::bvh) {
                 traverse_bvh(nodes, n_nodes, r, grid, tf, dt, ert, st, cnt);
+            } else if (path == RenderPath::bvh_ordered) {
+                if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, ert, st, cnt)) cnt.leaves = -1;
             } else {
                 for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
                     float lo[3], hi[3];
@@ -86,6 +88,10 @@ struct PositiveCount {
     BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
 };
 
+struct NegativeCount {
+    BVH_HD int64_t operator()(int32_t v) const { return v < 0 ? 1 : 0; }
+};
+
 RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraParams& cam, const TreeCore* tree,
                                 const BrickSequenceData* seq, const RenderParams& params) {
     Impl& s = *impl;
@@ -100,7 +106,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         seq_offsets.assign(seq->offsets, seq->offsets + n_pix + 1);
         seq_bricks.assign(seq->bricks, seq->bricks + seq->offsets[n_pix]);
     }
-    if (params.path == RenderPath::bvh && !tree) throw std::invalid_argument("bvh path needs a tree");
+    if ((params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered) && !tree)
+        throw std::invalid_argument("bvh path needs a tree");
     RenderOutput out;
     PhaseTimer timer;
     s.with_voxel_type([&](auto tag) {
@@ -117,7 +124,9 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
     out.total_samples = thrust::reduce(thrust::device, samples.begin(), samples.end(), int64_t(0));
     out.total_nodes = thrust::reduce(thrust::device, nodes.begin(), nodes.end(), int64_t(0));
-    out.total_leaves = thrust::reduce(thrust::device, leaves.begin(), leaves.end(), int64_t(0));
+    out.queue_overflows = thrust::transform_reduce(thrust::device, leaves.begin(), leaves.end(), NegativeCount{},
+                                                   int64_t(0), thrust::plus<int64_t>());
+    out.total_leaves = thrust::reduce(thrust::device, leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
     out.rays_hit = thrust::transform_reduce(thrust::device, samples.begin(), samples.end(), PositiveCount{},
                                             int64_t(0), thrust::plus<int64_t>());
     if (params.pixel_stats) {

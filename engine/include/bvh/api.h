@@ -17,7 +17,7 @@ namespace BVH_NS {
 enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
 enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
-enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2 };
+enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3 };
 
 // Phase name -> milliseconds, in pipeline order.
 using PhaseTimes = std::vector<std::pair<std::string, double>>;
@@ -80,6 +80,7 @@ struct RenderOutput {
     std::vector<float> image;  // H*W*4 RGBA
     std::vector<int32_t> samples, nodes, leaves;  // per pixel, when asked for
     int64_t total_samples = 0, total_nodes = 0, total_leaves = 0, rays_hit = 0;
+    int64_t queue_overflows = 0;  // rays whose ordered traversal ran out of queue
     double ms = 0.0;
 };
 

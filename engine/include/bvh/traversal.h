@@ -1,5 +1,7 @@
-// traversal.h — stack-based front-to-back BVH traversal (Algorithm 1 of Zellmann, Hellmann
-// and Lang 2019): near child first, leaves marched with `march_box`, early termination.
+// traversal.h — front-to-back BVH traversals that march leaves with `march_box`.
+//
+// `traverse_bvh`: stack-based, near child first (Algorithm 1 of Zellmann, Hellmann and
+// Lang 2019), early termination.
 //
 // Front-to-back order is exact when the two children of every internal node are separated
 // by an axis-aligned plane (Karras trees over bricks always are; `Tree.validate` checks
@@ -71,6 +73,72 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
             node = stack[--sp];
         }
     }
+}
+
+// Capacity of the ordered traversal's priority queue.
+constexpr int kOrderedQueueSize = 128;
+
+// Best-first traversal for trees whose siblings may overlap (e.g. PLOC/obvhs trees): a
+// binary min-heap keyed by the conservative entry distance pops leaves in entry order, and
+// leaf boxes are disjoint bricks, so samples are still taken front to back. Nodes whose
+// samples all precede k_next are dropped. Returns false if the queue overflowed (the image
+// is then incomplete and the caller reports it).
+template <class T>
+BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
+                                  const TFTable& tf, float dt, float ert, MarchState& st, TraversalCounts& cnt) {
+    if (n_nodes == 0 || r.K == 0) return true;
+    float key[kOrderedQueueSize];
+    int val[kOrderedQueueSize];
+    int size = 0;
+    float t0, t1;
+    ++cnt.nodes;
+    if (!box_interval(r, nodes[0].lo, nodes[0].hi, t0, t1)) return true;
+    key[0] = t0;
+    val[0] = 0;
+    size = 1;
+    while (size > 0) {
+        int node = val[0];
+        --size;
+        float kl = key[size];
+        int vl = val[size];
+        int i = 0;
+        while (true) {  // sift the last entry down from the root
+            int c = 2 * i + 1;
+            if (c >= size) break;
+            if (c + 1 < size && key[c + 1] < key[c]) ++c;
+            if (!(key[c] < kl)) break;
+            key[i] = key[c];
+            val[i] = val[c];
+            i = c;
+        }
+        key[i] = kl;
+        val[i] = vl;
+        const Node& n = nodes[node];
+        if (is_leaf(n)) {
+            ++cnt.leaves;
+            march_box(r, n.lo, n.hi, grid, tf, dt, ert, st);
+            if (st.done) return true;
+            continue;
+        }
+        for (int side = 0; side < 2; ++side) {
+            int child = side == 0 ? n.left : n.right;
+            ++cnt.nodes;
+            if (!box_interval(r, nodes[child].lo, nodes[child].hi, t0, t1)) continue;
+            int64_t k0, k1;
+            box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);
+            if (k1 <= st.k_next) continue;
+            if (size == kOrderedQueueSize) return false;
+            int j = size++;
+            while (j > 0 && t0 < key[(j - 1) / 2]) {  // sift up
+                key[j] = key[(j - 1) / 2];
+                val[j] = val[(j - 1) / 2];
+                j = (j - 1) / 2;
+            }
+            key[j] = t0;
+            val[j] = child;
+        }
+    }
+    return true;
 }
 
 }  // namespace bvh
