@@ -1,1 +1,24 @@
-"""Baselines: naive marcher wrapper, Embree (embreex) builder, obvhs Rust binary wrapper."""
+"""Baselines: naive marcher wrapper, Embree (embreex) builder, obvhs Rust binary wrapper.
+
+Every builder sits behind one call (``baselines.registry``)::
+
+    from baselines import registry
+    from baselines.render_build import render_build
+
+    result = registry.build("obvhs-medium", volume, tf, mode="range")   # BuildResult
+    result.build_ms, result.timings_ms, result.stats
+    image, info = render_build(result, volume, tf, camera)              # same image as naive
+
+Modules:
+
+- ``registry``: builders by name (``naive``, ``lbvh``, ``embree``, ``obvhs-fastest``,
+  ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``) returning ``BuildResult``;
+- ``render_build``: one frame with any result (tree, Embree brick lists, or naive);
+- ``embree``: Embree's SAH BVH over the brick boxes and the front-to-back brick enumeration;
+- ``brick_sequences``: the per-ray brick-list rule (shared with the engine) and its
+  brute-force reference, CSR lists;
+- ``obvhs``: builds and runs the ``obvhs_bvh`` Rust crate (``baselines/obvhs_bvh``) and
+  imports its Bvh2 into the common tree;
+- ``tree_arrays``: the common tree's array layout and the sibling-overlap measure;
+- ``bench_builders``: the builder benchmark (``python -m baselines.bench_builders``).
+"""
