@@ -1,0 +1,42 @@
+"""`bvhbench demo`: a small end-to-end render (build an LBVH, render naive and BVH, check they
+are equal bit for bit) that writes a PNG; the quickest check that an install works."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def register(subparsers) -> None:
+    """Adds the `demo` subcommand."""
+    p = subparsers.add_parser("demo", help="render a small synthetic volume naive and with the LBVH, write a PNG")
+    p.add_argument("--size", type=int, default=128, help="volume edge in voxels (default 128)")
+    p.add_argument("--image", type=int, default=256, help="image edge in pixels (default 256)")
+    p.add_argument("--backend", default="cpu", choices=("cpu", "cuda"))
+    p.add_argument("--out", type=Path, default=Path("reports/latest/demo.png"))
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Builds, renders both ways, compares, writes the PNG; returns 0 if the images are equal."""
+    from PIL import Image
+
+    import engine
+    from engine.bench_engine import clustered_standin
+
+    arr, tf = clustered_standin(args.size, seed=1)
+    vol = engine.Volume(arr, backend=args.backend)
+    tree, info = engine.build_lbvh(vol, tf, mode="range")
+    cam = engine.OrthoCamera.fit(vol, args.image, args.image, (20, 30, 0))
+    naive, ni = engine.render(vol, tf, cam)
+    img, bi = engine.render(vol, tf, cam, tree)
+    equal = bool(np.array_equal(img, naive))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    rgb = np.clip(img[..., :3] + (1 - img[..., 3:4]) * 0.05, 0, 1)
+    Image.fromarray((rgb * 255 + 0.5).astype(np.uint8)).save(args.out)
+    print(f"volume {vol.dims} ({args.backend}): {info.bricks_nonempty}/{info.bricks_total} bricks non-empty, "
+          f"build {info.total_ms:.2f} ms")
+    print(f"render {args.image}x{args.image}: naive {ni.ms:.2f} ms, bvh {bi.ms:.2f} ms, images equal: {equal}")
+    print(f"wrote {args.out}")
+    return 0 if equal else 1
