@@ -1,0 +1,236 @@
+"""Content-hash keyed cache of generated volumes, with atomic writes.
+
+An entry is `<name>-<size>-<dtype>-seed<seed>-<key>.npy` plus a `.json` record in the cache
+directory (BVHBENCH_CACHE, default ~/.cache/bvhbench/datasets); key is a hash of
+(generator name, generator version, parameters). The volume is generated straight into a
+memory-mapped temporary `.npy` in the same directory (`.<entry>.npy.tmp-<pid>-<token>`),
+flushed, fsync'ed and renamed into place with os.replace; the record is written the same
+way afterwards and names the key, shape, dtype and byte size. Only an entry whose record
+exists, matches the key and agrees with the .npy header and file size is trusted, so an
+interrupted or failed generation is regenerated, never read. Temporaries whose process is
+gone (or that are older than a day) are deleted on every access.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import secrets
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from datasets_gen.generators import get_generator
+from datasets_gen.volume import VolumeData
+
+ENV_VAR = "BVHBENCH_CACHE"
+MMAP_THRESHOLD_BYTES = 64 * 2 ** 20
+STALE_TEMP_SECONDS = 24 * 3600
+TEMP_MARKER = ".tmp-"
+
+
+def cache_dir(override: str | os.PathLike | None = None) -> Path:
+    """The cache directory: override, else $BVHBENCH_CACHE, else ~/.cache/bvhbench/datasets (created)."""
+    path = Path(override or os.environ.get(ENV_VAR) or Path.home() / ".cache" / "bvhbench" / "datasets")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def cache_key(name: str, size: int, dtype: str, seed: int) -> tuple[str, dict[str, Any]]:
+    """(hex key, parameter record) for a generator run; the key changes with the generator's version."""
+    generator = get_generator(name)
+    params = {"generator": name, "version": generator.version, "size": int(size),
+              "dtype": np.dtype(dtype).name, "seed": int(seed)}
+    digest = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
+    return digest, params
+
+
+def entry_stem(params: dict[str, Any], key: str) -> str:
+    """File name stem of a cache entry."""
+    return f"{params['generator']}-{params['size']}-{params['dtype']}-seed{params['seed']}-{key}"
+
+
+def _fsync_dir(directory: Path) -> None:
+    """fsync a directory so a rename in it is durable (no-op where directories cannot be opened)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _temp_path(final: Path) -> Path:
+    """A fresh temporary name next to final, tagged with this process id."""
+    return final.with_name(f".{final.name}{TEMP_MARKER}{os.getpid()}-{secrets.token_hex(4)}")
+
+
+def write_json_atomic(path: Path, record: dict[str, Any]) -> None:
+    """Write a JSON file via temp + fsync + os.replace."""
+    temp = _temp_path(path)
+    try:
+        with open(temp, "w") as f:
+            json.dump(record, f, indent=2)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temp, path)
+    finally:
+        if temp.exists():
+            temp.unlink()
+    _fsync_dir(path.parent)
+
+
+def _process_alive(pid: int) -> bool:
+    """Whether a process with this id exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale_temps(directory: Path) -> list[Path]:
+    """Delete temporaries left by dead processes or older than a day; return what was removed."""
+    removed = []
+    now = time.time()
+    for temp in directory.glob(f".*{TEMP_MARKER}*"):
+        try:
+            pid = int(temp.name.rsplit(TEMP_MARKER, 1)[1].split("-", 1)[0])
+        except ValueError:
+            pid = -1
+        try:
+            old = now - temp.stat().st_mtime > STALE_TEMP_SECONDS
+        except FileNotFoundError:
+            continue
+        if pid == os.getpid() and not old:
+            continue
+        if old or pid <= 0 or not _process_alive(pid):
+            try:
+                temp.unlink()
+                removed.append(temp)
+            except FileNotFoundError:
+                pass
+    return removed
+
+
+def _npy_layout(path: Path) -> tuple[tuple[int, ...], np.dtype, int] | None:
+    """(shape, dtype, data offset) from a .npy header, or None if it cannot be read."""
+    try:
+        with open(path, "rb") as f:
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+            elif version == (2, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+            else:
+                return None
+            return (tuple(shape), dtype, f.tell()) if not fortran else None
+    except (OSError, ValueError):
+        return None
+
+
+def read_record(record_path: Path) -> dict[str, Any] | None:
+    """The trusted record of an entry, or None if the entry is missing, partial or inconsistent."""
+    try:
+        record = json.loads(record_path.read_text())
+    except (OSError, ValueError):
+        return None
+    data_path = record_path.with_suffix(".npy")
+    layout = _npy_layout(data_path)
+    if layout is None or not isinstance(record, dict) or record.get("complete") is not True:
+        return None
+    shape, dtype, offset = layout
+    if list(shape) != record.get("shape") or dtype.name != record.get("dtype"):
+        return None
+    if data_path.stat().st_size != offset + int(np.prod(shape)) * dtype.itemsize:
+        return None
+    if record_path.stem.rsplit("-", 1)[-1] != record.get("key"):
+        return None
+    return record
+
+
+def _open_entry(record_path: Path, record: dict[str, Any]) -> VolumeData:
+    """VolumeData of a trusted entry: memory-mapped read-only when large."""
+    data_path = record_path.with_suffix(".npy")
+    big = record["bytes"] > MMAP_THRESHOLD_BYTES
+    array = np.load(data_path, mmap_mode="r" if big else None, allow_pickle=False)
+    meta = dict(record.get("meta", {}))
+    meta.update({"cache_path": str(data_path), "cache_key": record["key"]})
+    return VolumeData(array, tuple(record["spacing"]), tuple(record["origin"]), record["name"], meta)
+
+
+def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
+                    progress: Callable[[float], None] | None = None,
+                    directory: str | os.PathLike | None = None) -> VolumeData:
+    """The cached volume for (generator, size, dtype, seed), generating and caching it atomically if needed."""
+    generator = get_generator(name)
+    size = int(size or generator.default_size)
+    dtype = np.dtype(dtype).name
+    if dtype not in generator.dtypes:
+        raise ValueError(f"generator {name!r} makes {', '.join(generator.dtypes)}, not {dtype!r}")
+    directory = cache_dir(directory)
+    clean_stale_temps(directory)
+    key, params = cache_key(name, size, dtype, seed)
+    stem = entry_stem(params, key)
+    record_path = directory / f"{stem}.json"
+    data_path = directory / f"{stem}.npy"
+    record = read_record(record_path)
+    if record is not None:
+        if progress is not None:
+            progress(1.0)
+        return _open_entry(record_path, record)
+    temp = _temp_path(data_path)
+    started = time.perf_counter()
+    try:
+        out = np.lib.format.open_memmap(temp, mode="w+", dtype=dtype, shape=(size, size, size))
+        volume = generator.run(size, dtype, seed, out, progress)
+        out.flush()
+        del out
+        with open(temp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(temp, data_path)
+    finally:
+        if temp.exists():
+            temp.unlink()
+    _fsync_dir(directory)
+    record = {
+        "complete": True, "key": key, "params": params, "name": volume.name,
+        "shape": [size, size, size], "dtype": dtype, "bytes": size ** 3 * np.dtype(dtype).itemsize,
+        "spacing": list(volume.spacing), "origin": list(volume.origin), "meta": volume.meta,
+        "generated_at": time.strftime("%Y-%m-%dT%H:%M:%S"), "generation_seconds": time.perf_counter() - started,
+        "stats": {},
+    }
+    write_json_atomic(record_path, record)
+    return _open_entry(record_path, record)
+
+
+def list_entries(directory: str | os.PathLike | None = None) -> list[dict[str, Any]]:
+    """Records of every trusted cache entry (each with 'path' to its .npy and 'record_path')."""
+    directory = cache_dir(directory)
+    entries = []
+    for record_path in sorted(directory.glob("*.json")):
+        record = read_record(record_path)
+        if record is not None:
+            record["path"] = str(record_path.with_suffix(".npy"))
+            record["record_path"] = str(record_path)
+            entries.append(record)
+    return entries
+
+
+def record_stat(volume_or_path: VolumeData | str | os.PathLike, stat: str, value: Any) -> None:
+    """Store a derived statistic (e.g. the sparse preset's non-empty brick fraction) in an entry's record."""
+    if isinstance(volume_or_path, VolumeData):
+        volume_or_path = volume_or_path.meta["cache_path"]
+    record_path = Path(volume_or_path).with_suffix(".json")
+    record = read_record(record_path)
+    if record is None:
+        raise ValueError(f"{record_path}: not a trusted cache entry")
+    record.setdefault("stats", {})[stat] = value
+    write_json_atomic(record_path, record)

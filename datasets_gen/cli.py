@@ -1,0 +1,127 @@
+"""`bvhbench generate` and `bvhbench datasets`: build cached volumes and list what the cache holds."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from datasets_gen import cache, presets, sparsity
+from datasets_gen.generators import GENERATORS
+from datasets_gen.preview import write_mip_png
+
+SPARSE_STAT = "sparse_nonempty_fraction"
+CHEAP_LISTING_BYTES = 64 * 2 ** 20
+
+
+class _ProgressBar:
+    """A tqdm bar over 0..100 % driven by fraction callbacks (plain stderr lines if tqdm is absent)."""
+
+    def __init__(self, label: str) -> None:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            tqdm = None
+        self.bar = tqdm(total=100, desc=label, unit="%", bar_format="{l_bar}{bar}| {n:.0f}/100% [{elapsed}]") \
+            if tqdm else None
+        self.label = label
+        self.last = 0.0
+
+    def __call__(self, fraction: float) -> None:
+        fraction = min(max(fraction, 0.0), 1.0) * 100.0
+        if self.bar is not None:
+            if fraction > self.bar.n:
+                self.bar.update(fraction - self.bar.n)
+        elif fraction - self.last >= 10.0 or fraction >= 100.0 > self.last:
+            print(f"{self.label}: {fraction:.0f}%", file=sys.stderr)
+            self.last = fraction
+
+    def close(self) -> None:
+        """Finish the bar."""
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _generate(args: argparse.Namespace) -> int:
+    """Handler of `bvhbench generate`."""
+    bar = _ProgressBar(f"{args.name} {args.size}^3 {args.dtype}")
+    started = time.perf_counter()
+    try:
+        volume = cache.get_or_generate(args.name, args.size, args.dtype, args.seed, progress=bar,
+                                       directory=args.cache_dir)
+    except ValueError as err:
+        bar.close()
+        print(f"bvhbench generate: {err}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - started
+    path = Path(volume.meta["cache_path"])
+    print(f"{volume.name} {volume.dims[0]}x{volume.dims[1]}x{volume.dims[2]} {volume.array.dtype} "
+          f"-> {path} ({elapsed:.1f} s)")
+    entry = cache.read_record(path.with_suffix(".json")) or {}
+    fraction = entry.get("stats", {}).get(SPARSE_STAT)
+    if fraction is None:
+        fraction = sparsity.nonempty_brick_fraction(volume.array, presets.get(args.name, "sparse", args.dtype))
+        cache.record_stat(volume, SPARSE_STAT, fraction)
+    print(f"non-empty 8^3 bricks under the 'sparse' preset: {100 * fraction:.2f} %")
+    if args.preview:
+        png = write_mip_png(volume.array, path.with_suffix(".mip.png"))
+        print(f"preview (maximum-intensity projection along z): {png}")
+    return 0
+
+
+def _human_bytes(count: int) -> str:
+    """Byte count in binary units."""
+    value = float(count)
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if value < 1024 or unit == "GiB":
+            return f"{value:.0f} {unit}" if unit == "B" else f"{value:.1f} {unit}"
+        value /= 1024
+    return f"{value:.1f} GiB"
+
+
+def _datasets(args: argparse.Namespace) -> int:
+    """Handler of `bvhbench datasets`."""
+    directory = cache.cache_dir(args.cache_dir)
+    entries = cache.list_entries(directory)
+    print(f"cache: {directory}")
+    if not entries:
+        print("no cached volumes (make one with `bvhbench generate NAME --size N`)")
+        return 0
+    rows = [("name", "size", "dtype", "bytes", "sparse non-empty", "path")]
+    for entry in entries:
+        fraction = entry.get("stats", {}).get(SPARSE_STAT)
+        name = entry["params"]["generator"]
+        if fraction is None and entry["bytes"] <= CHEAP_LISTING_BYTES:
+            volume = cache.get_or_generate(name, entry["params"]["size"], entry["dtype"], entry["params"]["seed"],
+                                           directory=directory)
+            fraction = sparsity.nonempty_brick_fraction(volume.array, presets.get(name, "sparse", entry["dtype"]))
+            cache.record_stat(entry["path"], SPARSE_STAT, fraction)
+        size = "x".join(str(d) for d in entry["shape"][::-1])
+        rows.append((name, size, entry["dtype"], _human_bytes(entry["bytes"]),
+                     "-" if fraction is None else f"{100 * fraction:.2f} %", entry["path"]))
+    widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the `generate` and `datasets` subcommands to the bvhbench parser."""
+    generate = subparsers.add_parser("generate", help="generate a synthetic volume into the cache",
+                                     description="Generate a synthetic volume (cached by content hash).")
+    generate.add_argument("name", choices=sorted(GENERATORS), help="dataset generator")
+    generate.add_argument("--size", type=int, default=256, help="grid size N (an N^3 volume; default 256)")
+    generate.add_argument("--dtype", choices=("uint8", "float32"), default="uint8", help="voxel type")
+    generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    generate.add_argument("--preview", action="store_true",
+                          help="also write a PNG maximum-intensity projection next to the volume")
+    generate.add_argument("--cache-dir", default=None, help="cache directory (default $BVHBENCH_CACHE or "
+                                                            "~/.cache/bvhbench/datasets)")
+    generate.set_defaults(func=_generate)
+    datasets = subparsers.add_parser("datasets", help="list the cached volumes",
+                                     description="List cached volumes: name, size, dtype, bytes, "
+                                                 "non-empty brick fraction of the sparse preset, path.")
+    datasets.add_argument("--cache-dir", default=None, help="cache directory")
+    datasets.set_defaults(func=_datasets)
