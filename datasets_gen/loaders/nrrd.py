@@ -168,7 +168,8 @@ def read_nrrd(path: str | os.PathLike) -> VolumeData:
     expected = count * dtype.itemsize
     try:
         line_skip = int(fields.get("line skip", fields.get("lineskip", "0")))
-        except ValueError:
+        byte_skip = int(fields.get("byte skip", fields.get("byteskip", "0")))
+    except ValueError:
         raise VolumeFileError(path, "malformed 'line skip' or 'byte skip' field") from None
     for _ in range(line_skip):
         payload = payload.split(b"\n", 1)[1] if b"\n" in payload else b""

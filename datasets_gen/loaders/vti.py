@@ -9,6 +9,7 @@ single-component point array, else the first single-component cell array.
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -56,10 +57,14 @@ def read_vti(path: str | os.PathLike, array_name: str | None = None) -> VolumeDa
     if not path.is_file():
         raise VolumeFileError(path, "no such file")
     pv = _pyvista()
-    try:
-        image = pv.read(path)
-    except Exception as err:  # vtk reports parse failures through many exception types
-        raise VolumeFileError(path, f"not a readable VTK image file ({err})") from None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            image = pv.read(path)
+        except Exception as err:  # vtk reports parse failures through many exception types
+            raise VolumeFileError(path, f"not a readable VTK image file ({err})") from None
+    if caught:
+        raise VolumeFileError(path, f"not a readable VTK image file ({caught[0].message})")
     if not isinstance(image, pv.ImageData) or image.n_points == 0:
         raise VolumeFileError(path, "not VTK image data (or it is empty)")
     values, association, name = _pick_array(image, array_name, path)
