@@ -9,8 +9,13 @@ Registered builders:
 - ``embree``: Embree's SAH BVH over the brick boxes (``baselines.embree``); its accelerator
   is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists;
 - ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
-  Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree; option
-  ``max_prims_per_leaf``.
+  Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree. Option
+  ``max_prims_per_leaf`` (default 1: one brick per leaf). PLOC trees have overlapping
+  siblings, which the engine renders with its ordered traversal, but that traversal needs
+  disjoint leaves; the presets' own leaf collapse (up to 8 bricks per leaf, pass
+  ``max_prims_per_leaf=None``) makes leaf boxes that can overlap other leaves, and the engine
+  refuses to render such a tree (no front-to-back order exists). Single-brick leaves are
+  always disjoint.
 
 Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``build_ms`` is the
 construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
@@ -131,7 +136,7 @@ def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
 
 
 def _build_obvhs(preset: str):
-    def builder(volume, tf, mode, max_prims_per_leaf: int | None = None, repeats: int = 1) -> BuildResult:
+    def builder(volume, tf, mode, max_prims_per_leaf: int | None = 1, repeats: int = 1) -> BuildResult:
         bricks = volume.classify(tf, mode=mode)
         lo, hi = bricks.boxes()
         result = obvhs.build(lo, hi, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats)
@@ -142,6 +147,7 @@ def _build_obvhs(preset: str):
         stats = tree_stats(tree, result.tree)
         stats["preset_params"] = result.report.get("params", {})
         stats["build_threads"] = result.report.get("build_threads")
+        stats["max_prims_per_leaf"] = result.report["params"]["max_prims_per_leaf"]
         return BuildResult(
             builder=f"obvhs-{preset}",
             backend=volume.backend,

@@ -71,16 +71,6 @@ CAMERAS = {
 }
 
 
-def render_or_xfail(result, volume, tf, camera):
-    """Render with the result; an obvhs tree the engine's stack traversal cannot order exactly is an expected failure."""
-    try:
-        return render_build(result, volume, tf, camera)
-    except ValueError as err:
-        if result.builder.startswith("obvhs") and "overlap" in str(err):
-            pytest.xfail(f"{result.builder}: {err}")
-        raise
-
-
 @pytest.fixture(scope="module")
 def volumes():
     return {name: make() for name, make in VOLUMES.items()}
@@ -107,7 +97,7 @@ def test_images_equal_naive(backend, volumes, builder, volume_name, mode):
         camera = make_camera(volume)
         reference, ref_info = render_build(naive, volume, tf, camera)
         assert ref_info["path"] == "naive" and np.any(reference[..., 3] > 0)
-        image, info = render_or_xfail(result, volume, tf, camera)
+        image, info = render_build(result, volume, tf, camera)
         assert_images_equal(image, reference, f"{builder}_{volume_name}_{mode}_{camera_name}_{backend}")
         assert info["frame_ms"] >= info["render_ms"] >= 0
 
@@ -142,7 +132,7 @@ def test_edge_case_brick_sets(backend, builder, kind, expected, mode):
         reference, _ = render_build(registry.build("naive", volume, tf), volume, tf, camera)
         if kind == "no-brick":
             assert not np.any(reference)
-        image, _ = render_or_xfail(result, volume, tf, camera)
+        image, _ = render_build(result, volume, tf, camera)
         assert_images_equal(image, reference, f"{builder}_{kind}_{mode}_{rotation}_{backend}")
 
 
@@ -168,14 +158,34 @@ def test_result_types_and_timings(volumes):
     assert embree.stats["bricks"] == embree.bricks.count
 
     for preset in registry.OBVHS_PRESETS:
-        result = registry.build(f"obvhs-{preset}", volume, tf, max_prims_per_leaf=1 if preset == "fast" else None)
+        result = registry.build(f"obvhs-{preset}", volume, tf)
         assert isinstance(result.accelerator, engine.Tree)
         assert {"classify", "builder", "write_boxes", "process", "read_tree", "convert", "import"} == set(result.timings_ms)
         assert result.build_ms == pytest.approx(result.timings_ms["classify"] + result.timings_ms["builder"])
         assert result.stats["nodes"] == result.accelerator.node_count
+        assert result.stats["leaves"] == result.bricks.count and result.stats["max_prims_per_leaf"] == 1
+        assert result.stats["disjoint_leaves"]
         assert 0.0 <= result.stats["overlapping_fraction"] <= 1.0
-        if preset == "fast":
-            assert result.stats["leaves"] == result.bricks.count
 
     with pytest.raises(TypeError):
         registry.build("naive", volume, tf, refit="bottom_up")
+
+
+@pytest.mark.parametrize("preset", registry.OBVHS_PRESETS, ids=lambda p: f"preset-{p}")
+@pytest.mark.parametrize("volume_name", list(VOLUMES))
+def test_obvhs_preset_leaves_render_exactly_or_are_refused(backend, volumes, volume_name, preset):
+    """With the presets' own leaves (several bricks each), a tree with disjoint leaves renders
+    like naive; one whose leaf boxes overlap is refused before rendering."""
+    data, spacing, domain = volumes[volume_name]
+    volume = engine.Volume(data, spacing=spacing, backend=backend)
+    tf = sparse_tf(domain)
+    result = registry.build(f"obvhs-{preset}", volume, tf, max_prims_per_leaf=None)
+    assert result.stats["max_prims_per_leaf"] == (1 if preset == "fastest" else 8)
+    camera = CAMERAS["persp-oblique"](volume)
+    reference, _ = render_build(registry.build("naive", volume, tf), volume, tf, camera)
+    if result.stats["separable"] or result.stats["disjoint_leaves"]:
+        image, _ = render_build(result, volume, tf, camera)
+        assert_images_equal(image, reference, f"obvhs-{preset}-preset-leaves_{volume_name}_{backend}")
+    else:
+        with pytest.raises(ValueError, match="overlapping leaves"):
+            render_build(result, volume, tf, camera)
