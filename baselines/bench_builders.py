@@ -167,7 +167,7 @@ def _fmt(value, width=9, digits=2):
 
 
 HEADER = (f"{'size':>5} {'backend':>7} {'builder':>14} {'build ms':>9} {'nodes':>8} {'leaves':>8} {'depth':>5} "
-          f"{'SAH':>8} {'overlap':>7} {'frame ms':>9} {'equal':>5}")
+          f"{'SAH':>8} {'overlap':>7} {'frame ms':>9} {'equal':>5} path")
 
 
 def _line(r) -> str:
@@ -175,7 +175,7 @@ def _line(r) -> str:
     equal = "n/a" if "render_error" in r else ("yes" if r.get("equal_to_naive") else "NO")
     return (f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ms'))} {_fmt(s.get('nodes'), 8)} "
             f"{_fmt(s.get('leaves'), 8)} {_fmt(s.get('max_depth'), 5)} {_fmt(s.get('sah_cost'), 8, 1)} "
-            f"{_fmt(s.get('overlapping_fraction'), 7, 3)} {_fmt(r.get('frame_ms'))} {equal:>5}")
+            f"{_fmt(s.get('overlapping_fraction'), 7, 3)} {_fmt(r.get('frame_ms'))} {equal:>5} {r.get('path', '-')}")
 
 
 def summary(rows) -> str:
