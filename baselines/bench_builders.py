@@ -48,7 +48,7 @@ def nbody_volume(size: int, seed: int, cache_dir: Path | None):
     if cache_dir is not None:
         path = cache_dir / f"nbody-{size}-seed{seed}-v{nbody.GENERATOR_VERSION}.npy"
         if path.is_file():
-            return np.load(path, mmap_mode="r")
+            return np.load(path)
         cache_dir.mkdir(parents=True, exist_ok=True)
         array = nbody.generate(size, "uint8", seed=seed).array
         np.save(path, array)
