@@ -13,8 +13,9 @@ halos stay sharp.
 The grid is produced in slabs of z-planes: a slab only visits the lattice cells whose
 corners' z-extent (plus the CIC footprint) reaches it, accumulates into a float32 slab
 buffer of its own, maps it to the output dtype and writes it into the output array (a
-memory-mapped file for large volumes). Slabs run in parallel; every slab is summed by one
-thread in a fixed cell order, so the result does not depend on the number of threads.
+memory-mapped file for large volumes). Slabs run in parallel, handed out one at a time to
+whichever thread is free; every slab is summed by one thread in a fixed cell order, so the
+result does not depend on the number of threads.
 """
 from __future__ import annotations
 
@@ -263,10 +264,15 @@ def deposit_lattice(
     starts = np.arange(0, size, thickness, dtype=np.int64)
     target = np.asarray(out)
     to_uint8 = out.dtype == np.uint8
-    batch = max(1, threads)
-    for first in range(0, len(starts), batch):
-        batch_starts = starts[first:first + batch]
-        _deposit_slabs(displacement, scale, cell_refine, size, batch_starts, thickness, plane_lo, plane_hi, cell_mass,
-                       float(log_range[0]), float(log_range[1]), to_uint8, target)
-        if progress is not None:
-            progress(int(min(size, batch_starts[-1] + thickness) - batch_starts[0]))
+    batch = 4 * max(1, threads)
+    previous_chunksize = numba.get_parallel_chunksize()
+    numba.set_parallel_chunksize(1)
+    try:
+        for first in range(0, len(starts), batch):
+            batch_starts = starts[first:first + batch]
+            _deposit_slabs(displacement, scale, cell_refine, size, batch_starts, thickness, plane_lo, plane_hi,
+                           cell_mass, float(log_range[0]), float(log_range[1]), to_uint8, target)
+            if progress is not None:
+                progress(int(min(size, batch_starts[-1] + thickness) - batch_starts[0]))
+    finally:
+        numba.set_parallel_chunksize(previous_chunksize)
