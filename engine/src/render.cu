@@ -35,8 +35,7 @@ struct PixelRenderer {
     int32_t* leaves_visited;
 
     BVH_HD void operator()(int64_t pix) const {
-        int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
-        RaySegment r = ray_segment(camera_ray(cam, ix, iy), frame, dt);
+        RaySegment r = pixel_segment(cam, frame, dt, pix);
         MarchState st = march_start();
         TraversalCounts cnt{0, 0};
         if (r.K > 0) {
@@ -73,8 +72,7 @@ struct RaySetupFunctor {
     int64_t* count;
 
     BVH_HD void operator()(int64_t pix) const {
-        int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
-        RaySegment r = ray_segment(camera_ray(cam, ix, iy), frame, dt);
+        RaySegment r = pixel_segment(cam, frame, dt, pix);
         for (int a = 0; a < 3; ++a) {
             entry[3 * pix + a] = r.e[a];
             dir[3 * pix + a] = r.d[a];

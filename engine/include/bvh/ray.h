@@ -94,6 +94,12 @@ BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt
     return r;
 }
 
+// Segment of the ray through pixel `pix` (row-major, row 0 at the top).
+BVH_HDI RaySegment pixel_segment(const CameraParams& cam, const VolumeFrame& f, float dt, int64_t pix) {
+    int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
+    return ray_segment(camera_ray(cam, ix, iy), f, dt);
+}
+
 // Conservative interval [t0, t1] of the segment inside box [lo, hi]; false if none.
 BVH_HDI bool box_interval(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
     t0 = 0.0f;
