@@ -1,0 +1,392 @@
+"""The runner: measures every configuration of a suite and appends one row per (configuration, repeat).
+
+Order of work: each volume is generated (or read from the dataset cache) once, uploaded once
+per backend and brick size, and each transfer function made once; those set-up times are
+recorded (``generate_s``, ``upload_ms``) but never inside a measured frame. For every view the
+naive image is the reference: measured first when naive is part of the suite, else rendered
+once untimed. A measured frame is what the paper times per transfer-function change: the
+builder's build (``build_ms``, the phases in ``phase_*_ms``) plus one render (``render_ms``; for
+Embree also its brick enumeration, ``enumerate_ms``); ``frame_ms`` is their sum. Every repeat's
+image is compared with the reference bit for bit.
+
+Rows are flushed to the results store at least every ``FLUSH_SECONDS`` and when the run ends
+or is interrupted, so an interrupted run resumes where it stopped; configurations measured
+before for the same commit and machine are skipped unless ``force``.
+"""
+from __future__ import annotations
+
+import json
+import re
+import time
+import uuid
+from collections import OrderedDict
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from harness.image_compare import compare_images, save_difference_png, save_render_png
+from harness.machine_info import commit_info, machine_info
+from harness.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
+from harness.suite import Configuration, Suite
+from harness.timing import measure
+
+FLUSH_SECONDS = 10.0
+TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
+                     "disjoint_leaves")
+RENDERS_DIR, DIFFS_DIR, TREES_DIR = "renders", "diffs", "trees"
+
+
+@dataclass
+class RunSummary:
+    """What a run did: configurations planned, skipped, measured, failed, and the rows written."""
+
+    run_id: str
+    planned: int = 0
+    skipped: int = 0
+    measured: int = 0
+    failed: int = 0
+    rows: int = 0
+    interrupted: bool = False
+    errors: list = field(default_factory=list)
+
+
+def _slug(text: str) -> str:
+    """File-name-safe version of a label."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_")
+
+
+class _Flusher:
+    """Buffers rows and appends them to the store every FLUSH_SECONDS (and on close)."""
+
+    def __init__(self, store: ResultsStore):
+        self.store, self.buffer, self.last, self.written = store, [], time.monotonic(), 0
+
+    def add(self, rows: list[dict]) -> None:
+        self.buffer.extend(rows)
+        if time.monotonic() - self.last >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.buffer:
+            self.store.append(self.buffer)
+            self.written += len(self.buffer)
+            self.buffer = []
+        self.last = time.monotonic()
+
+
+def _camera(config: Configuration, volume):
+    """The engine camera of a configuration's view."""
+    import engine
+
+    cls = engine.OrthoCamera if config.camera == "ortho" else engine.PerspectiveCamera
+    return cls.fit(volume, config.width, config.height, rotation=config.rotation)
+
+
+def _tree_rows(result) -> dict:
+    """Tree-quality and brick-count fields of a build result."""
+    stats = dict(result.stats or {})
+    out = {k: stats.get(k) for k in TREE_STAT_COLUMNS}
+    out["depth_histogram"] = json.dumps(stats.get("depth_histogram")) if "depth_histogram" in stats else None
+    out["bricks_nonempty"] = result.bricks.count if result.bricks is not None else None
+    out["build_phases"] = json.dumps(list(result.build_phases))
+    return out
+
+
+def _save_tree(result, path: Path) -> Path | None:
+    """Writes the brick boxes and (for tree builders) leaf boxes of a build as .npz; None if it has neither."""
+    import engine
+
+    if result.bricks is None:
+        return None
+    brick_lo, brick_hi = result.bricks.boxes()
+    arrays = {"brick_lo": brick_lo, "brick_hi": brick_hi, "dims": np.array(result.bricks.dims)}
+    if isinstance(result.accelerator, engine.Tree):
+        a = result.accelerator.arrays
+        leaf = a["right"] < 0
+        arrays.update(leaf_lo=a["lo"][leaf], leaf_hi=a["hi"][leaf])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+class _ViewReference:
+    """The naive image of one view (the equality reference) and its float64 reference-error pixels."""
+
+    def __init__(self):
+        self.image = None
+        self.error_pixels = None
+        self.reference_pixels = None
+
+
+class Runner:
+    """Measures a suite's configurations into a results store under `out_dir`."""
+
+    def __init__(self, suite: Suite, out_dir: str | Path, stride: int = 1, force: bool = False,
+                 progress: bool = True, log=print, backends: list[str] | None = None):
+        self.suite, self.out_dir, self.stride, self.force = suite, Path(out_dir), stride, force
+        self.progress, self.log, self.backends = progress, log, backends
+        self.store = ResultsStore(self.out_dir)
+        self.report = dict(suite.report)
+        self.accuracy = dict(suite.accuracy)
+        self.gallery_views = int(self.report.get("gallery_views", 3))
+        self.max_difference_images = int(self.report.get("max_difference_images", 24))
+        self.difference_images = 0
+        self.saved_trees: set = set()
+        self.gallery_counts: dict = {}
+        self.error_views: dict = {}
+
+    def run(self) -> RunSummary:
+        """Runs every configuration not yet measured; returns the summary (rows are in the store)."""
+        summary = RunSummary(run_id=f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}")
+        configs = self.suite.configurations(self.stride, self.backends)
+        summary.planned = len(configs)
+        self.machine, self.commit = machine_info(), commit_info()
+        done = set() if self.force else self.store.measured_keys(self.commit["commit"], self.machine["machine_id"])
+        todo = [c for c in configs if c.key not in done]
+        summary.skipped = len(configs) - len(todo)
+        if summary.skipped:
+            self.log(f"skipping {summary.skipped} configurations already measured at commit "
+                     f"{self.commit['commit'][:10]} on this machine (use --force to measure again)")
+        flusher = _Flusher(self.store)
+        bar = self._bar(len(todo))
+        try:
+            for volume_key, by_volume in _group(todo, lambda c: c.volume_key).items():
+                self._run_volume(volume_key, by_volume, flusher, bar, summary)
+        except KeyboardInterrupt:
+            summary.interrupted = True
+        finally:
+            flusher.flush()
+            if bar is not None:
+                bar.close()
+        summary.rows = flusher.written
+        if not summary.interrupted:
+            self.store.compact()
+        return summary
+
+    def _bar(self, total: int):
+        """A tqdm progress bar over configurations (None when progress is off)."""
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(total=total, unit="config", desc=self.suite.name, dynamic_ncols=True)
+
+    def _base_row(self, summary: RunSummary, config: Configuration) -> dict:
+        """Identity, machine and commit fields shared by a configuration's rows."""
+        return {"run_id": summary.run_id, "suite": self.suite.name, "config_key": config.key, **config.fields(),
+                **self.machine, "commit": self.commit["commit"], "dirty": self.commit["dirty"],
+                "timing_policy": json.dumps(asdict(self.suite.timing), sort_keys=True)}
+
+    def _run_volume(self, volume_key, configs, flusher, bar, summary) -> None:
+        """Generates or loads one volume, then runs its configurations backend by backend."""
+        from datasets_gen import cache
+
+        dataset, size, dtype, seed = volume_key
+        started = time.perf_counter()
+        try:
+            data = cache.get_or_generate(dataset, size, dtype, seed)
+        except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
+            self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
+            return
+        generate_s = time.perf_counter() - started
+        for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():
+            import engine
+
+            try:
+                volume = engine.Volume(np.ascontiguousarray(data.array), data.spacing, data.origin,
+                                       brick_size=brick_size, backend=backend)
+            except Exception as err:
+                self._fail_all(group, f"upload to {backend}: {type(err).__name__}: {err}", flusher, bar, summary)
+                continue
+            setup = {"dims": "x".join(str(d) for d in volume.dims), "generate_s": generate_s,
+                     "upload_ms": volume.upload_ms, "ranges_ms": volume.ranges_ms, "bricks_total": volume.brick_count}
+            for tf_name, by_tf in _group(group, lambda c: c.tf).items():
+                try:
+                    tf = self._transfer_function(dataset, tf_name, dtype)
+                except Exception as err:
+                    self._fail_all(by_tf, f"transfer function {tf_name!r}: {type(err).__name__}: {err}", flusher,
+                                   bar, summary)
+                    continue
+                for view in _group(by_tf, lambda c: c.view_key).values():
+                    self._run_view(view, data, volume, tf, setup, flusher, bar, summary)
+            del volume
+
+    @staticmethod
+    def _transfer_function(dataset: str, preset: str, dtype: str):
+        """The engine transfer function of a dataset preset."""
+        import engine
+        from datasets_gen import presets
+
+        p = presets.get(dataset, preset, dtype)
+        return engine.TransferFunction(p.table, p.domain)
+
+    def _run_view(self, configs, data, volume, tf, setup, flusher, bar, summary) -> None:
+        """Runs one view's configurations, naive first, comparing every image to the naive reference."""
+        configs = sorted(configs, key=lambda c: c.builder.name != "naive")
+        first = configs[0]
+        camera = _camera(first, volume)
+        ref = _ViewReference()
+        if first.builder.name != "naive":
+            try:
+                ref.image = self._naive_image(first, volume, tf, camera)
+            except Exception as err:
+                self._fail_all(configs, f"naive reference render: {type(err).__name__}: {err}", flusher, bar,
+                               summary)
+                return
+        for config in configs:
+            if bar is not None:
+                bar.set_postfix_str(config.label, refresh=False)
+            rows = self._run_config(config, data, volume, tf, camera, ref, setup, summary)
+            flusher.add(rows)
+            if bar is not None:
+                bar.update(1)
+
+    @staticmethod
+    def _naive_image(config, volume, tf, camera):
+        """The untimed naive render of a view."""
+        import engine
+
+        image, _ = engine.render(volume, tf, camera, step=config.step, ert=config.ert or None)
+        return image
+
+    def _run_config(self, config, data, volume, tf, camera, ref, setup, summary) -> list[dict]:
+        """Measures one configuration; returns its rows (one per repeat, or one error row)."""
+        from baselines import registry
+        from baselines.render_build import render_build
+
+        state = {"image": None, "result": None, "diff_saved": None}
+
+        def frame() -> dict:
+            result = registry.build(config.builder.name, volume, tf, mode=config.mode or "range",
+                                    **config.builder.options_dict())
+            image, info = render_build(result, volume, tf, camera, step=config.step, ert=config.ert or None)
+            if ref.image is None:
+                ref.image = image
+            comparison = compare_images(image, ref.image)
+            if state["image"] is None:
+                state["image"], state["result"] = image, result
+            if not comparison.bitwise_equal and state["diff_saved"] is None:
+                state["diff_saved"] = self._save_difference(config, image, ref.image)
+            return {"build_ms": result.build_ms, "render_ms": info["render_ms"], "enumerate_ms": info["enumerate_ms"],
+                    "frame_ms": result.build_ms + info["frame_ms"],
+                    **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
+                    **_tree_rows(result), "render_path": info["path"], "samples": info["samples"],
+                    "nodes_visited": info["nodes"], "leaves_visited": info["leaves"], "rays": info["rays"],
+                    "rays_hit": info["rays_hit"], **comparison.as_row()}
+
+        base = {**self._base_row(summary, config), **setup}
+        try:
+            measurement = measure(frame, self.suite.timing)
+        except Exception as err:
+            summary.failed += 1
+            message = f"{type(err).__name__}: {err}"
+            summary.errors.append((config.label, message))
+            return [{**base, "repeat": 0, "status": STATUS_ERROR, "error": message,
+                     "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S")}]
+        summary.measured += 1
+        extras = {"render_png": self._save_gallery(config, ref.image), "diff_png": state["diff_saved"],
+                  "tree_npz": self._save_tree_once(config, state["result"]),
+                  **self._reference_error(config, data, tf, camera, ref, state["image"])}
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%S")
+        return [{**base, **extras, **values, "repeat": i, "repeats": len(measurement.repeats),
+                 "warmup": measurement.warmup, "stop_reason": measurement.stop_reason,
+                 "wall_s": measurement.wall_s, "status": STATUS_OK, "error": None, "measured_at": stamp}
+                for i, values in enumerate(measurement.repeats)]
+
+    def _fail_all(self, configs, message, flusher, bar, summary) -> None:
+        """Records one error row per configuration with the shared reason."""
+        rows = []
+        for config in configs:
+            rows.append({**self._base_row(summary, config), "repeat": 0, "status": STATUS_ERROR, "error": message,
+                         "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S")})
+            summary.failed += 1
+            summary.errors.append((config.label, message))
+            if bar is not None:
+                bar.update(1)
+        flusher.add(rows)
+
+    def _save_gallery(self, config, image) -> str | None:
+        """Saves the view's reference render for the gallery (first gallery_views views per scene); rel. path."""
+        rx, ry, rz = config.rotation
+        view_id = _slug(f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
+                        f"s{config.step:g}-{config.width}x{config.height}-{config.camera}-r{rx:g}_{ry:g}_{rz:g}")
+        path = self.out_dir / RENDERS_DIR / f"{view_id}.png"
+        if path.exists():
+            return str(path.relative_to(self.out_dir))
+        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
+                 config.height, config.camera)
+        views = self.gallery_counts.setdefault(scene, set())
+        if config.rotation not in views and len(views) >= self.gallery_views:
+            return None
+        views.add(config.rotation)
+        save_render_png(image, path)
+        return str(path.relative_to(self.out_dir))
+
+    def _save_difference(self, config, image, reference) -> str | None:
+        """Saves reference | image | difference for a configuration whose image differs; rel. path."""
+        if self.difference_images >= self.max_difference_images:
+            return None
+        self.difference_images += 1
+        path = self.out_dir / DIFFS_DIR / f"{config.key}-{_slug(config.label)}.png"
+        save_difference_png(image, reference, path)
+        return str(path.relative_to(self.out_dir))
+
+    def _save_tree_once(self, config, result) -> str | None:
+        """Saves brick and leaf boxes for the first view of each build configuration; rel. path."""
+        if result is None or result.bricks is None:
+            return None
+        build_id = (config.volume_key, config.tf, config.backend, config.brick_size, config.builder, config.mode)
+        name = _slug(f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
+                     f"{config.builder.label}-{config.mode}") + ".npz"
+        path = self.out_dir / TREES_DIR / name
+        if build_id not in self.saved_trees:
+            self.saved_trees.add(build_id)
+            _save_tree(result, path)
+        return str(path.relative_to(self.out_dir)) if path.exists() else None
+
+    def _reference_error(self, config, data, tf, camera, ref, image) -> dict:
+        """Error of the first repeat's image against the float64 reference renderer on a fixed sample of
+        visible pixels, for the first `views` views of each scene when the suite has an [accuracy] table."""
+        pixels = int(self.accuracy.get("pixels", 0))
+        if pixels <= 0 or image is None:
+            return {}
+        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
+                 config.height, config.camera)
+        views = self.error_views.setdefault(scene, [])
+        if config.rotation not in views:
+            if len(views) >= int(self.accuracy.get("views", 1)):
+                return {}
+            views.append(config.rotation)
+        step = float(self.accuracy.get("reference_step", 1.0 / 32.0))
+        try:
+            from harness.image_metrics import image_error
+            from harness.reference_renderer import render_reference
+        except ImportError as err:
+            return {"ref_note": f"float64 reference renderer not importable: {err}"}
+        if ref.reference_pixels is None:
+            visible = np.flatnonzero(ref.image[..., 3].ravel() > 0)
+            rng = np.random.default_rng(int(self.accuracy.get("seed", 0)))
+            chosen = np.sort(rng.choice(visible, size=min(pixels, visible.size), replace=False))
+            ref.error_pixels = chosen
+            ref.reference_pixels = render_reference(data.array, tf, camera, data.spacing, data.origin, step=step,
+                                                    pixels=chosen) if chosen.size else np.zeros((0, 4))
+        if ref.error_pixels.size == 0:
+            return {"ref_note": "no visible pixel in this view", "ref_step": step, "ref_pixels": 0}
+        error = image_error(image.reshape(-1, 4)[ref.error_pixels], ref.reference_pixels)
+        return {"ref_rmse": error.rmse, "ref_max_abs": error.max_abs, "ref_psnr": error.psnr,
+                "ref_frac_off": error.frac_off, "ref_pixels": error.pixels, "ref_step": step}
+
+
+def _group(items, key) -> "OrderedDict":
+    """Items grouped by key(item), groups and items in first-seen order."""
+    out: OrderedDict = OrderedDict()
+    for item in items:
+        out.setdefault(key(item), []).append(item)
+    return out
+
+
+def run_suite(suite: Suite, out_dir, stride: int = 1, force: bool = False, progress: bool = True, log=print,
+              backends: list[str] | None = None) -> RunSummary:
+    """Measures `suite` into the results store at `out_dir`; returns the run summary."""
+    return Runner(suite, out_dir, stride, force, progress, log, backends).run()

@@ -1,0 +1,296 @@
+"""Benchmark suites: TOML files of named axes, expanded into the list of configurations to measure.
+
+A suite file has a top-level ``name`` and ``description``, a ``[timing]`` table (see
+``harness.timing.TimingPolicy``), a ``[report]`` table, an optional ``[accuracy]`` table (error
+against the float64 reference, see ACCURACY_KEYS), an ``[axes]`` table of default axis
+values and one or more ``[[group]]`` tables that override axes. Each group expands to the
+cross product of its axes; the suite is the union of its groups (duplicates removed, order
+kept). Axes (every value is a list):
+
+- ``dataset`` ("nbody" | "aneurism"), ``size`` (edge in voxels), ``dtype``, ``seed``;
+- ``tf``: transfer-function preset ("sparse" | "dense" | "narrow", ``datasets_gen.presets``);
+- ``builder``: a registered builder name (``baselines.registry``) or an inline table
+  ``{name = "obvhs-fast", label = "obvhs-fast-leaf1", max_prims_per_leaf = 1}``;
+- ``backend``: "cpu", "cuda" or "auto" (every backend ``engine.available_backends()`` lists);
+- ``mode``: classification mode ("range" | "vote" | "paper"; ignored by ``naive``);
+- ``brick_size``, ``step`` (voxels), ``ert`` (early-termination opacity, 0 = off);
+- ``image``: ``[width, height]`` pairs; ``camera``: "ortho" | "perspective";
+- ``rotations``: explicit ``[rx, ry, rz]`` triples (degrees), and/or
+- ``rotation_sweep``: ``{axes = ["x", "y", "z"], start = 0, stop = 360, step = 2}``, each axis
+  swept on its own with the other two angles 0 (the paper's protocol).
+
+``--stride N`` keeps every N-th rotation of each group.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from harness.timing import TimingPolicy
+
+SUITES_DIR = Path(__file__).resolve().parent / "suites"
+AXES = ("dataset", "size", "dtype", "seed", "tf", "builder", "backend", "mode", "brick_size", "step", "ert",
+        "image", "camera", "rotations", "rotation_sweep")
+AXIS_DEFAULTS = {"dtype": ["uint8"], "seed": [0], "tf": ["sparse"], "backend": ["auto"], "mode": ["range"],
+                 "brick_size": [8], "step": [0.5], "ert": [0.99], "image": [[256, 256]], "camera": ["ortho"]}
+REQUIRED_AXES = ("dataset", "size", "builder")
+CAMERAS = ("ortho", "perspective")
+SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
+# [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels
+# (fixed `seed`) of the first `views` views of each scene, the reference marched at `reference_step`.
+ACCURACY_KEYS = ("pixels", "views", "reference_step", "seed")
+# The columns Configuration.fields() writes into every result row: a configuration's identity.
+CONFIG_COLUMNS = ("dataset", "size", "dtype", "seed", "tf", "builder", "builder_name", "builder_options", "backend",
+                  "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera", "rot_x", "rot_y", "rot_z")
+
+
+@dataclass(frozen=True)
+class BuilderSpec:
+    """A builder as the suite names it: registry name, label shown in reports, build options."""
+
+    name: str
+    label: str
+    options: tuple = ()
+
+    def options_dict(self) -> dict:
+        """The build options as keyword arguments."""
+        return dict(self.options)
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One measured scenario: a volume, transfer function, builder, backend, mode and view."""
+
+    dataset: str
+    size: int
+    dtype: str
+    seed: int
+    tf: str
+    builder: BuilderSpec
+    backend: str
+    mode: str | None
+    brick_size: int
+    step: float
+    ert: float
+    width: int
+    height: int
+    camera: str
+    rotation: tuple
+
+    def fields(self) -> dict:
+        """Flat dict of the configuration's axis values, as stored in result rows."""
+        rx, ry, rz = self.rotation
+        return {
+            "dataset": self.dataset, "size": self.size, "dtype": self.dtype, "seed": self.seed, "tf": self.tf,
+            "builder": self.builder.label, "builder_name": self.builder.name,
+            "builder_options": json.dumps(self.builder.options_dict(), sort_keys=True),
+            "backend": self.backend, "mode": self.mode or "-", "brick_size": self.brick_size, "step": self.step,
+            "ert": self.ert, "image_w": self.width, "image_h": self.height, "camera": self.camera,
+            "rot_x": float(rx), "rot_y": float(ry), "rot_z": float(rz),
+        }
+
+    @property
+    def key(self) -> str:
+        """Stable identity of the configuration (independent of machine and commit)."""
+        return _digest(self.fields())
+
+    @property
+    def volume_key(self) -> tuple:
+        """What selects the voxel array (generation is shared by every configuration on it)."""
+        return (self.dataset, self.size, self.dtype, self.seed)
+
+    @property
+    def view_key(self) -> tuple:
+        """Everything but builder and mode: configurations with one view_key share a naive reference image."""
+        return (self.volume_key, self.backend, self.brick_size, self.tf, self.step, self.ert, self.width,
+                self.height, self.camera, tuple(self.rotation))
+
+    @property
+    def label(self) -> str:
+        """Short human-readable description for progress bars and logs."""
+        rx, ry, rz = self.rotation
+        mode = f"/{self.mode}" if self.mode else ""
+        return (f"{self.dataset}{self.size} {self.tf} {self.builder.label}{mode} {self.backend} "
+                f"{self.width}x{self.height} rot({rx:g},{ry:g},{rz:g})")
+
+
+@dataclass
+class Suite:
+    """A parsed suite: its configurations' axes per group, timing policy and report settings."""
+
+    name: str
+    description: str
+    groups: list
+    timing: TimingPolicy
+    report: dict = field(default_factory=dict)
+    accuracy: dict = field(default_factory=dict)
+    source: str = ""
+
+    def configurations(self, stride: int = 1, backends: list[str] | None = None) -> list[Configuration]:
+        """Every configuration of the suite, rotations thinned by `stride`; "auto" backends become `backends`."""
+        if stride < 1:
+            raise ValueError(f"stride must be at least 1, got {stride}")
+        if backends is None:
+            import engine
+
+            backends = engine.available_backends()
+        seen, out = set(), []
+        for group in self.groups:
+            for config in _expand_group(group, stride, backends):
+                if config.key not in seen:
+                    seen.add(config.key)
+                    out.append(config)
+        return out
+
+
+def _digest(fields: dict) -> str:
+    """Short hex digest of a dict (sorted keys)."""
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _builder_spec(value) -> BuilderSpec:
+    """A BuilderSpec from a builder axis entry (a name or an inline table)."""
+    if isinstance(value, str):
+        return BuilderSpec(value, value)
+    if isinstance(value, dict) and isinstance(value.get("name"), str):
+        options = {k: v for k, v in value.items() if k not in ("name", "label")}
+        return BuilderSpec(value["name"], str(value.get("label", value["name"])), tuple(sorted(options.items())))
+    raise ValueError(f"builder entry must be a name or a table with 'name', got {value!r}")
+
+
+def sweep_rotations(sweep: dict) -> list[tuple]:
+    """Rotation triples of a sweep table: each named axis from start to stop (exclusive) by step."""
+    unknown = set(sweep) - {"axes", "start", "stop", "step"}
+    if unknown:
+        raise ValueError(f"rotation_sweep has unknown keys {sorted(unknown)}")
+    step = float(sweep.get("step", 2))
+    start, stop = float(sweep.get("start", 0)), float(sweep.get("stop", 360))
+    if step <= 0 or stop <= start:
+        raise ValueError(f"rotation_sweep needs step > 0 and stop > start, got {sweep}")
+    count = int(round((stop - start) / step))
+    angles = [start + i * step for i in range(count) if start + i * step < stop]
+    out = []
+    for axis in sweep.get("axes", ["x", "y", "z"]):
+        if axis not in SWEEP_AXES:
+            raise ValueError(f"rotation_sweep axis must be x, y or z, got {axis!r}")
+        for angle in angles:
+            rotation = [0.0, 0.0, 0.0]
+            rotation[SWEEP_AXES[axis]] = angle
+            out.append(tuple(rotation))
+    return out
+
+
+def _rotations(axes: dict, stride: int) -> list[tuple]:
+    """The group's rotations (explicit list, then sweep), every stride-th kept."""
+    rotations = []
+    for triple in axes.get("rotations", []):
+        if len(triple) != 3:
+            raise ValueError(f"a rotation is [rx, ry, rz] in degrees, got {triple!r}")
+        rotations.append(tuple(float(a) for a in triple))
+    sweep = axes.get("rotation_sweep")
+    if sweep:
+        rotations.extend(sweep_rotations(sweep))
+    if not rotations:
+        rotations = [(0.0, 0.0, 0.0)]
+    unique = list(dict.fromkeys(rotations))
+    return unique[::stride]
+
+
+def _backends(values: list, available: list[str]) -> list[str]:
+    """Backend axis values with "auto" replaced by the available backends; unavailable ones dropped."""
+    out = []
+    for value in values:
+        names = available if value == "auto" else [value]
+        out.extend(name for name in names if name in available and name not in out)
+    return out
+
+
+def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> list[Configuration]:
+    """The cross product of one group's axes."""
+    builders = [_builder_spec(b) for b in axes["builder"]]
+    images = []
+    for image in axes["image"]:
+        if len(image) != 2 or int(image[0]) < 1 or int(image[1]) < 1:
+            raise ValueError(f"an image size is [width, height], got {image!r}")
+        images.append((int(image[0]), int(image[1])))
+    for camera in axes["camera"]:
+        if camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
+    rotations = _rotations(axes, stride)
+    out = []
+    for (dataset, size, dtype, seed, tf, backend, brick_size, step, ert, image, camera, builder) in itertools.product(
+            axes["dataset"], axes["size"], axes["dtype"], axes["seed"], axes["tf"],
+            _backends(axes["backend"], available_backends), axes["brick_size"], axes["step"], axes["ert"], images,
+            axes["camera"], builders):
+        modes = [None] if builder.name == "naive" else axes["mode"]
+        for mode, rotation in itertools.product(modes, rotations):
+            out.append(Configuration(str(dataset), int(size), str(dtype), int(seed), str(tf), builder, backend,
+                                     mode, int(brick_size), float(step), float(ert), image[0], image[1], camera,
+                                     rotation))
+    return out
+
+
+def _check_axes(axes: dict, where: str) -> None:
+    """Rejects unknown axis names and axis values that are not lists."""
+    for name, value in axes.items():
+        if name not in AXES:
+            raise ValueError(f"{where}: unknown axis {name!r}; axes are {', '.join(AXES)}")
+        if name != "rotation_sweep" and not isinstance(value, list):
+            raise ValueError(f"{where}: axis {name!r} must be a list, got {value!r}")
+
+
+def parse_suite(text: str, source: str = "<string>") -> Suite:
+    """Parses suite TOML text into a Suite."""
+    data = tomllib.loads(text)
+    unknown = set(data) - {"name", "description", "timing", "report", "accuracy", "axes", "group"}
+    if unknown:
+        raise ValueError(f"{source}: unknown top-level keys {sorted(unknown)}")
+    defaults = dict(data.get("axes", {}))
+    _check_axes(defaults, f"{source} [axes]")
+    groups = []
+    for i, group in enumerate(data.get("group", [{}])):
+        group = dict(group)
+        name = group.pop("name", f"group {i + 1}")
+        _check_axes(group, f"{source} group {name!r}")
+        axes = {**AXIS_DEFAULTS, **defaults, **group}
+        missing = [a for a in REQUIRED_AXES if a not in axes]
+        if missing:
+            raise ValueError(f"{source} group {name!r}: missing axes {missing}")
+        groups.append(axes)
+    timing = TimingPolicy(**data.get("timing", {}))
+    accuracy = dict(data.get("accuracy", {}))
+    unknown = set(accuracy) - set(ACCURACY_KEYS)
+    if unknown:
+        raise ValueError(f"{source} [accuracy]: unknown keys {sorted(unknown)}; known: {', '.join(ACCURACY_KEYS)}")
+    return Suite(str(data.get("name", Path(source).stem)), str(data.get("description", "")), groups, timing,
+                 dict(data.get("report", {})), accuracy, source)
+
+
+def suite_path(name_or_path: str) -> Path:
+    """The TOML file of a named suite (harness/suites/NAME.toml) or the given path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(f"suite file {path} not found")
+        return path
+    named = SUITES_DIR / f"{name_or_path}.toml"
+    if not named.is_file():
+        known = ", ".join(sorted(p.stem for p in SUITES_DIR.glob("*.toml")))
+        raise FileNotFoundError(f"no suite named {name_or_path!r} (known: {known}) and no such file")
+    return named
+
+
+def load_suite(name_or_path: str) -> Suite:
+    """Loads a named suite or a suite file."""
+    path = suite_path(name_or_path)
+    return parse_suite(path.read_text(), str(path))
+
+
+def suite_summary(suite: Suite) -> dict:
+    """The suite's name, description, timing, accuracy and report settings (for the report header)."""
+    return {"name": suite.name, "description": suite.description, "timing": asdict(suite.timing),
+            "accuracy": suite.accuracy, "report": suite.report, "source": suite.source}
