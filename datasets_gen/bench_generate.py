@@ -30,7 +30,7 @@ def run_one(name: str, size: int, dtype: str, seed: int) -> dict:
 
     generator = get_generator(name)
     started = time.perf_counter()
-    generator.run(32 if name == "nbody" else 32, dtype, seed, None, None)
+    generator.run(32, dtype, seed, None, None)
     warmup = time.perf_counter() - started
     with tempfile.TemporaryDirectory(dir=os.environ.get("BVHBENCH_BENCH_DIR")) as tmp:
         out = np.lib.format.open_memmap(os.path.join(tmp, "volume.npy"), mode="w+", dtype=dtype,

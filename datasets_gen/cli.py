@@ -50,7 +50,6 @@ def _generate(args: argparse.Namespace) -> int:
         volume = cache.get_or_generate(args.name, args.size, args.dtype, args.seed, progress=bar,
                                        directory=args.cache_dir)
     except ValueError as err:
-        bar.close()
         print(f"bvhbench generate: {err}", file=sys.stderr)
         return 2
     finally:

@@ -18,7 +18,7 @@ PRESET_NAMES = ("sparse", "dense", "narrow")
 DATASET_NAMES = ("nbody", "aneurism")
 
 # Thresholds in uint8 value units (the n-body uint8 value is 255 * (log10(density) + 1) / 4).
-NBODY_SPARSE_THRESHOLD = 112.0
+NBODY_SPARSE_THRESHOLD = 120.0
 NBODY_NARROW_BAND = (150.0, 153.0)
 ANEURISM_SPARSE_THRESHOLD = 90.0
 ANEURISM_NARROW_BAND = (120.0, 123.0)

@@ -118,18 +118,26 @@ def grow_tree(size: int, rng: np.random.Generator, root_radius: float = 7.5, min
 
 
 def _place_aneurysms(bifurcations, count: int, scale: float, size: int, rng: np.random.Generator) -> list[Aneurysm]:
-    """Put `count` aneurysms at the largest-radius bifurcations, bulging sideways from the parent vessel."""
-    candidates = sorted(range(len(bifurcations)), key=lambda b: -bifurcations[b][2])[: max(count * 3, count)]
-    chosen = rng.choice(len(candidates), size=min(count, len(candidates)), replace=False)
+    """Put `count` aneurysms at bifurcations of medium vessels (radius 2..5 voxels at 256^3), bulging sideways.
+
+    The sac is about twice as wide as its parent vessel (radius 4..10 voxels at 256^3) and
+    joins it through a neck narrower than the sac, as saccular aneurysms do.
+    """
+    medium = [b for b in range(len(bifurcations)) if 2.0 * scale <= bifurcations[b][2] <= 5.0 * scale]
+    candidates = sorted(medium, key=lambda b: -bifurcations[b][2])[: count * 3]
+    if len(candidates) < count:
+        return []
+    chosen = rng.choice(len(candidates), size=count, replace=False)
     aneurysms = []
     for c in sorted(chosen):
         point, direction, radius = bifurcations[candidates[c]]
         point = np.asarray(point)
         direction = np.asarray(direction)
-        sac_radius = rng.uniform(6.0, 10.0) * scale
+        sac_radius = float(np.clip(rng.uniform(1.6, 2.4) * radius, 4.0 * scale, 10.0 * scale))
         side = _rotate_away(direction, np.radians(rng.uniform(60.0, 90.0)), rng.uniform(0.0, 2.0 * np.pi))
         neck_point = point - direction * radius
         sac_centre = neck_point + side * (radius + 0.7 * sac_radius)
         sac_centre = np.clip(sac_centre, sac_radius + 2.0, size - sac_radius - 2.0)
-        aneurysms.append(Aneurysm(tuple(sac_centre), sac_radius, tuple(neck_point), max(radius, 0.55 * sac_radius)))
+        aneurysms.append(Aneurysm(tuple(sac_centre), sac_radius, tuple(neck_point),
+                                  max(0.8 * radius, 0.5 * sac_radius)))
     return aneurysms

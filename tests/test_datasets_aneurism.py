@@ -39,7 +39,7 @@ def test_tree_geometry(seed):
     assert 0.7 <= min(radii) <= 1.5
     assert 6.0 <= max(radii) <= 8.0
     for sac in tree.aneurysms:
-        assert sac.radius > 2 * sac.neck_radius / 2
+        assert sac.radius > sac.neck_radius
 
 
 def test_contrast_enhanced_look(volume):
