@@ -196,3 +196,24 @@ def test_render_argument_errors():
         engine.render(volume, tf, cam, tree)
     with pytest.raises(ValueError, match="image size"):
         engine.OrthoCamera.fit(volume, 0, 8)
+
+
+@pytest.mark.gpu
+def test_cuda_images_match_cpu():
+    """Same scene on both backends: within 1e-5 per channel (the stated cross-backend tolerance);
+    prints whether they are bit-identical."""
+    if "cuda" not in engine.available_backends():
+        pytest.skip("no CUDA backend/GPU here")
+    rows = []
+    for name, (make, tf, spacing) in VOLUMES.items():
+        arr = make()
+        vols = {b: engine.Volume(arr, spacing=spacing, backend=b) for b in ("cpu", "cuda")}
+        trees = {b: engine.build_lbvh(v, tf, mode="range")[0] for b, v in vols.items()}
+        assert np.array_equal(trees["cpu"].arrays["left"], trees["cuda"].arrays["left"])
+        assert np.array_equal(trees["cpu"].arrays["lo"], trees["cuda"].arrays["lo"])
+        for cam_name, cam in cameras(vols["cpu"]).items():
+            imgs = {b: engine.render(vols[b], tf, cam, trees[b], step=0.5)[0] for b in vols}
+            diff = float(np.abs(imgs["cpu"] - imgs["cuda"]).max())
+            rows.append((name, cam_name, diff, bool(np.array_equal(imgs["cpu"], imgs["cuda"]))))
+            assert diff <= 1e-5, (name, cam_name, diff)
+    print("\ncpu vs cuda (volume, camera, max abs diff, bit-identical):", rows)
