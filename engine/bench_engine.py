@@ -47,7 +47,7 @@ def nbody_volume(size: int, seed: int = 0):
     from datasets_gen import nbody, presets
 
     data = nbody.generate(size, dtype="uint8", seed=seed)
-    preset = presets.get("nbody", "sparse", dtype=np.uint8)
+    preset = presets.get("nbody", "sparse", dtype="uint8")
     arr = np.asarray(getattr(data, "array", data))
     return arr, engine.TransferFunction(preset.table, preset.domain)
 
