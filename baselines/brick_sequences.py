@@ -61,6 +61,15 @@ class BrickSequences:
         return BrickSequences(offsets=offsets, bricks=np.ascontiguousarray(bricks[order]))
 
 
+def concatenate_sequences(parts: list) -> BrickSequences:
+    """Join CSR lists of consecutive ray ranges into one (rays of ``parts[0]`` first)."""
+    if not parts:
+        return BrickSequences(np.zeros(1, np.int64), np.zeros(0, np.int32))
+    shifts = np.cumsum([0] + [int(p.offsets[-1]) for p in parts[:-1]])
+    offsets = np.concatenate([parts[0].offsets[:1]] + [p.offsets[1:] + shift for p, shift in zip(parts, shifts)])
+    return BrickSequences(offsets=offsets.astype(np.int64), bricks=np.concatenate([p.bricks for p in parts]).astype(np.int32))
+
+
 def as_ray_arrays(entry: np.ndarray, direction: np.ndarray, length: np.ndarray):
     """Flatten ray arrays (..., 3), (..., 3), (...) to (R, 3) float32, (R, 3) float32, (R,) float32."""
     entry = np.ascontiguousarray(np.asarray(entry, dtype=np.float32).reshape(-1, 3))
@@ -91,18 +100,19 @@ def ray_brick_intervals(
     d = np.asarray(direction, dtype=np.float64)
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
-    length = np.asarray(length, dtype=np.float64)
-    zero = d == 0.0
-    safe_d = np.where(zero, 1.0, d)
-    t_lo = (lo - e) / safe_d
-    t_hi = (hi - e) / safe_d
-    near = np.where(zero, -np.inf, np.minimum(t_lo, t_hi))
-    far = np.where(zero, np.inf, np.maximum(t_lo, t_hi))
-    t_in = np.maximum(near.max(axis=-1), 0.0)
-    t_out = np.minimum(far.min(axis=-1), length)
-    extent = np.asarray(extent, dtype=np.float64)
-    in_plane = ((lo <= e) & (e < hi)) | ((e == hi) & (hi == extent))
-    planes_ok = np.all(~zero | in_plane, axis=-1)
+    t_in = np.zeros(np.broadcast_shapes(e.shape[:-1], d.shape[:-1], lo.shape[:-1], hi.shape[:-1]))
+    t_out = np.broadcast_to(np.asarray(length, dtype=np.float64), t_in.shape).copy()
+    planes_ok = np.ones(t_in.shape, dtype=bool)
+    for a in range(3):
+        ea, da, la, ha = e[..., a], d[..., a], lo[..., a], hi[..., a]
+        zero = da == 0.0
+        safe = np.where(zero, 1.0, da)
+        t_lo = (la - ea) / safe
+        t_hi = (ha - ea) / safe
+        np.maximum(t_in, np.where(zero, -np.inf, np.minimum(t_lo, t_hi)), out=t_in)
+        np.minimum(t_out, np.where(zero, np.inf, np.maximum(t_lo, t_hi)), out=t_out)
+        in_plane = ((la <= ea) & (ea < ha)) | ((ea == ha) & (ha == float(extent[a])))
+        planes_ok &= ~zero | in_plane
     return t_in, t_out, planes_ok & (t_in < t_out)
 
 

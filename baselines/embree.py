@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from baselines.brick_sequences import BrickSequences, as_ray_arrays, ray_brick_intervals
+from baselines.brick_sequences import BrickSequences, as_ray_arrays, concatenate_sequences, ray_brick_intervals
 
 BOX_PAD = 1.0 / 64.0
 STEP_PAST = 1.0 / 8.0
@@ -104,8 +104,7 @@ def parity_class(coords: np.ndarray) -> np.ndarray:
 class _ClassScene:
     scene: object
     bricks: np.ndarray  # (m,) int32 global brick indices of this class, in primitive order
-    lo_pad: np.ndarray  # (m, 3) float64 grown boxes, as given to Embree
-    hi_pad: np.ndarray
+    boxes: np.ndarray  # (m, 6) float32 grown boxes (lo.xyz, hi.xyz), as given to Embree
 
 
 @dataclass
@@ -138,17 +137,16 @@ class EmbreeBrickScene:
             members = np.nonzero(klass == c)[0].astype(np.int32)
             if members.size == 0:
                 continue
-            lo_pad = lo[members].astype(np.float64) - BOX_PAD
-            hi_pad = hi[members].astype(np.float64) + BOX_PAD
+            boxes = np.concatenate([lo[members] - np.float32(BOX_PAD), hi[members] + np.float32(BOX_PAD)], axis=1)
             start = time.perf_counter()
-            vertices, triangles = box_mesh(lo_pad, hi_pad)
+            vertices, triangles = box_mesh(boxes[:, :3], boxes[:, 3:])
             scene = EmbreeScene(robust=robust)
             TriangleMesh(scene, vertices, triangles)
             mesh_ms += (time.perf_counter() - start) * 1e3
             start = time.perf_counter()
             scene.run(empty, empty)
             commit_ms += (time.perf_counter() - start) * 1e3
-            result._classes.append(_ClassScene(scene=scene, bricks=members, lo_pad=lo_pad, hi_pad=hi_pad))
+            result._classes.append(_ClassScene(scene=scene, bricks=members, boxes=boxes))
         result.timings_ms = {"mesh": mesh_ms, "commit": commit_ms}
         return result
 
@@ -171,48 +169,53 @@ class EmbreeBrickScene:
             "scenes": len(self._classes),
         }
 
-    def _candidates_of_class(self, part: _ClassScene, e, d, length, inv_norm):
+    def _candidates_of_class(self, part: _ClassScene, rays: dict):
         """Cast rays repeatedly in one class scene; return candidate (ray, brick) index arrays."""
+        e, d, length = rays["e"], rays["d"], rays["length"]
         rays_found, bricks_found = [], []
         active = np.nonzero(length > 0)[0]
-        t = np.zeros(active.shape[0], dtype=np.float64)
-        lo_pad, hi_pad = part.lo_pad, part.hi_pad
+        t = np.zeros(active.shape[0], dtype=np.float32)
         while active.size:
-            ea = e[active].astype(np.float64)
-            da = d[active].astype(np.float64)
-            origins = np.ascontiguousarray(ea + t[:, None] * da, dtype=np.float32)
-            prim = part.scene.run(origins, np.ascontiguousarray(d[active]))
+            ea = e[active]
+            da = d[active]
+            prim = part.scene.run(ea + t[:, None] * da, da)
             hit = prim >= 0
-            active, t, ea, da = active[hit], t[hit], ea[hit], da[hit]
+            active, t, ea = active[hit], t[hit], ea[hit]
             local = prim[hit] // TRIANGLES_PER_BOX
             rays_found.append(active)
             bricks_found.append(part.bricks[local])
-            zero = da == 0.0
-            safe = np.where(zero, 1.0, da)
-            far = np.maximum((lo_pad[local] - ea) / safe, (hi_pad[local] - ea) / safe)
-            exit_t = np.where(zero, np.inf, far).min(axis=1)
-            t = np.maximum(exit_t, t) + STEP_PAST * inv_norm[active]
+            box = part.boxes[local]
+            # far face of the grown box per axis: hi where d > 0, lo where d < 0, none where d == 0
+            plane = np.where(rays["positive"][active], box[:, 3:], box[:, :3])
+            t_axis = (plane - ea) * rays["inv"][active] + rays["never"][active]
+            exit_t = np.minimum(np.minimum(t_axis[:, 0], t_axis[:, 1]), t_axis[:, 2])
+            t = np.maximum(exit_t, t) + rays["step"][active]
             keep = t < length[active]
             active, t = active[keep], t[keep]
         if not rays_found:
             return np.zeros(0, np.int64), np.zeros(0, np.int32)
         return np.concatenate(rays_found), np.concatenate(bricks_found)
 
-    def _sequence_pairs(self, e, d, length):
-        """Return exact (ray, brick, t_in) triples of a chunk of rays, over all classes."""
-        norm = np.linalg.norm(d.astype(np.float64), axis=1)
-        inv_norm = 1.0 / np.where(norm > 0, norm, 1.0)
-        rays, bricks = [], []
-        for part in self._classes:
-            r, b = self._candidates_of_class(part, e, d, length, inv_norm)
-            rays.append(r)
-            bricks.append(b)
-        if not rays:
-            return np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float64)
-        rays = np.concatenate(rays)
-        bricks = np.concatenate(bricks)
-        t_in, _, on = ray_brick_intervals(e[rays], d[rays], length[rays], self.lo[bricks], self.hi[bricks], self.extent)
-        return rays[on], bricks[on], t_in[on]
+    def _chunk_sequences(self, e, d, length) -> BrickSequences:
+        """Exact brick lists of a chunk of rays, over all classes."""
+        zero = d == 0
+        norm = np.sqrt((d.astype(np.float64) ** 2).sum(axis=1))
+        rays = {
+            "e": e,
+            "d": d,
+            "length": length,
+            "positive": d > 0,
+            "inv": np.where(zero, np.float32(0), np.float32(1) / np.where(zero, np.float32(1), d)).astype(np.float32),
+            "never": np.where(zero, np.float32(np.inf), np.float32(0)),
+            "step": (STEP_PAST / np.where(norm > 0, norm, 1.0)).astype(np.float32),
+        }
+        found = [self._candidates_of_class(part, rays) for part in self._classes]
+        if not found:
+            return BrickSequences(np.zeros(e.shape[0] + 1, np.int64), np.zeros(0, np.int32))
+        ray_ids = np.concatenate([f[0] for f in found])
+        bricks = np.concatenate([f[1] for f in found])
+        t_in, _, on = ray_brick_intervals(e[ray_ids], d[ray_ids], length[ray_ids], self.lo[bricks], self.hi[bricks], self.extent)
+        return BrickSequences.from_pairs(e.shape[0], ray_ids[on], bricks[on], t_in[on])
 
     def sequences(self, entry, direction, length, threads: int | None = None, chunk: int = 16384) -> BrickSequences:
         """Return each ray's bricks front to back (the rule of ``baselines.brick_sequences``) as CSR.
@@ -232,17 +235,11 @@ class EmbreeBrickScene:
 
         def run_chunk(start):
             sl = slice(start, min(ray_count, start + chunk))
-            r, b, t_in = self._sequence_pairs(e[sl], d[sl], length[sl])
-            return r + start, b, t_in
+            return self._chunk_sequences(e[sl], d[sl], length[sl])
 
         if threads == 1 or len(starts) <= 1:
             parts = [run_chunk(s) for s in starts]
         else:
             with ThreadPoolExecutor(max_workers=threads) as pool:
                 parts = list(pool.map(run_chunk, starts))
-        if not parts:
-            return BrickSequences(np.zeros(ray_count + 1, np.int64), np.zeros(0, np.int32))
-        rays = np.concatenate([p[0] for p in parts])
-        bricks = np.concatenate([p[1] for p in parts])
-        t_in = np.concatenate([p[2] for p in parts])
-        return BrickSequences.from_pairs(ray_count, rays, bricks, t_in)
+        return concatenate_sequences(parts)
