@@ -13,6 +13,7 @@ import sys
 # only if it does not exist yet; any other import error is raised.
 COMMAND_MODULES = (
     "harness.demo",
+    "harness.run_cli",
     "datasets_gen.cli",
 )
 

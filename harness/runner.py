@@ -93,30 +93,58 @@ def _tree_rows(result) -> dict:
     return out
 
 
+def _node_depths(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Depth of every node of a common Tree (root 0; an internal node has right >= 0)."""
+    depth = np.full(left.size, -1, dtype=np.int32)
+    depth[0] = 0
+    level, d = np.array([0]), 0
+    while level.size:
+        inner = level[right[level] >= 0]
+        level = np.concatenate([left[inner], right[inner]])
+        d += 1
+        depth[level] = d
+    return depth
+
+
 def _save_tree(result, path: Path) -> Path | None:
-    """Writes the brick boxes and (for tree builders) leaf boxes of a build as .npz; None if it has neither."""
+    """Writes the brick boxes and, for tree builders, node boxes, node depths and each brick's position in
+    leaf order as .npz (the input of harness.leaves_view); None if the build has no bricks."""
     import engine
 
     if result.bricks is None:
         return None
     brick_lo, brick_hi = result.bricks.boxes()
     arrays = {"brick_lo": brick_lo, "brick_hi": brick_hi, "dims": np.array(result.bricks.dims)}
-    if isinstance(result.accelerator, engine.Tree):
+    if isinstance(result.accelerator, engine.Tree) and result.accelerator.node_count:
         a = result.accelerator.arrays
-        leaf = a["right"] < 0
-        arrays.update(leaf_lo=a["lo"][leaf], leaf_hi=a["hi"][leaf])
+        left, right = a["left"].astype(np.int64), a["right"].astype(np.int64)
+        leaves = np.flatnonzero(right < 0)
+        leaves = leaves[np.argsort(left[leaves], kind="stable")]
+        counts = -right[leaves]
+        starts = np.repeat(left[leaves], counts)
+        offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        leaf_order = np.zeros(result.bricks.count, dtype=np.int32)
+        leaf_order[a["prims"][starts + offsets]] = np.repeat(np.arange(leaves.size, dtype=np.int32), counts)
+        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=_node_depths(left, right), leaf_order=leaf_order)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **arrays)
     return path
 
 
 class _ViewReference:
-    """The naive image of one view (the equality reference) and its float64 reference-error pixels."""
+    """The naive image of one view: the equality reference of every configuration of the view."""
 
     def __init__(self):
         self.image = None
-        self.error_pixels = None
-        self.reference_pixels = None
+
+
+@dataclass
+class _ErrorReference:
+    """Float64 reference colours of a fixed sample of pixels of one optical view (any step, ert or backend)."""
+
+    pixels: np.ndarray
+    colours: np.ndarray
+    step: float
 
 
 class Runner:
@@ -135,6 +163,7 @@ class Runner:
         self.saved_trees: set = set()
         self.gallery_counts: dict = {}
         self.error_views: dict = {}
+        self.error_references: dict = {}
 
     def run(self) -> RunSummary:
         """Runs every configuration not yet measured; returns the summary (rows are in the store)."""
@@ -190,6 +219,7 @@ class Runner:
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
         generate_s = time.perf_counter() - started
+        self.log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) ready in {generate_s:.1f} s")
         for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():
             import engine
 
@@ -351,31 +381,40 @@ class Runner:
         pixels = int(self.accuracy.get("pixels", 0))
         if pixels <= 0 or image is None:
             return {}
-        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
-                 config.height, config.camera)
+        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.ert,
+                 config.width, config.height, config.camera)
         views = self.error_views.setdefault(scene, [])
         if config.rotation not in views:
             if len(views) >= int(self.accuracy.get("views", 1)):
                 return {}
             views.append(config.rotation)
-        step = float(self.accuracy.get("reference_step", 1.0 / 32.0))
-        try:
-            from harness.image_metrics import image_error
-            from harness.reference_renderer import render_reference
-        except ImportError as err:
-            return {"ref_note": f"float64 reference renderer not importable: {err}"}
-        if ref.reference_pixels is None:
-            visible = np.flatnonzero(ref.image[..., 3].ravel() > 0)
-            rng = np.random.default_rng(int(self.accuracy.get("seed", 0)))
-            chosen = np.sort(rng.choice(visible, size=min(pixels, visible.size), replace=False))
-            ref.error_pixels = chosen
-            ref.reference_pixels = render_reference(data.array, tf, camera, data.spacing, data.origin, step=step,
-                                                    pixels=chosen) if chosen.size else np.zeros((0, 4))
-        if ref.error_pixels.size == 0:
-            return {"ref_note": "no visible pixel in this view", "ref_step": step, "ref_pixels": 0}
-        error = image_error(image.reshape(-1, 4)[ref.error_pixels], ref.reference_pixels)
+        optical_view = (config.volume_key, config.tf, config.width, config.height, config.camera, config.rotation)
+        reference = self.error_references.get(optical_view)
+        if reference is None:
+            try:
+                reference = self._error_reference(data, tf, camera, ref.image, pixels)
+            except ImportError as err:
+                return {"ref_note": f"float64 reference renderer not importable: {err}"}
+            self.error_references[optical_view] = reference
+        if reference.pixels.size == 0:
+            return {"ref_note": "no visible pixel in this view", "ref_step": reference.step, "ref_pixels": 0}
+        from harness.image_metrics import image_error
+
+        error = image_error(image.reshape(-1, 4)[reference.pixels], reference.colours)
         return {"ref_rmse": error.rmse, "ref_max_abs": error.max_abs, "ref_psnr": error.psnr,
-                "ref_frac_off": error.frac_off, "ref_pixels": error.pixels, "ref_step": step}
+                "ref_frac_off": error.frac_off, "ref_pixels": error.pixels, "ref_step": reference.step}
+
+    def _error_reference(self, data, tf, camera, naive_image, pixels: int) -> _ErrorReference:
+        """Renders the float64 reference on `pixels` visible pixels (alpha > 0 in the naive image), fixed seed."""
+        from harness.reference_renderer import render_reference
+
+        step = float(self.accuracy.get("reference_step", 1.0 / 32.0))
+        visible = np.flatnonzero(naive_image[..., 3].ravel() > 0)
+        rng = np.random.default_rng(int(self.accuracy.get("seed", 0)))
+        chosen = np.sort(rng.choice(visible, size=min(pixels, visible.size), replace=False))
+        colours = (render_reference(data.array, tf, camera, data.spacing, data.origin, step=step, pixels=chosen)
+                   if chosen.size else np.zeros((0, 4)))
+        return _ErrorReference(chosen, colours, step)
 
 
 def _group(items, key) -> "OrderedDict":

@@ -1,0 +1,511 @@
+"""The report writer: from result rows to ``index.html`` and ``report.md`` with PNG figures.
+
+Sections: run summary, the paper's Table 1, Figure 3 (phase breakdown per size), Figure 4
+(construction vs rendering share), builder comparison, image equality with difference images,
+run time against error, a gallery of renders, the 3-D view of bricks and BVH leaves, and the
+machine and commit the rows came from. Every section is always present; one whose inputs are
+missing says which and why. Timings are the median over a configuration's repeats, then the
+mean over its views (rotations), as the paper averages over its rotation sweep.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness import report_figures
+from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
+from harness.report_html import to_html
+from harness.results_store import STATUS_OK, latest_rows, read_results
+
+LBVH_PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "world")
+TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
+SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "builder_name", "builder_options",
+                 "backend", "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera")
+VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size", "step", "ert", "image_w", "image_h",
+                    "camera")
+MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python")
+SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
+            ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
+            ("Builder comparison", "builders"), ("Image equality", "equality"),
+            ("Run time against error", "runtime-error"), ("Gallery", "gallery"),
+            ("3-D view of bricks and BVH leaves", "leaves"), ("Machine and commit", "machine"))
+NOT_MEASURED = "n/m"
+MAX_LEAF_VIEWS = 4
+FIGURES_DIR = "figures"
+
+
+@dataclass
+class ReportPaths:
+    """The files a report wrote."""
+
+    html: Path
+    markdown: Path
+    figures: list
+
+
+def fmt(value, digits: int = 3) -> str:
+    """A number with `digits` significant digits ('n/m' for missing, 'inf' kept)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NOT_MEASURED
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return f"{int(value):,}"
+    value = float(value)
+    if math.isinf(value):
+        return "inf"
+    if value.is_integer() and abs(value) < 1e15:
+        return f"{int(value):,}"
+    magnitude = int(math.floor(math.log10(abs(value))))
+    decimals = max(0, digits - 1 - magnitude)
+    return f"{value:,.{decimals}f}"
+
+
+def fmt_param(value) -> str:
+    """A suite parameter (step, early-termination opacity) as written in the suite; 0 or missing is 'off'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)) or value == 0:
+        return "off"
+    return f"{float(value):g}"
+
+
+def fmt_iqr(median, iqr) -> str:
+    """'median ± IQR/2' for a timing."""
+    if median is None or (isinstance(median, float) and math.isnan(median)):
+        return NOT_MEASURED
+    return f"{fmt(median)} ± {fmt(iqr / 2, 2)}" if iqr and not math.isnan(iqr) else fmt(median)
+
+
+def _bool_series(series: pd.Series) -> pd.Series:
+    """A column of booleans that may have been stored as objects."""
+    return series.map(lambda v: bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v)) else False)
+
+
+def config_summary(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per configuration (successful rows only): median and IQR of the timings, median phases,
+    repeat count, equality over repeats, and the configuration's first non-null value of every other column."""
+    ok = rows[rows["status"] == STATUS_OK].copy()
+    if ok.empty:
+        return pd.DataFrame()
+    ok["image_equal"] = _bool_series(ok["image_equal"])
+    phases = [c for c in ok.columns if c.startswith("phase_") and c.endswith("_ms")]
+    timing = [c for c in TIMING_COLUMNS if c in ok] + phases
+    for col in timing:
+        ok[col] = pd.to_numeric(ok[col], errors="coerce")
+    grouped = ok.groupby("config_key", sort=False)
+    out = grouped.first()
+    out[timing] = grouped[timing].median()
+    for col in TIMING_COLUMNS:
+        out[f"{col}_iqr"] = grouped[col].quantile(0.75) - grouped[col].quantile(0.25)
+    out["repeats_measured"] = grouped.size()
+    out["repeats_equal"] = grouped["image_equal"].sum()
+    out["max_abs_diff"] = pd.to_numeric(grouped["max_abs_diff"].max(), errors="coerce")
+    out["differing_pixels"] = pd.to_numeric(grouped["differing_pixels"].max(), errors="coerce")
+    return out.reset_index()
+
+
+def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
+    """One row per scene (configuration without its rotation): timings and their IQRs averaged over views,
+    view counts, equality counts, and the scene's first non-null value of every other column."""
+    if configs.empty:
+        return pd.DataFrame()
+    numeric = [c for c in configs.columns if c.startswith("phase_") or c in TIMING_COLUMNS
+               or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS) or c in ("samples", "rays_hit")]
+    frame = configs.copy()
+    for col in numeric:
+        frame[col] = pd.to_numeric(frame[col], errors="coerce")
+    frame["all_equal"] = frame["repeats_equal"] == frame["repeats_measured"]
+    grouped = frame.groupby(list(SCENE_COLUMNS), sort=False, dropna=False)
+    out = grouped.first()
+    out[numeric] = grouped[numeric].mean()
+    out["views"] = grouped.size()
+    out["views_equal"] = grouped["all_equal"].sum()
+    out["repeats_measured"] = grouped["repeats_measured"].sum()
+    out["repeats_equal"] = grouped["repeats_equal"].sum()
+    out["max_abs_diff"] = grouped["max_abs_diff"].max()
+    out["differing_pixels"] = grouped["differing_pixels"].max()
+    return out.reset_index()
+
+
+def primary_scenes(scenes: pd.DataFrame) -> pd.DataFrame:
+    """Scenes at each volume's primary sampling setting: the (step, ert, brick size, image, camera) with the
+    most configurations; other settings (step or early-termination sweeps) belong to the run-time-vs-error
+    section and would otherwise repeat rows in the tables and figures."""
+    if scenes.empty:
+        return scenes
+    setting = ["step", "ert", "brick_size", "image_w", "image_h", "camera"]
+    volume = ["dataset", "size", "dtype", "seed", "backend"]
+    counts = scenes.groupby(volume + setting, dropna=False)["views"].sum().reset_index()
+    counts = counts.sort_values("views", ascending=False, kind="stable").drop_duplicates(volume)
+    return scenes.merge(counts[volume + setting], on=volume + setting, how="inner")
+
+
+def _setting_caption(scenes: pd.DataFrame) -> str:
+    """'step 0.5 voxel, early termination at 0.99' for the settings present in scenes."""
+    pairs = sorted({(float(s), float(e)) for s, e in zip(scenes["step"], scenes["ert"])})
+    return "; ".join(f"step {s:g} voxel, early termination {'off' if not e else f'at opacity {e:g}'}"
+                     for s, e in pairs)
+
+
+def _key(row, columns) -> tuple:
+    """Tuple of a row's values in columns."""
+    return tuple(row[c] for c in columns)
+
+
+def _image(row) -> str:
+    """'WxH camera' of a row."""
+    return f"{int(row['image_w'])}x{int(row['image_h'])} {row['camera']}"
+
+
+def _run_section(sec: Section, rows: pd.DataFrame, latest: pd.DataFrame, configs: pd.DataFrame) -> None:
+    """Suites, runs, counts, timing policy, and failed configurations."""
+    runs = rows.groupby("run_id").agg(suite=("suite", "first"), first=("measured_at", "min"),
+                                      last=("measured_at", "max"), rows=("config_key", "size")).reset_index()
+    ok = latest[latest["status"] == STATUS_OK]
+    failed = latest[latest["status"] != STATUS_OK].drop_duplicates("config_key")
+    sec.add(Paragraph(f"{configs.shape[0]} configurations measured ({len(ok)} timed repeats), {len(failed)} failed, "
+                      f"from {len(runs)} run(s) of suite(s) {', '.join(sorted(rows['suite'].astype(str).unique()))}. "
+                      "Each configuration's latest run is used. A frame is one build of the accelerator plus one "
+                      "render; timings are medians over repeats, averaged over views."))
+    sec.add(Table(["run", "suite", "first row", "last row", "rows"],
+                  [[r.run_id, r.suite, r.first, r.last, r.rows] for r in runs.itertuples()], "Runs in the store"))
+    if "timing_policy" in rows:
+        policies = sorted(set(rows["timing_policy"].dropna().astype(str)))
+        for policy in policies:
+            p = json.loads(policy)
+            sec.add(Paragraph(
+                f"Timing method: {p['warmup']} warm-up frame(s), then repeats until IQR/median of {p['key']} is under "
+                f"{100 * p['target_spread']:g} % (at least {p['min_repeats']}, at most {p['max_repeats']} repeats, "
+                f"or until {p['time_cap_s']:g} s per configuration). Generation and upload are outside every "
+                "frame; GPU phases and renders are timed with device events by the engine."))
+    if not configs.empty and "stop_reason" in configs:
+        reasons = configs["stop_reason"].value_counts()
+        sec.add(Paragraph("Repeats stopped by: " + ", ".join(f"{k} ({v})" for k, v in reasons.items()) + "."))
+    if len(failed):
+        sec.add(Table(["dataset", "size", "tf", "builder", "mode", "backend", "rotation", "error"],
+                      [[r["dataset"], r["size"], r["tf"], r["builder"], r["mode"], r["backend"],
+                        f"({r['rot_x']:g}, {r['rot_y']:g}, {r['rot_z']:g})", r["error"]]
+                       for _, r in failed.iterrows()], "Failed configurations (no timings; the reason is recorded)"))
+
+
+def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
+    """The paper's Table 1: LBVH construction, total frame, naive and no-empty-space times."""
+    if scenes.empty or not (scenes["builder_name"] == "lbvh").any():
+        sec.add(Paragraph("No LBVH rows in these results, so Table 1 cannot be drawn.", note=True))
+        return
+    scenes = primary_scenes(scenes)
+    lbvh = scenes[(scenes["builder_name"] == "lbvh") & (scenes["tf"] == "sparse")]
+    naive = {_key(r, VIEW_SET_COLUMNS): r for _, r in scenes[(scenes["builder_name"] == "naive")
+                                                               & (scenes["tf"] == "sparse")].iterrows()}
+    dense = {_key(r, VIEW_SET_COLUMNS + ("mode",)): r for _, r in scenes[(scenes["builder_name"] == "lbvh")
+                                                                          & (scenes["tf"] == "dense")].iterrows()}
+    if lbvh.empty:
+        sec.add(Paragraph("No LBVH rows with the sparse transfer function in these results.", note=True))
+        return
+    body = []
+    for _, r in lbvh.assign(_v=lbvh["size"].astype(float)).sort_values(["dataset", "_v", "backend", "mode"]).iterrows():
+        n = naive.get(_key(r, VIEW_SET_COLUMNS))
+        d = dense.get(_key(r, VIEW_SET_COLUMNS + ("mode",)))
+        nonempty = r["bricks_nonempty"] / r["bricks_total"] if r.get("bricks_total") else float("nan")
+        body.append([r["dataset"], r["dims"], r["backend"], r["mode"], _image(r), int(r["views"]),
+                     f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
+                     fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
+                     fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
+                     fmt(n["frame_ms"] / r["frame_ms"]) if n is not None else NOT_MEASURED])
+    sec.add(Table(["dataset", "dims", "backend", "mode", "image", "views", "non-empty bricks", "LBVH construction ms",
+                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "speed-up vs naive"], body,
+                  "Sparse transfer function. Total frame = construction + render (the paper rebuilds on every "
+                  "transfer-function change). No empty space: the same LBVH under the dense preset, every brick "
+                  "non-empty. 'a ± b': median ± half the IQR over repeats, averaged over views. "
+                  f"{NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
+
+
+def _lbvh_sparse(scenes: pd.DataFrame) -> pd.DataFrame:
+    """LBVH scenes under the sparse preset at each volume's primary setting."""
+    if scenes.empty:
+        return scenes
+    scenes = primary_scenes(scenes)
+    return scenes[(scenes["builder_name"] == "lbvh") & (scenes["tf"] == "sparse")]
+
+
+def _figure3_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """Figure 3: per-phase LBVH times per size, and the numbers."""
+    lbvh = _lbvh_sparse(scenes)
+    if lbvh.empty:
+        sec.add(Paragraph("No LBVH rows with the sparse transfer function: nothing to break down.", note=True))
+        return
+    phases = [p for p in LBVH_PHASES if f"phase_{p}_ms" in lbvh]
+    path = report_figures.plot_phase_breakdown(lbvh, phases, out_dir / FIGURES_DIR / "figure3_phases.png")
+    figures.append(path)
+    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset)"))
+    body = [[r["dataset"], r["dims"], r["backend"], r["mode"], *[fmt(r[f"phase_{p}_ms"]) for p in phases],
+             fmt(r["build_ms"])] for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
+    sec.add(Table(["dataset", "dims", "backend", "mode", *phases, "total"], body, "Phase medians (ms)"))
+
+
+def _figure4_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """Figure 4: construction vs rendering share of the LBVH frame per size."""
+    lbvh = _lbvh_sparse(scenes)
+    if lbvh.empty:
+        sec.add(Paragraph("No LBVH rows with the sparse transfer function: no frame to split.", note=True))
+        return
+    path = report_figures.plot_build_render_share(lbvh, out_dir / FIGURES_DIR / "figure4_share.png")
+    figures.append(path)
+    sec.add(Figure(str(path.relative_to(out_dir)), "Share of construction and rendering in the LBVH frame time"))
+    body = [[r["dataset"], r["dims"], r["backend"], r["mode"], fmt(r["build_ms"]), fmt(r["render_ms"]),
+             f"{100 * r['build_ms'] / r['frame_ms']:.1f}%"]
+            for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
+    sec.add(Table(["dataset", "dims", "backend", "mode", "construction ms", "render ms", "construction share"], body))
+
+
+def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """Build time, tree quality and render time of every builder, per volume, backend and transfer function."""
+    if scenes.empty:
+        sec.add(Paragraph("No successful rows: nothing to compare.", note=True))
+        return
+    view = primary_scenes(scenes)
+    view = view[view["tf"] != "dense"] if (view["tf"] != "dense").any() else view
+    path = report_figures.plot_builder_comparison(view, out_dir / FIGURES_DIR / "builders.png")
+    figures.append(path)
+    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale)"))
+    naive = {_key(r, VIEW_SET_COLUMNS + ("tf",)): r for _, r in view[view["builder_name"] == "naive"].iterrows()}
+    for (dataset, dims, backend, tf), sub in view.groupby(["dataset", "dims", "backend", "tf"], sort=True):
+        body = []
+        for _, r in sub.sort_values(["builder", "mode"]).iterrows():
+            n = naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))
+            render = r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
+            body.append([r["builder"], r["mode"], fmt_iqr(r["build_ms"], r["build_ms_iqr"]),
+                         fmt(r.get("phase_classify_ms")), fmt(r.get("bricks_nonempty")), fmt(r.get("nodes")),
+                         fmt(r.get("leaves")), fmt(r.get("max_depth")), fmt(r.get("sah_cost")),
+                         fmt(r.get("overlapping_fraction"), 2), fmt_iqr(render, r["render_ms_iqr"]),
+                         fmt(r.get("enumerate_ms")), fmt(r["frame_ms"]),
+                         fmt(n["render_ms"] / render) if n is not None and render > 0 else NOT_MEASURED,
+                         r["render_path"]])
+        sec.add(Table(["builder", "mode", "build ms", "classify ms", "non-empty bricks", "nodes", "leaves",
+                       "max depth", "SAH cost", "sibling overlap", "render ms", "of it enumeration ms", "frame ms",
+                       "render speed-up vs naive", "render path"], body,
+                      f"{dataset} {dims}, {tf} preset, {backend}, {_image(sub.iloc[0])}, {int(sub['views'].max())} "
+                      f"view(s), {_setting_caption(sub)}"))
+    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
+                      "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
+                      "render includes its per-ray brick enumeration."))
+
+
+def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:
+    """Bitwise equality of every accelerated image with naive marching, and the difference images."""
+    accel = scenes[scenes["builder_name"] != "naive"] if not scenes.empty else scenes
+    if accel.empty:
+        sec.add(Paragraph("No accelerated configurations in these results: nothing to compare with naive.", note=True))
+        return
+    body = [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+             fmt_param(r["ert"]), f"{int(r['views_equal'])}/{int(r['views'])}", f"{int(r['repeats_equal'])}/{int(r['repeats_measured'])}",
+             fmt(r["max_abs_diff"]), fmt(r["differing_pixels"])]
+            for _, r in accel.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step",
+                                           "ert"]).iterrows()]
+    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "views equal", "repeats equal",
+                   "max abs diff", "max differing pixels"], body,
+                  "Every repeat's image against the naive image of the same view, bit for bit"))
+    unequal = configs[(configs["builder_name"] != "naive") & (configs["repeats_equal"] < configs["repeats_measured"])]
+    diffs = [(p, r) for p, r in ((r.get("diff_png"), r) for _, r in unequal.iterrows())
+             if isinstance(p, str) and (out_dir / p).is_file()]
+    if unequal.empty:
+        sec.add(Paragraph("Every accelerated image equals the naive image bit for bit: there is no difference image."))
+        return
+    sec.add(Paragraph(f"{len(unequal)} configuration(s) differ from naive; {len(diffs)} difference image(s) stored "
+                      "(the run keeps a limited number). Panels: naive | accelerated | difference (black: equal; "
+                      "magenta: below 1/255; yellow to white: larger, scaled to the largest difference)."))
+    if diffs:
+        sec.add(ImageGrid([(p, f"{r['dataset']}{r['size']} {r['tf']} {r['builder']}/{r['mode']} {r['backend']} "
+                               f"rot({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}): {fmt(r['differing_pixels'])} px, "
+                               f"max {fmt(r['max_abs_diff'])}") for p, r in diffs]))
+
+
+def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """Frame time against error to the float64 reference: this run's points and the accuracy sweep's figure."""
+    has_points = not configs.empty and "ref_rmse" in configs and configs["ref_rmse"].notna().any()
+    if has_points:
+        pts = configs[configs["ref_rmse"].notna()].sort_values(["dataset", "size", "tf", "builder", "mode", "step"])
+        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation", "frame ms",
+                       "RMSE", "max abs", "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"],
+                      [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+                        fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
+                        fmt(r["frame_ms"]), fmt(r["ref_rmse"]), fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]),
+                        f"{100 * r['ref_frac_off']:.2f}%", fmt(r["ref_pixels"]), fmt_param(r["ref_step"])]
+                       for _, r in pts.iterrows()],
+                      "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
+                      "sample of visible pixels of the first view(s) of each scene"))
+    else:
+        notes = sorted(set(configs["ref_note"].dropna())) if "ref_note" in configs else []
+        reason = ("; ".join(notes) if notes else "the suite has no [accuracy] table (no error against the float64 "
+                  "reference was measured)")
+        sec.add(Paragraph(f"No error-against-reference points in these results: {reason}.", note=True))
+    _accuracy_figure(sec, configs if has_points else pd.DataFrame(), out_dir, figures)
+
+
+def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """The run-time-vs-error figure of the accuracy work (harness.accuracy_figures), drawn from this run's points."""
+    try:
+        from harness.accuracy_figures import plot_runtime_vs_error
+    except ImportError as err:
+        sec.add(Paragraph("The run-time-against-error figure comes from harness.accuracy_figures."
+                          f"plot_runtime_vs_error, which is not available here ({err}); the numbers above are this "
+                          "run's measurements.", note=True))
+        return
+    if points.empty:
+        sec.add(Paragraph("No points to draw the run-time-against-error figure from.", note=True))
+        return
+    rows = [{"dataset": f"{r['dataset']}{r['size']}", "builder": r["builder"], "mode": r["mode"], "step": r["step"],
+             "ert": r["ert"], "brick_size": r["brick_size"], "time_ms": r["frame_ms"], "rmse": r["ref_rmse"],
+             "max_abs": r["ref_max_abs"], "psnr": r["ref_psnr"], "frac_off": r["ref_frac_off"]}
+            for _, r in points.iterrows()]
+    path = out_dir / FIGURES_DIR / "runtime_vs_error.png"
+    try:
+        plot_runtime_vs_error(rows, path)
+    except Exception as err:  # the figure belongs to another module: report its failure, do not hide it
+        sec.add(Paragraph(f"harness.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
+                          f"{type(err).__name__}: {err}", note=True))
+        return
+    if Path(path).is_file():
+        figures.append(Path(path))
+        sec.add(Figure(str(Path(path).relative_to(out_dir)), "Frame time against error to the float64 reference"))
+
+
+def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None:
+    """The stored naive renders (equal to every exact accelerated image of the same view)."""
+    if configs.empty or "render_png" not in configs:
+        sec.add(Paragraph("No renders stored with these results.", note=True))
+        return
+    items, missing = [], 0
+    seen = set()
+    primary = primary_scenes(scene_summary(configs))
+    setting = ["dataset", "size", "backend", "step", "ert", "brick_size", "image_w", "image_h", "camera"]
+    configs = configs.merge(primary[setting].drop_duplicates(), on=setting, how="inner")
+    for _, r in configs.sort_values(["dataset", "size", "tf", "backend", "rot_x", "rot_y", "rot_z"]).iterrows():
+        p = r["render_png"]
+        if not isinstance(p, str) or p in seen:
+            continue
+        seen.add(p)
+        if (out_dir / p).is_file():
+            items.append((p, f"{r['dataset']} {r['dims']} {r['tf']} ({r['backend']}, "
+                             f"rot {r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})"))
+        else:
+            missing += 1
+    if items:
+        sec.add(ImageGrid(items, "Naive renders (the equality reference) of the first views of each scene, "
+                                 f"{_setting_caption(configs)}"))
+    if missing or not items:
+        sec.add(Paragraph(f"{missing} render image(s) named by the rows are not on disk next to the results."
+                          if missing else "No renders stored with these results.", note=True))
+
+
+def _leaves_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list) -> None:
+    """pyvista off-screen views of the non-empty bricks and node boxes of saved builds."""
+    from harness.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
+
+    if configs.empty or "tree_npz" not in configs:
+        sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))
+        return
+    trees = configs[configs["tree_npz"].map(lambda p: isinstance(p, str) and (out_dir / p).is_file())]
+    trees = trees[trees["tf"] != "dense"]
+    if trees.empty:
+        sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))
+        return
+    lbvh = trees[(trees["builder_name"] == "lbvh") & (trees["mode"] == "range")].drop_duplicates(["dataset", "size"])
+    others = trees[trees["builder_name"].str.startswith("obvhs")].drop_duplicates(["dataset", "size"]).head(1)
+    chosen = pd.concat([lbvh, others]).drop_duplicates("tree_npz").head(MAX_LEAF_VIEWS)
+    if chosen.empty:
+        chosen = trees.drop_duplicates("tree_npz").head(1)
+    items = []
+    for _, r in chosen.iterrows():
+        title = f"{r['dataset']} {r['dims']} {r['tf']}: {r['builder']}/{r['mode']}"
+        png = out_dir / FIGURES_DIR / ("leaves_" + Path(r["tree_npz"]).stem + ".png")
+        ok, reason = render_leaves_view(out_dir / r["tree_npz"], png, title)
+        if not ok:
+            sec.add(Paragraph(f"The 3-D view could not be rendered on this machine: {reason}", note=True))
+            return
+        figures.append(png)
+        items.append((str(png.relative_to(out_dir)), title))
+    sec.add(ImageGrid(items, "Non-empty bricks coloured by their order in the tree's leaves (Morton order for the "
+                             f"LBVH); black wire boxes: the tree's nodes at depth {NODE_DEPTH_SHOWN}. Rendered "
+                             "off-screen with pyvista (VTK EGL window).", wide=True))
+
+
+def _machine_section(sec: Section, latest: pd.DataFrame) -> None:
+    """The machines and commits the rows came from."""
+    cols = [c for c in MACHINE_COLUMNS if c in latest]
+    machines = latest.groupby(cols, dropna=False).size().reset_index(name="rows")
+    sec.add(Table([*cols, "rows"], [[*(str(v) for v in r[:-1]), r[-1]] for r in machines.itertuples(index=False)],
+                  "Machines"))
+    commits = latest.groupby(["commit", "dirty"], dropna=False).agg(
+        rows=("config_key", "size"), first=("measured_at", "min"), last=("measured_at", "max")).reset_index()
+    sec.add(Table(["commit", "dirty (uncommitted changes)", "rows", "first row", "last row"],
+                  [[r.commit, fmt(bool(r.dirty)), r.rows, r.first, r.last] for r in commits.itertuples()], "Commits"))
+
+
+def _copy_artefacts(configs: pd.DataFrame, source: Path, out_dir: Path) -> None:
+    """Copies the renders, difference images and saved builds the rows name from source into out_dir."""
+    if source.resolve() == out_dir.resolve() or configs.empty:
+        return
+    for col in ("render_png", "diff_png", "tree_npz"):
+        if col not in configs:
+            continue
+        for rel in configs[col].dropna().unique():
+            src, dst = source / rel, out_dir / rel
+            if src.is_file() and not dst.exists():
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(src, dst)
+
+
+def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None) -> tuple[Document, list]:
+    """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures)."""
+    out_dir = Path(out_dir)
+    (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+    latest = latest_rows(rows)
+    configs = config_summary(latest)
+    scenes = scene_summary(configs)
+    suites = ", ".join(sorted(rows["suite"].astype(str).unique()))
+    doc = Document(title or f"bvhbench report: {suites}",
+                   f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.")
+    figures: list = []
+    builders = {
+        "run": lambda s: _run_section(s, rows, latest, configs),
+        "table1": lambda s: _table1_section(s, scenes),
+        "figure3": lambda s: _figure3_section(s, scenes, out_dir, figures),
+        "figure4": lambda s: _figure4_section(s, scenes, out_dir, figures),
+        "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
+        "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
+        "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures),
+        "gallery": lambda s: _gallery_section(s, configs, out_dir),
+        "leaves": lambda s: _leaves_section(s, configs, out_dir, figures),
+        "machine": lambda s: _machine_section(s, latest),
+    }
+    for name, anchor in SECTIONS:
+        builders[anchor](doc.section(name, anchor))
+    return doc, figures
+
+
+def write_report(results, out_dir, title: str | None = None) -> ReportPaths:
+    """Writes index.html and report.md (and figures) for `results` (a DataFrame, a .parquet file or a results
+    directory) into out_dir; renders and saved builds named by the rows are taken from the results directory."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if isinstance(results, pd.DataFrame):
+        rows, source = results, out_dir
+    else:
+        rows = read_results(results)
+        source = Path(results) if Path(results).is_dir() else Path(results).parent
+    if rows.empty:
+        raise ValueError(f"no result rows in {results if not isinstance(results, pd.DataFrame) else 'the frame'}")
+    _copy_artefacts(latest_rows(rows), source, out_dir)
+    doc, figures = build_document(rows, out_dir, title)
+    html = out_dir / "index.html"
+    markdown = out_dir / "report.md"
+    html.write_text(to_html(doc))
+    markdown.write_text(to_markdown(doc))
+    return ReportPaths(html, markdown, [Path(f) for f in figures if f])

@@ -1,0 +1,65 @@
+"""HTML writer of the report document: one self-contained page (inline CSS, no scripts) with relative image links."""
+from __future__ import annotations
+
+from html import escape
+
+from harness.report_document import Document, Figure, ImageGrid, Paragraph, Table
+
+STYLE = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 auto; max-width: 1200px;
+       padding: 1em 2em; color: #1d1d1f; line-height: 1.45; }
+h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccd; padding-bottom: 0.2em; margin-top: 2em; }
+nav { background: #f4f5f8; padding: 0.6em 1em; border-radius: 6px; display: flex; flex-wrap: wrap; gap: 0.3em 1.2em; }
+nav a { white-space: nowrap; }
+.scroll { overflow-x: auto; }
+table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.88em; }
+th, td { border: 1px solid #d0d3da; padding: 0.25em 0.6em; text-align: right; }
+td { white-space: nowrap; }
+th { background: #eef0f4; } td:first-child, th:first-child { text-align: left; }
+caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.3em; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #dde; }
+figcaption { font-style: italic; font-size: 0.9em; }
+.grid { display: flex; flex-wrap: wrap; gap: 0.8em; }
+.grid figure { margin: 0; width: 240px; } .grid img { width: 240px; image-rendering: pixelated; }
+.grid figcaption { font-style: normal; font-size: 0.8em; }
+.grid.wide figure { width: 560px; } .grid.wide img { width: 560px; image-rendering: auto; }
+.note { background: #fff6e0; border-left: 4px solid #e0a800; padding: 0.5em 1em; }
+.subtitle { color: #555; }
+"""
+
+
+def _table(table: Table) -> str:
+    """HTML of a table block."""
+    head = "".join(f"<th>{escape(str(c))}</th>" for c in table.columns)
+    body = "".join("<tr>" + "".join(f"<td>{escape(str(v))}</td>" for v in row) + "</tr>" for row in table.rows)
+    caption = f"<caption>{escape(table.caption)}</caption>" if table.caption else ""
+    return f'<div class="scroll"><table>{caption}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
+
+
+def _block(block) -> str:
+    """HTML of one block."""
+    if isinstance(block, Paragraph):
+        cls = ' class="note"' if block.note else ""
+        return f"<p{cls}>{escape(block.text)}</p>"
+    if isinstance(block, Table):
+        return _table(block)
+    if isinstance(block, Figure):
+        return (f'<figure><img src="{escape(block.path)}" alt="{escape(block.caption)}">'
+                f"<figcaption>{escape(block.caption)}</figcaption></figure>")
+    if isinstance(block, ImageGrid):
+        items = "".join(f'<figure><img src="{escape(p)}" alt="{escape(c)}"><figcaption>{escape(c)}</figcaption>'
+                        f"</figure>" for p, c in block.items)
+        caption = f"<p><em>{escape(block.caption)}</em></p>" if block.caption else ""
+        cls = "grid wide" if block.wide else "grid"
+        return f'{caption}<div class="{cls}">{items}</div>'
+    raise TypeError(f"unknown report block {type(block).__name__}")
+
+
+def to_html(doc: Document) -> str:
+    """The HTML page of a document."""
+    nav = "".join(f'<a href="#{escape(s.anchor)}">{escape(s.title)}</a>' for s in doc.sections)
+    parts = [f'<section id="{escape(s.anchor)}"><h2>{escape(s.title)}</h2>' + "".join(_block(b) for b in s.blocks)
+             + "</section>" for s in doc.sections]
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{escape(doc.title)}</title>'
+            f"<style>{STYLE}</style></head><body><h1>{escape(doc.title)}</h1>"
+            f'<p class="subtitle">{escape(doc.subtitle)}</p><nav>{nav}</nav>' + "".join(parts) + "</body></html>\n")

@@ -1,0 +1,105 @@
+"""`bvhbench run`, `bvhbench report` and `bvhbench compare`: measure a suite and write its report, re-write a
+report from stored results, and label the configurations of two result sets SAME/FASTER/SLOWER."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_OUT = Path("reports/latest")
+
+
+def register(subparsers) -> None:
+    """Adds the `run`, `report` and `compare` subcommands."""
+    p = subparsers.add_parser("run", help="measure a benchmark suite and write its report (HTML + Markdown)")
+    p.add_argument("--suite", default="quick", help="suite name (quick, paper, tiny) or a TOML file (default quick)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                   help=f"report and results directory (default {DEFAULT_OUT}); runs into one directory append")
+    p.add_argument("--stride", type=int, default=1, help="keep every N-th rotation of each group (default 1)")
+    p.add_argument("--force", action="store_true",
+                   help="measure again configurations already measured for this commit on this machine")
+    p.add_argument("--backend", action="append", dest="backends", choices=("cpu", "cuda"),
+                   help="restrict to these backends (repeatable; default: every available backend)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_command)
+
+    p = subparsers.add_parser("report", help="write the report of stored results")
+    p.add_argument("results", type=Path, help="results directory (with results.parquet) or a .parquet file")
+    p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
+    p.set_defaults(func=report_command)
+
+    p = subparsers.add_parser("compare", help="label each configuration of B against A: SAME, FASTER or SLOWER")
+    p.add_argument("a", help="baseline results (directory or .parquet)")
+    p.add_argument("b", help="results to compare (directory or .parquet)")
+    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"))
+    p.add_argument("--csv", type=Path, help="also write the comparison table as CSV")
+    p.set_defaults(func=compare_command)
+
+
+def run_command(args) -> int:
+    """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
+    from harness.report import write_report
+    from harness.runner import run_suite
+    from harness.suite import load_suite
+
+    try:
+        suite = load_suite(args.suite)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"bvhbench run: {err}", file=sys.stderr)
+        return 2
+    log = print
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        log = tqdm.write
+    started = time.perf_counter()
+    print(f"suite {suite.name}: {suite.description}")
+    summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
+                        log=log, backends=args.backends)
+    elapsed = time.perf_counter() - started
+    print(f"run {summary.run_id}: {summary.measured} measured, {summary.skipped} skipped (already measured), "
+          f"{summary.failed} failed, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}")
+    for label, message in summary.errors[:20]:
+        print(f"  failed: {label}: {message}", file=sys.stderr)
+    if summary.interrupted:
+        print(f"interrupted: the finished configurations are stored; run the same command again to resume",
+              file=sys.stderr)
+        return 130
+    from harness.results_store import ResultsStore
+
+    if not ResultsStore(args.out).exists():
+        print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
+        return 1
+    paths = write_report(args.out, args.out)
+    print(f"report: {paths.html} and {paths.markdown}")
+    return 1 if summary.failed else 0
+
+
+def report_command(args) -> int:
+    """Writes index.html and report.md for stored results."""
+    from harness.report import write_report
+
+    out = args.out or (args.results if args.results.is_dir() else args.results.parent)
+    try:
+        paths = write_report(args.results, out)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"bvhbench report: {err}", file=sys.stderr)
+        return 2
+    print(f"report: {paths.html} and {paths.markdown}")
+    return 0
+
+
+def compare_command(args) -> int:
+    """Prints the SAME/FASTER/SLOWER table of B against A."""
+    from harness.compare import compare_paths
+
+    try:
+        table, text = compare_paths(args.a, args.b, args.metric)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"bvhbench compare: {err}", file=sys.stderr)
+        return 2
+    print(text)
+    if args.csv:
+        table.to_csv(args.csv, index=False)
+        print(f"wrote {args.csv}")
+    return 0

@@ -1,0 +1,224 @@
+"""End to end: `bvhbench run --suite tiny` writes results and a report with every section; a report renders
+from a results file with no GPU rows; runs resume and skip measured configurations; the HTML report opens in
+headless Chromium with every image loaded."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness import runner as runner_module
+from harness.cli import main as cli_main
+from harness.report import SECTIONS, write_report
+from harness.results_store import ResultsStore, read_results
+from harness.runner import run_suite
+from harness.suite import parse_suite
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+ANCHORS = [anchor for _, anchor in SECTIONS]
+IMAGE_CHECK = ('<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
+               'document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})'
+               '.map(function(i){return i.getAttribute("src");});var pre=document.createElement("pre");'
+               'pre.id="imgcheck";pre.textContent=JSON.stringify({total:imgs.length,broken:bad});'
+               'document.body.appendChild(pre);});</script>')
+MACHINE_FIELDS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "machine_id", "commit",
+                  "dirty")
+
+
+@pytest.fixture(scope="module")
+def dataset_cache(tmp_path_factory):
+    """A dataset cache shared by this module's runs (generation is deterministic from the seed)."""
+    path = tmp_path_factory.getbasetemp() / "bvhbench-datasets"
+    path.mkdir(exist_ok=True)
+    old = os.environ.get("BVHBENCH_CACHE")
+    os.environ["BVHBENCH_CACHE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("BVHBENCH_CACHE", None)
+    else:
+        os.environ["BVHBENCH_CACHE"] = old
+
+
+@pytest.fixture(scope="module")
+def tiny_report(tmp_path_factory, dataset_cache):
+    """The tiny suite run through the CLI into a fresh directory."""
+    out = tmp_path_factory.mktemp("tiny-report")
+    assert cli_main(["run", "--suite", "tiny", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def sections(html: str) -> dict:
+    """{anchor: section html} of a report page."""
+    parts = re.findall(r'<section id="([^"]+)">(.*?)</section>', html, flags=re.S)
+    return dict(parts)
+
+
+def assert_report_complete(out: Path, expect_leaves_image: bool = True) -> dict:
+    """Every section is present in both files, has content, and every image it names exists."""
+    html = (out / "index.html").read_text()
+    md = (out / "report.md").read_text()
+    found = sections(html)
+    assert list(found) == ANCHORS
+    for anchor in ANCHORS:
+        assert f'<a id="{anchor}"></a>' in md
+    for src in re.findall(r'<img src="([^"]+)"', html):
+        assert (out / src).is_file(), src
+    for src in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
+        assert (out / src).is_file(), src
+    for anchor in ("run", "table1", "figure3", "figure4", "builders", "equality", "runtime-error", "machine"):
+        assert "<table>" in found[anchor], anchor
+    for anchor in ("figure3", "figure4", "builders", "gallery"):
+        assert "<img " in found[anchor], anchor
+    if "<img " not in found["leaves"]:
+        assert not expect_leaves_image or "pyvista could not render" in found["leaves"], found["leaves"]
+    return found
+
+
+def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
+    rows = read_results(tiny_report)
+    assert len(rows) and (rows["status"] == "ok").all(), rows.loc[rows["status"] != "ok", "error"].tolist()
+    assert not rows.duplicated(["run_id", "config_key", "repeat"]).any()
+    for field in MACHINE_FIELDS:
+        assert field in rows and rows[field].notna().all(), field
+    assert {"naive", "lbvh", "embree", "obvhs-fastest"} <= set(rows["builder"])
+    assert {"range", "vote", "paper"} <= set(rows["mode"])
+    lbvh = rows[rows["builder"] == "lbvh"]
+    for phase in ("classify", "compact", "morton", "sort", "split", "refit", "world"):
+        assert (lbvh[f"phase_{phase}_ms"] >= 0).all()
+    exact = rows[rows["mode"].isin(["range", "vote"])]
+    assert exact["image_equal"].astype(bool).all()  # the exact-equality contract holds for conservative modes
+    assert rows["ref_rmse"].notna().any()
+    assert ResultsStore(tiny_report).part_paths() == []  # a finished run is compacted
+
+
+def test_tiny_report_has_every_section(tiny_report):
+    found = assert_report_complete(tiny_report)
+    assert "aneurism" in found["table1"] and "nbody" in found["table1"]
+    assert "obvhs-fastest" in found["builders"] and "embree" in found["builders"]
+
+
+def test_second_run_skips_measured_configurations(tiny_report):
+    before = read_results(tiny_report)
+    assert cli_main(["run", "--suite", "tiny", "--out", str(tiny_report), "--no-progress"]) == 0
+    after = read_results(tiny_report)
+    assert len(after) == len(before)
+    assert_report_complete(tiny_report)
+
+
+def test_report_from_a_results_file_with_no_gpu_rows(tiny_report, tmp_path):
+    rows = read_results(tiny_report)
+    cpu_only = rows[rows["backend"] == "cpu"]
+    assert len(cpu_only)
+    results_file = tiny_report / "cpu_only.parquet"
+    cpu_only.to_parquet(results_file, index=False)
+    out = tmp_path / "from-file"
+    paths = write_report(results_file, out)
+    assert paths.html.is_file() and paths.markdown.is_file()
+    assert_report_complete(out)
+    assert "cuda" not in sections(paths.html.read_text())["table1"]
+
+
+def test_report_without_renders_or_accuracy_says_what_is_missing(tiny_report, tmp_path):
+    rows = read_results(tiny_report)
+    bare = rows.drop(columns=[c for c in rows.columns if c.startswith("ref_") or c in ("render_png", "tree_npz")])
+    found = sections(write_report(bare, tmp_path).html.read_text())
+    assert "No renders stored" in found["gallery"]
+    assert "No saved builds" in found["leaves"]
+    assert "no [accuracy] table" in found["runtime-error"]
+
+
+def test_interrupted_run_keeps_finished_configurations_and_resumes(tmp_path, dataset_cache, monkeypatch):
+    suite = parse_suite("""
+name = "resume"
+[timing]
+warmup = 0
+min_repeats = 1
+max_repeats = 1
+[axes]
+dataset = ["aneurism"]
+size = [48]
+builder = ["naive", "lbvh"]
+mode = ["range", "vote", "paper"]
+image = [[16, 16]]
+""")
+    real_measure = runner_module.measure
+    calls = {"n": 0}
+
+    def interrupting(frame, policy):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real_measure(frame, policy)
+
+    monkeypatch.setattr(runner_module, "measure", interrupting)
+    first = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
+    assert first.interrupted and first.measured == 2
+    assert len(read_results(tmp_path)) == 2  # the finished rows were flushed before stopping
+    monkeypatch.setattr(runner_module, "measure", real_measure)
+    second = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
+    assert not second.interrupted and second.skipped == 2 and second.measured == 2
+    forced = run_suite(suite, tmp_path, force=True, progress=False, log=lambda *_: None, backends=["cpu"])
+    assert forced.measured == 4
+    rows = read_results(tmp_path)
+    assert len(rows) == 8 and rows["run_id"].nunique() == 3
+
+
+def test_failing_builder_is_recorded_with_its_reason(tmp_path, dataset_cache):
+    suite = parse_suite("""
+name = "failing"
+[timing]
+warmup = 0
+min_repeats = 1
+max_repeats = 1
+[axes]
+dataset = ["aneurism"]
+size = [48]
+builder = ["naive", { name = "lbvh", refit = "sideways" }]
+image = [[16, 16]]
+""")
+    summary = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
+    assert summary.failed == 1 and summary.measured == 1
+    rows = read_results(tmp_path)
+    error = rows.loc[rows["status"] == "error", "error"].item()
+    assert "refit" in error
+    found = sections(write_report(tmp_path, tmp_path).html.read_text())
+    assert "sideways" in found["run"] or "refit" in found["run"]
+
+
+def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
+    """Loads a copy of the page with an image check appended; returns {'total', 'broken'} from the dumped DOM."""
+    probe = html_path.with_name("_imgcheck.html")
+    probe.write_text(html_path.read_text().replace("</body>", IMAGE_CHECK + "</body>"))
+    profile = tmp_path / "chromium-profile"
+    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
+           "--dump-dom", probe.as_uri()]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    finally:
+        probe.unlink()
+        shutil.rmtree(profile, ignore_errors=True)
+    match = re.search(r'<pre id="imgcheck">([^<]*)</pre>', proc.stdout)
+    assert match, f"chromium printed no image check (rc {proc.returncode}): {proc.stderr[-2000:]}"
+    return json.loads(match.group(1).replace("&quot;", '"'))
+
+
+@pytest.mark.skipif(not CHROMIUM.is_file(), reason="Debian's chromium is not installed at /usr/bin/chromium "
+                    "(apt-get update && apt-get install -y chromium)")
+def test_html_report_opens_in_headless_chromium_with_every_image_loaded(tiny_report, tmp_path):
+    html = tiny_report / "index.html"
+    result = _chromium_image_check(html, tmp_path)
+    expected = len(re.findall(r"<img ", html.read_text()))
+    assert result["total"] == expected > 0
+    assert result["broken"] == []
+    broken_page = tmp_path / "broken" / "index.html"
+    broken_page.parent.mkdir()
+    broken_page.write_text('<html><body><img src="missing.png"></body></html>')
+    assert _chromium_image_check(broken_page, tmp_path)["broken"] == ["missing.png"]  # the check can fail

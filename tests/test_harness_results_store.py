@@ -1,0 +1,63 @@
+"""Results store (Parquet parts, compaction, skip keys, latest rows) and `compare` labels."""
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from harness.compare import FASTER, SAME, SLOWER, compare_results, format_comparison
+from harness.results_store import ResultsStore, latest_rows, read_results
+
+
+def row(key, run, repeat, frame_ms, commit="c1", machine="m1", status="ok", at="2026-01-01T00:00:00"):
+    """A minimal result row."""
+    return {"config_key": key, "run_id": run, "repeat": repeat, "frame_ms": frame_ms, "build_ms": 0.0,
+            "render_ms": frame_ms, "commit": commit, "dirty": False, "machine_id": machine, "status": status,
+            "measured_at": at, "dataset": "nbody", "size": 32, "tf": "sparse", "builder": "lbvh", "mode": "range",
+            "backend": "cpu", "image_w": 8, "image_h": 8, "rot_x": 0.0, "rot_y": 0.0, "rot_z": 0.0,
+            "hostname": "h", "gpu": "none"}
+
+
+def test_append_read_compact_and_runs_append(tmp_path):
+    store = ResultsStore(tmp_path / "r")
+    assert not store.exists() and store.read().empty
+    store.append([row("a", "r1", 0, 1.0), row("a", "r1", 1, 1.1)])
+    store.append([row("b", "r1", 0, 2.0)])
+    assert len(store.part_paths()) == 2 and len(store.read()) == 3
+    store.compact()
+    assert store.part_paths() == [] and store.results_path.is_file()
+    store.append([row("a", "r2", 0, 5.0, at="2026-01-02T00:00:00")])
+    frame = read_results(tmp_path / "r")
+    assert len(frame) == 4 and set(frame["run_id"]) == {"r1", "r2"}
+    assert len(read_results(store.results_path)) == 3  # a single file reads alone
+    with pytest.raises(FileNotFoundError):
+        read_results(tmp_path / "missing")
+
+
+def test_measured_keys_need_same_commit_machine_and_success(tmp_path):
+    store = ResultsStore(tmp_path)
+    store.append([row("a", "r1", 0, 1.0), row("b", "r1", 0, 1.0, commit="c0"), row("c", "r1", 0, 1.0, machine="m2"),
+                  row("d", "r1", 0, float("nan"), status="error")])
+    assert store.measured_keys("c1", "m1") == {"a"}
+
+
+def test_latest_rows_keep_only_the_last_run_of_each_configuration():
+    frame = pd.DataFrame([row("a", "r1", 0, 1.0), row("a", "r1", 1, 1.0), row("a", "r2", 0, 3.0, at="2026-02-01"),
+                          row("b", "r1", 0, 7.0)])
+    latest = latest_rows(frame)
+    assert sorted(zip(latest["config_key"], latest["run_id"])) == [("a", "r2"), ("b", "r1")]
+
+
+def test_compare_labels_use_the_interquartile_ranges():
+    a = pd.DataFrame([row(k, "ra", i, v) for k, vals in {"same": [10, 11, 12, 13], "fast": [10, 10.5, 11, 11.5],
+                                                           "slow": [10, 10.2, 10.4, 10.6], "only_a": [1, 1]}.items()
+                      for i, v in enumerate(vals)])
+    b = pd.DataFrame([row(k, "rb", i, v) for k, vals in {"same": [11.5, 12, 12.5, 13], "fast": [5, 5.1, 5.2, 5.3],
+                                                           "slow": [12, 12.1, 12.2, 12.3], "only_b": [1, 1]}.items()
+                      for i, v in enumerate(vals)])
+    table = compare_results(a, b).set_index("config_key")
+    assert table["label"].to_dict() == {"fast": FASTER, "same": SAME, "slow": SLOWER}
+    assert table.loc["fast", "change"] < 0 < table.loc["slow", "change"]
+    text = format_comparison(table.reset_index(), "frame_ms", "A", "B")
+    assert "SAME: 1, FASTER: 1, SLOWER: 1" in text
+    with pytest.raises(ValueError):
+        compare_results(a, b, metric="bogus")
