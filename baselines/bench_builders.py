@@ -2,8 +2,8 @@
 
     python -m baselines.bench_builders --sizes 256 512 --json reports/latest/builders.json
 
-For each n-body volume size (``datasets_gen.nbody``, uint8 log-density) and the sparse
-threshold transfer function below, every registered builder is built ``--repeats`` times
+For each volume size of the dataset (default n-body, uint8, from the ``datasets_gen`` cache)
+and its transfer-function preset (default ``sparse``), every registered builder is built ``--repeats`` times
 after one warm-up (median reported, phases too) on each backend, and renders one
 orthographic frame (``--image`` pixels square, ``--rotation`` degrees) ``--repeats`` times;
 the image is compared bit for bit with the naive marcher's on the same backend. Ratios are
@@ -29,31 +29,20 @@ from baselines import obvhs, registry
 from baselines.embree import EmbreeBrickScene, default_thread_count
 from baselines.render_build import render_build
 
-SPARSE_CUT = 160  # uint8 log-density: 10^(160*4/255 - 1) ~ 32x the mean density
+def load_volume(dataset: str, size: int, seed: int, cache_dir: Path | None) -> np.ndarray:
+    """The dataset's uint8 volume of ``size``^3 from the datasets_gen cache (generated once), writable."""
+    from datasets_gen import cache
+
+    return np.array(cache.get_or_generate(dataset, size, "uint8", seed, directory=cache_dir).array)
 
 
-def sparse_tf(cut: float = SPARSE_CUT):
-    """Threshold transfer function over uint8: alpha 0 below ``cut``, an emissive ramp above."""
+def preset_tf(dataset: str, preset: str):
+    """The datasets_gen transfer-function preset as an engine TransferFunction."""
     import engine
+    from datasets_gen import presets
 
-    return engine.TransferFunction.from_points(
-        [(0, 0, 0, 0, 0), (cut, 0.2, 0.3, 0.9, 0.0), (cut + 40, 0.9, 0.6, 0.2, 0.15), (255, 1.0, 1.0, 0.9, 0.6)], (0, 255)
-    )
-
-
-def nbody_volume(size: int, seed: int, cache_dir: Path | None):
-    """The n-body uint8 volume of ``size``^3, kept as .npy in ``cache_dir`` when given."""
-    from datasets_gen import nbody
-
-    if cache_dir is not None:
-        path = cache_dir / f"nbody-{size}-seed{seed}-v{nbody.GENERATOR_VERSION}.npy"
-        if path.is_file():
-            return np.load(path)
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        array = nbody.generate(size, "uint8", seed=seed).array
-        np.save(path, array)
-        return array
-    return nbody.generate(size, "uint8", seed=seed).array
+    p = presets.get(dataset, preset, "uint8")
+    return engine.TransferFunction(p.table, p.domain)
 
 
 def _median(values):
@@ -108,7 +97,7 @@ def bench_volume(array, size, backends, builders, args) -> list[dict]:
     """All rows for one volume."""
     import engine
 
-    tf = sparse_tf(args.cut)
+    tf = preset_tf(args.dataset, args.preset)
     rows = []
     for backend in backends:
         volume = engine.Volume(np.ascontiguousarray(array), backend=backend)
@@ -117,7 +106,7 @@ def bench_volume(array, size, backends, builders, args) -> list[dict]:
         naive = registry.build("naive", volume, tf)
         reference, naive_times = time_renders(naive, volume, tf, camera, args.repeats, args.step)
         for name in builders:
-            row = {"dataset": "nbody", "size": size, "backend": backend, "builder": name, "mode": args.mode}
+            row = {"dataset": args.dataset, "preset": args.preset, "size": size, "backend": backend, "builder": name, "mode": args.mode}
             if name == "naive":
                 row.update({"build_ms": 0.0, "phases_ms": {}, "stats": {}, **naive_times, "equal_to_naive": True})
                 rows.append(row)
@@ -220,9 +209,10 @@ def main(argv=None) -> int:
     parser.add_argument("--image", type=int, default=512, help="square image size in pixels")
     parser.add_argument("--rotation", type=float, nargs=3, default=[20.0, 30.0, 0.0])
     parser.add_argument("--step", type=float, default=0.5)
-    parser.add_argument("--cut", type=float, default=SPARSE_CUT, help="uint8 threshold of the sparse transfer function")
+    parser.add_argument("--dataset", default="nbody", choices=["nbody", "aneurism"])
+    parser.add_argument("--preset", default="sparse", choices=["sparse", "dense", "narrow"])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--cache-dir", type=Path, default=Path(".cache/bench_builders"))
+    parser.add_argument("--cache-dir", type=Path, default=None, help="volume cache (default: datasets_gen's)")
     parser.add_argument("--no-thread-scaling", dest="thread_scaling", action="store_false")
     parser.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = parser.parse_args(argv)
@@ -238,7 +228,7 @@ def main(argv=None) -> int:
     print(HEADER)
     rows = []
     for size in args.sizes:
-        rows += bench_volume(nbody_volume(size, args.seed, args.cache_dir), size, backends, builders, args)
+        rows += bench_volume(load_volume(args.dataset, size, args.seed, args.cache_dir), size, backends, builders, args)
     print()
     print(summary(rows))
     if args.json is not None:
