@@ -326,7 +326,8 @@ def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame,
                                f"max {fmt(r['max_abs_diff'])}") for p, r in diffs]))
 
 
-def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list) -> None:
+def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list,
+                           accuracy_sweep=None) -> None:
     """Frame time against error to the float64 reference: this run's points and the accuracy sweep's figure."""
     has_points = not configs.empty and "ref_rmse" in configs and configs["ref_rmse"].notna().any()
     if has_points:
@@ -345,35 +346,83 @@ def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, f
         reason = ("; ".join(notes) if notes else "the suite has no [accuracy] table (no error against the float64 "
                   "reference was measured)")
         sec.add(Paragraph(f"No error-against-reference points in these results: {reason}.", note=True))
-    _accuracy_figure(sec, configs if has_points else pd.DataFrame(), out_dir, figures)
+    _accuracy_figure(sec, configs[configs["ref_rmse"].notna()] if has_points else pd.DataFrame(), out_dir, figures)
+    _accuracy_sweep(sec, accuracy_sweep, out_dir, figures)
+
+
+def _accuracy_rows(points: pd.DataFrame) -> list[dict]:
+    """This run's error points as rows of harness.error_sweep (its figure's input), Pareto front marked."""
+    rows = [{"dataset": f"{r['dataset']} {r['dims']} {r['tf']}", "camera": f"{r['camera']} "
+             f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}) {r['backend']}",
+             "builder": r["builder"] if r["mode"] == "-" else f"{r['builder']}/{r['mode']}", "mode": r["mode"],
+             "step": float(r["step"]), "ert": float(r["ert"]) if r["ert"] else None, "brick_size": int(r["brick_size"]),
+             "frame_ms": float(r["frame_ms"]), "rmse": float(r["ref_rmse"]), "max_abs": float(r["ref_max_abs"]),
+             "psnr": float(r["ref_psnr"]), "frac_off": float(r["ref_frac_off"]), "pareto": False}
+            for _, r in points.iterrows()]
+    from harness.error_sweep import pareto_front
+
+    return pareto_front(rows)
 
 
 def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures: list) -> None:
-    """The run-time-vs-error figure of the accuracy work (harness.accuracy_figures), drawn from this run's points."""
+    """The run-time-vs-error figure of the accuracy work (harness.accuracy_figures) drawn from this run's points."""
     try:
         from harness.accuracy_figures import plot_runtime_vs_error
+        rows = _accuracy_rows(points) if not points.empty else []
     except ImportError as err:
         sec.add(Paragraph("The run-time-against-error figure comes from harness.accuracy_figures."
-                          f"plot_runtime_vs_error, which is not available here ({err}); the numbers above are this "
-                          "run's measurements.", note=True))
+                          f"plot_runtime_vs_error and harness.error_sweep, which are not available here ({err}); "
+                          "the numbers above are this run's measurements.", note=True))
         return
-    if points.empty:
-        sec.add(Paragraph("No points to draw the run-time-against-error figure from.", note=True))
+    rows = [r for r in rows if not r["dataset"].endswith(" dense")]
+    if not rows:
+        sec.add(Paragraph("No error points of a sparse scene in this run to draw the run-time-against-error figure "
+                          "from.", note=True))
         return
-    rows = [{"dataset": f"{r['dataset']}{r['size']}", "builder": r["builder"], "mode": r["mode"], "step": r["step"],
-             "ert": r["ert"], "brick_size": r["brick_size"], "time_ms": r["frame_ms"], "rmse": r["ref_rmse"],
-             "max_abs": r["ref_max_abs"], "psnr": r["ref_psnr"], "frac_off": r["ref_frac_off"]}
-            for _, r in points.iterrows()]
     path = out_dir / FIGURES_DIR / "runtime_vs_error.png"
     try:
-        plot_runtime_vs_error(rows, path)
+        plot_runtime_vs_error(rows, path, title="This run: frame time against error to the float64 reference "
+                                                 "(labels on the front: step, brick size)")
     except Exception as err:  # the figure belongs to another module: report its failure, do not hide it
         sec.add(Paragraph(f"harness.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
                           f"{type(err).__name__}: {err}", note=True))
         return
-    if Path(path).is_file():
-        figures.append(Path(path))
-        sec.add(Figure(str(Path(path).relative_to(out_dir)), "Frame time against error to the float64 reference"))
+    figures.append(Path(path))
+    sec.add(Figure(str(Path(path).relative_to(out_dir)), "This run's points (sparse scenes): frame time against "
+                   "RMSE to the float64 reference; black staircase: the Pareto front per scene"))
+
+
+def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> None:
+    """The accuracy study's sweep (rows of harness.error_sweep.write_rows, JSON): its figure and Pareto front."""
+    if sweep_path is None:
+        sec.add(Paragraph("No accuracy-sweep results were given (the full step x early termination x brick size x "
+                          "mode sweep of harness.error_sweep, JSON from write_rows): set accuracy_sweep in the "
+                          "suite's [report] table or pass --accuracy-sweep to bvhbench report.", note=True))
+        return
+    sweep_path = Path(sweep_path)
+    if not sweep_path.is_file():
+        sec.add(Paragraph(f"The accuracy-sweep file {sweep_path} does not exist, so the sweep is not shown.",
+                          note=True))
+        return
+    try:
+        from harness.accuracy_figures import plot_runtime_vs_error
+        from harness.error_sweep import pareto_rows, read_rows
+
+        rows = read_rows(sweep_path)
+        path = out_dir / FIGURES_DIR / "accuracy_sweep.png"
+        plot_runtime_vs_error(rows, path)
+    except Exception as err:  # another module's data and figure: say what failed
+        sec.add(Paragraph(f"The accuracy sweep {sweep_path} could not be drawn: {type(err).__name__}: {err}",
+                          note=True))
+        return
+    figures.append(Path(path))
+    sec.add(Figure(str(Path(path).relative_to(out_dir)), f"Accuracy sweep ({sweep_path.name}, {len(rows)} points): "
+                   "frame time against RMSE to the float64 reference, Pareto front per dataset and camera"))
+    front = pareto_rows(rows)
+    sec.add(Table(["dataset", "camera", "builder", "mode", "brick size", "step", "ert", "frame ms", "RMSE", "PSNR dB"],
+                  [[r["dataset"], r["camera"], r["builder"], r.get("mode") or "-", fmt(r.get("brick_size")),
+                    fmt_param(r["step"]), fmt_param(r["ert"]), fmt(r["frame_ms"]), fmt(r["rmse"]), fmt(r.get("psnr"))]
+                   for r in front], "Pareto-optimal points of the accuracy sweep"))
 
 
 def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -462,8 +511,11 @@ def _copy_artefacts(configs: pd.DataFrame, source: Path, out_dir: Path) -> None:
                 shutil.copy2(src, dst)
 
 
-def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None) -> tuple[Document, list]:
-    """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures)."""
+def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, accuracy_sweep=None
+                   ) -> tuple[Document, list]:
+    """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures).
+
+    accuracy_sweep: a JSON file of harness.error_sweep rows to draw in the run-time-vs-error section."""
     out_dir = Path(out_dir)
     (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
     latest = latest_rows(rows)
@@ -480,7 +532,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None) 
         "figure4": lambda s: _figure4_section(s, scenes, out_dir, figures),
         "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
         "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
-        "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures),
+        "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures, accuracy_sweep),
         "gallery": lambda s: _gallery_section(s, configs, out_dir),
         "leaves": lambda s: _leaves_section(s, configs, out_dir, figures),
         "machine": lambda s: _machine_section(s, latest),
@@ -490,9 +542,10 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None) 
     return doc, figures
 
 
-def write_report(results, out_dir, title: str | None = None) -> ReportPaths:
+def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None) -> ReportPaths:
     """Writes index.html and report.md (and figures) for `results` (a DataFrame, a .parquet file or a results
-    directory) into out_dir; renders and saved builds named by the rows are taken from the results directory."""
+    directory) into out_dir; renders and saved builds named by the rows are taken from the results directory;
+    accuracy_sweep optionally names harness.error_sweep rows (JSON) for the run-time-vs-error section."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if isinstance(results, pd.DataFrame):
@@ -503,7 +556,7 @@ def write_report(results, out_dir, title: str | None = None) -> ReportPaths:
     if rows.empty:
         raise ValueError(f"no result rows in {results if not isinstance(results, pd.DataFrame) else 'the frame'}")
     _copy_artefacts(latest_rows(rows), source, out_dir)
-    doc, figures = build_document(rows, out_dir, title)
+    doc, figures = build_document(rows, out_dir, title, accuracy_sweep)
     html = out_dir / "index.html"
     markdown = out_dir / "report.md"
     html.write_text(to_html(doc))

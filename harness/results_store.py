@@ -98,6 +98,8 @@ class ResultsStore:
 
     def compact(self) -> Path | None:
         """Folds the parts into results.parquet (atomically) and removes them; returns the file."""
+        if not self.part_paths():
+            return self.results_path if self.results_path.is_file() else None
         with self._locked():
             parts = self.part_paths()
             if not parts:

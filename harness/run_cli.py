@@ -26,6 +26,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("report", help="write the report of stored results")
     p.add_argument("results", type=Path, help="results directory (with results.parquet) or a .parquet file")
     p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
+    p.add_argument("--accuracy-sweep", type=Path,
+                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section")
     p.set_defaults(func=report_command)
 
     p = subparsers.add_parser("compare", help="label each configuration of B against A: SAME, FASTER or SLOWER")
@@ -57,6 +59,13 @@ def run_command(args) -> int:
     summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
                         log=log, backends=args.backends)
     elapsed = time.perf_counter() - started
+    if summary.planned == 0:
+        import engine
+
+        print(f"bvhbench run: suite {suite.name} has no configuration for the backends available here "
+              f"({', '.join(args.backends or engine.available_backends())}); its backend axis names others",
+              file=sys.stderr)
+        return 2
     print(f"run {summary.run_id}: {summary.measured} measured, {summary.skipped} skipped (already measured), "
           f"{summary.failed} failed, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}")
     for label, message in summary.errors[:20]:
@@ -70,7 +79,8 @@ def run_command(args) -> int:
     if not ResultsStore(args.out).exists():
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
-    paths = write_report(args.out, args.out)
+    sweep = suite.report.get("accuracy_sweep")
+    paths = write_report(args.out, args.out, accuracy_sweep=Path(sweep) if sweep else None)
     print(f"report: {paths.html} and {paths.markdown}")
     return 1 if summary.failed else 0
 
@@ -81,7 +91,7 @@ def report_command(args) -> int:
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
-        paths = write_report(args.results, out)
+        paths = write_report(args.results, out, accuracy_sweep=args.accuracy_sweep)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench report: {err}", file=sys.stderr)
         return 2

@@ -170,6 +170,8 @@ class Runner:
         summary = RunSummary(run_id=f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}")
         configs = self.suite.configurations(self.stride, self.backends)
         summary.planned = len(configs)
+        if not configs:
+            return summary
         self.machine, self.commit = machine_info(), commit_info()
         done = set() if self.force else self.store.measured_keys(self.commit["commit"], self.machine["machine_id"])
         todo = [c for c in configs if c.key not in done]
@@ -218,13 +220,16 @@ class Runner:
         except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
+        if not data.array.flags.writeable:
+            # the cache memory-maps large volumes read-only; engine.Volume takes writable arrays only
+            data.array = np.array(data.array)
         generate_s = time.perf_counter() - started
         self.log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) ready in {generate_s:.1f} s")
         for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():
             import engine
 
             try:
-                volume = engine.Volume(np.ascontiguousarray(data.array), data.spacing, data.origin,
+                volume = engine.Volume(data.array, data.spacing, data.origin,
                                        brick_size=brick_size, backend=backend)
             except Exception as err:
                 self._fail_all(group, f"upload to {backend}: {type(err).__name__}: {err}", flusher, bar, summary)

@@ -105,6 +105,26 @@ def test_tiny_report_has_every_section(tiny_report):
     assert "obvhs-fastest" in found["builders"] and "embree" in found["builders"]
 
 
+def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_report, tmp_path):
+    pytest.importorskip("harness.accuracy_figures", reason="the accuracy work's figure module is not here")
+    error_sweep = pytest.importorskip("harness.error_sweep", reason="the accuracy work's sweep module is not here")
+    from harness.report import _accuracy_rows, config_summary
+    from harness.results_store import latest_rows
+
+    found = sections((tiny_report / "index.html").read_text())
+    assert "<img " in found["runtime-error"] and "No accuracy-sweep results were given" in found["runtime-error"]
+    configs = config_summary(latest_rows(read_results(tiny_report)))
+    sweep = tmp_path / "sweep.json"
+    error_sweep.write_rows(_accuracy_rows(configs[configs["ref_rmse"].notna()]), json_path=sweep)
+    out = tmp_path / "with-sweep"
+    shutil.copytree(tiny_report, out)
+    found = sections(write_report(out, out, accuracy_sweep=sweep).html.read_text())
+    assert "Pareto-optimal points of the accuracy sweep" in found["runtime-error"]
+    assert found["runtime-error"].count("<img ") == 2
+    found = sections(write_report(out, out, accuracy_sweep=tmp_path / "absent.json").html.read_text())
+    assert "does not exist" in found["runtime-error"]
+
+
 def test_second_run_skips_measured_configurations(tiny_report):
     before = read_results(tiny_report)
     assert cli_main(["run", "--suite", "tiny", "--out", str(tiny_report), "--no-progress"]) == 0
@@ -169,6 +189,13 @@ image = [[16, 16]]
     assert forced.measured == 4
     rows = read_results(tmp_path)
     assert len(rows) == 8 and rows["run_id"].nunique() == 3
+
+
+def test_suite_without_configurations_for_this_machine_is_refused(capsys, tmp_path):
+    out = tmp_path / "unused"
+    assert cli_main(["run", "--suite", "paper", "--backend", "cpu", "--no-progress", "--out", str(out)]) == 2
+    assert "no configuration for the backends" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_failing_builder_is_recorded_with_its_reason(tmp_path, dataset_cache):
