@@ -59,7 +59,8 @@ set(BVH_PIPELINE_SOURCES
   engine/src/classify.cu
   engine/src/build.cu
   engine/src/render.cu
-  engine/src/tree.cu)
+  engine/src/tree.cu
+  engine/src/ceilings.cu)
 set(BVH_BINDING_SOURCES
   engine/bindings/module.cpp
   engine/bindings/bind_volume.cpp

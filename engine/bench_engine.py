@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from engine import ceilings
 
 
 def clustered_standin(size: int, seed: int = 0) -> tuple[np.ndarray, engine.TransferFunction]:
@@ -80,6 +81,12 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
                 "bricks_per_s_post_classify": n / (post / 1e3) if post > 0 else None,
                 "classify_bricks_per_s": vol.brick_count / (phases["classify"] / 1e3) if phases["classify"] > 0 else None,
             }
+    n = row["modes"]["range/bottom_up"]["bricks_nonempty"]
+    bare_sort = ceilings.sort_pairs_ms(backend, max(n, 1))
+    row["ceilings"] = {"copy_gbs": ceilings.copy_bandwidth_gbs(backend, 1 << 30 if backend == "cuda" else 1 << 28),
+                       "bare_sort_ms": bare_sort, "sort_over_bare": row["modes"]["range/bottom_up"]["phases_ms"]["sort"] / bare_sort}
+    vote_ms = row["modes"]["vote/bottom_up"]["phases_ms"]["classify"]
+    row["ceilings"]["vote_read_gbs"] = arr.nbytes / (vote_ms * 1e6) if vote_ms > 0 else None
     tree, _ = engine.build_lbvh(vol, tf, mode="range")
     cam = engine.OrthoCamera.fit(vol, image, image, (20, 30, 0))
     renders = {}
@@ -111,6 +118,11 @@ def print_table(rows):
         r = row["render"]
         print(f"{row['size']:>5} {r['image']:>9} {r['naive']['ms']:>10.2f} {r['bvh']['ms']:>10.2f} "
               f"{r['speedup_bvh_over_naive']:>8.2f} {r['naive']['samples'] / 1e6:>15.2f} {r['bvh']['samples'] / 1e6:>13.2f}")
+    print(f"\n{'size':>5} {'copy GB/s':>10} {'vote read GB/s':>15} {'bare sort ms':>13} {'sort/bare':>10}")
+    for row in rows:
+        c = row["ceilings"]
+        print(f"{row['size']:>5} {c['copy_gbs']:>10.1f} {c['vote_read_gbs'] or 0:>15.1f} {c['bare_sort_ms']:>13.3f} "
+              f"{c['sort_over_bare']:>10.2f}")
 
 
 def main(argv=None) -> int:

@@ -11,6 +11,10 @@
 #include <thrust/sort.h>
 
 #include "bvh/core_impl.h"
+
+#if defined(__CUDACC__)
+#include <cub/device/device_radix_sort.cuh>
+#endif
 #include "bvh/karras.h"
 #include "bvh/morton.h"
 #include "bvh/refit.h"
@@ -37,47 +41,92 @@ struct FlagIsSet {
     BVH_HD bool operator()(uint8_t f) const { return f != 0; }
 };
 
+template <class Key>
+thrust::device_vector<Key>& key_buffer(VolumeCore::Impl& s);
+template <>
+thrust::device_vector<uint32_t>& key_buffer<uint32_t>(VolumeCore::Impl& s) { return s.keys32; }
+template <>
+thrust::device_vector<uint64_t>& key_buffer<uint64_t>(VolumeCore::Impl& s) { return s.keys64; }
+
+template <class T>
+static void grow(thrust::device_vector<T>& v, size_t n) {
+    if (v.size() < n) v.resize(n);
+}
+
+// Sorts (keys, values) by key over bits [0, end_bit); returns where the sorted pairs are
+// (the input buffers or the second halves). CUDA: CUB radix sort over the used bits only;
+// CPU: Thrust's sort_by_key (the shared path the CUDA result is tested against).
+template <class Key>
+static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int32_t* values, int n, int end_bit) {
+#if defined(__CUDACC__)
+    cub::DoubleBuffer<Key> k(keys, keys + n);
+    cub::DoubleBuffer<int32_t> v(values, values + n);
+    size_t bytes = 0;
+    cuda_check(cub::DeviceRadixSort::SortPairs(nullptr, bytes, k, v, n, 0, end_bit), "radix sort (size)");
+    char* temp = s.scratch.allocate(static_cast<std::ptrdiff_t>(bytes));
+    cudaError_t e = cub::DeviceRadixSort::SortPairs(temp, bytes, k, v, n, 0, end_bit);
+    s.scratch.deallocate(temp, bytes);
+    cuda_check(e, "radix sort");
+    return {k.Current(), v.Current()};
+#else
+    (void)end_bit;
+    thrust::sort_by_key(s.policy(), keys, keys + n, values);
+    return {keys, values};
+#endif
+}
+
+// Bits of a Morton code that can be non-zero on this brick grid.
+static int morton_end_bit(const BrickGrid& bg, int key_bits) {
+    int most = max_of(bg.bnx, max_of(bg.bny, bg.bnz)) - 1;
+    int per_axis = 0;
+    while ((1 << per_axis) <= most) ++per_axis;
+    return min_of(3 * max_of(per_axis, 1), key_bits);
+}
+
 // Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
 template <class Key>
-static void build_hierarchy(const BrickGrid& bg, const VolumeFrame& frame, thrust::device_vector<int32_t>& ids,
-                            int n, RefitMode refit, TreeCore::Impl& tree, PhaseTimes& times) {
+static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>& ids, int n, RefitMode refit,
+                            TreeCore::Impl& tree, PhaseTimes& times) {
+    const BrickGrid& bg = s.grid;
     PhaseTimer timer;
     timer.start();
-    thrust::device_vector<Key> keys(n);
-    thrust::device_vector<int32_t> order(n);
+    thrust::device_vector<Key>& keys = key_buffer<Key>(s);
+    grow(keys, 2 * static_cast<size_t>(n));
+    grow(s.order, 2 * static_cast<size_t>(n));
     thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                      BrickMorton<Key>{bg, raw(ids), raw(keys)});
-    thrust::sequence(thrust::device, order.begin(), order.end());
+    thrust::sequence(thrust::device, s.order.begin(), s.order.begin() + n);
     times.emplace_back("morton", timer.stop());
 
     timer.start();
-    thrust::sort_by_key(thrust::device, keys.begin(), keys.end(), order.begin());
+    auto sorted = sort_pairs<Key>(s, raw(keys), raw(s.order), n, morton_end_bit(bg, sizeof(Key) == 4 ? 30 : 63));
     times.emplace_back("sort", timer.stop());
 
     timer.start();
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
     tree.nodes.resize(n_nodes);
     tree.prims.resize(n);
-    thrust::device_vector<int32_t> parent(n_nodes);
-    parent[0] = -1;
+    grow(s.parent, n_nodes);
+    thrust::fill_n(thrust::device, s.parent.begin(), 1, -1);
     if (n > 1)
         thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
-                         KarrasSplit<Key>{raw(keys), n, raw(tree.nodes), raw(parent)});
+                         KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent)});
     times.emplace_back("split", timer.stop());
 
     timer.start();
     thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                     LeafBoxes{bg, raw(ids), raw(order), raw(tree.nodes), raw(tree.prims), n});
+                     LeafBoxes{bg, raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
     if (n > 1) {
         if (refit == RefitMode::bottom_up) {
-            thrust::device_vector<int32_t> arrivals(n - 1, 0);
+            grow(s.arrivals, n - 1);
+            thrust::fill_n(thrust::device, s.arrivals.begin(), n - 1, 0);
             thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                             RefitBottomUp{raw(tree.nodes), raw(parent), raw(arrivals), n});
+                             RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
         } else {
             thrust::for_each(thrust::device, thrust::counting_iterator<int>(0),
                              thrust::counting_iterator<int>(n - 1), ResetInternalBoxes{raw(tree.nodes)});
             thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                             RefitWalkToRoot{raw(tree.nodes), raw(parent), n});
+                             RefitWalkToRoot{raw(tree.nodes), raw(s.parent), n});
         }
     }
     times.emplace_back("refit", timer.stop());
@@ -86,8 +135,8 @@ static void build_hierarchy(const BrickGrid& bg, const VolumeFrame& frame, thrus
     tree.world.resize(6 * n_nodes);
     WorldBoxes wb{raw(tree.nodes), raw(tree.world), {}, {}};
     for (int a = 0; a < 3; ++a) {
-        wb.origin[a] = frame.origin[a];
-        wb.spacing[a] = frame.spacing[a];
+        wb.origin[a] = s.frame.origin[a];
+        wb.spacing[a] = s.frame.spacing[a];
     }
     thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
                      thrust::counting_iterator<int64_t>(n_nodes), wb);
@@ -101,17 +150,17 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     out.bricks_total = s.grid.count();
     int max_axis = max_of(s.grid.bnx, max_of(s.grid.bny, s.grid.bnz));
     out.key_bits = max_axis <= kMorton30MaxBricksPerAxis ? 30 : 63;
-    DeviceTF tf(tfd, 0.0f);
+    const TFTable& tf = s.classification_tf(tfd);
     PhaseTimer timer;
 
     timer.start();
-    s.classify_into_flags(tf.view, mode);
+    s.classify_into_flags(tf, mode);
     out.times.emplace_back("classify", timer.stop());
 
     BuildCacheEntry& slot = s.cache[static_cast<int>(mode)][static_cast<int>(refit)];
     if (use_cache && slot.tree) {
         timer.start();
-        bool same = thrust::equal(thrust::device, s.flags.begin(), s.flags.end(), slot.flags.begin());
+        bool same = thrust::equal(s.policy(), s.flags.begin(), s.flags.end(), slot.flags.begin());
         out.times.emplace_back("cache_check", timer.stop());
         if (same) {
             out.tree = slot.tree;
@@ -125,7 +174,7 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     auto tree = std::make_shared<TreeCore>();
     TreeCore::Impl& t = *tree->impl;
     t.brick_ids.resize(s.grid.count());
-    auto end = thrust::copy_if(thrust::device, thrust::counting_iterator<int32_t>(0),
+    auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
                                thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
                                s.flags.begin(), t.brick_ids.begin(), FlagIsSet{});
     int n = static_cast<int>(end - t.brick_ids.begin());
@@ -136,9 +185,9 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     if (n == 0) {
         for (const char* phase : {"morton", "sort", "split", "refit", "world"}) out.times.emplace_back(phase, 0.0);
     } else if (out.key_bits == 30) {
-        build_hierarchy<uint32_t>(s.grid, s.frame, t.brick_ids, n, refit, t, out.times);
+        build_hierarchy<uint32_t>(s, t.brick_ids, n, refit, t, out.times);
     } else {
-        build_hierarchy<uint64_t>(s.grid, s.frame, t.brick_ids, n, refit, t, out.times);
+        build_hierarchy<uint64_t>(s, t.brick_ids, n, refit, t, out.times);
     }
     out.tree = tree;
     if (use_cache) {

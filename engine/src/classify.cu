@@ -109,14 +109,14 @@ struct FlagSet {
 };
 
 std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms) {
-    DeviceTF tf(tfd, 0.0f);
+    const TFTable& tf = impl->classification_tf(tfd);
     PhaseTimer timer;
     timer.start();
-    impl->classify_into_flags(tf.view, mode);
+    impl->classify_into_flags(tf, mode);
     double t = timer.stop();
     if (ms) *ms = t;
     thrust::device_vector<int32_t> ids(impl->grid.count());
-    auto end = thrust::copy_if(thrust::device, thrust::counting_iterator<int32_t>(0),
+    auto end = thrust::copy_if(impl->policy(), thrust::counting_iterator<int32_t>(0),
                                thrust::counting_iterator<int32_t>(static_cast<int32_t>(impl->grid.count())),
                                impl->flags.begin(), ids.begin(), FlagSet{});
     std::vector<int32_t> out(end - ids.begin());

@@ -120,12 +120,12 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     });
     out.image.resize(4 * n_pix);
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
-    out.total_samples = thrust::reduce(thrust::device, samples.begin(), samples.end(), int64_t(0));
-    out.total_nodes = thrust::reduce(thrust::device, nodes.begin(), nodes.end(), int64_t(0));
-    out.queue_overflows = thrust::transform_reduce(thrust::device, leaves.begin(), leaves.end(), NegativeCount{},
+    out.total_samples = thrust::reduce(s.policy(), samples.begin(), samples.end(), int64_t(0));
+    out.total_nodes = thrust::reduce(s.policy(), nodes.begin(), nodes.end(), int64_t(0));
+    out.queue_overflows = thrust::transform_reduce(s.policy(), leaves.begin(), leaves.end(), NegativeCount{},
                                                    int64_t(0), thrust::plus<int64_t>());
-    out.total_leaves = thrust::reduce(thrust::device, leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
-    out.rays_hit = thrust::transform_reduce(thrust::device, samples.begin(), samples.end(), PositiveCount{},
+    out.total_leaves = thrust::reduce(s.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
+    out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{},
                                             int64_t(0), thrust::plus<int64_t>());
     if (params.pixel_stats) {
         out.samples.resize(n_pix);

@@ -4,6 +4,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "bvh/core_impl.h"
@@ -120,6 +121,18 @@ DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
     rgba = table;
     nonzero = prefix;
     view = {raw(rgba), raw(nonzero), n, tf.lo, static_cast<float>((n - 1) / (static_cast<double>(tf.hi) - tf.lo))};
+}
+
+const TFTable& VolumeCore::Impl::classification_tf(const TransferFunctionData& tf) {
+    bool same = tf_device && tf.lo == tf_host.lo && tf.hi == tf_host.hi && tf.table.size() == tf_host.table.size() &&
+                std::equal(tf.table.begin(), tf.table.end(), tf_host.table.begin(), [](const Rgba& a, const Rgba& b) {
+                    return a.r == b.r && a.g == b.g && a.b == b.b && a.a == b.a;
+                });
+    if (!same) {
+        tf_device = std::make_unique<DeviceTF>(tf, 0.0f);
+        tf_host = tf;
+    }
+    return tf_device->view;
 }
 
 int device_count() {

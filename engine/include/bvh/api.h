@@ -124,6 +124,12 @@ std::vector<uint64_t> morton_codes(const int32_t* xyz, int64_t n, int bits);
 void karras_links(const uint64_t* keys, int64_t n, int bits, std::vector<int32_t>& left, std::vector<int32_t>& right,
                   std::vector<int32_t>& parent);
 
+// Reference speeds measured in the same run as the targets (median of `repeats`, after a
+// warm-up): device-to-device copy bandwidth in GB/s (bytes read + written), and the time of
+// a bare radix sort of n 32-bit key/value pairs in ms.
+double copy_bandwidth_gbs(int64_t bytes, int repeats);
+double sort_pairs_ms(int64_t n, int repeats);
+
 // Devices this backend can run on (cpu: 1; cuda: CUDA device count, 0 without a GPU).
 int device_count();
 // Human-readable name of the device in use.

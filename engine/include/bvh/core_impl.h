@@ -13,6 +13,7 @@
 #include "bricks.h"
 #include "grid.h"
 #include "ray.h"
+#include "scratch_allocator.h"
 #include "transfer_function.h"
 
 #if defined(__CUDACC__)
@@ -109,6 +110,7 @@ struct BuildCacheEntry {
 };
 
 struct VolumeCore::Impl {
+    ScratchAllocator scratch;  // Thrust temporaries (declared first: destroyed last)
     VoxelType type;
     int nx, ny, nz;
     BrickGrid grid;
@@ -117,6 +119,13 @@ struct VolumeCore::Impl {
     thrust::device_vector<BrickRange> ranges;
     thrust::device_vector<uint8_t> flags;
     BuildCacheEntry cache[3][2];  // [ClassifyMode][RefitMode]
+    // Reused build buffers (grown, never shrunk).
+    thrust::device_vector<uint32_t> keys32;
+    thrust::device_vector<uint64_t> keys64;
+    thrust::device_vector<int32_t> order, parent, arrivals;
+    // Device copy of the last classification transfer function, reused while it is unchanged.
+    TransferFunctionData tf_host;
+    std::unique_ptr<DeviceTF> tf_device;
     double upload_ms = 0.0, ranges_ms = 0.0;
 
     template <class T>
@@ -133,6 +142,12 @@ struct VolumeCore::Impl {
             case VoxelType::f32: f(float{}); break;
         }
     }
+
+    // Execution policy whose temporaries come from `scratch`.
+    auto policy() { return thrust::device(scratch); }
+
+    // Raw (classification) transfer function on the device, uploaded only when it changed.
+    const TFTable& classification_tf(const TransferFunctionData& tf);
 
     // Fills `flags` (one byte per brick) by the given classification mode.
     void classify_into_flags(const TFTable& tf, ClassifyMode mode);
