@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines import obvhs, registry
-from baselines.embree import EmbreeBrickScene, default_thread_count
+from baselines.embree import EmbreeBrickScene, core_count
 from baselines.render_build import render_build
 
 def load_volume(dataset: str, size: int, seed: int, cache_dir: Path | None) -> np.ndarray:
@@ -68,7 +68,7 @@ def time_renders(result, volume, tf, camera, repeats, step):
 
 def embree_thread_scaling(scene: EmbreeBrickScene, rays: dict, repeats: int) -> dict:
     """Brick-enumeration time (median ms) on 1, 2, 4, ... threads up to the core count."""
-    cores = default_thread_count()
+    cores = core_count()
     counts = sorted({1, cores, *[2**k for k in range(1, 8) if 2**k < cores]})
     scaling = {}
     for threads in counts:
@@ -189,7 +189,7 @@ def machine_info() -> dict:
     """Host description for the JSON."""
     import engine
 
-    info = {"python": sys.version.split()[0], "platform": platform.platform(), "cores": default_thread_count(),
+    info = {"python": sys.version.split()[0], "platform": platform.platform(), "cores": core_count(),
             "processor": platform.processor()}
     for backend in engine.available_backends():
         info[f"device_{backend}"] = engine.device_info(backend)

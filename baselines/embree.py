@@ -30,8 +30,13 @@ merged by entry t.
 Timings: ``mesh`` is building the vertex/index arrays and embreex's TriangleMesh (the
 geometry upload) for all scenes; ``commit`` is the scene commit, i.e. Embree's BVH build,
 forced by an empty ``run`` (embreex commits lazily on the first ``run``). Ray casts run on
-as many Python threads as there are cores; embreex's ``run`` releases the GIL around its
-per-ray loop (``baselines.bench_builders`` measures the scaling).
+Python threads: embreex's ``run`` releases the GIL around its per-ray loop (two threads on
+two idle cores: 1.76x faster, CPU time 1.97x wall time). The numpy work between casts
+(gathers, the exit-face step, the exact check) takes most of the time and contends for the
+GIL, so more threads stop helping: on a 16-core H200 host, 1 / 2 / 4 / 8 / 16 threads
+enumerated 1024^2 rays over 12k bricks in 2416 / 1174 / 785 / 1242 / 2095 ms (measured with
+the earlier float64 stepping, about twice slower on one thread than this one). The default is
+therefore ``min(cores, DEFAULT_MAX_THREADS)``; ``baselines.bench_builders`` measures it.
 """
 from __future__ import annotations
 
@@ -44,6 +49,7 @@ import numpy as np
 
 from baselines.brick_sequences import BrickSequences, as_ray_arrays, concatenate_sequences, ray_brick_intervals
 
+DEFAULT_MAX_THREADS = 4
 BOX_PAD = 1.0 / 64.0
 STEP_PAST = 1.0 / 8.0
 PARITY_CLASSES = 8
@@ -76,12 +82,17 @@ def _import_embreex():
     return EmbreeScene, TriangleMesh
 
 
-def default_thread_count() -> int:
+def core_count() -> int:
     """Return the number of cores this process may run on."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
         return max(1, os.cpu_count() or 1)
+
+
+def default_thread_count() -> int:
+    """Threads for the ray casts when none are given: the cores, at most DEFAULT_MAX_THREADS."""
+    return min(core_count(), DEFAULT_MAX_THREADS)
 
 
 def box_mesh(lo: np.ndarray, hi: np.ndarray):
@@ -222,7 +233,7 @@ class EmbreeBrickScene:
 
         ``entry``/``direction``/``length`` are the engine's voxel-space rays (any leading shape,
         flattened in C order). Chunks of ``chunk`` rays are cast on ``threads`` Python threads
-        (default: one per core).
+        (default: ``default_thread_count()``).
         """
         e, d, length = as_ray_arrays(entry, direction, length)
         if not np.all(np.isfinite(e)) or not np.all(np.isfinite(d)) or not np.all(np.isfinite(length)):

@@ -10,6 +10,8 @@ from baselines.embree import (
     TRIANGLES_PER_BOX,
     EmbreeBrickScene,
     box_mesh,
+    DEFAULT_MAX_THREADS,
+    core_count,
     default_thread_count,
     parity_class,
 )
@@ -195,7 +197,7 @@ def test_thread_count_does_not_change_the_lists():
     one = scene.sequences(entry, direction, length, threads=1, chunk=512)
     many = scene.sequences(entry, direction, length, threads=4, chunk=512)
     assert_same_sequences(many, one)
-    assert default_thread_count() >= 1
+    assert 1 <= default_thread_count() == min(core_count(), DEFAULT_MAX_THREADS)
 
 
 def test_zero_rays_and_missing_rays():
