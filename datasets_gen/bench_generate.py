@@ -41,7 +41,8 @@ def run_one(name: str, size: int, dtype: str, seed: int) -> dict:
         seconds = time.perf_counter() - started
         peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         started = time.perf_counter()
-        fractions = {p: sparsity.nonempty_brick_fraction(out, presets.get(name, p, dtype))
+        brick_min, brick_max = sparsity.brick_value_ranges(out)
+        fractions = {p: float(sparsity.nonempty_bricks(brick_min, brick_max, presets.get(name, p, dtype)).mean())
                      for p in presets.PRESET_NAMES}
         sparsity_seconds = time.perf_counter() - started
         del out
