@@ -86,6 +86,55 @@ struct ClassifyPaper {
     }
 };
 
+// Bricks whose vote-mode cell range [b*B - 1, min(b*B + B, n) - 1] contains cell c (at most 2).
+BVH_HDI int bricks_of_cell(int c, int B, int n, int bn, int out[2]) {
+    int count = 0;
+    int a = (c + 1) / B;
+    if (a < bn && a * B - 1 <= c && c <= min_of(a * B + B, n) - 1) out[count++] = a;
+    int b = c >= 0 ? c / B : -1;
+    if (b >= 0 && b != a && b < bn && b * B - 1 <= c && c <= min_of(b * B + B, n) - 1) out[count++] = b;
+    return count;
+}
+
+#if defined(__CUDACC__)
+// CUDA tuning of vote mode: one thread per trilinear cell (coalesced along x, neighbours from
+// L1/L2) instead of one per brick; a cell with a non-zero range marks the (up to 8) bricks
+// whose cell range holds it. Same cells, same range query: the flags equal the per-brick
+// shared path bit for bit (tests compare them with the cpu backend).
+template <class T>
+__global__ void vote_cells_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uint8_t* flags) {
+    int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x) - 1;
+    int j = static_cast<int>(blockIdx.y) - 1, k = static_cast<int>(blockIdx.z) - 1;
+    if (i > g.nx - 1) return;
+    int i0 = max_of(i, 0), i1 = min_of(i + 1, g.nx - 1);
+    int j0 = max_of(j, 0), j1 = min_of(j + 1, g.ny - 1);
+    int k0 = max_of(k, 0), k1 = min_of(k + 1, g.nz - 1);
+    float v[8] = {g.at(i0, j0, k0), g.at(i1, j0, k0), g.at(i0, j1, k0), g.at(i1, j1, k0),
+                  g.at(i0, j0, k1), g.at(i1, j0, k1), g.at(i0, j1, k1), g.at(i1, j1, k1)};
+    float vmin = v[0], vmax = v[0];
+    for (int q = 1; q < 8; ++q) {
+        vmin = min_of(vmin, v[q]);
+        vmax = max_of(vmax, v[q]);
+    }
+    if (!tf.any_alpha(vmin, vmax)) return;
+    int bx[2], by[2], bz[2];
+    int nx = bricks_of_cell(i, bg.B, g.nx, bg.bnx, bx), ny = bricks_of_cell(j, bg.B, g.ny, bg.bny, by),
+        nz = bricks_of_cell(k, bg.B, g.nz, bg.bnz, bz);
+    for (int c = 0; c < nz; ++c)
+        for (int b = 0; b < ny; ++b)
+            for (int a = 0; a < nx; ++a) flags[bg.linear({bx[a], by[b], bz[c]})] = 1;
+}
+
+// CUDA tuning of paper mode: one thread per voxel marks its brick.
+template <class T>
+__global__ void vote_voxels_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uint8_t* flags) {
+    int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
+    int j = static_cast<int>(blockIdx.y), k = static_cast<int>(blockIdx.z);
+    if (i >= g.nx) return;
+    if (tf.lookup(g.at(i, j, k)).a > 0.0f) flags[bg.linear({i / bg.B, j / bg.B, k / bg.B})] = 1;
+}
+#endif
+
 void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode) {
     auto first = thrust::counting_iterator<int64_t>(0);
     auto last = thrust::counting_iterator<int64_t>(grid.count());
@@ -94,6 +143,21 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode)
         thrust::for_each(thrust::device, first, last, ClassifyRange{raw(ranges), tf, out});
         return;
     }
+#if defined(__CUDACC__)
+    cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
+    with_voxel_type([&](auto tag) {
+        using T = decltype(tag);
+        constexpr int threads = 128;
+        if (mode == ClassifyMode::vote) {
+            dim3 blocks((nx + 1 + threads - 1) / threads, ny + 1, nz + 1);
+            vote_cells_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+        } else {
+            dim3 blocks((nx + threads - 1) / threads, ny, nz);
+            vote_voxels_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+        }
+        cuda_check(cudaGetLastError(), "classify kernel");
+    });
+#else
     with_voxel_type([&](auto tag) {
         using T = decltype(tag);
         if (mode == ClassifyMode::vote)
@@ -101,6 +165,7 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode)
         else
             thrust::for_each(thrust::device, first, last, ClassifyPaper<T>{voxel_grid<T>(), grid, tf, out});
     });
+#endif
 }
 
 // Predicate: the brick's flag is set.
