@@ -101,3 +101,20 @@ def test_available_builders_start_with_naive_and_lbvh():
     assert names[:2] == ["naive", "lbvh"]
     assert all(n in ("embree",) or n.startswith("obvhs-") for n in names[2:])
     assert np.all([n not in available_builders(include_obvhs=False) for n in names if n.startswith("obvhs")])
+
+
+def test_bench_script_quick(tmp_path, monkeypatch):
+    """harness.bench_error_sweep --quick writes every output file."""
+    from harness import bench_error_sweep
+
+    monkeypatch.setenv("BVHBENCH_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "accuracy"
+    assert bench_error_sweep.main(["--quick", "--size", "32", "--image", "16", "--repeats", "1", "--no-stress",
+                                   "--datasets", "aneurism", "--builders", "naive,lbvh", "--out", str(out)]) == 0
+    for name in ("error_sweep.json", "error_sweep.csv", "runtime_vs_error.png", "pareto.md", "errors_per_step.json",
+                 "errors_per_step.md", "meta.json"):
+        assert (out / name).is_file(), name
+    rows = read_rows(out / "error_sweep.json")
+    assert {r["builder"] for r in rows} == {"naive", "lbvh"} and any(r["pareto"] for r in rows)
+    summary = json.loads((out / "errors_per_step.json").read_text())
+    assert [r["step"] for r in summary[0]["naive"]] == [1.0, 0.25]
