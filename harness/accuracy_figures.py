@@ -16,6 +16,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     rows = list(rows)
     if not rows:
@@ -31,7 +32,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     n = len(groups)
     cols = min(n, 2)
     fig, axes = plt.subplots((n + cols - 1) // cols, cols, figsize=(6.4 * cols, 4.8 * ((n + cols - 1) // cols)),
-                             squeeze=False)
+                             squeeze=False, layout="constrained")
     for ax, ((dataset, camera), members) in zip(axes.ravel(), sorted(groups.items())):
         for b in builders:
             for ert, marker in markers.items():
@@ -51,6 +52,8 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
                 ax.annotate(f"{r['step']:g}{bs}", (px, py), fontsize=6, xytext=(3, 2), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(f"{x} (median)")
         ax.set_ylabel(f"{y} against the float64 reference")
         ax.set_title(f"{dataset} {camera}".strip(), fontsize=10)
@@ -59,11 +62,9 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
     ncol = min(4, len(labels))
-    legend_rows = (len(labels) + ncol - 1) // ncol
-    fig.set_figheight(fig.get_figheight() + 0.22 * legend_rows)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
+    fig.set_figheight(fig.get_figheight() + 0.16 * ((len(labels) + ncol - 1) // ncol))
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=7, frameon=False)
     fig.suptitle(title or "Run time against error (labels on the front: step, brick size)", fontsize=11)
-    fig.tight_layout(rect=(0, 0.22 * legend_rows / fig.get_figheight() + 0.02, 1, 0.96))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

@@ -33,7 +33,7 @@ import os
 import subprocess
 import sys
 import textwrap
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -785,7 +785,9 @@ def sample_positions_1e6() -> StressResult:
                         result, not bad, {"rows": rows, "target": POSITION_TARGET})
 
 
-def _tiny_step_case(name, nz, slow):
+def _tiny_step_case(name, nz):
+    """One ray along a 1x1xnz column at step 1e-3 through a low-opacity table (alpha' ~ 1e-5 per
+    sample): counts, equality, image against float64 on the same grid, and s_k precision."""
     arr = (96 + 80 * np.sin(np.arange(nz) / 37.0)).astype(np.float32).reshape(nz, 1, 1)
     tf = engine.TransferFunction.from_points([(0, 0.2, 0.4, 0.8, 0.0), (255, 1.0, 0.8, 0.4, 0.01)], (0, 255), n=256)
     step = 1e-3
@@ -820,11 +822,12 @@ def _tiny_step_case(name, nz, slow):
         failures.append(f"naive vs float64 same grid {eg.max_abs:.3g} > 1e-3")
     if pos_err > half_ulp:
         failures.append(f"sample offsets off by {pos_err:.3g} > half an ulp {half_ulp:.3g}")
-    result = (f"K={K_engine} samples counted and taken exactly; vs float64 same grid {eg.max_abs:.2g}, vs reference "
-              f"{ef.max_abs:.2g}; s_k off by <= {pos_err:.2g} voxel (half-ulp bound {half_ulp:.2g}), "
-              f"{repeats} coincident s_k")
+    counts = "counted and taken exactly" if K_engine == K_exact == ni.samples == bi.samples else "MISCOUNTED"
+    result = (f"K={K_engine} samples {counts}; alpha {float(naive[0, 0, 3]):.5f} vs float64 same grid "
+              f"{float(grid[0, 0, 3]):.5f} (max abs {eg.max_abs:.2g}); s_k off by <= {pos_err:.2g} voxel (half-ulp "
+              f"bound {half_ulp:.2g}), {repeats} coincident s_k")
     if failures:
-        result = "; ".join(failures)
+        result = "; ".join(failures) + " -- " + result
     return StressResult(name, "exact sample count (no int32/float overflow), BVH == naive, naive within 1e-3 of float64 "
                         "same grid, s_k within half a float32 ulp (no drift)", result, not failures, details)
 
@@ -832,13 +835,13 @@ def _tiny_step_case(name, nz, slow):
 @case("step 1e-3 voxel (2e6 samples)")
 def tiny_step_fast() -> StressResult:
     """Step 1e-3 along a 1x1x2000 column: 2e6 samples on one ray (fast variant)."""
-    return _tiny_step_case("step 1e-3 voxel (2e6 samples)", 2000, slow=False)
+    return _tiny_step_case("step 1e-3 voxel (2e6 samples)", 2000)
 
 
 @case("step 1e-3 voxel (past 2^24 samples)", slow=True)
 def tiny_step_slow() -> StressResult:
     """Step 1e-3 along a 1x1x17000 column: 1.7e7 > 2^24 samples on one ray."""
-    return _tiny_step_case("step 1e-3 voxel (past 2^24 samples)", 17000, slow=True)
+    return _tiny_step_case("step 1e-3 voxel (past 2^24 samples)", 17000)
 
 
 # ---------------------------------------------------------------------------------------------

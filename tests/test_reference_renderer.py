@@ -11,6 +11,7 @@ from harness.stress_suite import blob_volume, ramp_tf
 
 
 def constant_tf(alpha, rgb=(0.8, 0.4, 0.2)):
+    """Two equal entries: the same colour and opacity at every value."""
     return engine.TransferFunction([[*rgb, alpha], [*rgb, alpha]], (0.0, 255.0))
 
 
