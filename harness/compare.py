@@ -63,7 +63,8 @@ def compare_results(a_rows: pd.DataFrame, b_rows: pd.DataFrame, metric: str = "f
         d = describe.loc[key]
         out.append({
             "config_key": key, "dataset": d["dataset"], "size": d["size"], "tf": d["tf"], "builder": d["builder"],
-            "mode": d["mode"], "backend": d["backend"], "image": f"{int(d['image_w'])}x{int(d['image_h'])}",
+            "mode": d["mode"], "backend": d["backend"], "image": f"{int(d['image_w'])}x{int(d['image_h'])}", "step": f"{float(d['step']):g}",
+            "ert": f"{float(d['ert']):g}" if d["ert"] else "off",
             "rotation": f"({d['rot_x']:g},{d['rot_y']:g},{d['rot_z']:g})",
             "a_median": a.median, "a_iqr": a.q3 - a.q1, "a_repeats": a.count,
             "b_median": b.median, "b_iqr": b.q3 - b.q1, "b_repeats": b.count,
@@ -89,12 +90,12 @@ def format_comparison(table: pd.DataFrame, metric: str, a_name: str, b_name: str
     if table.empty:
         return "\n".join(lines + ["no configuration was measured in both A and B"])
     header = (f"{'label':<7} {'dataset':<9} {'size':>5} {'tf':<7} {'builder':<16} {'mode':<6} {'backend':<7} "
-              f"{'image':<10} {'rotation':<14} {'A median':>10} {'A IQR':>8} {'B median':>10} {'B IQR':>8} "
+              f"{'image':<10} {'step':>5} {'ert':>5} {'rotation':<14} {'A median':>10} {'A IQR':>8} {'B median':>10} {'B IQR':>8} "
               f"{'change':>8}")
     lines += [header, "-" * len(header)]
     for r in table.itertuples():
         lines.append(f"{r.label:<7} {r.dataset:<9} {r.size:>5} {r.tf:<7} {r.builder:<16} {r.mode:<6} {r.backend:<7} "
-                     f"{r.image:<10} {r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} {r.b_median:>10.3f} "
+                     f"{r.image:<10} {r.step:>5} {r.ert:>5} {r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} {r.b_median:>10.3f} "
                      f"{r.b_iqr:>8.3f} {100 * r.change:>+7.1f}%")
     counts = table["label"].value_counts()
     lines += ["", ", ".join(f"{k}: {counts.get(k, 0)}" for k in (SAME, FASTER, SLOWER))

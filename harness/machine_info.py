@@ -77,6 +77,7 @@ def machine_info() -> dict:
 def commit_info(repo: Path = REPO_ROOT) -> dict:
     """{'commit': HEAD id or 'unknown', 'dirty': whether tracked or untracked, non-ignored files differ}."""
     def git(*args):
+        """Output of a git command in the repository."""
         return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=30,
                               check=True).stdout.strip()
 

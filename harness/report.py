@@ -2,7 +2,7 @@
 
 Sections: run summary, the paper's Table 1, Figure 3 (phase breakdown per size), Figure 4
 (construction vs rendering share), builder comparison, image equality with difference images,
-run time against error, a gallery of renders, the 3-D view of bricks and BVH leaves, and the
+run time against error, the accuracy study's stability table, a gallery of renders, the 3-D view of bricks and BVH leaves, and the
 machine and commit the rows came from. Every section is always present; one whose inputs are
 missing says which and why. Timings are the median over a configuration's repeats, then the
 mean over its views (rotations), as the paper averages over its rotation sweep.
@@ -34,7 +34,7 @@ MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu
 SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
             ("Builder comparison", "builders"), ("Image equality", "equality"),
-            ("Run time against error", "runtime-error"), ("Gallery", "gallery"),
+            ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
             ("3-D view of bricks and BVH leaves", "leaves"), ("Machine and commit", "machine"))
 NOT_MEASURED = "n/m"
 MAX_LEAF_VIEWS = 4
@@ -416,6 +416,7 @@ def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> N
                           note=True))
         return
     figures.append(Path(path))
+    sec.add(Paragraph(f"The accuracy study ({sweep_path}, {len(rows)} points): {_origin_of(sweep_path)}"))
     sec.add(Figure(str(Path(path).relative_to(out_dir)), f"Accuracy sweep ({sweep_path.name}, {len(rows)} points): "
                    "frame time against RMSE to the float64 reference, Pareto front per dataset and camera"))
     front = pareto_rows(rows)
@@ -423,6 +424,46 @@ def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> N
                   [[r["dataset"], r["camera"], r["builder"], r.get("mode") or "-", fmt(r.get("brick_size")),
                     fmt_param(r["step"]), fmt_param(r["ert"]), fmt(r["frame_ms"]), fmt(r["rmse"]), fmt(r.get("psnr"))]
                    for r in front], "Pareto-optimal points of the accuracy sweep"))
+
+
+def _origin_of(data_path: Path) -> str:
+    """Where an accuracy-study file came from, from the meta.json beside it (commit, machine, size, time)."""
+    meta_path = data_path.with_name("meta.json")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, ValueError):
+        return "no meta.json beside it, so its commit and machine are not known."
+    commit = str(meta.get("commit", "unknown"))[:10] + (" (dirty)" if meta.get("dirty") else "")
+    machine = meta.get("machine", {})
+    device = machine.get("cpu", {}).get("device") if isinstance(machine.get("cpu"), dict) else machine.get("cpu")
+    return (f"commit {commit}, {machine.get('platform', 'unknown platform')}, {device or 'unknown device'}; "
+            f"volumes {meta.get('datasets', '?')} at {meta.get('size', '?')}^3, images {meta.get('image', '?')} px, "
+            f"{fmt(meta.get('seconds'))} s.")
+
+
+def _stability_section(sec: Section, stability_path) -> None:
+    """The stress suite's stability table (harness.stress_suite.write_stability_table JSON)."""
+    if stability_path is None:
+        sec.add(Paragraph("No stability table was given (harness.stress_suite.write_stability_table JSON): set "
+                          "stability in the suite's [report] table or pass --stability to bvhbench report.",
+                          note=True))
+        return
+    stability_path = Path(stability_path)
+    try:
+        table = json.loads(stability_path.read_text())["rows"]
+    except FileNotFoundError:
+        sec.add(Paragraph(f"The stability table {stability_path} does not exist, so it is not shown.", note=True))
+        return
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        sec.add(Paragraph(f"The stability table {stability_path} could not be read: {type(err).__name__}: {err}",
+                          note=True))
+        return
+    passed = sum(1 for r in table if r.get("passed"))
+    sec.add(Paragraph(f"Adversarial stress cases of the accuracy study ({stability_path}): {passed} of {len(table)} "
+                      f"passed; {_origin_of(stability_path)}"))
+    sec.add(Table(["case", "expectation", "result", "passed"],
+                  [[r.get("case"), r.get("expectation"), r.get("result"), fmt(bool(r.get("passed")))] for r in table],
+                  "Case, expectation and result"))
 
 
 def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -465,6 +506,7 @@ def _leaves_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures:
     if trees.empty:
         sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))
         return
+    trees = trees.sort_values(["size", "dataset"], kind="stable")
     lbvh = trees[(trees["builder_name"] == "lbvh") & (trees["mode"] == "range")].drop_duplicates(["dataset", "size"])
     others = trees[trees["builder_name"].str.startswith("obvhs")].drop_duplicates(["dataset", "size"]).head(1)
     chosen = pd.concat([lbvh, others]).drop_duplicates("tree_npz").head(MAX_LEAF_VIEWS)
@@ -511,11 +553,12 @@ def _copy_artefacts(configs: pd.DataFrame, source: Path, out_dir: Path) -> None:
                 shutil.copy2(src, dst)
 
 
-def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, accuracy_sweep=None
-                   ) -> tuple[Document, list]:
+def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, accuracy_sweep=None,
+                   stability=None) -> tuple[Document, list]:
     """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures).
 
-    accuracy_sweep: a JSON file of harness.error_sweep rows to draw in the run-time-vs-error section."""
+    accuracy_sweep: a JSON file of harness.error_sweep rows for the run-time-vs-error section; stability: the
+    stress suite's stability-table JSON."""
     out_dir = Path(out_dir)
     (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
     latest = latest_rows(rows)
@@ -533,6 +576,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
         "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
         "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
         "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures, accuracy_sweep),
+        "stability": lambda s: _stability_section(s, stability),
         "gallery": lambda s: _gallery_section(s, configs, out_dir),
         "leaves": lambda s: _leaves_section(s, configs, out_dir, figures),
         "machine": lambda s: _machine_section(s, latest),
@@ -542,10 +586,10 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     return doc, figures
 
 
-def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None) -> ReportPaths:
+def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None, stability=None) -> ReportPaths:
     """Writes index.html and report.md (and figures) for `results` (a DataFrame, a .parquet file or a results
     directory) into out_dir; renders and saved builds named by the rows are taken from the results directory;
-    accuracy_sweep optionally names harness.error_sweep rows (JSON) for the run-time-vs-error section."""
+    accuracy_sweep and stability optionally name the accuracy study's sweep rows and stability table (JSON)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if isinstance(results, pd.DataFrame):
@@ -556,7 +600,7 @@ def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None
     if rows.empty:
         raise ValueError(f"no result rows in {results if not isinstance(results, pd.DataFrame) else 'the frame'}")
     _copy_artefacts(latest_rows(rows), source, out_dir)
-    doc, figures = build_document(rows, out_dir, title, accuracy_sweep)
+    doc, figures = build_document(rows, out_dir, title, accuracy_sweep, stability)
     html = out_dir / "index.html"
     markdown = out_dir / "report.md"
     html.write_text(to_html(doc))

@@ -28,6 +28,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
     p.add_argument("--accuracy-sweep", type=Path,
                    help="JSON rows of harness.error_sweep to draw in the run-time-against-error section")
+    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include")
     p.set_defaults(func=report_command)
 
     p = subparsers.add_parser("compare", help="label each configuration of B against A: SAME, FASTER or SLOWER")
@@ -79,8 +80,9 @@ def run_command(args) -> int:
     if not ResultsStore(args.out).exists():
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
-    sweep = suite.report.get("accuracy_sweep")
-    paths = write_report(args.out, args.out, accuracy_sweep=Path(sweep) if sweep else None)
+    sweep, stability = suite.report.get("accuracy_sweep"), suite.report.get("stability")
+    paths = write_report(args.out, args.out, accuracy_sweep=Path(sweep) if sweep else None,
+                         stability=Path(stability) if stability else None)
     print(f"report: {paths.html} and {paths.markdown}")
     return 1 if summary.failed else 0
 
@@ -91,7 +93,7 @@ def report_command(args) -> int:
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
-        paths = write_report(args.results, out, accuracy_sweep=args.accuracy_sweep)
+        paths = write_report(args.results, out, accuracy_sweep=args.accuracy_sweep, stability=args.stability)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench report: {err}", file=sys.stderr)
         return 2

@@ -35,6 +35,7 @@ FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
                      "disjoint_leaves")
 RENDERS_DIR, DIFFS_DIR, TREES_DIR = "renders", "diffs", "trees"
+MAX_SAVED_TREE_BRICKS = 500_000  # larger builds are not saved for the 3-D view (file size, pyvista time)
 
 
 @dataclass
@@ -63,11 +64,13 @@ class _Flusher:
         self.store, self.buffer, self.last, self.written = store, [], time.monotonic(), 0
 
     def add(self, rows: list[dict]) -> None:
+        """Buffers rows; appends the buffer to the store when FLUSH_SECONDS have passed."""
         self.buffer.extend(rows)
         if time.monotonic() - self.last >= FLUSH_SECONDS:
             self.flush()
 
     def flush(self) -> None:
+        """Appends the buffered rows to the store now."""
         if self.buffer:
             self.store.append(self.buffer)
             self.written += len(self.buffer)
@@ -180,6 +183,7 @@ class Runner:
             self.log(f"skipping {summary.skipped} configurations already measured at commit "
                      f"{self.commit['commit'][:10]} on this machine (use --force to measure again)")
         flusher = _Flusher(self.store)
+        todo = self._prepare_builders(todo, flusher, summary)
         bar = self._bar(len(todo))
         try:
             for volume_key, by_volume in _group(todo, lambda c: c.volume_key).items():
@@ -194,6 +198,23 @@ class Runner:
         if not summary.interrupted:
             self.store.compact()
         return summary
+
+    def _prepare_builders(self, configs, flusher, summary) -> list:
+        """Set-up outside every measurement: builds the obvhs binary (cargo, first use) when the suite needs it.
+        Configurations of a builder whose set-up fails get an error row with the reason; returns the others."""
+        if not any(c.builder.name.startswith("obvhs") for c in configs):
+            return configs
+        from baselines import obvhs
+
+        started = time.perf_counter()
+        try:
+            path = obvhs.ensure_binary()
+        except Exception as err:
+            failed = [c for c in configs if c.builder.name.startswith("obvhs")]
+            self._fail_all(failed, f"obvhs binary unavailable: {type(err).__name__}: {err}", flusher, None, summary)
+            return [c for c in configs if not c.builder.name.startswith("obvhs")]
+        self.log(f"obvhs binary ready in {time.perf_counter() - started:.1f} s: {path}")
+        return configs
 
     def _bar(self, total: int):
         """A tqdm progress bar over configurations (None when progress is off)."""
@@ -293,6 +314,7 @@ class Runner:
         state = {"image": None, "result": None, "diff_saved": None}
 
         def frame() -> dict:
+            """One measured frame: build, render, compare with the reference; returns the repeat's fields."""
             result = registry.build(config.builder.name, volume, tf, mode=config.mode or "range",
                                     **config.builder.options_dict())
             image, info = render_build(result, volume, tf, camera, step=config.step, ert=config.ert or None)
@@ -369,7 +391,7 @@ class Runner:
 
     def _save_tree_once(self, config, result) -> str | None:
         """Saves brick and leaf boxes for the first view of each build configuration; rel. path."""
-        if result is None or result.bricks is None:
+        if result is None or result.bricks is None or result.bricks.count > MAX_SAVED_TREE_BRICKS:
             return None
         build_id = (config.volume_key, config.tf, config.backend, config.brick_size, config.builder, config.mode)
         name = _slug(f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"

@@ -115,7 +115,7 @@ class Configuration:
         rx, ry, rz = self.rotation
         mode = f"/{self.mode}" if self.mode else ""
         return (f"{self.dataset}{self.size} {self.tf} {self.builder.label}{mode} {self.backend} "
-                f"{self.width}x{self.height} rot({rx:g},{ry:g},{rz:g})")
+                f"{self.width}x{self.height} step {self.step:g} ert {self.ert:g} rot({rx:g},{ry:g},{rz:g})")
 
 
 @dataclass

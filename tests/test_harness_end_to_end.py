@@ -103,6 +103,13 @@ def test_tiny_report_has_every_section(tiny_report):
     found = assert_report_complete(tiny_report)
     assert "aneurism" in found["table1"] and "nbody" in found["table1"]
     assert "obvhs-fastest" in found["builders"] and "embree" in found["builders"]
+    rows = read_results(tiny_report)
+    unequal = rows[~rows["image_equal"].astype(bool)]
+    assert set(unequal["mode"]) <= {"paper"}  # only the paper's voting (no apron) may differ from naive
+    if len(unequal):  # the tiny aneurism-like view (0,0,0) differs in 2 pixels under paper voting
+        for path in unequal["diff_png"].dropna().unique():
+            assert f'src="{path}"' in found["equality"]
+        assert unequal["diff_png"].notna().any()
 
 
 def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_report, tmp_path):
@@ -123,6 +130,20 @@ def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_r
     assert found["runtime-error"].count("<img ") == 2
     found = sections(write_report(out, out, accuracy_sweep=tmp_path / "absent.json").html.read_text())
     assert "does not exist" in found["runtime-error"]
+
+
+def test_stability_section_shows_the_stress_suite_table(tiny_report, tmp_path):
+    stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
+    found = sections((tiny_report / "index.html").read_text())
+    assert "No stability table was given" in found["stability"]
+    table = tmp_path / "stability.json"
+    stress_suite.write_stability_table([stress_suite.run_case("all empty")], table)
+    out = tmp_path / "with-stability"
+    shutil.copytree(tiny_report, out)
+    found = sections(write_report(out, out, stability=table).html.read_text())
+    assert "all empty" in found["stability"] and "1 of 1 passed" in found["stability"]
+    found = sections(write_report(out, out, stability=tmp_path / "absent.json").html.read_text())
+    assert "does not exist" in found["stability"]
 
 
 def test_second_run_skips_measured_configurations(tiny_report):
