@@ -78,9 +78,21 @@ def _max_pool_to(rgb: np.ndarray, shape: tuple) -> np.ndarray:
     return out
 
 
-def difference_rgb(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
+def _halo(mask: np.ndarray, radius: int) -> np.ndarray:
+    """The mask grown by `radius` pixels (square neighbourhood)."""
+    grown = mask.copy()
+    h, w = mask.shape
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            src = mask[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)]
+            grown[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)] |= src
+    return grown
+
+
+def difference_rgb(image: np.ndarray, reference: np.ndarray, halo_radius: int = 3) -> np.ndarray:
     """uint8 RGB map of max-channel |image - reference|: black where equal, magenta where the bits differ
-    by less than 1/255, then a yellow-to-white ramp scaled to the largest difference."""
+    by less than 1/255, then a yellow-to-white ramp scaled to the largest difference; a dark red halo of
+    `halo_radius` pixels around differing pixels makes single ones visible."""
     diff = np.abs(image.astype(np.float64) - reference.astype(np.float64)).max(axis=-1)
     differ = np.any(image != reference, axis=-1)
     out = np.zeros(diff.shape + (3,), dtype=np.float64)
@@ -89,6 +101,9 @@ def difference_rgb(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
     out[..., 0] = np.where(differ, 1.0, 0.0)
     out[..., 1] = np.where(differ, 0.35 + 0.65 * level, 0.0)
     out[..., 2] = np.where(differ, np.where(diff < 1.0 / 255.0, 1.0, level), 0.0)
+    if halo_radius > 0:
+        ring = _halo(differ, halo_radius) & ~differ
+        out[ring] = (0.45, 0.0, 0.0)
     return (out * 255 + 0.5).astype(np.uint8)
 
 

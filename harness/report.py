@@ -319,7 +319,8 @@ def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame,
         return
     sec.add(Paragraph(f"{len(unequal)} configuration(s) differ from naive; {len(diffs)} difference image(s) stored "
                       "(the run keeps a limited number). Panels: naive | accelerated | difference (black: equal; "
-                      "magenta: below 1/255; yellow to white: larger, scaled to the largest difference)."))
+                      "magenta: below 1/255; yellow to white: larger, scaled to the largest difference; dark red "
+                      "rings only mark where differing pixels are)."))
     if diffs:
         sec.add(ImageGrid([(p, f"{r['dataset']}{r['size']} {r['tf']} {r['builder']}/{r['mode']} {r['backend']} "
                                f"rot({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}): {fmt(r['differing_pixels'])} px, "

@@ -30,8 +30,10 @@ def test_difference_map_marks_every_differing_pixel_even_when_downscaled(tmp_pat
     ref = image(shape=(400, 300))
     other = ref.copy()
     other[123, 45, 1] = np.nextafter(other[123, 45, 1], np.float32(2))
-    d = difference_rgb(other, ref)
+    d = difference_rgb(other, ref, halo_radius=0)
     assert d[123, 45].any() and d.sum(axis=-1).astype(bool).sum() == 1
+    ringed = difference_rgb(other, ref, halo_radius=2)
+    assert (ringed[123, 45] == d[123, 45]).all() and ringed.sum(axis=-1).astype(bool).sum() == 25
     path = save_difference_png(other, ref, tmp_path / "d.png", max_edge=64)
     png = np.asarray(Image.open(path))
     third = png[:, -png.shape[1] // 3 + 2:]
