@@ -3,6 +3,12 @@ from __future__ import annotations
 
 import functools
 import importlib
+import os
+
+# The cpu backend runs many short OpenMP regions per call; OpenMP's default active waiting
+# costs ~0.2 s per call on a loaded machine. Passive waiting unless the caller chose a policy
+# (must be set before the OpenMP runtime loads with the extension module).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 BACKENDS = ("cpu", "cuda")
 

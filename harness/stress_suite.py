@@ -703,12 +703,24 @@ def engine_sample_offsets(k, dt):
     return (np.asarray(k, dtype=np.int64).astype(np.float64) * np.float64(np.float32(dt))).astype(np.float32)
 
 
+ANCHOR_SAMPLES = 32  # engine/include/bvh/marcher.h kAnchorSamples
+
+
 def engine_sample_positions(entry, direction, k, dt):
-    """The engine's p = e + s_k * d in float32 (marcher.h march_range, no FMA), shape (len(k), 3)."""
+    """The engine's sample positions (marcher.h march_range), shape (len(k), 3), as float64:
+    anchor k_a = k - k mod 32, P_a = e + (k_a*dt)*d in double split into floor(P_a) and a
+    float32 fraction, then fraction + float32(k - k_a)*dt*d in float32 (no FMA)."""
     e = np.asarray(entry, dtype=np.float32)
     d = np.asarray(direction, dtype=np.float32)
-    s = engine_sample_offsets(k, dt)
-    return e[None, :] + s[:, None] * d[None, :]
+    k = np.asarray(k, dtype=np.int64)
+    dt32 = np.float32(dt)
+    ka = k & ~np.int64(ANCHOR_SAMPLES - 1)
+    p_a = e.astype(np.float64)[None, :] + (ka.astype(np.float64) * np.float64(dt32))[:, None] * d.astype(np.float64)[None, :]
+    base = np.floor(p_a)
+    frac = (p_a - base).astype(np.float32)
+    ds = (k - ka).astype(np.float32) * dt32
+    rel = frac + ds[:, None] * d[None, :]
+    return base + rel.astype(np.float64)
 
 
 def engine_sample_count(length, dt):

@@ -1,13 +1,15 @@
 """Sample positions: how the engine computes s_k and the sample position, and how far from exact they are.
 
-The engine (engine/include/bvh/ray.h ``sample_offset``, marcher.h ``march_range``) computes
+The engine (engine/include/bvh/marcher.h ``march_range``) computes, with e, d the float32
+entry point and unit direction of the ray segment in voxel space and dt = float(step):
 
-    s_k = float(double(k) * double(dt))          (dt = float(step); one rounding to float32)
-    p_k = e + s_k * d                            (float32: a product, then a sum; no FMA)
+    k_a = k - (k mod 32)                          (an anchor every 32 samples)
+    P_a = e + (k_a * dt) * d                      (double), split into floor(P_a) and a float32 fraction f
+    p_k = floor(P_a) + (f + float(k - k_a) * dt * d)   (the bracket in float32, no FMA)
 
-with e, d the float32 entry point and unit direction of the ray segment in voxel space. s_k is
-computed from k, never accumulated, so its error does not grow with k: |s_k - k*dt| <= ulp(s_k)/2,
-and the position's error is at most about 2^-24 * (2 * s_k * |d_a| + |p_a|) per axis. These tests
+Positions are computed from k, never accumulated, and the float32 part stays below ~32*dt + 1
+voxel, so the error is about 2^-24 * (32*dt + 1) whatever k and the volume size (no growth
+past |p| = 2048, where a plain float32 position would lose 1.2e-4 voxel). These tests
 mirror those float32 operations in numpy (``harness.stress_suite.engine_sample_positions``; the
 mirror's inputs are checked bit for bit against ``engine.ray_setup``) and measure the error
 against exact positions over the first 10^6 samples.
@@ -96,9 +98,6 @@ def test_within_target_including_input_rounding(n):
     assert study["err_vs_float64_ray"] <= POSITION_TARGET, study
 
 
-@pytest.mark.xfail(strict=True, reason="float32 positions cannot hold 1e-4 voxel past |p| = 2048 (half an ulp is "
-                   "1.22e-4): needs marcher.h to form p in double and split it into an integer cell and a float "
-                   "fraction before trilinear interpolation (see the accuracy report)")
 def test_within_target_for_2048():
     study = sample_position_study(2048, 2048 / 1e6, rays=6, seed=2048)
     assert study["err_vs_float32_inputs"] <= POSITION_TARGET, study

@@ -20,14 +20,7 @@ from harness.stress_suite import StressResult, case_names, stability_markdown, s
 ROOT = Path(__file__).resolve().parent.parent
 
 # Cases that fail today for a documented engine limitation; strict, so a fix makes them pass loudly.
-KNOWN_FAILURES = {
-    "sample positions after 10^6 samples": "float32 positions: half an ulp past |p| = 2048 is 1.2e-4 > 1e-4; needs "
-                                           "positions in double split into integer cell + float fraction (marcher.h)",
-    "step 1e-3 voxel (2e6 samples)": "float32 front-to-back compositing stalls when w = (1-A)*alpha' falls under half "
-                                     "an ulp of A (alpha' ~ 1e-5 at step 1e-3): needs transmittance state and "
-                                     "compensated colour sums in marcher.h composite()",
-    "step 1e-3 voxel (past 2^24 samples)": "same compositing stall as the 2e6-sample case",
-}
+KNOWN_FAILURES: dict[str, str] = {}
 
 
 def _run_suite(tmp_path, names, slow=False):

@@ -22,7 +22,7 @@ struct PixelRenderer {
     TFTable tf;
     CameraParams cam;
     VolumeFrame frame;
-    float dt, ert;
+    float dt, t_stop;  // step; early termination when transmittance <= t_stop
     RenderPath path;
     const Node* nodes;
     int64_t n_nodes;
@@ -40,21 +40,21 @@ struct PixelRenderer {
         TraversalCounts cnt{0, 0};
         if (r.K > 0) {
             if (path == RenderPath::naive) {
-                march_range(r, 0, r.K, grid, tf, dt, ert, st);
+                march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
             } else if (path == RenderPath::bvh) {
-                traverse_bvh(nodes, n_nodes, r, grid, tf, dt, ert, st, cnt);
+                traverse_bvh(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt);
             } else if (path == RenderPath::bvh_ordered) {
-                if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, ert, st, cnt)) cnt.leaves = -1;
+                if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
             } else {
                 for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
                     float lo[3], hi[3];
                     bricks.box(bricks.coord(seq_bricks[q]), lo, hi);
                     ++cnt.leaves;
-                    march_box(r, lo, hi, grid, tf, dt, ert, st);
+                    march_box(r, lo, hi, grid, tf, dt, t_stop, st);
                 }
             }
         }
-        image[pix] = {st.r, st.g, st.b, st.a};
+        image[pix] = {st.r, st.g, st.b, opacity(st)};
         samples[pix] = static_cast<int32_t>(st.samples);
         nodes_visited[pix] = cnt.nodes;
         leaves_visited[pix] = cnt.leaves;
@@ -110,7 +110,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     PhaseTimer timer;
     s.with_voxel_type([&](auto tag) {
         using T = decltype(tag);
-        PixelRenderer<T> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, params.ert, params.path,
+        PixelRenderer<T> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert, params.path,
                            tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
                            raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
         timer.start();

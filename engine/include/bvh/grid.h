@@ -18,12 +18,15 @@ struct VoxelGrid {
         return static_cast<float>(data[(static_cast<size_t>(k) * ny + j) * nx + i]);
     }
 
-    // Trilinear interpolation at voxel-space position p (clamp to edge).
-    BVH_HDI float sample(V3f p) const {
-        float ux = p.x - 0.5f, uy = p.y - 0.5f, uz = p.z - 0.5f;
+    // Trilinear interpolation (clamp to edge) at voxel-space position base + rel, where base
+    // is an integer cell and rel a small float offset, so the position keeps its precision
+    // far from the origin.
+    BVH_HDI float sample(const int base[3], V3f rel) const {
+        float ux = rel.x - 0.5f, uy = rel.y - 0.5f, uz = rel.z - 0.5f;
         float fx0 = floorf(ux), fy0 = floorf(uy), fz0 = floorf(uz);
         float fx = ux - fx0, fy = uy - fy0, fz = uz - fz0;
-        int i0 = static_cast<int>(fx0), j0 = static_cast<int>(fy0), k0 = static_cast<int>(fz0);
+        int i0 = base[0] + static_cast<int>(fx0), j0 = base[1] + static_cast<int>(fy0),
+            k0 = base[2] + static_cast<int>(fz0);
         int i1 = clamp_to(i0 + 1, 0, nx - 1), j1 = clamp_to(j0 + 1, 0, ny - 1), k1 = clamp_to(k0 + 1, 0, nz - 1);
         i0 = clamp_to(i0, 0, nx - 1);
         j0 = clamp_to(j0, 0, ny - 1);

@@ -37,7 +37,7 @@ BVH_HDI bool visit_first(const RaySegment& r, const Node& a, const Node& b, floa
 // Marches one ray through the tree; nodes[0] is the root; n_nodes may be 0.
 template <class T>
 BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
-                          const TFTable& tf, float dt, float ert, MarchState& st, TraversalCounts& cnt) {
+                          const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     float t0, t1;
     ++cnt.nodes;
@@ -49,7 +49,7 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
         const Node& n = nodes[node];
         if (is_leaf(n)) {
             ++cnt.leaves;
-            march_box(r, n.lo, n.hi, grid, tf, dt, ert, st);
+            march_box(r, n.lo, n.hi, grid, tf, dt, t_stop, st);
             if (st.done || sp == 0) return;
             node = stack[--sp];
             continue;
@@ -85,7 +85,7 @@ constexpr int kOrderedQueueSize = 128;
 // is then incomplete and the caller reports it).
 template <class T>
 BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
-                                  const TFTable& tf, float dt, float ert, MarchState& st, TraversalCounts& cnt) {
+                                  const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return true;
     float key[kOrderedQueueSize];
     int val[kOrderedQueueSize];
@@ -116,7 +116,7 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
         const Node& n = nodes[node];
         if (is_leaf(n)) {
             ++cnt.leaves;
-            march_box(r, n.lo, n.hi, grid, tf, dt, ert, st);
+            march_box(r, n.lo, n.hi, grid, tf, dt, t_stop, st);
             if (st.done) return true;
             continue;
         }
