@@ -17,7 +17,7 @@ python3 -c "import engine; print('backends', engine.available_backends(), engine
 python3 -m pytest tests -m gpu -q -rs -s -p no:cacheprovider ${PYTEST_ARGS:-} > "$OUT/pytest_gpu.log" 2>&1
 echo "gpu tests rc=$?"; grep -E "^(FAILED|ERROR)|cpu vs cuda|paper mode" "$OUT/pytest_gpu.log" | cut -c1-600; tail -1 "$OUT/pytest_gpu.log"
 for b in ${BENCH_BACKENDS:-cuda cpu}; do
-  python3 -m engine.bench_engine --backend "$b" --source "${BENCH_SOURCE:-standin}" --sizes ${BENCH_SIZES:-256 512} \
+  python3 -m engine.bench_engine --backend "$b" --source "${BENCH_SOURCE:-standin}" --sizes ${BENCH_SIZES:-256 512} --image ${BENCH_IMAGE:-512} \
     --out "$OUT/bench_engine_$b.json" > "$OUT/bench_$b.log" 2>&1
   echo "== bench $b rc=$?"; tail -12 "$OUT/bench_$b.log"
 done
