@@ -146,8 +146,11 @@ def test_stability_section_shows_the_stress_suite_table(tiny_report, tmp_path):
     assert "does not exist" in found["stability"]
 
 
-def test_second_run_skips_measured_configurations(tiny_report):
+def test_second_run_skips_measured_configurations(tiny_report, monkeypatch):
     before = read_results(tiny_report)
+    # others may commit while the tests run: pin the commit the first run recorded
+    recorded = {"commit": before["commit"].iloc[0], "dirty": bool(before["dirty"].iloc[0])}
+    monkeypatch.setattr(runner_module, "commit_info", lambda: recorded)
     assert cli_main(["run", "--suite", "tiny", "--out", str(tiny_report), "--no-progress"]) == 0
     after = read_results(tiny_report)
     assert len(after) == len(before)
@@ -200,6 +203,7 @@ image = [[16, 16]]
         return real_measure(frame, policy)
 
     monkeypatch.setattr(runner_module, "measure", interrupting)
+    monkeypatch.setattr(runner_module, "commit_info", lambda: {"commit": "pinned", "dirty": False})
     first = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
     assert first.interrupted and first.measured == 2
     assert len(read_results(tmp_path)) == 2  # the finished rows were flushed before stopping
