@@ -27,7 +27,7 @@ import hashlib
 import itertools
 import json
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness.timing import TimingPolicy
@@ -288,9 +288,3 @@ def load_suite(name_or_path: str) -> Suite:
     """Loads a named suite or a suite file."""
     path = suite_path(name_or_path)
     return parse_suite(path.read_text(), str(path))
-
-
-def suite_summary(suite: Suite) -> dict:
-    """The suite's name, description, timing, accuracy and report settings (for the report header)."""
-    return {"name": suite.name, "description": suite.description, "timing": asdict(suite.timing),
-            "accuracy": suite.accuracy, "report": suite.report, "source": suite.source}
