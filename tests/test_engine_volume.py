@@ -105,3 +105,14 @@ def test_world_bounds_anisotropic():
     v = engine.Volume(np.zeros((4, 5, 6), np.uint8), spacing=(0.5, 2.0, 3.0), origin=(1, 2, 3))
     lo, hi = v.world_bounds()
     assert np.allclose(lo, [1, 2, 3]) and np.allclose(hi, [4, 12, 15])
+
+
+def test_read_only_and_memory_mapped_arrays(tmp_path):
+    arr = blobs((12, 10, 9))
+    ro = arr.copy()
+    ro.setflags(write=False)
+    np.save(tmp_path / "v.npy", arr)
+    mapped = np.load(tmp_path / "v.npy", mmap_mode="r")
+    ref = engine.Volume(arr).brick_value_ranges()
+    assert np.array_equal(engine.Volume(ro).brick_value_ranges(), ref)
+    assert np.array_equal(engine.Volume(mapped).brick_value_ranges(), ref)

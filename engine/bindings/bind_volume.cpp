@@ -5,7 +5,7 @@ namespace bvh {
 namespace BVH_NS {
 
 void bind_volume(nb::module_& m) {
-    using Voxels = nb::ndarray<nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+    using Voxels = nb::ndarray<nb::ro, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
     nb::class_<VolumeCore>(m, "VolumeCore", "A volume resident on this backend.")
         .def("__init__",
              [](VolumeCore* self, Voxels data, int dtype, int brick_size, nb::handle origin, nb::handle spacing) {
