@@ -10,6 +10,9 @@ nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=c
 if ls .whl/*.whl >/dev/null 2>&1; then  # wheels carried for packages the machine lacks (embreex)
   python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/site .whl/*.whl && export PYTHONPATH=/tmp/site
 fi
+if [ -x .devbin/obvhs_bvh ]; then  # the obvhs binary built on the CPU machine (no cargo on the GPU machine)
+  export BVHBENCH_OBVHS_BINARY=$PWD/.devbin/obvhs_bvh
+fi
 start=$(date +%s)
 python3 -m pip install --no-build-isolation --no-deps -e . > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
 echo "build: $(( $(date +%s) - start )) s"

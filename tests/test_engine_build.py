@@ -78,8 +78,10 @@ from volumes import blobs, threshold_tf
 v = engine.Volume(blobs((48, 40, 44), count=10), spacing=(1, 1.3, 0.7))
 tf = threshold_tf()
 out = {}
+repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 1
 for mode in ("range", "vote", "paper"):
-    tree, _ = engine.build_lbvh(v, tf, mode=mode, cache=False)
+    for _ in range(repeats):
+        tree, _ = engine.build_lbvh(v, tf, mode=mode, cache=False)
     h = hashlib.sha256()
     for k in ("lo", "hi", "left", "right", "prims"):
         h.update(np.ascontiguousarray(tree.arrays[k]).tobytes())
@@ -97,5 +99,18 @@ def test_identical_with_one_and_two_threads():
         env = dict(os.environ, OMP_NUM_THREADS=threads)
         proc = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent)], env=env,
                               capture_output=True, text=True, check=True)
+        results.append(json.loads(proc.stdout))
+    assert results[0] == results[1]
+
+
+def test_oversubscribed_threads_build_and_render():
+    """16 OpenMP threads on any machine: Thrust's parallel sort allocates temporaries from several
+    threads at once (a race in the scratch allocator crashed here); trees equal the 1-thread ones."""
+    results = []
+    for threads in ("1", "16"):
+        env = dict(os.environ, OMP_NUM_THREADS=threads)
+        proc = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent), "8"], env=env,
+                              capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr[-2000:]
         results.append(json.loads(proc.stdout))
     assert results[0] == results[1]

@@ -1,12 +1,14 @@
 // scratch_allocator.h — a caching allocator for Thrust's temporary storage (sort, select,
 // reduce), so that repeated builds and renders reuse device memory instead of paying a
 // cudaMalloc/cudaFree per algorithm call. Passed as `thrust::device(allocator)`.
+// Thread-safe: Thrust's OpenMP backend allocates from inside parallel regions (its sort).
 // Host-side code, included from .cu files only.
 #pragma once
 
 #include <cstddef>
 #include <cstdlib>
 #include <map>
+#include <mutex>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -28,6 +30,7 @@ public:
     ~ScratchAllocator() { release(); }
 
     char* allocate(std::ptrdiff_t n) {
+        std::lock_guard<std::mutex> lock(mutex_);
         size_t bytes = static_cast<size_t>(n);
         auto it = free_.lower_bound(bytes);
         if (it != free_.end()) {
@@ -43,6 +46,7 @@ public:
     }
 
     void deallocate(char* p, size_t) {
+        std::lock_guard<std::mutex> lock(mutex_);
         auto it = used_.find(p);
         if (it == used_.end()) throw std::logic_error("ScratchAllocator: unknown block");
         free_.emplace(it->second, p);
@@ -51,6 +55,7 @@ public:
 
     // Returns every cached block to the system (blocks in use stay).
     void release() {
+        std::lock_guard<std::mutex> lock(mutex_);
         for (auto& kv : free_) raw_free(kv.second);
         free_.clear();
     }
@@ -79,6 +84,7 @@ private:
 #endif
     }
 
+    std::mutex mutex_;
     std::multimap<size_t, char*> free_;
     std::map<char*, size_t> used_;
 };
