@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from . import _backend
 from .tree import BrickSet, Tree
 from .volume import Volume, check_mode, check_tf
 
@@ -44,16 +45,13 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     code = check_mode(mode)
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
-    module = volume._core
-    from . import _backend
-
-    out = _backend.core(volume.backend).build_lbvh(module, tf.table, tf.domain[0], tf.domain[1], code,
+    out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
                                                    REFIT_MODES[refit], bool(cache))
     info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, cached=bool(out["cached"]),
                      bricks_total=int(out["bricks_total"]), bricks_nonempty=int(out["bricks_nonempty"]),
                      key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend)
     key = (mode, refit)
-    trees = volume.__dict__.setdefault("_tree_cache", {})
+    trees = volume._tree_cache
     if info.cached and key in trees:
         return trees[key], info
     core = out["tree"]

@@ -81,6 +81,7 @@ class Volume:
         self.brick_count = int(self._core.brick_count)
         self.upload_ms = float(self._core.upload_ms)
         self.ranges_ms = float(self._core.ranges_ms)
+        self._tree_cache = {}  # (mode, refit) -> Tree of the last build, mirrors the engine's rebuild cache
 
     @staticmethod
     def _replace_nonfinite(arr, nonfinite):
@@ -120,7 +121,7 @@ class Volume:
     def clear_cache(self) -> None:
         """Drop the trees kept for rebuilds with an unchanged classification."""
         self._core.clear_cache()
-        self.__dict__.pop("_tree_cache", None)
+        self._tree_cache.clear()
 
     def __repr__(self) -> str:
         return (f"Volume(dims={self.dims}, dtype={self.dtype}, spacing={self.spacing}, brick_size={self.brick_size}, "
