@@ -1,20 +1,34 @@
 """Classification on CUDA (tuned per-cell/per-voxel kernels) equals the shared per-brick path on
-the CPU, for every mode, odd dims and every brick size."""
+the CPU, for every mode, odd dims and every brick size. Shapes whose x extent is a multiple of
+16 take the uint8 byte kernels (16-voxel runs, 8-plane chunks), the others the generic ones."""
 import numpy as np
 import pytest
 
 import engine
 from volumes import band_tf, blobs, shell, threshold_tf
 
+GENERIC_SHAPES = [((1, 1, 1), 8), ((7, 9, 13), 4), ((33, 17, 40), 8), ((41, 64, 23), 16), ((65, 33, 31), 32)]
+# (nz, ny, nx): x runs of 1, 3, 4 and 34 (two blocks, a partial one), z chunks ending mid-chunk,
+# single planes and rows.
+BYTE_SHAPES = [((1, 1, 16), 8), ((16, 16, 16), 4), ((9, 20, 48), 4), ((37, 29, 64), 8), ((17, 70, 32), 16),
+               ((40, 33, 96), 32), ((3, 5, 544), 8), ((1, 40, 64), 16)]
+
+
+def noise_band(shape, seed):
+    """Uniform byte noise under a 5-value band: isolated voting cells on every brick border."""
+    arr = np.random.default_rng(seed).integers(0, 256, shape, dtype=np.uint8)
+    return arr, band_tf(200, 2, (0, 255))
+
 
 @pytest.mark.gpu
-@pytest.mark.parametrize("shape,b", [((1, 1, 1), 8), ((7, 9, 13), 4), ((33, 17, 40), 8), ((41, 64, 23), 16),
-                                     ((65, 33, 31), 32)])
+@pytest.mark.parametrize("shape,b", GENERIC_SHAPES + BYTE_SHAPES)
 @pytest.mark.parametrize("mode", ["paper", "vote", "range"])
 def test_cuda_flags_equal_cpu(shape, b, mode):
     if "cuda" not in engine.available_backends():
         pytest.skip("no CUDA backend/GPU here")
-    for arr, tf in ((blobs(shape, seed=4), band_tf(120, 10, (0, 255))), (blobs(shape, seed=5), threshold_tf(50)),
-                    (shell(shape), band_tf(150 * 257, 20 * 257, (0, 65535)))):
+    cases = [(blobs(shape, seed=4), band_tf(120, 10, (0, 255))), (blobs(shape, seed=5), threshold_tf(50)),
+             (shell(shape), band_tf(150 * 257, 20 * 257, (0, 65535))), noise_band(shape, 6),
+             (np.zeros(shape, np.uint8), threshold_tf(50)), (np.full(shape, 255, np.uint8), threshold_tf(50))]
+    for arr, tf in cases:
         got = {be: engine.Volume(arr, brick_size=b, backend=be).classify(tf, mode).ids for be in ("cpu", "cuda")}
-        assert np.array_equal(got["cpu"], got["cuda"]), (shape, b, mode)
+        assert np.array_equal(got["cpu"], got["cuda"]), (shape, b, mode, arr.dtype)

@@ -93,9 +93,9 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     thrust::device_vector<Key>& keys = key_buffer<Key>(s);
     grow(keys, 2 * static_cast<size_t>(n));
     grow(s.order, 2 * static_cast<size_t>(n));
-    thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+    thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                      BrickMorton<Key>{bg, raw(ids), raw(keys)});
-    thrust::sequence(thrust::device, s.order.begin(), s.order.begin() + n);
+    thrust::sequence(s.async_policy(), s.order.begin(), s.order.begin() + n);
     times.emplace_back("morton", timer.stop());
 
     timer.start();
@@ -107,25 +107,25 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     tree.nodes.resize(n_nodes);
     tree.prims.resize(n);
     grow(s.parent, n_nodes);
-    thrust::fill_n(thrust::device, s.parent.begin(), 1, -1);
+    thrust::fill_n(s.async_policy(), s.parent.begin(), 1, -1);
     if (n > 1)
-        thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
+        thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
                          KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent)});
     times.emplace_back("split", timer.stop());
 
     timer.start();
-    thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+    thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                      LeafBoxes{bg, raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
     if (n > 1) {
         if (refit == RefitMode::bottom_up) {
             grow(s.arrivals, n - 1);
-            thrust::fill_n(thrust::device, s.arrivals.begin(), n - 1, 0);
-            thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+            thrust::fill_n(s.async_policy(), s.arrivals.begin(), n - 1, 0);
+            thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
         } else {
-            thrust::for_each(thrust::device, thrust::counting_iterator<int>(0),
+            thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0),
                              thrust::counting_iterator<int>(n - 1), ResetInternalBoxes{raw(tree.nodes)});
-            thrust::for_each(thrust::device, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+            thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitWalkToRoot{raw(tree.nodes), raw(s.parent), n});
         }
     }
@@ -138,7 +138,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
         wb.origin[a] = s.frame.origin[a];
         wb.spacing[a] = s.frame.spacing[a];
     }
-    thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
+    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
                      thrust::counting_iterator<int64_t>(n_nodes), wb);
     times.emplace_back("world", timer.stop());
 }
@@ -173,12 +173,12 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     timer.start();
     auto tree = std::make_shared<TreeCore>();
     TreeCore::Impl& t = *tree->impl;
-    t.brick_ids.resize(s.grid.count());
+    grow(s.compacted, static_cast<size_t>(s.grid.count()));
     auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
                                thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
-                               s.flags.begin(), t.brick_ids.begin(), FlagIsSet{});
-    int n = static_cast<int>(end - t.brick_ids.begin());
-    t.brick_ids.resize(n);
+                               s.flags.begin(), s.compacted.begin(), FlagIsSet{});
+    int n = static_cast<int>(end - s.compacted.begin());
+    t.brick_ids.assign(s.compacted.begin(), end);
     out.times.emplace_back("compact", timer.stop());
     out.bricks_nonempty = n;
 

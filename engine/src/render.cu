@@ -61,6 +61,31 @@ struct PixelRenderer {
     }
 };
 
+#if defined(__CUDACC__)
+// CUDA tuning of the pixel order: a warp renders an 8x4 tile instead of 32 pixels of one row,
+// so its rays stay close together through the volume (coherent voxel fetches and node
+// visits). Each pixel is still computed by the same functor, so images do not change.
+template <class F>
+struct TiledPixels {
+    F f;
+    int width, height, tiles_x;
+    static constexpr int kTileW = 8, kTileH = 4;
+
+    static int64_t work_items(int width, int height) {
+        int64_t tx = (width + kTileW - 1) / kTileW, ty = (height + kTileH - 1) / kTileH;
+        return tx * ty * kTileW * kTileH;
+    }
+
+    __device__ void operator()(int64_t work) const {
+        int64_t tile = work / (kTileW * kTileH);
+        int lane = static_cast<int>(work % (kTileW * kTileH));
+        int x = static_cast<int>(tile % tiles_x) * kTileW + lane % kTileW;
+        int y = static_cast<int>(tile / tiles_x) * kTileH + lane / kTileW;
+        if (x < width && y < height) f(static_cast<int64_t>(y) * width + x);
+    }
+};
+#endif
+
 // Ray segment of each pixel, for callers that enumerate bricks themselves.
 struct RaySetupFunctor {
     CameraParams cam;
@@ -114,8 +139,15 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                            tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
                            raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
         timer.start();
+#if defined(__CUDACC__)
+        using Tiled = TiledPixels<PixelRenderer<T>>;
+        thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
+                         thrust::counting_iterator<int64_t>(Tiled::work_items(cam.width, cam.height)),
+                         Tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW});
+#else
         thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
                          thrust::counting_iterator<int64_t>(n_pix), f);
+#endif
         out.ms = timer.stop();
     });
     out.image.resize(4 * n_pix);

@@ -123,6 +123,7 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint32_t> keys32;
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
+    thrust::device_vector<int32_t> compacted;  // compaction output, one slot per brick
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
@@ -145,6 +146,15 @@ struct VolumeCore::Impl {
 
     // Execution policy whose temporaries come from `scratch`.
     auto policy() { return thrust::device(scratch); }
+
+    // Like policy(), but on CUDA an algorithm returns without waiting for its kernels (stream
+    // order still holds; phase timers and copies to the host synchronise). Saves a device
+    // round trip per launch in the build.
+#if defined(__CUDACC__)
+    auto async_policy() { return thrust::cuda::par_nosync(scratch); }
+#else
+    auto async_policy() { return thrust::device(scratch); }
+#endif
 
     // Raw (classification) transfer function on the device, uploaded only when it changed.
     const TFTable& classification_tf(const TransferFunctionData& tf);

@@ -33,15 +33,20 @@ struct TFTable {
         return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
     }
 
-    // True if any value in [vmin, vmax] may map to alpha > 0 (conservative).
-    BVH_HDI bool any_alpha(float vmin, float vmax) const {
-        float big = static_cast<float>(n + 4);
-        float x0 = clamp_to(position(vmin), -4.0f, big);
-        float x1 = clamp_to(position(vmax), -4.0f, big);
-        int i0 = clamp_to(static_cast<int>(floorf(x0)) - 1, 0, n - 1);
-        int i1 = clamp_to(static_cast<int>(floorf(x1)) + 2, 0, n - 1);
-        return nonzero[i1 + 1] - nonzero[i0] > 0;
+    // Prefix count of non-zero alphas below the first entry a value vmin's range query reads.
+    BVH_HDI int32_t count_below(float vmin) const {
+        float x0 = clamp_to(position(vmin), -4.0f, static_cast<float>(n + 4));
+        return nonzero[clamp_to(static_cast<int>(floorf(x0)) - 1, 0, n - 1)];
     }
+
+    // Prefix count of non-zero alphas through the last entry a value vmax's range query reads.
+    BVH_HDI int32_t count_through(float vmax) const {
+        float x1 = clamp_to(position(vmax), -4.0f, static_cast<float>(n + 4));
+        return nonzero[clamp_to(static_cast<int>(floorf(x1)) + 2, 0, n - 1) + 1];
+    }
+
+    // True if any value in [vmin, vmax] may map to alpha > 0 (conservative).
+    BVH_HDI bool any_alpha(float vmin, float vmax) const { return count_through(vmax) - count_below(vmin) > 0; }
 };
 
 }  // namespace bvh
