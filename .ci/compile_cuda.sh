@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Compiles every CUDA source of the engine for sm_90 with PyPI's nvcc (compile only: no GPU
-# is needed or used). Usage: .ci/compile_cuda.sh [python]  (the python whose site-packages
-# hold nvidia-cuda-nvcc, nvidia-cuda-runtime, nvidia-cuda-crt and nvidia-cuda-cccl).
+# Compiles every CUDA source of the engine, and the run-time (CuPy) kernels of datasets_gen,
+# for sm_90 with PyPI's nvcc (compile only: no GPU is needed or used).
+# Usage: .ci/compile_cuda.sh [python]  (the python whose site-packages hold nvidia-cuda-nvcc,
+# nvidia-cuda-runtime, nvidia-cuda-crt and nvidia-cuda-cccl).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 py=${1:-python3}
@@ -20,6 +21,15 @@ for src in "$here"/engine/src/*.cu; do
     echo "compiled $name.cu for sm_90 ($(stat -c %s "$out/$name.o") bytes)"
   else
     echo "FAILED to compile $name.cu"
+    status=1
+  fi
+done
+for src in "$here"/datasets_gen/kernels/*.cu; do
+  name=$(basename "$src" .cu)
+  if "$nvcc" -O3 -arch=sm_90 --fmad=false -c "$src" -o "$out/$name.o"; then
+    echo "compiled datasets_gen/kernels/$name.cu for sm_90 ($(stat -c %s "$out/$name.o") bytes)"
+  else
+    echo "FAILED to compile datasets_gen/kernels/$name.cu"
     status=1
   fi
 done

@@ -1,14 +1,17 @@
 """Content-hash keyed cache of generated volumes, with atomic writes.
 
-An entry is `<name>-<size>-<dtype>-seed<seed>-<key>.npy` plus a `.json` record in the cache
-directory (BVHBENCH_CACHE, default ~/.cache/bvhbench/datasets); key is a hash of
-(generator name, generator version, parameters). The volume is generated straight into a
-memory-mapped temporary `.npy` in the same directory (`.<entry>.npy.tmp-<pid>-<token>`),
-flushed, fsync'ed and renamed into place with os.replace; the record is written the same
-way afterwards and names the key, shape, dtype and byte size. Only an entry whose record
-exists, matches the key and agrees with the .npy header and file size is trusted, so an
-interrupted or failed generation is regenerated, never read. Temporaries whose process is
-gone (or that are older than a day) are deleted on every access.
+An entry is `<name>-<size>-<dtype>-seed<seed>[-gpu]-<key>.npy` plus a `.json` record in the
+cache directory (BVHBENCH_CACHE, default ~/.cache/bvhbench/datasets); key is a hash of
+(generator name, generator version, parameters). The parameters name the device only for a
+GPU-generated volume (marked `-gpu`), so CPU keys are unchanged and a GPU volume, which
+differs from the CPU one by float rounding, is never served for a CPU request or the other
+way round. The volume is generated straight into a memory-mapped temporary `.npy` in the
+same directory (`.<entry>.npy.tmp-<pid>-<token>`), flushed, fsync'ed and renamed into place
+with os.replace; the record is written the same way afterwards and names the key, shape,
+dtype and byte size. Only an entry whose record exists, matches the key and agrees with the
+.npy header and file size is trusted, so an interrupted or failed generation is regenerated,
+never read. Temporaries whose process is gone (or that are older than a day) are deleted on
+every access.
 """
 from __future__ import annotations
 
@@ -23,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from datasets_gen.generators import get_generator
+from datasets_gen.deposit_gpu import require_gpu
+from datasets_gen.generators import get_generator, resolve_device
 from datasets_gen.volume import VolumeData
 
 ENV_VAR = "BVHBENCH_CACHE"
@@ -39,18 +43,23 @@ def cache_dir(override: str | os.PathLike | None = None) -> Path:
     return path
 
 
-def cache_key(name: str, size: int, dtype: str, seed: int) -> tuple[str, dict[str, Any]]:
-    """(hex key, parameter record) for a generator run; the key changes with the generator's version."""
+def cache_key(name: str, size: int, dtype: str, seed: int, device: str = "cpu") -> tuple[str, dict[str, Any]]:
+    """(hex key, parameter record) for a generator run on device 'cpu' or 'gpu'; the key changes with the version."""
     generator = get_generator(name)
+    if device not in ("cpu", "gpu"):
+        raise ValueError(f"cache keys are for device 'cpu' or 'gpu', got {device!r}")
     params = {"generator": name, "version": generator.version, "size": int(size),
               "dtype": np.dtype(dtype).name, "seed": int(seed)}
+    if device == "gpu":
+        params["device"] = "gpu"
     digest = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
     return digest, params
 
 
 def entry_stem(params: dict[str, Any], key: str) -> str:
     """File name stem of a cache entry."""
-    return f"{params['generator']}-{params['size']}-{params['dtype']}-seed{params['seed']}-{key}"
+    device = "-gpu" if params.get("device") == "gpu" else ""
+    return f"{params['generator']}-{params['size']}-{params['dtype']}-seed{params['seed']}{device}-{key}"
 
 
 def _fsync_dir(directory: Path) -> None:
@@ -168,16 +177,21 @@ def _open_entry(record_path: Path, record: dict[str, Any]) -> VolumeData:
 
 def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
                     progress: Callable[[float], None] | None = None,
-                    directory: str | os.PathLike | None = None) -> VolumeData:
-    """The cached volume for (generator, size, dtype, seed), generating and caching it atomically if needed."""
+                    directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData:
+    """The cached volume for (generator, size, dtype, seed, device), generating and caching it atomically if needed.
+
+    device: "cpu", "gpu" or "auto" (the GPU where the generator has a GPU path, one is
+    usable and the size is large enough); GPU and CPU volumes are separate entries.
+    """
     generator = get_generator(name)
     size = int(size or generator.default_size)
     dtype = np.dtype(dtype).name
     if dtype not in generator.dtypes:
         raise ValueError(f"generator {name!r} makes {', '.join(generator.dtypes)}, not {dtype!r}")
+    device = resolve_device(generator, device, size)
     directory = cache_dir(directory)
     clean_stale_temps(directory)
-    key, params = cache_key(name, size, dtype, seed)
+    key, params = cache_key(name, size, dtype, seed, device)
     stem = entry_stem(params, key)
     record_path = directory / f"{stem}.json"
     data_path = directory / f"{stem}.npy"
@@ -186,11 +200,16 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
         if progress is not None:
             progress(1.0)
         return _open_entry(record_path, record)
+    if device == "gpu":
+        require_gpu()
     temp = _temp_path(data_path)
     started = time.perf_counter()
     try:
         out = np.lib.format.open_memmap(temp, mode="w+", dtype=dtype, shape=(size, size, size))
-        volume = generator.run(size, dtype, seed, out, progress)
+        if device == "cpu":
+            volume = generator.run(size, dtype, seed, out, progress)
+        else:
+            volume = generator.run(size, dtype, seed, out, progress, device=device)
         out.flush()
         del out
         with open(temp, "rb+") as f:

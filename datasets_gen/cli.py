@@ -44,19 +44,21 @@ class _ProgressBar:
 
 def _generate(args: argparse.Namespace) -> int:
     """Handler of `bvhbench generate`."""
-    bar = _ProgressBar(f"{args.name} {args.size}^3 {args.dtype}")
+    device = getattr(args, "device", "cpu")
+    bar = _ProgressBar(f"{args.name} {args.size}^3 {args.dtype}" + ("" if device == "cpu" else f" ({device})"))
     started = time.perf_counter()
     try:
         volume = cache.get_or_generate(args.name, args.size, args.dtype, args.seed, progress=bar,
-                                       directory=args.cache_dir)
-    except ValueError as err:
+                                       directory=args.cache_dir, device=device)
+    except (ValueError, RuntimeError) as err:
         print(f"bvhbench generate: {err}", file=sys.stderr)
         return 2
     finally:
         bar.close()
     elapsed = time.perf_counter() - started
     path = Path(volume.meta["cache_path"])
-    print(f"{volume.name} {volume.dims[0]}x{volume.dims[1]}x{volume.dims[2]} {volume.array.dtype} "
+    on_gpu = " on the GPU" if volume.meta.get("device") == "gpu" else ""
+    print(f"{volume.name} {volume.dims[0]}x{volume.dims[1]}x{volume.dims[2]} {volume.array.dtype}{on_gpu} "
           f"-> {path} ({elapsed:.1f} s)")
     entry = cache.read_record(path.with_suffix(".json")) or {}
     fraction = entry.get("stats", {}).get(SPARSE_STAT)
@@ -94,7 +96,7 @@ def _datasets(args: argparse.Namespace) -> int:
         name = entry["params"]["generator"]
         if fraction is None and entry["bytes"] <= CHEAP_LISTING_BYTES:
             volume = cache.get_or_generate(name, entry["params"]["size"], entry["dtype"], entry["params"]["seed"],
-                                           directory=directory)
+                                           directory=directory, device=entry["params"].get("device", "cpu"))
             fraction = sparsity.nonempty_brick_fraction(volume.array, presets.get(name, "sparse", entry["dtype"]))
             cache.record_stat(entry["path"], SPARSE_STAT, fraction)
         size = "x".join(str(d) for d in entry["shape"][::-1])
@@ -114,6 +116,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     generate.add_argument("--size", type=int, default=256, help="grid size N (an N^3 volume; default 256)")
     generate.add_argument("--dtype", choices=("uint8", "float32"), default="uint8", help="voxel type")
     generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    generate.add_argument("--device", choices=("cpu", "gpu", "auto"), default="cpu",
+                          help="where the n-body deposit runs: cpu (default), gpu (CuPy + CUDA GPU) or auto "
+                               "(the GPU when present and size >= 512); a GPU volume is cached separately")
     generate.add_argument("--preview", action="store_true",
                           help="also write a PNG maximum-intensity projection next to the volume")
     generate.add_argument("--cache-dir", default=None, help="cache directory (default $BVHBENCH_CACHE or "

@@ -3,11 +3,16 @@
 Pipeline: Gaussian random field initial conditions with a power-law spectrum and a
 Zel'dovich start (initial_conditions.py), particle-mesh gravity with KDK leapfrog steps
 (pm_gravity.py; Hockney & Eastwood 1988), then a Lagrangian-refined cloud-in-cell deposit
-of the particles onto the requested grid in z-slabs (deposit.py). The simulation is the
-same for every output size, so a seed gives one universe sampled at any resolution.
+of the particles onto the requested grid in z-slabs (deposit.py, or the same algorithm on
+a CUDA GPU through CuPy in deposit_gpu.py). The simulation is the same for every output
+size, so a seed gives one universe sampled at any resolution.
 
 Output: float32 holds the density in units of the mean; uint8 holds the log-scaled density
 round(255 * (log10(density) + 1) / 4), clamped to [0, 255] (0.1x mean -> 0, 1000x mean -> 255).
+
+The GPU deposit is deterministic run to run (fixed-point integer sums) but not bit-equal to
+the CPU one, which sums float32 in a fixed order: from 32^3 up densities agree to about 1e-5
+relative and uint8 values differ by at most 1, in a few voxels per million.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from datasets_gen.deposit import deposit_lattice
+from datasets_gen.deposit_gpu import deposit_lattice_gpu_into, require_gpu, resolve_device
 from datasets_gen.initial_conditions import gaussian_density_modes, zeldovich_displacement
 from datasets_gen.pm_gravity import run_particle_mesh
 from datasets_gen.volume import VolumeData
@@ -60,11 +66,16 @@ def generate(
     seed: int = 0,
     out: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
+    device: str = "cpu",
 ) -> VolumeData:
     """Generate the n-body density volume of shape (size, size, size), uint8 or float32, deterministic from seed.
 
     out: optional preallocated C-contiguous (size, size, size) array of that dtype (e.g. a
     memory-mapped .npy) that is filled in z-slabs; progress(fraction) reports 0..1.
+    device: "cpu" (numba), "gpu" (CuPy; RuntimeError if CuPy or a GPU is missing) or "auto"
+    (the GPU when available and size >= deposit_gpu.GPU_AUTO_MIN_SIZE). The simulation always
+    runs on the CPU; the GPU deposit differs from the CPU one by float rounding only (see the
+    module docstring) and is itself deterministic.
     """
     size = int(size)
     if size < 8:
@@ -76,6 +87,9 @@ def generate(
         out = np.empty((size, size, size), dtype=dtype)
     elif out.shape != (size, size, size) or out.dtype != np.dtype(dtype) or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous {(size,) * 3} {dtype} array, got {out.shape} {out.dtype}")
+    device = resolve_device(device, size)
+    if device == "gpu":
+        require_gpu()
     displacement = simulate(seed, progress) * (size / LATTICE_SIZE)
     planes = [0]
 
@@ -84,7 +98,15 @@ def generate(
         if progress is not None:
             progress(0.3 + 0.7 * planes[0] / size)
 
-    deposit_lattice(displacement, out, LOG10_DENSITY_RANGE, planes_done)
+    def fraction_done(fraction: float) -> None:
+        if progress is not None:
+            progress(0.3 + 0.7 * fraction)
+
+    deposit_info: dict = {}
+    if device == "gpu":
+        deposit_lattice_gpu_into(displacement, out, LOG10_DENSITY_RANGE, fraction_done, info=deposit_info)
+    else:
+        deposit_lattice(displacement, out, LOG10_DENSITY_RANGE, planes_done)
     meta = {
         "generator": "nbody",
         "generator_version": GENERATOR_VERSION,
@@ -95,5 +117,9 @@ def generate(
         "pm_mesh": MESH_SIZE,
         "pm_steps": STEPS,
         "spectral_index": SPECTRAL_INDEX,
+        "device": device,
     }
+    if device == "gpu":
+        meta["deposit_fixed_point"] = (f"{deposit_info['accumulator_bits']}-bit words, "
+                                       f"unit 2^-{deposit_info['unit_exponent']} of the mean density")
     return VolumeData(out, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0), "nbody", meta)
