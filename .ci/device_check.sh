@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
-# Runs on the GPU machine (the library's device tool): builds both backends for sm_90,
-# runs the gpu-marked tests and the engine benchmark on cuda and cpu, and writes logs and
-# JSON under $OUT. Prints a short table last.
+# Runs on the GPU machine (the library's device tool): builds both backends for sm_90, then
+# the steps named in STEPS (default "tests engine"):
+#   tests    the gpu-marked tests (PYTEST_ARGS adds arguments)
+#   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
+#   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
+#   profile  Nsight Compute (SpeedOfLight, occupancy) over engine.profile_kernels, to $OUT/ncu.txt
+#   suite    bvhbench run --suite ${SUITE:-quick}, the report tarred to $OUT/report.tar.gz
+# and writes logs and JSON under $OUT. Prints a short table last.
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
@@ -17,10 +22,31 @@ start=$(date +%s)
 python3 -m pip install --no-build-isolation --no-deps -e . > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
 echo "build: $(( $(date +%s) - start )) s"
 python3 -c "import engine; print('backends', engine.available_backends(), engine.device_info('cuda'))"
+steps=" ${STEPS:-tests engine} "
+if [[ $steps == *" tests "* ]]; then
 python3 -m pytest tests -m gpu -q -rs -s -p no:cacheprovider ${PYTEST_ARGS:-} > "$OUT/pytest_gpu.log" 2>&1
 echo "gpu tests rc=$?"; grep -E "^(FAILED|ERROR)|cpu vs cuda|paper mode" "$OUT/pytest_gpu.log" | cut -c1-600; tail -1 "$OUT/pytest_gpu.log"
+fi
+if [[ $steps == *" engine "* ]]; then
 for b in ${BENCH_BACKENDS:-cuda cpu}; do
   python3 -m engine.bench_engine --backend "$b" --source "${BENCH_SOURCE:-standin}" --sizes ${BENCH_SIZES:-256 512} --image ${BENCH_IMAGE:-512} \
     --out "$OUT/bench_engine_$b.json" > "$OUT/bench_$b.log" 2>&1
   echo "== bench $b rc=$?"; tail -12 "$OUT/bench_$b.log"
 done
+fi
+if [[ $steps == *" suite "* ]]; then
+  start=$(date +%s)
+  python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference --no-progress > "$OUT/suite.log" 2>&1
+  echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
+  tar czf "$OUT/report.tar.gz" --exclude='trees' -C reports gpu_reference
+fi
+if [[ $steps == *" benchgpu "* ]]; then
+  python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
+fi
+if [[ $steps == *" profile "* ]]; then
+  ncu --kernel-name regex:'vote_cells_u8|vote_voxels_u8|PixelRenderer' --section SpeedOfLight --section LaunchStats \
+    --section Occupancy python3 -m engine.profile_kernels --size "${PROFILE_SIZE:-1024}" > "$OUT/ncu.txt" 2>&1
+  echo "== profile rc=$?"
+  grep -E "vote_|PixelRenderer|Duration|DRAM Throughput|Memory Throughput|Compute \(SM\) Throughput|Registers Per|Achieved Occupancy|L1/TEX Hit|L2 Hit" \
+    "$OUT/ncu.txt" | cut -c1-150 | head -60
+fi

@@ -14,6 +14,7 @@ import sys
 COMMAND_MODULES = (
     "harness.demo",
     "harness.run_cli",
+    "harness.bench_gpu",
     "datasets_gen.cli",
 )
 

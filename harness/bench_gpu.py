@@ -1,0 +1,336 @@
+"""`bvhbench bench-gpu`: checks and times the engine's GPU targets in one run and writes JSON.
+
+On the n-body volumes of datasets_gen (sparse preset, uint8; generated on the GPU where CuPy
+is there) at 1024^3 and 2048^3 with a 2160x2160 orthographic camera, measured side by side:
+  - ceilings: device copy bandwidth (bytes read + written per second) and a bare CUB radix sort
+    of as many 32-bit key/value pairs as each build has bricks;
+  - vote and paper classification (voxel bytes read per second against the copy bandwidth);
+  - range mode full rebuilds after a transfer-function change (two tables alternate), per phase;
+  - post-classify phases (compact .. world) in bricks/s, and the sort against the bare sort,
+    on the dense preset at the largest size (every brick non-empty: millions of bricks);
+  - rendering: naive marching against BVH traversal, samples/s and skipped samples, and the
+    whole frame (rebuild + render);
+  - the dense preset: what the engine does by default (it marches naively when no brick is
+    empty) against naive marching, with the forced BVH beside it;
+  - the paper's variants (walk-to-root refit, per-voxel vote) beside ours;
+  - determinism (repeated builds give identical trees), BVH images equal to naive images bit
+    for bit, and GPU images against the CPU backend's at a smaller image.
+Each target is printed PASS or MISS with its margin; nothing is asserted (this is a benchmark).
+"""
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
+ROTATION = (20.0, 30.0, 0.0)
+
+
+def register(subparsers) -> None:
+    """Adds the `bench-gpu` subcommand."""
+    p = subparsers.add_parser("bench-gpu", help="check and time the engine's GPU targets; print a table, write JSON")
+    p.add_argument("--sizes", type=int, nargs="+", default=[1024, 2048], help="n-body edge lengths (default 1024 2048)")
+    p.add_argument("--image", type=int, default=2160, help="square image edge in pixels (default 2160)")
+    p.add_argument("--backend", default="cuda", choices=("cuda", "cpu"),
+                   help="engine backend to time (default cuda; cpu runs the same checks, for smoke tests)")
+    p.add_argument("--generate-on", default="auto", choices=("auto", "gpu", "cpu"),
+                   help="where to generate the n-body volumes (default auto: the GPU when CuPy and a GPU are there)")
+    p.add_argument("--repeats", type=int, default=7, help="timed repeats per measurement, after warm-ups (default 7)")
+    p.add_argument("--compare-image", type=int, default=256,
+                   help="image edge of the GPU-vs-CPU image comparison on the first size (default 256; 0: skip)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT})")
+    p.set_defaults(func=bench_gpu_command)
+
+
+class Log:
+    """Progress lines with the elapsed time since the benchmark started."""
+
+    def __init__(self):
+        self.t0 = time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        print(f"[{time.perf_counter() - self.t0:7.1f} s] {message}", flush=True)
+
+
+def _median(values):
+    return float(statistics.median(values)) if values else float("nan")
+
+
+def _tf(preset):
+    import engine
+
+    return engine.TransferFunction(preset.table, preset.domain)
+
+
+def changed_tf(preset):
+    """The preset with alpha scaled by 0.9: a different table (so a rebuild follows a real change), same empty set."""
+    import engine
+
+    table = preset.table.copy()
+    table[:, 3] *= 0.9
+    return engine.TransferFunction(table, preset.domain)
+
+
+def generate_nbody(size: int, where: str, log: Log) -> tuple[np.ndarray, float, str]:
+    """The n-body sparse-preset volume (uint8) of edge `size`; returns (array, seconds, where it was made)."""
+    from datasets_gen import nbody
+
+    t0 = time.perf_counter()
+    data = nbody.generate(size, "uint8", seed=0, device=where)
+    seconds = time.perf_counter() - t0
+    made_on = data.meta.get("device", where)
+    log(f"generated n-body {size}^3 on {made_on} in {seconds:.1f} s")
+    return np.asarray(data.array), seconds, made_on
+
+
+def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 2) -> dict:
+    """Builds with cache off, cycling through tfs; medians of phases, their sum and the wall time (ms)."""
+    import engine
+
+    runs, walls = [], []
+    for r in range(warmup + repeats):
+        tf = tfs[r % len(tfs)]
+        t0 = time.perf_counter()
+        tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=False)
+        wall = (time.perf_counter() - t0) * 1e3
+        if r >= warmup:
+            runs.append(info)
+            walls.append(wall)
+    phases = {p: _median([i.phases[p] for i in runs]) for p in engine.PHASES}
+    total = _median([i.total_ms for i in runs])
+    post = _median([sum(v for k, v in i.phases.items() if k != "classify") for i in runs])
+    n = runs[0].bricks_nonempty
+    return {"mode": mode, "refit": refit, "phases_ms": phases, "build_ms": total, "wall_ms": _median(walls),
+            "post_classify_ms": post, "bricks_nonempty": n, "bricks_total": runs[0].bricks_total,
+            "post_classify_bricks_per_s": n / (post / 1e3) if post > 0 else None, "tree": tree}
+
+
+def time_render(volume, tf, camera, accel, repeats: int, force_bvh: bool = False) -> dict:
+    """Median render time (ms) after one warm-up, with samples, samples/s and the path taken."""
+    import engine
+
+    engine.render(volume, tf, camera, accel, force_bvh=force_bvh)
+    times, image, info = [], None, None
+    for _ in range(repeats):
+        image, info = engine.render(volume, tf, camera, accel, force_bvh=force_bvh)
+        times.append(info.ms)
+    ms = _median(times)
+    return {"ms": ms, "path": info.path, "samples": info.samples, "samples_per_s": info.samples / (ms / 1e3),
+            "nodes": info.nodes, "leaves": info.leaves, "rays_hit": info.rays_hit, "image": image}
+
+
+def trees_identical(trees) -> bool:
+    """True if every tree has the same nodes, leaf ranges and brick ids as the first."""
+    first = trees[0].arrays
+    for t in trees[1:]:
+        a = t.arrays
+        if any(not np.array_equal(first[k], a[k]) for k in ("lo", "hi", "left", "right", "prims")):
+            return False
+        if not np.array_equal(trees[0].bricks.ids, t.bricks.ids):
+            return False
+    return True
+
+
+def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
+    """All measurements of one volume size."""
+    import engine
+    from engine import ceilings
+    from datasets_gen import presets
+
+    arr, gen_s, made_on = generate_nbody(size, args.generate_on, log)
+    sparse_p, dense_p = presets.get("nbody", "sparse"), presets.get("nbody", "dense")
+    sparse, sparse2, dense = _tf(sparse_p), changed_tf(sparse_p), _tf(dense_p)
+    vol = engine.Volume(arr, backend=args.backend)
+    row = {"size": size, "generate_s": gen_s, "generated_on": made_on, "voxel_bytes": int(arr.nbytes),
+           "upload_ms": vol.upload_ms, "brick_ranges_ms": vol.ranges_ms, "bricks_total": vol.brick_count}
+    log(f"{size}^3: uploaded ({vol.upload_ms:.1f} ms, ranges {vol.ranges_ms:.1f} ms), {vol.brick_count} bricks")
+
+    builds = {}
+    for mode, refit in (("range", "bottom_up"), ("range", "walk_to_root"), ("vote", "bottom_up"),
+                        ("paper", "bottom_up")):
+        b = time_builds(vol, (sparse, sparse2), mode, refit, args.repeats)
+        builds[f"{mode}/{refit}"] = b
+        log(f"{size}^3 {mode}/{refit}: build {b['build_ms']:.3f} ms (classify {b['phases_ms']['classify']:.3f}), "
+            f"{b['bricks_nonempty']} bricks")
+    trees = [builds["range/bottom_up"]["tree"]]
+    for _ in range(2):
+        trees.append(engine.build_lbvh(vol, sparse, mode="range", cache=False)[0])
+    row["deterministic_trees"] = trees_identical(trees)
+    for key in ("vote/bottom_up", "paper/bottom_up"):
+        c = builds[key]["phases_ms"]["classify"]
+        builds[key]["classify_read_gbs"] = arr.nbytes / (c * 1e6) if c > 0 else None
+        builds[key]["classify_fraction_of_copy"] = (builds[key]["classify_read_gbs"] or 0) / ceiling["copy_gbs"]
+    n = builds["range/bottom_up"]["bricks_nonempty"]
+    bare = ceilings.sort_pairs_ms(args.backend, max(n, 1))
+    row["bare_sort_ms"] = bare
+    row["sort_over_bare"] = builds["range/bottom_up"]["phases_ms"]["sort"] / bare if bare > 0 else None
+
+    cam = engine.OrthoCamera.fit(vol, args.image, args.image, ROTATION)
+    tree = builds["range/bottom_up"]["tree"]
+    naive = time_render(vol, sparse, cam, None, args.repeats)
+    bvh = time_render(vol, sparse, cam, tree, args.repeats)
+    row["render"] = {
+        "image": f"{args.image}x{args.image}", "rotation": list(ROTATION),
+        "naive": {k: v for k, v in naive.items() if k != "image"}, "bvh": {k: v for k, v in bvh.items() if k != "image"},
+        "speedup_bvh_over_naive": naive["ms"] / bvh["ms"] if bvh["ms"] > 0 else None,
+        "samples_skipped_fraction": 1.0 - bvh["samples"] / naive["samples"] if naive["samples"] else None,
+        "bvh_equals_naive_bitwise": bool(np.array_equal(naive["image"], bvh["image"])),
+        "frame_ms": builds["range/bottom_up"]["build_ms"] + bvh["ms"],
+    }
+    log(f"{size}^3 render: naive {naive['ms']:.2f} ms, BVH {bvh['ms']:.2f} ms, "
+        f"equal bitwise: {row['render']['bvh_equals_naive_bitwise']}")
+
+    dense_build = time_builds(vol, (dense,), "range", "bottom_up", args.repeats)
+    row["dense"] = {k: v for k, v in dense_build.items() if k != "tree"}
+    dense_bare = ceilings.sort_pairs_ms(args.backend, max(dense_build["bricks_nonempty"], 1))
+    row["dense"]["bare_sort_ms"] = dense_bare
+    row["dense"]["sort_over_bare"] = dense_build["phases_ms"]["sort"] / dense_bare if dense_bare > 0 else None
+    log(f"{size}^3 dense: build {dense_build['build_ms']:.3f} ms, {dense_build['bricks_nonempty']} bricks, "
+        f"post-classify {(dense_build['post_classify_bricks_per_s'] or 0) / 1e9:.2f} G bricks/s")
+    if first:
+        dtree = dense_build["tree"]
+        d_naive = time_render(vol, dense, cam, None, args.repeats)
+        d_default = time_render(vol, dense, cam, dtree, args.repeats)
+        d_forced = time_render(vol, dense, cam, dtree, args.repeats, force_bvh=True)
+        row["dense"]["render"] = {
+            "naive_ms": d_naive["ms"], "default_path": d_default["path"], "default_render_ms": d_default["ms"],
+            "default_frame_ms": dense_build["build_ms"] + d_default["ms"], "forced_bvh_ms": d_forced["ms"],
+            "default_over_naive": (dense_build["build_ms"] + d_default["ms"]) / d_naive["ms"],
+            "forced_bvh_over_naive": d_forced["ms"] / d_naive["ms"],
+            "default_equals_naive_bitwise": bool(np.array_equal(d_naive["image"], d_default["image"])),
+            "forced_equals_naive_bitwise": bool(np.array_equal(d_naive["image"], d_forced["image"])),
+        }
+        log(f"{size}^3 dense render: naive {d_naive['ms']:.2f} ms, default frame "
+            f"{row['dense']['render']['default_frame_ms']:.2f} ms ({d_default['path']}), forced BVH {d_forced['ms']:.2f} ms")
+        if args.compare_image and args.backend != "cpu":
+            row["cross_backend"] = compare_backends(vol, arr, sparse, tree, args.compare_image, log)
+    for b in builds.values():
+        b.pop("tree")
+    row["builds"] = builds
+    del vol, arr
+    return row
+
+
+def compare_backends(vol, arr, tf, tree, edge: int, log: Log) -> dict:
+    """GPU against CPU backend images (naive and BVH) at a small image: max abs difference per channel."""
+    import engine
+
+    cpu = engine.Volume(arr, backend="cpu")
+    cam = engine.OrthoCamera.fit(vol, edge, edge, ROTATION)
+    cpu_tree, _ = engine.build_lbvh(cpu, tf, mode="range", cache=False)
+    out = {"image": f"{edge}x{edge}", "same_tree": bool(np.array_equal(cpu_tree.bricks.ids, tree.bricks.ids))}
+    for name, g_acc, c_acc in (("naive", None, None), ("bvh", tree, cpu_tree)):
+        g, _ = engine.render(vol, tf, cam, g_acc)
+        c, _ = engine.render(cpu, tf, cam, c_acc)
+        diff = float(np.max(np.abs(g.astype(np.float64) - c.astype(np.float64)))) if g.size else 0.0
+        out[name] = {"max_abs_diff": diff, "bit_identical": bool(np.array_equal(g, c))}
+    log(f"GPU vs CPU at {edge}^2: naive max diff {out['naive']['max_abs_diff']:.3g}, "
+        f"BVH max diff {out['bvh']['max_abs_diff']:.3g}")
+    return out
+
+
+def targets(result: dict) -> list[dict]:
+    """Each target of the GPU performance issue: measured value, bound, PASS/MISS and the factor off."""
+    out = []
+
+    def add(name, value, bound, kind, unit):
+        if value is None:
+            return
+        ok = value >= bound if kind == ">=" else value <= bound
+        factor = (bound / value if kind == ">=" else value / bound) if value else float("inf")
+        out.append({"target": name, "value": value, "bound": bound, "kind": kind, "unit": unit,
+                    "pass": bool(ok), "off_by": None if ok else factor})
+
+    rows = result["rows"]
+    for row in rows:
+        s = row["size"]
+        for mode in ("vote", "paper"):
+            add(f"{mode} classify {s}^3, fraction of copy bandwidth", row["builds"][f"{mode}/bottom_up"]
+                ["classify_fraction_of_copy"], 0.8, ">=", "")
+        bound = 1.0 if s <= 1024 else 5.0
+        add(f"range rebuild {s}^3 (classify..world)", row["builds"]["range/bottom_up"]["build_ms"], bound, "<=", "ms")
+        if row["render"]:
+            r = row["render"]
+            add(f"BVH over naive {s}^3", r["speedup_bvh_over_naive"], 3.0, ">=", "x")
+            add(f"frame {s}^3 (rebuild + render)", r["frame_ms"], 10.0, "<=", "ms")
+            add(f"BVH image == naive image {s}^3", 1.0 if r["bvh_equals_naive_bitwise"] else 0.0, 1.0, ">=", "bool")
+        add(f"identical trees over repeated builds {s}^3", 1.0 if row["deterministic_trees"] else 0.0, 1.0, ">=", "bool")
+        d = row["dense"]
+        if d["bricks_nonempty"] >= 4_000_000:
+            add(f"post-classify {s}^3 dense ({d['bricks_nonempty'] / 1e6:.1f} M bricks)",
+                d["post_classify_bricks_per_s"] / 1e9, 1.0, ">=", "G bricks/s")
+            add(f"sort / bare sort {s}^3 dense", d["sort_over_bare"], 1.5, "<=", "x")
+        if "render" in d:
+            add(f"dense default frame / naive {s}^3", d["render"]["default_over_naive"], 1.2, "<=", "x")
+        if "cross_backend" in row:
+            add(f"GPU vs CPU max abs diff {s}^3 (BVH)", row["cross_backend"]["bvh"]["max_abs_diff"], 1e-5, "<=", "")
+    if rows:
+        add(f"sort / bare sort {rows[0]['size']}^3 sparse", rows[0]["sort_over_bare"], 1.5, "<=", "x")
+    return out
+
+
+def print_tables(result: dict) -> None:
+    """Phase table, render table and the target list."""
+    import engine
+
+    print(f"\ndevice: {result['machine'].get('device')}  copy {result['ceilings']['copy_gbs']:.0f} GB/s")
+    head = " ".join(f"{p[:8]:>8}" for p in engine.PHASES)
+    print(f"{'size':>5} {'build':<18} {head} {'total':>8} {'wall':>8} {'bricks':>9}")
+    for row in result["rows"]:
+        items = list(row["builds"].items()) + [("dense range", row["dense"])]
+        for key, b in items:
+            p = b["phases_ms"]
+            print(f"{row['size']:>5} {key:<18} " + " ".join(f"{p[k]:>8.3f}" for k in engine.PHASES)
+                  + f" {b['build_ms']:>8.3f} {b['wall_ms']:>8.3f} {b['bricks_nonempty']:>9}")
+    print(f"\n{'size':>5} {'naive ms':>9} {'bvh ms':>8} {'speedup':>8} {'frame ms':>9} {'skipped':>8} "
+          f"{'bvh Gsamples/s':>15} {'vote GB/s':>10} {'paper GB/s':>11}")
+    for row in result["rows"]:
+        r = row["render"]
+        print(f"{row['size']:>5} {r['naive']['ms']:>9.2f} {r['bvh']['ms']:>8.2f} {r['speedup_bvh_over_naive']:>8.2f} "
+              f"{r['frame_ms']:>9.2f} {r['samples_skipped_fraction']:>8.3f} {r['bvh']['samples_per_s'] / 1e9:>15.2f} "
+              f"{row['builds']['vote/bottom_up']['classify_read_gbs'] or 0:>10.0f} "
+              f"{row['builds']['paper/bottom_up']['classify_read_gbs'] or 0:>11.0f}")
+    print(f"\n{'target':<58} {'value':>10} {'bound':>10}  result")
+    for t in result["targets"]:
+        verdict = "PASS" if t["pass"] else f"MISS ({t['off_by']:.2f}x off)"
+        print(f"{t['target']:<58} {t['value']:>10.4g} {t['kind']:>2}{t['bound']:>8.4g}  {verdict}")
+
+
+def bench_gpu_command(args) -> int:
+    """Runs every measurement, writes the JSON and prints the tables; exit 2 if the backend is missing."""
+    import engine
+    from engine import ceilings
+
+    if args.backend not in engine.available_backends():
+        print(f"bvhbench bench-gpu: the {args.backend} backend is not available here "
+              f"(available: {', '.join(engine.available_backends()) or 'none'})", file=sys.stderr)
+        return 2
+    if any(s < 8 for s in args.sizes) or args.image < 1 or args.repeats < 1:
+        print("bvhbench bench-gpu: sizes must be >= 8, --image and --repeats >= 1", file=sys.stderr)
+        return 2
+    log = Log()
+    copy_bytes = 1 << 30 if args.backend == "cuda" else 1 << 26
+    result = {"command": " ".join(sys.argv),
+              "machine": {"platform": platform.platform(), "python": sys.version.split()[0],
+                          **engine.device_info(args.backend)},
+              "ceilings": {"copy_gbs": ceilings.copy_bandwidth_gbs(args.backend, copy_bytes), "copy_bytes": copy_bytes},
+              "settings": {"sizes": args.sizes, "image": args.image, "repeats": args.repeats, "backend": args.backend,
+                           "dataset": "nbody seed 0, uint8, sparse preset (dense preset for the dense rows)",
+                           "brick_size": 8, "step": 0.5, "ert": 0.99, "rotation": list(ROTATION)},
+              "rows": []}
+    log(f"copy bandwidth {result['ceilings']['copy_gbs']:.0f} GB/s on {result['machine']['device']}")
+    for i, size in enumerate(args.sizes):
+        result["rows"].append(bench_size(size, args, log, result["ceilings"], first=(i == 0)))
+    result["targets"] = targets(result)
+    result["total_s"] = time.perf_counter() - log.t0
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2, default=float))
+    print_tables(result)
+    print(f"\nwrote {args.out} ({result['total_s']:.0f} s in all)")
+    return 0

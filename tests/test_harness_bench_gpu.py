@@ -1,0 +1,59 @@
+"""`bvhbench bench-gpu` end to end on the CPU backend at tiny sizes: every section is written,
+the exactness checks hold, and every target of the GPU issue is evaluated (none is asserted:
+timings are not tested)."""
+import json
+
+import pytest
+
+from harness import cli
+
+
+@pytest.fixture(scope="module")
+def bench_result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench_gpu") / "bench.json"
+    rc = cli.main(["bench-gpu", "--backend", "cpu", "--sizes", "16", "24", "--image", "24", "--repeats", "1",
+                   "--generate-on", "cpu", "--out", str(out)])
+    assert rc == 0
+    return json.loads(out.read_text())
+
+
+def test_every_section_is_written(bench_result):
+    assert bench_result["ceilings"]["copy_gbs"] > 0
+    assert [r["size"] for r in bench_result["rows"]] == [16, 24]
+    for row in bench_result["rows"]:
+        assert set(row["builds"]) == {"range/bottom_up", "range/walk_to_root", "vote/bottom_up", "paper/bottom_up"}
+        for b in row["builds"].values():
+            assert b["bricks_nonempty"] <= b["bricks_total"] == row["bricks_total"]
+            assert b["build_ms"] >= b["post_classify_ms"] >= 0
+        assert row["bare_sort_ms"] > 0
+        assert row["render"]["naive"]["samples"] >= row["render"]["bvh"]["samples"]
+        assert 0.0 <= row["render"]["samples_skipped_fraction"] <= 1.0
+        assert row["dense"]["bricks_nonempty"] == row["bricks_total"]
+    assert "render" in bench_result["rows"][0]["dense"]
+
+
+def test_exactness_checks_hold(bench_result):
+    for row in bench_result["rows"]:
+        assert row["deterministic_trees"]
+        assert row["render"]["bvh_equals_naive_bitwise"]
+    d = bench_result["rows"][0]["dense"]["render"]
+    assert d["default_path"].startswith("naive")
+    assert d["default_equals_naive_bitwise"] and d["forced_equals_naive_bitwise"]
+
+
+def test_targets_are_evaluated(bench_result):
+    names = [t["target"] for t in bench_result["targets"]]
+    for prefix in ("vote classify 16^3", "paper classify 24^3", "range rebuild 24^3", "BVH over naive 16^3",
+                   "frame 24^3", "identical trees", "dense default frame / naive 16^3", "sort / bare sort 16^3"):
+        assert any(n.startswith(prefix) for n in names), prefix
+    for t in bench_result["targets"]:
+        assert t["pass"] == (t["value"] >= t["bound"] if t["kind"] == ">=" else t["value"] <= t["bound"])
+        assert (t["off_by"] is None) == t["pass"]
+
+
+def test_missing_backend_is_a_clear_error(capsys, monkeypatch):
+    import engine
+
+    monkeypatch.setattr(engine, "available_backends", lambda: ["cpu"])
+    assert cli.main(["bench-gpu", "--backend", "cuda", "--sizes", "16"]) == 2
+    assert "cuda backend is not available" in capsys.readouterr().err
