@@ -4,14 +4,15 @@
 #   tests    the gpu-marked tests (PYTEST_ARGS adds arguments)
 #   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
-#   profile  Nsight Compute (SpeedOfLight, occupancy) over engine.profile_kernels, to $OUT/ncu.txt
-#   suite    bvhbench run --suite ${SUITE:-quick}, the report tarred to $OUT/report.tar.gz
+#   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
+#   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,
+#            default 330; an interrupted run keeps its rows), tarred to $OUT/report.tar.gz
 # and writes logs and JSON under $OUT. Prints a short table last.
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 export PATH=/usr/local/cuda/bin:$PATH PYTHONUNBUFFERED=1 BVH_CUDA=ON BVH_CUDA_ARCH=90
-nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv | tee "$OUT/gpu.txt"
+nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv
 if ls .whl/*.whl >/dev/null 2>&1; then  # wheels carried for packages the machine lacks (embreex)
   python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/site .whl/*.whl && export PYTHONPATH=/tmp/site
 fi
@@ -34,19 +35,20 @@ for b in ${BENCH_BACKENDS:-cuda cpu}; do
   echo "== bench $b rc=$?"; tail -12 "$OUT/bench_$b.log"
 done
 fi
-if [[ $steps == *" suite "* ]]; then
-  start=$(date +%s)
-  python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference --no-progress > "$OUT/suite.log" 2>&1
-  echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
-  tar czf "$OUT/report.tar.gz" --exclude='trees' -C reports gpu_reference
-fi
 if [[ $steps == *" benchgpu "* ]]; then
   python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
 fi
 if [[ $steps == *" profile "* ]]; then
-  ncu --kernel-name regex:'vote_cells_u8|vote_voxels_u8|PixelRenderer' --section SpeedOfLight --section LaunchStats \
-    --section Occupancy python3 -m engine.profile_kernels --size "${PROFILE_SIZE:-1024}" > "$OUT/ncu.txt" 2>&1
+  ncu --kernel-name-base demangled --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \
+    --section LaunchStats --section Occupancy --section WarpStateStats python3 -m engine.profile_kernels --size "${PROFILE_SIZE:-1024}" > "$OUT/ncu.txt" 2>&1
   echo "== profile rc=$?"
-  grep -E "vote_|PixelRenderer|Duration|DRAM Throughput|Memory Throughput|Compute \(SM\) Throughput|Registers Per|Achieved Occupancy|L1/TEX Hit|L2 Hit" \
-    "$OUT/ncu.txt" | cut -c1-150 | head -60
+  grep -E "byte_runs_kernel|PixelRenderer|Duration|DRAM Throughput|Memory Throughput|Compute \(SM\) Throughput|Registers Per|Achieved Occupancy|L1/TEX Hit|L2 Hit" \
+    "$OUT/ncu.txt" | cut -c1-150 | head -40
+fi
+if [[ $steps == *" suite "* ]]; then
+  start=$(date +%s)
+  timeout "${SUITE_TIMEOUT:-330}" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference \
+    --no-progress > "$OUT/suite.log" 2>&1
+  echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
+  tar czf "$OUT/report.tar.gz" -C reports gpu_reference
 fi

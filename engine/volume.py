@@ -109,13 +109,17 @@ class Volume:
         """(bnz, bny, bnx, 2) float32 min/max over each brick plus a one-voxel apron."""
         return self._core.brick_ranges()
 
-    def classify(self, tf, mode: str = "range"):
-        """Non-empty bricks under `tf` by classification `mode` ('paper', 'vote' or 'range')."""
+    def classify(self, tf, mode: str = "range", per_brick: bool = False):
+        """Non-empty bricks under `tf` by classification `mode` ('paper', 'vote' or 'range').
+
+        per_brick: use the per-brick reference functors even where the uint8 run path applies
+        (for tests that compare the two).
+        """
         from .tree import BrickSet
 
         code = check_mode(mode)
         check_tf(tf)
-        ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code)
+        ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, bool(per_brick))
         return BrickSet(ids, self.brick_dims, self.brick_size, self.dims, classify_ms=ms, mode=mode)
 
     def clear_cache(self) -> None:

@@ -32,3 +32,17 @@ def test_cuda_flags_equal_cpu(shape, b, mode):
     for arr, tf in cases:
         got = {be: engine.Volume(arr, brick_size=b, backend=be).classify(tf, mode).ids for be in ("cpu", "cuda")}
         assert np.array_equal(got["cpu"], got["cuda"]), (shape, b, mode, arr.dtype)
+
+
+@pytest.mark.parametrize("shape,b", BYTE_SHAPES)
+@pytest.mark.parametrize("mode", ["paper", "vote"])
+def test_run_path_equals_per_brick(backend, shape, b, mode):
+    """The uint8 run path (byte_runs.h; the default for uint8 volumes whose nx is a multiple of
+    16) marks exactly the bricks the per-brick reference functors mark."""
+    cases = [(blobs(shape, seed=4), band_tf(120, 10, (0, 255))), (blobs(shape, seed=5), threshold_tf(50)),
+             noise_band(shape, 6), noise_band(shape, 7), (np.zeros(shape, np.uint8), threshold_tf(50)),
+             (np.full(shape, 255, np.uint8), threshold_tf(50)), (np.full(shape, 200, np.uint8), band_tf(200, 2, (0, 255)))]
+    for arr, tf in cases:
+        vol = engine.Volume(arr, brick_size=b, backend=backend)
+        runs, per_brick = vol.classify(tf, mode).ids, vol.classify(tf, mode, per_brick=True).ids
+        assert np.array_equal(runs, per_brick), (shape, b, mode)

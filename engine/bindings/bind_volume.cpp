@@ -33,19 +33,20 @@ void bind_volume(nb::module_& m) {
              },
              "Per-brick (min, max) over brick + apron, shape (bnz, bny, bnx, 2).")
         .def("classify",
-             [](VolumeCore& v, TableArray table, float lo, float hi, int mode) {
+             [](VolumeCore& v, TableArray table, float lo, float hi, int mode, bool per_brick) {
                  TransferFunctionData tf = tf_from(table, lo, hi);
                  double ms = 0.0;
                  std::vector<int32_t> ids;
                  {
                      nb::gil_scoped_release release;
-                     ids = v.classify(tf, static_cast<ClassifyMode>(mode), &ms);
+                     ids = v.classify(tf, static_cast<ClassifyMode>(mode), &ms, per_brick);
                  }
                  size_t n = ids.size();
                  return nb::make_tuple(to_numpy(std::move(ids), {n}), ms);
              },
-             nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"),
-             "Non-empty brick linear ids (ascending) and the classification time in ms.")
+             nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("per_brick") = false,
+             "Non-empty brick linear ids (ascending) and the classification time in ms; per_brick "
+             "forces the per-brick reference functors.")
         .def("clear_cache", &VolumeCore::clear_cache, "Forget the trees kept for rebuilds.");
 }
 

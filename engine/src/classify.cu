@@ -13,6 +13,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "bvh/byte_runs.h"
 #include "bvh/core_impl.h"
 
 namespace bvh {
@@ -96,12 +97,51 @@ BVH_HDI int bricks_of_cell(int c, int B, int n, int bn, int out[2]) {
     return count;
 }
 
+// Writes the flags of the bricks a run marked (bit 8*zrel + xrel; y bricks from the row, or for
+// vote mode the cell row's one or two), testing each first so that bricks many runs mark are
+// read, not written, over and over. Every writer stores 1.
+BVH_HDI void store_run_bricks(const ByteRun& u, bool cells, uint32_t mask, uint8_t* flags) {
+    const int by0 = u.j >> u.log2b;
+    uint32_t ybits = cells ? cell_brick_bits(u.j, u.log2b, u.bny, by0) : 1u;
+    for (int yb = 0; yb < 2; ++yb) {
+        if (!((ybits >> yb) & 1u)) continue;
+        for (uint32_t m = mask; m; m &= m - 1) {
+            int bit = ctz32(m);
+            int64_t id = (static_cast<int64_t>((u.k0 >> u.log2b) + (bit >> 3)) * u.bny + by0 + yb) * u.bnx +
+                         (u.x0 >> u.log2b) + (bit & 7);
+#if defined(__CUDA_ARCH__)
+            if (flags[id] == 0) flags[id] = 1;
+#else
+            if (__atomic_load_n(&flags[id], __ATOMIC_RELAXED) == 0) __atomic_store_n(&flags[id], 1, __ATOMIC_RELAXED);
+#endif
+        }
+    }
+}
+
+// The run path on the host: one work item per run (the same functions the CUDA kernels call),
+// so the CPU tests check it against the per-brick functors.
+struct ClassifyRuns {
+    ByteRun geometry;
+    const ByteTables* t;
+    ClassifyMode mode;
+    uint8_t* flags;
+    BVH_HD void operator()(int64_t item) const {
+        ByteRun u = geometry;
+        int runs = u.nx / kByteRun;
+        u.x0 = static_cast<int>(item % runs) * kByteRun;
+        u.j = static_cast<int>((item / runs) % u.ny);
+        u.k0 = static_cast<int>(item / (static_cast<int64_t>(runs) * u.ny)) * kByteChunk;
+        uint32_t mask = mode == ClassifyMode::vote ? vote_run_bricks(u, *t) : paper_run_bricks(u, *t);
+        if (mask) store_run_bricks(u, mode == ClassifyMode::vote, mask, flags);
+    }
+};
+
 #if defined(__CUDACC__)
 // CUDA tuning of vote mode: one thread per trilinear cell (coalesced along x, neighbours from
 // L1/L2) instead of one per brick; a cell with a non-zero range marks the (up to 8) bricks
 // whose cell range holds it. Same cells, same range query: the flags equal the per-brick
 // shared path bit for bit (tests compare them with the cpu backend). Used for voxel types
-// and widths the byte kernels below do not take.
+// and widths the uint8 run kernels below do not take.
 template <class T>
 __global__ void vote_cells_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uint8_t* flags) {
     int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x) - 1;
@@ -135,204 +175,77 @@ __global__ void vote_voxels_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uin
     if (tf.lookup(g.at(i, j, k)).a > 0.0f) flags[bg.linear({i / bg.B, j / bg.B, k / bg.B})] = 1;
 }
 
-// ---- uint8 byte kernels (nx a multiple of 16): the classification speed path -------------
-// A thread owns a run of 16 voxels (cells) along x, read as one 16-byte load per row, one row
-// (or cell row) j, and a chunk of 8 planes (cells) along z. Min/max work on four bytes at a
-// time (__vminu4/__vmaxu4); a run whose min..max range cannot reach a non-zero alpha is skipped
-// whole (the range query is monotone in its range), otherwise its cells or voxels are tested one
-// by one through tables that hold, per byte value, the exact results of the shared TFTable code.
-// The thread collects the bricks it marks in a bit mask and writes each flag at most once,
-// after testing it. Cells -1 (each axis) are not visited: their values are a subset of cell 0's
-// and their one brick is cell 0's, so they can add no flag.
-constexpr int kByteRun = 16;     // voxels per thread along x
-constexpr int kByteChunk = 8;    // planes per thread along z
-constexpr int kByteRowsY = 4;    // rows per block along y (blockDim.x = 32 runs)
-
-// Per-value tables of the byte kernels, filled by byte_tables_kernel from the shared TFTable
-// code: any_alpha(a, b) == through[b] > below[a]; paper's vote of value v is bit v of vote_bits.
-struct ByteTables {
-    int32_t below[256];     // TFTable::count_below(v)
-    int32_t through[256];   // TFTable::count_through(v)
-    uint32_t vote_bits[8];  // bit v: TFTable::lookup(v).a > 0
-};
-static_assert(sizeof(ByteTables) == 2080, "ByteTables is 2 x 256 ints + 256 bits");
+// ---- uint8 run kernels (byte_runs.h): the classification speed path ----------------------
+// A thread takes one run (16 voxels along x, one row, 8 planes); warps lie along x.
+constexpr int kRunRowsY = 4;  // rows per block along y (blockDim.x = 32 runs)
 
 __global__ void byte_tables_kernel(TFTable tf, ByteTables* out) {
     int v = static_cast<int>(threadIdx.x);
-    float f = static_cast<float>(v);
-    out->below[v] = tf.count_below(f);
-    out->through[v] = tf.count_through(f);
-    unsigned vote = __ballot_sync(0xffffffffu, tf.lookup(f).a > 0.0f);
-    if ((v & 31) == 0) out->vote_bits[v >> 5] = vote;
+    unsigned votes = __ballot_sync(0xffffffffu, byte_table_entry(tf, v, *out));
+    if ((v & 31) == 0) out->vote_bits[v >> 5] = votes;
 }
 
-// Copies the tables into shared memory (all threads of the block take part).
-__device__ inline void load_byte_tables(const ByteTables* src, ByteTables& dst) {
-    const int32_t* s = reinterpret_cast<const int32_t*>(src);
-    int32_t* d = reinterpret_cast<int32_t*>(&dst);
-    int tid = static_cast<int>(threadIdx.y * blockDim.x + threadIdx.x), n = static_cast<int>(blockDim.x * blockDim.y);
-    for (int q = tid; q < static_cast<int>(sizeof(ByteTables) / 4); q += n) d[q] = s[q];
+template <ClassifyMode Mode>
+__global__ void __launch_bounds__(32 * kRunRowsY) byte_runs_kernel(ByteRun geometry, const ByteTables* tables,
+                                                                  uint8_t* flags) {
+    __shared__ ByteTables t;
+    const int32_t* src = reinterpret_cast<const int32_t*>(tables);
+    int32_t* dst = reinterpret_cast<int32_t*>(&t);
+    for (int q = static_cast<int>(threadIdx.y * blockDim.x + threadIdx.x); q < static_cast<int>(sizeof(ByteTables) / 4);
+         q += static_cast<int>(blockDim.x * blockDim.y))
+        dst[q] = src[q];
     __syncthreads();
-}
-
-__device__ inline uint4 vmin16(uint4 a, uint4 b) {
-    return {__vminu4(a.x, b.x), __vminu4(a.y, b.y), __vminu4(a.z, b.z), __vminu4(a.w, b.w)};
-}
-__device__ inline uint4 vmax16(uint4 a, uint4 b) {
-    return {__vmaxu4(a.x, b.x), __vmaxu4(a.y, b.y), __vmaxu4(a.z, b.z), __vmaxu4(a.w, b.w)};
-}
-// Smallest / largest of the 16 bytes.
-__device__ inline uint32_t hmin16(uint4 a) {
-    uint32_t m = __vminu4(__vminu4(a.x, a.y), __vminu4(a.z, a.w));
-    m = __vminu4(m, m >> 16);
-    return __vminu4(m, m >> 8) & 0xffu;
-}
-__device__ inline uint32_t hmax16(uint4 a) {
-    uint32_t m = __vmaxu4(__vmaxu4(a.x, a.y), __vmaxu4(a.z, a.w));
-    m = __vmaxu4(m, m >> 16);
-    return __vmaxu4(m, m >> 8) & 0xffu;
-}
-__device__ inline uint32_t byte_of(uint4 a, int q) {
-    uint32_t w = q < 4 ? a.x : q < 8 ? a.y : q < 12 ? a.z : a.w;
-    return (w >> (8 * (q & 3))) & 0xffu;
-}
-// Pairs neighbouring columns: byte q of the result combines columns q and q+1 (the 17th column
-// comes in `next`) by min (or max).
-__device__ inline uint4 pair_min_x(uint4 c, uint32_t next) {
-    return {__vminu4(c.x, __funnelshift_r(c.x, c.y, 8)), __vminu4(c.y, __funnelshift_r(c.y, c.z, 8)),
-            __vminu4(c.z, __funnelshift_r(c.z, c.w, 8)), __vminu4(c.w, __funnelshift_r(c.w, next, 8))};
-}
-__device__ inline uint4 pair_max_x(uint4 c, uint32_t next) {
-    return {__vmaxu4(c.x, __funnelshift_r(c.x, c.y, 8)), __vmaxu4(c.y, __funnelshift_r(c.y, c.z, 8)),
-            __vmaxu4(c.z, __funnelshift_r(c.z, c.w, 8)), __vmaxu4(c.w, __funnelshift_r(c.w, next, 8))};
-}
-
-// Writes the flags of the bricks in `mask` (bit 8*zrel + xrel: brick (bx0 + xrel, by, bz0 + zrel)),
-// testing each before the store so bricks many threads mark are read, not written, repeatedly.
-__device__ inline void store_brick_mask(const BrickGrid& bg, uint32_t mask, int bx0, int by, int bz0, uint8_t* flags) {
-    while (mask) {
-        int bit = __ffs(mask) - 1;
-        mask &= mask - 1;
-        int64_t id = bg.linear({bx0 + (bit & 7), by, bz0 + (bit >> 3)});
-        if (flags[id] == 0) flags[id] = 1;
-    }
-}
-
-// Bit mask (relative to brick b0) of the bricks whose vote-mode cell range holds cell c >= 0:
-// brick c/B, and brick (c+1)/B when cell c is that brick's cell -1 (see bricks_of_cell).
-__device__ inline uint32_t cell_brick_bits(int c, int B, int bn, int b0) {
-    int a = c / B;
-    uint32_t bits = 1u << (a - b0);
-    if ((c + 1) % B == 0 && a + 1 < bn) bits |= 1u << (a + 1 - b0);
-    return bits;
-}
-
-// vote mode on uint8 volumes: cells (x, j, k), x in the thread's run, k in its chunk.
-__global__ void __launch_bounds__(32 * kByteRowsY) vote_cells_u8_kernel(VoxelGrid<uint8_t> g, BrickGrid bg,
-                                                                       const ByteTables* tables, uint8_t* flags) {
-    __shared__ ByteTables t;
-    load_byte_tables(tables, t);
-    const int runs = g.nx / kByteRun, lane = static_cast<int>(threadIdx.x);
-    const int r = static_cast<int>(blockIdx.x) * 32 + lane;
-    const int j = static_cast<int>(blockIdx.y * kByteRowsY + threadIdx.y);
-    const int k0 = static_cast<int>(blockIdx.z) * kByteChunk;
-    // Inactive threads compute on clamped indices so that the whole warp takes part in shuffles.
-    const bool active = r < runs && j < g.ny;
-    const int rc = min_of(r, runs - 1), jc = min_of(j, g.ny - 1), j1 = min_of(jc + 1, g.ny - 1);
-    const int x0 = rc * kByteRun;
-    const size_t plane = static_cast<size_t>(g.ny) * g.nx;
-    const uint8_t* row0 = g.data + static_cast<size_t>(jc) * g.nx + x0;
-    const uint8_t* row1 = g.data + static_cast<size_t>(j1) * g.nx + x0;
-    // All loads first (planes k0 .. k0+8, clamped to the volume), for memory-level parallelism.
-    uint4 a[kByteChunk + 1], b[kByteChunk + 1];
-#pragma unroll
-    for (int p = 0; p <= kByteChunk; ++p) {
-        size_t off = static_cast<size_t>(min_of(k0 + p, g.nz - 1)) * plane;
-        a[p] = __ldg(reinterpret_cast<const uint4*>(row0 + off));
-        b[p] = __ldg(reinterpret_cast<const uint4*>(row1 + off));
-    }
-    const int bx0 = x0 / bg.B, bz0 = k0 / bg.B;
-    uint32_t mask = 0;
-    uint4 prev_min{}, prev_max{};
-    uint32_t prev_emin = 0, prev_emax = 0;
-#pragma unroll
-    for (int p = 0; p <= kByteChunk; ++p) {
-        uint4 cmin = vmin16(a[p], b[p]), cmax = vmax16(a[p], b[p]);  // over rows j, j+1
-        // Column x0+16 of this plane: the next run's first column, or the clamped last column.
-        uint32_t nmin = __shfl_down_sync(0xffffffffu, cmin.x, 1) & 0xffu;
-        uint32_t nmax = __shfl_down_sync(0xffffffffu, cmax.x, 1) & 0xffu;
-        uint32_t emin, emax;
-        if (rc == runs - 1) {
-            emin = cmin.w >> 24;
-            emax = cmax.w >> 24;
-        } else if (lane == 31) {
-            size_t off = static_cast<size_t>(min_of(k0 + p, g.nz - 1)) * plane + kByteRun;
-            uint32_t u = row0[off], v = row1[off];
-            emin = min_of(u, v);
-            emax = max_of(u, v);
-        } else {
-            emin = nmin;
-            emax = nmax;
-        }
-        int k = k0 + p - 1;  // cell plane k blends planes k and k+1
-        if (p > 0 && k < g.nz) {
-            uint4 m = pair_min_x(vmin16(prev_min, cmin), min_of(prev_emin, emin));
-            uint4 M = pair_max_x(vmax16(prev_max, cmax), max_of(prev_emax, emax));
-            if (t.through[hmax16(M)] > t.below[hmin16(m)]) {
-                uint32_t xbits = 0;
-                for (int q = 0; q < kByteRun; ++q)
-                    if (t.through[byte_of(M, q)] > t.below[byte_of(m, q)]) xbits |= cell_brick_bits(x0 + q, bg.B, bg.bnx, bx0);
-                uint32_t zbits = cell_brick_bits(k, bg.B, bg.bnz, bz0);
-                for (uint32_t z = zbits; z; z &= z - 1) mask |= xbits << (8 * (__ffs(z) - 1));
-            }
-        }
-        prev_min = cmin;
-        prev_max = cmax;
-        prev_emin = emin;
-        prev_emax = emax;
-    }
-    if (!active || !mask) return;
-    const int by0 = j / bg.B;
-    for (uint32_t y = cell_brick_bits(j, bg.B, bg.bny, by0); y; y &= y - 1)
-        store_brick_mask(bg, mask, bx0, by0 + __ffs(y) - 1, bz0, flags);
-}
-
-// paper mode on uint8 volumes: voxels (x, j, z), x in the thread's run, z in its chunk. The
-// range query screens a run first: it is conservative for the lookup's alpha (a zero-alpha
-// table stretch interpolates to zero), so a screened-out run holds no voting voxel.
-__global__ void __launch_bounds__(32 * kByteRowsY) vote_voxels_u8_kernel(VoxelGrid<uint8_t> g, BrickGrid bg,
-                                                                        const ByteTables* tables, uint8_t* flags) {
-    __shared__ ByteTables t;
-    load_byte_tables(tables, t);
-    const int runs = g.nx / kByteRun;
-    const int r = static_cast<int>(blockIdx.x) * 32 + static_cast<int>(threadIdx.x);
-    const int j = static_cast<int>(blockIdx.y * kByteRowsY + threadIdx.y);
-    const int k0 = static_cast<int>(blockIdx.z) * kByteChunk;
-    if (r >= runs || j >= g.ny) return;
-    const int x0 = r * kByteRun, planes = min_of(kByteChunk, g.nz - k0);
-    const size_t plane = static_cast<size_t>(g.ny) * g.nx;
-    const uint8_t* row = g.data + static_cast<size_t>(k0) * plane + static_cast<size_t>(j) * g.nx + x0;
-    uint4 a[kByteChunk];
-#pragma unroll
-    for (int p = 0; p < kByteChunk; ++p)
-        a[p] = __ldg(reinterpret_cast<const uint4*>(row + static_cast<size_t>(min_of(p, planes - 1)) * plane));
-    const int bx0 = x0 / bg.B, bz0 = k0 / bg.B;
-    uint32_t mask = 0;
-#pragma unroll
-    for (int p = 0; p < kByteChunk; ++p) {
-        if (p >= planes || t.through[hmax16(a[p])] <= t.below[hmin16(a[p])]) continue;
-        uint32_t xbits = 0;
-        for (int q = 0; q < kByteRun; ++q) {
-            uint32_t v = byte_of(a[p], q);
-            if ((t.vote_bits[v >> 5] >> (v & 31)) & 1u) xbits |= 1u << ((x0 + q) / bg.B - bx0);
-        }
-        if (xbits) mask |= xbits << (8 * ((k0 + p) / bg.B - bz0));
-    }
-    if (mask) store_brick_mask(bg, mask, bx0, j / bg.B, bz0, flags);
+    ByteRun u = geometry;
+    int r = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
+    u.j = static_cast<int>(blockIdx.y * blockDim.y + threadIdx.y);
+    u.k0 = static_cast<int>(blockIdx.z) * kByteChunk;
+    if (r >= u.nx / kByteRun || u.j >= u.ny) return;
+    u.x0 = r * kByteRun;
+    uint32_t mask = Mode == ClassifyMode::vote ? vote_run_bricks(u, t) : paper_run_bricks(u, t);
+    if (mask) store_run_bricks(u, Mode == ClassifyMode::vote, mask, flags);
 }
 #endif
 
-void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode) {
+// True if the run path applies: uint8 voxels and rows of whole runs.
+static bool runs_apply(VoxelType type, int nx) { return type == VoxelType::u8 && nx % kByteRun == 0; }
+
+// Geometry of the run path for this volume (x0, j, k0 filled per run).
+static ByteRun run_geometry(const VolumeCore::Impl& s) {
+    int log2b = 0;
+    while ((1 << log2b) < s.grid.B) ++log2b;
+    return {reinterpret_cast<const uint8_t*>(raw(s.voxels)), s.nx, s.ny, s.nz, log2b, s.grid.bnx, s.grid.bny,
+            s.grid.bnz, 0, 0, 0};
+}
+
+// Classifies by runs into s.flags (vote or paper mode; runs_apply must hold).
+static void classify_runs_into_flags(VolumeCore::Impl& s, const TFTable& tf, ClassifyMode mode) {
+    uint8_t* out = raw(s.flags);
+    ByteRun geometry = run_geometry(s);
+#if defined(__CUDACC__)
+    cuda_check(cudaMemsetAsync(out, 0, s.grid.count()), "clear flags");
+    ByteTables* tables = reinterpret_cast<ByteTables*>(s.scratch.allocate(sizeof(ByteTables)));
+    byte_tables_kernel<<<1, 256>>>(tf, tables);
+    dim3 threads(32, kRunRowsY);
+    dim3 blocks((s.nx / kByteRun + 31) / 32, (s.ny + kRunRowsY - 1) / kRunRowsY, (s.nz + kByteChunk - 1) / kByteChunk);
+    if (mode == ClassifyMode::vote)
+        byte_runs_kernel<ClassifyMode::vote><<<blocks, threads>>>(geometry, tables, out);
+    else
+        byte_runs_kernel<ClassifyMode::paper><<<blocks, threads>>>(geometry, tables, out);
+    cuda_check(cudaGetLastError(), "classify kernel");
+    s.scratch.deallocate(reinterpret_cast<char*>(tables), sizeof(ByteTables));
+#else
+    thrust::fill(s.flags.begin(), s.flags.end(), uint8_t{0});
+    ByteTables t;
+    for (int v = 0; v < 8; ++v) t.vote_bits[v] = 0;
+    for (int v = 0; v < 256; ++v)
+        if (byte_table_entry(tf, v, t)) t.vote_bits[v >> 5] |= 1u << (v & 31);
+    int64_t items = static_cast<int64_t>(s.nx / kByteRun) * s.ny * ((s.nz + kByteChunk - 1) / kByteChunk);
+    thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(items),
+                     ClassifyRuns{geometry, &t, mode, out});
+#endif
+}
+
+void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick) {
     auto first = thrust::counting_iterator<int64_t>(0);
     auto last = thrust::counting_iterator<int64_t>(grid.count());
     uint8_t* out = raw(flags);
@@ -342,17 +255,8 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode)
     }
 #if defined(__CUDACC__)
     cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
-    if (type == VoxelType::u8 && nx % kByteRun == 0) {
-        ByteTables* tables = reinterpret_cast<ByteTables*>(scratch.allocate(sizeof(ByteTables)));
-        byte_tables_kernel<<<1, 256>>>(tf, tables);
-        dim3 threads(32, kByteRowsY);
-        dim3 blocks((nx / kByteRun + 31) / 32, (ny + kByteRowsY - 1) / kByteRowsY, (nz + kByteChunk - 1) / kByteChunk);
-        if (mode == ClassifyMode::vote)
-            vote_cells_u8_kernel<<<blocks, threads>>>(voxel_grid<uint8_t>(), grid, tables, out);
-        else
-            vote_voxels_u8_kernel<<<blocks, threads>>>(voxel_grid<uint8_t>(), grid, tables, out);
-        cuda_check(cudaGetLastError(), "classify kernel");
-        scratch.deallocate(reinterpret_cast<char*>(tables), sizeof(ByteTables));
+    if (!per_brick && runs_apply(type, nx)) {
+        classify_runs_into_flags(*this, tf, mode);
         return;
     }
     with_voxel_type([&](auto tag) {
@@ -383,11 +287,12 @@ struct FlagSet {
     BVH_HD bool operator()(uint8_t f) const { return f != 0; }
 };
 
-std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms) {
+std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms,
+                                          bool per_brick) {
     const TFTable& tf = impl->classification_tf(tfd);
     PhaseTimer timer;
     timer.start();
-    impl->classify_into_flags(tf, mode);
+    impl->classify_into_flags(tf, mode, per_brick);
     double t = timer.stop();
     if (ms) *ms = t;
     thrust::device_vector<int32_t> ids(impl->grid.count());

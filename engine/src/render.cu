@@ -9,21 +9,23 @@
 #include <thrust/reduce.h>
 #include <thrust/transform_reduce.h>
 
+#include <type_traits>
+
 #include "bvh/core_impl.h"
 #include "bvh/traversal.h"
 
 namespace bvh {
 namespace BVH_NS {
 
-// Everything a pixel functor reads; the path decides how the samples are visited.
-template <class T>
+// Everything a pixel functor reads; the path (a template parameter, so that each path's
+// kernel gets only its own registers and stack) decides how the samples are visited.
+template <class T, RenderPath Path>
 struct PixelRenderer {
     VoxelGrid<T> grid;
     TFTable tf;
     CameraParams cam;
     VolumeFrame frame;
     float dt, t_stop;  // step; early termination when transmittance <= t_stop
-    RenderPath path;
     const Node* nodes;
     int64_t n_nodes;
     BrickGrid bricks;
@@ -39,11 +41,11 @@ struct PixelRenderer {
         MarchState st = march_start();
         TraversalCounts cnt{0, 0};
         if (r.K > 0) {
-            if (path == RenderPath::naive) {
+            if constexpr (Path == RenderPath::naive) {
                 march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
-            } else if (path == RenderPath::bvh) {
+            } else if constexpr (Path == RenderPath::bvh) {
                 traverse_bvh(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt);
-            } else if (path == RenderPath::bvh_ordered) {
+            } else if constexpr (Path == RenderPath::bvh_ordered) {
                 if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
             } else {
                 for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
@@ -133,14 +135,16 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         throw std::invalid_argument("bvh path needs a tree");
     RenderOutput out;
     PhaseTimer timer;
-    s.with_voxel_type([&](auto tag) {
-        using T = decltype(tag);
-        PixelRenderer<T> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert, params.path,
-                           tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
-                           raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
+    // Renders with the functor of voxel type T and path P.
+    auto run = [&](auto type_tag, auto path_tag) {
+        using T = decltype(type_tag);
+        constexpr RenderPath P = decltype(path_tag)::value;
+        PixelRenderer<T, P> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert,
+                              tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
+                              raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
         timer.start();
 #if defined(__CUDACC__)
-        using Tiled = TiledPixels<PixelRenderer<T>>;
+        using Tiled = TiledPixels<PixelRenderer<T, P>>;
         thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
                          thrust::counting_iterator<int64_t>(Tiled::work_items(cam.width, cam.height)),
                          Tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW});
@@ -149,6 +153,16 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                          thrust::counting_iterator<int64_t>(n_pix), f);
 #endif
         out.ms = timer.stop();
+    };
+    s.with_voxel_type([&](auto tag) {
+        switch (params.path) {
+            case RenderPath::naive: run(tag, std::integral_constant<RenderPath, RenderPath::naive>{}); break;
+            case RenderPath::bvh: run(tag, std::integral_constant<RenderPath, RenderPath::bvh>{}); break;
+            case RenderPath::sequence: run(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}); break;
+            case RenderPath::bvh_ordered:
+                run(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{});
+                break;
+        }
     });
     out.image.resize(4 * n_pix);
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));

@@ -105,8 +105,9 @@ public:
     double ranges_ms() const;
     void copy_brick_ranges(BrickRange* out) const;
 
-    // Non-empty brick linear ids (ascending) and the classification time.
-    std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms);
+    // Non-empty brick linear ids (ascending) and the classification time; per_brick forces the
+    // per-brick reference functors instead of the uint8 run path.
+    std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms, bool per_brick = false);
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache);
     void clear_cache();
     RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,

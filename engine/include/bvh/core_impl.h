@@ -159,8 +159,9 @@ struct VolumeCore::Impl {
     // Raw (classification) transfer function on the device, uploaded only when it changed.
     const TFTable& classification_tf(const TransferFunctionData& tf);
 
-    // Fills `flags` (one byte per brick) by the given classification mode.
-    void classify_into_flags(const TFTable& tf, ClassifyMode mode);
+    // Fills `flags` (one byte per brick) by the given classification mode; per_brick forces
+    // the per-brick functors (the reference the run path is tested against).
+    void classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick = false);
 };
 
 }  // namespace BVH_NS

@@ -15,6 +15,13 @@
 // Host/device inline function qualifier used by every shared functor and helper.
 #define BVH_HDI BVH_HD inline
 
+// Full unrolling of a fixed-count loop on CUDA (keeps small arrays in registers).
+#if defined(__CUDACC__)
+#define BVH_UNROLL _Pragma("unroll")
+#else
+#define BVH_UNROLL
+#endif
+
 // Each backend gets its own namespace so the cpu and cuda extension modules never share a
 // C++ type name (nanobind registers types by their typeid).
 #if defined(BVH_BACKEND_CUDA)
@@ -26,6 +33,15 @@
 #endif
 
 namespace bvh {
+
+// Index of the lowest set bit of a non-zero 32-bit word.
+BVH_HDI int ctz32(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+    return __ffs(static_cast<int>(x)) - 1;
+#else
+    return __builtin_ctz(x);
+#endif
+}
 
 // Count of leading zero bits of a 32-bit key (32 for zero).
 BVH_HDI int clz_key(uint32_t x) {
