@@ -186,6 +186,11 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     log(f"{size}^3 render: naive {naive['ms']:.2f} ms, BVH {bvh['ms']:.2f} ms, "
         f"equal bitwise: {row['render']['bvh_equals_naive_bitwise']}")
 
+    if first:
+        row["render"]["brick_size_16"] = render_with_brick_size(arr, sparse, args, 16)
+        log(f"{size}^3 brick size 16: build {row['render']['brick_size_16']['build_ms']:.3f} ms, "
+            f"BVH {row['render']['brick_size_16']['bvh_ms']:.2f} ms")
+
     dense_build = time_builds(vol, (dense,), "range", "bottom_up", args.repeats)
     row["dense"] = {k: v for k, v in dense_build.items() if k != "tree"}
     dense_bare = ceilings.sort_pairs_ms(args.backend, max(dense_build["bricks_nonempty"], 1))
@@ -215,6 +220,19 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     row["builds"] = builds
     del vol, arr
     return row
+
+
+def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
+    """Range rebuild and BVH render with another brick size (fewer, larger leaves): not a target, the trade-off."""
+    import engine
+
+    vol = engine.Volume(arr, brick_size=brick_size, backend=args.backend)
+    b = time_builds(vol, (tf,), "range", "bottom_up", args.repeats)
+    cam = engine.OrthoCamera.fit(vol, args.image, args.image, ROTATION)
+    r = time_render(vol, tf, cam, b["tree"], args.repeats)
+    return {"brick_size": brick_size, "bricks_nonempty": b["bricks_nonempty"], "build_ms": b["build_ms"],
+            "bvh_ms": r["ms"], "samples": r["samples"], "nodes": r["nodes"], "leaves": r["leaves"],
+            "frame_ms": b["build_ms"] + r["ms"]}
 
 
 def compare_backends(vol, arr, tf, tree, edge: int, log: Log) -> dict:
@@ -296,6 +314,11 @@ def print_tables(result: dict) -> None:
               f"{r['frame_ms']:>9.2f} {r['samples_skipped_fraction']:>8.3f} {r['bvh']['samples_per_s'] / 1e9:>15.2f} "
               f"{row['builds']['vote/bottom_up']['classify_read_gbs'] or 0:>10.0f} "
               f"{row['builds']['paper/bottom_up']['classify_read_gbs'] or 0:>11.0f}")
+    for row in result["rows"]:
+        b16 = row["render"].get("brick_size_16")
+        if b16:
+            print(f"{row['size']:>5} brick size 16 (not a target): {b16['bricks_nonempty']} bricks, build "
+                  f"{b16['build_ms']:.3f} ms, BVH {b16['bvh_ms']:.2f} ms, frame {b16['frame_ms']:.2f} ms")
     print(f"\n{'target':<58} {'value':>10} {'bound':>10}  result")
     for t in result["targets"]:
         verdict = "PASS" if t["pass"] else f"MISS ({t['off_by']:.2f}x off)"

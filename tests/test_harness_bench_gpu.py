@@ -29,6 +29,7 @@ def test_every_section_is_written(bench_result):
         assert row["render"]["naive"]["samples"] >= row["render"]["bvh"]["samples"]
         assert 0.0 <= row["render"]["samples_skipped_fraction"] <= 1.0
         assert row["dense"]["bricks_nonempty"] == row["bricks_total"]
+    assert bench_result["rows"][0]["render"]["brick_size_16"]["bvh_ms"] > 0
     assert "render" in bench_result["rows"][0]["dense"]
 
 
