@@ -45,33 +45,36 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
     int stack[kTraversalStackSize];
     int sp = 0;
     int node = 0;
+    // "While-while" form (Aila and Laine 2009): descend to the next leaf in an inner loop, then
+    // march it, so that the lanes of a warp march their leaves together instead of waiting on
+    // each other's descents one step at a time. The visit order is that of the plain loop.
     while (true) {
-        const Node& n = nodes[node];
-        if (is_leaf(n)) {
-            ++cnt.leaves;
-            march_box(r, n.lo, n.hi, grid, tf, dt, t_stop, st);
-            if (st.done || sp == 0) return;
-            node = stack[--sp];
-            continue;
+        while (!is_leaf(nodes[node])) {
+            const Node& n = nodes[node];
+            const Node& a = nodes[n.left];
+            const Node& b = nodes[n.right];
+            float a0, a1, b0, b1;
+            cnt.nodes += 2;
+            bool hit_a = box_interval(r, a.lo, a.hi, a0, a1);
+            bool hit_b = box_interval(r, b.lo, b.hi, b0, b1);
+            if (hit_a && hit_b) {
+                bool a_first = visit_first(r, a, b, a0, b0);
+                stack[sp++] = a_first ? n.right : n.left;
+                node = a_first ? n.left : n.right;
+            } else if (hit_a) {
+                node = n.left;
+            } else if (hit_b) {
+                node = n.right;
+            } else {
+                if (sp == 0) return;
+                node = stack[--sp];
+            }
         }
-        const Node& a = nodes[n.left];
-        const Node& b = nodes[n.right];
-        float a0, a1, b0, b1;
-        cnt.nodes += 2;
-        bool hit_a = box_interval(r, a.lo, a.hi, a0, a1);
-        bool hit_b = box_interval(r, b.lo, b.hi, b0, b1);
-        if (hit_a && hit_b) {
-            bool a_first = visit_first(r, a, b, a0, b0);
-            stack[sp++] = a_first ? n.right : n.left;
-            node = a_first ? n.left : n.right;
-        } else if (hit_a) {
-            node = n.left;
-        } else if (hit_b) {
-            node = n.right;
-        } else {
-            if (sp == 0) return;
-            node = stack[--sp];
-        }
+        const Node& leaf = nodes[node];
+        ++cnt.leaves;
+        march_box(r, leaf.lo, leaf.hi, grid, tf, dt, t_stop, st);
+        if (st.done || sp == 0) return;
+        node = stack[--sp];
     }
 }
 
