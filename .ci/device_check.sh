@@ -6,7 +6,8 @@
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
 #   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
 #   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,
-#            default 330; an interrupted run keeps its rows), tarred to $OUT/report.tar.gz
+#            default 330, and at most what CALL_BUDGET_S, default 590, leaves; an interrupted run
+#            keeps its rows), tarred to $OUT/report.tar.gz
 # and writes logs and JSON under $OUT. Prints a short table last.
 set -uo pipefail
 OUT=${OUT:-/tmp/out}
@@ -19,6 +20,7 @@ fi
 if [ -x .devbin/obvhs_bvh ]; then  # the obvhs binary built on the CPU machine (no cargo on the GPU machine)
   export BVHBENCH_OBVHS_BINARY=$PWD/.devbin/obvhs_bvh
 fi
+t_script=$(date +%s)
 start=$(date +%s)
 python3 -m pip install --no-build-isolation --no-deps -e . > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
 echo "build: $(( $(date +%s) - start )) s"
@@ -47,7 +49,10 @@ if [[ $steps == *" profile "* ]]; then
 fi
 if [[ $steps == *" suite "* ]]; then
   start=$(date +%s)
-  timeout "${SUITE_TIMEOUT:-330}" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference \
+  left=$(( ${CALL_BUDGET_S:-590} - ($(date +%s) - t_script) - 20 ))  # keep time to tar what ran
+  limit=$(( left < ${SUITE_TIMEOUT:-330} ? left : ${SUITE_TIMEOUT:-330} ))
+  echo "suite time limit ${limit} s"
+  timeout "$limit" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference \
     --no-progress > "$OUT/suite.log" 2>&1
   echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
   tar czf "$OUT/report.tar.gz" -C reports gpu_reference
