@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (the library's device tool): builds both backends for sm_90, then
 # the steps named in STEPS (default "tests engine"):
-#   tests    the gpu-marked tests (PYTEST_ARGS adds arguments)
+#   tests    the gpu-marked tests under PYTEST_PATHS (default tests; PYTEST_ARGS adds arguments)
 #   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
 #   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
@@ -27,7 +27,7 @@ echo "build: $(( $(date +%s) - start )) s"
 python3 -c "import engine; print('backends', engine.available_backends(), engine.device_info('cuda'))"
 steps=" ${STEPS:-tests engine} "
 if [[ $steps == *" tests "* ]]; then
-python3 -m pytest tests -m gpu -q -rs -s -p no:cacheprovider ${PYTEST_ARGS:-} > "$OUT/pytest_gpu.log" 2>&1
+python3 -m pytest ${PYTEST_PATHS:-tests} -m gpu -q -rs -s -p no:cacheprovider ${PYTEST_ARGS:-} > "$OUT/pytest_gpu.log" 2>&1
 echo "gpu tests rc=$?"; grep -E "^(FAILED|ERROR)|cpu vs cuda|paper mode" "$OUT/pytest_gpu.log" | cut -c1-600; tail -1 "$OUT/pytest_gpu.log"
 fi
 if [[ $steps == *" engine "* ]]; then
@@ -53,7 +53,7 @@ if [[ $steps == *" suite "* ]]; then
   limit=$(( left < ${SUITE_TIMEOUT:-330} ? left : ${SUITE_TIMEOUT:-330} ))
   echo "suite time limit ${limit} s"
   (( limit >= 30 )) || limit=1  # too little time left: the run stops at once and the step is reported
-  timeout "$limit" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference \
+  timeout "$limit" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference ${SUITE_ARGS:-} \
     --no-progress > "$OUT/suite.log" 2>&1
   echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
   tar czf "$OUT/report.tar.gz" -C reports gpu_reference
