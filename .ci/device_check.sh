@@ -53,7 +53,7 @@ if [[ $steps == *" suite "* ]]; then
   limit=$(( left < ${SUITE_TIMEOUT:-330} ? left : ${SUITE_TIMEOUT:-330} ))
   echo "suite time limit ${limit} s"
   (( limit >= 30 )) || limit=1  # too little time left: the run stops at once and the step is reported
-  timeout "$limit" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference ${SUITE_ARGS:-} \
+  timeout -s INT -k 10 "$limit" python3 -m harness.cli run --suite "${SUITE:-quick}" --out reports/gpu_reference ${SUITE_ARGS:-} \
     --no-progress > "$OUT/suite.log" 2>&1
   echo "== suite ${SUITE:-quick} rc=$? in $(( $(date +%s) - start )) s"; tail -15 "$OUT/suite.log"
   tar czf "$OUT/report.tar.gz" -C reports gpu_reference
