@@ -27,6 +27,23 @@ struct ClassifyRange {
     BVH_HD void operator()(int64_t b) const { flags[b] = tf.any_alpha(ranges[b].vmin, ranges[b].vmax) ? 1 : 0; }
 };
 
+// True if trilinear cell (i, j, k) — blending voxels i and i+1 on each axis, clamped to the
+// volume — may give a sample with alpha > 0: the range query over its 8 corner values.
+template <class T>
+BVH_HDI bool cell_any_alpha(const VoxelGrid<T>& g, const TFTable& tf, int i, int j, int k) {
+    int i0 = clamp_to(i, 0, g.nx - 1), i1 = clamp_to(i + 1, 0, g.nx - 1);
+    int j0 = clamp_to(j, 0, g.ny - 1), j1 = clamp_to(j + 1, 0, g.ny - 1);
+    int k0 = clamp_to(k, 0, g.nz - 1), k1 = clamp_to(k + 1, 0, g.nz - 1);
+    float v[8] = {g.at(i0, j0, k0), g.at(i1, j0, k0), g.at(i0, j1, k0), g.at(i1, j1, k0),
+                  g.at(i0, j0, k1), g.at(i1, j0, k1), g.at(i0, j1, k1), g.at(i1, j1, k1)};
+    float vmin = v[0], vmax = v[0];
+    for (int q = 1; q < 8; ++q) {
+        vmin = min_of(vmin, v[q]);
+        vmax = max_of(vmax, v[q]);
+    }
+    return tf.any_alpha(vmin, vmax);
+}
+
 // Vote mode: a range query per trilinear cell reachable from inside the brick.
 template <class T>
 struct ClassifyVote {
@@ -42,19 +59,9 @@ struct ClassifyVote {
         int c1[3] = {min_of(c.x * bg.B + bg.B, g.nx) - 1, min_of(c.y * bg.B + bg.B, g.ny) - 1,
                      min_of(c.z * bg.B + bg.B, g.nz) - 1};
         for (int k = c0[2]; k <= c1[2]; ++k) {
-            int k0 = clamp_to(k, 0, g.nz - 1), k1 = clamp_to(k + 1, 0, g.nz - 1);
             for (int j = c0[1]; j <= c1[1]; ++j) {
-                int j0 = clamp_to(j, 0, g.ny - 1), j1 = clamp_to(j + 1, 0, g.ny - 1);
                 for (int i = c0[0]; i <= c1[0]; ++i) {
-                    int i0 = clamp_to(i, 0, g.nx - 1), i1 = clamp_to(i + 1, 0, g.nx - 1);
-                    float v[8] = {g.at(i0, j0, k0), g.at(i1, j0, k0), g.at(i0, j1, k0), g.at(i1, j1, k0),
-                                  g.at(i0, j0, k1), g.at(i1, j0, k1), g.at(i0, j1, k1), g.at(i1, j1, k1)};
-                    float vmin = v[0], vmax = v[0];
-                    for (int q = 1; q < 8; ++q) {
-                        vmin = min_of(vmin, v[q]);
-                        vmax = max_of(vmax, v[q]);
-                    }
-                    if (tf.any_alpha(vmin, vmax)) {
+                    if (cell_any_alpha(g, tf, i, j, k)) {
                         flags[b] = 1;
                         return;
                     }
@@ -146,18 +153,7 @@ template <class T>
 __global__ void vote_cells_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uint8_t* flags) {
     int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x) - 1;
     int j = static_cast<int>(blockIdx.y) - 1, k = static_cast<int>(blockIdx.z) - 1;
-    if (i > g.nx - 1) return;
-    int i0 = max_of(i, 0), i1 = min_of(i + 1, g.nx - 1);
-    int j0 = max_of(j, 0), j1 = min_of(j + 1, g.ny - 1);
-    int k0 = max_of(k, 0), k1 = min_of(k + 1, g.nz - 1);
-    float v[8] = {g.at(i0, j0, k0), g.at(i1, j0, k0), g.at(i0, j1, k0), g.at(i1, j1, k0),
-                  g.at(i0, j0, k1), g.at(i1, j0, k1), g.at(i0, j1, k1), g.at(i1, j1, k1)};
-    float vmin = v[0], vmax = v[0];
-    for (int q = 1; q < 8; ++q) {
-        vmin = min_of(vmin, v[q]);
-        vmax = max_of(vmax, v[q]);
-    }
-    if (!tf.any_alpha(vmin, vmax)) return;
+    if (i > g.nx - 1 || !cell_any_alpha(g, tf, i, j, k)) return;
     int bx[2], by[2], bz[2];
     int nx = bricks_of_cell(i, bg.B, g.nx, bg.bnx, bx), ny = bricks_of_cell(j, bg.B, g.ny, bg.bny, by),
         nz = bricks_of_cell(k, bg.B, g.nz, bg.bnz, bz);

@@ -93,26 +93,35 @@ BVH_HDI ByteLanes load_lanes(const uint8_t* p) {
 }
 
 // Smallest / largest lane value of the 16 voxels.
-BVH_HDI uint32_t lanes_min(const ByteLanes& a) {
+BVH_HDI uint32_t smallest_lane(const ByteLanes& a) {
     uint32_t m = min_u16x2(min_u16x2(min_u16x2(a.e[0], a.e[1]), min_u16x2(a.e[2], a.e[3])),
                            min_u16x2(min_u16x2(a.o[0], a.o[1]), min_u16x2(a.o[2], a.o[3])));
     return min_of(m & 0xffffu, m >> 16);
 }
-BVH_HDI uint32_t lanes_max(const ByteLanes& a) {
+BVH_HDI uint32_t largest_lane(const ByteLanes& a) {
     uint32_t m = max_u16x2(max_u16x2(max_u16x2(a.e[0], a.e[1]), max_u16x2(a.e[2], a.e[3])),
                            max_u16x2(max_u16x2(a.o[0], a.o[1]), max_u16x2(a.o[2], a.o[3])));
     return max_of(m & 0xffffu, m >> 16);
 }
 
-// Lane-wise min and max of two rows.
-BVH_HDI void lanes_min_max(const ByteLanes& a, const ByteLanes& b, ByteLanes& mn, ByteLanes& mx) {
+// Lane-wise minimum / maximum of two rows.
+BVH_HDI ByteLanes lanes_min(const ByteLanes& a, const ByteLanes& b) {
+    ByteLanes m;
     BVH_UNROLL
     for (int q = 0; q < 4; ++q) {
-        mn.e[q] = min_u16x2(a.e[q], b.e[q]);
-        mn.o[q] = min_u16x2(a.o[q], b.o[q]);
-        mx.e[q] = max_u16x2(a.e[q], b.e[q]);
-        mx.o[q] = max_u16x2(a.o[q], b.o[q]);
+        m.e[q] = min_u16x2(a.e[q], b.e[q]);
+        m.o[q] = min_u16x2(a.o[q], b.o[q]);
     }
+    return m;
+}
+BVH_HDI ByteLanes lanes_max(const ByteLanes& a, const ByteLanes& b) {
+    ByteLanes m;
+    BVH_UNROLL
+    for (int q = 0; q < 4; ++q) {
+        m.e[q] = max_u16x2(a.e[q], b.e[q]);
+        m.o[q] = max_u16x2(a.o[q], b.o[q]);
+    }
+    return m;
 }
 
 // Bit mask (relative to brick b0) of the bricks whose vote-mode cell range holds cell c >= 0:
@@ -155,10 +164,9 @@ BVH_HDI uint32_t vote_run_bricks(const ByteRun& u, const ByteTables& t) {
     uint32_t pxmin = 0, pxmax = 0, plo = 0, phi = 0;
     BVH_UNROLL
     for (int p = 0; p <= kByteChunk; ++p) {
-        ByteLanes cmin, cmax;
-        lanes_min_max(a[p], b[p], cmin, cmax);
+        ByteLanes cmin = lanes_min(a[p], b[p]), cmax = lanes_max(a[p], b[p]);
         uint32_t cxmin = min_of(xa[p], xb[p]), cxmax = max_of(xa[p], xb[p]);
-        uint32_t lo = min_of(lanes_min(cmin), cxmin), hi = max_of(lanes_max(cmax), cxmax);
+        uint32_t lo = min_of(smallest_lane(cmin), cxmin), hi = max_of(largest_lane(cmax), cxmax);
         int k = u.k0 + p - 1;  // cell plane k blends planes k and k+1
         if (p > 0 && k < u.nz && t.through[max_of(hi, phi)] > t.below[min_of(lo, plo)]) {
             uint32_t xbits = 0;
@@ -166,7 +174,8 @@ BVH_HDI uint32_t vote_run_bricks(const ByteRun& u, const ByteTables& t) {
             for (int w = 0; w < 4; ++w) {
                 uint32_t ze_min = min_u16x2(pmin.e[w], cmin.e[w]), zo_min = min_u16x2(pmin.o[w], cmin.o[w]);
                 uint32_t ze_max = max_u16x2(pmax.e[w], cmax.e[w]), zo_max = max_u16x2(pmax.o[w], cmax.o[w]);
-                // Column 4w+4: the next word's first even byte, or column x0+16.
+                // Column 4w+4: the next word's first even byte, or column x0+16 (recomputed here
+                // rather than kept from a whole-row pass: fewer live registers).
                 uint32_t n_min = w < 3 ? min_u16x2(pmin.e[w + 1], cmin.e[w + 1]) & 0xffffu : min_of(pxmin, cxmin);
                 uint32_t n_max = w < 3 ? max_u16x2(pmax.e[w + 1], cmax.e[w + 1]) & 0xffffu : max_of(pxmax, cxmax);
                 // Cells 4w, 4w+2 blend columns (4w, 4w+1), (4w+2, 4w+3); cells 4w+1, 4w+3 blend
@@ -212,7 +221,7 @@ BVH_HDI uint32_t paper_run_bricks(const ByteRun& u, const ByteTables& t) {
     uint32_t mask = 0;
     BVH_UNROLL
     for (int p = 0; p < kByteChunk; ++p) {
-        if (p >= planes || t.through[lanes_max(a[p])] <= t.below[lanes_min(a[p])]) continue;
+        if (p >= planes || t.through[largest_lane(a[p])] <= t.below[smallest_lane(a[p])]) continue;
         uint32_t xbits = 0;
         BVH_UNROLL
         for (int w = 0; w < 4; ++w) {
