@@ -60,6 +60,7 @@ set(BVH_PIPELINE_SOURCES
   engine/src/build.cu
   engine/src/render.cu
   engine/src/tree.cu
+  engine/src/shape.cu
   engine/src/ceilings.cu)
 set(BVH_BINDING_SOURCES
   engine/bindings/module.cpp

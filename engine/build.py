@@ -1,4 +1,4 @@
-"""build_lbvh: the timed LBVH pipeline (classify, compact, morton, sort, split, refit, world)."""
+"""build_lbvh: the timed LBVH pipeline (classify, compact, morton, sort, split, refit, shape, world)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -8,7 +8,9 @@ from .tree import BrickSet, Tree
 from .volume import Volume, check_mode, check_tf
 
 REFIT_MODES = {"bottom_up": 0, "walk_to_root": 1}
-PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "world")
+PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "shape", "world")
+LEAF_SHAPES = {"brick": 0, "merged": 1}
+WIDTHS = (2, 4, 8)
 
 
 @dataclass
@@ -22,6 +24,7 @@ class BuildInfo:
     mode: str = "range"
     refit: str = "bottom_up"
     backend: str = "cpu"
+    shape: str = "binary"  # shape_name(leaves, width, min_fill)
 
     @property
     def total_ms(self) -> float:
@@ -32,12 +35,43 @@ class BuildInfo:
         return self.phases[phase]
 
 
-def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up", cache: bool = True):
+def shape_name(leaves: str = "brick", width: int = 2, min_fill: float = 1.0) -> str:
+    """Short name of a tree shape: 'binary', 'merged', 'wide8', 'merged-wide4', 'merged0.5-wide8', ..."""
+    parts = []
+    if leaves == "merged":
+        parts.append("merged" if min_fill == 1.0 else f"merged{min_fill:g}")
+    if width != 2:
+        parts.append(f"wide{width}")
+    return "-".join(parts) or "binary"
+
+
+def check_shape(leaves, width, min_fill) -> tuple[int, int, float]:
+    """Validated (leaf code, width, min_fill) of a shape request; ValueError names the bad value."""
+    if leaves not in LEAF_SHAPES:
+        raise ValueError(f"unknown leaf shape {leaves!r}: expected one of {tuple(LEAF_SHAPES)}")
+    if isinstance(width, bool) or width not in WIDTHS:
+        raise ValueError(f"width must be one of {WIDTHS}, got {width!r}")
+    min_fill = float(min_fill)
+    if not 0.0 < min_fill <= 1.0:
+        raise ValueError(f"min_fill must be in (0, 1], got {min_fill!r}")
+    if leaves == "brick" and min_fill != 1.0:
+        raise ValueError("min_fill applies to merged leaves only (leaves='merged')")
+    return LEAF_SHAPES[leaves], int(width), min_fill
+
+
+def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up", cache: bool = True,
+               leaves: str = "brick", width: int = 2, min_fill: float = 1.0):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
     Returns (Tree, BuildInfo). With `cache`, a classification equal to the previous build's
-    (same mode and refit) returns that tree: BuildInfo.cached is True and only
+    (same mode, refit and shape) returns that tree: BuildInfo.cached is True and only
     `classify` and `cache_check` are timed.
+
+    Shape (engine/include/bvh/shape.h): `leaves="merged"` turns every subtree whose bricks fill
+    at least `min_fill` of its box (1.0: exactly) into one leaf; `width` 4 or 8 collapses the
+    binary tree into wide nodes traversed with per-octant child order. Any shape other than
+    the default (binary, one brick per leaf) costs one more phase, `shape`. Images do not
+    depend on the shape.
     """
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
@@ -45,18 +79,21 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     code = check_mode(mode)
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
+    leaf_code, width, min_fill = check_shape(leaves, width, min_fill)
     out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
-                                                   REFIT_MODES[refit], bool(cache))
+                                                   REFIT_MODES[refit], bool(cache), leaf_code, min_fill, width)
+    shape = shape_name(leaves, width, min_fill)
     info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, cached=bool(out["cached"]),
                      bricks_total=int(out["bricks_total"]), bricks_nonempty=int(out["bricks_nonempty"]),
-                     key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend)
-    key = (mode, refit)
+                     key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend, shape=shape)
+    key = (mode, refit, shape)
     trees = volume._tree_cache
     if info.cached and key in trees:
         return trees[key], info
     core = out["tree"]
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode)
-    tree = Tree(core, volume.backend, bricks, builder=f"lbvh-{volume.backend}")
+    builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
+    tree = Tree(core, volume.backend, bricks, builder=builder)
     if cache:
         trees[key] = tree
     return tree, info

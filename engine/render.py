@@ -10,27 +10,42 @@ from . import _backend
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED = 0, 1, 2, 3
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO = 0, 1, 2, 3, 4
+PATH_CHOICES = ("auto", "bvh", "naive")
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
 
 @dataclass
 class RenderInfo:
-    """Time and traversal statistics of one render."""
-    ms: float
-    path: str            # "naive", "bvh", "bvh-ordered", "sequence", or "naive (all bricks non-empty)"
+    """Time and traversal statistics of one render (counters are the same on every backend)."""
+    ms: float            # render time; with path choice "auto" the probe included
+    path: str            # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence"
     samples: int         # samples taken over all rays
-    nodes: int           # node boxes tested
-    leaves: int          # leaves (or sequence bricks) marched
+    nodes: int           # node boxes tested (= box_tests; kept for older callers)
+    leaves: int          # leaves (or sequence bricks) entered
     rays: int
     rays_hit: int        # rays that took at least one sample
     backend: str
     pixel_stats: dict | None = None
+    fetches: int = 0         # node records loaded (binary: one per box test; wide: one per wide node entered)
+    box_tests: int = 0       # ray/box slab tests
+    rays_in_volume: int = 0  # rays whose segment enters the volume box (the per-ray denominator)
+    choice: str = "forced"   # "auto": chosen by the cost model from a probe; "forced": as asked
+    probe_rays: int = 0
+    cost_naive: float = 0.0  # predicted cost per probe ray (naive-sample units), "auto" only
+    cost_bvh: float = 0.0
+    probe_ms: float = 0.0
 
     @property
     def samples_per_ray(self) -> float:
-        """Mean samples per ray that hit the volume."""
+        """Mean samples per ray that took a sample."""
         return self.samples / self.rays_hit if self.rays_hit else 0.0
+
+    def per_ray(self) -> dict:
+        """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
+        n = self.rays_in_volume or 1
+        return {"fetches": self.fetches / n, "box_tests": self.box_tests / n, "leaves": self.leaves / n,
+                "samples": self.samples / n}
 
 
 def _check_step(volume, step):
@@ -59,14 +74,17 @@ def _check_camera(camera):
 
 
 def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, force_bvh: bool = False,
-           pixel_stats: bool = False):
+           pixel_stats: bool = False, path: str = "auto"):
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
     accel: None (naive marching), a Tree (BVH traversal) or a BrickSequence. A tree whose
-    siblings all separate by a plane uses the stack traversal; one with overlapping siblings
-    (PLOC trees) the ordered best-first traversal, whose leaves must be disjoint. A tree whose
-    bricks are all non-empty renders with the naive path unless `force_bvh`. `step` is in
-    voxels; `ert` is the early-termination opacity (None: off).
+    siblings all separate by a plane uses the stack traversal (binary or wide, as built); one
+    with overlapping siblings (PLOC trees) the ordered best-first traversal, whose leaves must
+    be disjoint. With a stack-traversed tree, `path` chooses: "auto" (default) traces a probe
+    of about 4096 rays with the tree and renders with naive marching or the tree, whichever
+    the engine's cost model predicts faster (engine/include/bvh/path_cost.h); "bvh" always
+    traverses the tree (as does `force_bvh`); "naive" ignores it. The image is the same either
+    way. `step` is in voxels; `ert` is the early-termination opacity (None: off).
     """
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
@@ -74,40 +92,58 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     step = _check_step(volume, step)
     ert = _check_ert(ert)
     cam = _check_camera(camera)
+    if path not in PATH_CHOICES:
+        raise ValueError(f"path must be one of {PATH_CHOICES}, got {path!r}")
+    if force_bvh:
+        path = "bvh"
     module = _backend.core(volume.backend)
     tree_core, seq_offsets, seq_bricks = None, None, None
-    path, path_name = PATH_NAIVE, "naive"
+    code, choice = PATH_NAIVE, "forced"
     if isinstance(accel, Tree):
         _check_grid(volume, accel.bricks)
         stats = accel.validate()
         if not stats.separable and not stats.disjoint_leaves:
             raise ValueError(f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
                              "overlapping leaves: no front-to-back order exists")
-        if accel.bricks.count == accel.bricks.total and accel.bricks.total > 0 and not force_bvh:
-            path_name = "naive (all bricks non-empty)"
-        else:
-            path, path_name = (PATH_BVH, "bvh") if stats.separable else (PATH_BVH_ORDERED, "bvh-ordered")
+        if path != "naive":
             tree_core = accel.core_for(volume.backend)
+            if not stats.separable:
+                code = PATH_BVH_ORDERED
+            elif path == "auto":
+                code, choice = PATH_AUTO, "auto"
+            else:
+                code = PATH_BVH
     elif isinstance(accel, BrickSequence):
         _check_grid(volume, accel.bricks)
         if accel.rays != cam["width"] * cam["height"]:
             raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
-        path, path_name = PATH_SEQUENCE, "sequence"
+        code = PATH_SEQUENCE
         seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
     elif accel is not None:
         raise TypeError(f"accel must be None, an engine.Tree or an engine.BrickSequence, got {type(accel).__name__}")
     out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets, seq_bricks,
-                        path, step, ert, bool(pixel_stats))
+                        code, step, ert, bool(pixel_stats))
     if out["queue_overflows"]:
         raise RuntimeError(f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
                            "deep or overlapping for exact ordered traversal")
     per_pixel = None
     if pixel_stats:
-        per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "nodes", "leaves")}
-    info = RenderInfo(ms=float(out["ms"]), path=path_name, samples=int(out["samples"]), nodes=int(out["nodes"]),
-                      leaves=int(out["leaves"]), rays=cam["width"] * cam["height"], rays_hit=int(out["rays_hit"]),
-                      backend=volume.backend, pixel_stats=per_pixel)
+        per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "fetches", "tests", "leaves")}
+        per_pixel["nodes"] = per_pixel["tests"]
+    info = RenderInfo(ms=float(out["ms"]), path=_path_name(int(out["path"]), tree_core), samples=int(out["samples"]),
+                      nodes=int(out["tests"]), leaves=int(out["leaves"]), rays=cam["width"] * cam["height"],
+                      rays_hit=int(out["rays_hit"]), backend=volume.backend, pixel_stats=per_pixel,
+                      fetches=int(out["fetches"]), box_tests=int(out["tests"]), rays_in_volume=int(out["rays_in_volume"]),
+                      choice=choice, probe_rays=int(out["probe_rays"]), cost_naive=float(out["cost_naive"]),
+                      cost_bvh=float(out["cost_bvh"]), probe_ms=float(out["probe_ms"]))
     return out["image"], info
+
+
+def _path_name(code: int, tree_core) -> str:
+    if code == PATH_BVH:
+        width = int(tree_core.width)
+        return "bvh" if width == 2 else f"bvh-wide{width}"
+    return {PATH_NAIVE: "naive", PATH_SEQUENCE: "sequence", PATH_BVH_ORDERED: "bvh-ordered"}[code]
 
 
 def _check_grid(volume, bricks):

@@ -67,9 +67,36 @@ class BrickSet:
         return f"BrickSet({self.count}/{self.total} non-empty, brick_size={self.brick_size})"
 
 
+def wide_dtype(width: int) -> np.dtype:
+    """numpy layout of one WideNode<width> record (engine/include/bvh/records.h)."""
+    order_bytes = 1 if width == 4 else 3
+    dt = np.dtype([("lo", "<u2", (3, width)), ("hi", "<u2", (3, width)), ("order", "u1", (8, order_bytes)),
+                   ("first_child", "<i4"), ("count", "u1"), ("internal_mask", "u1"), ("pad", "<u2")])
+    assert dt.itemsize == (64 if width == 4 else 128)
+    return dt
+
+
+@dataclass
+class WideTree:
+    """The wide nodes of a tree of width 4 or 8: records (structured, `wide_dtype`) and the
+    prim range (first, count) of every leaf slot, shape (nodes, width, 2)."""
+    width: int
+    records: np.ndarray
+    leaves: np.ndarray
+
+    def order(self) -> np.ndarray:
+        """(nodes, 8, width) int: per direction octant, the child slots front to back."""
+        bits = 2 if self.width == 4 else 3
+        raw = self.records["order"].astype(np.uint32)
+        packed = raw[..., 0] | (raw[..., 1] << 8 | raw[..., 2] << 16 if raw.shape[-1] == 3 else 0)
+        pos = np.arange(self.width, dtype=np.uint32)
+        return ((packed[..., None] >> (pos * bits)) & (self.width - 1)).astype(np.int64)
+
+
 @dataclass
 class TreeStats:
-    """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability."""
+    """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability, and for wide
+    trees the wide nodes' own counts."""
     nodes: int
     leaves: int
     internal: int
@@ -80,6 +107,12 @@ class TreeStats:
     separable: bool = True
     overlapping_siblings: int = 0
     disjoint_leaves: bool = True  # no two leaf boxes share a brick cell (needed by the ordered traversal)
+    width: int = 2                # children per traversed node
+    wide_nodes: int = 0           # wide nodes (width 4/8)
+    wide_leaves: int = 0          # leaf slots of the wide nodes
+    wide_max_depth: int = 0       # deepest wide node (root 0)
+    mean_children: float = 0.0    # children per traversed internal node
+    merged_leaves: int = 0        # traversed leaves that hold more than one brick
 
     def as_dict(self) -> dict:
         """Plain dict for result rows."""
@@ -100,6 +133,7 @@ class Tree:
         self.bricks = bricks
         self.builder = builder
         self._arrays = arrays
+        self._wide = None
         self._stats = None
         self._cores = {backend: core}
 
@@ -121,8 +155,29 @@ class Tree:
 
     def _upload(self, backend):
         a = self.arrays
-        return _backend.core(backend).TreeCore.from_host(a["lo"], a["hi"], a["left"], a["right"], a["prims"],
+        core = _backend.core(backend).TreeCore.from_host(a["lo"], a["hi"], a["left"], a["right"], a["prims"],
                                                          self.bricks.ids)
+        wide = self.wide
+        if wide is not None:
+            core.set_wide(wide.width, wide.records.view(np.uint8).reshape(len(wide.records), -1),
+                          np.ascontiguousarray(wide.leaves, dtype=np.int32))
+        return core
+
+    @property
+    def width(self) -> int:
+        """Children per traversed node: 2 (binary nodes), 4 or 8 (wide nodes)."""
+        return int(self._core.width) if self._core is not None else 2
+
+    @property
+    def wide(self) -> WideTree | None:
+        """Host copy of the wide nodes (None for binary trees)."""
+        if self.width == 2:
+            return None
+        if self._wide is None:
+            d = self._core.wide_to_host()
+            records = np.ascontiguousarray(d["records"]).view(wide_dtype(self.width)).reshape(-1)
+            self._wide = WideTree(self.width, records, np.asarray(d["leaves"]))
+        return self._wide
 
     @property
     def arrays(self) -> dict:
@@ -145,7 +200,10 @@ class Tree:
     def validate(self) -> TreeStats:
         """Checks structure, containment, brick coverage and depth; returns TreeStats."""
         if self._stats is None:
-            self._stats = validate_arrays(self.arrays, self.bricks)
+            stats = validate_arrays(self.arrays, self.bricks)
+            if self.wide is not None:
+                stats = validate_wide(self.wide, self.arrays["prims"], self.bricks, stats)
+            self._stats = stats
         return self._stats
 
     @property
@@ -232,6 +290,7 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
         raise ValueError(f"tree depth {max_depth} exceeds the traversal stack ({STACK_SIZE})")
     a_lo, a_hi, b_lo, b_hi = lo[left[inner]], hi[left[inner]], lo[right[inner]], hi[right[inner]]
     separated = np.any((a_hi <= b_lo) | (b_hi <= a_lo), axis=1)
+    separable = bool(np.all(separated))
     root_area = _surface(lo[0], hi[0])
     sah = 0.0
     if root_area > 0:
@@ -239,9 +298,108 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
     return TreeStats(
         nodes=int(m), leaves=int(leaves.size), internal=int(inner.size), bricks=bricks.count, max_depth=max_depth,
         depth_histogram=np.bincount(depth[leaves]).tolist(), sah_cost=sah,
-        separable=bool(np.all(separated)), overlapping_siblings=int(np.count_nonzero(~separated)),
-        disjoint_leaves=_leaves_disjoint(lo[leaves], hi[leaves], bricks),
+        separable=separable, overlapping_siblings=int(np.count_nonzero(~separated)),
+        # Separated siblings everywhere make all leaves disjoint (each pair has a separated
+        # common ancestor), so the cell check is needed for overlapping trees only.
+        disjoint_leaves=True if separable else _leaves_disjoint(lo[leaves], hi[leaves], bricks),
+        mean_children=2.0 if inner.size else 0.0, merged_leaves=int(np.count_nonzero(count > 1)),
     )
+
+
+def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: TreeStats) -> TreeStats:
+    """Validates the wide nodes of a tree against its BrickSet (structure, child boxes, leaf
+    ranges, per-octant orders that are front to back for every ray of the octant, depth under
+    the stack); returns `binary` with the wide counts filled in. Raises ValueError."""
+    w, rec, leaves = wide.width, wide.records, np.asarray(wide.leaves, dtype=np.int64)
+    m = rec.size
+    if m == 0:
+        if bricks.count:
+            raise ValueError(f"empty wide tree but {bricks.count} non-empty bricks")
+        return binary
+    count = rec["count"].astype(np.int64)
+    mask = rec["internal_mask"].astype(np.int64)
+    if np.any(count < 1) or np.any(count > w):
+        raise ValueError(f"wide node {int(np.nonzero((count < 1) | (count > w))[0][0])} has a child count outside [1, {w}]")
+    slot = np.arange(w)
+    used = slot[None, :] < count[:, None]
+    internal = ((mask[:, None] >> slot[None, :]) & 1).astype(bool)
+    if np.any(internal & ~used):
+        raise ValueError("a wide node marks an unused slot as internal")
+    # Children: internal slot s of node i is node first_child + rank(s); each non-root node once.
+    rank = np.cumsum(internal, axis=1) - internal
+    child = np.where(internal, rec["first_child"][:, None].astype(np.int64) + rank, -1)
+    kids = child[internal]
+    if kids.size and (kids.min() < 1 or kids.max() >= m):
+        raise ValueError(f"a wide child index lies outside [1, {m})")
+    hits = np.bincount(kids, minlength=m)
+    if hits[0] != 0 or np.any(hits[1:] != 1):
+        raise ValueError("wide nodes are not each reached exactly once from the root")
+    depth = np.zeros(m, dtype=np.int64)
+    parent_of = np.full(m, -1, dtype=np.int64)
+    parent_of[kids] = np.nonzero(internal)[0]
+    for _ in range(STACK_SIZE + 1):  # wide indices grow level by level, but check by iteration
+        new = np.where(parent_of >= 0, depth[np.maximum(parent_of, 0)] + 1, 0)
+        if np.array_equal(new, depth):
+            break
+        depth = new
+    else:
+        raise ValueError("wide tree has a cycle")
+    if depth.max() >= STACK_SIZE:
+        raise ValueError(f"wide tree depth {int(depth.max())} exceeds the traversal stack ({STACK_SIZE})")
+    lo, hi = rec["lo"].astype(np.int64), rec["hi"].astype(np.int64)  # (m, 3, w) bricks
+    if np.any((lo >= hi) & used[:, None, :]):
+        raise ValueError("a wide child box is empty")
+    # Internal slot boxes contain every slot box of the child node.
+    pi, ps = np.nonzero(internal)
+    c = child[pi, ps]
+    cu = used[c]
+    if np.any((lo[c] < lo[pi, :, ps][:, :, None]) & cu[:, None, :]) or \
+            np.any((hi[c] > hi[pi, :, ps][:, :, None]) & cu[:, None, :]):
+        raise ValueError("a wide child box does not contain its own children")
+    # Leaf slots: prim ranges cover every brick exactly once, inside the slot box.
+    leaf = used & ~internal
+    first, n = leaves[..., 0][leaf], leaves[..., 1][leaf]
+    if np.any(n < 1) or np.any(first < 0) or np.any(first + n > prims.size):
+        raise ValueError("a wide leaf slot's prim range lies outside prims")
+    idx = np.repeat(first - (np.cumsum(n) - n), n) + np.arange(int(n.sum()))
+    listed = prims[idx]
+    if np.any(np.bincount(listed, minlength=bricks.count) != 1):
+        raise ValueError("wide leaf slots do not list every brick exactly once")
+    b = bricks.brick_size
+    c_lo = np.repeat(lo.transpose(0, 2, 1)[leaf], n, axis=0)
+    c_hi = np.repeat(hi.transpose(0, 2, 1)[leaf], n, axis=0)
+    brick_c = bricks.coords[listed].astype(np.int64)
+    if np.any(brick_c < c_lo) or np.any(brick_c + 1 > c_hi):
+        raise ValueError("a wide leaf slot's box does not contain one of its bricks")
+    # Orders: a permutation of the used slots per octant, and every earlier child lies on the
+    # near side of a plane that separates it from every later one, for the octant's signs.
+    order = wide.order()
+    pos_used = used[:, None, :]  # (m, 1, w): position p < count
+    onehot = (order[..., :, None] == slot[None, None, None, :]) & pos_used[..., None]
+    if np.any(onehot.sum(axis=2) != used[:, None, :]):
+        i, o = (int(v[0]) for v in np.nonzero(np.any(onehot.sum(axis=2) != used[:, None, :], axis=2)))
+        raise ValueError(f"wide node {i}: octant {o} order {order[i, o, :int(count[i])].tolist()} is not a permutation")
+    neg = ((np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1).astype(bool)  # (8, 3)
+    for p in range(w):
+        for q in range(p + 1, w):
+            valid = (count > q)[:, None]  # (m, 1)
+            a = np.take_along_axis(order, np.full((m, 8, 1), p), axis=2)[..., 0]  # (m, 8)
+            bq = np.take_along_axis(order, np.full((m, 8, 1), q), axis=2)[..., 0]
+            rows = np.arange(m)[:, None]
+            a_lo, a_hi = lo[rows, :, a], hi[rows, :, a]  # (m, 8, 3)
+            b_lo, b_hi = lo[rows, :, bq], hi[rows, :, bq]
+            ok = np.any(((a_hi <= b_lo) & ~neg[None]) | ((b_hi <= a_lo) & neg[None]), axis=2)
+            if np.any(~ok & valid):
+                i, o = (int(v[0]) for v in np.nonzero(~ok & valid))
+                raise ValueError(f"wide node {i}: octant {o} visits slot {int(a[i, o])} before {int(bq[i, o])} "
+                                 "without a separating plane in that order")
+    binary.width = w
+    binary.wide_nodes = int(m)
+    binary.wide_leaves = int(leaf.sum())
+    binary.wide_max_depth = int(depth.max())
+    binary.mean_children = float(count.mean())
+    binary.merged_leaves = int(np.count_nonzero(n > 1))
+    return binary
 
 
 def _leaves_disjoint(lo, hi, bricks: BrickSet) -> bool:

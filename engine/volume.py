@@ -81,7 +81,7 @@ class Volume:
         self.brick_count = int(self._core.brick_count)
         self.upload_ms = float(self._core.upload_ms)
         self.ranges_ms = float(self._core.ranges_ms)
-        self._tree_cache = {}  # (mode, refit) -> Tree of the last build, mirrors the engine's rebuild cache
+        self._tree_cache = {}  # (mode, refit, shape) -> Tree of the last build, mirrors the engine's rebuild cache
 
     @staticmethod
     def _replace_nonfinite(arr, nonfinite):

@@ -1,5 +1,6 @@
-"""Renderers: BVH and brick-sequence images equal naive marching bit for bit (modes vote and
-range), on axis-aligned views whose rays run inside brick face planes and on rotated views."""
+"""Renderers: BVH (every tree shape) and brick-sequence images equal naive marching bit for bit
+(modes vote and range, early termination on and off), on axis-aligned views whose rays run
+inside brick face planes and on rotated views."""
 import numpy as np
 import pytest
 
@@ -50,21 +51,39 @@ def cameras(volume):
     return cams
 
 
+# Tree shapes of build_lbvh: (leaves, width, min_fill) -> the path name the forced render reports.
+SHAPES = {
+    "binary": (dict(), "bvh"),
+    "merged": (dict(leaves="merged"), "bvh"),
+    "wide4": (dict(width=4), "bvh-wide4"),
+    "wide8": (dict(width=8), "bvh-wide8"),
+    "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
+    "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
+    "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),
+}
+
+
 @pytest.mark.parametrize("name", list(VOLUMES))
 @pytest.mark.parametrize("mode", ["vote", "range"])
 def test_bvh_equals_naive(backend, name, mode):
     make, tf, spacing = VOLUMES[name]
     volume = engine.Volume(make(), spacing=spacing, backend=backend)
-    tree, info = engine.build_lbvh(volume, tf, mode=mode)
-    assert 0 < info.bricks_nonempty < info.bricks_total
+    trees = {}
+    for shape, (opts, path) in SHAPES.items():
+        tree, info = engine.build_lbvh(volume, tf, mode=mode, **opts)
+        assert 0 < info.bricks_nonempty < info.bricks_total
+        tree.validate()
+        trees[shape] = (tree, path)
     for cam_name, cam in cameras(volume).items():
         for ert in (0.95, None):
             naive, ni = engine.render(volume, tf, cam, None, step=0.5, ert=ert)
-            img, bi = engine.render(volume, tf, cam, tree, step=0.5, ert=ert)
-            assert bi.path == "bvh"
-            assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{cam_name}-ert{ert}")
-            assert bi.samples <= ni.samples
             assert naive[..., 3].max() > 0.05, "view must see the volume"
+            for shape, (tree, path) in trees.items():
+                img, bi = engine.render(volume, tf, cam, tree, step=0.5, ert=ert, path="bvh")
+                assert bi.path == path
+                assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{shape}-{cam_name}-ert{ert}")
+                if "0.3" not in shape:
+                    assert bi.samples <= ni.samples
 
 
 def test_inside_face_planes_hits_brick_borders(backend):
@@ -88,10 +107,12 @@ def test_steps_and_camera_inside_volume(backend, step):
     tree, _ = engine.build_lbvh(volume, tf, mode="range")
     k, j, i = np.unravel_index(np.argmax(arr), arr.shape)
     inside = engine.PerspectiveCamera((i + 0.3, j + 0.6, k + 0.2), (0.3, -0.5, 0.8), (0, 1, 0), 40, 36, fovy=90)
+    wide, _ = engine.build_lbvh(volume, tf, mode="range", leaves="merged", width=8)
     for cam in (inside, engine.OrthoCamera.fit(volume, 40, 40, (12, 0, 77))):
         naive, _ = engine.render(volume, tf, cam, None, step=step)
-        img, _ = engine.render(volume, tf, cam, tree, step=step)
-        assert_images_equal(img, naive, f"{backend}-inside-step{step}")
+        for t in (tree, wide):
+            img, _ = engine.render(volume, tf, cam, t, step=step, path="bvh")
+            assert_images_equal(img, naive, f"{backend}-inside-step{step}-{t.builder}")
 
 
 def test_brick_sequence_equals_naive(backend):
@@ -147,6 +168,7 @@ def test_rays_that_miss_cost_nothing(backend):
 
 
 def test_dense_scene_takes_naive_path_unless_forced(backend):
+    """No empty space: the cost model picks naive marching; forcing the tree gives the same image."""
     volume = engine.Volume(blobs((24, 24, 24)), backend=backend)
     tf = dense_tf()
     tree, info = engine.build_lbvh(volume, tf)
@@ -155,9 +177,27 @@ def test_dense_scene_takes_naive_path_unless_forced(backend):
     naive, ni = engine.render(volume, tf, cam)
     img, di = engine.render(volume, tf, cam, tree)
     forced, fi = engine.render(volume, tf, cam, tree, force_bvh=True)
-    assert di.path.startswith("naive") and fi.path == "bvh"
+    assert di.path == "naive" and di.choice == "auto" and di.cost_bvh > di.cost_naive > 0
+    assert fi.path == "bvh" and fi.choice == "forced"
     assert_images_equal(img, naive, f"{backend}-dense-default")
     assert_images_equal(forced, naive, f"{backend}-dense-forced")
+
+
+def test_sparse_scene_takes_the_tree_by_cost(backend):
+    """Mostly empty space: the probe predicts the tree cheaper, the render uses it, same image."""
+    arr = blobs((64, 64, 64), count=3, radius=3.0)
+    volume = engine.Volume(arr, backend=backend)
+    tf = threshold_tf(120)
+    tree, info = engine.build_lbvh(volume, tf, leaves="merged", width=8)
+    assert info.bricks_nonempty < info.bricks_total // 4
+    cam = engine.OrthoCamera.fit(volume, 96, 96, (15, 25, 0))
+    naive, _ = engine.render(volume, tf, cam)
+    img, ai = engine.render(volume, tf, cam, tree)
+    assert ai.choice == "auto" and ai.path == "bvh-wide8" and 0 < ai.cost_bvh < ai.cost_naive
+    assert 0 < ai.probe_rays <= 96 * 96 // 16
+    assert_images_equal(img, naive, f"{backend}-sparse-auto")
+    _, ni = engine.render(volume, tf, cam, tree, path="naive")
+    assert ni.path == "naive" and ni.choice == "forced" and ni.fetches == 0
 
 
 @pytest.mark.parametrize("case", ["empty", "one-voxel", "corner"])
@@ -190,6 +230,8 @@ def test_render_argument_errors():
         engine.render(volume, tf, cam, ert=1.5)
     with pytest.raises(TypeError, match="accel"):
         engine.render(volume, tf, cam, accel="bvh")
+    with pytest.raises(ValueError, match="path"):
+        engine.render(volume, tf, cam, path="fastest")
     other = engine.Volume(blobs((30, 10, 10)))
     tree, _ = engine.build_lbvh(other, tf)
     with pytest.raises(ValueError, match="brick grid"):
@@ -208,12 +250,20 @@ def test_cuda_images_match_cpu():
     for name, (make, tf, spacing) in VOLUMES.items():
         arr = make()
         vols = {b: engine.Volume(arr, spacing=spacing, backend=b) for b in ("cpu", "cuda")}
-        trees = {b: engine.build_lbvh(v, tf, mode="range")[0] for b, v in vols.items()}
-        assert np.array_equal(trees["cpu"].arrays["left"], trees["cuda"].arrays["left"])
-        assert np.array_equal(trees["cpu"].arrays["lo"], trees["cuda"].arrays["lo"])
-        for cam_name, cam in cameras(vols["cpu"]).items():
-            imgs = {b: engine.render(vols[b], tf, cam, trees[b], step=0.5)[0] for b in vols}
-            diff = float(np.abs(imgs["cpu"] - imgs["cuda"]).max())
-            rows.append((name, cam_name, diff, bool(np.array_equal(imgs["cpu"], imgs["cuda"]))))
-            assert diff <= 1e-5, (name, cam_name, diff)
-    print("\ncpu vs cuda (volume, camera, max abs diff, bit-identical):", rows)
+        for shape, (opts, _) in SHAPES.items():
+            trees = {b: engine.build_lbvh(v, tf, mode="range", **opts)[0] for b, v in vols.items()}
+            assert np.array_equal(trees["cpu"].arrays["left"], trees["cuda"].arrays["left"])
+            assert np.array_equal(trees["cpu"].arrays["lo"], trees["cuda"].arrays["lo"])
+            if trees["cpu"].wide is not None:
+                assert np.array_equal(trees["cpu"].wide.records, trees["cuda"].wide.records), shape
+                assert np.array_equal(trees["cpu"].wide.leaves, trees["cuda"].wide.leaves), shape
+            for cam_name, cam in cameras(vols["cpu"]).items():
+                out = {b: engine.render(vols[b], tf, cam, trees[b], step=0.5, path="bvh") for b in vols}
+                imgs = {b: out[b][0] for b in vols}
+                diff = float(np.abs(imgs["cpu"] - imgs["cuda"]).max())
+                rows.append((name, shape, cam_name, diff, bool(np.array_equal(imgs["cpu"], imgs["cuda"]))))
+                assert diff <= 1e-5, (name, shape, cam_name, diff)
+                counts = {b: (i.samples, i.fetches, i.box_tests, i.leaves, i.rays_in_volume)
+                          for b, (_, i) in out.items()}
+                assert counts["cpu"] == counts["cuda"], (name, shape, cam_name, counts)
+    print("\ncpu vs cuda (volume, shape, camera, max abs diff, bit-identical):", rows)

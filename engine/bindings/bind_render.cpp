@@ -35,13 +35,21 @@ void bind_render(nb::module_& m) {
             d["image"] = to_numpy(std::move(out.image), {h, w, 4});
             d["ms"] = out.ms;
             d["samples"] = out.total_samples;
-            d["nodes"] = out.total_nodes;
+            d["fetches"] = out.total_fetches;
+            d["tests"] = out.total_tests;
             d["leaves"] = out.total_leaves;
             d["rays_hit"] = out.rays_hit;
+            d["rays_in_volume"] = out.rays_in_volume;
             d["queue_overflows"] = out.queue_overflows;
+            d["path"] = static_cast<int>(out.path);
+            d["probe_rays"] = out.probe_rays;
+            d["cost_naive"] = out.cost_naive;
+            d["cost_bvh"] = out.cost_bvh;
+            d["probe_ms"] = out.probe_ms;
             if (pixel_stats) {
                 d["pixel_samples"] = to_numpy(std::move(out.samples), {h, w});
-                d["pixel_nodes"] = to_numpy(std::move(out.nodes), {h, w});
+                d["pixel_fetches"] = to_numpy(std::move(out.fetches), {h, w});
+                d["pixel_tests"] = to_numpy(std::move(out.tests), {h, w});
                 d["pixel_leaves"] = to_numpy(std::move(out.leaves), {h, w});
             }
             return d;

@@ -1,5 +1,6 @@
 // build.cu — the LBVH pipeline after classification (Zellmann, Hellmann and Lang 2019):
-// compact non-empty bricks, Morton codes, radix sort, Karras split, refit, world boxes.
+// compact non-empty bricks, Morton codes, radix sort, Karras split, refit, the optional
+// tree shaping (shape.cu: merged leaves, wide nodes), world boxes.
 // Each phase is timed on its own; a classification equal to the previous one for the
 // same mode and refit variant returns the cached tree.
 #include <thrust/copy.h>
@@ -86,7 +87,7 @@ static int morton_end_bit(const BrickGrid& bg, int key_bits) {
 // Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
 template <class Key>
 static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>& ids, int n, RefitMode refit,
-                            TreeCore::Impl& tree, PhaseTimes& times) {
+                            const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
     const BrickGrid& bg = s.grid;
     PhaseTimer timer;
     timer.start();
@@ -107,10 +108,12 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     tree.nodes.resize(n_nodes);
     tree.prims.resize(n);
     grow(s.parent, n_nodes);
+    if (shape.shaped()) grow(s.leaf_ranges, static_cast<size_t>(n));
     thrust::fill_n(s.async_policy(), s.parent.begin(), 1, -1);
     if (n > 1)
         thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
-                         KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent)});
+                         KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent),
+                                          shape.shaped() ? raw(s.leaf_ranges) : nullptr});
     times.emplace_back("split", timer.stop());
 
     timer.start();
@@ -132,6 +135,11 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     times.emplace_back("refit", timer.stop());
 
     timer.start();
+    if (shape.shaped()) s.shape_tree(tree, n, shape);
+    times.emplace_back("shape", shape.shaped() ? timer.stop() : 0.0);
+
+    timer.start();
+    n_nodes = static_cast<int64_t>(tree.nodes.size());
     tree.world.resize(6 * n_nodes);
     WorldBoxes wb{raw(tree.nodes), raw(tree.world), {}, {}};
     for (int a = 0; a < 3; ++a) {
@@ -144,7 +152,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
 }
 
 BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit,
-                                   bool use_cache) {
+                                   bool use_cache, const ShapeOptions& shape) {
     Impl& s = *impl;
     BuildOutput out;
     out.bricks_total = s.grid.count();
@@ -158,7 +166,7 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     out.times.emplace_back("classify", timer.stop());
 
     BuildCacheEntry& slot = s.cache[static_cast<int>(mode)][static_cast<int>(refit)];
-    if (use_cache && slot.tree) {
+    if (use_cache && slot.tree && slot.shape == shape) {
         timer.start();
         bool same = thrust::equal(s.policy(), s.flags.begin(), s.flags.end(), slot.flags.begin());
         out.times.emplace_back("cache_check", timer.stop());
@@ -183,17 +191,19 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     out.bricks_nonempty = n;
 
     if (n == 0) {
-        for (const char* phase : {"morton", "sort", "split", "refit", "world"}) out.times.emplace_back(phase, 0.0);
+        for (const char* phase : {"morton", "sort", "split", "refit", "shape", "world"})
+            out.times.emplace_back(phase, 0.0);
+        t.width = shape.width;
     } else if (out.key_bits == 30) {
-        build_hierarchy<uint32_t>(s, t.brick_ids, n, refit, t, out.times);
+        build_hierarchy<uint32_t>(s, t.brick_ids, n, refit, shape, t, out.times);
     } else {
-        build_hierarchy<uint64_t>(s, t.brick_ids, n, refit, t, out.times);
+        build_hierarchy<uint64_t>(s, t.brick_ids, n, refit, shape, t, out.times);
     }
     out.tree = tree;
     if (use_cache) {
         slot.flags = s.flags;
         slot.tree = tree;
-        slot.key_bits = out.key_bits;
+        slot.shape = shape;
     }
     return out;
 }

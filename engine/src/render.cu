@@ -9,57 +9,120 @@
 #include <thrust/reduce.h>
 #include <thrust/transform_reduce.h>
 
+#include <algorithm>
+#include <cmath>
 #include <type_traits>
 
 #include "bvh/core_impl.h"
+#include "bvh/path_cost.h"
 #include "bvh/traversal.h"
 
 namespace bvh {
 namespace BVH_NS {
 
-// Everything a pixel functor reads; the path (a template parameter, so that each path's
-// kernel gets only its own registers and stack) decides how the samples are visited.
-template <class T, RenderPath Path>
-struct PixelRenderer {
+// Everything a pixel functor reads; the path and tree width (template parameters, so that
+// each path's kernel gets only its own registers and stack) decide how samples are visited.
+template <class T, RenderPath Path, int Width = 2>
+struct PixelTracer {
     VoxelGrid<T> grid;
     TFTable tf;
     CameraParams cam;
     VolumeFrame frame;
     float dt, t_stop;  // step; early termination when transmittance <= t_stop
     const Node* nodes;
+    const void* wide;  // WideNode<Width> records when Width > 2
     int64_t n_nodes;
     BrickGrid bricks;
     const int64_t* seq_offsets;
     const int32_t* seq_bricks;
-    Rgba* image;
-    int32_t* samples;
-    int32_t* nodes_visited;
-    int32_t* leaves_visited;
 
-    BVH_HD void operator()(int64_t pix) const {
-        RaySegment r = pixel_segment(cam, frame, dt, pix);
-        MarchState st = march_start();
-        TraversalCounts cnt{0, 0};
-        if (r.K > 0) {
-            if constexpr (Path == RenderPath::naive) {
-                march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
-            } else if constexpr (Path == RenderPath::bvh) {
-                traverse_bvh(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt);
-            } else if constexpr (Path == RenderPath::bvh_ordered) {
-                if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
-            } else {
-                for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
-                    float lo[3], hi[3];
-                    bricks.box(bricks.coord(seq_bricks[q]), lo, hi);
-                    ++cnt.leaves;
-                    march_box(r, lo, hi, grid, tf, dt, t_stop, st);
-                }
+    // Marches the ray of pixel `pix`; r, st and cnt receive its segment, state and counts.
+    BVH_HD void trace(int64_t pix, RaySegment& r, MarchState& st, TraversalCounts& cnt) const {
+        r = pixel_segment(cam, frame, dt, pix);
+        st = march_start();
+        cnt = {0, 0, 0};
+        if (r.K == 0) return;
+        if constexpr (Path == RenderPath::naive) {
+            march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
+        } else if constexpr (Path == RenderPath::bvh && Width == 2) {
+            traverse_bvh(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt);
+        } else if constexpr (Path == RenderPath::bvh) {
+            traverse_wide<T, Width>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, r, grid, tf, dt,
+                                    t_stop, st, cnt);
+        } else if constexpr (Path == RenderPath::bvh_ordered) {
+            if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
+        } else {
+            for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
+                float lo[3], hi[3];
+                bricks.box(bricks.coord(seq_bricks[q]), lo, hi);
+                ++cnt.tests;
+                ++cnt.leaves;
+                march_box(r, lo, hi, grid, tf, dt, t_stop, st);
             }
         }
-        image[pix] = {st.r, st.g, st.b, opacity(st)};
-        samples[pix] = static_cast<int32_t>(st.samples);
-        nodes_visited[pix] = cnt.nodes;
-        leaves_visited[pix] = cnt.leaves;
+    }
+};
+
+// Per-pixel outputs of a render.
+struct PixelOutputs {
+    Rgba* image;
+    int32_t* samples;
+    int32_t* fetches;
+    int32_t* tests;
+    int32_t* leaves;
+};
+
+// One pixel: trace, then store colour, opacity and counts.
+template <class Tracer>
+struct PixelRenderer {
+    Tracer tracer;
+    PixelOutputs out;
+
+    BVH_HD void operator()(int64_t pix) const {
+        RaySegment r;
+        MarchState st;
+        TraversalCounts cnt;
+        tracer.trace(pix, r, st, cnt);
+        out.image[pix] = {st.r, st.g, st.b, opacity(st)};
+        out.samples[pix] = static_cast<int32_t>(st.samples);
+        out.fetches[pix] = cnt.fetches;
+        out.tests[pix] = cnt.tests;
+        out.leaves[pix] = cnt.leaves;
+    }
+};
+
+// Counts of one probe ray (and, summed, of the whole probe): what the tree path did, and the
+// samples naive marching takes on the same ray (up to the same early termination sample,
+// since both paths composite the same non-zero samples in the same order).
+struct ProbeCounts {
+    int64_t naive_samples, samples, fetches, tests, leaves, rays;
+};
+
+struct ProbeSum {
+    BVH_HD ProbeCounts operator()(const ProbeCounts& a, const ProbeCounts& b) const {
+        return {a.naive_samples + b.naive_samples, a.samples + b.samples, a.fetches + b.fetches, a.tests + b.tests,
+                a.leaves + b.leaves, a.rays + b.rays};
+    }
+};
+
+// Traces probe ray q, the pixel at the centre of cell q of a stride x stride grid.
+template <class Tracer>
+struct ProbeRenderer {
+    Tracer tracer;
+    int stride, probe_w, width, height;
+    ProbeCounts* out;
+
+    BVH_HD void operator()(int64_t q) const {
+        int x = static_cast<int>(q % probe_w) * stride + stride / 2;
+        int y = static_cast<int>(q / probe_w) * stride + stride / 2;
+        x = min_of(x, width - 1);
+        y = min_of(y, height - 1);
+        RaySegment r;
+        MarchState st;
+        TraversalCounts cnt;
+        tracer.trace(static_cast<int64_t>(y) * width + x, r, st, cnt);
+        int64_t naive = st.done ? st.k_next : r.K;
+        out[q] = {naive, st.samples, cnt.fetches, cnt.tests, cnt.leaves, r.K > 0 ? 1 : 0};
     }
 };
 
@@ -113,6 +176,21 @@ struct PositiveCount {
     BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
 };
 
+// Rays whose segment enters the volume box.
+struct InVolume {
+    CameraParams cam;
+    VolumeFrame frame;
+    float dt;
+    BVH_HD int64_t operator()(int64_t pix) const { return pixel_segment(cam, frame, dt, pix).K > 0 ? 1 : 0; }
+};
+
+// Probe grid stride: about min(4096, pixels / 16) probe rays, at least one.
+static int probe_stride(int width, int height) {
+    double target = std::min(4096.0, std::max(1.0, static_cast<double>(width) * height / 16.0));
+    int stride = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(width) * height / target)));
+    return std::max(stride, 1);
+}
+
 struct NegativeCount {
     BVH_HD int64_t operator()(int32_t v) const { return v < 0 ? 1 : 0; }
 };
@@ -123,7 +201,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     DeviceTF tf(tfd, params.step);
     thrust::device_vector<Rgba> image(n_pix);
-    thrust::device_vector<int32_t> samples(n_pix), nodes(n_pix), leaves(n_pix);
+    thrust::device_vector<int32_t> samples(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
     thrust::device_vector<int64_t> seq_offsets;
     thrust::device_vector<int32_t> seq_bricks;
     if (params.path == RenderPath::sequence) {
@@ -131,20 +209,38 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         seq_offsets.assign(seq->offsets, seq->offsets + n_pix + 1);
         seq_bricks.assign(seq->bricks, seq->bricks + seq->offsets[n_pix]);
     }
-    if ((params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered) && !tree)
-        throw std::invalid_argument("bvh path needs a tree");
+    bool needs_tree = params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered ||
+                      params.path == RenderPath::automatic;
+    if (needs_tree && !tree) throw std::invalid_argument("bvh path needs a tree");
+    int width = tree ? tree->width() : 2;
+    if (params.path == RenderPath::bvh_ordered && width != 2)
+        throw std::invalid_argument("the ordered traversal takes binary trees only");
+    const void* wide = nullptr;
+    int64_t n_nodes = tree ? tree->node_count() : 0;
+    if (tree && width == 4) {
+        wide = raw(tree->impl->wide4);
+        n_nodes = tree->wide_count();
+    } else if (tree && width == 8) {
+        wide = raw(tree->impl->wide8);
+        n_nodes = tree->wide_count();
+    }
     RenderOutput out;
-    PhaseTimer timer;
-    // Renders with the functor of voxel type T and path P.
-    auto run = [&](auto type_tag, auto path_tag) {
+    out.path = params.path;
+    PixelOutputs po{raw(image), raw(samples), raw(fetches), raw(tests), raw(leaves)};
+    // Tracer of voxel type T, path P and tree width W.
+    auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
         using T = decltype(type_tag);
         constexpr RenderPath P = decltype(path_tag)::value;
-        PixelRenderer<T, P> f{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert,
-                              tree ? raw(tree->impl->nodes) : nullptr, tree ? tree->node_count() : 0, s.grid,
-                              raw(seq_offsets), raw(seq_bricks), raw(image), raw(samples), raw(nodes), raw(leaves)};
-        timer.start();
+        constexpr int W = decltype(width_tag)::value;
+        return PixelTracer<T, P, W>{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert,
+                                    tree ? raw(tree->impl->nodes) : nullptr, wide, n_nodes, s.grid,
+                                    raw(seq_offsets), raw(seq_bricks)};
+    };
+    // Renders every pixel with `tr`.
+    auto draw = [&](auto tr) {
+        PixelRenderer<decltype(tr)> f{tr, po};
 #if defined(__CUDACC__)
-        using Tiled = TiledPixels<PixelRenderer<T, P>>;
+        using Tiled = TiledPixels<decltype(f)>;
         thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
                          thrust::counting_iterator<int64_t>(Tiled::work_items(cam.width, cam.height)),
                          Tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW});
@@ -152,34 +248,83 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
                          thrust::counting_iterator<int64_t>(n_pix), f);
 #endif
-        out.ms = timer.stop();
     };
+    using NaiveTag = std::integral_constant<RenderPath, RenderPath::naive>;
+    using BvhTag = std::integral_constant<RenderPath, RenderPath::bvh>;
+    // Calls f(width tag) with the tree's width.
+    auto with_width = [&](auto&& f) {
+        if (width == 4)
+            f(std::integral_constant<int, 4>{});
+        else if (width == 8)
+            f(std::integral_constant<int, 8>{});
+        else
+            f(std::integral_constant<int, 2>{});
+    };
+    PhaseTimer timer;
+    timer.start();
     s.with_voxel_type([&](auto tag) {
+        using W2 = std::integral_constant<int, 2>;
         switch (params.path) {
-            case RenderPath::naive: run(tag, std::integral_constant<RenderPath, RenderPath::naive>{}); break;
-            case RenderPath::bvh: run(tag, std::integral_constant<RenderPath, RenderPath::bvh>{}); break;
-            case RenderPath::sequence: run(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}); break;
+            case RenderPath::naive: draw(tracer(tag, NaiveTag{}, W2{})); break;
+            case RenderPath::bvh: with_width([&](auto w) { draw(tracer(tag, BvhTag{}, w)); }); break;
+            case RenderPath::sequence:
+                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}, W2{}));
+                break;
             case RenderPath::bvh_ordered:
-                run(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{});
+                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{}, W2{}));
+                break;
+            case RenderPath::automatic:
+                with_width([&](auto w) {
+                    auto bvh_tracer = tracer(tag, BvhTag{}, w);
+                    int stride = probe_stride(cam.width, cam.height);
+                    int pw = (cam.width + stride - 1) / stride, ph = (cam.height + stride - 1) / stride;
+                    int64_t n_probe = static_cast<int64_t>(pw) * ph;
+                    thrust::device_vector<ProbeCounts> probe(n_probe);
+                    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
+                                     thrust::counting_iterator<int64_t>(n_probe),
+                                     ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, stride, pw, cam.width,
+                                                                         cam.height, raw(probe)});
+                    ProbeCounts sum = thrust::reduce(s.policy(), probe.begin(), probe.end(),
+                                                     ProbeCounts{0, 0, 0, 0, 0, 0}, ProbeSum{});
+                    PathCost cost = path_cost(decltype(w)::value);
+                    double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
+                    out.probe_rays = n_probe;
+                    out.cost_naive = cost.naive(sum.naive_samples) / rays;
+                    out.cost_bvh = cost.bvh(sum.samples, sum.fetches, sum.tests, sum.leaves) / rays;
+                    out.probe_ms = timer.stop();
+                    if (out.cost_bvh <= out.cost_naive) {
+                        out.path = RenderPath::bvh;
+                        draw(bvh_tracer);
+                    } else {
+                        out.path = RenderPath::naive;
+                        draw(tracer(tag, NaiveTag{}, W2{}));
+                    }
+                });
                 break;
         }
     });
+    out.ms = timer.stop();
     out.image.resize(4 * n_pix);
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
     out.total_samples = thrust::reduce(s.policy(), samples.begin(), samples.end(), int64_t(0));
-    out.total_nodes = thrust::reduce(s.policy(), nodes.begin(), nodes.end(), int64_t(0));
+    out.total_fetches = thrust::reduce(s.policy(), fetches.begin(), fetches.end(), int64_t(0));
+    out.total_tests = thrust::reduce(s.policy(), tests.begin(), tests.end(), int64_t(0));
     out.queue_overflows = thrust::transform_reduce(s.policy(), leaves.begin(), leaves.end(), NegativeCount{},
                                                    int64_t(0), thrust::plus<int64_t>());
     out.total_leaves = thrust::reduce(s.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
     out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{},
                                             int64_t(0), thrust::plus<int64_t>());
+    out.rays_in_volume = thrust::transform_reduce(s.policy(), thrust::counting_iterator<int64_t>(0),
+                                                  thrust::counting_iterator<int64_t>(n_pix),
+                                                  InVolume{cam, s.frame, params.step}, int64_t(0),
+                                                  thrust::plus<int64_t>());
     if (params.pixel_stats) {
-        out.samples.resize(n_pix);
-        out.nodes.resize(n_pix);
-        out.leaves.resize(n_pix);
-        thrust::copy(samples.begin(), samples.end(), out.samples.begin());
-        thrust::copy(nodes.begin(), nodes.end(), out.nodes.begin());
-        thrust::copy(leaves.begin(), leaves.end(), out.leaves.begin());
+        std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {
+            {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.tests}, {&leaves, &out.leaves}};
+        for (auto& c : copies) {
+            c.second->resize(n_pix);
+            thrust::copy(c.first->begin(), c.first->end(), c.second->begin());
+        }
     }
     return out;
 }

@@ -29,5 +29,31 @@ void TreeCore::copy_brick_ids(int32_t* out) const {
 bool TreeCore::has_world_boxes() const { return !impl->world.empty(); }
 void TreeCore::copy_world_boxes(float* out) const { thrust::copy(impl->world.begin(), impl->world.end(), out); }
 
+int TreeCore::width() const { return impl->width; }
+int64_t TreeCore::wide_count() const {
+    if (impl->width == 4) return static_cast<int64_t>(impl->wide4.size());
+    if (impl->width == 8) return static_cast<int64_t>(impl->wide8.size());
+    return 0;
+}
+void TreeCore::copy_wide(void* out) const {
+    if (impl->width == 4) thrust::copy(impl->wide4.begin(), impl->wide4.end(), static_cast<WideNode<4>*>(out));
+    if (impl->width == 8) thrust::copy(impl->wide8.begin(), impl->wide8.end(), static_cast<WideNode<8>*>(out));
+}
+void TreeCore::copy_wide_leaves(WideLeaf* out) const {
+    thrust::copy(impl->wide_leaves.begin(), impl->wide_leaves.end(), out);
+}
+void TreeCore::set_wide(int width, const void* records, const WideLeaf* leaves, int64_t count) {
+    if (width != 4 && width != 8) throw std::invalid_argument("wide trees have width 4 or 8");
+    if (width == 4) {
+        auto* p = static_cast<const WideNode<4>*>(records);
+        impl->wide4.assign(p, p + count);
+    } else {
+        auto* p = static_cast<const WideNode<8>*>(records);
+        impl->wide8.assign(p, p + count);
+    }
+    impl->wide_leaves.assign(leaves, leaves + count * width);
+    impl->width = width;
+}
+
 }  // namespace BVH_NS
 }  // namespace bvh

@@ -17,7 +17,27 @@ namespace BVH_NS {
 enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
 enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
-enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3 };
+// Render paths. `bvh` takes the tree's own traversal (binary or wide); `automatic` renders a
+// probe of the image with the tree first and then takes naive or bvh, whichever the cost
+// model (path_cost.h) predicts faster.
+enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4 };
+
+// Leaves of a built tree: one per brick, or merged over subtrees that fill their box.
+enum class LeafShape : int { brick = 0, merged = 1 };
+
+// Tree shape options of build_lbvh (shape.h). The default is the paper's tree: binary, one
+// brick per leaf, Karras node layout (no shaping pass).
+struct ShapeOptions {
+    LeafShape leaves = LeafShape::brick;
+    double min_fill = 1.0;  // merged leaves: least share of the box the subtree's bricks fill
+    int width = 2;          // 2 (binary), 4 or 8 children per node
+
+    bool operator==(const ShapeOptions& o) const {
+        return leaves == o.leaves && min_fill == o.min_fill && width == o.width;
+    }
+    // True when the build runs the shaping pass (anything but the default).
+    bool shaped() const { return leaves != LeafShape::brick || width != 2; }
+};
 
 // Phase name -> milliseconds, in pipeline order.
 using PhaseTimes = std::vector<std::pair<std::string, double>>;
@@ -45,6 +65,15 @@ public:
     // World boxes (6 floats per node) exist for trees built by build_lbvh.
     bool has_world_boxes() const;
     void copy_world_boxes(float* out) const;
+    // Children per node of the traversed tree: 2 (the binary nodes), 4 or 8 (wide nodes,
+    // alongside the binary tree they were collapsed from).
+    int width() const;
+    int64_t wide_count() const;
+    // Raw wide records: WideNode<width> bytes (wide_count() records) and W WideLeaf per node.
+    void copy_wide(void* out) const;
+    void copy_wide_leaves(WideLeaf* out) const;
+    // Uploads wide nodes for an existing binary tree (width 4 or 8; for backend transfers).
+    void set_wide(int width, const void* records, const WideLeaf* leaves, int64_t count);
 
     struct Impl;
     std::unique_ptr<Impl> impl;
@@ -54,7 +83,7 @@ public:
 struct BuildOutput {
     std::shared_ptr<TreeCore> tree;
     PhaseTimes times;
-    bool cached = false;     // the classification equalled the previous one: tree reused
+    bool cached = false;     // the classification equalled the previous one (same shape): tree reused
     int64_t bricks_total = 0;
     int64_t bricks_nonempty = 0;
     int key_bits = 30;       // Morton code width used
@@ -78,9 +107,16 @@ struct RenderParams {
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
     std::vector<float> image;  // H*W*4 RGBA
-    std::vector<int32_t> samples, nodes, leaves;  // per pixel, when asked for
-    int64_t total_samples = 0, total_nodes = 0, total_leaves = 0, rays_hit = 0;
-    int64_t queue_overflows = 0;  // rays whose ordered traversal ran out of queue
+    std::vector<int32_t> samples, fetches, tests, leaves;  // per pixel, when asked for
+    int64_t total_samples = 0, total_fetches = 0, total_tests = 0, total_leaves = 0;
+    int64_t rays_hit = 0;        // rays that took at least one sample
+    int64_t rays_in_volume = 0;  // rays whose segment enters the volume box
+    int64_t queue_overflows = 0; // rays whose ordered traversal ran out of queue
+    RenderPath path = RenderPath::naive;  // the path that rendered the image
+    // `automatic` only: probe rays, the predicted cost of each path (cost units per probe
+    // ray, path_cost.h) and the probe's share of the render time.
+    int64_t probe_rays = 0;
+    double cost_naive = 0.0, cost_bvh = 0.0, probe_ms = 0.0;
     double ms = 0.0;
 };
 
@@ -108,7 +144,8 @@ public:
     // Non-empty brick linear ids (ascending) and the classification time; per_brick forces the
     // per-brick reference functors instead of the uint8 run path.
     std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms, bool per_brick = false);
-    BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache);
+    BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache,
+                           const ShapeOptions& shape = {});
     void clear_cache();
     RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,
                         const BrickSequenceData* seq, const RenderParams& params);

@@ -11,6 +11,7 @@
 
 #include "api.h"
 #include "bricks.h"
+#include "karras.h"
 #include "grid.h"
 #include "ray.h"
 #include "scratch_allocator.h"
@@ -100,13 +101,18 @@ struct TreeCore::Impl {
     thrust::device_vector<int32_t> prims;
     thrust::device_vector<int32_t> brick_ids;
     thrust::device_vector<float> world;
+    // Wide trees (width 4 or 8): the traversed nodes, collapsed from `nodes`.
+    int width = 2;
+    thrust::device_vector<WideNode<4>> wide4;
+    thrust::device_vector<WideNode<8>> wide8;
+    thrust::device_vector<WideLeaf> wide_leaves;  // width per wide node
 };
 
-// One rebuild-cache slot: the classification a tree was built from.
+// One rebuild-cache slot: the classification and shape a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
     std::shared_ptr<TreeCore> tree;
-    int key_bits = 30;
+    ShapeOptions shape;
 };
 
 struct VolumeCore::Impl {
@@ -124,6 +130,14 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
     thrust::device_vector<int32_t> compacted;  // compaction output, one slot per brick
+    // Tree shaping scratch (shape.cu).
+    thrust::device_vector<LeafRange> leaf_ranges;
+    thrust::device_vector<uint8_t> shape_leafy;
+    thrust::device_vector<int32_t> shape_src, shape_counts, shape_scan, shape_members;
+    thrust::device_vector<Node> shape_nodes;  // outputs, copied to the tree at their final size
+    thrust::device_vector<WideNode<4>> shape_wide4;
+    thrust::device_vector<WideNode<8>> shape_wide8;
+    thrust::device_vector<WideLeaf> shape_wide_leaves;
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
@@ -162,6 +176,10 @@ struct VolumeCore::Impl {
     // Fills `flags` (one byte per brick) by the given classification mode; per_brick forces
     // the per-brick functors (the reference the run path is tested against).
     void classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick = false);
+
+    // Derives the shaped tree (merged leaves, level order, wide nodes) from the binary LBVH in
+    // `tree` (Karras layout, boxes refit, leaf ranges in `leaf_ranges`); shape.cu.
+    void shape_tree(TreeCore::Impl& tree, int n, const ShapeOptions& shape);
 };
 
 }  // namespace BVH_NS

@@ -18,13 +18,21 @@ BVH_HDI int common_prefix(const Key* keys, int n, int i, int j) {
     return clz_key(static_cast<Key>(keys[i] ^ keys[j]));
 }
 
-// Builds internal node i: finds its key range and split, writes child links and parents.
+// Sorted leaf positions [first, last] under one internal node.
+struct LeafRange {
+    int32_t first;  // 0
+    int32_t last;   // 4
+};
+
+// Builds internal node i: finds its key range and split, writes child links and parents
+// (and, when `ranges` is set, the leaf range of node i, which the tree shaping reads).
 template <class Key>
 struct KarrasSplit {
     const Key* keys;
     int n;
     Node* nodes;
-    int32_t* parent;  // 2n-1 entries; parent[0] = -1
+    int32_t* parent;     // 2n-1 entries; parent[0] = -1
+    LeafRange* ranges = nullptr;  // n-1 entries, or nullptr
 
     BVH_HD void operator()(int i) const {
         int d = common_prefix(keys, n, i, i + 1) - common_prefix(keys, n, i, i - 1) >= 0 ? 1 : -1;
@@ -51,6 +59,7 @@ struct KarrasSplit {
         nodes[i].right = right;
         parent[left] = i;
         parent[right] = i;
+        if (ranges) ranges[i] = {first, last};
     }
 };
 

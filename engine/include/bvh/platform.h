@@ -43,6 +43,15 @@ BVH_HDI int ctz32(uint32_t x) {
 #endif
 }
 
+// Number of set bits of a 32-bit word.
+BVH_HDI int popc32(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+    return __popc(x);
+#else
+    return __builtin_popcount(x);
+#endif
+}
+
 // Count of leading zero bits of a 32-bit key (32 for zero).
 BVH_HDI int clz_key(uint32_t x) {
 #if defined(__CUDA_ARCH__)

@@ -23,6 +23,37 @@ static_assert(offsetof(Node, right) == 28, "Node.right at byte 28");
 
 BVH_HDI bool is_leaf(const Node& n) { return n.right < 0; }
 
+// One node of a wide BVH (W = 4 or 8 children) collapsed from a binary LBVH (shape.h). Child
+// boxes lie on the brick grid, so they are stored exactly as brick coordinates, structure of
+// arrays (the W tests of one node read consecutive words); in voxels a child box is
+// [lo*B, min(hi*B, n)] per axis. `order[o]` lists the child slots front to back for rays of
+// direction octant o (bit a set: d[a] < 0), log2(W) bits per position, first position lowest.
+// Internal children are consecutive wide nodes from `first_child`, in slot order.
+template <int W>
+struct WideNode {
+    static_assert(W == 4 || W == 8, "wide nodes have 4 or 8 children");
+    static constexpr int kOrderBits = W == 4 ? 2 : 3;        // bits per order position
+    static constexpr int kOrderBytes = W == 4 ? 1 : 3;       // bytes per octant
+    uint16_t lo[3][W];                  // 0:      child box minimum, bricks, per axis
+    uint16_t hi[3][W];                  // 6W:     child box maximum (exclusive), bricks, per axis
+    uint8_t order[8][kOrderBytes];      // 12W:    per octant, slots front to back
+    int32_t first_child;                // 12W+8*kOrderBytes: wide index of the first internal child
+    uint8_t count;                      // +4: number of children (1..W)
+    uint8_t internal_mask;              // +5: bit s set: slot s is a wide node, else a leaf
+    uint16_t pad;                       // +6: zero
+};
+static_assert(sizeof(WideNode<4>) == 64, "WideNode<4> must stay 64 bytes");
+static_assert(sizeof(WideNode<8>) == 128, "WideNode<8> must stay 128 bytes");
+static_assert(offsetof(WideNode<4>, first_child) == 56, "WideNode<4>.first_child at byte 56");
+static_assert(offsetof(WideNode<8>, first_child) == 120, "WideNode<8>.first_child at byte 120");
+
+// Bricks of one leaf slot of a wide node: prims[first .. first + count - 1] (count 0: no slot).
+struct WideLeaf {
+    int32_t first;  // 0: first index into prims
+    int32_t count;  // 4: number of prims
+};
+static_assert(sizeof(WideLeaf) == 8, "WideLeaf must stay 8 bytes");
+
 // Value range of one brick over its voxels plus a one-voxel apron (clamped to the volume).
 struct BrickRange {
     float vmin;  // 0: smallest voxel value

@@ -2,6 +2,10 @@
 //
 // `traverse_bvh`: stack-based, near child first (Algorithm 1 of Zellmann, Hellmann and
 // Lang 2019), early termination.
+// `traverse_wide`: the same over 4-/8-ary nodes (shape.h): a node's child boxes are tested
+// together and its hit children are taken in the node's precomputed order for the ray's
+// direction octant; one stack entry (node, remaining hit positions) per level, as in CWBVH
+// traversal (Ylitie, Karras and Laine 2017).
 //
 // Front-to-back order is exact when the two children of every internal node are separated
 // by an axis-aligned plane (Karras trees over bricks always are; `Tree.validate` checks
@@ -11,16 +15,19 @@
 #pragma once
 
 #include "marcher.h"
+#include "shape.h"
 
 namespace bvh {
 
 // Deepest tree the traversal stack holds (validate() rejects deeper trees).
 constexpr int kTraversalStackSize = 64;
 
-// Per-ray traversal counters.
+// Per-ray traversal counters, the same on every backend.
 struct TraversalCounts {
-    int32_t nodes;   // nodes whose box was tested
-    int32_t leaves;  // leaves marched
+    int32_t fetches;  // node records loaded to test boxes: binary, one per box tested (a box
+                      // lives in its node's record); wide, one per wide node entered
+    int32_t tests;    // ray/box slab tests
+    int32_t leaves;   // leaves entered (marched)
 };
 
 // True if child a must be visited before child b on this ray.
@@ -40,7 +47,8 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
                           const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     float t0, t1;
-    ++cnt.nodes;
+    ++cnt.fetches;
+    ++cnt.tests;
     if (!box_interval(r, nodes[0].lo, nodes[0].hi, t0, t1)) return;
     int stack[kTraversalStackSize];
     int sp = 0;
@@ -54,7 +62,8 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
             const Node& a = nodes[n.left];
             const Node& b = nodes[n.right];
             float a0, a1, b0, b1;
-            cnt.nodes += 2;
+            cnt.fetches += 2;
+            cnt.tests += 2;
             bool hit_a = box_interval(r, a.lo, a.hi, a0, a1);
             bool hit_b = box_interval(r, b.lo, b.hi, b0, b1);
             if (hit_a && hit_b) {
@@ -78,6 +87,80 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
     }
 }
 
+// Direction octant of a ray: bit a set when d[a] < 0 (zero counts as positive).
+BVH_HDI int ray_octant(const RaySegment& r) {
+    return (r.d.x < 0.0f ? 1 : 0) | (r.d.y < 0.0f ? 2 : 0) | (r.d.z < 0.0f ? 4 : 0);
+}
+
+// Voxel-space box of child slot s of a wide node (brick size B, clamped to the volume).
+template <int W>
+BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegment& r, float lo[3], float hi[3]) {
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
+        hi[a] = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), r.ext[a]);
+    }
+}
+
+// Tests the children of a wide node; bit p of the result is set when the child at order
+// position p (octant `oct`) is hit.
+template <int W>
+BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegment& r, TraversalCounts& cnt) {
+    ++cnt.fetches;
+    uint32_t mask = 0;
+    int count = nd.count;
+    cnt.tests += count;
+    for (int p = 0; p < count; ++p) {
+        float lo[3], hi[3], t0, t1;
+        wide_child_box(nd, order_slot(nd, oct, p), B, r, lo, hi);
+        if (box_interval(r, lo, hi, t0, t1)) mask |= 1u << p;
+    }
+    return mask;
+}
+
+// Marches one ray through a wide tree (node 0 is the root; n_nodes may be 0). Children of a
+// node are taken front to back by the node's order table, so samples stay in increasing k.
+template <class T, int W>
+BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const RaySegment& r,
+                           const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop, MarchState& st,
+                           TraversalCounts& cnt) {
+    if (n_nodes == 0 || r.K == 0) return;
+    int oct = ray_octant(r);
+    int stack_node[kTraversalStackSize];
+    uint32_t stack_mask[kTraversalStackSize];
+    int sp = 0;
+    int node = 0;
+    uint32_t mask = wide_hits(nodes[0], oct, B, r, cnt);
+    while (true) {
+        while (mask == 0) {
+            if (sp == 0) return;
+            --sp;
+            node = stack_node[sp];
+            mask = stack_mask[sp];
+        }
+        int p = ctz32(mask);
+        mask &= mask - 1;
+        const WideNode<W>& nd = nodes[node];
+        int s = order_slot(nd, oct, p);
+        uint32_t internal = nd.internal_mask;
+        if ((internal >> s) & 1u) {
+            int child = nd.first_child + popc32(internal & ((1u << s) - 1u));
+            if (mask != 0) {
+                stack_node[sp] = node;
+                stack_mask[sp] = mask;
+                ++sp;
+            }
+            node = child;
+            mask = wide_hits(nodes[child], oct, B, r, cnt);
+        } else {
+            float lo[3], hi[3];
+            wide_child_box(nd, s, B, r, lo, hi);
+            ++cnt.leaves;
+            march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+            if (st.done) return;
+        }
+    }
+}
+
 // Capacity of the ordered traversal's priority queue.
 constexpr int kOrderedQueueSize = 128;
 
@@ -94,7 +177,8 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
     int val[kOrderedQueueSize];
     int size = 0;
     float t0, t1;
-    ++cnt.nodes;
+    ++cnt.fetches;
+    ++cnt.tests;
     if (!box_interval(r, nodes[0].lo, nodes[0].hi, t0, t1)) return true;
     key[0] = t0;
     val[0] = 0;
@@ -125,7 +209,8 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
         }
         for (int side = 0; side < 2; ++side) {
             int child = side == 0 ? n.left : n.right;
-            ++cnt.nodes;
+            ++cnt.fetches;
+            ++cnt.tests;
             if (!box_interval(r, nodes[child].lo, nodes[child].hi, t0, t1)) continue;
             int64_t k0, k1;
             box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);

@@ -1,0 +1,296 @@
+// shape.h — tree shapes derived from a binary LBVH in one linear top-down pass: merged
+// leaves, level order with adjacent siblings, and wide (4- or 8-ary) nodes.
+//
+// Merged leaves: a subtree whose bricks fill at least `min_fill` of its box (1: exactly, e.g.
+// a full Morton block) becomes one leaf, marched as one box. Every sample that lands in an
+// empty brick has alpha 0 (the classification's guarantee, DESIGN.md rule 3) and leaves the
+// ray state unchanged bit for bit, so images do not change; only samples are added when
+// min_fill < 1.
+//
+// Wide nodes: the greedy top-down collapse used for BVH4/BVH8 (Embree's BVHN builders; Ylitie,
+// Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs",
+// HPG 2017): a wide node starts from the two children of its binary root and opens the child
+// of largest surface area until it has W children. The children of one wide node are pairwise
+// separated by split planes of the binary tree (a Karras tree's siblings always are), so their
+// front-to-back order along a ray depends only on the sign of the ray's direction along those
+// planes. It is precomputed for the 8 direction octants (a zero component counts as positive:
+// along such an axis a ray lies in at most one side of a split plane, by the half-open box
+// rule of ray.h, so the order of the children it can hit does not depend on it).
+//
+// Both outputs are written level by level: one parallel pass over the level's nodes picks
+// their children, an inclusive scan of the child counts places the next level, and a second
+// pass links the children; node indices are deterministic and siblings are adjacent.
+#pragma once
+
+#include "bricks.h"
+#include "karras.h"
+#include "records.h"
+
+namespace bvh {
+
+// The binary LBVH a shape is derived from: Karras layout (internal nodes 0..n-2, leaf m at
+// n-1+m), boxes refit, leaf ranges of internal nodes.
+struct ShapeInput {
+    const Node* nodes;
+    const LeafRange* ranges;  // n-1 entries
+    int n;                    // leaves (bricks)
+    int B;                    // brick edge in voxels
+
+    // Sorted leaf positions under binary node x.
+    BVH_HDI LeafRange range(int x) const {
+        if (x >= n - 1) return {x - (n - 1), x - (n - 1)};
+        return ranges[x];
+    }
+    BVH_HDI bool is_brick(int x) const { return x >= n - 1; }
+};
+
+// Brick-unit box of a node: [lo, hi) per axis (node boxes lie on the brick grid).
+BVH_HDI void brick_box(const Node& nd, int B, int lo[3], int hi[3]) {
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<int>(nd.lo[a]) / B;
+        hi[a] = (static_cast<int>(nd.hi[a]) + B - 1) / B;
+    }
+}
+
+// Surface area of a node box (voxel units), the greedy collapse's opening priority.
+BVH_HDI float box_area(const Node& nd) {
+    float ex = nd.hi[0] - nd.lo[0], ey = nd.hi[1] - nd.lo[1], ez = nd.hi[2] - nd.lo[2];
+    return ex * ey + ey * ez + ez * ex;
+}
+
+// Marks the binary nodes that are leaves of the shaped tree: bricks, and with `merge` the
+// internal nodes whose bricks fill at least min_fill of their box.
+struct MarkShapeLeaves {
+    ShapeInput in;
+    bool merge;
+    double min_fill;
+    uint8_t* leafy;  // 2n-1 entries
+
+    BVH_HD void operator()(int x) const {
+        if (in.is_brick(x)) {
+            leafy[x] = 1;
+            return;
+        }
+        if (!merge) {
+            leafy[x] = 0;
+            return;
+        }
+        int lo[3], hi[3];
+        brick_box(in.nodes[x], in.B, lo, hi);
+        double volume = static_cast<double>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+        LeafRange r = in.ranges[x];
+        double count = static_cast<double>(r.last - r.first + 1);
+        leafy[x] = count >= min_fill * volume ? 1 : 0;
+    }
+};
+
+// Axis of a plane that separates the boxes of a and b, and whether a lies on its low side.
+BVH_HDI void split_plane(const Node& a, const Node& b, int& axis, bool& a_low) {
+    for (int k = 0; k < 3; ++k) {
+        if (a.hi[k] <= b.lo[k]) {
+            axis = k;
+            a_low = true;
+            return;
+        }
+        if (b.hi[k] <= a.lo[k]) {
+            axis = k;
+            a_low = false;
+            return;
+        }
+    }
+    axis = 0;  // overlapping siblings (not produced by a Karras tree; validate() rejects them)
+    a_low = a.lo[0] <= b.lo[0];
+}
+
+// Binary level order, pass 1: output node w = level_begin + i copies binary node src[w]; a
+// shaped leaf gets its prim range, an internal node asks for 2 children.
+struct BinaryShapeSelect {
+    ShapeInput in;
+    const uint8_t* leafy;
+    const int32_t* src;  // output node -> binary node
+    Node* out;
+    int32_t* counts;     // per level position: children to place
+    int level_begin;
+
+    BVH_HD void operator()(int i) const {
+        int w = level_begin + i;
+        int x = src[w];
+        const Node& nd = in.nodes[x];
+        Node o;
+        for (int a = 0; a < 3; ++a) {
+            o.lo[a] = nd.lo[a];
+            o.hi[a] = nd.hi[a];
+        }
+        if (leafy[x]) {
+            LeafRange r = in.range(x);
+            o.left = r.first;
+            o.right = -(r.last - r.first + 1);
+            counts[i] = 0;
+        } else {
+            o.left = 0;
+            o.right = 0;
+            counts[i] = 2;
+        }
+        out[w] = o;
+    }
+};
+
+// Binary level order, pass 2: children of output node w go to level_end + (scan - count).
+struct BinaryShapeLink {
+    ShapeInput in;
+    int32_t* src;
+    Node* out;
+    const int32_t* counts;
+    const int32_t* scan;  // inclusive scan of counts
+    int level_begin, level_end;
+
+    BVH_HD void operator()(int i) const {
+        if (counts[i] == 0) return;
+        int w = level_begin + i;
+        int x = src[w];
+        int c = level_end + scan[i] - counts[i];
+        out[w].left = c;
+        out[w].right = c + 1;
+        src[c] = in.nodes[x].left;
+        src[c + 1] = in.nodes[x].right;
+    }
+};
+
+// Slot of order position p for octant o.
+template <int W>
+BVH_HDI int order_slot(const WideNode<W>& nd, int o, int p) {
+    uint32_t packed = nd.order[o][0];
+    if (WideNode<W>::kOrderBytes == 3) packed |= static_cast<uint32_t>(nd.order[o][1]) << 8 | static_cast<uint32_t>(nd.order[o][2]) << 16;
+    return static_cast<int>(packed >> (p * WideNode<W>::kOrderBits)) & (W - 1);
+}
+
+// Wide level, pass 1: wide node w = level_begin + i collapses the binary subtree under
+// src[w]: greedy opening, child boxes, leaf ranges, per-octant order; members[i*W + s] is
+// the binary node in slot s; counts[i] the number of internal children.
+template <int W>
+struct WideShapeSelect {
+    ShapeInput in;
+    const uint8_t* leafy;
+    const int32_t* src;  // wide node -> binary node
+    WideNode<W>* out;
+    WideLeaf* leaves;    // W per wide node
+    int32_t* members;    // W per level position
+    int32_t* counts;
+    int level_begin;
+
+    BVH_HD void operator()(int i) const {
+        constexpr int kMax = 2 * W - 1;  // treelet entries: W leaves, W-1 opened nodes
+        int w = level_begin + i;
+        int node[kMax], kid[kMax], axis[kMax];
+        float area[kMax];  // opening priority; -1 for entries that cannot be opened
+        bool low[kMax];
+        int size = 1, open_leaves = 1;
+        node[0] = src[w];
+        kid[0] = -1;
+        int pick = leafy[node[0]] ? -1 : 0;
+        while (pick >= 0) {
+            const Node& nd = in.nodes[node[pick]];
+            kid[pick] = size;
+            area[pick] = -1.0f;
+            for (int c = 0; c < 2; ++c) {
+                int x = c == 0 ? nd.left : nd.right;
+                node[size + c] = x;
+                kid[size + c] = -1;
+                area[size + c] = leafy[x] ? -1.0f : box_area(in.nodes[x]);
+            }
+            split_plane(in.nodes[nd.left], in.nodes[nd.right], axis[pick], low[pick]);
+            size += 2;
+            ++open_leaves;
+            pick = -1;
+            if (open_leaves == W) break;
+            float best = -1.0f;
+            for (int e = 0; e < size; ++e) {
+                if (area[e] > best) {
+                    best = area[e];
+                    pick = e;
+                }
+            }
+        }
+        WideNode<W> o;
+        int slot_of[kMax];
+        int count = 0, internal = 0;
+        uint32_t mask = 0;
+        for (int e = 0; e < size; ++e) {
+            if (kid[e] >= 0) continue;
+            int s = count++;
+            slot_of[e] = s;
+            int x = node[e];
+            int lo[3], hi[3];
+            brick_box(in.nodes[x], in.B, lo, hi);
+            for (int a = 0; a < 3; ++a) {
+                o.lo[a][s] = static_cast<uint16_t>(lo[a]);
+                o.hi[a][s] = static_cast<uint16_t>(hi[a]);
+            }
+            members[static_cast<int64_t>(i) * W + s] = x;
+            WideLeaf leaf{0, 0};
+            if (leafy[x]) {
+                LeafRange r = in.range(x);
+                leaf = {r.first, r.last - r.first + 1};
+            } else {
+                mask |= 1u << s;
+                ++internal;
+            }
+            leaves[static_cast<int64_t>(w) * W + s] = leaf;
+        }
+        for (int s = count; s < W; ++s) {
+            for (int a = 0; a < 3; ++a) o.lo[a][s] = o.hi[a][s] = 0;
+            leaves[static_cast<int64_t>(w) * W + s] = {0, 0};
+        }
+        for (int oct = 0; oct < 8; ++oct) {
+            int stack[kMax];
+            int sp = 0, pos = 0;
+            uint32_t packed = 0;
+            stack[sp++] = 0;
+            while (sp > 0) {
+                int e = stack[--sp];
+                if (kid[e] < 0) {
+                    packed |= static_cast<uint32_t>(slot_of[e]) << (pos++ * WideNode<W>::kOrderBits);
+                    continue;
+                }
+                bool negative = (oct >> axis[e]) & 1;
+                bool left_first = low[e] != negative;  // d >= 0: the low side comes first
+                int first = left_first ? kid[e] : kid[e] + 1;
+                int second = left_first ? kid[e] + 1 : kid[e];
+                stack[sp++] = second;
+                stack[sp++] = first;
+            }
+            for (int b = 0; b < WideNode<W>::kOrderBytes; ++b) o.order[oct][b] = static_cast<uint8_t>(packed >> (8 * b));
+        }
+        o.first_child = -1;
+        o.count = static_cast<uint8_t>(count);
+        o.internal_mask = static_cast<uint8_t>(mask);
+        o.pad = 0;
+        out[w] = o;
+        counts[i] = internal;
+    }
+};
+
+// Wide level, pass 2: the internal children of wide node w become wide nodes
+// level_end + (scan - count) onwards, in slot order.
+template <int W>
+struct WideShapeLink {
+    int32_t* src;
+    WideNode<W>* out;
+    const int32_t* members;
+    const int32_t* counts;
+    const int32_t* scan;
+    int level_begin, level_end;
+
+    BVH_HD void operator()(int i) const {
+        if (counts[i] == 0) return;
+        int w = level_begin + i;
+        int c = level_end + scan[i] - counts[i];
+        out[w].first_child = c;
+        uint32_t mask = out[w].internal_mask;
+        int k = 0;
+        for (int s = 0; s < W; ++s)
+            if ((mask >> s) & 1u) src[c + k++] = members[static_cast<int64_t>(i) * W + s];
+    }
+};
+
+}  // namespace bvh

@@ -1,0 +1,119 @@
+// shape.cu — the tree-shaping phase of build_lbvh: merged leaves, level order and wide nodes
+// derived from the binary LBVH (shape.h), level by level. Each level is two parallel passes
+// and an inclusive scan; the scan's last element (the next level's size) is the only value
+// read back per level.
+#include <thrust/fill.h>
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
+#include <thrust/scan.h>
+
+#include "bvh/core_impl.h"
+#include "bvh/shape.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+template <class T>
+static void grow_to(thrust::device_vector<T>& v, size_t n) {
+    if (v.size() < n) v.resize(n);
+}
+
+// One level: select, scan, link under `policy`; returns the next level's size. On the CPU the
+// scan runs on the calling thread (a level's few thousand counts take microseconds).
+template <class Policy, class Select, class Link>
+static int32_t shape_level(Policy policy, VolumeCore::Impl& s, int m, Select& select, Link& link) {
+    thrust::for_each(policy, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(m), select);
+#if defined(__CUDACC__)
+    thrust::inclusive_scan(policy, s.shape_counts.begin(), s.shape_counts.begin() + m, s.shape_scan.begin());
+#else
+    thrust::inclusive_scan(thrust::seq, s.shape_counts.begin(), s.shape_counts.begin() + m, s.shape_scan.begin());
+#endif
+    int32_t next = s.shape_scan[m - 1];
+    if (next > 0) thrust::for_each(policy, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(m), link);
+    return next;
+}
+
+#if !defined(__CUDACC__)
+// CPU: levels smaller than this run on the calling thread (a parallel region costs more).
+constexpr int kSerialLevel = 4096;
+#endif
+
+// Runs select/link level by level from the root (output node 0); returns the node count.
+template <class Select, class Link>
+static int64_t shape_levels(VolumeCore::Impl& s, Select select, Link link) {
+    int64_t begin = 0, end = 1;
+    while (begin < end) {
+        int m = static_cast<int>(end - begin);
+        select.level_begin = link.level_begin = static_cast<int>(begin);
+        link.level_end = static_cast<int>(end);
+#if defined(__CUDACC__)
+        int32_t next = shape_level(s.async_policy(), s, m, select, link);
+#else
+        int32_t next = m < kSerialLevel ? shape_level(thrust::seq, s, m, select, link)
+                                        : shape_level(s.async_policy(), s, m, select, link);
+#endif
+        begin = end;
+        end += next;
+    }
+    return end;
+}
+
+// The tree's wide nodes of width W, and the build scratch they are written to first.
+template <int W>
+static thrust::device_vector<WideNode<W>>& wide_nodes(TreeCore::Impl& t);
+template <>
+thrust::device_vector<WideNode<4>>& wide_nodes<4>(TreeCore::Impl& t) { return t.wide4; }
+template <>
+thrust::device_vector<WideNode<8>>& wide_nodes<8>(TreeCore::Impl& t) { return t.wide8; }
+template <int W>
+static thrust::device_vector<WideNode<W>>& wide_scratch(VolumeCore::Impl& s);
+template <>
+thrust::device_vector<WideNode<4>>& wide_scratch<4>(VolumeCore::Impl& s) { return s.shape_wide4; }
+template <>
+thrust::device_vector<WideNode<8>>& wide_scratch<8>(VolumeCore::Impl& s) { return s.shape_wide8; }
+
+template <int W>
+static void shape_wide(VolumeCore::Impl& s, TreeCore::Impl& t, const ShapeInput& in) {
+    size_t cap = static_cast<size_t>(max_of(in.n - 1, 1));
+    auto& wide = wide_scratch<W>(s);
+    grow_to(wide, cap);
+    grow_to(s.shape_wide_leaves, cap * W);
+    grow_to(s.shape_members, cap * W);
+    WideShapeSelect<W> select{in, raw(s.shape_leafy), raw(s.shape_src), raw(wide), raw(s.shape_wide_leaves),
+                              raw(s.shape_members), raw(s.shape_counts), 0};
+    WideShapeLink<W> link{raw(s.shape_src), raw(wide), raw(s.shape_members), raw(s.shape_counts),
+                          raw(s.shape_scan), 0, 0};
+    int64_t count = shape_levels(s, select, link);
+    wide_nodes<W>(t).assign(wide.begin(), wide.begin() + count);
+    t.wide_leaves.assign(s.shape_wide_leaves.begin(), s.shape_wide_leaves.begin() + count * W);
+    t.width = W;
+}
+
+void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& shape) {
+    int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
+    grow_to(shape_leafy, n_nodes);
+    grow_to(shape_src, n_nodes);
+    grow_to(shape_counts, n_nodes);
+    grow_to(shape_scan, n_nodes);
+    grow_to(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
+    ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, grid.B};
+    thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
+                     thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
+                     MarkShapeLeaves{in, shape.leaves == LeafShape::merged, shape.min_fill, raw(shape_leafy)});
+    thrust::fill_n(async_policy(), shape_src.begin(), 1, 0);
+    if (shape.width == 2) {
+        grow_to(shape_nodes, n_nodes);
+        BinaryShapeSelect select{in, raw(shape_leafy), raw(shape_src), raw(shape_nodes), raw(shape_counts), 0};
+        BinaryShapeLink link{in, raw(shape_src), raw(shape_nodes), raw(shape_counts), raw(shape_scan), 0, 0};
+        int64_t count = shape_levels(*this, select, link);
+        t.nodes.assign(shape_nodes.begin(), shape_nodes.begin() + count);
+        t.width = 2;
+    } else if (shape.width == 4) {
+        shape_wide<4>(*this, t, in);
+    } else {
+        shape_wide<8>(*this, t, in);
+    }
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh
