@@ -4,8 +4,9 @@ Registered builders:
 
 - ``naive``: no accelerator (the engine's naive marcher, the reference for equality);
 - ``lbvh``: the engine's LBVH (Zellmann, Hellmann, Lang 2019) on the volume's backend;
-  options ``refit`` ("bottom_up" | "walk_to_root") and ``cache`` (default False, so that
-  every call really builds);
+  options ``refit`` ("bottom_up" | "walk_to_root"), ``cache`` (default False, so that
+  every call really builds) and the tree shape ``leaves`` ("brick" | "merged"), ``width``
+  (2, 4, 8) and ``min_fill`` (engine.build_lbvh); suites give each shape its own label;
 - ``embree``: Embree's SAH BVH over the brick boxes (``baselines.embree``); its accelerator
   is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists;
 - ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
@@ -102,10 +103,12 @@ def _build_naive(volume, tf, mode, **options) -> BuildResult:
 
 
 @register("lbvh")
-def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False) -> BuildResult:
+def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False, leaves: str = "brick",
+                width: int = 2, min_fill: float = 1.0) -> BuildResult:
     import engine
 
-    tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache)
+    tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width,
+                                   min_fill=min_fill)
     return BuildResult(
         builder="lbvh",
         backend=volume.backend,
@@ -114,7 +117,7 @@ def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False)
         bricks=tree.bricks,
         timings_ms=dict(info.phases),
         build_phases=tuple(info.phases),
-        stats={**tree_stats(tree), "refit": refit, "cached": info.cached},
+        stats={**tree_stats(tree), "refit": refit, "cached": info.cached, "tree_shape": info.shape},
     )
 
 

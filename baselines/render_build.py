@@ -17,7 +17,8 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
     """Return (float32 RGBA image (H, W, 4), info dict) of ``camera``'s view with ``result``'s accelerator.
 
     info: path, render_ms (engine), enumerate_ms (Embree ray setup + casts, 0 otherwise),
-    frame_ms (their sum), samples, nodes, leaves, rays, rays_hit.
+    frame_ms (their sum), samples, nodes (box tests), fetches, leaves, rays, rays_hit,
+    rays_in_volume, and the path choice ("auto" or "forced") with the cost model's predictions.
     """
     import engine
 
@@ -40,4 +41,9 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
         "leaves": info.leaves,
         "rays": info.rays,
         "rays_hit": info.rays_hit,
+        "fetches": info.fetches,
+        "rays_in_volume": info.rays_in_volume,
+        "choice": info.choice,
+        "cost_naive": info.cost_naive,
+        "cost_bvh": info.cost_bvh,
     }

@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from engine import PHASES
 from harness import report_figures
 from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
 from harness.report_html import to_html
 from harness.results_store import STATUS_OK, latest_rows, read_results
 
-LBVH_PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "world")
+LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
 TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
 SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "builder_name", "builder_options",
                  "backend", "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera")
@@ -116,7 +117,8 @@ def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
     if configs.empty:
         return pd.DataFrame()
     numeric = [c for c in configs.columns if c.startswith("phase_") or c in TIMING_COLUMNS
-               or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS) or c in ("samples", "rays_hit")]
+               or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS)
+               or c in ("samples", "rays_hit", "fetches", "box_tests", "leaves_visited", "rays_in_volume")]
     frame = configs.copy()
     for col in numeric:
         frame[col] = pd.to_numeric(frame[col], errors="coerce")
@@ -200,10 +202,10 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
         sec.add(Paragraph("No LBVH rows in these results, so Table 1 cannot be drawn.", note=True))
         return
     scenes = primary_scenes(scenes)
-    lbvh = scenes[(scenes["builder_name"] == "lbvh") & (scenes["tf"] == "sparse")]
+    lbvh = scenes[_plain_lbvh(scenes) & (scenes["tf"] == "sparse")]
     naive = {_key(r, VIEW_SET_COLUMNS): r for _, r in scenes[(scenes["builder_name"] == "naive")
                                                                & (scenes["tf"] == "sparse")].iterrows()}
-    dense = {_key(r, VIEW_SET_COLUMNS + ("mode",)): r for _, r in scenes[(scenes["builder_name"] == "lbvh")
+    dense = {_key(r, VIEW_SET_COLUMNS + ("mode",)): r for _, r in scenes[_plain_lbvh(scenes)
                                                                           & (scenes["tf"] == "dense")].iterrows()}
     if lbvh.empty:
         sec.add(Paragraph("No LBVH rows with the sparse transfer function in these results.", note=True))
@@ -226,12 +228,18 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
                   f"{NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
 
 
+def _plain_lbvh(scenes: pd.DataFrame) -> pd.Series:
+    """Rows of the suite's plain `lbvh` builder (the engine's default tree shape); tree-shape
+    variants carry their own labels and appear in the builder comparison instead."""
+    return (scenes["builder_name"] == "lbvh") & (scenes["builder"] == "lbvh")
+
+
 def _lbvh_sparse(scenes: pd.DataFrame) -> pd.DataFrame:
     """LBVH scenes under the sparse preset at each volume's primary setting."""
     if scenes.empty:
         return scenes
     scenes = primary_scenes(scenes)
-    return scenes[(scenes["builder_name"] == "lbvh") & (scenes["tf"] == "sparse")]
+    return scenes[_plain_lbvh(scenes) & (scenes["tf"] == "sparse")]
 
 
 def _figure3_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
@@ -280,21 +288,49 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
         for _, r in sub.sort_values(["builder", "mode"]).iterrows():
             n = naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))
             render = r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
+            per_ray = _per_ray(r)
             body.append([r["builder"], r["mode"], fmt_iqr(r["build_ms"], r["build_ms_iqr"]),
                          fmt(r.get("phase_classify_ms")), fmt(r.get("bricks_nonempty")), fmt(r.get("nodes")),
                          fmt(r.get("leaves")), fmt(r.get("max_depth")), fmt(r.get("sah_cost")),
-                         fmt(r.get("overlapping_fraction"), 2), fmt_iqr(render, r["render_ms_iqr"]),
+                         fmt(r.get("overlapping_fraction"), 2), *[fmt(per_ray[k]) for k in PER_RAY_COUNTERS],
+                         fmt_iqr(render, r["render_ms_iqr"]),
                          fmt(r.get("enumerate_ms")), fmt(r["frame_ms"]),
                          fmt(n["render_ms"] / render) if n is not None and render > 0 else NOT_MEASURED,
-                         r["render_path"]])
+                         _path_label(r)])
         sec.add(Table(["builder", "mode", "build ms", "classify ms", "non-empty bricks", "nodes", "leaves",
-                       "max depth", "SAH cost", "sibling overlap", "render ms", "of it enumeration ms", "frame ms",
+                       "max depth", "SAH cost", "sibling overlap", "node fetches / ray", "box tests / ray",
+                       "leaves entered / ray", "samples / ray", "render ms", "of it enumeration ms", "frame ms",
                        "render speed-up vs naive", "render path"], body,
                       f"{dataset} {dims}, {tf} preset, {backend}, {_image(sub.iloc[0])}, {int(sub['views'].max())} "
                       f"view(s), {_setting_caption(sub)}"))
     sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
                       "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
-                      "render includes its per-ray brick enumeration."))
+                      "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
+                      "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
+                      "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken. "
+                      "Render path: the path that drew the image; 'auto' marks the engine's choice by its cost model "
+                      "from a probe of the image (naive marching or the tree), 'forced' a path the caller fixed."))
+
+
+PER_RAY_COUNTERS = ("fetches", "box_tests", "leaves_visited", "samples")
+
+
+def _per_ray(row) -> dict:
+    """Traversal counters of a scene row per ray entering the volume (NaN where not recorded)."""
+    n = pd.to_numeric(row.get("rays_in_volume"), errors="coerce")
+    out = {}
+    for k in PER_RAY_COUNTERS:
+        v = pd.to_numeric(row.get(k), errors="coerce")
+        out[k] = v / n if n and not math.isnan(n) and n > 0 and not math.isnan(v) else float("nan")
+    return out
+
+
+def _path_label(row) -> str:
+    """'bvh-wide8 (auto)': the render path of a row and how it was chosen."""
+    choice = row.get("render_choice")
+    if isinstance(choice, str) and choice:
+        return f"{row['render_path']} ({choice})"
+    return str(row["render_path"])
 
 
 def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:

@@ -33,7 +33,8 @@ from harness.timing import measure
 
 FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
-                     "disjoint_leaves")
+                     "disjoint_leaves", "tree_shape", "width", "wide_nodes", "wide_leaves", "mean_children",
+                     "merged_leaves")
 RENDERS_DIR, DIFFS_DIR, TREES_DIR = "renders", "diffs", "trees"
 MAX_SAVED_TREE_BRICKS = 500_000  # larger builds are not saved for the 3-D view (file size, pyvista time)
 
@@ -330,7 +331,9 @@ class Runner:
                     **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
                     **_tree_rows(result), "render_path": info["path"], "samples": info["samples"],
                     "nodes_visited": info["nodes"], "leaves_visited": info["leaves"], "rays": info["rays"],
-                    "rays_hit": info["rays_hit"], **comparison.as_row()}
+                    "rays_hit": info["rays_hit"], "fetches": info["fetches"], "box_tests": info["nodes"],
+                    "rays_in_volume": info["rays_in_volume"], "render_choice": info["choice"],
+                    "cost_naive": info["cost_naive"], "cost_bvh": info["cost_bvh"], **comparison.as_row()}
 
         base = {**self._base_row(summary, config), **setup}
         try:
