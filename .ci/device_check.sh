@@ -4,6 +4,7 @@
 #   tests    the gpu-marked tests under PYTEST_PATHS (default tests; PYTEST_ARGS adds arguments)
 #   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
+#   pathchoice python -m engine.bench_path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
 #   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
 #   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,
 #            default 330, and at most what CALL_BUDGET_S, default 590, leaves; an interrupted run
@@ -39,6 +40,11 @@ done
 fi
 if [[ $steps == *" benchgpu "* ]]; then
   python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
+fi
+if [[ $steps == *" pathchoice "* ]]; then
+  python3 -m engine.bench_path_choice --backend cuda ${PATH_CHOICE_ARGS:---sizes 256 512 --image 1024} \
+    --out "$OUT/path_choice_cuda.json" > "$OUT/path_choice.log" 2>&1
+  echo "== path choice rc=$?"; grep -A3 "ms per naive sample" "$OUT/path_choice.log"; tail -3 "$OUT/path_choice.log"
 fi
 if [[ $steps == *" profile "* ]]; then
   ncu --kernel-name-base demangled --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \

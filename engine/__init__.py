@@ -8,7 +8,7 @@ images are equal bit for bit (DESIGN.md, the exact-equality contract).
     img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
 """
 from ._backend import available_backends, device_info
-from .build import PHASES, BuildInfo, build_lbvh
+from .build import NAMED_SHAPES, PHASES, BuildInfo, build_lbvh, shape_name
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import RenderInfo, ray_setup, render
 from .transfer_function import TransferFunction
@@ -16,7 +16,7 @@ from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 
 __all__ = [
-    "available_backends", "device_info", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
+    "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
     "rotation_matrix", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
     "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
 ]

@@ -91,33 +91,67 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
     cam = engine.OrthoCamera.fit(vol, image, image, (20, 30, 0))
     renders = {}
     for name, accel in (("naive", None), ("bvh", tree)):
-        engine.render(vol, tf, cam, accel)
+        engine.render(vol, tf, cam, accel, path="bvh")
         times, info = [], None
         for _ in range(repeats):
-            img, info = engine.render(vol, tf, cam, accel)
+            img, info = engine.render(vol, tf, cam, accel, path="bvh")
             times.append(info.ms)
         renders[name] = {"ms": _median(times), "samples": info.samples, "leaves": info.leaves, "nodes": info.nodes,
+                         "fetches": info.fetches, "per_ray": info.per_ray(), "path": info.path,
                          "samples_per_s": info.samples / (_median(times) / 1e3)}
     renders["speedup_bvh_over_naive"] = renders["naive"]["ms"] / renders["bvh"]["ms"]
     renders["image"] = f"{image}x{image}"
     row["render"] = renders
+    row["shapes"] = bench_shapes(vol, tf, cam, renders["naive"]["ms"], repeats)
     return row
 
 
+BENCH_SHAPES = ("binary", "merged", "wide8", "merged-wide8", "merged0.75-wide8")
+
+
+def bench_shapes(vol, tf, cam, naive_ms: float, repeats: int) -> dict:
+    """Per tree shape: range rebuild with its shape phase, forced-tree and automatic renders,
+    and the counters per ray entering the volume (the same on every backend)."""
+    out = {}
+    for name in BENCH_SHAPES:
+        opts = engine.NAMED_SHAPES[name]
+        builds = [engine.build_lbvh(vol, tf, mode="range", cache=False, **opts) for _ in range(repeats + 1)][1:]
+        tree = builds[-1][0]
+        entry = {"build_ms": _median([i.total_ms for _, i in builds]),
+                 "shape_ms": _median([i.phases["shape"] for _, i in builds])}
+        for path in ("bvh", "auto"):
+            engine.render(vol, tf, cam, tree, path=path)
+            runs = [engine.render(vol, tf, cam, tree, path=path)[1] for _ in range(repeats)]
+            info = runs[-1]
+            entry[path] = {"ms": _median([r.ms for r in runs]), "path": info.path, "per_ray": info.per_ray()}
+        entry["speedup_auto_over_naive"] = naive_ms / entry["auto"]["ms"] if entry["auto"]["ms"] > 0 else None
+        out[name] = entry
+    return out
+
+
 def print_table(rows):
-    print(f"\n{'size':>5} {'mode/refit':<18} {'classify':>9} {'compact':>8} {'morton':>7} {'sort':>7} {'split':>7} "
-          f"{'refit':>7} {'world':>7} {'build ms':>9} {'bricks':>8} {'Mbricks/s':>9}")
+    widths = (9, 8, 7, 7, 7, 7, 7, 7)
+    print(f"\n{'size':>5} {'mode/refit':<18} " + " ".join(f"{p:>{w}}" for p, w in zip(engine.PHASES, widths))
+          + f" {'build ms':>9} {'bricks':>8} {'Mbricks/s':>9}")
     for row in rows:
         for key, m in row["modes"].items():
             p = m["phases_ms"]
             rate = (m["bricks_per_s_build"] or 0) / 1e6
             print(f"{row['size']:>5} {key:<18} " + " ".join(f"{p[k]:>{w}.3f}" for k, w in
-                  zip(engine.PHASES, (9, 8, 7, 7, 7, 7, 7))) + f" {m['build_ms']:>9.3f} {m['bricks_nonempty']:>8} {rate:>9.2f}")
+                  zip(engine.PHASES, widths)) + f" {m['build_ms']:>9.3f} {m['bricks_nonempty']:>8} {rate:>9.2f}")
     print(f"\n{'size':>5} {'image':>9} {'naive ms':>10} {'bvh ms':>10} {'speedup':>8} {'naive Msamples':>15} {'bvh Msamples':>13}")
     for row in rows:
         r = row["render"]
         print(f"{row['size']:>5} {r['image']:>9} {r['naive']['ms']:>10.2f} {r['bvh']['ms']:>10.2f} "
               f"{r['speedup_bvh_over_naive']:>8.2f} {r['naive']['samples'] / 1e6:>15.2f} {r['bvh']['samples'] / 1e6:>13.2f}")
+    print(f"\n{'size':>5} {'shape':<17} {'build ms':>9} {'shape ms':>9} {'tree ms':>9} {'auto ms':>9} {'auto path':<10} "
+          f"{'x naive':>8} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}")
+    for row in rows:
+        for name, sh in row.get("shapes", {}).items():
+            pr = sh["bvh"]["per_ray"]
+            print(f"{row['size']:>5} {name:<17} {sh['build_ms']:>9.3f} {sh['shape_ms']:>9.3f} {sh['bvh']['ms']:>9.2f} "
+                  f"{sh['auto']['ms']:>9.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive'] or 0:>8.2f} "
+                  f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}")
     print(f"\n{'size':>5} {'copy GB/s':>10} {'vote read GB/s':>15} {'bare sort ms':>13} {'sort/bare':>10}")
     for row in rows:
         c = row["ceilings"]

@@ -11,6 +11,11 @@ REFIT_MODES = {"bottom_up": 0, "walk_to_root": 1}
 PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "shape", "world")
 LEAF_SHAPES = {"brick": 0, "merged": 1}
 WIDTHS = (2, 4, 8)
+# The tree shapes the benchmarks compare, by name (shape_name of their options).
+NAMED_SHAPES = {"binary": {}, "merged": dict(leaves="merged"), "wide4": dict(width=4), "wide8": dict(width=8),
+                "merged-wide4": dict(leaves="merged", width=4), "merged-wide8": dict(leaves="merged", width=8),
+                "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
+                "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5)}
 
 
 @dataclass

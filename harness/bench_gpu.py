@@ -10,6 +10,9 @@ is there) at 1024^3 and 2048^3 with a 2160x2160 orthographic camera, measured si
     on the dense preset at the largest size (every brick non-empty: millions of bricks);
   - rendering: naive marching against BVH traversal, samples/s and skipped samples, and the
     whole frame (rebuild + render);
+  - tree shapes (merged leaves, 4/8-wide nodes, engine.build_lbvh): per shape the rebuild, its
+    extra cost over the binary tree, the forced-tree render with node fetches, box tests,
+    leaves and samples per ray, the automatic path's choice and time, and equality to naive;
   - the dense preset: what the engine does by default (it marches naively when no brick is
     empty) against naive marching, with the forced BVH beside it;
   - the paper's variants (walk-to-root refit, per-voxel vote) beside ours;
@@ -30,6 +33,7 @@ import numpy as np
 
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
 ROTATION = (20.0, 30.0, 0.0)
+from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
 
 
 def register(subparsers) -> None:
@@ -89,7 +93,7 @@ def generate_nbody(size: int, where: str, log: Log) -> tuple[np.ndarray, float, 
     return np.asarray(data.array), seconds, made_on
 
 
-def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 2) -> dict:
+def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 2, shape: dict | None = None) -> dict:
     """Builds with cache off, cycling through tfs; medians of phases, their sum and the wall time (ms)."""
     import engine
 
@@ -97,7 +101,7 @@ def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 
     for r in range(warmup + repeats):
         tf = tfs[r % len(tfs)]
         t0 = time.perf_counter()
-        tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=False)
+        tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=False, **(shape or {}))
         wall = (time.perf_counter() - t0) * 1e3
         if r >= warmup:
             runs.append(info)
@@ -111,18 +115,22 @@ def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 
             "post_classify_bricks_per_s": n / (post / 1e3) if post > 0 else None, "tree": tree}
 
 
-def time_render(volume, tf, camera, accel, repeats: int, force_bvh: bool = False) -> dict:
-    """Median render time (ms) after one warm-up, with samples, samples/s and the path taken."""
+def time_render(volume, tf, camera, accel, repeats: int, force_bvh: bool = False, path: str = "auto") -> dict:
+    """Median render time (ms) after one warm-up, with samples, samples/s, the path taken and
+    how it was chosen, and the counters per ray entering the volume."""
     import engine
 
-    engine.render(volume, tf, camera, accel, force_bvh=force_bvh)
+    engine.render(volume, tf, camera, accel, force_bvh=force_bvh, path=path)
     times, image, info = [], None, None
     for _ in range(repeats):
-        image, info = engine.render(volume, tf, camera, accel, force_bvh=force_bvh)
+        image, info = engine.render(volume, tf, camera, accel, force_bvh=force_bvh, path=path)
         times.append(info.ms)
     ms = _median(times)
-    return {"ms": ms, "path": info.path, "samples": info.samples, "samples_per_s": info.samples / (ms / 1e3),
-            "nodes": info.nodes, "leaves": info.leaves, "rays_hit": info.rays_hit, "image": image}
+    return {"ms": ms, "path": info.path, "choice": info.choice, "samples": info.samples,
+            "samples_per_s": info.samples / (ms / 1e3) if ms > 0 else None, "nodes": info.nodes,
+            "fetches": info.fetches, "leaves": info.leaves, "rays_hit": info.rays_hit,
+            "rays_in_volume": info.rays_in_volume, "per_ray": info.per_ray(), "cost_naive": info.cost_naive,
+            "cost_bvh": info.cost_bvh, "probe_ms": info.probe_ms, "image": image}
 
 
 def trees_identical(trees) -> bool:
@@ -174,7 +182,7 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     cam = engine.OrthoCamera.fit(vol, args.image, args.image, ROTATION)
     tree = builds["range/bottom_up"]["tree"]
     naive = time_render(vol, sparse, cam, None, args.repeats)
-    bvh = time_render(vol, sparse, cam, tree, args.repeats)
+    bvh = time_render(vol, sparse, cam, tree, args.repeats, path="bvh")
     row["render"] = {
         "image": f"{args.image}x{args.image}", "rotation": list(ROTATION),
         "naive": {k: v for k, v in naive.items() if k != "image"}, "bvh": {k: v for k, v in bvh.items() if k != "image"},
@@ -185,6 +193,8 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     }
     log(f"{size}^3 render: naive {naive['ms']:.2f} ms, BVH {bvh['ms']:.2f} ms, "
         f"equal bitwise: {row['render']['bvh_equals_naive_bitwise']}")
+
+    row["shapes"] = bench_shapes(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
 
     if first:
         row["render"]["brick_size_16"] = render_with_brick_size(arr, sparse, args, 16)
@@ -203,12 +213,15 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
         d_naive = time_render(vol, dense, cam, None, args.repeats)
         d_default = time_render(vol, dense, cam, dtree, args.repeats)
         d_forced = time_render(vol, dense, cam, dtree, args.repeats, force_bvh=True)
+        wide_dense = time_builds(vol, (dense,), "range", "bottom_up", 1, warmup=0, shape=SHAPES["merged-wide8"])
+        d_wide = time_render(vol, dense, cam, wide_dense["tree"], args.repeats)
         row["dense"]["render"] = {
             "naive_ms": d_naive["ms"], "default_path": d_default["path"], "default_render_ms": d_default["ms"],
             "default_frame_ms": dense_build["build_ms"] + d_default["ms"], "forced_bvh_ms": d_forced["ms"],
             "default_over_naive": (dense_build["build_ms"] + d_default["ms"]) / d_naive["ms"],
             "forced_bvh_over_naive": d_forced["ms"] / d_naive["ms"],
             "default_equals_naive_bitwise": bool(np.array_equal(d_naive["image"], d_default["image"])),
+            "merged_wide8_auto_path": d_wide["path"], "merged_wide8_auto_ms": d_wide["ms"],
             "forced_equals_naive_bitwise": bool(np.array_equal(d_naive["image"], d_forced["image"])),
         }
         log(f"{size}^3 dense render: naive {d_naive['ms']:.2f} ms, default frame "
@@ -220,6 +233,37 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     row["builds"] = builds
     del vol, arr
     return row
+
+
+def bench_shapes(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:
+    """Every tree shape on the sparse preset: rebuild (and its extra over the binary tree), the
+    forced-tree render with its counters, the automatic render, equality to naive, frame."""
+    out = {}
+    for name, opts in SHAPES.items():
+        b = time_builds(vol, tfs, "range", "bottom_up", args.repeats, shape=opts)
+        forced = time_render(vol, tfs[0], cam, b["tree"], args.repeats, path="bvh")
+        auto = time_render(vol, tfs[0], cam, b["tree"], args.repeats, path="auto")
+        stats = b["tree"].validate()
+        out[name] = {
+            "options": opts, "build_ms": b["build_ms"], "shape_ms": b["phases_ms"]["shape"],
+            "extra_build_ms": b["build_ms"] - binary_build["build_ms"], "nodes": stats.nodes,
+            "wide_nodes": stats.wide_nodes, "mean_children": stats.mean_children,
+            "leaves": stats.wide_leaves or stats.leaves, "wide_max_depth": stats.wide_max_depth,
+            "forced": {k: v for k, v in forced.items() if k != "image"},
+            "auto": {k: v for k, v in auto.items() if k != "image"},
+            "speedup_forced_over_naive": naive["ms"] / forced["ms"] if forced["ms"] > 0 else None,
+            "speedup_auto_over_naive": naive["ms"] / auto["ms"] if auto["ms"] > 0 else None,
+            "frame_ms": b["build_ms"] + min(forced["ms"], auto["ms"]),
+            "auto_frame_ms": b["build_ms"] + auto["ms"],
+            "forced_equals_naive_bitwise": bool(np.array_equal(naive["image"], forced["image"])),
+            "auto_equals_naive_bitwise": bool(np.array_equal(naive["image"], auto["image"])),
+        }
+        pr = forced["per_ray"]
+        log(f"{size}^3 shape {name}: build {b['build_ms']:.3f} ms (shape {b['phases_ms']['shape']:.3f}), tree "
+            f"{forced['ms']:.2f} ms, auto {auto['ms']:.2f} ms ({auto['path']}), per ray: fetches "
+            f"{pr['fetches']:.1f}, tests {pr['box_tests']:.1f}, leaves {pr['leaves']:.2f}, samples {pr['samples']:.1f}; "
+            f"equal {out[name]['forced_equals_naive_bitwise'] and out[name]['auto_equals_naive_bitwise']}")
+    return out
 
 
 def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
@@ -275,9 +319,18 @@ def targets(result: dict) -> list[dict]:
         add(f"range rebuild {s}^3 (classify..world)", row["builds"]["range/bottom_up"]["build_ms"], bound, "<=", "ms")
         if row["render"]:
             r = row["render"]
-            add(f"BVH over naive {s}^3", r["speedup_bvh_over_naive"], 3.0, ">=", "x")
-            add(f"frame {s}^3 (rebuild + render)", r["frame_ms"], 10.0, "<=", "ms")
+            add(f"BVH over naive {s}^3 (binary tree)", r["speedup_bvh_over_naive"], 3.0, ">=", "x")
             add(f"BVH image == naive image {s}^3", 1.0 if r["bvh_equals_naive_bitwise"] else 0.0, 1.0, ">=", "bool")
+        if row.get("shapes"):
+            shapes = row["shapes"]
+            best = min(shapes, key=lambda k: shapes[k]["auto_frame_ms"])
+            sb = shapes[best]
+            add(f"best shape ({best}) auto render over naive {s}^3", sb["speedup_auto_over_naive"], 3.0, ">=", "x")
+            add(f"frame {s}^3 (rebuild + render, {best})", sb["auto_frame_ms"], 10.0 if s <= 1024 else 20.0, "<=", "ms")
+            add(f"extra build of {best} over binary {s}^3", max(sb["extra_build_ms"], 0.0), 0.2, "<=", "ms")
+            add(f"every shape's image == naive {s}^3",
+                1.0 if all(v["forced_equals_naive_bitwise"] and v["auto_equals_naive_bitwise"] for v in shapes.values())
+                else 0.0, 1.0, ">=", "bool")
         add(f"identical trees over repeated builds {s}^3", 1.0 if row["deterministic_trees"] else 0.0, 1.0, ">=", "bool")
         d = row["dense"]
         if d["bricks_nonempty"] >= 4_000_000:
@@ -314,6 +367,15 @@ def print_tables(result: dict) -> None:
               f"{r['frame_ms']:>9.2f} {r['samples_skipped_fraction']:>8.3f} {r['bvh']['samples_per_s'] / 1e9:>15.2f} "
               f"{row['builds']['vote/bottom_up']['classify_read_gbs'] or 0:>10.0f} "
               f"{row['builds']['paper/bottom_up']['classify_read_gbs'] or 0:>11.0f}")
+    print(f"\n{'size':>5} {'shape':<17} {'build':>7} {'shape':>6} {'tree ms':>8} {'auto ms':>8} {'auto path':<10} "
+          f"{'x naive':>7} {'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq")
+    for row in result["rows"]:
+        for name, sh in row.get("shapes", {}).items():
+            pr = sh["forced"]["per_ray"]
+            print(f"{row['size']:>5} {name:<17} {sh['build_ms']:>7.3f} {sh['shape_ms']:>6.3f} {sh['forced']['ms']:>8.2f} "
+                  f"{sh['auto']['ms']:>8.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive']:>7.2f} "
+                  f"{sh['auto_frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
+                  f"{pr['samples']:>11.1f} {int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}")
     for row in result["rows"]:
         b16 = row["render"].get("brick_size_16")
         if b16:

@@ -31,21 +31,35 @@ def test_every_section_is_written(bench_result):
         assert row["dense"]["bricks_nonempty"] == row["bricks_total"]
     assert bench_result["rows"][0]["render"]["brick_size_16"]["bvh_ms"] > 0
     assert "render" in bench_result["rows"][0]["dense"]
+    from harness.bench_gpu import SHAPES
+
+    for row in bench_result["rows"]:
+        assert set(row["shapes"]) == set(SHAPES)
+        binary = row["shapes"]["binary"]
+        assert binary["shape_ms"] == 0.0 and binary["forced"]["path"] == "bvh"
+        for name, sh in row["shapes"].items():
+            assert sh["forced"]["choice"] == "forced" and sh["auto"]["choice"] == "auto"
+            assert sh["forced"]["per_ray"]["samples"] > 0 and sh["leaves"] >= 1
+            if "wide" in name:
+                assert sh["forced"]["path"] == f"bvh-wide{SHAPES[name]['width']}" and sh["wide_nodes"] >= 1
 
 
 def test_exactness_checks_hold(bench_result):
     for row in bench_result["rows"]:
         assert row["deterministic_trees"]
         assert row["render"]["bvh_equals_naive_bitwise"]
+        for sh in row["shapes"].values():
+            assert sh["forced_equals_naive_bitwise"] and sh["auto_equals_naive_bitwise"]
     d = bench_result["rows"][0]["dense"]["render"]
-    assert d["default_path"].startswith("naive")
+    assert d["default_path"] in ("naive", "bvh")
     assert d["default_equals_naive_bitwise"] and d["forced_equals_naive_bitwise"]
 
 
 def test_targets_are_evaluated(bench_result):
     names = [t["target"] for t in bench_result["targets"]]
     for prefix in ("vote classify 16^3", "paper classify 24^3", "range rebuild 24^3", "BVH over naive 16^3",
-                   "frame 24^3", "identical trees", "dense default frame / naive 16^3", "sort / bare sort 16^3"):
+                   "frame 24^3", "identical trees", "dense default frame / naive 16^3", "sort / bare sort 16^3",
+                   "best shape", "extra build of", "every shape's image == naive 24^3"):
         assert any(n.startswith(prefix) for n in names), prefix
     for t in bench_result["targets"]:
         assert t["pass"] == (t["value"] >= t["bound"] if t["kind"] == ">=" else t["value"] <= t["bound"])

@@ -1,0 +1,150 @@
+"""Path-choice benchmark: fits the render cost model of engine/include/bvh/path_cost.h and checks
+the automatic choice between naive marching and tree traversal.
+
+    python -m engine.bench_path_choice [--backend cpu|cuda] [--sizes 128 256] [--image 256] [--out FILE]
+
+On n-body and aneurism-like volumes under the sparse, narrow and dense presets, from three
+views, it renders naive, and with every tree shape forced and automatic. A least-squares fit
+(non-negative) of the forced renders' times against their counters gives the weights of one
+node fetch, box test, leaf and tree sample in units of one naive sample, per tree width class
+(binary, wide). Then, per configuration, the automatic render's time against the better of
+naive and forced-tree time: the choice target is at most 5 % slower. Timings: one warm-up,
+the median of --repeats. Not a test: nothing is asserted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import engine
+
+SHAPES = {k: engine.NAMED_SHAPES[k] for k in ("binary", "wide8", "merged-wide4", "merged-wide8")}
+VIEWS = ((0.0, 0.0, 0.0), (30.0, 45.0, 0.0), (90.0, 20.0, 60.0))
+PRESETS = ("sparse", "narrow", "dense")
+
+
+def median_render(volume, tf, cam, accel, path: str, repeats: int):
+    """(median ms, last RenderInfo) of `repeats` renders after one warm-up."""
+    engine.render(volume, tf, cam, accel, path=path)
+    times, info = [], None
+    for _ in range(repeats):
+        _, info = engine.render(volume, tf, cam, accel, path=path)
+        times.append(info.ms)
+    return float(statistics.median(times)), info
+
+
+def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[dict]:
+    """One row per (volume, preset, view, shape): naive, forced and automatic times and counters."""
+    from datasets_gen import cache, presets
+
+    rows = []
+    for dataset in ("nbody", "aneurism"):
+        for size in sizes if dataset == "nbody" else [max(sizes)]:
+            arr = np.asarray(cache.get_or_generate(dataset, size, "uint8", 0, device="auto").array)
+            volume = engine.Volume(arr, backend=backend)
+            for preset in PRESETS:
+                p = presets.get(dataset, preset, dtype="uint8")
+                tf = engine.TransferFunction(p.table, p.domain)
+                trees = {name: engine.build_lbvh(volume, tf, **opts)[0] for name, opts in SHAPES.items()}
+                for view in VIEWS:
+                    cam = engine.OrthoCamera.fit(volume, image, image, view)
+                    naive_ms, naive = median_render(volume, tf, cam, None, "naive", repeats)
+                    for name, tree in trees.items():
+                        tree_ms, forced = median_render(volume, tf, cam, tree, "bvh", repeats)
+                        auto_ms, auto = median_render(volume, tf, cam, tree, "auto", repeats)
+                        rows.append({
+                            "dataset": dataset, "size": size, "preset": preset, "view": list(view), "shape": name,
+                            "width": tree.width, "bricks_fraction": tree.bricks.fraction,
+                            "naive_ms": naive_ms, "tree_ms": tree_ms, "auto_ms": auto_ms, "auto_path": auto.path,
+                            "naive_samples": naive.samples, "samples": forced.samples, "fetches": forced.fetches,
+                            "tests": forced.box_tests, "leaves": forced.leaves, "cost_naive": auto.cost_naive,
+                            "cost_bvh": auto.cost_bvh, "probe_ms": auto.probe_ms})
+                        r = rows[-1]
+                        log(f"{dataset}{size} {preset:6s} {str(view):18s} {name:13s} naive {naive_ms:8.2f} "
+                            f"tree {tree_ms:8.2f} auto {auto_ms:8.2f} ({auto.path})")
+    return rows
+
+
+def fit_weights(rows: list[dict]) -> dict:
+    """Least-squares weights: ms per naive sample, then per width class the weights of a tree
+    sample, node fetch, box test and leaf in naive-sample units (non-negative)."""
+    from scipy.optimize import nnls
+
+    ns = np.array([r["naive_samples"] for r in rows], float)
+    nt = np.array([r["naive_ms"] for r in rows], float)
+    keep = ns > 0
+    ms_per_sample = float(np.sum(nt[keep] * ns[keep]) / np.sum(ns[keep] ** 2))
+    out = {"ms_per_naive_sample": ms_per_sample, "classes": {}}
+    for cls, pick in (("binary", lambda r: r["width"] == 2), ("wide", lambda r: r["width"] > 2)):
+        sub = [r for r in rows if pick(r) and r["samples"] + r["fetches"] > 0]
+        if len(sub) < 4:
+            continue
+        a = np.array([[r["samples"], r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
+        b = np.array([r["tree_ms"] / ms_per_sample for r in sub], float)
+        scale = a.max(axis=0)
+        scale[scale == 0] = 1.0
+        w, _ = nnls(a / scale, b)
+        w = w / scale
+        pred = a @ w
+        out["classes"][cls] = {"sample_tree": w[0], "fetch": w[1], "test": w[2], "leaf": w[3], "rows": len(sub),
+                               "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9)))}
+    return out
+
+
+def choice_table(rows: list[dict]) -> list[dict]:
+    """Per row: the automatic render against the better of naive and forced tree."""
+    out = []
+    for r in rows:
+        best = min(r["naive_ms"], r["tree_ms"])
+        out.append({**{k: r[k] for k in ("dataset", "size", "preset", "view", "shape", "auto_path")},
+                    "naive_ms": r["naive_ms"], "tree_ms": r["tree_ms"], "auto_ms": r["auto_ms"],
+                    "auto_over_best": r["auto_ms"] / best if best > 0 else float("nan")})
+    return out
+
+
+def print_report(fit: dict, table: list[dict]) -> None:
+    print(f"\nms per naive sample: {fit['ms_per_naive_sample']:.3e}")
+    for cls, w in fit["classes"].items():
+        print(f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
+              f"test {w['test']:.3f} leaf {w['leaf']:.3f}  ({w['rows']} renders, median |rel err| "
+              f"{100 * w['median_abs_rel_error']:.1f} %)")
+    print(f"\n{'scene':<30} {'shape':<13} {'naive':>8} {'tree':>8} {'auto':>8} {'path':<10} {'auto/best':>9}")
+    for t in table:
+        scene = f"{t['dataset']}{t['size']} {t['preset']} {tuple(int(v) for v in t['view'])}"
+        flag = "" if t["auto_over_best"] <= 1.05 else "  > 5 %"
+        print(f"{scene:<30} {t['shape']:<13} {t['naive_ms']:>8.2f} {t['tree_ms']:>8.2f} {t['auto_ms']:>8.2f} "
+              f"{t['auto_path']:<10} {t['auto_over_best']:>9.3f}{flag}")
+    worst = max(t["auto_over_best"] for t in table)
+    within = sum(t["auto_over_best"] <= 1.05 for t in table)
+    print(f"\nautomatic choice within 5 % of the better path: {within}/{len(table)}; worst {worst:.3f}x")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backend", default="cpu", choices=engine._backend.BACKENDS)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256], help="n-body sizes (aneurism: the largest)")
+    ap.add_argument("--image", type=int, default=256)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=Path("reports/bench/path_choice.json"))
+    args = ap.parse_args(argv)
+    if args.backend not in engine.available_backends():
+        print(f"backend {args.backend} is not available here", file=sys.stderr)
+        return 2
+    rows = measure(args.backend, args.sizes, args.image, args.repeats)
+    fit = fit_weights(rows)
+    table = choice_table(rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"machine": engine.device_info(args.backend), "fit": fit, "rows": rows,
+                                    "choice": table}, indent=2, default=float))
+    print_report(fit, table)
+    print(f"\nwrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
