@@ -156,11 +156,18 @@ struct BinaryShapeLink {
     }
 };
 
-// Slot of order position p for octant o.
+// Packed child order of a wide node for octant o: position p's slot at bits [p*b, p*b + b).
 template <int W>
-BVH_HDI int order_slot(const WideNode<W>& nd, int o, int p) {
+BVH_HDI uint32_t order_word(const WideNode<W>& nd, int o) {
     uint32_t packed = nd.order[o][0];
-    if (WideNode<W>::kOrderBytes == 3) packed |= static_cast<uint32_t>(nd.order[o][1]) << 8 | static_cast<uint32_t>(nd.order[o][2]) << 16;
+    if (WideNode<W>::kOrderBytes == 3)
+        packed |= static_cast<uint32_t>(nd.order[o][1]) << 8 | static_cast<uint32_t>(nd.order[o][2]) << 16;
+    return packed;
+}
+
+// Slot at order position p of a packed order.
+template <int W>
+BVH_HDI int order_slot(uint32_t packed, int p) {
     return static_cast<int>(packed >> (p * WideNode<W>::kOrderBits)) & (W - 1);
 }
 

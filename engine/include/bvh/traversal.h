@@ -108,10 +108,11 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegme
     ++cnt.fetches;
     uint32_t mask = 0;
     int count = nd.count;
+    uint32_t order = order_word(nd, oct);
     cnt.tests += count;
     for (int p = 0; p < count; ++p) {
         float lo[3], hi[3], t0, t1;
-        wide_child_box(nd, order_slot(nd, oct, p), B, r, lo, hi);
+        wide_child_box(nd, order_slot<W>(order, p), B, r, lo, hi);
         if (box_interval(r, lo, hi, t0, t1)) mask |= 1u << p;
     }
     return mask;
@@ -140,7 +141,7 @@ BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, con
         int p = ctz32(mask);
         mask &= mask - 1;
         const WideNode<W>& nd = nodes[node];
-        int s = order_slot(nd, oct, p);
+        int s = order_slot<W>(order_word(nd, oct), p);
         uint32_t internal = nd.internal_mask;
         if ((internal >> s) & 1u) {
             int child = nd.first_child + popc32(internal & ((1u << s) - 1u));
