@@ -70,7 +70,7 @@ set(BVH_BINDING_SOURCES
   engine/bindings/bind_render.cpp)
 
 # Floating-point contraction is off everywhere: every path (and both backends) must round
-# the same expressions the same way (DESIGN.md, exact-equality contract).
+# the same expressions the same way (docs/ARCHITECTURE.md, exact-equality contract).
 set(BVH_HOST_FLAGS -ffp-contract=off -fno-fast-math)
 
 # --- cpu backend: each .cu is compiled as C++ through a generated one-line wrapper ---------

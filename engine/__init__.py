@@ -1,6 +1,6 @@
 """bvhbench engine: LBVH for sparse volumes (Zellmann, Hellmann, Lang 2019) on CUDA and on the
 CPU (Thrust OpenMP) from one source, with naive, BVH and brick-sequence ray marchers whose
-images are equal bit for bit (DESIGN.md, the exact-equality contract).
+images are equal bit for bit (docs/ARCHITECTURE.md, the exact-equality contract).
 
     vol = engine.Volume(array, spacing, origin, brick_size=8, backend="cpu")
     tf = engine.TransferFunction(table, domain)

@@ -8,7 +8,7 @@ camera's ``params()`` record (the pixel-centre formula of engine/include/bvh/cam
 world -> voxel mapping, the clipping, the sampling, the interpolation and the compositing are
 all done here in float64.
 
-Model (DESIGN.md, the exact-equality contract, in exact arithmetic):
+Model (docs/ARCHITECTURE.md, the exact-equality contract, in exact arithmetic):
 
 - voxel space: voxel (i, j, k) has its centre at (i+0.5, j+0.5, k+0.5); a world point w maps to
   (w - origin) / spacing; the ray direction is normalised in voxel space, so a step is in voxels;

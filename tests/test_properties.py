@@ -1,5 +1,5 @@
 """Property-based tests (hypothesis): random small volumes, transfer functions, cameras, steps and
-early-termination thresholds keep the exact-equality contract (DESIGN.md) on every accelerator:
+early-termination thresholds keep the exact-equality contract (docs/ARCHITECTURE.md) on every accelerator:
 the engine's LBVH in modes vote and range, a second tree type with overlapping siblings (random
 pairing of single-brick leaves, rendered by the engine's ordered traversal), and a brick sequence
 from a brute-force slab ordering, all bit for bit equal to naive marching.

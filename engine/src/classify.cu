@@ -1,6 +1,6 @@
 // classify.cu — brick classification: which bricks can hold a sample with alpha > 0.
 //
-// Modes (DESIGN.md, rule 3 of the exact-equality contract):
+// Modes (docs/ARCHITECTURE.md, rule 5 of the exact-equality contract):
 //  - paper: per-voxel vote over the brick's own voxels, alpha of the voxel value > 0, as
 //    in Zellmann, Hellmann and Lang 2019. Not conservative at brick borders.
 //  - vote:  per-cell vote over every trilinear cell a sample inside the brick's box can

@@ -12,7 +12,7 @@
 // samples of one box (a BVH leaf, or a brick of a sequence): k in
 // [max(k_next, floor(t0/dt) - 1), min(K, floor(t1/dt) + 2)), one sample wider than the
 // conservative interval at each end, so samples are taken in increasing k, each at most
-// once, and every sample inside the box is taken (DESIGN.md, the exact-equality contract).
+// once, and every sample inside the box is taken (docs/ARCHITECTURE.md, the exact-equality contract).
 #pragma once
 
 #include "grid.h"

@@ -3,7 +3,7 @@
 //
 // Merged leaves: a subtree whose bricks fill at least `min_fill` of its box (1: exactly, e.g.
 // a full Morton block) becomes one leaf, marched as one box. Every sample that lands in an
-// empty brick has alpha 0 (the classification's guarantee, DESIGN.md rule 3) and leaves the
+// empty brick has alpha 0 (the classification's guarantee, docs/ARCHITECTURE.md rule 5) and leaves the
 // ray state unchanged bit for bit, so images do not change; only samples are added when
 // min_fill < 1.
 //
