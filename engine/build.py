@@ -9,13 +9,14 @@ from .volume import Volume, check_mode, check_tf
 
 REFIT_MODES = {"bottom_up": 0, "walk_to_root": 1}
 PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "shape", "world")
-LEAF_SHAPES = {"brick": 0, "merged": 1}
+LEAF_SHAPES = {"brick": 0, "merged": 1, "cost": 2}
 WIDTHS = (2, 4, 8)
 # The tree shapes the benchmarks compare, by name (shape_name of their options).
 NAMED_SHAPES = {"binary": {}, "merged": dict(leaves="merged"), "wide4": dict(width=4), "wide8": dict(width=8),
                 "merged-wide4": dict(leaves="merged", width=4), "merged-wide8": dict(leaves="merged", width=8),
                 "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
-                "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5)}
+                "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5),
+                "cost-wide8": dict(leaves="cost", width=8)}
 
 
 @dataclass
@@ -45,6 +46,8 @@ def shape_name(leaves: str = "brick", width: int = 2, min_fill: float = 1.0) -> 
     parts = []
     if leaves == "merged":
         parts.append("merged" if min_fill == 1.0 else f"merged{min_fill:g}")
+    elif leaves == "cost":
+        parts.append("cost")
     if width != 2:
         parts.append(f"wide{width}")
     return "-".join(parts) or "binary"
@@ -59,13 +62,13 @@ def check_shape(leaves, width, min_fill) -> tuple[int, int, float]:
     min_fill = float(min_fill)
     if not 0.0 < min_fill <= 1.0:
         raise ValueError(f"min_fill must be in (0, 1], got {min_fill!r}")
-    if leaves == "brick" and min_fill != 1.0:
+    if leaves != "merged" and min_fill != 1.0:
         raise ValueError("min_fill applies to merged leaves only (leaves='merged')")
     return LEAF_SHAPES[leaves], int(width), min_fill
 
 
 def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up", cache: bool = True,
-               leaves: str = "brick", width: int = 2, min_fill: float = 1.0):
+               leaves: str = "brick", width: int = 2, min_fill: float = 1.0, step: float = 0.5):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
     Returns (Tree, BuildInfo). With `cache`, a classification equal to the previous build's
@@ -74,7 +77,9 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
 
     Shape (engine/include/bvh/shape.h): `leaves="merged"` turns every subtree whose bricks fill
     at least `min_fill` of its box (1.0: exactly) into one leaf; `width` 4 or 8 collapses the
-    binary tree into wide nodes traversed with per-octant child order. Any shape other than
+    binary tree into wide nodes traversed with per-octant child order. `leaves="cost"` merges
+    where the backend's render cost model predicts marching the subtree's box (its empty part
+    counted at sample `step`) cheaper than traversing it. Any shape other than
     the default (binary, one brick per leaf) costs one more phase, `shape`. Images do not
     depend on the shape.
     """
@@ -85,8 +90,11 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
     leaf_code, width, min_fill = check_shape(leaves, width, min_fill)
+    step = float(step)
+    if not step > 0:
+        raise ValueError(f"step must be positive, got {step!r}")
     out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
-                                                   REFIT_MODES[refit], bool(cache), leaf_code, min_fill, width)
+                                                   REFIT_MODES[refit], bool(cache), leaf_code, min_fill, width, step)
     shape = shape_name(leaves, width, min_fill)
     info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, cached=bool(out["cached"]),
                      bricks_total=int(out["bricks_total"]), bricks_nonempty=int(out["bricks_nonempty"]),

@@ -60,6 +60,7 @@ SHAPES = {
     "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
     "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
     "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),
+    "cost-wide4": (dict(leaves="cost", width=4, step=0.05), "bvh-wide4"),
 }
 
 
@@ -82,7 +83,7 @@ def test_bvh_equals_naive(backend, name, mode):
                 img, bi = engine.render(volume, tf, cam, tree, step=0.5, ert=ert, path="bvh")
                 assert bi.path == path
                 assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{shape}-{cam_name}-ert{ert}")
-                if "0.3" not in shape:
+                if "0.3" not in shape and "cost" not in shape:
                     assert bi.samples <= ni.samples
 
 

@@ -9,7 +9,8 @@ from conftest import assert_images_equal
 from volumes import blobs, threshold_tf
 
 SHAPE_OPTIONS = [dict(), dict(leaves="merged"), dict(width=4), dict(width=8), dict(leaves="merged", width=4),
-                 dict(leaves="merged", width=8), dict(leaves="merged", width=8, min_fill=0.5)]
+                 dict(leaves="merged", width=8), dict(leaves="merged", width=8, min_fill=0.5),
+                 dict(leaves="cost", width=8), dict(leaves="cost", step=0.01)]
 TF = threshold_tf(60)
 
 
@@ -41,7 +42,7 @@ def test_brick_counts(backend, count):
             tree, info = engine.build_lbvh(volume, TF, **opts)
             stats = tree.validate()
             assert stats.bricks == info.bricks_nonempty
-            if count and gap == 0 and opts.get("leaves") == "merged":
+            if count and gap == 0 and opts.get("leaves") in ("merged", "cost"):
                 assert stats.merged_leaves == (count > 1), (count, opts)
                 assert (stats.wide_leaves if stats.width > 2 else stats.leaves) == 1, (count, opts)
             for cam, ref in zip(cams, naive):
@@ -68,6 +69,22 @@ def test_merged_leaves_follow_fill(backend):
         img, info = engine.render(row, TF, cam, t, path="bvh")
         assert_images_equal(img, naive, f"{backend}-row-{t.builder}")
     assert engine.render(row, TF, cam, loose, path="bvh")[1].samples > engine.render(row, TF, cam, exact, path="bvh")[1].samples
+
+
+def test_cost_leaves_merge_by_step(backend):
+    """Cost leaves merge exact boxes always, and boxes with empty bricks less as the step shrinks
+    (more empty samples per ray); the image never changes."""
+    row = engine.Volume(brick_row(2, gap=3), backend=backend)
+    coarse, _ = engine.build_lbvh(row, TF, leaves="cost", step=100.0)
+    fine, _ = engine.build_lbvh(row, TF, leaves="cost", step=0.001)
+    assert coarse.validate().leaves == 1  # the 4/5-full root: its one empty brick costs nothing at step 100
+    assert fine.validate().leaves == 3 and fine.validate().merged_leaves == 1  # exact boxes only
+    cam = engine.OrthoCamera.fit(row, 48, 24, (30, 45, 0))
+    naive, _ = engine.render(row, TF, cam)
+    for t in (coarse, fine):
+        assert_images_equal(engine.render(row, TF, cam, t, path="bvh")[0], naive, f"{backend}-cost-{t.validate().leaves}")
+    with pytest.raises(ValueError, match="step"):
+        engine.build_lbvh(row, TF, leaves="cost", step=0)
 
 
 def sparse_scene(backend="cpu"):

@@ -8,12 +8,13 @@ void bind_build(nb::module_& m) {
     m.def(
         "build_lbvh",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int refit, bool use_cache, int leaves,
-           double min_fill, int width) {
+           double min_fill, int width, double step) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            if (leaves != 0 && leaves != 1) throw std::invalid_argument("leaves must be 0 (brick) or 1 (merged)");
+            if (leaves < 0 || leaves > 2) throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
+            if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
             if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
             if (width != 2 && width != 4 && width != 8) throw std::invalid_argument("width must be 2, 4 or 8");
-            ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width};
+            ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width, step};
             BuildOutput out;
             {
                 nb::gil_scoped_release release;
@@ -31,6 +32,7 @@ void bind_build(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
+        nb::arg("step") = 0.5,
         "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
     using Coords = nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
     using Keys = nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;

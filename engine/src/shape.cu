@@ -8,6 +8,7 @@
 #include <thrust/scan.h>
 
 #include "bvh/core_impl.h"
+#include "bvh/path_cost.h"
 #include "bvh/shape.h"
 
 namespace bvh {
@@ -97,9 +98,20 @@ void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& 
     grow_to(shape_scan, n_nodes);
     grow_to(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
     ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, grid.B};
-    thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
-                     thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
-                     MarkShapeLeaves{in, shape.leaves == LeafShape::merged, shape.min_fill, raw(shape_leafy)});
+    if (shape.leaves == LeafShape::cost && n > 1) {
+        PathCost pc = path_cost(2);
+        LeafCostWeights w{static_cast<float>(pc.leaf), static_cast<float>(pc.fetch + pc.test),
+                          static_cast<float>(pc.sample_tree), static_cast<float>(shape.step)};
+        grow_to(shape_cost, n_nodes);
+        grow_to(shape_arrivals, static_cast<size_t>(n - 1));
+        thrust::fill_n(async_policy(), shape_arrivals.begin(), n - 1, 0);
+        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+                         CostLeavesBottomUp{in, raw(parent), raw(shape_arrivals), raw(shape_cost), raw(shape_leafy), w});
+    } else {
+        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
+                         thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
+                         MarkShapeLeaves{in, shape.leaves != LeafShape::brick, shape.min_fill, raw(shape_leafy)});
+    }
     thrust::fill_n(async_policy(), shape_src.begin(), 1, 0);
     if (shape.width == 2) {
         grow_to(shape_nodes, n_nodes);

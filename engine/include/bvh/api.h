@@ -22,8 +22,10 @@ enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
 // model (path_cost.h) predicts faster.
 enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4 };
 
-// Leaves of a built tree: one per brick, or merged over subtrees that fill their box.
-enum class LeafShape : int { brick = 0, merged = 1 };
+// Leaves of a built tree: one per brick; merged over subtrees that fill their box (or
+// min_fill of it); or merged where the cost model predicts marching the subtree's box cheaper
+// than traversing it (a SAH-style bottom-up decision, shape.h).
+enum class LeafShape : int { brick = 0, merged = 1, cost = 2 };
 
 // Tree shape options of build_lbvh (shape.h). The default is the paper's tree: binary, one
 // brick per leaf, Karras node layout (no shaping pass).
@@ -31,9 +33,10 @@ struct ShapeOptions {
     LeafShape leaves = LeafShape::brick;
     double min_fill = 1.0;  // merged leaves: least share of the box the subtree's bricks fill
     int width = 2;          // 2 (binary), 4 or 8 children per node
+    double step = 0.5;      // cost leaves: the sample step the empty samples are counted for
 
     bool operator==(const ShapeOptions& o) const {
-        return leaves == o.leaves && min_fill == o.min_fill && width == o.width;
+        return leaves == o.leaves && min_fill == o.min_fill && width == o.width && step == o.step;
     }
     // True when the build runs the shaping pass (anything but the default).
     bool shaped() const { return leaves != LeafShape::brick || width != 2; }

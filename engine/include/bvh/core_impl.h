@@ -133,6 +133,8 @@ struct VolumeCore::Impl {
     // Tree shaping scratch (shape.cu).
     thrust::device_vector<LeafRange> leaf_ranges;
     thrust::device_vector<uint8_t> shape_leafy;
+    thrust::device_vector<float> shape_cost;
+    thrust::device_vector<int32_t> shape_arrivals;
     thrust::device_vector<int32_t> shape_src, shape_counts, shape_scan, shape_members;
     thrust::device_vector<Node> shape_nodes;  // outputs, copied to the tree at their final size
     thrust::device_vector<WideNode<4>> shape_wide4;

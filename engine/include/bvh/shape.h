@@ -2,7 +2,11 @@
 // leaves, level order with adjacent siblings, and wide (4- or 8-ary) nodes.
 //
 // Merged leaves: a subtree whose bricks fill at least `min_fill` of its box (1: exactly, e.g.
-// a full Morton block) becomes one leaf, marched as one box. Every sample that lands in an
+// a full Morton block) becomes one leaf, marched as one box. Cost leaves decide the same
+// bottom-up by the render cost model (path_cost.h), as a SAH leaf collapse does: a subtree
+// becomes a leaf where entering it as one box plus marching its empty part (expected extra
+// samples per ray through the box: empty share x mean chord 4V/S / step) costs less than
+// visiting its children (each with probability area ratio, a node fetch and test each). Every sample that lands in an
 // empty brick has alpha 0 (the classification's guarantee, docs/ARCHITECTURE.md rule 5) and leaves the
 // ray state unchanged bit for bit, so images do not change; only samples are added when
 // min_fill < 1.
@@ -21,6 +25,8 @@
 // their children, an inclusive scan of the child counts places the next level, and a second
 // pass links the children; node indices are deterministic and siblings are adjacent.
 #pragma once
+
+#include <cuda/atomic>
 
 #include "bricks.h"
 #include "karras.h"
@@ -81,6 +87,57 @@ struct MarkShapeLeaves {
         LeafRange r = in.ranges[x];
         double count = static_cast<double>(r.last - r.first + 1);
         leafy[x] = count >= min_fill * volume ? 1 : 0;
+    }
+};
+
+// Weights of the cost leaves, in naive-sample units (path_cost.h).
+struct LeafCostWeights {
+    float leaf;   // entering a leaf
+    float node;   // fetching and testing one child box
+    float sample; // one sample marched in a leaf
+    float step;   // sample step, voxels
+};
+
+// Cost leaves, bottom up (one thread per brick, the second child to arrive goes on, as in
+// RefitBottomUp): cost[x] = min(leaf cost, tree cost), leafy[x] = 1 where the leaf wins.
+struct CostLeavesBottomUp {
+    ShapeInput in;
+    const int32_t* parent;
+    int32_t* arrivals;  // n-1 counters, zero on entry
+    float* cost;        // 2n-1 entries
+    uint8_t* leafy;     // 2n-1 entries
+    LeafCostWeights w;
+
+    BVH_HD void operator()(int m) const {
+        int x = in.n - 1 + m;
+        cost[x] = w.leaf;
+        leafy[x] = 1;
+        int node = parent[x];
+        while (node >= 0) {
+            cuda::atomic_ref<int32_t, cuda::thread_scope_device> counter(arrivals[node]);
+            if (counter.fetch_add(1, cuda::memory_order_acq_rel) == 0) return;
+            const Node& nd = in.nodes[node];
+            float area = box_area(nd);
+            float tree = 0.0f;
+            for (int c = 0; c < 2; ++c) {
+                int child = c == 0 ? nd.left : nd.right;
+                float p = area > 0.0f ? box_area(in.nodes[child]) / area : 1.0f;
+                tree += p * (w.node + cost[child]);
+            }
+            int lo[3], hi[3];
+            brick_box(nd, in.B, lo, hi);
+            float volume_bricks = static_cast<float>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+            LeafRange r = in.ranges[node];
+            float empty = 1.0f - static_cast<float>(r.last - r.first + 1) / volume_bricks;
+            float ex = nd.hi[0] - nd.lo[0], ey = nd.hi[1] - nd.lo[1], ez = nd.hi[2] - nd.lo[2];
+            float chord = area > 0.0f ? 2.0f * ex * ey * ez / area : 0.0f;  // 4V/S with S = 2 * area
+            float leaf = w.leaf + w.sample * empty * chord / w.step;
+            bool merge = leaf <= tree;
+            cost[node] = merge ? leaf : tree;
+            leafy[node] = merge ? 1 : 0;
+            cuda::atomic_thread_fence(cuda::memory_order_release, cuda::thread_scope_device);
+            node = parent[node];
+        }
     }
 };
 
