@@ -10,6 +10,8 @@ from .transfer_function import TransferFunction
 
 VOXEL_DTYPES = {np.dtype(np.uint8): 0, np.dtype(np.uint16): 1, np.dtype(np.float32): 2}
 CLASSIFY_MODES = {"paper": 0, "vote": 1, "range": 2}
+# Classification implementations, in the order of the engine's ClassifyPath codes.
+CLASSIFY_PATHS = ("fastest", "per_brick", "runs", "slabs")
 BRICK_SIZES = (4, 8, 16, 32)
 
 
@@ -109,17 +111,23 @@ class Volume:
         """(bnz, bny, bnx, 2) float32 min/max over each brick plus a one-voxel apron."""
         return self._core.brick_ranges()
 
-    def classify(self, tf, mode: str = "range", per_brick: bool = False):
+    def classify(self, tf, mode: str = "range", per_brick: bool = False, path: str | None = None):
         """Non-empty bricks under `tf` by classification `mode` ('paper', 'vote' or 'range').
 
-        per_brick: use the per-brick reference functors even where the uint8 run path applies
-        (for tests that compare the two).
+        path: which implementation classifies vote/paper (for tests that compare them):
+        'fastest' (default), 'per_brick' (the reference functors), 'runs' (the uint8 run
+        functions) or 'slabs' (the cpu backend's slab streams); a path that does not apply
+        falls back to 'per_brick'. per_brick=True is path='per_brick'.
         """
         from .tree import BrickSet
 
         code = check_mode(mode)
         check_tf(tf)
-        ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, bool(per_brick))
+        if path is None:
+            path = "per_brick" if per_brick else "fastest"
+        if path not in CLASSIFY_PATHS:
+            raise ValueError(f"classify path must be one of {CLASSIFY_PATHS}, got {path!r}")
+        ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, CLASSIFY_PATHS.index(path))
         return BrickSet(ids, self.brick_dims, self.brick_size, self.dims, classify_ms=ms, mode=mode)
 
     def clear_cache(self) -> None:

@@ -33,20 +33,21 @@ void bind_volume(nb::module_& m) {
              },
              "Per-brick (min, max) over brick + apron, shape (bnz, bny, bnx, 2).")
         .def("classify",
-             [](VolumeCore& v, TableArray table, float lo, float hi, int mode, bool per_brick) {
+             [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int path) {
                  TransferFunctionData tf = tf_from(table, lo, hi);
                  double ms = 0.0;
                  std::vector<int32_t> ids;
                  {
                      nb::gil_scoped_release release;
-                     ids = v.classify(tf, static_cast<ClassifyMode>(mode), &ms, per_brick);
+                     ids = v.classify(tf, static_cast<ClassifyMode>(mode), &ms, static_cast<ClassifyPath>(path));
                  }
                  size_t n = ids.size();
                  return nb::make_tuple(to_numpy(std::move(ids), {n}), ms);
              },
-             nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("per_brick") = false,
-             "Non-empty brick linear ids (ascending) and the classification time in ms; per_brick "
-             "forces the per-brick reference functors.")
+             nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("path") = 0,
+             "Non-empty brick linear ids (ascending) and the classification time in ms; path: 0 fastest, "
+             "1 per-brick reference functors, 2 uint8 runs, 3 cpu slabs (a path that does not apply "
+             "falls back to 1).")
         .def("clear_cache", &VolumeCore::clear_cache, "Forget the trees kept for rebuilds.");
 }
 

@@ -15,6 +15,9 @@
 
 #include "bvh/byte_runs.h"
 #include "bvh/core_impl.h"
+#if !defined(__CUDACC__)
+#include "bvh/cpu_classify.h"
+#endif
 
 namespace bvh {
 namespace BVH_NS {
@@ -241,7 +244,35 @@ static void classify_runs_into_flags(VolumeCore::Impl& s, const TFTable& tf, Cla
 #endif
 }
 
-void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick) {
+#if !defined(__CUDACC__)
+// Classifies by slabs (cpu_classify.h) into s.flags; false if the thresholds do not apply.
+static bool classify_slabs_into_flags(VolumeCore::Impl& s, const TFTable& tf, ClassifyMode mode) {
+    const bool vote = mode == ClassifyMode::vote;
+    if (s.grid.B % 4 != 0) return false;
+    if (s.type == VoxelType::f32) {
+        if (s.nan_state < 0)
+            s.nan_state = has_nan(reinterpret_cast<const float*>(raw(s.voxels)),
+                                  static_cast<int64_t>(s.nx) * s.ny * s.nz) ? 1 : 0;
+        if (s.nan_state) return false;
+    }
+    CpuThresholdCache& cache = s.cpu_thresholds[vote ? 1 : 0];
+    if (cache.tf_version != s.tf_version) {
+        s.with_voxel_type([&](auto tag) {
+            using T = decltype(tag);
+            cache.t = vote ? vote_thresholds<T>(tf) : paper_thresholds<T>(tf);
+        });
+        cache.tf_version = s.tf_version;
+    }
+    if (cache.t.count < 0) return false;
+    s.with_voxel_type([&](auto tag) {
+        using T = decltype(tag);
+        classify_slabs<T>(reinterpret_cast<const T*>(raw(s.voxels)), s.grid, vote, cache.t, tf, raw(s.flags));
+    });
+    return true;
+}
+#endif
+
+void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode, ClassifyPath path) {
     auto first = thrust::counting_iterator<int64_t>(0);
     auto last = thrust::counting_iterator<int64_t>(grid.count());
     uint8_t* out = raw(flags);
@@ -251,7 +282,7 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode,
     }
 #if defined(__CUDACC__)
     cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
-    if (!per_brick && runs_apply(type, nx)) {
+    if ((path == ClassifyPath::fastest || path == ClassifyPath::runs) && runs_apply(type, nx)) {
         classify_runs_into_flags(*this, tf, mode);
         return;
     }
@@ -268,6 +299,12 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode,
         cuda_check(cudaGetLastError(), "classify kernel");
     });
 #else
+    if ((path == ClassifyPath::fastest || path == ClassifyPath::slabs) && classify_slabs_into_flags(*this, tf, mode))
+        return;
+    if (path == ClassifyPath::runs && runs_apply(type, nx)) {
+        classify_runs_into_flags(*this, tf, mode);
+        return;
+    }
     with_voxel_type([&](auto tag) {
         using T = decltype(tag);
         if (mode == ClassifyMode::vote)
@@ -284,11 +321,11 @@ struct FlagSet {
 };
 
 std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms,
-                                          bool per_brick) {
+                                          ClassifyPath path) {
     const TFTable& tf = impl->classification_tf(tfd);
     PhaseTimer timer;
     timer.start();
-    impl->classify_into_flags(tf, mode, per_brick);
+    impl->classify_into_flags(tf, mode, path);
     double t = timer.stop();
     if (ms) *ms = t;
     thrust::device_vector<int32_t> ids(impl->grid.count());

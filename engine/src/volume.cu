@@ -131,6 +131,7 @@ const TFTable& VolumeCore::Impl::classification_tf(const TransferFunctionData& t
     if (!same) {
         tf_device = std::make_unique<DeviceTF>(tf, 0.0f);
         tf_host = tf;
+        ++tf_version;
     }
     return tf_device->view;
 }

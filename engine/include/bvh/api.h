@@ -17,6 +17,10 @@ namespace BVH_NS {
 enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
 enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
+// Which implementation classifies (vote/paper): the fastest that applies, the per-brick
+// reference functors, the uint8 run functions (byte_runs.h) or the CPU slab streams
+// (cpu_classify.h; cpu backend). A path that does not apply falls back to per_brick.
+enum class ClassifyPath : int { fastest = 0, per_brick = 1, runs = 2, slabs = 3 };
 enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3 };
 
 // Phase name -> milliseconds, in pipeline order.
@@ -105,9 +109,9 @@ public:
     double ranges_ms() const;
     void copy_brick_ranges(BrickRange* out) const;
 
-    // Non-empty brick linear ids (ascending) and the classification time; per_brick forces the
-    // per-brick reference functors instead of the uint8 run path.
-    std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms, bool per_brick = false);
+    // Non-empty brick linear ids (ascending) and the classification time, by the given path.
+    std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms,
+                                  ClassifyPath path = ClassifyPath::fastest);
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache);
     void clear_cache();
     RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,

@@ -18,6 +18,8 @@
 
 #if defined(__CUDACC__)
 #include <cuda_runtime.h>
+#else
+#include "cpu_classify.h"
 #endif
 
 namespace bvh {
@@ -102,6 +104,14 @@ struct TreeCore::Impl {
     thrust::device_vector<float> world;
 };
 
+#if !defined(__CUDACC__)
+// CPU classification thresholds (cpu_classify.h) of one mode, for transfer function version tf_version.
+struct CpuThresholdCache {
+    uint64_t tf_version = 0;
+    ValueThresholds t;
+};
+#endif
+
 // One rebuild-cache slot: the classification a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
@@ -128,6 +138,11 @@ struct VolumeCore::Impl {
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
     double upload_ms = 0.0, ranges_ms = 0.0;
+    uint64_t tf_version = 0;  // bumped when tf_device is replaced (caches derived from it compare it)
+#if !defined(__CUDACC__)
+    CpuThresholdCache cpu_thresholds[2];  // [paper, vote]
+    int nan_state = -1;                   // float volumes: -1 unknown, 0 no NaN, 1 some NaN
+#endif
 
     template <class T>
     VoxelGrid<T> voxel_grid() const {
@@ -159,9 +174,9 @@ struct VolumeCore::Impl {
     // Raw (classification) transfer function on the device, uploaded only when it changed.
     const TFTable& classification_tf(const TransferFunctionData& tf);
 
-    // Fills `flags` (one byte per brick) by the given classification mode; per_brick forces
-    // the per-brick functors (the reference the run path is tested against).
-    void classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick = false);
+    // Fills `flags` (one byte per brick) by the given classification mode and path (the
+    // per-brick functors are the reference the other paths are tested against).
+    void classify_into_flags(const TFTable& tf, ClassifyMode mode, ClassifyPath path = ClassifyPath::fastest);
 };
 
 }  // namespace BVH_NS

@@ -33,17 +33,23 @@ struct TFTable {
         return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
     }
 
-    // Prefix count of non-zero alphas below the first entry a value vmin's range query reads.
-    BVH_HDI int32_t count_below(float vmin) const {
+    // First table entry the range query of a range starting at vmin reads.
+    BVH_HDI int first_entry(float vmin) const {
         float x0 = clamp_to(position(vmin), -4.0f, static_cast<float>(n + 4));
-        return nonzero[clamp_to(static_cast<int>(floorf(x0)) - 1, 0, n - 1)];
+        return clamp_to(static_cast<int>(floorf(x0)) - 1, 0, n - 1);
     }
 
-    // Prefix count of non-zero alphas through the last entry a value vmax's range query reads.
-    BVH_HDI int32_t count_through(float vmax) const {
+    // Last table entry the range query of a range ending at vmax reads.
+    BVH_HDI int last_entry(float vmax) const {
         float x1 = clamp_to(position(vmax), -4.0f, static_cast<float>(n + 4));
-        return nonzero[clamp_to(static_cast<int>(floorf(x1)) + 2, 0, n - 1) + 1];
+        return clamp_to(static_cast<int>(floorf(x1)) + 2, 0, n - 1);
     }
+
+    // Prefix count of non-zero alphas below the first entry a value vmin's range query reads.
+    BVH_HDI int32_t count_below(float vmin) const { return nonzero[first_entry(vmin)]; }
+
+    // Prefix count of non-zero alphas through the last entry a value vmax's range query reads.
+    BVH_HDI int32_t count_through(float vmax) const { return nonzero[last_entry(vmax) + 1]; }
 
     // True if any value in [vmin, vmax] may map to alpha > 0 (conservative).
     BVH_HDI bool any_alpha(float vmin, float vmax) const { return count_through(vmax) - count_below(vmin) > 0; }
