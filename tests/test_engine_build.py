@@ -114,3 +114,28 @@ def test_oversubscribed_threads_build_and_render():
         assert proc.returncode == 0, proc.stderr[-2000:]
         results.append(json.loads(proc.stdout))
     assert results[0] == results[1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_links_equal_karras_split(backend, seed):
+    """The built tree's internal links are KarrasSplit's over its sorted Morton codes (the cpu
+    backend builds them with its O(n) stack pass, build_cpu.h), for sparse and scattered bricks."""
+    from engine import _backend
+
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(s) for s in rng.integers(9, 70, 3))
+    arr = blobs(shape, count=int(rng.integers(1, 12)), seed=seed) if seed % 2 else rng.integers(0, 256, shape, dtype=np.uint8)
+    tf = threshold_tf(50) if seed % 2 else threshold_tf(250)
+    for b in (4, 8):
+        tree, info = engine.build_lbvh(engine.Volume(arr, brick_size=b, backend=backend), tf, cache=False)
+        n = info.bricks_nonempty
+        if n < 2:
+            continue
+        a = tree.arrays
+        coords = np.ascontiguousarray(tree.bricks.coords[a["prims"][:n]].astype(np.int32))
+        core = _backend.core("cpu")
+        keys = core.morton_codes(coords, info.key_bits)
+        assert np.all(np.diff(keys.astype(np.uint64)) > 0)
+        left, right, _ = core.karras_links(keys, info.key_bits)
+        assert np.array_equal(a["left"][: n - 1], left[: n - 1]), (seed, b)
+        assert np.array_equal(a["right"][: n - 1], right[: n - 1]), (seed, b)

@@ -11,6 +11,9 @@
 #include <thrust/sort.h>
 
 #include "bvh/core_impl.h"
+#if !defined(__CUDACC__)
+#include "bvh/build_cpu.h"
+#endif
 
 #if defined(__CUDACC__)
 #include <cub/device/device_radix_sort.cuh>
@@ -22,18 +25,20 @@
 namespace bvh {
 namespace BVH_NS {
 
-// Morton code of each compacted brick.
+// Morton code of each compacted brick, and the identity order the sort permutes (one pass).
 template <class Key>
 struct BrickMorton {
     BrickGrid bg;
     const int32_t* ids;
     Key* keys;
+    int32_t* order;
     BVH_HD void operator()(int i) const {
         BrickCoord c = bg.coord(ids[i]);
         if constexpr (sizeof(Key) == 4)
             keys[i] = morton30(c);
         else
             keys[i] = morton63(c);
+        order[i] = i;
     }
 };
 
@@ -55,7 +60,7 @@ static void grow(thrust::device_vector<T>& v, size_t n) {
 
 // Sorts (keys, values) by key over bits [0, end_bit); returns where the sorted pairs are
 // (the input buffers or the second halves). CUDA: CUB radix sort over the used bits only;
-// CPU: Thrust's sort_by_key (the shared path the CUDA result is tested against).
+// CPU: the OpenMP LSD radix sort of build_cpu.h over the same bits.
 template <class Key>
 static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int32_t* values, int n, int end_bit) {
 #if defined(__CUDACC__)
@@ -69,9 +74,8 @@ static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int3
     cuda_check(e, "radix sort");
     return {k.Current(), v.Current()};
 #else
-    (void)end_bit;
-    thrust::sort_by_key(s.policy(), keys, keys + n, values);
-    return {keys, values};
+    (void)s;
+    return radix_sort_pairs_cpu(keys, values, keys + n, values + n, n, end_bit);
 #endif
 }
 
@@ -81,6 +85,17 @@ static int morton_end_bit(const BrickGrid& bg, int key_bits) {
     int per_axis = 0;
     while ((1 << per_axis) <= most) ++per_axis;
     return min_of(3 * max_of(per_axis, 1), key_bits);
+}
+
+// Calls f(i) for i in [0, n): Thrust (asynchronous) on CUDA, one OpenMP loop on the CPU.
+template <class F>
+static void for_each_index(VolumeCore::Impl& s, int64_t n, const F& f) {
+#if defined(__CUDACC__)
+    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n), f);
+#else
+    (void)s;
+    for_n_cpu(n, f);
+#endif
 }
 
 // Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
@@ -93,9 +108,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     thrust::device_vector<Key>& keys = key_buffer<Key>(s);
     grow(keys, 2 * static_cast<size_t>(n));
     grow(s.order, 2 * static_cast<size_t>(n));
-    thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                     BrickMorton<Key>{bg, raw(ids), raw(keys)});
-    thrust::sequence(s.async_policy(), s.order.begin(), s.order.begin() + n);
+    for_each_index(s, n, BrickMorton<Key>{bg, raw(ids), raw(keys), raw(s.order)});
     times.emplace_back("morton", timer.stop());
 
     timer.start();
@@ -107,26 +120,38 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     tree.nodes.resize(n_nodes);
     tree.prims.resize(n);
     grow(s.parent, n_nodes);
+#if defined(__CUDACC__)
     thrust::fill_n(s.async_policy(), s.parent.begin(), 1, -1);
     if (n > 1)
         thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
                          KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent)});
+#else
+    // The same links and parents in one O(n) pass; s.arrivals receives the post order the CPU refit walks.
+    grow(s.arrivals, n);
+    if (n > 1) {
+        grow(s.split_work, 4 * static_cast<size_t>(n - 1));
+        karras_split_cpu(sorted.first, n, raw(tree.nodes), raw(s.parent), raw(s.arrivals), raw(s.split_work));
+    } else {
+        raw(s.parent)[0] = -1;
+    }
+#endif
     times.emplace_back("split", timer.stop());
 
     timer.start();
-    thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                     LeafBoxes{bg, raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
+    for_each_index(s, n, LeafBoxes{bg, raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
     if (n > 1) {
         if (refit == RefitMode::bottom_up) {
+#if defined(__CUDACC__)
             grow(s.arrivals, n - 1);
             thrust::fill_n(s.async_policy(), s.arrivals.begin(), n - 1, 0);
             thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
+#else
+            refit_post_order_cpu(raw(tree.nodes), raw(s.arrivals), n - 1);  // the same boxes, no atomics
+#endif
         } else {
-            thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0),
-                             thrust::counting_iterator<int>(n - 1), ResetInternalBoxes{raw(tree.nodes)});
-            thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                             RefitWalkToRoot{raw(tree.nodes), raw(s.parent), n});
+            for_each_index(s, n - 1, ResetInternalBoxes{raw(tree.nodes)});
+            for_each_index(s, n, RefitWalkToRoot{raw(tree.nodes), raw(s.parent), n});
         }
     }
     times.emplace_back("refit", timer.stop());
@@ -138,9 +163,25 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
         wb.origin[a] = s.frame.origin[a];
         wb.spacing[a] = s.frame.spacing[a];
     }
-    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
-                     thrust::counting_iterator<int64_t>(n_nodes), wb);
+    for_each_index(s, n_nodes, wb);
     times.emplace_back("world", timer.stop());
+}
+
+// A new tree on the pool's spare storage (if any); released, it leaves its storage there.
+static std::shared_ptr<TreeCore> pooled_tree(VolumeCore::Impl& s) {
+    std::weak_ptr<TreeStoragePool> weak = s.tree_pool;
+    auto* tree = new TreeCore;
+    {
+        std::lock_guard<std::mutex> lock(s.tree_pool->mutex);
+        if (s.tree_pool->spare) tree->impl = std::move(s.tree_pool->spare);
+    }
+    return std::shared_ptr<TreeCore>(tree, [weak](TreeCore* t) {
+        if (auto pool = weak.lock()) {
+            std::lock_guard<std::mutex> lock(pool->mutex);
+            if (!pool->spare) pool->spare = std::move(t->impl);
+        }
+        delete t;
+    });
 }
 
 BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit,
@@ -171,13 +212,18 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     }
 
     timer.start();
-    auto tree = std::make_shared<TreeCore>();
+    auto tree = pooled_tree(s);
     TreeCore::Impl& t = *tree->impl;
     grow(s.compacted, static_cast<size_t>(s.grid.count()));
+#if defined(__CUDACC__)
     auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
                                thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
                                s.flags.begin(), s.compacted.begin(), FlagIsSet{});
     int n = static_cast<int>(end - s.compacted.begin());
+#else
+    int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), raw(s.compacted)));
+    auto end = s.compacted.begin() + n;
+#endif
     t.brick_ids.assign(s.compacted.begin(), end);
     out.times.emplace_back("compact", timer.stop());
     out.bricks_nonempty = n;

@@ -1,6 +1,6 @@
 // ceilings.cu — the two reference speeds the GPU targets are measured against, in the same
 // run: device-to-device copy bandwidth (bytes read + written per second) and a bare radix
-// sort of n 32-bit key/value pairs (CUB on CUDA, Thrust's sort_by_key on the CPU).
+// sort of n 32-bit key/value pairs (CUB on CUDA, the build's build_cpu.h on the CPU).
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/sort.h>
@@ -12,6 +12,8 @@
 
 #if defined(__CUDACC__)
 #include <cub/device/device_radix_sort.cuh>
+#else
+#include "bvh/build_cpu.h"
 #endif
 
 namespace bvh {
@@ -77,7 +79,7 @@ double sort_pairs_ms(int64_t n, int repeats) {
         scratch.deallocate(temp, bytes);
         cuda_check(e, "sort");
 #else
-        thrust::sort_by_key(thrust::device(scratch), keys.begin(), keys.end(), values.begin());
+        radix_sort_pairs_cpu(raw(keys), raw(values), raw(keys_alt), raw(values_alt), n, 32);
 #endif
         double t = timer.stop();
         if (r > 0) ms.push_back(t);

@@ -7,6 +7,8 @@
 #include <thrust/execution_policy.h>
 
 #include <chrono>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 
 #include "api.h"
@@ -112,6 +114,14 @@ struct CpuThresholdCache {
 };
 #endif
 
+// Storage of a released built tree, handed to the next build of its volume, so that a rebuild
+// neither allocates nor first-touches new tree memory (page faults cost more than the build
+// on the CPU); at most one spare is kept.
+struct TreeStoragePool {
+    std::mutex mutex;
+    std::unique_ptr<TreeCore::Impl> spare;
+};
+
 // One rebuild-cache slot: the classification a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
@@ -133,7 +143,9 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint32_t> keys32;
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
+    thrust::device_vector<int32_t> split_work;  // CPU: karras_split_cpu's stack and tables (build_cpu.h)
     thrust::device_vector<int32_t> compacted;  // compaction output, one slot per brick
+    std::shared_ptr<TreeStoragePool> tree_pool = std::make_shared<TreeStoragePool>();
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
