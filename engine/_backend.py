@@ -52,3 +52,8 @@ def device_info(backend: str) -> dict:
     """Name of the device and thread count of a backend."""
     module = core(backend)
     return {"backend": backend, "device": module.device_name(), "threads": module.thread_count()}
+
+
+def set_thread_count(backend: str, n: int) -> None:
+    """Sets the OpenMP threads of later cpu-backend calls from this Python thread (no-op for cuda)."""
+    core(backend).set_thread_count(int(n))

@@ -2,6 +2,14 @@
 render time of a 512x512 image, on one backend; prints a table and writes JSON.
 
     python -m engine.bench_engine [--backend cpu|cuda] [--sizes 256 512] [--out FILE]
+                                  [--build-sizes 256 512 1024] [--threads 1 2]
+
+Memory-floor rows (all measured in the same run as their ceilings, once per thread count):
+vote/paper classification of uint8, uint16 and float32 copies of each volume against one read
+of it at the measured copy bandwidth (target <= 5x, aim 2x), and the LBVH build after
+classification (range mode, the builder call alone) against obvhs `fastest` (target: 2x
+faster) and Embree's commit (10x faster) on the same bricks, with the sort against the bare
+sort of as many pairs (cpu backend; obvhs and Embree rows need cargo and embreex).
 
 Volumes come from datasets_gen's n-body generator with its sparse preset (`--source nbody`,
 the default) or from a labelled stand-in of clustered blobs (`--source standin`).
@@ -104,6 +112,131 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
     return row
 
 
+def _timed(fn, repeats):
+    """Median ms of fn() (which returns its own ms) after one warm-up."""
+    fn()
+    return _median([fn() for _ in range(repeats)])
+
+
+def scaled_copies(arr: np.ndarray, tf):
+    """uint8, uint16 (x257) and float32 copies of a uint8 volume, with the transfer function for each."""
+    lo, hi = tf.domain
+    yield "uint8", arr, tf
+    yield "uint16", arr.astype(np.uint16) * np.uint16(257), engine.TransferFunction(tf.table, (lo * 257, hi * 257))
+    yield "float32", arr.astype(np.float32), tf
+
+
+def classify_floor(arr: np.ndarray, tf, backend: str, copy_gbs: float, repeats: int) -> list[dict]:
+    """vote/paper classification per voxel type against one read of the volume at copy bandwidth."""
+    out = []
+    for dtype, data, dtf in scaled_copies(arr, tf):
+        vol = engine.Volume(data, backend=backend)
+        read_ms = data.nbytes / (copy_gbs * 1e6)
+        for mode in ("vote", "paper"):
+            ms = _timed(lambda: vol.classify(dtf, mode).classify_ms, repeats)
+            out.append({"dtype": dtype, "mode": mode, "ms": ms, "bytes": data.nbytes, "read_ms": read_ms,
+                        "gbs": data.nbytes / (ms * 1e6), "x_read": ms / read_ms, "fraction_of_copy": read_ms / ms})
+        del vol
+    return out
+
+
+def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool) -> dict:
+    """LBVH build after classification (range mode) against obvhs fastest and Embree on the same bricks."""
+    vol = engine.Volume(arr, backend=backend)
+    infos = []
+    engine.build_lbvh(vol, tf, mode="range", cache=False)
+    for _ in range(repeats):
+        infos.append(engine.build_lbvh(vol, tf, mode="range", cache=False)[1])
+    post = _median([sum(v for k, v in i.phases.items() if k != "classify") for i in infos])
+    n = infos[0].bricks_nonempty
+    row = {"bricks": n, "lbvh_post_classify_ms": post, "lbvh_build_ms": _median([i.total_ms for i in infos]),
+           "sort_ms": _median([i.phases["sort"] for i in infos]), "bare_sort_ms": ceilings.sort_pairs_ms(backend, max(n, 1))}
+    row["sort_over_bare"] = row["sort_ms"] / row["bare_sort_ms"]
+    if baselines:
+        bricks = vol.classify(tf, mode="range")
+        lo, hi = bricks.boxes()
+        try:
+            from baselines import obvhs
+
+            row["obvhs_fastest_ms"] = obvhs.build(lo, hi, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms["builder"]
+            row["obvhs_over_lbvh"] = row["obvhs_fastest_ms"] / post
+        except Exception as err:  # no cargo / crate build failure: report, don't stop the run
+            row["obvhs_error"] = str(err)[:120]
+        try:
+            from baselines.embree import EmbreeBrickScene
+
+            row["embree_commit_ms"] = _median([EmbreeBrickScene.from_brick_set(bricks, vol.dims).timings_ms["commit"]
+                                               for _ in range(max(1, min(repeats, 3)))])
+            row["embree_over_lbvh"] = row["embree_commit_ms"] / post
+        except Exception as err:
+            row["embree_error"] = str(err)[:120]
+    return row
+
+
+def floor_rows(sizes, build_sizes, backend: str, repeats: int, threads: list[int]) -> dict:
+    """Memory-floor rows for every thread count: ceilings, classification and build (see the module doc)."""
+    out = {"threads": {}}
+    volumes = {}
+    for size in sorted(set(sizes) | set(build_sizes)):
+        from datasets_gen import cache
+
+        volumes[size] = np.asarray(cache.get_or_generate("nbody", size, "uint8", 0).array)
+    tf = nbody_volume_tf()
+    for t in threads:
+        engine._backend.set_thread_count(backend, t)
+        copy_gbs = ceilings.copy_bandwidth_gbs(backend, 1 << 30 if backend == "cuda" else 1 << 28)
+        rows = {"copy_gbs": copy_gbs, "classify": {}, "build": {}}
+        for size in sizes:
+            print(f"[bench] floor {backend} {t} threads classify {size}^3 ...", flush=True)
+            rows["classify"][size] = classify_floor(volumes[size], tf, backend, copy_gbs, repeats)
+        for size in build_sizes:
+            print(f"[bench] floor {backend} {t} threads build {size}^3 ...", flush=True)
+            rows["build"][size] = build_floor(volumes[size], tf, backend, repeats, backend == "cpu")
+        out["threads"][t] = rows
+    engine._backend.set_thread_count(backend, max(threads))
+    return out
+
+
+def nbody_volume_tf():
+    """The n-body sparse preset (uint8) as a TransferFunction."""
+    from datasets_gen import presets
+
+    preset = presets.get("nbody", "sparse", dtype="uint8")
+    return engine.TransferFunction(preset.table, preset.domain)
+
+
+def print_floor(floor):
+    def fmt(v, spec):
+        return format(v, spec) if isinstance(v, (int, float)) else "-".rjust(int(spec.split(".")[0].lstrip(">") or 1))
+
+    print(f"\n{'thr':>3} {'size':>5} {'dtype':>8} {'mode':>5} {'ms':>8} {'GB/s':>7} {'1 read ms':>9} {'x read':>7} "
+          f"{'of copy':>7}   (target x read <= 5, aim 2)")
+    for t, rows in floor["threads"].items():
+        for size, items in rows["classify"].items():
+            for c in items:
+                print(f"{t:>3} {size:>5} {c['dtype']:>8} {c['mode']:>5} {c['ms']:>8.2f} {c['gbs']:>7.1f} {c['read_ms']:>9.2f} "
+                      f"{c['x_read']:>7.2f} {c['fraction_of_copy']:>7.2f}   copy {rows['copy_gbs']:.1f} GB/s")
+    print(f"\n{'thr':>3} {'size':>5} {'bricks':>7} {'lbvh ms':>8} {'obvhs ms':>9} {'embree ms':>10} {'obvhs/lbvh':>10} "
+          f"{'embree/lbvh':>11} {'sort ms':>8} {'bare ms':>8} {'sort/bare':>9}   (lbvh: after classify; targets 2x, 10x)")
+    for t, rows in floor["threads"].items():
+        for size, b in rows["build"].items():
+            print(f"{t:>3} {size:>5} {b['bricks']:>7} {b['lbvh_post_classify_ms']:>8.3f} {fmt(b.get('obvhs_fastest_ms'), '>9.3f')} "
+                  f"{fmt(b.get('embree_commit_ms'), '>10.2f')} {fmt(b.get('obvhs_over_lbvh'), '>10.2f')} "
+                  f"{fmt(b.get('embree_over_lbvh'), '>11.1f')} {b['sort_ms']:>8.3f} {b['bare_sort_ms']:>8.3f} {b['sort_over_bare']:>9.2f}")
+
+
+def print_render_bound(rows):
+    """Naive vs BVH sample rates and the bound on the BVH speed-up: if skipping were free, the
+    BVH frame would cost the naive one times the fraction of samples it keeps."""
+    print(f"\n{'size':>5} {'naive Ms/s':>11} {'bvh Ms/s':>9} {'kept':>6} {'bound x':>8} {'speedup':>8} {'of bound':>8}")
+    for row in rows:
+        r = row["render"]
+        kept = r["bvh"]["samples"] / r["naive"]["samples"] if r["naive"]["samples"] else float("nan")
+        bound = 1.0 / kept if kept > 0 else float("nan")
+        print(f"{row['size']:>5} {r['naive']['samples_per_s'] / 1e6:>11.2f} {r['bvh']['samples_per_s'] / 1e6:>9.2f} "
+              f"{kept:>6.3f} {bound:>8.2f} {r['speedup_bvh_over_naive']:>8.2f} {r['speedup_bvh_over_naive'] / bound:>8.2f}")
+
+
 def print_table(rows):
     print(f"\n{'size':>5} {'mode/refit':<18} {'classify':>9} {'compact':>8} {'morton':>7} {'sort':>7} {'split':>7} "
           f"{'refit':>7} {'world':>7} {'build ms':>9} {'bricks':>8} {'Mbricks/s':>9}")
@@ -133,6 +266,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--image", type=int, default=512)
     ap.add_argument("--out", type=Path, default=Path("reports/bench_engine.json"))
+    ap.add_argument("--build-sizes", type=int, nargs="*", default=[256, 512, 1024],
+                    help="sizes of the LBVH-vs-obvhs/Embree build rows (n-body from the datasets_gen cache)")
+    ap.add_argument("--threads", type=int, nargs="*", default=None,
+                    help="thread counts of the memory-floor rows (cpu; default 1 and all)")
+    ap.add_argument("--no-floor", dest="floor", action="store_false", help="skip the memory-floor rows")
     args = ap.parse_args(argv)
     rows = []
     for size in args.sizes:
@@ -140,9 +278,16 @@ def main(argv=None) -> int:
         rows.append(bench_size(size, args.backend, args.source, args.repeats, args.image))
     result = {"machine": {"platform": platform.platform(), "python": sys.version.split()[0],
                           **engine.device_info(args.backend)}, "rows": rows}
+    if args.floor:
+        most = engine.device_info(args.backend)["threads"] or 1
+        threads = args.threads or (sorted({1, most}) if args.backend == "cpu" else [most])
+        result["floor"] = floor_rows(args.sizes, args.build_sizes, args.backend, args.repeats, threads)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print_table(rows)
+    print_render_bound(rows)
+    if args.floor:
+        print_floor(result["floor"])
     print(f"\nwrote {args.out}")
     return 0
 

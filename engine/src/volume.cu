@@ -161,6 +161,14 @@ std::string device_name() {
 #endif
 }
 
+void set_thread_count(int n) {
+#if defined(__CUDACC__)
+    (void)n;
+#else
+    omp_set_num_threads(n < 1 ? 1 : n);
+#endif
+}
+
 int thread_count() {
 #if defined(__CUDACC__)
     return 0;

@@ -141,6 +141,8 @@ int device_count();
 std::string device_name();
 // Worker threads (cpu: OpenMP threads; cuda: 0).
 int thread_count();
+// Sets the OpenMP threads of later cpu-backend calls from this thread (no-op on cuda).
+void set_thread_count(int n);
 
 }  // namespace BVH_NS
 }  // namespace bvh
