@@ -7,8 +7,9 @@ and its transfer-function preset (default ``sparse``), every registered builder 
 after one warm-up (median reported, phases too) on each backend, and renders one
 orthographic frame (``--image`` pixels square, ``--rotation`` degrees) ``--repeats`` times;
 the image is compared bit for bit with the naive marcher's on the same backend. Ratios are
-to ``lbvh`` on the cpu backend. For obvhs, the crate's own any-hit traversal over the same
-camera rays is timed too (a traversal comparison: it visits the boxes, it does not march),
+to ``lbvh`` on the cpu backend; ``call ms`` is the builder call alone on the classified
+bricks (lbvh: its phases after classify; obvhs: the builder; Embree: the commit). For obvhs,
+the crate's own any-hit traversal over the same camera rays is timed too (a traversal comparison: it visits the boxes, it does not march),
 and for Embree the brick enumeration is timed on 1, 2, 4, ... threads up to the core count,
 which shows whether embreex releases the GIL. A builder whose tree the engine cannot render
 exactly (overlapping siblings) is reported with its build numbers and the reason.
@@ -133,7 +134,24 @@ def bench_volume(array, size, backends, builders, args) -> list[dict]:
     return rows
 
 
+# Phases that are the builder call alone (classification excluded) per builder family.
+_CALL_PHASES = {"embree": ("commit",), "obvhs": ("builder",)}
+
+
+def builder_call_ms(row) -> float | None:
+    """The builder call alone on the classified bricks: lbvh's phases after classify, obvhs's
+    builder, Embree's commit (the issue-18 comparison); None for naive."""
+    phases = row.get("phases_ms") or {}
+    if row["builder"] == "naive" or not phases:
+        return None
+    family = row["builder"].split("-")[0]
+    keys = _CALL_PHASES.get(family) or [k for k in row.get("build_phases", phases) if k != "classify"]
+    return float(sum(phases[k] for k in keys if k in phases))
+
+
 def _add_ratios(rows):
+    for r in rows:
+        r["call_ms"] = builder_call_ms(r)
     for size in {r["size"] for r in rows}:
         ref = next((r for r in rows if r["size"] == size and r["builder"] == "lbvh" and r["backend"] == "cpu"), None)
         if ref is None:
@@ -143,6 +161,8 @@ def _add_ratios(rows):
                 continue
             if ref.get("build_ms"):
                 r["build_ratio_to_lbvh_cpu"] = r["build_ms"] / ref["build_ms"]
+            if ref.get("call_ms") and r.get("call_ms") is not None:
+                r["call_ratio_to_lbvh_cpu"] = r["call_ms"] / ref["call_ms"]
             if ref.get("frame_ms") and r.get("frame_ms") is not None:
                 r["frame_ratio_to_lbvh_cpu"] = r["frame_ms"] / ref["frame_ms"]
 
@@ -169,7 +189,7 @@ def _line(r) -> str:
 
 def summary(rows) -> str:
     """Table of build/frame ratios to lbvh-cpu and the extra timings."""
-    out = [f"{'size':>5} {'backend':>7} {'builder':>14} {'build/lbvh':>10} {'frame/lbvh':>10}  notes"]
+    out = [f"{'size':>5} {'backend':>7} {'builder':>14} {'build/lbvh':>10} {'call ms':>9} {'call/lbvh':>9} {'frame/lbvh':>10}  notes"]
     for r in rows:
         notes = []
         if "render_error" in r:
@@ -181,6 +201,7 @@ def summary(rows) -> str:
         if r["builder"] != "naive" and r.get("phases_ms"):
             notes.append("phases " + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_ms"].items()))
         out.append(f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ratio_to_lbvh_cpu'), 10, 3)} "
+                   f"{_fmt(r.get('call_ms'), 9, 3)} {_fmt(r.get('call_ratio_to_lbvh_cpu'), 9, 2)} "
                    f"{_fmt(r.get('frame_ratio_to_lbvh_cpu'), 10, 3)}  {'; '.join(notes)}")
     return "\n".join(out)
 
