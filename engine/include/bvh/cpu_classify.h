@@ -157,9 +157,11 @@ struct TypedRuns {
 template <class T>
 struct SlabRows {
     std::vector<T> zmin[2], zmax[2], ymin, ymax;
-    std::vector<uint8_t> pass;
-    // pass holds a brick of zeros past nx, so brick tests read whole bricks.
-    SlabRows(int nx, int B) : ymin(nx + 1), ymax(nx + 1), pass(nx + B, 0) {
+    std::vector<uint8_t> pass;  // one row's tests
+    std::vector<uint8_t> acc;   // per brick row of the slab: OR of the tests of its rows (stride nx + B)
+    // pass and acc rows hold a brick of zeros past nx, so brick tests read whole bricks.
+    SlabRows(int nx, int B, int bny)
+        : ymin(nx + 1), ymax(nx + 1), pass(nx + B, 0), acc(static_cast<size_t>(bny) * (nx + B), 0) {
         for (int r = 0; r < 2; ++r) {
             zmin[r].resize(nx);
             zmax[r].resize(nx);
@@ -236,6 +238,31 @@ BVH_ROW_LOOP uint8_t cell_row(const T* __restrict__ ylo, const T* __restrict__ y
     return any;
 }
 
+// Vote tests of a row of cells OR-ed into a brick row's accumulator.
+template <class T, int K>
+BVH_ROW_LOOP void cell_row_or(const T* __restrict__ ylo, const T* __restrict__ yhi, const TypedRuns<T, K>& runs,
+                              uint8_t* __restrict__ acc, int n) {
+    for (int i = 0; i < n; ++i) acc[i] |= runs.cell(min_of(ylo[i], ylo[i + 1]), max_of(yhi[i], yhi[i + 1]));
+}
+
+// Paper tests of a row of voxels OR-ed into a brick row's accumulator.
+template <class T, int K>
+BVH_ROW_LOOP void value_row_or(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ acc, int n) {
+    for (int i = 0; i < n; ++i) acc[i] |= runs.cell(row[i], row[i]);
+}
+
+// acc |= pass over n bytes.
+BVH_ROW_LOOP void or_row(const uint8_t* __restrict__ pass, uint8_t* __restrict__ acc, int n) {
+    for (int i = 0; i < n; ++i) acc[i] |= pass[i];
+}
+
+// Marks the slab's bricks from its accumulator rows (cells: vote mode) and clears them.
+inline void mark_slab_bricks(uint8_t* acc, int nx, const BrickGrid& bg, bool cells, uint8_t* out) {
+    const size_t stride = static_cast<size_t>(nx) + bg.B;
+    for (int by = 0; by < bg.bny; ++by) mark_row_bricks(acc + by * stride, bg, cells, out + static_cast<size_t>(by) * bg.bnx);
+    std::memset(acc, 0, stride * bg.bny);
+}
+
 // Paper tests of a row of voxels; any set?
 template <class T, int K>
 BVH_ROW_LOOP uint8_t value_row(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ pass, int n) {
@@ -254,6 +281,7 @@ void vote_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>
                uint8_t* out) {
     const int nx = bg.nx, ny = bg.ny, nz = bg.nz, B = bg.B;
     const size_t plane = static_cast<size_t>(nx) * ny;
+    const size_t stride = static_cast<size_t>(nx) + B;
     std::memset(out, 0, static_cast<size_t>(bg.bny) * bg.bnx);
     // Cell plane k blends voxel planes k and k+1 (clamped); cell -1 equals cell 0 and is skipped.
     for (int k = max_of(bz * B - 1, 0); k <= min_of(bz * B + B, nz) - 1; ++k) {
@@ -269,16 +297,21 @@ void vote_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>
                        r.zmax[cur].data(), r.zmin[cur ^ 1].data(), r.zmax[cur ^ 1].data(), ylo, yhi, nx);
             ylo[nx] = ylo[nx - 1];
             yhi[nx] = yhi[nx - 1];
-            const uint8_t* pass = r.pass.data();
-            uint8_t any = cell_row(ylo, yhi, runs, r.pass.data(), nx);
             cur ^= 1;
-            if (!any) continue;
             // Cell row j belongs to brick j / B, and to the next one when it is that one's cell -1.
-            int by = j / B;
-            mark_row_bricks(pass, bg, true, out + static_cast<size_t>(by) * bg.bnx);
-            if ((j + 1) % B == 0 && by + 1 < bg.bny) mark_row_bricks(pass, bg, true, out + static_cast<size_t>(by + 1) * bg.bnx);
+            const int by = j / B;
+            uint8_t* acc = r.acc.data() + static_cast<size_t>(by) * stride;
+            if ((j + 1) % B == 0 && by + 1 < bg.bny) {
+                if (cell_row(ylo, yhi, runs, r.pass.data(), nx)) {
+                    or_row(r.pass.data(), acc, nx);
+                    or_row(r.pass.data(), acc + stride, nx);
+                }
+            } else {
+                cell_row_or(ylo, yhi, runs, acc, nx);
+            }
         }
     }
+    mark_slab_bricks(r.acc.data(), nx, bg, true, out);
 }
 
 // Paper mode over brick slab bz (see the header comment for the float look-up).
@@ -287,17 +320,18 @@ void paper_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K
                 const TFTable& tf, SlabRows<T>& r, uint8_t* out) {
     const int nx = bg.nx, ny = bg.ny, nz = bg.nz, B = bg.B;
     const size_t plane = static_cast<size_t>(nx) * ny;
+    const size_t stride = static_cast<size_t>(nx) + B;
     std::memset(out, 0, static_cast<size_t>(bg.bny) * bg.bnx);
     for (int k = bz * B; k <= min_of(bz * B + B, nz) - 1; ++k) {
         for (int j = 0; j < ny; ++j) {
             const T* row = data + static_cast<size_t>(k) * plane + static_cast<size_t>(j) * nx;
+            if (exact) {
+                value_row_or(row, runs, r.acc.data() + static_cast<size_t>(j / B) * stride, nx);
+                continue;
+            }
             const uint8_t* pass = r.pass.data();
             if (!value_row(row, runs, r.pass.data(), nx)) continue;
             uint8_t* flags = out + static_cast<size_t>(j / B) * bg.bnx;
-            if (exact) {
-                mark_row_bricks(pass, bg, false, flags);
-                continue;
-            }
             for (int bx = 0; bx < bg.bnx; ++bx) {
                 if (flags[bx]) continue;
                 for (int i = bx * B; i < min_of(bx * B + B, nx); ++i) {
@@ -309,6 +343,7 @@ void paper_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K
             }
         }
     }
+    if (exact) mark_slab_bricks(r.acc.data(), nx, bg, false, out);
 }
 
 // Classifies every slab into flags (vote: true, paper: false), K runs per test.
@@ -319,7 +354,7 @@ void classify_slabs_k(const T* data, const BrickGrid& bg, bool vote, const Value
     const size_t slab = static_cast<size_t>(bg.bny) * bg.bnx;
 #pragma omp parallel
     {
-        SlabRows<T> rows(bg.nx, bg.B);
+        SlabRows<T> rows(bg.nx, bg.B, bg.bny);
 #pragma omp for schedule(dynamic, 1)
         for (int bz = 0; bz < bg.bnz; ++bz) {
             if (vote)
