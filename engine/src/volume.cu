@@ -131,6 +131,7 @@ const TFTable& VolumeCore::Impl::classification_tf(const TransferFunctionData& t
     if (!same) {
         tf_device = std::make_unique<DeviceTF>(tf, 0.0f);
         tf_host = tf;
+        ++tf_version;
     }
     return tf_device->view;
 }
@@ -157,6 +158,14 @@ std::string device_name() {
     return p.name;
 #else
     return "cpu (Thrust OpenMP, " + std::to_string(omp_get_max_threads()) + " threads)";
+#endif
+}
+
+void set_thread_count(int n) {
+#if defined(__CUDACC__)
+    (void)n;
+#else
+    omp_set_num_threads(n < 1 ? 1 : n);
 #endif
 }
 

@@ -7,6 +7,8 @@
 #include <thrust/execution_policy.h>
 
 #include <chrono>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 
 #include "api.h"
@@ -19,6 +21,8 @@
 
 #if defined(__CUDACC__)
 #include <cuda_runtime.h>
+#else
+#include "cpu_classify.h"
 #endif
 
 namespace bvh {
@@ -108,6 +112,22 @@ struct TreeCore::Impl {
     thrust::device_vector<WideLeaf> wide_leaves;  // width per wide node
 };
 
+#if !defined(__CUDACC__)
+// CPU classification thresholds (cpu_classify.h) of one mode, for transfer function version tf_version.
+struct CpuThresholdCache {
+    uint64_t tf_version = 0;
+    ValueThresholds t;
+};
+#endif
+
+// Storage of a released built tree, handed to the next build of its volume, so that a rebuild
+// neither allocates nor first-touches new tree memory (page faults cost more than the build
+// on the CPU); at most one spare is kept.
+struct TreeStoragePool {
+    std::mutex mutex;
+    std::unique_ptr<TreeCore::Impl> spare;
+};
+
 // One rebuild-cache slot: the classification and shape a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
@@ -129,6 +149,7 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint32_t> keys32;
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
+    thrust::device_vector<int32_t> split_work;  // CPU: karras_split_cpu's stack and tables (build_cpu.h)
     thrust::device_vector<int32_t> compacted;  // compaction output, one slot per brick
     // Tree shaping scratch (shape.cu).
     thrust::device_vector<LeafRange> leaf_ranges;
@@ -140,10 +161,16 @@ struct VolumeCore::Impl {
     thrust::device_vector<WideNode<4>> shape_wide4;
     thrust::device_vector<WideNode<8>> shape_wide8;
     thrust::device_vector<WideLeaf> shape_wide_leaves;
+    std::shared_ptr<TreeStoragePool> tree_pool = std::make_shared<TreeStoragePool>();
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
     double upload_ms = 0.0, ranges_ms = 0.0;
+    uint64_t tf_version = 0;  // bumped when tf_device is replaced (caches derived from it compare it)
+#if !defined(__CUDACC__)
+    CpuThresholdCache cpu_thresholds[2];  // [paper, vote]
+    int nan_state = -1;                   // float volumes: -1 unknown, 0 no NaN, 1 some NaN
+#endif
 
     template <class T>
     VoxelGrid<T> voxel_grid() const {
@@ -175,9 +202,9 @@ struct VolumeCore::Impl {
     // Raw (classification) transfer function on the device, uploaded only when it changed.
     const TFTable& classification_tf(const TransferFunctionData& tf);
 
-    // Fills `flags` (one byte per brick) by the given classification mode; per_brick forces
-    // the per-brick functors (the reference the run path is tested against).
-    void classify_into_flags(const TFTable& tf, ClassifyMode mode, bool per_brick = false);
+    // Fills `flags` (one byte per brick) by the given classification mode and path (the
+    // per-brick functors are the reference the other paths are tested against).
+    void classify_into_flags(const TFTable& tf, ClassifyMode mode, ClassifyPath path = ClassifyPath::fastest);
 
     // Derives the shaped tree (merged leaves, level order, wide nodes) from the binary LBVH in
     // `tree` (Karras layout, boxes refit, leaf ranges in `leaf_ranges`); shape.cu.
