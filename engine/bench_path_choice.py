@@ -9,7 +9,9 @@ views, it renders naive, and with every tree shape forced and automatic. A least
 node fetch, box test, leaf and tree sample in units of one naive sample, per tree width class
 (binary, wide). Then, per configuration, the automatic render's time against the better of
 naive and forced-tree time: the choice target is at most 5 % slower. Timings: one warm-up,
-the median of --repeats. Not a test: nothing is asserted.
+the median of --repeats. The choice is judged by the forced render of the path it took plus
+the probe's share, so that render-to-render noise is not counted as a wrong choice. Not a
+test: nothing is asserted.
 """
 from __future__ import annotations
 
@@ -71,21 +73,18 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
 
 
 def fit_weights(rows: list[dict]) -> dict:
-    """Least-squares weights: ms per naive sample, then per width class the weights of a tree
-    sample, node fetch, box test and leaf in naive-sample units (non-negative)."""
+    """Least-squares weights per width class (binary, wide): a tree sample, node fetch, box test
+    and leaf, each in units of one naive sample of the same scene (tree time divided by the
+    scene's naive time per sample, so that scenes with dearer samples weigh alike); non-negative."""
     from scipy.optimize import nnls
 
-    ns = np.array([r["naive_samples"] for r in rows], float)
-    nt = np.array([r["naive_ms"] for r in rows], float)
-    keep = ns > 0
-    ms_per_sample = float(np.sum(nt[keep] * ns[keep]) / np.sum(ns[keep] ** 2))
-    out = {"ms_per_naive_sample": ms_per_sample, "classes": {}}
+    out = {"classes": {}}
     for cls, pick in (("binary", lambda r: r["width"] == 2), ("wide", lambda r: r["width"] > 2)):
-        sub = [r for r in rows if pick(r) and r["samples"] + r["fetches"] > 0]
+        sub = [r for r in rows if pick(r) and r["naive_samples"] > 0 and r["samples"] + r["fetches"] > 0]
         if len(sub) < 4:
             continue
         a = np.array([[r["samples"], r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
-        b = np.array([r["tree_ms"] / ms_per_sample for r in sub], float)
+        b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
         scale = a.max(axis=0)
         scale[scale == 0] = 1.0
         w, _ = nnls(a / scale, b)
@@ -97,18 +96,23 @@ def fit_weights(rows: list[dict]) -> dict:
 
 
 def choice_table(rows: list[dict]) -> list[dict]:
-    """Per row: the automatic render against the better of naive and forced tree."""
+    """Per row: the path the automatic render chose, timed by its own forced render (so that
+    render-to-render noise does not count as a wrong choice), plus the probe's measured share,
+    against the better of naive and forced tree."""
     out = []
     for r in rows:
         best = min(r["naive_ms"], r["tree_ms"])
+        chosen = r["naive_ms"] if r["auto_path"] == "naive" else r["tree_ms"]
+        probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
         out.append({**{k: r[k] for k in ("dataset", "size", "preset", "view", "shape", "auto_path")},
                     "naive_ms": r["naive_ms"], "tree_ms": r["tree_ms"], "auto_ms": r["auto_ms"],
-                    "auto_over_best": r["auto_ms"] / best if best > 0 else float("nan")})
+                    "probe_share": probe,
+                    "auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan")})
     return out
 
 
 def print_report(fit: dict, table: list[dict]) -> None:
-    print(f"\nms per naive sample: {fit['ms_per_naive_sample']:.3e}")
+    print("\ncost-model fit (path_cost.h weights, naive-sample units):")
     for cls, w in fit["classes"].items():
         print(f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
               f"test {w['test']:.3f} leaf {w['leaf']:.3f}  ({w['rows']} renders, median |rel err| "

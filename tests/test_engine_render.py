@@ -195,7 +195,7 @@ def test_sparse_scene_takes_the_tree_by_cost(backend):
     naive, _ = engine.render(volume, tf, cam)
     img, ai = engine.render(volume, tf, cam, tree)
     assert ai.choice == "auto" and ai.path == "bvh-wide8" and 0 < ai.cost_bvh < ai.cost_naive
-    assert 0 < ai.probe_rays <= 96 * 96 // 16
+    assert 16 <= ai.probe_rays <= 96 * 96 // 64 + 32
     assert_images_equal(img, naive, f"{backend}-sparse-auto")
     _, ni = engine.render(volume, tf, cam, tree, path="naive")
     assert ni.path == "naive" and ni.choice == "forced" and ni.fetches == 0

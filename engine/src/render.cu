@@ -184,9 +184,11 @@ struct InVolume {
     BVH_HD int64_t operator()(int64_t pix) const { return pixel_segment(cam, frame, dt, pix).K > 0 ? 1 : 0; }
 };
 
-// Probe grid stride: about min(4096, pixels / 16) probe rays, at least one.
+// Probe grid stride: about min(4096, pixels / 64) probe rays (at least 16, or every pixel of a
+// tinier image), so that the probe costs under 2 % of a render that takes the tree.
 static int probe_stride(int width, int height) {
-    double target = std::min(4096.0, std::max(1.0, static_cast<double>(width) * height / 16.0));
+    double pixels = static_cast<double>(width) * height;
+    double target = std::min(pixels, std::min(4096.0, std::max(16.0, pixels / 64.0)));
     int stride = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(width) * height / target)));
     return std::max(stride, 1);
 }

@@ -1,5 +1,5 @@
 // path_cost.h — the cost model by which a render with a tree chooses naive marching or tree
-// traversal (RenderPath::automatic). A probe of about 4096 rays (1/16 of the pixels at
+// traversal (RenderPath::automatic). A probe of about 4096 rays (1/64 of the pixels at
 // most) traces the image with the tree and counts, per ray, the samples, node fetches, box
 // tests and leaves of the tree path, and the samples naive marching would take on the same
 // ray (up to the same early-termination sample). Each count is weighted by a per-backend
