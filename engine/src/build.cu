@@ -17,6 +17,7 @@
 #endif
 #include "bvh/karras.h"
 #include "bvh/morton.h"
+#include "bvh/omp_levels.h"
 #include "bvh/refit.h"
 
 namespace bvh {
@@ -70,6 +71,7 @@ static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int3
     return {k.Current(), v.Current()};
 #else
     (void)end_bit;
+    SingleLevelOpenMP single_level;
     thrust::sort_by_key(s.policy(), keys, keys + n, values);
     return {keys, values};
 #endif

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "bvh/core_impl.h"
+#include "bvh/omp_levels.h"
 
 #if defined(__CUDACC__)
 #include <cub/device/device_radix_sort.cuh>
@@ -63,6 +64,7 @@ double sort_pairs_ms(int64_t n, int repeats) {
     PhaseTimer timer;
     std::vector<double> ms;
     ScratchAllocator scratch;
+    SingleLevelOpenMP single_level;
     for (int r = 0; r <= repeats; ++r) {
         thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n),
                          HashFill{raw(keys), raw(values), static_cast<uint32_t>(r)});
