@@ -175,14 +175,8 @@ def _open_entry(record_path: Path, record: dict[str, Any]) -> VolumeData:
     return VolumeData(array, tuple(record["spacing"]), tuple(record["origin"]), record["name"], meta)
 
 
-def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
-                    progress: Callable[[float], None] | None = None,
-                    directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData:
-    """The cached volume for (generator, size, dtype, seed, device), generating and caching it atomically if needed.
-
-    device: "cpu", "gpu" or "auto" (the GPU where the generator has a GPU path, one is
-    usable and the size is large enough); GPU and CPU volumes are separate entries.
-    """
+def _locate(name: str, size: int | None, dtype: str, seed: int, directory, device: str):
+    """(generator, size, dtype name, resolved device, key, params, record path) of a cache request (dir created)."""
     generator = get_generator(name)
     size = int(size or generator.default_size)
     dtype = np.dtype(dtype).name
@@ -192,9 +186,27 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
     directory = cache_dir(directory)
     clean_stale_temps(directory)
     key, params = cache_key(name, size, dtype, seed, device)
-    stem = entry_stem(params, key)
-    record_path = directory / f"{stem}.json"
-    data_path = directory / f"{stem}.npy"
+    return generator, size, dtype, device, key, params, directory / f"{entry_stem(params, key)}.json"
+
+
+def lookup(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
+           directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData | None:
+    """The cached volume for (generator, size, dtype, seed, device), or None when it is not cached (never generates)."""
+    *_, record_path = _locate(name, size, dtype, seed, directory, device)
+    record = read_record(record_path)
+    return None if record is None else _open_entry(record_path, record)
+
+
+def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
+                    progress: Callable[[float], None] | None = None,
+                    directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData:
+    """The cached volume for (generator, size, dtype, seed, device), generating and caching it atomically if needed.
+
+    device: "cpu", "gpu" or "auto" (the GPU where the generator has a GPU path, one is
+    usable and the size is large enough); GPU and CPU volumes are separate entries.
+    """
+    generator, size, dtype, device, key, params, record_path = _locate(name, size, dtype, seed, directory, device)
+    directory, data_path = record_path.parent, record_path.with_suffix(".npy")
     record = read_record(record_path)
     if record is not None:
         if progress is not None:

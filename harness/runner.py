@@ -237,7 +237,9 @@ class Runner:
         dataset, size, dtype, seed = volume_key
         started = time.perf_counter()
         try:
-            data = cache.get_or_generate(dataset, size, dtype, seed)
+            data = cache.lookup(dataset, size, dtype, seed)
+            if data is None:
+                data = _generate_in_child(dataset, size, dtype, seed, self.log)
         except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
@@ -442,6 +444,27 @@ class Runner:
         colours = (render_reference(data.array, tf, camera, data.spacing, data.origin, step=step, pixels=chosen)
                    if chosen.size else np.zeros((0, 4)))
         return _ErrorReference(chosen, colours, step)
+
+
+def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print):
+    """Generates a volume into the dataset cache in a child process (`bvhbench generate`, its progress bar on
+    stderr) and opens the entry here. The measuring process never runs the generators, so no thread pool, nesting
+    setting or heap they leave behind (numba's OpenMP layer, its workers) can touch a measured phase."""
+    import subprocess
+    import sys
+
+    from datasets_gen import cache
+
+    log(f"generating {dataset} {size}^3 {dtype} (seed {seed}) in a child process")
+    command = [sys.executable, "-m", "harness.cli", "generate", dataset, "--size", str(size), "--dtype", dtype,
+               "--seed", str(seed)]
+    done = subprocess.run(command, stdout=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"`{' '.join(command[2:])}` exited with status {done.returncode}")
+    data = cache.lookup(dataset, size, dtype, seed)
+    if data is None:
+        raise RuntimeError(f"`{' '.join(command[2:])}` finished but the cache holds no entry")
+    return data
 
 
 def _group(items, key) -> "OrderedDict":
