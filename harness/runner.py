@@ -1,13 +1,15 @@
 """The runner: measures every configuration of a suite and appends one row per (configuration, repeat).
 
-Order of work: each volume is generated (or read from the dataset cache) once, uploaded once
+Order of work: each volume is read from the dataset cache (generated first, when missing, in a
+child process, so the measuring process never runs the generators' thread pools), uploaded once
 per backend and brick size, and each transfer function made once; those set-up times are
 recorded (``generate_s``, ``upload_ms``) but never inside a measured frame. For every view the
 naive image is the reference: measured first when naive is part of the suite, else rendered
 once untimed. A measured frame is what the paper times per transfer-function change: the
 builder's build (``build_ms``, the phases in ``phase_*_ms``) plus one render (``render_ms``; for
 Embree also its brick enumeration, ``enumerate_ms``); ``frame_ms`` is their sum. Every repeat's
-image is compared with the reference bit for bit.
+image is compared with the reference bit for bit. The configurations of one view (every builder
+and mode) are measured interleaved, one frame of each per round (harness.timing.measure_interleaved).
 
 Rows are flushed to the results store at least every ``FLUSH_SECONDS`` and when the run ends
 or is interrupted, so an interrupted run resumes where it stopped; configurations measured
@@ -29,7 +31,7 @@ from harness.image_compare import compare_images, save_difference_png, save_rend
 from harness.machine_info import commit_info, machine_info
 from harness.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
 from harness.suite import Configuration, Suite
-from harness.timing import measure
+from harness.timing import measure_interleaved
 
 FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
@@ -239,7 +241,7 @@ class Runner:
         try:
             data = cache.lookup(dataset, size, dtype, seed)
             if data is None:
-                data = _generate_in_child(dataset, size, dtype, seed, self.log)
+                data = _generate_in_child(dataset, size, dtype, seed, self.log, self.progress)
         except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
@@ -292,11 +294,13 @@ class Runner:
                 self._fail_all(configs, f"naive reference render: {type(err).__name__}: {err}", flusher, bar,
                                summary)
                 return
-        for config in configs:
-            if bar is not None:
-                bar.set_postfix_str(config.label, refresh=False)
-            rows = self._run_config(config, data, volume, tf, camera, ref, setup, summary)
-            flusher.add(rows)
+        if bar is not None:
+            bar.set_postfix_str(f"{first.label} and {len(configs) - 1} more, interleaved", refresh=False)
+        prepared = [self._config_frame(config, data, volume, tf, camera, ref, setup, summary) for config in configs]
+        measurements = measure_interleaved([frame for frame, _, _ in prepared], self.suite.timing)
+        for config, (_, state, base), measurement in zip(configs, prepared, measurements):
+            base["interleaved"] = len(configs)
+            flusher.add(self._config_rows(config, data, tf, camera, ref, state, base, measurement, summary))
             if bar is not None:
                 bar.update(1)
 
@@ -308,8 +312,9 @@ class Runner:
         image, _ = engine.render(volume, tf, camera, step=config.step, ert=config.ert or None)
         return image
 
-    def _run_config(self, config, data, volume, tf, camera, ref, setup, summary) -> list[dict]:
-        """Measures one configuration; returns its rows (one per repeat, or one error row)."""
+    def _config_frame(self, config, data, volume, tf, camera, ref, setup, summary):
+        """(frame, state, base row) of one configuration: the measured frame function, the first repeat's image
+        and build it keeps in state, and the identity fields of its rows."""
         from baselines import registry
         from baselines.render_build import render_build
 
@@ -334,10 +339,12 @@ class Runner:
                     "nodes_visited": info["nodes"], "leaves_visited": info["leaves"], "rays": info["rays"],
                     "rays_hit": info["rays_hit"], **comparison.as_row()}
 
-        base = {**self._base_row(summary, config), **setup}
-        try:
-            measurement = measure(frame, self.suite.timing)
-        except Exception as err:
+        return frame, state, {**self._base_row(summary, config), **setup}
+
+    def _config_rows(self, config, data, tf, camera, ref, state, base, measurement, summary) -> list[dict]:
+        """A measured configuration's rows (one per repeat), or one error row when its frame raised."""
+        if isinstance(measurement, Exception):
+            err = measurement
             summary.failed += 1
             message = f"{type(err).__name__}: {err}"
             summary.errors.append((config.label, message))
@@ -446,9 +453,9 @@ class Runner:
         return _ErrorReference(chosen, colours, step)
 
 
-def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print):
-    """Generates a volume into the dataset cache in a child process (`bvhbench generate`, its progress bar on
-    stderr) and opens the entry here. The measuring process never runs the generators, so no thread pool, nesting
+def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print, progress: bool = True):
+    """Generates a volume into the dataset cache in a child process (`bvhbench generate`; its progress bar on
+    stderr when progress is on) and opens the entry here. The measuring process never runs the generators, so no thread pool, nesting
     setting or heap they leave behind (numba's OpenMP layer, its workers) can touch a measured phase."""
     import subprocess
     import sys
@@ -458,9 +465,11 @@ def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print
     log(f"generating {dataset} {size}^3 {dtype} (seed {seed}) in a child process")
     command = [sys.executable, "-m", "harness.cli", "generate", dataset, "--size", str(size), "--dtype", dtype,
                "--seed", str(seed)]
-    done = subprocess.run(command, stdout=subprocess.PIPE, text=True)
+    done = subprocess.run(command, stdout=subprocess.PIPE, stderr=None if progress else subprocess.PIPE, text=True)
     if done.returncode != 0:
-        raise RuntimeError(f"`{' '.join(command[2:])}` exited with status {done.returncode}")
+        tail = (done.stderr or "").strip().splitlines()[-1:] if not progress else []
+        raise RuntimeError(f"`{' '.join(command[2:])}` exited with status {done.returncode}"
+                           + (f": {tail[0]}" if tail else ""))
     data = cache.lookup(dataset, size, dtype, seed)
     if data is None:
         raise RuntimeError(f"`{' '.join(command[2:])}` finished but the cache holds no entry")

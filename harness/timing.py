@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -83,29 +83,75 @@ class Measurement:
         return spread_stats(r[key] for r in self.repeats)
 
 
+def _stop_reason(repeats: list, spent_s: float, policy: TimingPolicy) -> str | None:
+    """Why a series of repeats stops now (spread, then time cap, then max repeats), or None to go on."""
+    if len(repeats) >= policy.min_repeats:
+        if spread_stats(r[policy.key] for r in repeats).relative_spread < policy.target_spread:
+            return STOP_SPREAD
+        if spent_s >= policy.time_cap_s:
+            return STOP_TIME_CAP
+    return STOP_MAX_REPEATS if len(repeats) >= policy.max_repeats else None
+
+
+@dataclass
+class _Series:
+    """One frame function's repeats, its own time so far, and why it stopped or failed."""
+
+    frame: Callable[[], dict]
+    repeats: list = field(default_factory=list)
+    spent_s: float = 0.0
+    reason: str | None = None
+    error: Exception | None = None
+
+
+def measure_interleaved(frames: list, policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter
+                        ) -> list:
+    """Measures several frame functions in rounds (A B C A B C ..., as asv and pyperf interleave), so drift of a
+    shared machine falls on all of them alike: policy.warmup rounds (discarded), then rounds in which every frame
+    still going runs once, until each stops by the rules of `measure` applied to its own repeats and its own time
+    (warm-up included). Returns one Measurement per frame, or the exception that frame raised (it leaves the
+    rounds; the others go on)."""
+    series = [_Series(f) for f in frames]
+
+    def call(s: _Series) -> dict | None:
+        started = clock()
+        try:
+            result = s.frame()
+            if policy.key not in result:
+                raise KeyError(f"frame result lacks the timing key {policy.key!r}: {sorted(result)}")
+            return result
+        except Exception as err:
+            s.error = err
+            return None
+        finally:
+            s.spent_s += clock() - started
+
+    for _ in range(policy.warmup):
+        for s in series:
+            if s.error is None:
+                call(s)
+    while True:
+        active = [s for s in series if s.error is None and s.reason is None]
+        if not active:
+            break
+        for s in active:
+            result = call(s)
+            if result is not None:
+                s.repeats.append(result)
+                s.reason = _stop_reason(s.repeats, s.spent_s, policy)
+    return [s.error if s.error is not None else Measurement(s.repeats, policy.warmup, s.reason, s.spent_s)
+            for s in series]
+
+
 def measure(frame: Callable[[], dict], policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter
             ) -> Measurement:
     """Runs `frame` policy.warmup times (discarded), then repeats it until the spread of `policy.key` is under
     the target (after min_repeats), the wall-time cap is reached, or max_repeats; returns the repeats.
 
     `frame` returns a dict holding at least `policy.key`; the warm-up frames count towards the time cap.
+    An exception of `frame` propagates.
     """
-    start = clock()
-    for _ in range(policy.warmup):
-        frame()
-    repeats = []
-    reason = STOP_MAX_REPEATS
-    while len(repeats) < policy.max_repeats:
-        result = frame()
-        if policy.key not in result:
-            raise KeyError(f"frame result lacks the timing key {policy.key!r}: {sorted(result)}")
-        repeats.append(result)
-        if len(repeats) < policy.min_repeats:
-            continue
-        if spread_stats(r[policy.key] for r in repeats).relative_spread < policy.target_spread:
-            reason = STOP_SPREAD
-            break
-        if clock() - start >= policy.time_cap_s:
-            reason = STOP_TIME_CAP
-            break
-    return Measurement(repeats, policy.warmup, reason, clock() - start)
+    (result,) = measure_interleaved([frame], policy, clock)
+    if isinstance(result, Exception):
+        raise result
+    return result

@@ -191,28 +191,30 @@ size = [48]
 builder = ["naive", "lbvh"]
 mode = ["range", "vote", "paper"]
 image = [[16, 16]]
+rotations = [[0, 0, 0], [30, 45, 0]]
 """)
-    real_measure = runner_module.measure
+    real_measure = runner_module.measure_interleaved
     calls = {"n": 0}
 
-    def interrupting(frame, policy):
+    def interrupting(frames, policy):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == 2:  # the second view: its four configurations are measured together, interleaved
             raise KeyboardInterrupt
-        return real_measure(frame, policy)
+        return real_measure(frames, policy)
 
-    monkeypatch.setattr(runner_module, "measure", interrupting)
+    monkeypatch.setattr(runner_module, "measure_interleaved", interrupting)
     monkeypatch.setattr(runner_module, "commit_info", lambda: {"commit": "pinned", "dirty": False})
     first = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert first.interrupted and first.measured == 2
-    assert len(read_results(tmp_path)) == 2  # the finished rows were flushed before stopping
-    monkeypatch.setattr(runner_module, "measure", real_measure)
+    assert first.interrupted and first.measured == 4
+    assert len(read_results(tmp_path)) == 4  # the finished rows were flushed before stopping
+    assert set(read_results(tmp_path)["interleaved"]) == {4}
+    monkeypatch.setattr(runner_module, "measure_interleaved", real_measure)
     second = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert not second.interrupted and second.skipped == 2 and second.measured == 2
+    assert not second.interrupted and second.skipped == 4 and second.measured == 4
     forced = run_suite(suite, tmp_path, force=True, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert forced.measured == 4
+    assert forced.measured == 8
     rows = read_results(tmp_path)
-    assert len(rows) == 8 and rows["run_id"].nunique() == 3
+    assert len(rows) == 16 and rows["run_id"].nunique() == 3
 
 
 def test_suite_without_configurations_for_this_machine_is_refused(capsys, tmp_path):

@@ -5,7 +5,8 @@ import math
 
 import pytest
 
-from harness.timing import (STOP_MAX_REPEATS, STOP_SPREAD, STOP_TIME_CAP, TimingPolicy, measure, spread_stats)
+from harness.timing import (STOP_MAX_REPEATS, STOP_SPREAD, STOP_TIME_CAP, TimingPolicy, measure, measure_interleaved,
+                            spread_stats)
 
 
 class FakeClock:
@@ -84,3 +85,40 @@ def test_invalid_policies_are_rejected(kwargs):
 def test_frame_without_the_key_is_an_error():
     with pytest.raises(KeyError, match="frame_ms"):
         measure(lambda: {"render_ms": 1.0}, TimingPolicy(warmup=0))
+
+
+def test_interleaved_frames_run_in_rounds_and_stop_on_their_own_rules():
+    clock = FakeClock()
+    order = []
+
+    def named(name, values, seconds):
+        frame, _ = frames(values, clock, seconds_per_frame=seconds)
+
+        def wrapped():
+            order.append(name)
+            return frame()
+        return wrapped
+
+    steady = named("A", [5.0, 5.0, 5.0, 5.0], 0.1)           # spread 0 after min_repeats
+    noisy = named("B", [1.0, 9.0, 1.0, 9.0, 1.0, 9.0], 1.0)  # never settles: stops on its own time cap
+    policy = TimingPolicy(warmup=1, min_repeats=2, max_repeats=50, target_spread=0.02, time_cap_s=4.5)
+    a, b = measure_interleaved([steady, noisy], policy, clock=clock)
+    assert order[:6] == ["A", "B", "A", "B", "A", "B"]  # warm-up round, then repeats A B A B ...
+    assert a.stop_reason == STOP_SPREAD and len(a.repeats) == 2
+    assert b.stop_reason == STOP_TIME_CAP and len(b.repeats) == 4  # 1 s warm-up + 4 repeats reach 4.5 s of its own
+    assert b.wall_s == pytest.approx(5.0) and a.wall_s == pytest.approx(0.3)
+
+
+def test_a_failing_frame_leaves_the_rounds_and_the_others_finish():
+    clock = FakeClock()
+    good, _ = frames([2.0, 2.0, 2.0], clock)
+
+    def bad():
+        raise RuntimeError("no tree")
+
+    policy = TimingPolicy(warmup=1, min_repeats=3, max_repeats=3, target_spread=0.02, time_cap_s=60)
+    first, second = measure_interleaved([bad, good], policy, clock=clock)
+    assert isinstance(first, RuntimeError) and "no tree" in str(first)
+    assert len(second.repeats) == 3
+    with pytest.raises(RuntimeError, match="no tree"):
+        measure(bad, policy, clock=clock)
