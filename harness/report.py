@@ -5,7 +5,10 @@ Sections: run summary, the paper's Table 1, Figure 3 (phase breakdown per size),
 run time against error, the accuracy study's stability table, a gallery of renders, the 3-D view of bricks and BVH leaves, and the
 machine and commit the rows came from. Every section is always present; one whose inputs are
 missing says which and why. Timings are the median over a configuration's repeats, then the
-mean over its views (rotations), as the paper averages over its rotation sweep.
+mean over its views (rotations), as the paper averages over its rotation sweep; their error
+bars are half the IQR of all repeats of all views pooled, so they include the spread between
+views. The timing-statistics section gives median, IQR, min and repeat count per scene and
+flags configurations stopped on a cap or with bimodal repeats (harness.report_stats).
 """
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness import report_figures
+from harness import report_figures, report_stats
 from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
 from harness.report_html import to_html
 from harness.results_store import STATUS_OK, latest_rows, read_results
@@ -33,12 +36,17 @@ VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size",
 MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python")
 SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
-            ("Builder comparison", "builders"), ("Image equality", "equality"),
+            ("Builder comparison", "builders"), ("Timing statistics", "timing"), ("Image equality", "equality"),
             ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
             ("3-D view of bricks and BVH leaves", "leaves"), ("Machine and commit", "machine"))
 NOT_MEASURED = "n/m"
 MAX_LEAF_VIEWS = 4
 FIGURES_DIR = "figures"
+SPREAD_LEGEND = ("'a ± b': a is the mean over views of the per-view medians, b half the IQR of all repeats of all "
+                 "views pooled (so it includes the spread between views). Flags: 'cap k/v', k of v views stopped on "
+                 "the time cap or the repeat limit rather than on the spread rule; 'bimodal', a timing's max/min "
+                 f"over one configuration's repeats exceeds {report_stats.BIMODAL_FACTOR:g}x (see Timing "
+                 "statistics).")
 
 
 @dataclass
@@ -101,8 +109,8 @@ def config_summary(rows: pd.DataFrame) -> pd.DataFrame:
     grouped = ok.groupby("config_key", sort=False)
     out = grouped.first()
     out[timing] = grouped[timing].median()
-    for col in TIMING_COLUMNS:
-        out[f"{col}_iqr"] = grouped[col].quantile(0.75) - grouped[col].quantile(0.25)
+    report_stats.add_repeat_stats(out, grouped, [c for c in TIMING_COLUMNS if c in ok])
+    out["bimodal"] = grouped.apply(lambda g: report_stats.bimodal_timings(g, timing), include_groups=False)
     out["repeats_measured"] = grouped.size()
     out["repeats_equal"] = grouped["image_equal"].sum()
     out["max_abs_diff"] = pd.to_numeric(grouped["max_abs_diff"].max(), errors="coerce")
@@ -110,9 +118,13 @@ def config_summary(rows: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
-def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
-    """One row per scene (configuration without its rotation): timings and their IQRs averaged over views,
-    view counts, equality counts, and the scene's first non-null value of every other column."""
+def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per scene (configuration without its rotation): timings averaged over views (the mean of the
+    per-view medians), view counts, equality counts, and the scene's first non-null value of every other column.
+
+    With ok_rows (the successful repeats), a timing's IQR, min and repeat count are those of all repeats of all
+    views pooled, so its error bar includes the spread between views; without, the views' IQRs are averaged.
+    Also the lowest and highest per-view median, the views stopped on a cap and the bimodal flags."""
     if configs.empty:
         return pd.DataFrame()
     numeric = [c for c in configs.columns if c.startswith("phase_") or c in TIMING_COLUMNS
@@ -130,6 +142,15 @@ def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
     out["repeats_equal"] = grouped["repeats_equal"].sum()
     out["max_abs_diff"] = grouped["max_abs_diff"].max()
     out["differing_pixels"] = grouped["differing_pixels"].max()
+    out["capped_views"] = grouped["stop_reason"].agg(lambda v: sum(report_stats.capped(x) for x in v)) \
+        if "stop_reason" in frame else 0
+    out["bimodal"] = grouped["bimodal"].agg(lambda v: "; ".join(dict.fromkeys(x for x in v if x))) \
+        if "bimodal" in frame else ""
+    timings = [c for c in TIMING_COLUMNS if c in frame]
+    out = out.join(report_stats.view_median_range(frame, list(SCENE_COLUMNS), timings))
+    if ok_rows is not None and not ok_rows.empty:
+        pooled = report_stats.pooled_scene_spread(ok_rows, list(SCENE_COLUMNS), timings)
+        out = out.drop(columns=[c for c in pooled.columns if c in out]).join(pooled)
     return out.reset_index()
 
 
@@ -217,13 +238,12 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
                      f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
                      fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
                      fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
-                     fmt(n["frame_ms"] / r["frame_ms"]) if n is not None else NOT_MEASURED])
+                     fmt(n["frame_ms"] / r["frame_ms"]) if n is not None else NOT_MEASURED, report_stats.flags(r)])
     sec.add(Table(["dataset", "dims", "backend", "mode", "image", "views", "non-empty bricks", "LBVH construction ms",
-                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "speed-up vs naive"], body,
+                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "speed-up vs naive", "flags"], body,
                   "Sparse transfer function. Total frame = construction + render (the paper rebuilds on every "
                   "transfer-function change). No empty space: the same LBVH under the dense preset, every brick "
-                  "non-empty. 'a ± b': median ± half the IQR over repeats, averaged over views. "
-                  f"{NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
+                  f"non-empty. {SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
 
 
 def _lbvh_sparse(scenes: pd.DataFrame) -> pd.DataFrame:
@@ -264,6 +284,39 @@ def _figure4_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     sec.add(Table(["dataset", "dims", "backend", "mode", "construction ms", "render ms", "construction share"], body))
 
 
+def _render_with_enumeration(r) -> float:
+    """A scene's render ms, plus Embree's per-ray brick enumeration where it has one."""
+    return r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
+
+
+def _speedup(naive, column: str, value: float) -> str:
+    """naive[column] / value formatted, or n/m without a naive scene or a positive value."""
+    return fmt(naive[column] / value) if naive is not None and value > 0 else NOT_MEASURED
+
+
+# The builder comparison's columns: (header, cell(scene row, naive scene row or None) -> text). A result column
+# the runner starts recording (traversal counters, say) is shown by adding one entry here.
+BUILDER_COLUMNS = (
+    ("builder", lambda r, n: r["builder"]),
+    ("mode", lambda r, n: r["mode"]),
+    ("build ms", lambda r, n: fmt_iqr(r["build_ms"], r["build_ms_iqr"])),
+    ("classify ms", lambda r, n: fmt(r.get("phase_classify_ms"))),
+    ("non-empty bricks", lambda r, n: fmt(r.get("bricks_nonempty"))),
+    ("nodes", lambda r, n: fmt(r.get("nodes"))),
+    ("leaves", lambda r, n: fmt(r.get("leaves"))),
+    ("max depth", lambda r, n: fmt(r.get("max_depth"))),
+    ("SAH cost", lambda r, n: fmt(r.get("sah_cost"))),
+    ("sibling overlap", lambda r, n: fmt(r.get("overlapping_fraction"), 2)),
+    ("render ms", lambda r, n: fmt_iqr(_render_with_enumeration(r), r["render_ms_iqr"])),
+    ("of it enumeration ms", lambda r, n: fmt(r.get("enumerate_ms"))),
+    ("frame ms", lambda r, n: fmt_iqr(r["frame_ms"], r["frame_ms_iqr"])),
+    ("render speed-up vs naive", lambda r, n: _speedup(n, "render_ms", _render_with_enumeration(r))),
+    ("frame speed-up vs naive", lambda r, n: _speedup(n, "frame_ms", r["frame_ms"])),
+    ("render path", lambda r, n: r["render_path"]),
+    ("flags", lambda r, n: report_stats.flags(r)),
+)
+
+
 def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
     """Build time, tree quality and render time of every builder, per volume, backend and transfer function."""
     if scenes.empty:
@@ -276,25 +329,53 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
     sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale)"))
     naive = {_key(r, VIEW_SET_COLUMNS + ("tf",)): r for _, r in view[view["builder_name"] == "naive"].iterrows()}
     for (dataset, dims, backend, tf), sub in view.groupby(["dataset", "dims", "backend", "tf"], sort=True):
-        body = []
-        for _, r in sub.sort_values(["builder", "mode"]).iterrows():
-            n = naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))
-            render = r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
-            body.append([r["builder"], r["mode"], fmt_iqr(r["build_ms"], r["build_ms_iqr"]),
-                         fmt(r.get("phase_classify_ms")), fmt(r.get("bricks_nonempty")), fmt(r.get("nodes")),
-                         fmt(r.get("leaves")), fmt(r.get("max_depth")), fmt(r.get("sah_cost")),
-                         fmt(r.get("overlapping_fraction"), 2), fmt_iqr(render, r["render_ms_iqr"]),
-                         fmt(r.get("enumerate_ms")), fmt(r["frame_ms"]),
-                         fmt(n["render_ms"] / render) if n is not None and render > 0 else NOT_MEASURED,
-                         r["render_path"]])
-        sec.add(Table(["builder", "mode", "build ms", "classify ms", "non-empty bricks", "nodes", "leaves",
-                       "max depth", "SAH cost", "sibling overlap", "render ms", "of it enumeration ms", "frame ms",
-                       "render speed-up vs naive", "render path"], body,
+        body = [[cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in BUILDER_COLUMNS]
+                for _, r in sub.sort_values(["builder", "mode"]).iterrows()]
+        sec.add(Table([header for header, _ in BUILDER_COLUMNS], body,
                       f"{dataset} {dims}, {tf} preset, {backend}, {_image(sub.iloc[0])}, {int(sub['views'].max())} "
-                      f"view(s), {_setting_caption(sub)}"))
+                      f"view(s), {_setting_caption(sub)}. {SPREAD_LEGEND}"))
     sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
                       "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
                       "render includes its per-ray brick enumeration."))
+
+
+def _timing_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -> None:
+    """Per scene: frame-time median, IQR, min and repeat count over all views, the per-view medians' range, why
+    repeating stopped, and the flags; then every configuration with bimodal repeats."""
+    if scenes.empty:
+        sec.add(Paragraph("No successful rows: no repeat statistics.", note=True))
+        return
+    interleaved = configs["interleaved"].max() if "interleaved" in configs else float("nan")
+    sec.add(Paragraph("Repeats of the configurations of one view (every builder and mode) are interleaved, A B C A B "
+                      "C ..., so drift of the machine falls on all of them alike"
+                      + (f" (up to {int(interleaved)} per round in these results)." if interleaved == interleaved
+                         else "; these results predate interleaving (measured one configuration after another).")))
+    reasons = configs.groupby(list(SCENE_COLUMNS), sort=False, dropna=False)["stop_reason"].agg(
+        lambda v: ", ".join(f"{k} {n}" for k, n in v.value_counts().items())) if "stop_reason" in configs else None
+    body = []
+    for _, r in scenes.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step", "ert"]).iterrows():
+        why = reasons.get(_key(r, SCENE_COLUMNS), "") if reasons is not None else ""
+        body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+                     fmt_param(r["ert"]), int(r["views"]), fmt(r.get("frame_ms_n")), fmt(r["frame_ms"]),
+                     fmt(r.get("frame_ms_iqr")), fmt(r.get("frame_ms_min")),
+                     f"{fmt(r.get('frame_ms_view_lo'))} – {fmt(r.get('frame_ms_view_hi'))}", why,
+                     report_stats.flags(r)])
+    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "views", "repeats",
+                   "frame ms (mean of view medians)", "IQR (all repeats)", "min", "view medians", "stopped by",
+                   "flags"], body, f"Frame time per scene. {SPREAD_LEGEND}"))
+    bimodal = configs[configs["bimodal"].astype(str) != ""] if "bimodal" in configs else configs.iloc[:0]
+    if bimodal.empty:
+        sec.add(Paragraph(f"No configuration has bimodal repeats (max/min over "
+                          f"{report_stats.BIMODAL_FACTOR:g}x in any timing or phase)."))
+        return
+    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "rotation", "repeats", "stopped by",
+                   "bimodal timings (max/min)"],
+                  [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"],
+                    f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", int(r["repeats_measured"]), r.get("stop_reason"),
+                    r["bimodal"]] for _, r in bimodal.iterrows()],
+                  f"Configurations whose repeats are bimodal: a timing's max/min over the repeats exceeds "
+                  f"{report_stats.BIMODAL_FACTOR:g}x, so its median is not a stable number (a stall, a background "
+                  "job, a cold cache)"))
 
 
 def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -564,7 +645,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
     latest = latest_rows(rows)
     configs = config_summary(latest)
-    scenes = scene_summary(configs)
+    scenes = scene_summary(configs, latest[latest["status"] == STATUS_OK])
     suites = ", ".join(sorted(rows["suite"].astype(str).unique()))
     doc = Document(title or f"bvhbench report: {suites}",
                    f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.")
@@ -575,6 +656,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
         "figure3": lambda s: _figure3_section(s, scenes, out_dir, figures),
         "figure4": lambda s: _figure4_section(s, scenes, out_dir, figures),
         "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
+        "timing": lambda s: _timing_section(s, scenes, configs),
         "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
         "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures, accuracy_sweep),
         "stability": lambda s: _stability_section(s, stability),
