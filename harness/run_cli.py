@@ -2,11 +2,30 @@
 report from stored results, and label the configurations of two result sets SAME/FASTER/SLOWER."""
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
 
+from harness.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
+
 DEFAULT_OUT = Path("reports/latest")
+
+
+def _factor(text: str) -> float:
+    """argparse type of --factor: a number above 1."""
+    value = float(text)
+    if not value > 1.0:
+        raise argparse.ArgumentTypeError(f"must be above 1, got {text}")
+    return value
+
+
+def _alpha(text: str) -> float:
+    """argparse type of --alpha: a probability in (0, 1)."""
+    value = float(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
+    return value
 
 
 def register(subparsers) -> None:
@@ -31,10 +50,21 @@ def register(subparsers) -> None:
     p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include")
     p.set_defaults(func=report_command)
 
-    p = subparsers.add_parser("compare", help="label each configuration of B against A: SAME, FASTER or SLOWER")
+    p = subparsers.add_parser(
+        "compare", help="label each configuration of B against A: SAME, FASTER or SLOWER",
+        description="Label each configuration measured in both A and B. FASTER/SLOWER need both a ratio of "
+                    "medians past --factor and a significant two-sided Mann-Whitney U test on the repeats "
+                    "(p < --alpha); anything else is SAME. Rows are sorted by the ratio B/A, largest first.")
     p.add_argument("a", help="baseline results (directory or .parquet)")
     p.add_argument("b", help="results to compare (directory or .parquet)")
-    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"))
+    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"),
+                   help="timing to compare (default frame_ms: build + render)")
+    p.add_argument("--factor", type=_factor, default=DEFAULT_FACTOR,
+                   help=f"smallest ratio of medians that counts as a change (default {DEFAULT_FACTOR:g}, as asv -f)")
+    p.add_argument("--alpha", type=_alpha, default=DEFAULT_ALPHA,
+                   help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})")
+    p.add_argument("--fail-on-regression", action="store_true",
+                   help="exit with status 1 when any configuration is SLOWER (for CI)")
     p.add_argument("--csv", type=Path, help="also write the comparison table as CSV")
     p.set_defaults(func=compare_command)
 
@@ -102,11 +132,11 @@ def report_command(args) -> int:
 
 
 def compare_command(args) -> int:
-    """Prints the SAME/FASTER/SLOWER table of B against A."""
-    from harness.compare import compare_paths
+    """Prints the SAME/FASTER/SLOWER table of B against A; with --fail-on-regression exit 1 if any is SLOWER."""
+    from harness.compare import SLOWER, compare_paths
 
     try:
-        table, text = compare_paths(args.a, args.b, args.metric)
+        table, text = compare_paths(args.a, args.b, args.metric, args.factor, args.alpha)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench compare: {err}", file=sys.stderr)
         return 2
@@ -114,4 +144,8 @@ def compare_command(args) -> int:
     if args.csv:
         table.to_csv(args.csv, index=False)
         print(f"wrote {args.csv}")
+    slower = int((table["label"] == SLOWER).sum()) if not table.empty else 0
+    if args.fail_on_regression and slower:
+        print(f"bvhbench compare: {slower} configuration(s) SLOWER (--fail-on-regression)", file=sys.stderr)
+        return 1
     return 0

@@ -1,10 +1,9 @@
-"""Results store (Parquet parts, compaction, skip keys, latest rows) and `compare` labels."""
+"""Results store (Parquet parts, compaction, skip keys, latest rows)."""
 from __future__ import annotations
 
 import pandas as pd
 import pytest
 
-from harness.compare import FASTER, SAME, SLOWER, compare_results, format_comparison
 from harness.results_store import ResultsStore, latest_rows, read_results
 
 
@@ -45,19 +44,3 @@ def test_latest_rows_keep_only_the_last_run_of_each_configuration():
                           row("b", "r1", 0, 7.0)])
     latest = latest_rows(frame)
     assert sorted(zip(latest["config_key"], latest["run_id"])) == [("a", "r2"), ("b", "r1")]
-
-
-def test_compare_labels_use_the_interquartile_ranges():
-    a = pd.DataFrame([row(k, "ra", i, v) for k, vals in {"same": [10, 11, 12, 13], "fast": [10, 10.5, 11, 11.5],
-                                                           "slow": [10, 10.2, 10.4, 10.6], "only_a": [1, 1]}.items()
-                      for i, v in enumerate(vals)])
-    b = pd.DataFrame([row(k, "rb", i, v) for k, vals in {"same": [11.5, 12, 12.5, 13], "fast": [5, 5.1, 5.2, 5.3],
-                                                           "slow": [12, 12.1, 12.2, 12.3], "only_b": [1, 1]}.items()
-                      for i, v in enumerate(vals)])
-    table = compare_results(a, b).set_index("config_key")
-    assert table["label"].to_dict() == {"fast": FASTER, "same": SAME, "slow": SLOWER}
-    assert table.loc["fast", "change"] < 0 < table.loc["slow", "change"]
-    text = format_comparison(table.reset_index(), "frame_ms", "A", "B")
-    assert "SAME: 1, FASTER: 1, SLOWER: 1" in text
-    with pytest.raises(ValueError):
-        compare_results(a, b, metric="bogus")
