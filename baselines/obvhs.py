@@ -77,6 +77,15 @@ def _sources() -> list[Path]:
     return [CRATE_DIR / "Cargo.toml", CRATE_DIR / "Cargo.lock", *sorted((CRATE_DIR / "src").rglob("*.rs"))]
 
 
+def needs_build() -> bool:
+    """True when ensure_binary would run cargo: no BVHBENCH_OBVHS_BINARY, and the binary is missing or older than
+    its sources."""
+    if os.environ.get("BVHBENCH_OBVHS_BINARY"):
+        return False
+    path = binary_path()
+    return not path.is_file() or path.stat().st_mtime < max(p.stat().st_mtime for p in _sources())
+
+
 def ensure_binary(rebuild: bool = False) -> Path:
     """Return the binary's path, building it with cargo first if it is missing or older than its sources.
 
@@ -89,10 +98,8 @@ def ensure_binary(rebuild: bool = False) -> Path:
         return Path(prebuilt)
     path = binary_path()
     with _build_lock:
-        if not rebuild and path.is_file():
-            newest = max(p.stat().st_mtime for p in _sources())
-            if path.stat().st_mtime >= newest:
-                return path
+        if not rebuild and not needs_build():
+            return path
         command = [_cargo(), "build", "--release", "--manifest-path", str(CRATE_DIR / "Cargo.toml")]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:

@@ -25,6 +25,7 @@ NOISE_SIGMA = 5.0
 VESSEL_LEVEL = 205.0
 ANEURYSM_LEVEL = 225.0
 DTYPES = ("uint8", "float32")
+MIN_SIZE = 32
 
 
 def _box(lower: np.ndarray, upper: np.ndarray, size: int) -> tuple[slice, slice, slice] | None:
@@ -110,8 +111,8 @@ def generate(size: int = DEFAULT_SIZE, seed: int = 0, dtype: str = "uint8", out:
     progress(fraction) reports 0..1.
     """
     size = int(size)
-    if size < 32:
-        raise ValueError(f"aneurism size must be at least 32, got {size}")
+    if size < MIN_SIZE:
+        raise ValueError(f"aneurism size must be at least {MIN_SIZE}, got {size}")
     dtype = np.dtype(dtype).name
     if dtype not in DTYPES:
         raise ValueError(f"aneurism dtype must be one of {DTYPES}, got {dtype!r}")

@@ -9,6 +9,7 @@ from pathlib import Path
 from datasets_gen import cache, presets, sparsity
 from datasets_gen.generators import GENERATORS
 from datasets_gen.preview import write_mip_png
+from harness.cli_types import int_at_least
 
 SPARSE_STAT = "sparse_nonempty_fraction"
 CHEAP_LISTING_BYTES = 64 * 2 ** 20
@@ -22,22 +23,24 @@ class _ProgressBar:
             from tqdm import tqdm
         except ImportError:
             tqdm = None
-        self.bar = tqdm(total=100, desc=label, unit="%", bar_format="{l_bar}{bar}| {n:.0f}/100% [{elapsed}]") \
+        self.bar = tqdm(total=100, desc=label, unit="%", bar_format="{l_bar}{bar}| {n}/100% [{elapsed}]") \
             if tqdm else None
         self.label = label
-        self.last = 0.0
+        self.last = 0
 
     def __call__(self, fraction: float) -> None:
-        fraction = min(max(fraction, 0.0), 1.0) * 100.0
+        percent = int(min(max(fraction, 0.0), 1.0) * 100.0 + 1e-9)  # whole percent, never backwards
         if self.bar is not None:
-            if fraction > self.bar.n:
-                self.bar.update(fraction - self.bar.n)
-        elif fraction - self.last >= 10.0 or fraction >= 100.0 > self.last:
-            print(f"{self.label}: {fraction:.0f}%", file=sys.stderr)
-            self.last = fraction
+            if percent > self.bar.n:
+                self.bar.update(percent - self.bar.n)
+        elif percent - self.last >= 10 or percent >= 100 > self.last:
+            print(f"{self.label}: {percent}%", file=sys.stderr)
+            self.last = percent
 
-    def close(self) -> None:
-        """Finish the bar."""
+    def close(self, finished: bool = False) -> None:
+        """Finish the bar (at 100 % when the work finished)."""
+        if finished:
+            self(1.0)
         if self.bar is not None:
             self.bar.close()
 
@@ -45,16 +48,21 @@ class _ProgressBar:
 def _generate(args: argparse.Namespace) -> int:
     """Handler of `bvhbench generate`."""
     device = getattr(args, "device", "cpu")
+    minimum = GENERATORS[args.name].min_size
+    if args.size < minimum:
+        args.parser.error(f"argument --size: {args.name} volumes are at least {minimum}^3, got {args.size}")
     bar = _ProgressBar(f"{args.name} {args.size}^3 {args.dtype}" + ("" if device == "cpu" else f" ({device})"))
     started = time.perf_counter()
+    finished = False
     try:
         volume = cache.get_or_generate(args.name, args.size, args.dtype, args.seed, progress=bar,
                                        directory=args.cache_dir, device=device)
+        finished = True
     except (ValueError, RuntimeError) as err:
         print(f"bvhbench generate: {err}", file=sys.stderr)
         return 2
     finally:
-        bar.close()
+        bar.close(finished)
     elapsed = time.perf_counter() - started
     path = Path(volume.meta["cache_path"])
     on_gpu = " on the GPU" if volume.meta.get("device") == "gpu" else ""
@@ -91,6 +99,8 @@ def _datasets(args: argparse.Namespace) -> int:
         print("no cached volumes (make one with `bvhbench generate NAME --size N`)")
         return 0
     rows = [("name", "size", "dtype", "bytes", "sparse non-empty", "path")]
+    entries = sorted(entries, key=lambda e: (e["params"]["generator"], [int(d) for d in e["shape"]], e["dtype"],
+                                             e["params"]["seed"], e["params"].get("device", "cpu")))
     for entry in entries:
         fraction = entry.get("stats", {}).get(SPARSE_STAT)
         name = entry["params"]["generator"]
@@ -113,9 +123,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     generate = subparsers.add_parser("generate", help="generate a synthetic volume into the cache",
                                      description="Generate a synthetic volume (cached by content hash).")
     generate.add_argument("name", choices=sorted(GENERATORS), help="dataset generator")
-    generate.add_argument("--size", type=int, default=256, help="grid size N (an N^3 volume; default 256)")
-    generate.add_argument("--dtype", choices=("uint8", "float32"), default="uint8", help="voxel type")
-    generate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    generate.add_argument("--size", type=int_at_least(1), default=256,
+                          help="grid size N (an N^3 volume; default 256; n-body at least 8, aneurism at least 32)")
+    generate.add_argument("--dtype", choices=("uint8", "float32"), default="uint8",
+                          help="voxel type (default uint8)")
+    generate.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
     generate.add_argument("--device", choices=("cpu", "gpu", "auto"), default="cpu",
                           help="where the n-body deposit runs: cpu (default), gpu (CuPy + CUDA GPU) or auto "
                                "(the GPU when present and size >= 512); a GPU volume is cached separately")
@@ -123,9 +135,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           help="also write a PNG maximum-intensity projection next to the volume")
     generate.add_argument("--cache-dir", default=None, help="cache directory (default $BVHBENCH_CACHE or "
                                                             "~/.cache/bvhbench/datasets)")
-    generate.set_defaults(func=_generate)
+    generate.set_defaults(func=_generate, parser=generate)
     datasets = subparsers.add_parser("datasets", help="list the cached volumes",
                                      description="List cached volumes: name, size, dtype, bytes, "
                                                  "non-empty brick fraction of the sparse preset, path.")
-    datasets.add_argument("--cache-dir", default=None, help="cache directory")
+    datasets.add_argument("--cache-dir", default=None, help="cache directory (default $BVHBENCH_CACHE or "
+                                                            "~/.cache/bvhbench/datasets)")
     datasets.set_defaults(func=_datasets)

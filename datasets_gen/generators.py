@@ -14,7 +14,8 @@ from datasets_gen.volume import VolumeData
 
 @dataclass(frozen=True)
 class Generator:
-    """A named generator: version (bump on any change of output), dtypes, default size, the function and its devices.
+    """A named generator: version (bump on any change of output), dtypes, default size, the function, its devices
+    and the smallest size it makes.
 
     run(size, dtype, seed, out, progress) runs on the CPU; a generator whose devices include
     "gpu" also takes run(..., device="gpu").
@@ -27,6 +28,7 @@ class Generator:
     run: Callable[..., VolumeData]
     description: str
     devices: tuple[str, ...] = ("cpu",)
+    min_size: int = 1
 
 
 GENERATORS = {
@@ -34,11 +36,11 @@ GENERATORS = {
         "nbody", nbody.GENERATOR_VERSION, nbody.DTYPES, 256,
         lambda size, dtype, seed, out, progress, device="cpu": nbody.generate(size, dtype, seed, out=out,
                                                                               progress=progress, device=device),
-        "particle-mesh n-body density (halos, filaments, voids)", ("cpu", "gpu")),
+        "particle-mesh n-body density (halos, filaments, voids)", ("cpu", "gpu"), nbody.MIN_SIZE),
     "aneurism": Generator(
         "aneurism", aneurism.GENERATOR_VERSION, aneurism.DTYPES, aneurism.DEFAULT_SIZE,
         lambda size, dtype, seed, out, progress: aneurism.generate(size, seed, dtype, out=out, progress=progress),
-        "branching vessel tree with saccular aneurysms (angiography-like)"),
+        "branching vessel tree with saccular aneurysms (angiography-like)", min_size=aneurism.MIN_SIZE),
 }
 
 

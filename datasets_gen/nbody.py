@@ -36,6 +36,7 @@ A_END = 1.0
 STEPS = 12
 LOG10_DENSITY_RANGE = (-1.0, 3.0)
 DTYPES = ("uint8", "float32")
+MIN_SIZE = 8
 
 
 def simulate(seed: int, progress: Callable[[float], None] | None = None) -> np.ndarray:
@@ -78,8 +79,8 @@ def generate(
     module docstring) and is itself deterministic.
     """
     size = int(size)
-    if size < 8:
-        raise ValueError(f"n-body size must be at least 8, got {size}")
+    if size < MIN_SIZE:
+        raise ValueError(f"n-body size must be at least {MIN_SIZE}, got {size}")
     dtype = np.dtype(dtype).name
     if dtype not in DTYPES:
         raise ValueError(f"n-body dtype must be one of {DTYPES}, got {dtype!r}")

@@ -19,9 +19,27 @@ COMMAND_MODULES = (
 )
 
 
+DESCRIPTION = ("Benchmark and validate BVH builders for empty-space skipping in direct volume rendering: "
+               "generate sparse test volumes, measure every builder's construction and render time against naive "
+               "ray marching (checking each image bit for bit), and write an HTML/Markdown report.")
+EPILOG = ("Start with `bvhbench demo` (a 10-second install check), then `bvhbench run` (the quick suite and its "
+          "report in reports/latest). `bvhbench COMMAND --help` describes each command.")
+
+
+def _version() -> str:
+    """The installed bvhbench version (the source tree's pyproject version when installed editable)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("bvhbench")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(prog="bvhbench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="bvhbench", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:

@@ -7,20 +7,32 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.cli_types import backend_problem, int_at_least
+
 
 def register(subparsers) -> None:
     """Adds the `demo` subcommand."""
     p = subparsers.add_parser("demo", help="render a small synthetic volume naive and with the LBVH, write a PNG")
-    p.add_argument("--size", type=int, default=128, help="volume edge in voxels (default 128)")
-    p.add_argument("--image", type=int, default=256, help="image edge in pixels (default 256)")
-    p.add_argument("--backend", default="cpu", choices=("cpu", "cuda"))
-    p.add_argument("--out", type=Path, default=Path("reports/latest/demo.png"))
+    p.add_argument("--size", type=int_at_least(16), default=128, help="volume edge in voxels (default 128)")
+    p.add_argument("--image", type=int_at_least(1), default=256, help="image edge in pixels (default 256)")
+    p.add_argument("--backend", default="cpu", choices=("cpu", "cuda"),
+                   help="engine backend: cpu (Thrust/OpenMP, default) or cuda (needs the CUDA build and a GPU)")
+    p.add_argument("--out", type=Path, default=Path("reports/latest/demo.png"),
+                   help="PNG to write (default reports/latest/demo.png)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    """Builds, renders both ways, compares, writes the PNG; returns 0 if the images are equal."""
+    """Builds, renders both ways, compares, writes the PNG; returns 0 if the images are equal, 2 if the backend
+    cannot run here."""
+    import sys
+
     from PIL import Image
+
+    problem = backend_problem([args.backend])
+    if problem:
+        print(f"bvhbench demo: {problem}", file=sys.stderr)
+        return 2
 
     import engine
     from engine.bench_engine import clustered_standin

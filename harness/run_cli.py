@@ -2,30 +2,14 @@
 report from stored results, and label the configurations of two result sets SAME/FASTER/SLOWER."""
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
+from harness.cli_types import backend_problem, float_between, int_at_least
 from harness.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
 
 DEFAULT_OUT = Path("reports/latest")
-
-
-def _factor(text: str) -> float:
-    """argparse type of --factor: a number above 1."""
-    value = float(text)
-    if not value > 1.0:
-        raise argparse.ArgumentTypeError(f"must be above 1, got {text}")
-    return value
-
-
-def _alpha(text: str) -> float:
-    """argparse type of --alpha: a probability in (0, 1)."""
-    value = float(text)
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
-    return value
 
 
 def register(subparsers) -> None:
@@ -34,7 +18,8 @@ def register(subparsers) -> None:
     p.add_argument("--suite", default="quick", help="suite name (quick, paper, tiny) or a TOML file (default quick)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT,
                    help=f"report and results directory (default {DEFAULT_OUT}); runs into one directory append")
-    p.add_argument("--stride", type=int, default=1, help="keep every N-th rotation of each group (default 1)")
+    p.add_argument("--stride", type=int_at_least(1), default=1,
+                   help="keep every N-th rotation of each group (default 1: all)")
     p.add_argument("--force", action="store_true",
                    help="measure again configurations already measured for this commit on this machine")
     p.add_argument("--backend", action="append", dest="backends", choices=("cpu", "cuda"),
@@ -59,9 +44,9 @@ def register(subparsers) -> None:
     p.add_argument("b", help="results to compare (directory or .parquet)")
     p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"),
                    help="timing to compare (default frame_ms: build + render)")
-    p.add_argument("--factor", type=_factor, default=DEFAULT_FACTOR,
+    p.add_argument("--factor", type=float_between(1.0, float("inf")), default=DEFAULT_FACTOR,
                    help=f"smallest ratio of medians that counts as a change (default {DEFAULT_FACTOR:g}, as asv -f)")
-    p.add_argument("--alpha", type=_alpha, default=DEFAULT_ALPHA,
+    p.add_argument("--alpha", type=float_between(0.0, 1.0), default=DEFAULT_ALPHA,
                    help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})")
     p.add_argument("--fail-on-regression", action="store_true",
                    help="exit with status 1 when any configuration is SLOWER (for CI)")
@@ -75,6 +60,10 @@ def run_command(args) -> int:
     from harness.runner import run_suite
     from harness.suite import load_suite
 
+    problem = backend_problem(args.backends)
+    if problem:
+        print(f"bvhbench run: {problem}", file=sys.stderr)
+        return 2
     try:
         suite = load_suite(args.suite)
     except (FileNotFoundError, ValueError) as err:

@@ -209,6 +209,8 @@ class Runner:
         from baselines import obvhs
 
         started = time.perf_counter()
+        if obvhs.needs_build():
+            self.log("building the obvhs baseline with cargo (first use only; about a minute on two cores) ...")
         try:
             path = obvhs.ensure_binary()
         except Exception as err:
