@@ -34,7 +34,7 @@ SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "b
 VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size", "step", "ert", "image_w", "image_h",
                     "camera")
 MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python")
-SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
+SECTIONS = (("Headline", "headline"), ("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
             ("Builder comparison", "builders"), ("Timing statistics", "timing"), ("Image equality", "equality"),
             ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
@@ -184,6 +184,96 @@ def _image(row) -> str:
     return f"{int(row['image_w'])}x{int(row['image_h'])} {row['camera']}"
 
 
+def _builder_mode(r) -> str:
+    """'builder/mode' of a row ('naive' alone)."""
+    return r["builder"] if r["mode"] == "-" else f"{r['builder']}/{r['mode']}"
+
+
+def headline_winners(scenes: pd.DataFrame) -> list[dict]:
+    """Per volume and backend (sparse preset, primary setting): the accelerated builder/mode with the lowest frame
+    time, its frame ms and half-IQR, naive's and the runner-up's frame ms, and whether the runner-up is within
+    the spread (the two error bars overlap)."""
+    if scenes.empty:
+        return []
+    view = primary_scenes(scenes)
+    view = view[view["tf"] == "sparse"]
+    out = []
+    for (dataset, size, dims, backend), sub in view.groupby(["dataset", "size", "dims", "backend"], sort=True):
+        naive = sub[sub["builder_name"] == "naive"]
+        accel = sub[(sub["builder_name"] != "naive") & sub["frame_ms"].notna()].sort_values("frame_ms", kind="stable")
+        if accel.empty:
+            continue
+        best = accel.iloc[0]
+        half = lambda r: (r.get("frame_ms_iqr") or 0.0) / 2  # noqa: E731
+        row = {"dataset": dataset, "size": size, "dims": dims, "backend": backend, "winner": _builder_mode(best),
+               "frame_ms": float(best["frame_ms"]), "naive_ms": float(naive["frame_ms"].iloc[0]) if len(naive) else None,
+               "runner_up": None, "runner_up_ms": None, "tie": False}
+        if len(accel) > 1:
+            second = accel.iloc[1]
+            row.update(runner_up=_builder_mode(second), runner_up_ms=float(second["frame_ms"]),
+                       tie=bool(best["frame_ms"] + half(best) >= second["frame_ms"] - half(second)))
+        out.append(row)
+    return sorted(out, key=lambda r: (r["dataset"], float(r["size"]), r["backend"]))
+
+
+def equality_line(configs: pd.DataFrame) -> str:
+    """One sentence: how many range/vote images (configuration x view) equal naive bit for bit, and how many
+    paper-mode configurations differ and by how many pixels at most."""
+    if configs.empty:
+        return "No accelerated images in these results."
+    accel = configs[configs["builder_name"] != "naive"]
+    if accel.empty:
+        return "No accelerated images in these results."
+    equal = accel["repeats_equal"] == accel["repeats_measured"]
+    exact = accel["mode"].isin(["range", "vote"])
+    n_exact, n_exact_equal = int(exact.sum()), int((exact & equal).sum())
+    builders = sorted(set(accel.loc[exact, "builder"]))
+    if n_exact and n_exact_equal == n_exact:
+        text = f"All {n_exact} range/vote configurations (every view) of {', '.join(builders)} give images " \
+               "bit-identical to naive marching"
+    elif n_exact:
+        text = (f"{n_exact - n_exact_equal} of {n_exact} range/vote configurations DIFFER from naive marching "
+                "(they must not: see Image equality)")
+    else:
+        text = "No range/vote configurations in these results"
+    paper = accel[accel["mode"] == "paper"]
+    if len(paper):
+        differ = paper[paper["repeats_equal"] < paper["repeats_measured"]]
+        if len(differ):
+            text += (f"; {len(differ)} of {len(paper)} paper-mode configurations differ "
+                     f"({fmt(differ['differing_pixels'].max())} px at most, max abs "
+                     f"{fmt(differ['max_abs_diff'].max())})")
+        else:
+            text += f"; all {len(paper)} paper-mode configurations are bit-identical too"
+    return text + "."
+
+
+def _times(ms: float, reference_ms: float) -> str:
+    """'2.1x faster than' or '1.09x slower than' for a time against a reference time."""
+    if ms <= reference_ms:
+        return f"{fmt(reference_ms / ms)}x faster than"
+    return f"{fmt(ms / reference_ms)}x slower than"
+
+
+def _headline_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -> None:
+    """Per dataset: who wins the frame and by how much against naive and the runner-up; then the equality line."""
+    winners = headline_winners(scenes)
+    if not winners:
+        sec.add(Paragraph("No accelerated configuration under the sparse preset: no frame to win.", note=True))
+    for w in winners:
+        versus = [f"{_times(w['frame_ms'], w['naive_ms'])} naive ({fmt(w['naive_ms'])} ms)"
+                  if w["naive_ms"] else "naive not measured"]
+        if w["runner_up"]:
+            margin = w["runner_up_ms"] / w["frame_ms"]
+            versus.append(f"{fmt(margin)}x ahead of the runner-up {w['runner_up']} ({fmt(w['runner_up_ms'])} ms"
+                          + (", within the spread: a tie)" if w["tie"] else ")"))
+        sec.add(Paragraph(f"{w['dataset']} {w['dims']} ({w['backend']}): {w['winner']} wins the frame at "
+                          f"{fmt(w['frame_ms'])} ms, " + " and ".join(versus) + "."))
+    sec.add(Paragraph(equality_line(configs)))
+    sec.add(Paragraph("Frame = build + render, sparse preset, each volume's main sampling setting, mean over views "
+                      "(Table 1 and the builder comparison have the details; Timing statistics the spread)."))
+
+
 def _run_section(sec: Section, rows: pd.DataFrame, latest: pd.DataFrame, configs: pd.DataFrame) -> None:
     """Suites, runs, counts, timing policy, and failed configurations."""
     runs = rows.groupby("run_id").agg(suite=("suite", "first"), first=("measured_at", "min"),
@@ -238,9 +328,11 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
                      f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
                      fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
                      fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
-                     fmt(n["frame_ms"] / r["frame_ms"]) if n is not None else NOT_MEASURED, report_stats.flags(r)])
+                     _speedup(n, "render_ms", r["render_ms"]), _speedup(n, "frame_ms", r["frame_ms"]),
+                     report_stats.flags(r)])
     sec.add(Table(["dataset", "dims", "backend", "mode", "image", "views", "non-empty bricks", "LBVH construction ms",
-                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "speed-up vs naive", "flags"], body,
+                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "render speed-up vs naive",
+                   "frame speed-up vs naive", "flags"], body,
                   "Sparse transfer function. Total frame = construction + render (the paper rebuilds on every "
                   "transfer-function change). No empty space: the same LBVH under the dense preset, every brick "
                   f"non-empty. {SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
@@ -408,21 +500,29 @@ def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame,
                                f"max {fmt(r['max_abs_diff'])}") for p, r in diffs]))
 
 
-def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list,
+def _runtime_error_section(sec: Section, configs: pd.DataFrame, scenes: pd.DataFrame, out_dir: Path, figures: list,
                            accuracy_sweep=None) -> None:
     """Frame time against error to the float64 reference: this run's points and the accuracy sweep's figure."""
     has_points = not configs.empty and "ref_rmse" in configs and configs["ref_rmse"].notna().any()
     if has_points:
         pts = configs[configs["ref_rmse"].notna()].sort_values(["dataset", "size", "tf", "builder", "mode", "step"])
-        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation", "frame ms",
-                       "RMSE", "max abs", "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"],
-                      [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
-                        fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
-                        fmt(r["frame_ms"]), fmt(r["ref_rmse"]), fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]),
-                        f"{100 * r['ref_frac_off']:.2f}%", fmt(r["ref_pixels"]), fmt_param(r["ref_step"])]
-                       for _, r in pts.iterrows()],
+        all_views = {_key(r, SCENE_COLUMNS): r for _, r in scenes.iterrows()}
+        body = []
+        for _, r in pts.iterrows():
+            scene = all_views.get(_key(r, SCENE_COLUMNS))
+            body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+                         fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", fmt(r["frame_ms"]),
+                         fmt(scene["frame_ms"]) if scene is not None else NOT_MEASURED,
+                         int(scene["views"]) if scene is not None else NOT_MEASURED, fmt(r["ref_rmse"]),
+                         fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]), f"{100 * r['ref_frac_off']:.2f}%",
+                         fmt(r["ref_pixels"]), fmt_param(r["ref_step"])])
+        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation",
+                       "frame ms, this view", "frame ms, all views (as Table 1)", "views", "RMSE", "max abs",
+                       "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"], body,
                       "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
-                      "sample of visible pixels of the first view(s) of each scene"))
+                      "sample of visible pixels of the view named in 'rotation' (the first view(s) of each scene). "
+                      "'frame ms, this view' is that view's median and is what the figure below draws; 'all views' "
+                      "is the mean over the scene's views that Table 1 and the builder comparison show."))
     else:
         notes = sorted(set(configs["ref_note"].dropna())) if "ref_note" in configs else []
         reason = ("; ".join(notes) if notes else "the suite has no [accuracy] table (no error against the float64 "
@@ -651,6 +751,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
                    f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.")
     figures: list = []
     builders = {
+        "headline": lambda s: _headline_section(s, scenes, configs),
         "run": lambda s: _run_section(s, rows, latest, configs),
         "table1": lambda s: _table1_section(s, scenes),
         "figure3": lambda s: _figure3_section(s, scenes, out_dir, figures),
@@ -658,7 +759,7 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
         "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
         "timing": lambda s: _timing_section(s, scenes, configs),
         "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
-        "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures, accuracy_sweep),
+        "runtime-error": lambda s: _runtime_error_section(s, configs, scenes, out_dir, figures, accuracy_sweep),
         "stability": lambda s: _stability_section(s, stability),
         "gallery": lambda s: _gallery_section(s, configs, out_dir),
         "leaves": lambda s: _leaves_section(s, configs, out_dir, figures),
@@ -669,10 +770,30 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     return doc, figures
 
 
+REPORT_INPUTS = "report_inputs.json"
+
+
+def _report_inputs(out_dir: Path, accuracy_sweep, stability) -> tuple:
+    """The accuracy-sweep and stability files of a report: the ones given, else the ones the previous report in
+    out_dir used (recorded in report_inputs.json), so regenerating a report keeps its sections; records them."""
+    record = out_dir / REPORT_INPUTS
+    try:
+        previous = json.loads(record.read_text())
+    except (OSError, ValueError):
+        previous = {}
+    accuracy_sweep = accuracy_sweep or previous.get("accuracy_sweep")
+    stability = stability or previous.get("stability")
+    used = {"accuracy_sweep": str(Path(accuracy_sweep).resolve()) if accuracy_sweep else None,
+            "stability": str(Path(stability).resolve()) if stability else None}
+    record.write_text(json.dumps(used, indent=1) + "\n")
+    return (Path(accuracy_sweep) if accuracy_sweep else None), (Path(stability) if stability else None)
+
+
 def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None, stability=None) -> ReportPaths:
     """Writes index.html and report.md (and figures) for `results` (a DataFrame, a .parquet file or a results
     directory) into out_dir; renders and saved builds named by the rows are taken from the results directory;
-    accuracy_sweep and stability optionally name the accuracy study's sweep rows and stability table (JSON)."""
+    accuracy_sweep and stability optionally name the accuracy study's sweep rows and stability table (JSON); when
+    not given, those the previous report in out_dir used are used again."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if isinstance(results, pd.DataFrame):
@@ -682,6 +803,7 @@ def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None
         source = Path(results) if Path(results).is_dir() else Path(results).parent
     if rows.empty:
         raise ValueError(f"no result rows in {results if not isinstance(results, pd.DataFrame) else 'the frame'}")
+    accuracy_sweep, stability = _report_inputs(out_dir, accuracy_sweep, stability)
     _copy_artefacts(latest_rows(rows), source, out_dir)
     doc, figures = build_document(rows, out_dir, title, accuracy_sweep, stability)
     html = out_dir / "index.html"

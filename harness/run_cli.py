@@ -31,8 +31,10 @@ def register(subparsers) -> None:
     p.add_argument("results", type=Path, help="results directory (with results.parquet) or a .parquet file")
     p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
     p.add_argument("--accuracy-sweep", type=Path,
-                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section")
-    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include")
+                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
+                        "(default: the file the previous report in --out used)")
+    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include (default: the "
+                   "file the previous report in --out used)")
     p.set_defaults(func=report_command)
 
     p = subparsers.add_parser(

@@ -141,6 +141,8 @@ def test_stability_section_shows_the_stress_suite_table(tiny_report, tmp_path):
     shutil.copytree(tiny_report, out)
     found = sections(write_report(out, out, stability=table).html.read_text())
     assert "all empty" in found["stability"] and "1 of 1 passed" in found["stability"]
+    found = sections(write_report(out, out).html.read_text())  # regenerated without naming it: kept
+    assert "all empty" in found["stability"]
     found = sections(write_report(out, out, stability=tmp_path / "absent.json").html.read_text())
     assert "does not exist" in found["stability"]
 
