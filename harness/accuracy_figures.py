@@ -5,7 +5,12 @@ from pathlib import Path
 
 ERT_MARKERS = {None: "o", 0.99: "s", 0.95: "^"}
 OTHER_MARKERS = ("D", "v", "P", "X", "*", "<", ">")
+OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#0072B2", "#D55E00", "#CC79A7", "#999999")
 RMSE_FLOOR = 1e-7  # zero errors are drawn here on the log axis
+AXIS_WORDS = {"frame_ms": "frame time (ms, median over repeats)", "build_ms": "build time (ms, median over repeats)",
+              "render_ms": "render time (ms, median over repeats)", "rmse": "RMSE against the float64 reference",
+              "max_abs": "largest error against the float64 reference", "psnr": "PSNR against the reference (dB)",
+              "frac_off": "fraction of pixels off by more than 1/255"}
 
 
 def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", title: str | None = None) -> Path:
@@ -16,7 +21,8 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import NullFormatter
+
+    from harness.report_figures import readable_log_axis
 
     rows = list(rows)
     if not rows:
@@ -25,7 +31,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     for r in rows:
         groups.setdefault((r["dataset"], r.get("camera", "")), []).append(r)
     builders = sorted({r["builder"] for r in rows}, key=lambda b: (b != "naive", b))
-    colours = {b: plt.cm.tab10(i % 10) for i, b in enumerate(builders)}
+    colours = {b: OKABE_ITO[i % len(OKABE_ITO)] for i, b in enumerate(builders)}
     erts = sorted({r.get("ert") for r in rows}, key=lambda e: (e is not None, -(e or 0)))
     others = iter(OTHER_MARKERS * (1 + len(erts) // len(OTHER_MARKERS)))
     markers = {e: ERT_MARKERS[e] if e in ERT_MARKERS else next(others) for e in erts}
@@ -50,12 +56,10 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
             for r, px, py in zip(front, fx, fy):
                 bs = f" b{r['brick_size']}" if r.get("brick_size") else ""
                 ax.annotate(f"{r['step']:g}{bs}", (px, py), fontsize=6, xytext=(3, 2), textcoords="offset points")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.yaxis.set_minor_formatter(NullFormatter())
-        ax.set_xlabel(f"{x} (median)")
-        ax.set_ylabel(f"{y} against the float64 reference")
+        readable_log_axis(ax.xaxis, [max(r[x], 1e-6) for r in members])
+        readable_log_axis(ax.yaxis, [max(r[y], RMSE_FLOOR) for r in members])
+        ax.set_xlabel(AXIS_WORDS.get(x, x))
+        ax.set_ylabel(AXIS_WORDS.get(y, y))
         ax.set_title(f"{dataset} {camera}".strip(), fontsize=10)
         ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
     for ax in axes.ravel()[n:]:

@@ -20,6 +20,11 @@ import numpy as np
 EGL_WINDOW = "vtkEGLRenderWindow"
 NODE_DEPTH_SHOWN = 4
 WINDOW = (900, 720)
+# A vertical colour bar at the right edge, clear of the title (top left) and the orientation marker (lower
+# left), with integer labels (leaf order is a brick index).
+SCALAR_BAR = {"title": "brick order in the leaves", "color": "black", "vertical": True, "position_x": 0.86,
+              "position_y": 0.12, "width": 0.05, "height": 0.7, "fmt": "%.0f", "n_labels": 5,
+              "title_font_size": 14, "label_font_size": 12}
 
 
 def render_leaves_view(npz_path: str | os.PathLike, png_path: str | os.PathLike, title: str = "",
@@ -83,7 +88,7 @@ def draw(npz_path: Path, png_path: Path, title: str) -> None:
         grid.cell_data["leaf order"] = order.astype(np.float64)
         surface = grid.clean().extract_surface()
         plotter.add_mesh(surface, scalars="leaf order", cmap="turbo", show_scalar_bar=True, opacity=1.0,
-                         scalar_bar_args={"title": "brick order in the leaves", "color": "black"})
+                         scalar_bar_args=SCALAR_BAR)
     if "node_lo" in data and data["node_lo"].shape[0]:
         depth = data["node_depth"]
         shown = depth == min(NODE_DEPTH_SHOWN, int(depth.max()))
@@ -91,6 +96,7 @@ def draw(npz_path: Path, png_path: Path, title: str) -> None:
                          color="#222222", line_width=1.2)
     if title:
         plotter.add_text(title, font_size=10, color="black")
+    plotter.add_axes(color="black", xlabel="x", ylabel="y", zlabel="z")  # orientation marker, lower left
     plotter.camera_position = "iso"
     plotter.camera.azimuth = 30
     plotter.camera.elevation = 15

@@ -355,7 +355,8 @@ def _figure3_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     phases = [p for p in LBVH_PHASES if f"phase_{p}_ms" in lbvh]
     path = report_figures.plot_phase_breakdown(lbvh, phases, out_dir / FIGURES_DIR / "figure3_phases.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset)"))
+    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset; median over "
+                   "repeats, mean over views); error bars on the total: half the IQR of the build time over all repeats of all views"))
     body = [[r["dataset"], r["dims"], r["backend"], r["mode"], *[fmt(r[f"phase_{p}_ms"]) for p in phases],
              fmt(r["build_ms"])] for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
     sec.add(Table(["dataset", "dims", "backend", "mode", *phases, "total"], body, "Phase medians (ms)"))
@@ -386,11 +387,14 @@ def _speedup(naive, column: str, value: float) -> str:
     return fmt(naive[column] / value) if naive is not None and value > 0 else NOT_MEASURED
 
 
-# The builder comparison's columns: (header, cell(scene row, naive scene row or None) -> text). A result column
-# the runner starts recording (traversal counters, say) is shown by adding one entry here.
-BUILDER_COLUMNS = (
+# The builder comparison's two tables, as (header, cell(scene row, naive scene row or None) -> text) columns:
+# construction and tree quality, then rendering and the frame. A result column the runner starts recording
+# (traversal counters per hit ray, say) is shown by adding one entry to the table it belongs to.
+IDENTITY_COLUMNS = (
     ("builder", lambda r, n: r["builder"]),
     ("mode", lambda r, n: r["mode"]),
+)
+BUILD_COLUMNS = IDENTITY_COLUMNS + (
     ("build ms", lambda r, n: fmt_iqr(r["build_ms"], r["build_ms_iqr"])),
     ("classify ms", lambda r, n: fmt(r.get("phase_classify_ms"))),
     ("non-empty bricks", lambda r, n: fmt(r.get("bricks_nonempty"))),
@@ -399,14 +403,17 @@ BUILDER_COLUMNS = (
     ("max depth", lambda r, n: fmt(r.get("max_depth"))),
     ("SAH cost", lambda r, n: fmt(r.get("sah_cost"))),
     ("sibling overlap", lambda r, n: fmt(r.get("overlapping_fraction"), 2)),
+    ("flags", lambda r, n: report_stats.flags(r)),
+)
+RENDER_COLUMNS = IDENTITY_COLUMNS + (
     ("render ms", lambda r, n: fmt_iqr(_render_with_enumeration(r), r["render_ms_iqr"])),
     ("of it enumeration ms", lambda r, n: fmt(r.get("enumerate_ms"))),
     ("frame ms", lambda r, n: fmt_iqr(r["frame_ms"], r["frame_ms_iqr"])),
     ("render speed-up vs naive", lambda r, n: _speedup(n, "render_ms", _render_with_enumeration(r))),
     ("frame speed-up vs naive", lambda r, n: _speedup(n, "frame_ms", r["frame_ms"])),
     ("render path", lambda r, n: r["render_path"]),
-    ("flags", lambda r, n: report_stats.flags(r)),
 )
+BUILDER_TABLES = (("construction and tree", BUILD_COLUMNS), ("rendering and frame", RENDER_COLUMNS))
 
 
 def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
@@ -418,14 +425,18 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
     view = view[view["tf"] != "dense"] if (view["tf"] != "dense").any() else view
     path = report_figures.plot_builder_comparison(view, out_dir / FIGURES_DIR / "builders.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale)"))
+    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale): median over "
+                   "repeats, mean over views; error bars: half the IQR of all repeats of all views"))
     naive = {_key(r, VIEW_SET_COLUMNS + ("tf",)): r for _, r in view[view["builder_name"] == "naive"].iterrows()}
     for (dataset, dims, backend, tf), sub in view.groupby(["dataset", "dims", "backend", "tf"], sort=True):
-        body = [[cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in BUILDER_COLUMNS]
-                for _, r in sub.sort_values(["builder", "mode"]).iterrows()]
-        sec.add(Table([header for header, _ in BUILDER_COLUMNS], body,
-                      f"{dataset} {dims}, {tf} preset, {backend}, {_image(sub.iloc[0])}, {int(sub['views'].max())} "
-                      f"view(s), {_setting_caption(sub)}. {SPREAD_LEGEND}"))
+        ordered = sub.sort_values(["builder", "mode"])
+        for part, columns in BUILDER_TABLES:
+            body = [[cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in columns]
+                    for _, r in ordered.iterrows()]
+            sec.add(Table([header for header, _ in columns], body,
+                          f"{dataset} {dims}, {tf} preset, {backend}: {part}. {_image(sub.iloc[0])}, "
+                          f"{int(sub['views'].max())} view(s), {_setting_caption(sub)}."))
+    sec.add(Paragraph(SPREAD_LEGEND))
     sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
                       "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
                       "render includes its per-ray brick enumeration."))

@@ -11,9 +11,36 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-PHASE_COLOURS = {"classify": "#4c72b0", "compact": "#55a868", "morton": "#c44e52", "sort": "#8172b2",
-                 "split": "#ccb974", "refit": "#64b5cd", "world": "#8c8c8c"}
+# Okabe-Ito colours (distinguishable with the common colour-vision deficiencies), neighbours far apart.
+PHASE_COLOURS = {"classify": "#0072B2", "compact": "#E69F00", "morton": "#009E73", "sort": "#D55E00",
+                 "split": "#CC79A7", "refit": "#56B4E9", "world": "#999999"}
+BUILD_COLOUR, RENDER_COLOUR = "#D55E00", "#0072B2"
+ERROR_BAR = {"ecolor": "#222222", "elinewidth": 0.8, "capsize": 2}
 DPI = 110
+PANEL_WORDS = {"backend": "backend", "mode": "mode"}  # panel-title prefixes; dataset and dims read alone
+
+
+def readable_log_axis(axis, values) -> None:
+    """Log scale on a matplotlib axis (ax.xaxis or ax.yaxis) with plain-number tick labels; when the data span
+    less than two decades the 2 and 5 minor ticks are labelled too, so a narrow range still reads."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    finite = np.asarray([v for v in np.ravel(values) if np.isfinite(v) and v > 0], dtype=float)
+    (axis.axes.set_xscale if axis is axis.axes.xaxis else axis.axes.set_yscale)("log")
+    label = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(label)
+    if finite.size and finite.max() / finite.min() < 100:
+        axis.set_minor_locator(LogLocator(base=10, subs=(2.0, 5.0)))
+        axis.set_minor_formatter(label)
+    else:
+        axis.set_minor_formatter(NullFormatter())
+
+
+def half_iqr(frame: pd.DataFrame, column: str) -> np.ndarray:
+    """Half of a timing's IQR per row (the report's error bar; 0 where unknown)."""
+    if f"{column}_iqr" not in frame:
+        return np.zeros(len(frame))
+    return np.nan_to_num(frame[f"{column}_iqr"].to_numpy(dtype=float) / 2)
 
 
 def _pyplot():
@@ -36,7 +63,8 @@ def _panels(frame: pd.DataFrame, by: list[str]):
     out = []
     for key, sub in frame.groupby(by, sort=True):
         key = key if isinstance(key, tuple) else (key,)
-        out.append((", ".join(f"{k}={v}" for k, v in zip(by, key)), sub))
+        out.append((", ".join(f"{PANEL_WORDS[k]} {v}" if k in PANEL_WORDS else str(v) for k, v in zip(by, key)),
+                    sub))
     return out
 
 
@@ -62,8 +90,10 @@ def plot_phase_breakdown(scenes: pd.DataFrame, phases: list[str], path: Path) ->
             values = np.nan_to_num(values)
             ax.bar(x, values, bottom=bottom, label=phase, color=PHASE_COLOURS.get(phase))
             bottom += values
+        ax.errorbar(x, bottom, yerr=half_iqr(sub, "build_ms"), fmt="none", **ERROR_BAR)
         ax.set_xticks(x, labels, rotation=20, ha="right")
-        ax.set_ylabel("ms (median, mean over views)")
+        if ax is axes[0][0]:
+            ax.set_ylabel("phase time (ms)")
         ax.set_title(title, fontsize=10)
     axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.suptitle("LBVH construction: time per phase and volume size", fontsize=11)
@@ -86,13 +116,14 @@ def plot_build_render_share(scenes: pd.DataFrame, path: Path) -> Path | None:
         frame = sub["frame_ms"].to_numpy(dtype=float)
         build = 100 * sub["build_ms"].to_numpy(dtype=float) / frame
         x = np.arange(len(sub))
-        ax.bar(x, build, color="#c44e52", label="construction")
-        ax.bar(x, 100 - build, bottom=build, color="#4c72b0", label="rendering")
+        ax.bar(x, build, color=BUILD_COLOUR, label="construction")
+        ax.bar(x, 100 - build, bottom=build, color=RENDER_COLOUR, label="rendering")
         for xi, b in zip(x, build):
             ax.text(xi, min(b + 2, 95), f"{b:.1f}%", ha="center", fontsize=8)
         ax.set_xticks(x, labels, rotation=20, ha="right")
         ax.set_ylim(0, 100)
-        ax.set_ylabel("% of frame time")
+        if ax is axes[0][0]:
+            ax.set_ylabel("share of the frame time (%)")
         ax.set_title(title, fontsize=10)
     axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.suptitle("LBVH frame: construction vs rendering share", fontsize=11)
@@ -117,17 +148,20 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
         x = np.arange(len(sub))
         build = sub["build_ms"].to_numpy(dtype=float)
         render = (sub["render_ms"] + sub["enumerate_ms"].fillna(0)).to_numpy(dtype=float)
-        ax.bar(x - 0.2, np.where(build > 0, build, np.nan), 0.4, label="build", color="#c44e52")
-        ax.bar(x + 0.2, render, 0.4, label="render (+ Embree enumeration)", color="#4c72b0")
-        ax.set_yscale("log")
+        ax.bar(x - 0.2, np.where(build > 0, build, np.nan), 0.4, label="build", color=BUILD_COLOUR,
+               yerr=np.where(build > 0, half_iqr(sub, "build_ms"), 0), error_kw=ERROR_BAR)
+        ax.bar(x + 0.2, render, 0.4, label="render (+ Embree enumeration)", color=RENDER_COLOUR,
+               yerr=half_iqr(sub, "render_ms"), error_kw=ERROR_BAR)
+        readable_log_axis(ax.yaxis, np.concatenate([build, render]))
         ax.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
-        ax.set_ylabel("ms")
+        ax.set_ylabel("time (ms, log scale)")
         ax.set_title(title, fontsize=9)
     for ax in axes.ravel()[len(panels):]:
         ax.axis("off")
-    axes.ravel()[0].legend(fontsize=7)
-    fig.suptitle("Builders: build and render time (median, mean over views)", fontsize=11)
-    fig.tight_layout()
+    handles, labels = axes.ravel()[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper right", fontsize=8, ncol=2, frameon=False)  # clear of the bars
+    fig.suptitle("Builders: build and render time", fontsize=11, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return Path(path)

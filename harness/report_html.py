@@ -1,6 +1,7 @@
 """HTML writer of the report document: one self-contained page (inline CSS, no scripts) with relative image links."""
 from __future__ import annotations
 
+import re
 from html import escape
 
 from harness.report_document import Document, Figure, ImageGrid, Paragraph, Table
@@ -11,11 +12,14 @@ body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 
 h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccd; padding-bottom: 0.2em; margin-top: 2em; }
 nav { background: #f4f5f8; padding: 0.6em 1em; border-radius: 6px; display: flex; flex-wrap: wrap; gap: 0.3em 1.2em; }
 nav a { white-space: nowrap; }
-.scroll { overflow-x: auto; }
-table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.88em; }
-th, td { border: 1px solid #d0d3da; padding: 0.25em 0.6em; text-align: right; }
-td { white-space: nowrap; }
-th { background: #eef0f4; } td:first-child, th:first-child { text-align: left; }
+.scroll { overflow-x: auto; max-width: 100%; }
+table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.8em; max-width: 100%; }
+th, td { border: 1px solid #d0d3da; padding: 0.15em 0.35em; }
+th { background: #eef0f4; text-align: left; vertical-align: bottom; font-weight: 600; hyphens: auto; }
+td.n { text-align: right; white-space: normal; }
+td.t { text-align: left; white-space: nowrap; }
+td.wrap { white-space: normal; overflow-wrap: break-word; min-width: 6em; }
+td.long { min-width: 14em; }
 caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.3em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #dde; }
 figcaption { font-style: italic; font-size: 0.9em; }
@@ -28,10 +32,37 @@ figcaption { font-style: italic; font-size: 0.9em; }
 """
 
 
+NUMERIC = re.compile(r"^[-+]?(\d[\d,]*(\.\d+)?|\.\d+)(e[-+]?\d+)?\s*(%|x|ms|s|px)?"
+                     r"(\s*±\s*[\d,.]+(e[-+]?\d+)?)?$|^(n/m|inf|-|yes|no|off)$|^\d+/\d+$|^[\d.,]+ – [\d.,]+$",
+                     re.IGNORECASE)
+SHORT_TEXT = 16  # text cells shorter than this (a name, a size) stay on one line
+LONG_TEXT = 60  # from this length a text cell gets a wider column to wrap in
+
+
+def cell_class(value) -> str:
+    """'n' for a number-like cell (right-aligned, breaks only before a '± spread'), 't' for short text
+    (left-aligned, one line), 't wrap' for longer text (wraps at spaces), 't wrap long' for long text."""
+    text = str(value).strip()
+    if NUMERIC.match(text):
+        return "n"
+    if len(text) < SHORT_TEXT:
+        return "t"
+    return "t wrap long" if len(text) >= LONG_TEXT else "t wrap"
+
+
+def _cell_html(value, cls: str) -> str:
+    """Escaped cell text; a number cell breaks only before its '± spread' or after a range's dash."""
+    text = escape(str(value))
+    if cls == "n":
+        text = text.replace(" ", "\u00a0").replace("\u00a0±\u00a0", " ±\u00a0").replace("\u00a0–\u00a0", "\u00a0– ")
+    return text
+
+
 def _table(table: Table) -> str:
-    """HTML of a table block."""
+    """HTML of a table block: text cells left-aligned and wrapping, numbers right-aligned."""
     head = "".join(f"<th>{escape(str(c))}</th>" for c in table.columns)
-    body = "".join("<tr>" + "".join(f"<td>{escape(str(v))}</td>" for v in row) + "</tr>" for row in table.rows)
+    body = "".join("<tr>" + "".join(f'<td class="{c}">{_cell_html(v, c)}</td>' for v, c in
+                                    ((v, cell_class(v)) for v in row)) + "</tr>" for row in table.rows)
     caption = f"<caption>{escape(table.caption)}</caption>" if table.caption else ""
     return f'<div class="scroll"><table>{caption}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 

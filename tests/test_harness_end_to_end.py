@@ -25,9 +25,16 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
 ANCHORS = [anchor for _, anchor in SECTIONS]
 IMAGE_CHECK = ('<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
                'document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})'
-               '.map(function(i){return i.getAttribute("src");});var pre=document.createElement("pre");'
-               'pre.id="imgcheck";pre.textContent=JSON.stringify({total:imgs.length,broken:bad});'
+               '.map(function(i){return i.getAttribute("src");});'
+               'var page=document.body.clientWidth;var tables=Array.prototype.slice.call('
+               'document.querySelectorAll("table"));var wide=tables.filter(function(t){'
+               'return t.getBoundingClientRect().width>t.parentElement.clientWidth+1||'
+               't.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.querySelector("caption");'
+               'return (c?c.textContent:"").slice(0,80)+" ("+Math.round(t.getBoundingClientRect().width)+" px)";});'
+               'var pre=document.createElement("pre");pre.id="imgcheck";pre.textContent=JSON.stringify('
+               '{total:imgs.length,broken:bad,tables:tables.length,too_wide:wide,page:page});'
                'document.body.appendChild(pre);});</script>')
+WINDOW = "--window-size=1280,1000"
 MACHINE_FIELDS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "machine_id", "commit",
                   "dirty")
 
@@ -249,11 +256,12 @@ image = [[16, 16]]
 
 
 def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
-    """Loads a copy of the page with an image check appended; returns {'total', 'broken'} from the dumped DOM."""
+    """Loads a copy of the page (1280 px wide window) with a check appended; returns {'total', 'broken',
+    'tables', 'too_wide', 'page'} from the dumped DOM: images that did not load, tables wider than the page."""
     probe = html_path.with_name("_imgcheck.html")
     probe.write_text(html_path.read_text().replace("</body>", IMAGE_CHECK + "</body>"))
     profile = tmp_path / "chromium-profile"
-    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
+    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, WINDOW, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
            "--dump-dom", probe.as_uri()]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
@@ -267,13 +275,23 @@ def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
 
 @pytest.mark.skipif(not CHROMIUM.is_file(), reason="Debian's chromium is not installed at /usr/bin/chromium "
                     "(apt-get update && apt-get install -y chromium)")
-def test_html_report_opens_in_headless_chromium_with_every_image_loaded(tiny_report, tmp_path):
-    html = tiny_report / "index.html"
+def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_every_table_fitting(tiny_report,
+                                                                                                 tmp_path):
+    stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
+    out = tmp_path / "with-stability"
+    shutil.copytree(tiny_report, out)
+    table = tmp_path / "stability.json"
+    stress_suite.write_stability_table([stress_suite.run_case("all empty")], table)
+    html = write_report(out, out, stability=table).html  # the stability table has the longest text cells
     result = _chromium_image_check(html, tmp_path)
     expected = len(re.findall(r"<img ", html.read_text()))
     assert result["total"] == expected > 0
     assert result["broken"] == []
+    assert result["tables"] == html.read_text().count("<table>") > 10
+    assert result["too_wide"] == [], result
     broken_page = tmp_path / "broken" / "index.html"
     broken_page.parent.mkdir()
-    broken_page.write_text('<html><body><img src="missing.png"></body></html>')
-    assert _chromium_image_check(broken_page, tmp_path)["broken"] == ["missing.png"]  # the check can fail
+    broken_page.write_text('<html><body><img src="missing.png"><div style="width:300px"><table><tr><td>'
+                           + "x" * 400 + '</td></tr></table></div></body></html>')
+    check = _chromium_image_check(broken_page, tmp_path)
+    assert check["broken"] == ["missing.png"] and len(check["too_wide"]) == 1  # the checks can fail
