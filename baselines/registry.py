@@ -6,8 +6,13 @@ Registered builders:
 - ``lbvh``: the engine's LBVH (Zellmann, Hellmann, Lang 2019) on the volume's backend;
   options ``refit`` ("bottom_up" | "walk_to_root") and ``cache`` (default False, so that
   every call really builds);
-- ``embree``: Embree's SAH BVH over the brick boxes (``baselines.embree``); its accelerator
-  is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists;
+- ``embree``: Embree's ray-tracing scene over the brick boxes (``baselines.embree``); its accelerator
+  is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists by recasting rays
+  from Python (a recasting loop: it measures embreex's ray queries, not the quality of a tree);
+- ``embree-sah``: Embree's own SAH BVH built through its builder API (``rtcBuildBVH``, native helper
+  ``baselines.embree_sah``), imported into an engine Tree and rendered by the engine's traversal, so
+  its build time, SAH cost, depth and node visits compare with every other tree; options
+  ``max_leaf`` (default 1) and ``quality`` ("medium" binned SAH, or "low");
 - ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
   Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree. Option
   ``max_prims_per_leaf`` (default 1: one brick per leaf). PLOC trees have overlapping
@@ -21,7 +26,7 @@ Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``buil
 construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
 classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
 classify + the builder call for obvhs (file I/O, the process start and the import are listed
-apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
+apart) and for embree-sah (rtcBuildBVH alone; device start-up and the import are listed apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
 max_depth, depth_histogram, sah_cost, separable, overlapping_siblings) plus
 ``baselines.tree_arrays.sibling_overlap``.
 """
@@ -133,6 +138,22 @@ def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
         build_phases=("classify", "commit"),
         stats=scene.stats(),
     )
+
+
+@register("embree-sah")
+def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "medium") -> BuildResult:
+    from baselines import embree_sah
+
+    bricks = volume.classify(tf, mode=mode)
+    lo, hi = bricks.boxes()
+    result = embree_sah.build(lo, hi, max_leaf=max_leaf, quality=quality)
+    start = time.perf_counter()
+    tree = result.tree.to_engine(bricks, backend=volume.backend, builder="embree-sah")
+    import_ms = (time.perf_counter() - start) * 1e3
+    timings = {"classify": float(bricks.classify_ms), **result.timings_ms, "import": import_ms}
+    stats = {**tree_stats(tree, result.tree), "max_leaf": max_leaf, "quality": quality}
+    return BuildResult(builder="embree-sah", backend=volume.backend, mode=mode, accelerator=tree, bricks=bricks,
+                       timings_ms=timings, build_phases=("classify", "builder"), stats=stats)
 
 
 def _build_obvhs(preset: str):

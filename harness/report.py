@@ -437,7 +437,10 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
                           f"{dataset} {dims}, {tf} preset, {backend}: {part}. {_image(sub.iloc[0])}, "
                           f"{int(sub['views'].max())} view(s), {_setting_caption(sub)}."))
     sec.add(Paragraph(SPREAD_LEGEND))
-    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
+    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + rtcBuildBVH for embree-sah "
+                      "(Embree's own SAH tree, imported and rendered by the engine's traversal like the others); "
+                      "classify + commit for embree-recast (Embree's ray-tracing scene, enumerated by recasting rays "
+                      "from Python: it measures that loop, not a tree); classify + "
                       "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
                       "render includes its per-ray brick enumeration."))
 

@@ -202,8 +202,19 @@ class Runner:
         return summary
 
     def _prepare_builders(self, configs, flusher, summary) -> list:
-        """Set-up outside every measurement: builds the obvhs binary (cargo, first use) when the suite needs it.
-        Configurations of a builder whose set-up fails get an error row with the reason; returns the others."""
+        """Set-up outside every measurement: compiles the embree-sah helper and builds the obvhs binary (cargo)
+        on first use when the suite needs them. Configurations of a builder whose set-up fails get an error row
+        with the reason; returns the others."""
+        if any(c.builder.name == "embree-sah" for c in configs):
+            from baselines import embree_sah
+
+            try:
+                embree_sah.ensure_library()
+            except Exception as err:
+                failed = [c for c in configs if c.builder.name == "embree-sah"]
+                self._fail_all(failed, f"Embree builder helper unavailable: {type(err).__name__}: {err}", flusher,
+                               None, summary)
+                configs = [c for c in configs if c.builder.name != "embree-sah"]
         if not any(c.builder.name.startswith("obvhs") for c in configs):
             return configs
         from baselines import obvhs

@@ -94,7 +94,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
     assert not rows.duplicated(["run_id", "config_key", "repeat"]).any()
     for field in MACHINE_FIELDS:
         assert field in rows and rows[field].notna().all(), field
-    assert {"naive", "lbvh", "embree", "obvhs-fastest"} <= set(rows["builder"])
+    assert {"naive", "lbvh", "embree-recast", "embree-sah", "obvhs-fastest"} <= set(rows["builder"])
     assert {"range", "vote", "paper"} <= set(rows["mode"])
     lbvh = rows[rows["builder"] == "lbvh"]
     for phase in ("classify", "compact", "morton", "sort", "split", "refit", "world"):
@@ -108,7 +108,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
 def test_tiny_report_has_every_section(tiny_report):
     found = assert_report_complete(tiny_report)
     assert "aneurism" in found["table1"] and "nbody" in found["table1"]
-    assert "obvhs-fastest" in found["builders"] and "embree" in found["builders"]
+    assert all(b in found["builders"] for b in ("obvhs-fastest", "embree-sah", "embree-recast"))
     rows = read_results(tiny_report)
     unequal = rows[~rows["image_equal"].astype(bool)]
     assert set(unequal["mode"]) <= {"paper"}  # only the paper's voting (no apron) may differ from naive
