@@ -11,6 +11,13 @@ OpenMP sort then opened nested teams. Three fresh processes each time `builds` r
 
 It prints the medians and the ratios against `cached` (1.0 everywhere when nothing leaks into
 the measurement). Run: `python -m harness.bench_thread_pools [--size 128] [--builds 30]`.
+
+Measured on the shared two-core machine (load 4-7 from other jobs), n-body 128^3: before the
+fix the sort phase was 0.085 ms generated / 0.077 ms nesting on / 0.020 ms cached (4.3x, 3.9x;
+only the sort moved); after it 0.018-0.020 ms in all three. Separately, about one fresh process
+in four ran *every* phase 4-6x slower for its whole life (compact 0.02 -> 0.13 ms), in any of
+the three states, with and without OMP_WAIT_POLICY=passive: machine load, not process state,
+as far as 17 runs tell. Compare runs, not single processes, and watch the bimodal flags.
 """
 from __future__ import annotations
 
