@@ -13,6 +13,17 @@ AXIS_WORDS = {"frame_ms": "frame time (ms, median over repeats)", "build_ms": "b
               "frac_off": "fraction of pixels off by more than 1/255"}
 
 
+def _mode_style(builder: str, colour) -> dict:
+    """Scatter style of a 'builder/mode' series: the builder's colour, filled for range (or no mode), hollow for
+    vote, half-transparent with an edge for paper, so the modes of one builder stay apart."""
+    mode = builder.split("/")[1] if "/" in builder else "range"
+    if mode == "vote":
+        return {"facecolors": "none", "edgecolors": colour, "linewidths": 1.0}
+    if mode == "paper":
+        return {"color": colour, "alpha": 0.3, "edgecolors": colour, "linewidths": 1.0}
+    return {"color": colour, "alpha": 0.8, "linewidths": 0}
+
+
 def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", title: str | None = None) -> Path:
     """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour by builder,
     marker by early-termination threshold, the Pareto front as a black staircase with each of its
@@ -31,7 +42,9 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     for r in rows:
         groups.setdefault((r["dataset"], r.get("camera", "")), []).append(r)
     builders = sorted({r["builder"] for r in rows}, key=lambda b: (b != "naive", b))
-    colours = {b: OKABE_ITO[i % len(OKABE_ITO)] for i, b in enumerate(builders)}
+    families = sorted({b.split("/")[0] for b in builders}, key=lambda f: (f != "naive", f))
+    family_colour = {f: OKABE_ITO[i % len(OKABE_ITO)] for i, f in enumerate(families)}
+    colours = {b: family_colour[b.split("/")[0]] for b in builders}  # one colour per builder, modes by fill
     erts = sorted({r.get("ert") for r in rows}, key=lambda e: (e is not None, -(e or 0)))
     others = iter(OTHER_MARKERS * (1 + len(erts) // len(OTHER_MARKERS)))
     markers = {e: ERT_MARKERS[e] if e in ERT_MARKERS else next(others) for e in erts}
@@ -44,9 +57,9 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
             for ert, marker in markers.items():
                 pts = [r for r in members if r["builder"] == b and r.get("ert") == ert]
                 if pts:
-                    ax.scatter([max(r[x], 1e-6) for r in pts], [max(r[y], RMSE_FLOOR) for r in pts], s=14,
-                               marker=marker, color=colours[b], alpha=0.45, linewidths=0,
-                               label=f"{b}, ert {ert if ert is not None else 'off'}")
+                    ax.scatter([max(r[x], 1e-6) for r in pts], [max(r[y], RMSE_FLOOR) for r in pts], s=16,
+                               marker=marker, label=f"{b}, ert {ert if ert is not None else 'off'}",
+                               **_mode_style(b, colours[b]))
         front = sorted((r for r in members if r.get("pareto")), key=lambda r: r[x])
         if front:
             fx = [max(r[x], 1e-6) for r in front]
