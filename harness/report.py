@@ -5,7 +5,10 @@ Sections: run summary, the paper's Table 1, Figure 3 (phase breakdown per size),
 run time against error, the accuracy study's stability table, a gallery of renders, the 3-D view of bricks and BVH leaves, and the
 machine and commit the rows came from. Every section is always present; one whose inputs are
 missing says which and why. Timings are the median over a configuration's repeats, then the
-mean over its views (rotations), as the paper averages over its rotation sweep.
+mean over its views (rotations), as the paper averages over its rotation sweep; their error
+bars are half the IQR of all repeats of all views pooled, so they include the spread between
+views. The timing-statistics section gives median, IQR, min and repeat count per scene and
+flags configurations stopped on a cap or with bimodal repeats (harness.report_stats).
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from engine import PHASES
-from harness import report_figures
+from harness import report_figures, report_stats
 from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
 from harness.report_html import to_html
 from harness.results_store import STATUS_OK, latest_rows, read_results
@@ -32,14 +35,19 @@ SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "b
 VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size", "step", "ert", "image_w", "image_h",
                     "camera")
 MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python")
-SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
+SECTIONS = (("Headline", "headline"), ("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
-            ("Builder comparison", "builders"), ("Image equality", "equality"),
+            ("Builder comparison", "builders"), ("Timing statistics", "timing"), ("Image equality", "equality"),
             ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
             ("3-D view of bricks and BVH leaves", "leaves"), ("Machine and commit", "machine"))
 NOT_MEASURED = "n/m"
 MAX_LEAF_VIEWS = 4
 FIGURES_DIR = "figures"
+SPREAD_LEGEND = ("'a ± b': a is the mean over views of the per-view medians, b half the IQR of all repeats of all "
+                 "views pooled (so it includes the spread between views). Flags: 'cap k/v', k of v views stopped on "
+                 "the time cap or the repeat limit rather than on the spread rule; 'bimodal', a timing's max/min "
+                 f"over one configuration's repeats exceeds {report_stats.BIMODAL_FACTOR:g}x (see Timing "
+                 "statistics).")
 
 
 @dataclass
@@ -102,8 +110,8 @@ def config_summary(rows: pd.DataFrame) -> pd.DataFrame:
     grouped = ok.groupby("config_key", sort=False)
     out = grouped.first()
     out[timing] = grouped[timing].median()
-    for col in TIMING_COLUMNS:
-        out[f"{col}_iqr"] = grouped[col].quantile(0.75) - grouped[col].quantile(0.25)
+    report_stats.add_repeat_stats(out, grouped, [c for c in TIMING_COLUMNS if c in ok])
+    out["bimodal"] = grouped.apply(lambda g: report_stats.bimodal_timings(g, timing), include_groups=False)
     out["repeats_measured"] = grouped.size()
     out["repeats_equal"] = grouped["image_equal"].sum()
     out["max_abs_diff"] = pd.to_numeric(grouped["max_abs_diff"].max(), errors="coerce")
@@ -111,9 +119,13 @@ def config_summary(rows: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
-def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
-    """One row per scene (configuration without its rotation): timings and their IQRs averaged over views,
-    view counts, equality counts, and the scene's first non-null value of every other column."""
+def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per scene (configuration without its rotation): timings averaged over views (the mean of the
+    per-view medians), view counts, equality counts, and the scene's first non-null value of every other column.
+
+    With ok_rows (the successful repeats), a timing's IQR, min and repeat count are those of all repeats of all
+    views pooled, so its error bar includes the spread between views; without, the views' IQRs are averaged.
+    Also the lowest and highest per-view median, the views stopped on a cap and the bimodal flags."""
     if configs.empty:
         return pd.DataFrame()
     numeric = [c for c in configs.columns if c.startswith("phase_") or c in TIMING_COLUMNS
@@ -132,6 +144,15 @@ def scene_summary(configs: pd.DataFrame) -> pd.DataFrame:
     out["repeats_equal"] = grouped["repeats_equal"].sum()
     out["max_abs_diff"] = grouped["max_abs_diff"].max()
     out["differing_pixels"] = grouped["differing_pixels"].max()
+    out["capped_views"] = grouped["stop_reason"].agg(lambda v: sum(report_stats.capped(x) for x in v)) \
+        if "stop_reason" in frame else 0
+    out["bimodal"] = grouped["bimodal"].agg(lambda v: "; ".join(dict.fromkeys(x for x in v if x))) \
+        if "bimodal" in frame else ""
+    timings = [c for c in TIMING_COLUMNS if c in frame]
+    out = out.join(report_stats.view_median_range(frame, list(SCENE_COLUMNS), timings))
+    if ok_rows is not None and not ok_rows.empty:
+        pooled = report_stats.pooled_scene_spread(ok_rows, list(SCENE_COLUMNS), timings)
+        out = out.drop(columns=[c for c in pooled.columns if c in out]).join(pooled)
     return out.reset_index()
 
 
@@ -163,6 +184,96 @@ def _key(row, columns) -> tuple:
 def _image(row) -> str:
     """'WxH camera' of a row."""
     return f"{int(row['image_w'])}x{int(row['image_h'])} {row['camera']}"
+
+
+def _builder_mode(r) -> str:
+    """'builder/mode' of a row ('naive' alone)."""
+    return r["builder"] if r["mode"] == "-" else f"{r['builder']}/{r['mode']}"
+
+
+def headline_winners(scenes: pd.DataFrame) -> list[dict]:
+    """Per volume and backend (sparse preset, primary setting): the accelerated builder/mode with the lowest frame
+    time, its frame ms and half-IQR, naive's and the runner-up's frame ms, and whether the runner-up is within
+    the spread (the two error bars overlap)."""
+    if scenes.empty:
+        return []
+    view = primary_scenes(scenes)
+    view = view[view["tf"] == "sparse"]
+    out = []
+    for (dataset, size, dims, backend), sub in view.groupby(["dataset", "size", "dims", "backend"], sort=True):
+        naive = sub[sub["builder_name"] == "naive"]
+        accel = sub[(sub["builder_name"] != "naive") & sub["frame_ms"].notna()].sort_values("frame_ms", kind="stable")
+        if accel.empty:
+            continue
+        best = accel.iloc[0]
+        half = lambda r: (r.get("frame_ms_iqr") or 0.0) / 2  # noqa: E731
+        row = {"dataset": dataset, "size": size, "dims": dims, "backend": backend, "winner": _builder_mode(best),
+               "frame_ms": float(best["frame_ms"]), "naive_ms": float(naive["frame_ms"].iloc[0]) if len(naive) else None,
+               "runner_up": None, "runner_up_ms": None, "tie": False}
+        if len(accel) > 1:
+            second = accel.iloc[1]
+            row.update(runner_up=_builder_mode(second), runner_up_ms=float(second["frame_ms"]),
+                       tie=bool(best["frame_ms"] + half(best) >= second["frame_ms"] - half(second)))
+        out.append(row)
+    return sorted(out, key=lambda r: (r["dataset"], float(r["size"]), r["backend"]))
+
+
+def equality_line(configs: pd.DataFrame) -> str:
+    """One sentence: how many range/vote images (configuration x view) equal naive bit for bit, and how many
+    paper-mode configurations differ and by how many pixels at most."""
+    if configs.empty:
+        return "No accelerated images in these results."
+    accel = configs[configs["builder_name"] != "naive"]
+    if accel.empty:
+        return "No accelerated images in these results."
+    equal = accel["repeats_equal"] == accel["repeats_measured"]
+    exact = accel["mode"].isin(["range", "vote"])
+    n_exact, n_exact_equal = int(exact.sum()), int((exact & equal).sum())
+    builders = sorted(set(accel.loc[exact, "builder"]))
+    if n_exact and n_exact_equal == n_exact:
+        text = f"All {n_exact} range/vote configurations (every view) of {', '.join(builders)} give images " \
+               "bit-identical to naive marching"
+    elif n_exact:
+        text = (f"{n_exact - n_exact_equal} of {n_exact} range/vote configurations DIFFER from naive marching "
+                "(they must not: see Image equality)")
+    else:
+        text = "No range/vote configurations in these results"
+    paper = accel[accel["mode"] == "paper"]
+    if len(paper):
+        differ = paper[paper["repeats_equal"] < paper["repeats_measured"]]
+        if len(differ):
+            text += (f"; {len(differ)} of {len(paper)} paper-mode configurations differ "
+                     f"({fmt(differ['differing_pixels'].max())} px at most, max abs "
+                     f"{fmt(differ['max_abs_diff'].max())})")
+        else:
+            text += f"; all {len(paper)} paper-mode configurations are bit-identical too"
+    return text + "."
+
+
+def _times(ms: float, reference_ms: float) -> str:
+    """'2.1x faster than' or '1.09x slower than' for a time against a reference time."""
+    if ms <= reference_ms:
+        return f"{fmt(reference_ms / ms)}x faster than"
+    return f"{fmt(ms / reference_ms)}x slower than"
+
+
+def _headline_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -> None:
+    """Per dataset: who wins the frame and by how much against naive and the runner-up; then the equality line."""
+    winners = headline_winners(scenes)
+    if not winners:
+        sec.add(Paragraph("No accelerated configuration under the sparse preset: no frame to win.", note=True))
+    for w in winners:
+        versus = [f"{_times(w['frame_ms'], w['naive_ms'])} naive ({fmt(w['naive_ms'])} ms)"
+                  if w["naive_ms"] else "naive not measured"]
+        if w["runner_up"]:
+            margin = w["runner_up_ms"] / w["frame_ms"]
+            versus.append(f"{fmt(margin)}x ahead of the runner-up {w['runner_up']} ({fmt(w['runner_up_ms'])} ms"
+                          + (", within the spread: a tie)" if w["tie"] else ")"))
+        sec.add(Paragraph(f"{w['dataset']} {w['dims']} ({w['backend']}): {w['winner']} wins the frame at "
+                          f"{fmt(w['frame_ms'])} ms, " + " and ".join(versus) + "."))
+    sec.add(Paragraph(equality_line(configs)))
+    sec.add(Paragraph("Frame = build + render, sparse preset, each volume's main sampling setting, mean over views "
+                      "(Table 1 and the builder comparison have the details; Timing statistics the spread)."))
 
 
 def _run_section(sec: Section, rows: pd.DataFrame, latest: pd.DataFrame, configs: pd.DataFrame) -> None:
@@ -219,13 +330,14 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
                      f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
                      fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
                      fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
-                     fmt(n["frame_ms"] / r["frame_ms"]) if n is not None else NOT_MEASURED])
+                     _speedup(n, "render_ms", r["render_ms"]), _speedup(n, "frame_ms", r["frame_ms"]),
+                     report_stats.flags(r)])
     sec.add(Table(["dataset", "dims", "backend", "mode", "image", "views", "non-empty bricks", "LBVH construction ms",
-                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "speed-up vs naive"], body,
+                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "render speed-up vs naive",
+                   "frame speed-up vs naive", "flags"], body,
                   "Sparse transfer function. Total frame = construction + render (the paper rebuilds on every "
                   "transfer-function change). No empty space: the same LBVH under the dense preset, every brick "
-                  "non-empty. 'a ± b': median ± half the IQR over repeats, averaged over views. "
-                  f"{NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
+                  f"non-empty. {SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
 
 
 def _plain_lbvh(scenes: pd.DataFrame) -> pd.Series:
@@ -251,7 +363,8 @@ def _figure3_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     phases = [p for p in LBVH_PHASES if f"phase_{p}_ms" in lbvh]
     path = report_figures.plot_phase_breakdown(lbvh, phases, out_dir / FIGURES_DIR / "figure3_phases.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset)"))
+    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset; median over "
+                   "repeats, mean over views); error bars on the total: half the IQR of the build time over all repeats of all views"))
     body = [[r["dataset"], r["dims"], r["backend"], r["mode"], *[fmt(r[f"phase_{p}_ms"]) for p in phases],
              fmt(r["build_ms"])] for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
     sec.add(Table(["dataset", "dims", "backend", "mode", *phases, "total"], body, "Phase medians (ms)"))
@@ -272,6 +385,49 @@ def _figure4_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     sec.add(Table(["dataset", "dims", "backend", "mode", "construction ms", "render ms", "construction share"], body))
 
 
+def _render_with_enumeration(r) -> float:
+    """A scene's render ms, plus Embree's per-ray brick enumeration where it has one."""
+    return r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
+
+
+def _speedup(naive, column: str, value: float) -> str:
+    """naive[column] / value formatted, or n/m without a naive scene or a positive value."""
+    return fmt(naive[column] / value) if naive is not None and value > 0 else NOT_MEASURED
+
+
+# The builder comparison's two tables, as (header, cell(scene row, naive scene row or None) -> text) columns:
+# construction and tree quality, then rendering and the frame. A result column the runner starts recording
+# (traversal counters per hit ray, say) is shown by adding one entry to the table it belongs to.
+IDENTITY_COLUMNS = (
+    ("builder", lambda r, n: r["builder"]),
+    ("mode", lambda r, n: r["mode"]),
+)
+BUILD_COLUMNS = IDENTITY_COLUMNS + (
+    ("build ms", lambda r, n: fmt_iqr(r["build_ms"], r["build_ms_iqr"])),
+    ("classify ms", lambda r, n: fmt(r.get("phase_classify_ms"))),
+    ("non-empty bricks", lambda r, n: fmt(r.get("bricks_nonempty"))),
+    ("nodes", lambda r, n: fmt(r.get("nodes"))),
+    ("leaves", lambda r, n: fmt(r.get("leaves"))),
+    ("max depth", lambda r, n: fmt(r.get("max_depth"))),
+    ("SAH cost", lambda r, n: fmt(r.get("sah_cost"))),
+    ("sibling overlap", lambda r, n: fmt(r.get("overlapping_fraction"), 2)),
+    ("flags", lambda r, n: report_stats.flags(r)),
+)
+RENDER_COLUMNS = IDENTITY_COLUMNS + (
+    ("render ms", lambda r, n: fmt_iqr(_render_with_enumeration(r), r["render_ms_iqr"])),
+    ("of it enumeration ms", lambda r, n: fmt(r.get("enumerate_ms"))),
+    ("frame ms", lambda r, n: fmt_iqr(r["frame_ms"], r["frame_ms_iqr"])),
+    ("render speed-up vs naive", lambda r, n: _speedup(n, "render_ms", _render_with_enumeration(r))),
+    ("frame speed-up vs naive", lambda r, n: _speedup(n, "frame_ms", r["frame_ms"])),
+    ("node fetches / ray", lambda r, n: fmt(_per_ray(r)["fetches"])),
+    ("box tests / ray", lambda r, n: fmt(_per_ray(r)["box_tests"])),
+    ("leaves entered / ray", lambda r, n: fmt(_per_ray(r)["leaves_visited"])),
+    ("samples / ray", lambda r, n: fmt(_per_ray(r)["samples"])),
+    ("render path", lambda r, n: _path_label(r)),
+)
+BUILDER_TABLES = (("construction and tree", BUILD_COLUMNS), ("rendering and frame", RENDER_COLUMNS))
+
+
 def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
     """Build time, tree quality and render time of every builder, per volume, backend and transfer function."""
     if scenes.empty:
@@ -281,29 +437,22 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
     view = view[view["tf"] != "dense"] if (view["tf"] != "dense").any() else view
     path = report_figures.plot_builder_comparison(view, out_dir / FIGURES_DIR / "builders.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale)"))
+    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale): median over "
+                   "repeats, mean over views; error bars: half the IQR of all repeats of all views"))
     naive = {_key(r, VIEW_SET_COLUMNS + ("tf",)): r for _, r in view[view["builder_name"] == "naive"].iterrows()}
     for (dataset, dims, backend, tf), sub in view.groupby(["dataset", "dims", "backend", "tf"], sort=True):
-        body = []
-        for _, r in sub.sort_values(["builder", "mode"]).iterrows():
-            n = naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))
-            render = r["render_ms"] + (r["enumerate_ms"] if not math.isnan(r["enumerate_ms"]) else 0.0)
-            per_ray = _per_ray(r)
-            body.append([r["builder"], r["mode"], fmt_iqr(r["build_ms"], r["build_ms_iqr"]),
-                         fmt(r.get("phase_classify_ms")), fmt(r.get("bricks_nonempty")), fmt(r.get("nodes")),
-                         fmt(r.get("leaves")), fmt(r.get("max_depth")), fmt(r.get("sah_cost")),
-                         fmt(r.get("overlapping_fraction"), 2), *[fmt(per_ray[k]) for k in PER_RAY_COUNTERS],
-                         fmt_iqr(render, r["render_ms_iqr"]),
-                         fmt(r.get("enumerate_ms")), fmt(r["frame_ms"]),
-                         fmt(n["render_ms"] / render) if n is not None and render > 0 else NOT_MEASURED,
-                         _path_label(r)])
-        sec.add(Table(["builder", "mode", "build ms", "classify ms", "non-empty bricks", "nodes", "leaves",
-                       "max depth", "SAH cost", "sibling overlap", "node fetches / ray", "box tests / ray",
-                       "leaves entered / ray", "samples / ray", "render ms", "of it enumeration ms", "frame ms",
-                       "render speed-up vs naive", "render path"], body,
-                      f"{dataset} {dims}, {tf} preset, {backend}, {_image(sub.iloc[0])}, {int(sub['views'].max())} "
-                      f"view(s), {_setting_caption(sub)}"))
-    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + commit for Embree; classify + "
+        ordered = sub.sort_values(["builder", "mode"])
+        for part, columns in BUILDER_TABLES:
+            body = [[cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in columns]
+                    for _, r in ordered.iterrows()]
+            sec.add(Table([header for header, _ in columns], body,
+                          f"{dataset} {dims}, {tf} preset, {backend}: {part}. {_image(sub.iloc[0])}, "
+                          f"{int(sub['views'].max())} view(s), {_setting_caption(sub)}."))
+    sec.add(Paragraph(SPREAD_LEGEND))
+    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + rtcBuildBVH for embree-sah "
+                      "(Embree's own SAH tree, imported and rendered by the engine's traversal like the others); "
+                      "classify + commit for embree-recast (Embree's ray-tracing scene, enumerated by recasting rays "
+                      "from Python: it measures that loop, not a tree); classify + "
                       "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
                       "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
                       "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
@@ -331,6 +480,45 @@ def _path_label(row) -> str:
     if isinstance(choice, str) and choice:
         return f"{row['render_path']} ({choice})"
     return str(row["render_path"])
+
+
+def _timing_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -> None:
+    """Per scene: frame-time median, IQR, min and repeat count over all views, the per-view medians' range, why
+    repeating stopped, and the flags; then every configuration with bimodal repeats."""
+    if scenes.empty:
+        sec.add(Paragraph("No successful rows: no repeat statistics.", note=True))
+        return
+    interleaved = configs["interleaved"].max() if "interleaved" in configs else float("nan")
+    sec.add(Paragraph("Repeats of the configurations of one view (every builder and mode) are interleaved, A B C A B "
+                      "C ..., so drift of the machine falls on all of them alike"
+                      + (f" (up to {int(interleaved)} per round in these results)." if interleaved == interleaved
+                         else "; these results predate interleaving (measured one configuration after another).")))
+    reasons = configs.groupby(list(SCENE_COLUMNS), sort=False, dropna=False)["stop_reason"].agg(
+        lambda v: ", ".join(f"{k} {n}" for k, n in v.value_counts().items())) if "stop_reason" in configs else None
+    body = []
+    for _, r in scenes.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step", "ert"]).iterrows():
+        why = reasons.get(_key(r, SCENE_COLUMNS), "") if reasons is not None else ""
+        body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+                     fmt_param(r["ert"]), int(r["views"]), fmt(r.get("frame_ms_n")), fmt(r["frame_ms"]),
+                     fmt(r.get("frame_ms_iqr")), fmt(r.get("frame_ms_min")),
+                     f"{fmt(r.get('frame_ms_view_lo'))} – {fmt(r.get('frame_ms_view_hi'))}", why,
+                     report_stats.flags(r)])
+    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "views", "repeats",
+                   "frame ms (mean of view medians)", "IQR (all repeats)", "min", "view medians", "stopped by",
+                   "flags"], body, f"Frame time per scene. {SPREAD_LEGEND}"))
+    bimodal = configs[configs["bimodal"].astype(str) != ""] if "bimodal" in configs else configs.iloc[:0]
+    if bimodal.empty:
+        sec.add(Paragraph(f"No configuration has bimodal repeats (max/min over "
+                          f"{report_stats.BIMODAL_FACTOR:g}x in any timing or phase)."))
+        return
+    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "rotation", "repeats", "stopped by",
+                   "bimodal timings (max/min)"],
+                  [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"],
+                    f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", int(r["repeats_measured"]), r.get("stop_reason"),
+                    r["bimodal"]] for _, r in bimodal.iterrows()],
+                  f"Configurations whose repeats are bimodal: a timing's max/min over the repeats exceeds "
+                  f"{report_stats.BIMODAL_FACTOR:g}x, so its median is not a stable number (a stall, a background "
+                  "job, a cold cache)"))
 
 
 def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -363,21 +551,29 @@ def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame,
                                f"max {fmt(r['max_abs_diff'])}") for p, r in diffs]))
 
 
-def _runtime_error_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list,
+def _runtime_error_section(sec: Section, configs: pd.DataFrame, scenes: pd.DataFrame, out_dir: Path, figures: list,
                            accuracy_sweep=None) -> None:
     """Frame time against error to the float64 reference: this run's points and the accuracy sweep's figure."""
     has_points = not configs.empty and "ref_rmse" in configs and configs["ref_rmse"].notna().any()
     if has_points:
         pts = configs[configs["ref_rmse"].notna()].sort_values(["dataset", "size", "tf", "builder", "mode", "step"])
-        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation", "frame ms",
-                       "RMSE", "max abs", "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"],
-                      [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
-                        fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
-                        fmt(r["frame_ms"]), fmt(r["ref_rmse"]), fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]),
-                        f"{100 * r['ref_frac_off']:.2f}%", fmt(r["ref_pixels"]), fmt_param(r["ref_step"])]
-                       for _, r in pts.iterrows()],
+        all_views = {_key(r, SCENE_COLUMNS): r for _, r in scenes.iterrows()}
+        body = []
+        for _, r in pts.iterrows():
+            scene = all_views.get(_key(r, SCENE_COLUMNS))
+            body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
+                         fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", fmt(r["frame_ms"]),
+                         fmt(scene["frame_ms"]) if scene is not None else NOT_MEASURED,
+                         int(scene["views"]) if scene is not None else NOT_MEASURED, fmt(r["ref_rmse"]),
+                         fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]), f"{100 * r['ref_frac_off']:.2f}%",
+                         fmt(r["ref_pixels"]), fmt_param(r["ref_step"])])
+        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation",
+                       "frame ms, this view", "frame ms, all views (as Table 1)", "views", "RMSE", "max abs",
+                       "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"], body,
                       "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
-                      "sample of visible pixels of the first view(s) of each scene"))
+                      "sample of visible pixels of the view named in 'rotation' (the first view(s) of each scene). "
+                      "'frame ms, this view' is that view's median and is what the figure below draws; 'all views' "
+                      "is the mean over the scene's views that Table 1 and the builder comparison show."))
     else:
         notes = sorted(set(configs["ref_note"].dropna())) if "ref_note" in configs else []
         reason = ("; ".join(notes) if notes else "the suite has no [accuracy] table (no error against the float64 "
@@ -600,19 +796,21 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
     latest = latest_rows(rows)
     configs = config_summary(latest)
-    scenes = scene_summary(configs)
+    scenes = scene_summary(configs, latest[latest["status"] == STATUS_OK])
     suites = ", ".join(sorted(rows["suite"].astype(str).unique()))
     doc = Document(title or f"bvhbench report: {suites}",
                    f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.")
     figures: list = []
     builders = {
+        "headline": lambda s: _headline_section(s, scenes, configs),
         "run": lambda s: _run_section(s, rows, latest, configs),
         "table1": lambda s: _table1_section(s, scenes),
         "figure3": lambda s: _figure3_section(s, scenes, out_dir, figures),
         "figure4": lambda s: _figure4_section(s, scenes, out_dir, figures),
         "builders": lambda s: _builders_section(s, scenes, out_dir, figures),
+        "timing": lambda s: _timing_section(s, scenes, configs),
         "equality": lambda s: _equality_section(s, scenes, configs, out_dir),
-        "runtime-error": lambda s: _runtime_error_section(s, configs, out_dir, figures, accuracy_sweep),
+        "runtime-error": lambda s: _runtime_error_section(s, configs, scenes, out_dir, figures, accuracy_sweep),
         "stability": lambda s: _stability_section(s, stability),
         "gallery": lambda s: _gallery_section(s, configs, out_dir),
         "leaves": lambda s: _leaves_section(s, configs, out_dir, figures),
@@ -623,10 +821,30 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     return doc, figures
 
 
+REPORT_INPUTS = "report_inputs.json"
+
+
+def _report_inputs(out_dir: Path, accuracy_sweep, stability) -> tuple:
+    """The accuracy-sweep and stability files of a report: the ones given, else the ones the previous report in
+    out_dir used (recorded in report_inputs.json), so regenerating a report keeps its sections; records them."""
+    record = out_dir / REPORT_INPUTS
+    try:
+        previous = json.loads(record.read_text())
+    except (OSError, ValueError):
+        previous = {}
+    accuracy_sweep = accuracy_sweep or previous.get("accuracy_sweep")
+    stability = stability or previous.get("stability")
+    used = {"accuracy_sweep": str(Path(accuracy_sweep).resolve()) if accuracy_sweep else None,
+            "stability": str(Path(stability).resolve()) if stability else None}
+    record.write_text(json.dumps(used, indent=1) + "\n")
+    return (Path(accuracy_sweep) if accuracy_sweep else None), (Path(stability) if stability else None)
+
+
 def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None, stability=None) -> ReportPaths:
     """Writes index.html and report.md (and figures) for `results` (a DataFrame, a .parquet file or a results
     directory) into out_dir; renders and saved builds named by the rows are taken from the results directory;
-    accuracy_sweep and stability optionally name the accuracy study's sweep rows and stability table (JSON)."""
+    accuracy_sweep and stability optionally name the accuracy study's sweep rows and stability table (JSON); when
+    not given, those the previous report in out_dir used are used again."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if isinstance(results, pd.DataFrame):
@@ -636,6 +854,7 @@ def write_report(results, out_dir, title: str | None = None, accuracy_sweep=None
         source = Path(results) if Path(results).is_dir() else Path(results).parent
     if rows.empty:
         raise ValueError(f"no result rows in {results if not isinstance(results, pd.DataFrame) else 'the frame'}")
+    accuracy_sweep, stability = _report_inputs(out_dir, accuracy_sweep, stability)
     _copy_artefacts(latest_rows(rows), source, out_dir)
     doc, figures = build_document(rows, out_dir, title, accuracy_sweep, stability)
     html = out_dir / "index.html"

@@ -6,6 +6,9 @@ import sys
 import time
 from pathlib import Path
 
+from harness.cli_types import backend_problem, float_between, int_at_least
+from harness.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
+
 DEFAULT_OUT = Path("reports/latest")
 
 
@@ -15,7 +18,8 @@ def register(subparsers) -> None:
     p.add_argument("--suite", default="quick", help="suite name (quick, paper, tiny) or a TOML file (default quick)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT,
                    help=f"report and results directory (default {DEFAULT_OUT}); runs into one directory append")
-    p.add_argument("--stride", type=int, default=1, help="keep every N-th rotation of each group (default 1)")
+    p.add_argument("--stride", type=int_at_least(1), default=1,
+                   help="keep every N-th rotation of each group (default 1: all)")
     p.add_argument("--force", action="store_true",
                    help="measure again configurations already measured for this commit on this machine")
     p.add_argument("--backend", action="append", dest="backends", choices=("cpu", "cuda"),
@@ -27,14 +31,27 @@ def register(subparsers) -> None:
     p.add_argument("results", type=Path, help="results directory (with results.parquet) or a .parquet file")
     p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
     p.add_argument("--accuracy-sweep", type=Path,
-                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section")
-    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include")
+                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
+                        "(default: the file the previous report in --out used)")
+    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include (default: the "
+                   "file the previous report in --out used)")
     p.set_defaults(func=report_command)
 
-    p = subparsers.add_parser("compare", help="label each configuration of B against A: SAME, FASTER or SLOWER")
+    p = subparsers.add_parser(
+        "compare", help="label each configuration of B against A: SAME, FASTER or SLOWER",
+        description="Label each configuration measured in both A and B. FASTER/SLOWER need both a ratio of "
+                    "medians past --factor and a significant two-sided Mann-Whitney U test on the repeats "
+                    "(p < --alpha); anything else is SAME. Rows are sorted by the ratio B/A, largest first.")
     p.add_argument("a", help="baseline results (directory or .parquet)")
     p.add_argument("b", help="results to compare (directory or .parquet)")
-    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"))
+    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"),
+                   help="timing to compare (default frame_ms: build + render)")
+    p.add_argument("--factor", type=float_between(1.0, float("inf")), default=DEFAULT_FACTOR,
+                   help=f"smallest ratio of medians that counts as a change (default {DEFAULT_FACTOR:g}, as asv -f)")
+    p.add_argument("--alpha", type=float_between(0.0, 1.0), default=DEFAULT_ALPHA,
+                   help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})")
+    p.add_argument("--fail-on-regression", action="store_true",
+                   help="exit with status 1 when any configuration is SLOWER (for CI)")
     p.add_argument("--csv", type=Path, help="also write the comparison table as CSV")
     p.set_defaults(func=compare_command)
 
@@ -45,6 +62,10 @@ def run_command(args) -> int:
     from harness.runner import run_suite
     from harness.suite import load_suite
 
+    problem = backend_problem(args.backends)
+    if problem:
+        print(f"bvhbench run: {problem}", file=sys.stderr)
+        return 2
     try:
         suite = load_suite(args.suite)
     except (FileNotFoundError, ValueError) as err:
@@ -102,11 +123,11 @@ def report_command(args) -> int:
 
 
 def compare_command(args) -> int:
-    """Prints the SAME/FASTER/SLOWER table of B against A."""
-    from harness.compare import compare_paths
+    """Prints the SAME/FASTER/SLOWER table of B against A; with --fail-on-regression exit 1 if any is SLOWER."""
+    from harness.compare import SLOWER, compare_paths
 
     try:
-        table, text = compare_paths(args.a, args.b, args.metric)
+        table, text = compare_paths(args.a, args.b, args.metric, args.factor, args.alpha)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench compare: {err}", file=sys.stderr)
         return 2
@@ -114,4 +135,8 @@ def compare_command(args) -> int:
     if args.csv:
         table.to_csv(args.csv, index=False)
         print(f"wrote {args.csv}")
+    slower = int((table["label"] == SLOWER).sum()) if not table.empty else 0
+    if args.fail_on_regression and slower:
+        print(f"bvhbench compare: {slower} configuration(s) SLOWER (--fail-on-regression)", file=sys.stderr)
+        return 1
     return 0

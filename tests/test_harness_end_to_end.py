@@ -25,9 +25,16 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
 ANCHORS = [anchor for _, anchor in SECTIONS]
 IMAGE_CHECK = ('<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
                'document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})'
-               '.map(function(i){return i.getAttribute("src");});var pre=document.createElement("pre");'
-               'pre.id="imgcheck";pre.textContent=JSON.stringify({total:imgs.length,broken:bad});'
+               '.map(function(i){return i.getAttribute("src");});'
+               'var page=document.body.clientWidth;var tables=Array.prototype.slice.call('
+               'document.querySelectorAll("table"));var wide=tables.filter(function(t){'
+               'return t.getBoundingClientRect().width>t.parentElement.clientWidth+1||'
+               't.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.querySelector("caption");'
+               'return (c?c.textContent:"").slice(0,80)+" ("+Math.round(t.getBoundingClientRect().width)+" px)";});'
+               'var pre=document.createElement("pre");pre.id="imgcheck";pre.textContent=JSON.stringify('
+               '{total:imgs.length,broken:bad,tables:tables.length,too_wide:wide,page:page});'
                'document.body.appendChild(pre);});</script>')
+WINDOW = "--window-size=1280,1000"
 MACHINE_FIELDS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "machine_id", "commit",
                   "dirty")
 
@@ -87,7 +94,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
     assert not rows.duplicated(["run_id", "config_key", "repeat"]).any()
     for field in MACHINE_FIELDS:
         assert field in rows and rows[field].notna().all(), field
-    assert {"naive", "lbvh", "embree", "obvhs-fastest"} <= set(rows["builder"])
+    assert {"naive", "lbvh", "embree-recast", "embree-sah", "obvhs-fastest"} <= set(rows["builder"])
     assert {"range", "vote", "paper"} <= set(rows["mode"])
     lbvh = rows[rows["builder"] == "lbvh"]
     for phase in ("classify", "compact", "morton", "sort", "split", "refit", "world"):
@@ -101,7 +108,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
 def test_tiny_report_has_every_section(tiny_report):
     found = assert_report_complete(tiny_report)
     assert "aneurism" in found["table1"] and "nbody" in found["table1"]
-    assert "obvhs-fastest" in found["builders"] and "embree" in found["builders"]
+    assert all(b in found["builders"] for b in ("obvhs-fastest", "embree-sah", "embree-recast"))
     rows = read_results(tiny_report)
     unequal = rows[~rows["image_equal"].astype(bool)]
     assert set(unequal["mode"]) <= {"paper"}  # only the paper's voting (no apron) may differ from naive
@@ -141,6 +148,8 @@ def test_stability_section_shows_the_stress_suite_table(tiny_report, tmp_path):
     shutil.copytree(tiny_report, out)
     found = sections(write_report(out, out, stability=table).html.read_text())
     assert "all empty" in found["stability"] and "1 of 1 passed" in found["stability"]
+    found = sections(write_report(out, out).html.read_text())  # regenerated without naming it: kept
+    assert "all empty" in found["stability"]
     found = sections(write_report(out, out, stability=tmp_path / "absent.json").html.read_text())
     assert "does not exist" in found["stability"]
 
@@ -191,28 +200,30 @@ size = [48]
 builder = ["naive", "lbvh"]
 mode = ["range", "vote", "paper"]
 image = [[16, 16]]
+rotations = [[0, 0, 0], [30, 45, 0]]
 """)
-    real_measure = runner_module.measure
+    real_measure = runner_module.measure_interleaved
     calls = {"n": 0}
 
-    def interrupting(frame, policy):
+    def interrupting(frames, policy):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == 2:  # the second view: its four configurations are measured together, interleaved
             raise KeyboardInterrupt
-        return real_measure(frame, policy)
+        return real_measure(frames, policy)
 
-    monkeypatch.setattr(runner_module, "measure", interrupting)
+    monkeypatch.setattr(runner_module, "measure_interleaved", interrupting)
     monkeypatch.setattr(runner_module, "commit_info", lambda: {"commit": "pinned", "dirty": False})
     first = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert first.interrupted and first.measured == 2
-    assert len(read_results(tmp_path)) == 2  # the finished rows were flushed before stopping
-    monkeypatch.setattr(runner_module, "measure", real_measure)
+    assert first.interrupted and first.measured == 4
+    assert len(read_results(tmp_path)) == 4  # the finished rows were flushed before stopping
+    assert set(read_results(tmp_path)["interleaved"]) == {4}
+    monkeypatch.setattr(runner_module, "measure_interleaved", real_measure)
     second = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert not second.interrupted and second.skipped == 2 and second.measured == 2
+    assert not second.interrupted and second.skipped == 4 and second.measured == 4
     forced = run_suite(suite, tmp_path, force=True, progress=False, log=lambda *_: None, backends=["cpu"])
-    assert forced.measured == 4
+    assert forced.measured == 8
     rows = read_results(tmp_path)
-    assert len(rows) == 8 and rows["run_id"].nunique() == 3
+    assert len(rows) == 16 and rows["run_id"].nunique() == 3
 
 
 def test_suite_without_configurations_for_this_machine_is_refused(capsys, tmp_path):
@@ -245,11 +256,12 @@ image = [[16, 16]]
 
 
 def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
-    """Loads a copy of the page with an image check appended; returns {'total', 'broken'} from the dumped DOM."""
+    """Loads a copy of the page (1280 px wide window) with a check appended; returns {'total', 'broken',
+    'tables', 'too_wide', 'page'} from the dumped DOM: images that did not load, tables wider than the page."""
     probe = html_path.with_name("_imgcheck.html")
     probe.write_text(html_path.read_text().replace("</body>", IMAGE_CHECK + "</body>"))
     profile = tmp_path / "chromium-profile"
-    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
+    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, WINDOW, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
            "--dump-dom", probe.as_uri()]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
@@ -263,13 +275,23 @@ def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
 
 @pytest.mark.skipif(not CHROMIUM.is_file(), reason="Debian's chromium is not installed at /usr/bin/chromium "
                     "(apt-get update && apt-get install -y chromium)")
-def test_html_report_opens_in_headless_chromium_with_every_image_loaded(tiny_report, tmp_path):
-    html = tiny_report / "index.html"
+def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_every_table_fitting(tiny_report,
+                                                                                                 tmp_path):
+    stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
+    out = tmp_path / "with-stability"
+    shutil.copytree(tiny_report, out)
+    table = tmp_path / "stability.json"
+    stress_suite.write_stability_table([stress_suite.run_case("all empty")], table)
+    html = write_report(out, out, stability=table).html  # the stability table has the longest text cells
     result = _chromium_image_check(html, tmp_path)
     expected = len(re.findall(r"<img ", html.read_text()))
     assert result["total"] == expected > 0
     assert result["broken"] == []
+    assert result["tables"] == html.read_text().count("<table>") > 10
+    assert result["too_wide"] == [], result
     broken_page = tmp_path / "broken" / "index.html"
     broken_page.parent.mkdir()
-    broken_page.write_text('<html><body><img src="missing.png"></body></html>')
-    assert _chromium_image_check(broken_page, tmp_path)["broken"] == ["missing.png"]  # the check can fail
+    broken_page.write_text('<html><body><img src="missing.png"><div style="width:300px"><table><tr><td>'
+                           + "x" * 400 + '</td></tr></table></div></body></html>')
+    check = _chromium_image_check(broken_page, tmp_path)
+    assert check["broken"] == ["missing.png"] and len(check["too_wide"]) == 1  # the checks can fail

@@ -21,6 +21,7 @@
 #endif
 #include "bvh/karras.h"
 #include "bvh/morton.h"
+#include "bvh/omp_levels.h"
 #include "bvh/refit.h"
 
 namespace bvh {
@@ -76,6 +77,7 @@ static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int3
     return {k.Current(), v.Current()};
 #else
     (void)s;
+    SingleLevelOpenMP single_level;
     return radix_sort_pairs_cpu(keys, values, keys + n, values + n, n, end_bit);
 #endif
 }
