@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import _backend
+from .scene_key import SceneKey
 from .tree import BrickSet, Tree
 from .volume import Volume, check_mode, check_tf
 
@@ -45,6 +46,12 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     code = check_mode(mode)
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
+    with volume.lock:
+        return _build_locked(volume, tf, mode, code, refit, cache)
+
+
+def _build_locked(volume: Volume, tf, mode: str, code: int, refit: str, cache: bool):
+    """build_lbvh's engine call and tree cache, with the volume's lock held."""
     out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
                                                    REFIT_MODES[refit], bool(cache))
     info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, cached=bool(out["cached"]),
@@ -52,10 +59,15 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
                      key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend)
     key = (mode, refit)
     trees = volume._tree_cache
+    scene = SceneKey.of(volume, tf, mode)
     if info.cached and key in trees:
-        return trees[key], info
+        tree = trees[key]
+        if tree.scene != scene:  # an equal classification under another transfer function
+            tree = tree.rebound(BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims,
+                                         mode=mode, scene=scene))
+        return tree, info
     core = out["tree"]
-    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode)
+    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
     tree = Tree(core, volume.backend, bricks, builder=f"lbvh-{volume.backend}")
     if cache:
         trees[key] = tree

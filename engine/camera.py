@@ -7,6 +7,11 @@ import math
 import numpy as np
 
 ORTHOGRAPHIC, PERSPECTIVE = 0, 1
+MAX_IMAGE_SIDE = 1 << 16      # pixels per image side
+MAX_IMAGE_PIXELS = 1 << 28    # pixels per image (a 4 GiB float32 RGBA image)
+# Camera positions and image extents must stay within this many volume diagonals of the volume
+# centre, so that ray parameters keep sub-voxel precision in double and finite float32 lengths.
+MAX_DIAGONALS = 1e6
 
 
 def rotation_matrix(rotation) -> np.ndarray:
@@ -19,12 +24,23 @@ def rotation_matrix(rotation) -> np.ndarray:
     return mz @ my @ mx
 
 
+def _vec3(value, name) -> np.ndarray:
+    """A finite 3-vector of float64, or a ValueError naming the camera field."""
+    try:
+        vec = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera {name} must be 3 finite numbers, got {value!r}") from None
+    if vec.shape != (3,) or not np.all(np.isfinite(vec)):
+        raise ValueError(f"camera {name} must be 3 finite numbers, got {value!r}")
+    return vec
+
+
 def _basis(forward, up):
-    f = np.asarray(forward, dtype=np.float64)
-    if not np.all(np.isfinite(f)) or np.linalg.norm(f) == 0:
-        raise ValueError(f"camera forward direction must be finite and non-zero, got {forward!r}")
+    f = _vec3(forward, "forward direction")
+    if np.linalg.norm(f) == 0:
+        raise ValueError(f"camera forward direction must be non-zero, got {forward!r}")
     f = f / np.linalg.norm(f)
-    u = np.asarray(up, dtype=np.float64)
+    u = _vec3(up, "up vector")
     r = np.cross(f, u)
     if np.linalg.norm(r) < 1e-12:
         raise ValueError("camera up vector must not be parallel to the forward direction")
@@ -34,9 +50,49 @@ def _basis(forward, up):
 
 
 def _check_size(width, height):
-    if int(width) != width or int(height) != height or width < 1 or height < 1:
-        raise ValueError(f"image size must be positive integers, got {width}x{height}")
+    for side in (width, height):
+        if isinstance(side, bool) or not isinstance(side, (int, np.integer, float, np.floating)):
+            raise ValueError(f"image size must be positive integers, got {width!r}x{height!r}")
+        if not (math.isfinite(side) and int(side) == side and 1 <= side <= MAX_IMAGE_SIDE):
+            raise ValueError(f"image size must be integers in [1, {MAX_IMAGE_SIDE}], got {width!r}x{height!r}")
+    if int(width) * int(height) > MAX_IMAGE_PIXELS:
+        raise ValueError(f"image {int(width)}x{int(height)} has more than {MAX_IMAGE_PIXELS} pixels")
     return int(width), int(height)
+
+
+def check_params(params: dict, volume) -> dict:
+    """Validates a camera parameter record before it reaches the engine; returns it.
+
+    Checks what the binding would otherwise trust: kind, image size (int32-safe, bounded),
+    3-component finite vectors, a unit forward/right/up basis, a positive finite pixel size
+    (orthographic) or tan(fovy/2) (perspective), and an eye and image extent within
+    MAX_DIAGONALS volume diagonals of the volume centre. Raises ValueError naming the field.
+    """
+    if params.get("kind") not in (ORTHOGRAPHIC, PERSPECTIVE):
+        raise ValueError(f"camera kind must be {ORTHOGRAPHIC} (ortho) or {PERSPECTIVE} (perspective), "
+                         f"got {params.get('kind')!r}")
+    _check_size(params.get("width"), params.get("height"))
+    vecs = {name: _vec3(params.get(name), name) for name in ("eye", "forward", "right", "up")}
+    for name in ("forward", "right", "up"):
+        if abs(np.linalg.norm(vecs[name]) - 1.0) > 1e-6:
+            raise ValueError(f"camera {name} must be a unit vector, got {params[name]!r}")
+    lo, hi = volume.world_bounds()
+    diag = float(np.linalg.norm(hi - lo))
+    limit = MAX_DIAGONALS * diag
+    if np.linalg.norm(vecs["eye"] - (lo + hi) / 2) > limit:
+        raise ValueError(f"camera eye {params['eye']!r} is more than {MAX_DIAGONALS:g} volume diagonals from the volume")
+    field, value = ("pixel_size", params.get("pixel_size")) if params["kind"] == ORTHOGRAPHIC else \
+        ("tan_half_fovy", params.get("tan_half_fovy"))
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera {field} must be a positive finite number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"camera {field} must be a positive finite number, got {value!r}")
+    if params["kind"] == ORTHOGRAPHIC and value * max(params["width"], params["height"]) > limit:
+        raise ValueError(f"camera image extent {value * max(params['width'], params['height']):g} exceeds "
+                         f"{MAX_DIAGONALS:g} volume diagonals")
+    return params
 
 
 def _view(volume, rotation):
@@ -55,7 +111,7 @@ class OrthoCamera:
         self.width, self.height = _check_size(width, height)
         if not (pixel_size > 0 and math.isfinite(pixel_size)):
             raise ValueError(f"pixel_size must be positive and finite, got {pixel_size!r}")
-        self.eye = np.asarray(eye, dtype=np.float64)
+        self.eye = _vec3(eye, "eye")
         self.forward, self.right, self.up = _basis(forward, up)
         self.pixel_size = float(pixel_size)
 
@@ -83,7 +139,7 @@ class PerspectiveCamera:
         self.width, self.height = _check_size(width, height)
         if not 0 < fovy < 180:
             raise ValueError(f"fovy must be in (0, 180) degrees, got {fovy!r}")
-        self.eye = np.asarray(eye, dtype=np.float64)
+        self.eye = _vec3(eye, "eye")
         self.forward, self.right, self.up = _basis(forward, up)
         self.fovy = float(fovy)
 

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _backend
+from .camera import check_params
+from .scene_key import check_scene
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
@@ -52,10 +54,10 @@ def _check_ert(ert):
     return ert
 
 
-def _check_camera(camera):
+def _check_camera(camera, volume):
     if not hasattr(camera, "params"):
         raise TypeError(f"expected an engine camera, got {type(camera).__name__}")
-    return camera.params()
+    return check_params(camera.params(), volume)
 
 
 def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, force_bvh: bool = False,
@@ -73,12 +75,14 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     check_tf(tf)
     step = _check_step(volume, step)
     ert = _check_ert(ert)
-    cam = _check_camera(camera)
+    cam = _check_camera(camera, volume)
     module = _backend.core(volume.backend)
     tree_core, seq_offsets, seq_bricks = None, None, None
     path, path_name = PATH_NAIVE, "naive"
-    if isinstance(accel, Tree):
+    if isinstance(accel, (Tree, BrickSequence)):
         _check_grid(volume, accel.bricks)
+        check_scene(accel.scene, volume, tf, f"{type(accel).__name__} {accel.builder!r}")
+    if isinstance(accel, Tree):
         stats = accel.validate()
         if not stats.separable and not stats.disjoint_leaves:
             raise ValueError(f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
@@ -89,15 +93,15 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
             path, path_name = (PATH_BVH, "bvh") if stats.separable else (PATH_BVH_ORDERED, "bvh-ordered")
             tree_core = accel.core_for(volume.backend)
     elif isinstance(accel, BrickSequence):
-        _check_grid(volume, accel.bricks)
         if accel.rays != cam["width"] * cam["height"]:
             raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
         path, path_name = PATH_SEQUENCE, "sequence"
         seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
     elif accel is not None:
         raise TypeError(f"accel must be None, an engine.Tree or an engine.BrickSequence, got {type(accel).__name__}")
-    out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets, seq_bricks,
-                        path, step, ert, bool(pixel_stats))
+    with volume.lock:
+        out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets,
+                            seq_bricks, path, step, ert, bool(pixel_stats))
     if out["queue_overflows"]:
         raise RuntimeError(f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
                            "deep or overlapping for exact ordered traversal")
@@ -120,4 +124,6 @@ def ray_setup(volume: Volume, camera, step: float = 0.5) -> dict:
     """Voxel-space segment of every pixel's ray: entry (H,W,3), dir (H,W,3), length (H,W), samples (H,W)."""
     step = _check_step(volume, step)
     module = _backend.core(volume.backend)
-    return dict(module.ray_setup(volume._core, _check_camera(camera), step))
+    cam = _check_camera(camera, volume)
+    with volume.lock:
+        return dict(module.ray_setup(volume._core, cam, step))

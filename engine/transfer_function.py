@@ -1,7 +1,36 @@
 """Transfer functions: an RGBA table over a value domain, with the same lookup the engine uses."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def check_domain(domain, entries: int) -> tuple[float, float]:
+    """(lo, hi) as floats if the domain survives float32 as the engine uses it, else a ValueError.
+
+    The engine maps a value v to table position (v - lo) * scale with float32 lo and
+    scale = (N - 1) / (hi - lo) rounded to float32: lo and hi must be finite in float32,
+    distinct after rounding (lo32 < hi32), and the scale finite and normal.
+    """
+    try:
+        lo, hi = (float(v) for v in domain)
+    except (TypeError, ValueError):
+        raise ValueError(f"transfer-function domain must be two numbers (lo, hi), got {domain!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+        raise ValueError(f"transfer-function domain must be finite with lo < hi, got {domain!r}")
+    with np.errstate(over="ignore"):
+        lo32, hi32 = np.float32(lo), np.float32(hi)
+        scale = np.float32((entries - 1) / (float(hi32) - float(lo32))) if hi32 > lo32 else np.float32(np.inf)
+    if not (np.isfinite(lo32) and np.isfinite(hi32)):
+        raise ValueError(f"transfer-function domain {domain!r} lies beyond the float32 range")
+    if not lo32 < hi32:
+        raise ValueError(f"transfer-function domain {domain!r} collapses to one value in float32 ({float(lo32)!r}); "
+                         "widen it")
+    if not (np.isfinite(scale) and scale >= np.finfo(np.float32).tiny):
+        raise ValueError(f"transfer-function domain {domain!r} is too narrow or too wide for float32 "
+                         f"({entries} entries give scale {float(scale)!r})")
+    return lo, hi
 
 
 class TransferFunction:
@@ -22,12 +51,19 @@ class TransferFunction:
             raise ValueError("transfer-function table has NaN or Inf entries")
         if table.min() < 0.0 or table.max() > 1.0:
             raise ValueError("transfer-function table entries must lie in [0, 1]")
-        lo, hi = (float(v) for v in domain)
-        if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
-            raise ValueError(f"transfer-function domain must be finite with lo < hi, got {domain!r}")
-        self.table = np.ascontiguousarray(table, dtype=np.float32)
-        self.table.setflags(write=False)
-        self.domain = (lo, hi)
+        self._domain = check_domain(domain, table.shape[0])
+        self._table = np.array(table, dtype=np.float32, order="C")
+        self._table.setflags(write=False)
+
+    @property
+    def table(self) -> np.ndarray:
+        """The (N, 4) float32 RGBA table (read-only)."""
+        return self._table
+
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The value domain (lo, hi) the table spans."""
+        return self._domain
 
     @classmethod
     def from_points(cls, points, domain, n: int = 256):

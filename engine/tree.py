@@ -11,16 +11,30 @@ from . import _backend
 STACK_SIZE = 64  # engine/include/bvh/traversal.h kTraversalStackSize
 
 
-class BrickSet:
-    """Non-empty bricks of a volume: ascending linear brick ids (x fastest) and their grid."""
+def frozen_copy(value, dtype) -> np.ndarray:
+    """A C-contiguous read-only copy: later edits of the caller's array cannot reach the engine."""
+    out = np.array(value, dtype=dtype, order="C", copy=True)
+    out.setflags(write=False)
+    return out
 
-    def __init__(self, ids, brick_dims, brick_size, dims, classify_ms=None, mode=None):
-        self.ids = np.ascontiguousarray(ids, dtype=np.int32)
+
+class BrickSet:
+    """Non-empty bricks of a volume: ascending linear brick ids (x fastest, read-only) and their grid.
+
+    scene: the engine.scene_key.SceneKey of the (volume, transfer function, mode) it was
+    classified for (set by Volume.classify and build_lbvh; None for a hand-made set).
+    """
+
+    def __init__(self, ids, brick_dims, brick_size, dims, classify_ms=None, mode=None, scene=None):
+        self.ids = frozen_copy(ids, np.int32).reshape(-1)
         self.brick_dims = tuple(int(v) for v in brick_dims)
         self.brick_size = int(brick_size)
         self.dims = tuple(int(v) for v in dims)
         self.classify_ms = classify_ms
         self.mode = mode
+        self.scene = scene
+        if self.ids.size and (self.ids[0] < 0 or self.ids[-1] >= self.total or np.any(np.diff(self.ids) <= 0)):
+            raise ValueError(f"brick ids must be ascending, unique and in [0, {self.total})")
 
     @property
     def count(self) -> int:
@@ -107,11 +121,11 @@ class Tree:
     def from_arrays(cls, lo, hi, left, right, prims, bricks: BrickSet, backend="cpu", builder="imported"):
         """Imports a tree built elsewhere; it is validated (ValueError if malformed) and uploaded."""
         arrays = {
-            "lo": np.ascontiguousarray(lo, dtype=np.float32).reshape(-1, 3),
-            "hi": np.ascontiguousarray(hi, dtype=np.float32).reshape(-1, 3),
-            "left": np.ascontiguousarray(left, dtype=np.int32).reshape(-1),
-            "right": np.ascontiguousarray(right, dtype=np.int32).reshape(-1),
-            "prims": np.ascontiguousarray(prims, dtype=np.int32).reshape(-1),
+            "lo": frozen_copy(lo, np.float32).reshape(-1, 3),
+            "hi": frozen_copy(hi, np.float32).reshape(-1, 3),
+            "left": frozen_copy(left, np.int32).reshape(-1),
+            "right": frozen_copy(right, np.int32).reshape(-1),
+            "prims": frozen_copy(prims, np.int32).reshape(-1),
         }
         tree = cls(None, backend, bricks, builder=builder, arrays=arrays)
         tree._stats = validate_arrays(arrays, bricks)
@@ -125,10 +139,26 @@ class Tree:
                                                          self.bricks.ids)
 
     @property
+    def scene(self):
+        """The SceneKey of the scene this tree was built for (its BrickSet's; None if unbound)."""
+        return self.bricks.scene
+
+    def rebound(self, bricks: BrickSet) -> Tree:
+        """This tree (same engine objects and statistics) over an equal BrickSet bound to another scene."""
+        if bricks != self.bricks:
+            raise ValueError("a tree can only be rebound to an equal BrickSet")
+        tree = Tree(self._core, self.backend, bricks, builder=self.builder, arrays=self._arrays)
+        tree._cores, tree._stats = self._cores, self._stats
+        return tree
+
+    @property
     def arrays(self) -> dict:
-        """Host copies of lo, hi, left, right, prims (and world boxes for built trees)."""
+        """Host copies of lo, hi, left, right, prims (and world boxes for built trees), read-only."""
         if self._arrays is None:
-            self._arrays = dict(self._core.to_host())
+            arrays = dict(self._core.to_host())
+            for value in arrays.values():
+                value.setflags(write=False)
+            self._arrays = arrays
         return self._arrays
 
     @property
@@ -264,8 +294,8 @@ class BrickSequence:
     indices into `bricks` (a BrickSet), front to back; rays in pixel order (row-major)."""
 
     def __init__(self, offsets, brick_indices, bricks: BrickSet, builder="sequence"):
-        self.offsets = np.ascontiguousarray(offsets, dtype=np.int64)
-        self.brick_indices = np.ascontiguousarray(brick_indices, dtype=np.int32)
+        self.offsets = frozen_copy(offsets, np.int64)
+        self.brick_indices = frozen_copy(brick_indices, np.int32)
         self.bricks = bricks
         self.builder = builder
         if self.offsets.ndim != 1 or self.offsets.size < 1 or self.offsets[0] != 0:
@@ -274,6 +304,11 @@ class BrickSequence:
             raise ValueError("offsets must be non-decreasing and end at len(brick_indices)")
         if self.brick_indices.size and (self.brick_indices.min() < 0 or self.brick_indices.max() >= bricks.count):
             raise ValueError(f"brick indices must lie in [0, {bricks.count})")
+
+    @property
+    def scene(self):
+        """The SceneKey of the scene its bricks were classified for (None if unbound)."""
+        return self.bricks.scene
 
     @property
     def rays(self) -> int:

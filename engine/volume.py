@@ -2,15 +2,20 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
 from . import _backend
+from .scene_key import SceneKey, new_volume_token
 from .transfer_function import TransferFunction
 
 VOXEL_DTYPES = {np.dtype(np.uint8): 0, np.dtype(np.uint16): 1, np.dtype(np.float32): 2}
 CLASSIFY_MODES = {"paper": 0, "vote": 1, "range": 2}
 BRICK_SIZES = (4, 8, 16, 32)
+# Spacing and |origin| bounds: voxel-space ray parameters stay finite and precise in double.
+SPACING_RANGE = (1e-30, 1e30)
+ORIGIN_LIMIT = 1e30
 
 
 def _vector3(value, name, positive):
@@ -22,8 +27,10 @@ def _vector3(value, name, positive):
         raise ValueError(f"{name} must have 3 components (x, y, z), got {value!r}")
     if not all(math.isfinite(v) for v in vec):
         raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and not all(v > 0 for v in vec):
-        raise ValueError(f"{name} must be positive, got {value!r}")
+    if positive and not all(SPACING_RANGE[0] <= v <= SPACING_RANGE[1] for v in vec):
+        raise ValueError(f"{name} must be positive, in [{SPACING_RANGE[0]:g}, {SPACING_RANGE[1]:g}], got {value!r}")
+    if not all(abs(v) <= ORIGIN_LIMIT for v in vec):
+        raise ValueError(f"{name} components must lie within +-{ORIGIN_LIMIT:g}, got {value!r}")
     return vec
 
 
@@ -82,6 +89,8 @@ class Volume:
         self.upload_ms = float(self._core.upload_ms)
         self.ranges_ms = float(self._core.ranges_ms)
         self._tree_cache = {}  # (mode, refit) -> Tree of the last build, mirrors the engine's rebuild cache
+        self.token = new_volume_token()
+        self.lock = threading.RLock()  # serialises engine calls: the core's scratch and rebuild cache are shared
 
     @staticmethod
     def _replace_nonfinite(arr, nonfinite):
@@ -119,13 +128,16 @@ class Volume:
 
         code = check_mode(mode)
         check_tf(tf)
-        ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, bool(per_brick))
-        return BrickSet(ids, self.brick_dims, self.brick_size, self.dims, classify_ms=ms, mode=mode)
+        with self.lock:
+            ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, bool(per_brick))
+        return BrickSet(ids, self.brick_dims, self.brick_size, self.dims, classify_ms=ms, mode=mode,
+                        scene=SceneKey.of(self, tf, mode))
 
     def clear_cache(self) -> None:
         """Drop the trees kept for rebuilds with an unchanged classification."""
-        self._core.clear_cache()
-        self._tree_cache.clear()
+        with self.lock:
+            self._core.clear_cache()
+            self._tree_cache.clear()
 
     def __repr__(self) -> str:
         return (f"Volume(dims={self.dims}, dtype={self.dtype}, spacing={self.spacing}, brick_size={self.brick_size}, "

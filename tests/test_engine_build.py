@@ -27,9 +27,12 @@ def test_rebuild_cache(backend):
     t1, i1 = engine.build_lbvh(v, tf)
     t2, i2 = engine.build_lbvh(v, tf)
     assert i2.cached and t2 is t1 and list(i2.phases) == ["classify", "cache_check"]
-    # A different table with the same non-empty bricks is a cache hit too.
-    t3, i3 = engine.build_lbvh(v, engine.TransferFunction(tf.table * np.float32(0.5), tf.domain))
-    assert i3.cached and t3 is t1
+    # A different table with the same non-empty bricks is a cache hit too: the same engine tree,
+    # bound to the new transfer function (the old binding stays with t1).
+    tf3 = engine.TransferFunction(tf.table * np.float32(0.5), tf.domain)
+    t3, i3 = engine.build_lbvh(v, tf3)
+    assert i3.cached and t3._core is t1._core and t3.bricks == t1.bricks
+    assert t3.scene == engine.scene_key.SceneKey.of(v, tf3, "range") and t1.scene != t3.scene
     t4, i4 = engine.build_lbvh(v, threshold_tf(150))
     assert not i4.cached and t4.bricks.count < t1.bricks.count
     t5, i5 = engine.build_lbvh(v, tf, mode="vote")

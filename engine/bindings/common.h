@@ -10,6 +10,8 @@
 #include <nanobind/stl/vector.h>
 #include <nanobind/stl/optional.h>
 
+#include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <stdexcept>
 #include <vector>
@@ -31,35 +33,68 @@ nb::ndarray<nb::numpy, T> to_numpy(std::vector<T>&& v, std::initializer_list<siz
     return nb::ndarray<nb::numpy, T>(heap->data(), shape.size(), shape.begin(), owner);
 }
 
-// Transfer function from a (N, 4) float32 table and its value domain.
+// Transfer function from a (N, 4) float32 table and its value domain. Refuses what would make
+// table positions NaN or indices out of range: fewer than 2 entries, non-finite or out-of-[0, 1]
+// entries, a domain that is not finite with lo < hi, or a scale (N-1)/(hi-lo) beyond float32.
 inline TransferFunctionData tf_from(const TableArray& table, float lo, float hi) {
-    if (table.shape(1) != 4) throw std::invalid_argument("transfer-function table must have shape (N, 4)");
+    if (table.shape(1) != 4 || table.shape(0) < 2)
+        throw std::invalid_argument("transfer-function table must have shape (N, 4) with N >= 2");
+    if (!(std::isfinite(lo) && std::isfinite(hi) && lo < hi))
+        throw std::invalid_argument("transfer-function domain must be finite in float32 with lo < hi");
+    double scale = static_cast<double>(table.shape(0) - 1) / (static_cast<double>(hi) - lo);
+    if (!(scale <= 3.0e38 && scale >= 1.2e-38))
+        throw std::invalid_argument("transfer-function domain is too narrow or too wide for float32");
     TransferFunctionData tf;
     tf.table.resize(table.shape(0));
     const float* p = table.data();
+    for (size_t i = 0; i < 4 * tf.table.size(); ++i)
+        if (!(p[i] >= 0.0f && p[i] <= 1.0f))
+            throw std::invalid_argument("transfer-function table entries must be finite and in [0, 1]");
     for (size_t i = 0; i < tf.table.size(); ++i) tf.table[i] = {p[4 * i], p[4 * i + 1], p[4 * i + 2], p[4 * i + 3]};
     tf.lo = lo;
     tf.hi = hi;
     return tf;
 }
 
-// Reads a 3-vector of doubles from a Python sequence.
+// Reads a 3-vector of finite doubles from a Python sequence (ValueError otherwise).
 inline void read3(const nb::handle& seq, double out[3]) {
-    for (int a = 0; a < 3; ++a) out[a] = nb::cast<double>(seq[a]);
+    if (nb::len(seq) != 3) throw std::invalid_argument("expected a vector of exactly 3 numbers");
+    for (int a = 0; a < 3; ++a) {
+        out[a] = nb::cast<double>(seq[a]);
+        if (!std::isfinite(out[a])) throw std::invalid_argument("vector components must be finite");
+    }
 }
 
-// Camera from the dict produced by engine.camera (`Camera.params()`).
+// A finite double from a Python number, ValueError naming `what` otherwise.
+inline double finite_double(const nb::handle& value, const char* what) {
+    double v = nb::cast<double>(value);
+    if (!std::isfinite(v)) throw std::invalid_argument(std::string(what) + " must be finite");
+    return v;
+}
+
+// An image side in [1, 65536] from a Python integer (ValueError otherwise, never a bad_cast).
+inline int image_side(const nb::handle& value, const char* what) {
+    long long v = 0;
+    if (!nb::try_cast<long long>(value, v) || v < 1 || v > 65536)
+        throw std::invalid_argument(std::string("camera ") + what + " must be an integer in [1, 65536]");
+    return static_cast<int>(v);
+}
+
+// Camera from the dict produced by engine.camera (`Camera.params()`); every number is checked.
 inline CameraParams camera_from(const nb::dict& d) {
     CameraParams c{};
     c.kind = nb::cast<int>(d["kind"]);
-    c.width = nb::cast<int>(d["width"]);
-    c.height = nb::cast<int>(d["height"]);
+    if (c.kind != kOrthographic && c.kind != kPerspective) throw std::invalid_argument("unknown camera kind");
+    c.width = image_side(d["width"], "width");
+    c.height = image_side(d["height"], "height");
     read3(d["eye"], c.eye);
     read3(d["forward"], c.forward);
     read3(d["right"], c.right);
     read3(d["up"], c.up);
-    c.pixel_size = nb::cast<double>(d["pixel_size"]);
-    c.tan_half_fovy = nb::cast<double>(d["tan_half_fovy"]);
+    c.pixel_size = finite_double(d["pixel_size"], "camera pixel_size");
+    c.tan_half_fovy = finite_double(d["tan_half_fovy"], "camera tan_half_fovy");
+    double scale = c.kind == kOrthographic ? c.pixel_size : c.tan_half_fovy;
+    if (!(scale > 0.0)) throw std::invalid_argument("camera pixel_size / tan_half_fovy must be positive");
     return c;
 }
 
