@@ -12,6 +12,14 @@ dtype and byte size. Only an entry whose record exists, matches the key and agre
 .npy header and file size is trusted, so an interrupted or failed generation is regenerated,
 never read. Temporaries whose process is gone (or that are older than a day) are deleted on
 every access.
+
+Integrity: the record holds the SHA-256 of the .npy file; the first load of an entry in a
+process verifies it (a mismatch deletes the entry, which is then regenerated), and a record
+from before checksums gains one on that first load. Before generating, the free space is
+checked and the temporary's blocks are reserved with posix_fallocate, so a full disk is an
+OSError (CacheError), never a SIGBUS in the memory-mapped write; the temporary is removed. A
+cache directory that cannot be created or written (read-only, or BVHBENCH_CACHE naming a
+file) is a CacheError with one line naming it.
 """
 from __future__ import annotations
 
@@ -19,6 +27,8 @@ import hashlib
 import json
 import os
 import secrets
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,13 +44,72 @@ ENV_VAR = "BVHBENCH_CACHE"
 MMAP_THRESHOLD_BYTES = 64 * 2 ** 20
 STALE_TEMP_SECONDS = 24 * 3600
 TEMP_MARKER = ".tmp-"
+FREE_SPACE_MARGIN_BYTES = 64 * 2 ** 20
+HASH_CHUNK_BYTES = 16 * 2 ** 20
+_VERIFIED: dict[str, tuple[int, int]] = {}  # data path -> (size, mtime_ns) verified in this process
+
+
+class CacheError(RuntimeError):
+    """The cache directory is unusable (not a directory, not writable, or the disk is full)."""
 
 
 def cache_dir(override: str | os.PathLike | None = None) -> Path:
     """The cache directory: override, else $BVHBENCH_CACHE, else ~/.cache/bvhbench/datasets (created)."""
     path = Path(override or os.environ.get(ENV_VAR) or Path.home() / ".cache" / "bvhbench" / "datasets")
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CacheError(f"dataset cache directory {path} cannot be created ({err.strerror or err}); "
+                         f"set {ENV_VAR} to a writable directory") from None
+    if not path.is_dir():
+        raise CacheError(f"dataset cache directory {path} is not a directory; set {ENV_VAR} to a directory")
     return path
+
+
+def _require_writable(directory: Path, need_bytes: int) -> None:
+    """CacheError unless a file can be created in directory and need_bytes (plus a margin) are free."""
+    try:
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as err:
+        raise CacheError(f"dataset cache directory {directory} is not writable ({err.strerror or err}); "
+                         f"set {ENV_VAR} to a writable directory") from None
+    free = shutil.disk_usage(directory).free
+    if free < need_bytes + FREE_SPACE_MARGIN_BYTES:
+        raise CacheError(f"dataset cache directory {directory} has {free / 2**20:.0f} MiB free, generating needs "
+                         f"{(need_bytes + FREE_SPACE_MARGIN_BYTES) / 2**20:.0f} MiB")
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file, read in chunks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(HASH_CHUNK_BYTES):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _verified(record_path: Path, record: dict[str, Any]) -> bool:
+    """Whether the entry's .npy matches its recorded checksum (checked once per process and file state).
+
+    A record without a checksum (written before checksums) gains one, if the directory is writable.
+    """
+    data_path = record_path.with_suffix(".npy")
+    stat = data_path.stat()
+    state = (stat.st_size, stat.st_mtime_ns)
+    if _VERIFIED.get(str(data_path)) == state:
+        return True
+    digest = file_sha256(data_path)
+    if "sha256" not in record:
+        record["sha256"] = digest
+        try:
+            write_json_atomic(record_path, record)
+        except OSError:
+            pass
+    elif record["sha256"] != digest:
+        return False
+    _VERIFIED[str(data_path)] = state
+    return True
 
 
 def cache_key(name: str, size: int, dtype: str, seed: int, device: str = "cpu") -> tuple[str, dict[str, Any]]:
@@ -196,16 +265,24 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
     record_path = directory / f"{stem}.json"
     data_path = directory / f"{stem}.npy"
     record = read_record(record_path)
+    if record is not None and not _verified(record_path, record):
+        for stale in (record_path, data_path):  # corrupt: regenerate below
+            stale.unlink(missing_ok=True)
+        record = None
     if record is not None:
         if progress is not None:
             progress(1.0)
         return _open_entry(record_path, record)
     if device == "gpu":
         require_gpu()
+    nbytes = size ** 3 * np.dtype(dtype).itemsize
+    _require_writable(directory, nbytes)
     temp = _temp_path(data_path)
     started = time.perf_counter()
     try:
         out = np.lib.format.open_memmap(temp, mode="w+", dtype=dtype, shape=(size, size, size))
+        with open(temp, "rb+") as f:  # reserve the blocks: a full disk fails here, not as SIGBUS in the map
+            os.posix_fallocate(f.fileno(), 0, os.fstat(f.fileno()).st_size)
         if device == "cpu":
             volume = generator.run(size, dtype, seed, out, progress)
         else:
@@ -215,7 +292,10 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
         with open(temp, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(temp, data_path)
+    except OSError as err:
+        raise CacheError(f"writing {data_path} failed ({err.strerror or err}); the partial file was removed") from None
     finally:
+        out = None
         if temp.exists():
             temp.unlink()
     _fsync_dir(directory)
@@ -224,8 +304,9 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
         "shape": [size, size, size], "dtype": dtype, "bytes": size ** 3 * np.dtype(dtype).itemsize,
         "spacing": list(volume.spacing), "origin": list(volume.origin), "meta": volume.meta,
         "generated_at": time.strftime("%Y-%m-%dT%H:%M:%S"), "generation_seconds": time.perf_counter() - started,
-        "stats": {},
+        "stats": {}, "sha256": file_sha256(data_path),
     }
+    _VERIFIED[str(data_path)] = (data_path.stat().st_size, data_path.stat().st_mtime_ns)
     write_json_atomic(record_path, record)
     return _open_entry(record_path, record)
 
