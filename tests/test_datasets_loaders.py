@@ -270,7 +270,7 @@ def test_npy_truncated(tmp_path):
     np.save(tmp_path / "t.npy", np.zeros((8, 8, 8), dtype=np.uint16))
     data = (tmp_path / "t.npy").read_bytes()
     (tmp_path / "t.npy").write_bytes(data[:-10])
-    with pytest.raises(ValueError, match=r"t\.npy: not a readable \.npy file"):
+    with pytest.raises(ValueError, match=r"t\.npy: truncated"):
         load(tmp_path / "t.npy")
 
 

@@ -30,6 +30,8 @@ def load(path: str | os.PathLike, *, mmap: bool = False, array_name: str | None 
         return read_vti(path, array_name=array_name)
     if not path.exists():
         raise VolumeFileError(path, "no such file")
+    if not path.is_file():
+        raise VolumeFileError(path, "not a regular file")
     if suffix == ".npy":
         return read_npy(path, mmap=mmap)
     if suffix in (".raw", ".bin", ".dat", ".vol", ""):

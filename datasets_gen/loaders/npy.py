@@ -10,13 +10,43 @@ import numpy as np
 
 from datasets_gen.loaders.convert import to_engine_dtype
 from datasets_gen.loaders.errors import VolumeFileError
-from datasets_gen.loaders.sidecar import vector3
+from datasets_gen.loaders.sidecar import check_geometry, dims3, loader_errors, regular_file, vector3, volume_bytes
 from datasets_gen.volume import VolumeData
 
 
+def _check_header(path: Path) -> None:
+    """Reads the .npy header and checks shape, dtype and file size before anything is allocated."""
+    with open(path, "rb") as f:
+        try:
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                header = np.lib.format.read_array_header_1_0(f)
+            elif version == (2, 0):
+                header = np.lib.format.read_array_header_2_0(f)
+            else:
+                raise ValueError(f"unsupported .npy format version {version}")
+        except (ValueError, OSError, EOFError, SyntaxError, TypeError) as err:
+            raise VolumeFileError(path, f"not a readable .npy file ({err})") from None
+        shape, fortran, dtype = header
+        offset = f.tell()
+    if dtype.hasobject or dtype.names is not None:
+        raise VolumeFileError(path, f"no scalar array: unsupported dtype {dtype}")
+    if not (len(shape) == 3 or (len(shape) == 4 and shape[-1] == 1)):
+        raise VolumeFileError(path, f"no scalar 3-D array: shape is {tuple(shape)}, need (nz, ny, nx)")
+    if any(n <= 0 for n in shape):
+        raise VolumeFileError(path, f"shape {tuple(shape)} has an empty axis")
+    expected = offset + volume_bytes(path, shape, dtype.itemsize)
+    actual = path.stat().st_size
+    if actual != expected:
+        raise VolumeFileError(path, f"{'truncated' if actual < expected else 'size mismatch'}: header shape "
+                                    f"{tuple(shape)} {dtype} needs {expected} bytes, file holds {actual}")
+
+
+@loader_errors
 def read_npy(path: str | os.PathLike, mmap: bool = False) -> VolumeData:
     """Load a .npy volume (mmap: memory-map it read-only when its dtype needs no conversion)."""
-    path = Path(path)
+    path = regular_file(path)
+    _check_header(path)
     try:
         array = np.load(path, mmap_mode="r" if mmap else None, allow_pickle=False)
     except (OSError, ValueError, EOFError) as err:
@@ -44,12 +74,13 @@ def read_npy(path: str | os.PathLike, mmap: bool = False) -> VolumeData:
             raise VolumeFileError(side, f"sidecar is not valid JSON: {err}") from None
         if not isinstance(fields, dict):
             raise VolumeFileError(side, "sidecar must be a JSON object")
-        if "dims" in fields and list(fields["dims"]) != [array.shape[2], array.shape[1], array.shape[0]]:
+        if "dims" in fields and list(dims3(fields["dims"], side)) != [array.shape[2], array.shape[1], array.shape[0]]:
             raise VolumeFileError(side, f"sidecar dims {fields['dims']} do not match the array "
                                         f"(nx, ny, nz) = {array.shape[::-1]}")
         spacing = vector3(fields.get("spacing", spacing), side, "spacing", positive=True)
         origin = vector3(fields.get("origin", origin), side, "origin")
         name = str(fields.get("name", name))
+    spacing, origin = check_geometry(side, spacing, origin)
     meta = {"source": str(path), "format": "npy"}
     if conversion:
         meta["conversion"] = conversion

@@ -23,7 +23,10 @@ import numpy as np
 
 from datasets_gen.loaders.convert import to_engine_dtype
 from datasets_gen.loaders.errors import VolumeFileError
+from datasets_gen.loaders.sidecar import check_geometry, loader_errors, regular_file, volume_bytes
 from datasets_gen.volume import VolumeData
+
+MAX_HEADER_LINES = 10000
 
 TYPE_NAMES = {
     "i1": ("signed char", "int8", "int8_t"),
@@ -50,8 +53,8 @@ def read_header(f, path) -> dict[str, str]:
     if not re.match(rb"^NRRD000[1-5]\s*$", magic):
         raise VolumeFileError(path, "not an NRRD file (missing NRRD000x magic line)")
     fields: dict[str, str] = {}
-    while True:
-        line = f.readline()
+    for _ in range(MAX_HEADER_LINES):
+        line = f.readline(65536)
         if not line:
             break
         text = line.decode("latin-1").rstrip("\r\n")
@@ -63,7 +66,50 @@ def read_header(f, path) -> dict[str, str]:
             raise VolumeFileError(path, f"malformed header line {text!r}")
         key, value = text.split(": ", 1)
         fields[key.strip().lower()] = value.strip()
+    else:
+        raise VolumeFileError(path, f"NRRD header has more than {MAX_HEADER_LINES} lines")
     return fields
+
+
+def _skip_lines(payload: bytes, count: int) -> bytes:
+    """payload after its first `count` lines (linear time: one slice)."""
+    start = 0
+    for _ in range(count):
+        end = payload.find(b"\n", start)
+        if end < 0:
+            return b""
+        start = end + 1
+    return payload[start:]
+
+
+def _inflate(payload: bytes, encoding: str, limit: int, source) -> bytes:
+    """Decompressed gzip/bzip2 payload, stopping after `limit` bytes (a bomb never inflates further)."""
+    if encoding == "gzip":
+        decoder = zlib.decompressobj(wbits=47)  # gzip or zlib header, detected
+        errors: tuple = (zlib.error,)
+    else:
+        decoder = bz2.BZ2Decompressor()
+        errors = (OSError, ValueError, EOFError)
+    out, data = [], payload
+    total = 0
+    try:
+        while total <= limit:
+            chunk = decoder.decompress(data, limit + 1 - total) if encoding == "gzip" else \
+                decoder.decompress(data, max_length=limit + 1 - total)
+            total += len(chunk)
+            out.append(chunk)
+            data = decoder.unconsumed_tail if encoding == "gzip" else b""
+            if decoder.eof or (encoding == "gzip" and not data) or (encoding == "bzip2" and decoder.needs_input):
+                break
+    except errors as err:
+        raise VolumeFileError(source, f"{encoding} data is corrupt or truncated ({err})") from None
+    result = b"".join(out)
+    if len(result) > limit:
+        raise VolumeFileError(source, f"size mismatch: {encoding} data inflates to more than the {limit} bytes "
+                                      "the header declares")
+    if not decoder.eof:
+        raise VolumeFileError(source, f"{encoding} data is truncated (stream ends before its end marker)")
+    return result
 
 
 def _vector(text: str, path, field: str) -> list[float] | None:
@@ -116,16 +162,17 @@ def _geometry(fields: dict[str, str], ndim: int, path) -> tuple[list[float], lis
     return spacing, origin, meta
 
 
+@loader_errors
 def read_nrrd(path: str | os.PathLike) -> VolumeData:
     """Load a 3-D scalar NRRD volume (.nrrd with attached data, or .nhdr with a detached data file)."""
-    path = Path(path)
+    path = regular_file(path)
     try:
         f = open(path, "rb")
     except OSError as err:
         raise VolumeFileError(path, f"cannot open: {err.strerror}") from None
     with f:
         fields = read_header(f, path)
-        attached = f.read()
+        data_start = f.tell()
     for required in ("type", "dimension", "sizes", "encoding"):
         if required not in fields:
             raise VolumeFileError(path, f"NRRD header is missing required field {required!r}")
@@ -152,27 +199,33 @@ def read_nrrd(path: str | os.PathLike) -> VolumeData:
         if endian not in ("little", "big"):
             raise VolumeFileError(path, "NRRD header needs 'endian: little|big' for multi-byte types")
         dtype = dtype.newbyteorder("<" if endian == "little" else ">")
-    data_source = path
-    data_file = fields.get("data file", fields.get("datafile"))
-    if data_file is not None:
-        if data_file.upper().startswith("LIST") or "%" in data_file:
-            raise VolumeFileError(path, "multi-file NRRD data ('data file' lists or patterns) is not supported")
-        data_source = (path.parent / data_file)
-        try:
-            payload = data_source.read_bytes()
-        except OSError as err:
-            raise VolumeFileError(path, f"cannot read detached data file {data_file!r}: {err.strerror}") from None
-    else:
-        payload = attached
-    count = int(np.prod(sizes))
-    expected = count * dtype.itemsize
+    count = 1
+    for n in sizes:
+        count *= n
+    expected = volume_bytes(path, sizes, dtype.itemsize)
     try:
         line_skip = int(fields.get("line skip", fields.get("lineskip", "0")))
         byte_skip = int(fields.get("byte skip", fields.get("byteskip", "0")))
     except ValueError:
         raise VolumeFileError(path, "malformed 'line skip' or 'byte skip' field") from None
-    for _ in range(line_skip):
-        payload = payload.split(b"\n", 1)[1] if b"\n" in payload else b""
+    if line_skip < 0 or byte_skip < -1:
+        raise VolumeFileError(path, f"'line skip' must be >= 0 and 'byte skip' >= -1, got {line_skip}, {byte_skip}")
+    data_source, offset = path, data_start
+    data_file = fields.get("data file", fields.get("datafile"))
+    if data_file is not None:
+        if data_file.upper().startswith("LIST") or "%" in data_file:
+            raise VolumeFileError(path, "multi-file NRRD data ('data file' lists or patterns) is not supported")
+        data_source, offset = path.parent / data_file, 0
+        if not data_source.is_file():
+            raise VolumeFileError(path, f"detached data file {data_file!r} is missing or not a regular file")
+    # Read only what the header allows: raw data needs at most skips + expected (+1 to see excess).
+    size = data_source.stat().st_size - offset
+    if encoding == "raw" and line_skip == 0 and byte_skip >= 0:
+        size = min(size, byte_skip + expected + 1)
+    with open(data_source, "rb") as f:
+        f.seek(offset)
+        payload = f.read(size)
+    payload = _skip_lines(payload, line_skip)
     if encoding == "ascii":
         try:
             values = np.array(payload.decode("latin-1").split(), dtype=dtype)
@@ -183,16 +236,10 @@ def read_nrrd(path: str | os.PathLike) -> VolumeData:
         raw = values.tobytes()
         dtype = values.dtype
     else:
-        if encoding == "gzip":
-            try:
-                payload = gzip.decompress(payload)
-            except (OSError, EOFError, zlib.error) as err:
-                raise VolumeFileError(data_source, f"gzip data is corrupt or truncated ({err})") from None
-        elif encoding == "bzip2":
-            try:
-                payload = bz2.decompress(payload)
-            except (OSError, ValueError, EOFError) as err:
-                raise VolumeFileError(data_source, f"bzip2 data is corrupt or truncated ({err})") from None
+        if encoding in ("gzip", "bzip2"):
+            if byte_skip == -1:
+                raise VolumeFileError(path, "'byte skip: -1' needs raw encoding")
+            payload = _inflate(payload, encoding, expected + byte_skip, data_source)
         if byte_skip == -1:
             payload = payload[len(payload) - expected:] if len(payload) >= expected else payload
         elif byte_skip > 0:
@@ -215,6 +262,7 @@ def read_nrrd(path: str | os.PathLike) -> VolumeData:
         first_sample = [0.5 * s for s in spacing3]
     if len(first_sample) != 3:
         raise VolumeFileError(path, f"'space origin' must have 3 components, got {len(first_sample)}")
+    spacing3, first_sample = check_geometry(path, spacing3, first_sample)
     origin = tuple(o - 0.5 * s for o, s in zip(first_sample, spacing3))
     meta.update({"source": str(path), "format": "nrrd", "encoding": encoding})
     if conversion:

@@ -23,7 +23,7 @@ import numpy as np
 
 from datasets_gen.loaders.convert import to_engine_dtype
 from datasets_gen.loaders.errors import VolumeFileError
-from datasets_gen.loaders.sidecar import dims3, raw_dtype, vector3
+from datasets_gen.loaders.sidecar import dims3, loader_errors, raw_dtype, regular_file, vector3, volume_bytes
 from datasets_gen.volume import VolumeData
 
 REQUIRED_FIELDS = ("dims", "dtype", "spacing", "origin")
@@ -44,9 +44,11 @@ def read_sidecar(path: str | os.PathLike) -> dict:
     side = sidecar_path(path)
     if not side.exists():
         raise VolumeFileError(path, f"raw file has no JSON sidecar (looked for {side.name})")
+    if not side.is_file():
+        raise VolumeFileError(side, "sidecar is not a regular file")
     try:
         fields = json.loads(side.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
         raise VolumeFileError(side, f"sidecar is not valid JSON: {err}") from None
     if not isinstance(fields, dict):
         raise VolumeFileError(side, "sidecar must be a JSON object")
@@ -66,13 +68,14 @@ def read_sidecar(path: str | os.PathLike) -> dict:
     }
 
 
+@loader_errors
 def read_raw(path: str | os.PathLike, mmap: bool = False) -> VolumeData:
     """Load a raw volume described by its JSON sidecar (mmap: map native uint8/uint16/float32 data read-only)."""
-    path = Path(path)
+    path = regular_file(path)
     fields = read_sidecar(path)
     nx, ny, nz = fields["dims"]
     dtype = fields["dtype"]
-    expected = nx * ny * nz * dtype.itemsize
+    expected = volume_bytes(path, (nx, ny, nz), dtype.itemsize)
     try:
         actual = path.stat().st_size - fields["header_bytes"]
     except OSError as err:
