@@ -253,7 +253,10 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
     usable and the size is large enough); GPU and CPU volumes are separate entries.
     """
     generator = get_generator(name)
-    size = int(size or generator.default_size)
+    size = generator.default_size if size is None else size
+    if isinstance(size, bool) or int(size) != size or size < 1:
+        raise ValueError(f"volume size must be a positive integer (edge in voxels), got {size!r}")
+    size = int(size)
     dtype = np.dtype(dtype).name
     if dtype not in generator.dtypes:
         raise ValueError(f"generator {name!r} makes {', '.join(generator.dtypes)}, not {dtype!r}")

@@ -45,6 +45,9 @@ def run_command(args) -> int:
     from harness.runner import run_suite
     from harness.suite import load_suite
 
+    if args.stride < 1:
+        print(f"bvhbench run: --stride must be a positive integer, got {args.stride}", file=sys.stderr)
+        return 2
     try:
         suite = load_suite(args.suite)
     except (FileNotFoundError, ValueError) as err:
@@ -57,8 +60,12 @@ def run_command(args) -> int:
         log = tqdm.write
     started = time.perf_counter()
     print(f"suite {suite.name}: {suite.description}")
-    summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
-                        log=log, backends=args.backends)
+    try:
+        summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
+                            log=log, backends=args.backends)
+    except (FileNotFoundError, ValueError) as err:  # e.g. a corrupt results store under --out
+        print(f"bvhbench run: {err}", file=sys.stderr)
+        return 2
     elapsed = time.perf_counter() - started
     if summary.planned == 0:
         import engine

@@ -23,9 +23,11 @@ kept). Axes (every value is a list):
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +41,10 @@ AXIS_DEFAULTS = {"dtype": ["uint8"], "seed": [0], "tf": ["sparse"], "backend": [
                  "brick_size": [8], "step": [0.5], "ert": [0.99], "image": [[256, 256]], "camera": ["ortho"]}
 REQUIRED_AXES = ("dataset", "size", "builder")
 CAMERAS = ("ortho", "perspective")
+DTYPES = ("uint8", "uint16", "float32")
+MODES = ("range", "vote", "paper")
+BRICK_SIZES = (4, 8, 16, 32)
+MAX_SIZE = 4096
 SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
 # [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels
 # (fixed `seed`) of the first `views` views of each scene, the reference marched at `reference_step`.
@@ -234,40 +240,136 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
     return out
 
 
+class SuiteError(ValueError):
+    """A suite file that does not parse or names a bad key or value; the message is one line naming both."""
+
+
+def _integer(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _image(v) -> bool:
+    return isinstance(v, list) and len(v) == 2 and all(_integer(n) and 1 <= n <= 65536 for n in v)
+
+
+def _rotation(v) -> bool:
+    return isinstance(v, list) and len(v) == 3 and all(_number(a) for a in v)
+
+
+def _builder(v) -> bool:
+    return isinstance(v, str) or (isinstance(v, dict) and isinstance(v.get("name"), str)
+                                  and isinstance(v.get("label", ""), str))
+
+
+# Per axis: (test of one list entry, what the entry must be).
+AXIS_CHECKS = {
+    "dataset": (lambda v: isinstance(v, str) and v != "", "a dataset name"),
+    "size": (lambda v: _integer(v) and 1 <= v <= MAX_SIZE, f"an integer edge length in [1, {MAX_SIZE}]"),
+    "dtype": (lambda v: v in DTYPES, f"one of {', '.join(DTYPES)}"),
+    "seed": (lambda v: _integer(v) and v >= 0, "a non-negative integer"),
+    "tf": (lambda v: isinstance(v, str) and v != "", "a transfer-function preset name"),
+    "builder": (_builder, "a builder name or a table with a string 'name'"),
+    "backend": (lambda v: v in ("cpu", "cuda", "auto"), "one of cpu, cuda, auto"),
+    "mode": (lambda v: v in MODES, f"one of {', '.join(MODES)}"),
+    "brick_size": (lambda v: _integer(v) and v in BRICK_SIZES, f"one of {', '.join(map(str, BRICK_SIZES))}"),
+    "step": (lambda v: _number(v) and v > 0, "a positive number (voxels)"),
+    "ert": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "image": (_image, "a [width, height] pair of integers in [1, 65536]"),
+    "camera": (lambda v: v in CAMERAS, f"one of {', '.join(CAMERAS)}"),
+    "rotations": (_rotation, "an [rx, ry, rz] triple of finite numbers (degrees)"),
+}
+SWEEP_KEYS = {"axes": lambda v: isinstance(v, list) and all(a in SWEEP_AXES for a in v) and v != [],
+              "start": _number, "stop": _number, "step": lambda v: _number(v) and v > 0}
+
+
 def _check_axes(axes: dict, where: str) -> None:
-    """Rejects unknown axis names and axis values that are not lists."""
+    """Rejects unknown axis names, values that are not lists, and entries of the wrong type or range."""
     for name, value in axes.items():
         if name not in AXES:
-            raise ValueError(f"{where}: unknown axis {name!r}; axes are {', '.join(AXES)}")
-        if name != "rotation_sweep" and not isinstance(value, list):
-            raise ValueError(f"{where}: axis {name!r} must be a list, got {value!r}")
+            raise SuiteError(f"{where}: unknown axis {name!r}; axes are {', '.join(AXES)}")
+        if name == "rotation_sweep":
+            if not isinstance(value, dict):
+                raise SuiteError(f"{where}: axis 'rotation_sweep' must be a table, got {value!r}")
+            for key, entry in value.items():
+                if key not in SWEEP_KEYS or not SWEEP_KEYS[key](entry):
+                    raise SuiteError(f"{where}: rotation_sweep key {key!r} has bad value {entry!r} "
+                                     "(keys: axes = subset of [x, y, z], start, stop, step > 0)")
+            continue
+        if not isinstance(value, list):
+            raise SuiteError(f"{where}: axis {name!r} must be a list, got {value!r}")
+        if not value and name in REQUIRED_AXES:
+            raise SuiteError(f"{where}: axis {name!r} is empty")
+        test, expected = AXIS_CHECKS[name]
+        for entry in value:
+            if not test(entry):
+                raise SuiteError(f"{where}: axis {name!r} value {entry!r} is not {expected}")
+
+
+def _table(data: dict, key: str, source: str) -> dict:
+    """A top-level table of the suite file ({} if absent), or a SuiteError if it is another type."""
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise SuiteError(f"{source}: [{key}] must be a table, got {value!r}")
+    return value
+
+
+def _timing(table: dict, source: str) -> TimingPolicy:
+    """The [timing] table as a TimingPolicy, with unknown keys and wrong types named."""
+    fields = {f.name: f.type for f in dataclasses.fields(TimingPolicy)}
+    for key, value in table.items():
+        if key not in fields:
+            raise SuiteError(f"{source} [timing]: unknown key {key!r}; known: {', '.join(fields)}")
+        expected = str if key == "key" else (int if key in ("warmup", "min_repeats", "max_repeats") else float)
+        ok = isinstance(value, str) if expected is str else (_integer(value) if expected is int else _number(value))
+        if not ok:
+            raise SuiteError(f"{source} [timing]: key {key!r} value {value!r} must be {expected.__name__}")
+    try:
+        return TimingPolicy(**table)
+    except ValueError as err:
+        raise SuiteError(f"{source} [timing]: {err}") from None
 
 
 def parse_suite(text: str, source: str = "<string>") -> Suite:
-    """Parses suite TOML text into a Suite."""
-    data = tomllib.loads(text)
+    """Parses suite TOML text into a Suite; any problem is a one-line SuiteError naming source, key and value."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SuiteError(f"{source}: not valid TOML ({err})") from None
     unknown = set(data) - {"name", "description", "timing", "report", "accuracy", "axes", "group"}
     if unknown:
-        raise ValueError(f"{source}: unknown top-level keys {sorted(unknown)}")
-    defaults = dict(data.get("axes", {}))
+        raise SuiteError(f"{source}: unknown top-level keys {sorted(unknown)}")
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise SuiteError(f"{source}: key {key!r} value {data[key]!r} must be a string")
+    defaults = dict(_table(data, "axes", source))
     _check_axes(defaults, f"{source} [axes]")
+    groups_in = data.get("group", [{}])
+    if not isinstance(groups_in, list) or not all(isinstance(g, dict) for g in groups_in):
+        raise SuiteError(f"{source}: 'group' must be an array of tables ([[group]]), got {groups_in!r}")
     groups = []
-    for i, group in enumerate(data.get("group", [{}])):
+    for i, group in enumerate(groups_in):
         group = dict(group)
         name = group.pop("name", f"group {i + 1}")
         _check_axes(group, f"{source} group {name!r}")
         axes = {**AXIS_DEFAULTS, **defaults, **group}
         missing = [a for a in REQUIRED_AXES if a not in axes]
         if missing:
-            raise ValueError(f"{source} group {name!r}: missing axes {missing}")
+            raise SuiteError(f"{source} group {name!r}: missing axes {missing}")
         groups.append(axes)
-    timing = TimingPolicy(**data.get("timing", {}))
-    accuracy = dict(data.get("accuracy", {}))
+    timing = _timing(_table(data, "timing", source), source)
+    accuracy = dict(_table(data, "accuracy", source))
     unknown = set(accuracy) - set(ACCURACY_KEYS)
     if unknown:
-        raise ValueError(f"{source} [accuracy]: unknown keys {sorted(unknown)}; known: {', '.join(ACCURACY_KEYS)}")
+        raise SuiteError(f"{source} [accuracy]: unknown keys {sorted(unknown)}; known: {', '.join(ACCURACY_KEYS)}")
+    for key, value in accuracy.items():
+        if not (_number(value) and value >= 0):
+            raise SuiteError(f"{source} [accuracy]: key {key!r} value {value!r} must be a non-negative number")
     return Suite(str(data.get("name", Path(source).stem)), str(data.get("description", "")), groups, timing,
-                 dict(data.get("report", {})), accuracy, source)
+                 dict(_table(data, "report", source)), accuracy, source)
 
 
 def suite_path(name_or_path: str) -> Path:
@@ -287,4 +389,8 @@ def suite_path(name_or_path: str) -> Path:
 def load_suite(name_or_path: str) -> Suite:
     """Loads a named suite or a suite file."""
     path = suite_path(name_or_path)
-    return parse_suite(path.read_text(), str(path))
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise SuiteError(f"{path}: cannot read the suite file ({err})") from None
+    return parse_suite(text, str(path))

@@ -71,8 +71,8 @@ def test_builder_inline_table_with_options_and_label():
 @pytest.mark.parametrize("bad, message", [
     ('colour = ["red"]\n', "unknown axis"),
     ('size = 32\n', "must be a list"),
-    ('camera = ["fisheye"]\n', "camera must be"),
-    ('image = [[0, 10]]\n', "image size"),
+    ('camera = ["fisheye"]\n', "axis 'camera' value 'fisheye'"),
+    ('image = [[0, 10]]\n', r"axis 'image' value \[0, 10\]"),
 ])
 def test_invalid_axes_are_rejected(bad, message):
     text = BASE.replace('size = [32]\n', "") if bad.startswith("size") else BASE
