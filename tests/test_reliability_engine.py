@@ -4,10 +4,12 @@ shared Volume survives many threads. Inputs that used to crash run in a subproce
 regression fails the test instead of killing pytest."""
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import textwrap
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -310,3 +312,48 @@ def test_threads_on_separate_volumes_run_concurrently():
         t.join()
     for i, v in enumerate(volumes):
         assert np.array_equal(results[i], v.classify(tf).ids)
+
+
+# --- interruptible renders ---------------------------------------------------------------------------------
+
+def test_banded_render_covers_every_pixel(scene):
+    """A small step makes the cpu render run in several bands; every pixel is still marched exactly
+    as ray_setup says (naive path, no early termination)."""
+    volume, tf, _ = scene
+    cam = engine.OrthoCamera.fit(volume, 90, 100, (10, 20, 0))
+    cam.pixel_size /= 3  # the volume fills the image: every band has rays that hit
+    step = 0.002  # about 17000 samples per ray through this volume: bands of ~3900 pixels, 3 bands
+    img, info = engine.render(volume, tf, cam, step=step, ert=None, pixel_stats=True)
+    expect = engine.ray_setup(volume, cam, step=step)["samples"]
+    assert np.array_equal(info.pixel_stats["samples"], expect)
+    assert info.samples == int(expect.sum()) and expect.all() and img[-1, :, 3].any()
+
+
+def test_long_render_answers_ctrl_c():
+    """SIGINT during a render of minutes stops it with KeyboardInterrupt; the Volume stays usable."""
+    code = textwrap.dedent("""
+        import signal, sys, time, engine
+        from tests.volumes import blobs, threshold_tf
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        vol = engine.Volume(blobs((64, 64, 64), count=10))
+        tf = threshold_tf(1)
+        print("start", flush=True)
+        try:
+            engine.render(vol, tf, engine.OrthoCamera.fit(vol, 4096, 4096), step=0.01, ert=None)
+        except KeyboardInterrupt:
+            img, _ = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 8, 8))
+            print("interrupted", img.shape, flush=True)
+            sys.exit(5)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline().strip() == "start"
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 5, err
+    assert "interrupted (8, 8, 4)" in out

@@ -19,6 +19,10 @@ void bind_render(nb::module_& m) {
             p.step = step;
             p.ert = ert;
             p.pixel_stats = pixel_stats;
+            p.interrupted = [](void*) -> bool {
+                nb::gil_scoped_acquire acquire;
+                return PyErr_CheckSignals() != 0;  // sets the Python error (e.g. KeyboardInterrupt)
+            };
             BrickSequenceData seq;
             if (seq_offsets && seq_bricks) {
                 seq.offsets = seq_offsets->data();
@@ -30,6 +34,7 @@ void bind_render(nb::module_& m) {
                 nb::gil_scoped_release release;
                 out = v.render(tf, cam, tree, seq_offsets ? &seq : nullptr, p);
             }
+            if (out.interrupted) throw nb::python_error();
             size_t h = cam.height, w = cam.width;
             nb::dict d;
             d["image"] = to_numpy(std::move(out.image), {h, w, 4});

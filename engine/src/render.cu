@@ -149,8 +149,18 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                          thrust::counting_iterator<int64_t>(Tiled::work_items(cam.width, cam.height)),
                          Tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW});
 #else
-        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
-                         thrust::counting_iterator<int64_t>(n_pix), f);
+        double ray_samples = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz) / params.step;
+        int64_t band = static_cast<int64_t>(kRenderBandSamples / (ray_samples > 1.0 ? ray_samples : 1.0));
+        band = band < kRenderBandMinPixels ? kRenderBandMinPixels : band > kRenderBandMaxPixels ? kRenderBandMaxPixels : band;
+        for (int64_t begin = 0; begin < n_pix; begin += band) {
+            int64_t end = begin + band < n_pix ? begin + band : n_pix;
+            thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
+                             thrust::counting_iterator<int64_t>(end), f);
+            if (end < n_pix && params.interrupted && params.interrupted(params.interrupt_ctx)) {
+                out.interrupted = true;
+                break;
+            }
+        }
 #endif
         out.ms = timer.stop();
     };

@@ -73,7 +73,18 @@ struct RenderParams {
     float step = 0.5f;       // sample spacing in voxels
     float ert = 2.0f;        // early termination threshold (> 1: off)
     bool pixel_stats = false;
+    // Polled between bands of pixels on the cpu backend; returning true stops the render
+    // (RenderOutput::interrupted). The bindings pass one that checks for Python signals.
+    bool (*interrupted)(void* ctx) = nullptr;
+    void* interrupt_ctx = nullptr;
 };
+
+// A cpu render runs in bands of pixels (one OpenMP region each) and polls for interruption
+// between them: a band holds about kRenderBandSamples samples at the full ray length through
+// the volume (under a second on two cores), clamped to [kRenderBandMinPixels, kRenderBandMaxPixels].
+constexpr double kRenderBandSamples = 64.0 * (1 << 20);
+constexpr int64_t kRenderBandMinPixels = int64_t(1) << 10;
+constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
 
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
@@ -82,6 +93,7 @@ struct RenderOutput {
     int64_t total_samples = 0, total_nodes = 0, total_leaves = 0, rays_hit = 0;
     int64_t queue_overflows = 0;  // rays whose ordered traversal ran out of queue
     double ms = 0.0;
+    bool interrupted = false;     // stopped early by RenderParams::interrupted (image incomplete)
 };
 
 // Voxel-space ray segments of every pixel.
