@@ -26,6 +26,7 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -48,16 +49,27 @@ class CorruptResultsError(ValueError):
         super().__init__(f"{path}: {problem}")
 
 
-def frame_digest(frame: pd.DataFrame) -> str:
-    """SHA-256 of a frame's column names, dtypes and exact values (float bits included)."""
-    digest = hashlib.sha256(json.dumps([[str(c), str(t)] for c, t in frame.dtypes.items()]).encode())
-    for name in frame.columns:
-        column = frame[name]
-        try:
-            hashed = pd.util.hash_pandas_object(column, index=False)
-        except TypeError:  # unhashable cells (lists, dicts): hash their text
-            hashed = pd.util.hash_pandas_object(column.map(repr), index=False)
-        digest.update(hashed.to_numpy().tobytes())
+def table_digest(table: pa.Table) -> str:
+    """SHA-256 of an Arrow table's metadata (but the digest), column names, types, null masks and exact
+    values (float bits included).
+
+    Computed on the Arrow table, which Parquet round-trips exactly (pandas would turn a missing
+    value into NaN on one side and None on the other).
+    """
+    digest = hashlib.sha256()
+    meta = {k: v for k, v in (table.schema.metadata or {}).items() if k != DIGEST_KEY}
+    for key in sorted(meta):  # the pandas column record and the folded-parts list
+        digest.update(key + b"\0" + meta[key] + b"\0")
+    for name, column in zip(table.column_names, table.columns):
+        array = column.combine_chunks() if column.num_chunks != 1 else column.chunk(0)
+        digest.update(f"{name}\0{array.type}\0{len(array)}\0".encode())
+        digest.update(np.asarray(array.is_null()).tobytes())
+        kind = array.type
+        if pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_boolean(kind):
+            filled = array.fill_null(False if pa.types.is_boolean(kind) else 0)
+            digest.update(filled.to_numpy(zero_copy_only=False).tobytes())
+        else:
+            digest.update(repr(array.to_pylist()).encode())
     return digest.hexdigest()
 
 
@@ -65,9 +77,10 @@ def write_frame(frame: pd.DataFrame, path: Path, folded: list[str] | None = None
     """Writes frame to path with its digest (and the folded part names) in the Parquet metadata, fsync'ed."""
     table = pa.Table.from_pandas(frame, preserve_index=False)
     meta = dict(table.schema.metadata or {})
-    meta[DIGEST_KEY] = frame_digest(frame).encode()
     if folded is not None:
         meta[FOLDED_KEY] = json.dumps(folded).encode()
+    table = table.replace_schema_metadata(meta)
+    meta[DIGEST_KEY] = table_digest(table).encode()
     pq.write_table(table.replace_schema_metadata(meta), path)
     with open(path, "rb+") as f:
         os.fsync(f.fileno())
@@ -80,9 +93,9 @@ def read_frame(path: Path) -> tuple[pd.DataFrame, list[str]]:
     """
     try:
         table = pq.read_table(path)
-        frame = table.to_pandas()
         meta = table.schema.metadata or {}
-        intact = DIGEST_KEY not in meta or frame_digest(frame) == meta[DIGEST_KEY].decode()
+        intact = DIGEST_KEY not in meta or table_digest(table) == meta[DIGEST_KEY].decode()
+        frame = table.to_pandas()
     except Exception as err:  # noqa: BLE001 - damaged files surface through many pyarrow/pandas exception types
         raise CorruptResultsError(path, f"not a readable Parquet results file ({type(err).__name__}: {err})") from None
     if not intact:
