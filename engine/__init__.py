@@ -11,12 +11,13 @@ from ._backend import available_backends, device_info
 from .build import PHASES, BuildInfo, build_lbvh
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import RenderInfo, ray_setup, render
+from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
 from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 
 __all__ = [
     "available_backends", "device_info", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
-    "rotation_matrix", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
+    "rotation_matrix", "RenderInfo", "ray_setup", "render", "SceneKey", "SceneMismatchError", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
     "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
 ]
