@@ -120,3 +120,16 @@ def test_report_cli_on_a_corrupt_store_is_one_line_and_exit_2(tmp_path):
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr and str(store.results_path) in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_run_cli_on_a_corrupt_store_is_one_line_and_exit_2(tmp_path):
+    store = filled_store(tmp_path / "s")
+    bad = store.part_paths()[0]
+    bad.write_bytes(b"PAR1 damaged")
+    suite = tmp_path / "s.toml"
+    suite.write_text('name = "s"\n[axes]\ndataset = ["aneurism"]\nsize = [16]\nbuilder = ["naive"]\n')
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "run", "--suite", str(suite), "--out",
+                          str(store.directory), "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2, out.stderr
+    assert "Traceback" not in out.stderr and str(bad) in out.stderr
+    assert bad.exists() and len(store.part_paths()) == 3  # nothing was folded or deleted
