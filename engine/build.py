@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import _backend
+from .scene_key import SceneKey
 from .tree import BrickSet, Tree
 from .volume import Volume, check_mode, check_tf
 
@@ -93,6 +94,13 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     step = float(step)
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
+    with volume.lock:
+        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill, step)
+
+
+def _build_locked(volume: Volume, tf, mode: str, code: int, refit: str, cache: bool, leaves: str, leaf_code: int,
+                  width: int, min_fill: float, step: float):
+    """build_lbvh's engine call and tree cache, with the volume's lock held."""
     out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
                                                    REFIT_MODES[refit], bool(cache), leaf_code, min_fill, width, step)
     shape = shape_name(leaves, width, min_fill)
@@ -101,10 +109,15 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
                      key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend, shape=shape)
     key = (mode, refit, shape)
     trees = volume._tree_cache
+    scene = SceneKey.of(volume, tf, mode)
     if info.cached and key in trees:
-        return trees[key], info
+        tree = trees[key]
+        if tree.scene != scene:  # an equal classification under another transfer function
+            tree = tree.rebound(BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims,
+                                         mode=mode, scene=scene))
+        return tree, info
     core = out["tree"]
-    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode)
+    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
     builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
     tree = Tree(core, volume.backend, bricks, builder=builder)
     if cache:
