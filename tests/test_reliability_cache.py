@@ -78,7 +78,7 @@ def test_cache_env_naming_a_file_is_one_line(tmp_path):
     with pytest.raises(cache.CacheError, match="not a directory|cannot be created"):
         cache.cache_dir(target)
     env = {**os.environ, "BVHBENCH_CACHE": str(target)}
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "generate", "aneurism", "--size", "16"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "generate", "aneurism", "--size", "32"], cwd=ROOT,
                          env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     assert out.stderr.count("bvhbench generate:") == 1 and f"cache directory {target}" in out.stderr
