@@ -61,13 +61,15 @@ set(BVH_PIPELINE_SOURCES
   engine/src/render.cu
   engine/src/tree.cu
   engine/src/shape.cu
+  engine/src/grid.cu
   engine/src/ceilings.cu)
 set(BVH_BINDING_SOURCES
   engine/bindings/module.cpp
   engine/bindings/bind_volume.cpp
   engine/bindings/bind_tree.cpp
   engine/bindings/bind_build.cpp
-  engine/bindings/bind_render.cpp)
+  engine/bindings/bind_render.cpp
+  engine/bindings/bind_grid.cpp)
 
 # Floating-point contraction is off everywhere: every path (and both backends) must round
 # the same expressions the same way (DESIGN.md, exact-equality contract).

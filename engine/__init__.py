@@ -9,6 +9,7 @@ images are equal bit for bit (DESIGN.md, the exact-equality contract).
 """
 from ._backend import available_backends, device_info
 from .build import NAMED_SHAPES, PHASES, BuildInfo, build_lbvh, shape_name
+from .grid import GRID_PHASES, MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import RenderInfo, ray_setup, render
 from .transfer_function import TransferFunction
@@ -17,6 +18,6 @@ from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 
 __all__ = [
     "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
-    "rotation_matrix", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
+    "rotation_matrix", "GRID_PHASES", "MacrocellGrid", "build_grid", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
     "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
 ]

@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _backend
+from .grid import MacrocellGrid
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO = 0, 1, 2, 3, 4
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = 0, 1, 2, 3, 4, 5
 PATH_CHOICES = ("auto", "bvh", "naive")
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
@@ -19,7 +20,7 @@ MAX_SAMPLES_PER_RAY = 2**31 - 1
 class RenderInfo:
     """Time and traversal statistics of one render (counters are the same on every backend)."""
     ms: float            # render time; with path choice "auto" the probe included
-    path: str            # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence"
+    path: str            # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence", "grid"
     samples: int         # samples taken over all rays
     nodes: int           # node boxes tested (= box_tests; kept for older callers)
     leaves: int          # leaves (or sequence bricks) entered
@@ -77,7 +78,8 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
            pixel_stats: bool = False, path: str = "auto"):
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
-    accel: None (naive marching), a Tree (BVH traversal) or a BrickSequence. A tree whose
+    accel: None (naive marching), a Tree (BVH traversal), a BrickSequence or a MacrocellGrid
+    (the grid DDA; `path` "auto" and "bvh" take the grid, "naive" ignores it). A tree whose
     siblings all separate by a plane uses the stack traversal (binary or wide, as built); one
     with overlapping siblings (PLOC trees) the ordered best-first traversal, whose leaves must
     be disjoint. With a stack-traversed tree, `path` chooses: "auto" (default) traces a probe
@@ -97,7 +99,7 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     if force_bvh:
         path = "bvh"
     module = _backend.core(volume.backend)
-    tree_core, seq_offsets, seq_bricks = None, None, None
+    tree_core, seq_offsets, seq_bricks, grid_core = None, None, None, None
     code, choice = PATH_NAIVE, "forced"
     if isinstance(accel, Tree):
         _check_grid(volume, accel.bricks)
@@ -119,10 +121,17 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
             raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
         code = PATH_SEQUENCE
         seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
+    elif isinstance(accel, MacrocellGrid):
+        _check_grid(volume, accel)
+        if accel.backend != volume.backend:
+            raise ValueError(f"grid was built on backend {accel.backend!r}, the volume is on {volume.backend!r}")
+        if path != "naive":
+            code, grid_core = PATH_GRID, accel._core
     elif accel is not None:
-        raise TypeError(f"accel must be None, an engine.Tree or an engine.BrickSequence, got {type(accel).__name__}")
+        raise TypeError("accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
+                        f"got {type(accel).__name__}")
     out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets, seq_bricks,
-                        code, step, ert, bool(pixel_stats))
+                        code, step, ert, bool(pixel_stats), grid_core)
     if out["queue_overflows"]:
         raise RuntimeError(f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
                            "deep or overlapping for exact ordered traversal")
@@ -143,7 +152,7 @@ def _path_name(code: int, tree_core) -> str:
     if code == PATH_BVH:
         width = int(tree_core.width)
         return "bvh" if width == 2 else f"bvh-wide{width}"
-    return {PATH_NAIVE: "naive", PATH_SEQUENCE: "sequence", PATH_BVH_ORDERED: "bvh-ordered"}[code]
+    return {PATH_NAIVE: "naive", PATH_SEQUENCE: "sequence", PATH_BVH_ORDERED: "bvh-ordered", PATH_GRID: "grid"}[code]
 
 
 def _check_grid(volume, bricks):

@@ -11,7 +11,7 @@ void bind_render(nb::module_& m) {
         "render",
         [](VolumeCore& v, TableArray table, float lo, float hi, nb::dict cam_d, const TreeCore* tree,
            std::optional<I64> seq_offsets, std::optional<I32> seq_bricks, int path, float step, float ert,
-           bool pixel_stats) {
+           bool pixel_stats, const GridCore* grid) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             CameraParams cam = camera_from(cam_d);
             RenderParams p;
@@ -19,6 +19,7 @@ void bind_render(nb::module_& m) {
             p.step = step;
             p.ert = ert;
             p.pixel_stats = pixel_stats;
+            p.grid = grid;
             BrickSequenceData seq;
             if (seq_offsets && seq_bricks) {
                 seq.offsets = seq_offsets->data();
@@ -56,7 +57,7 @@ void bind_render(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
         nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
-        nb::arg("pixel_stats"), "Render one image; returns image, time and traversal statistics.");
+        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(), "Render one image; returns image, time and traversal statistics.");
     m.def(
         "ray_setup",
         [](VolumeCore& v, nb::dict cam_d, float step) {

@@ -74,6 +74,7 @@ void bind_volume(nb::module_& m);
 void bind_tree(nb::module_& m);
 void bind_build(nb::module_& m);
 void bind_render(nb::module_& m);
+void bind_grid(nb::module_& m);
 
 }  // namespace BVH_NS
 }  // namespace bvh

@@ -1,6 +1,7 @@
 // render.cu — one functor per pixel, run by thrust::for_each on either backend: the naive
-// marcher, the BVH traversal (Algorithm 1 of Zellmann, Hellmann and Lang 2019) and the
-// brick-sequence marcher (per-ray ordered brick lists, e.g. from Embree). All three share
+// marcher, the BVH traversal (Algorithm 1 of Zellmann, Hellmann and Lang 2019), the
+// brick-sequence marcher (per-ray ordered brick lists, e.g. from Embree) and the cell-grid
+// DDA (grid_dda.h). All of them share
 // ray setup, sampling, classification and compositing (marcher.h), so their images are
 // equal bit for bit on one backend.
 #include <thrust/copy.h>
@@ -14,6 +15,7 @@
 #include <type_traits>
 
 #include "bvh/core_impl.h"
+#include "bvh/grid_dda.h"
 #include "bvh/path_cost.h"
 #include "bvh/traversal.h"
 
@@ -35,6 +37,7 @@ struct PixelTracer {
     BrickGrid bricks;
     const int64_t* seq_offsets;
     const int32_t* seq_bricks;
+    const uint8_t* cells;  // RenderPath::grid (grid_dda.h)
 
     // Marches the ray of pixel `pix`; r, st and cnt receive its segment, state and counts.
     BVH_HD void trace(int64_t pix, RaySegment& r, MarchState& st, TraversalCounts& cnt) const {
@@ -51,6 +54,8 @@ struct PixelTracer {
                                     t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh_ordered) {
             if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
+        } else if constexpr (Path == RenderPath::grid) {
+            traverse_grid(cells, bricks, r, grid, tf, dt, t_stop, st, cnt);
         } else {
             for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
                 float lo[3], hi[3];
@@ -212,6 +217,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     bool needs_tree = params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered ||
                       params.path == RenderPath::automatic;
     if (needs_tree && !tree) throw std::invalid_argument("bvh path needs a tree");
+    if (params.path == RenderPath::grid && (!params.grid || params.grid->cell_count() != s.grid.count()))
+        throw std::invalid_argument("grid path needs a cell grid of this volume's bricks");
     int width = tree ? tree->width() : 2;
     if (params.path == RenderPath::bvh_ordered && width != 2)
         throw std::invalid_argument("the ordered traversal takes binary trees only");
@@ -234,7 +241,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         constexpr int W = decltype(width_tag)::value;
         return PixelTracer<T, P, W>{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert,
                                     tree ? raw(tree->impl->nodes) : nullptr, wide, n_nodes, s.grid,
-                                    raw(seq_offsets), raw(seq_bricks)};
+                                    raw(seq_offsets), raw(seq_bricks),
+                                    params.grid ? raw(params.grid->impl->cells) : nullptr};
     };
     // Renders every pixel with `tr`.
     auto draw = [&](auto tr) {
@@ -272,6 +280,9 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                 break;
             case RenderPath::bvh_ordered:
                 draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{}, W2{}));
+                break;
+            case RenderPath::grid:
+                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::grid>{}, W2{}));
                 break;
             case RenderPath::automatic:
                 with_width([&](auto w) {

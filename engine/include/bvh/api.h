@@ -19,8 +19,9 @@ enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
 // Render paths. `bvh` takes the tree's own traversal (binary or wide); `automatic` renders a
 // probe of the image with the tree first and then takes naive or bvh, whichever the cost
-// model (path_cost.h) predicts faster.
-enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4 };
+// model (path_cost.h) predicts faster. `grid` marches the non-empty bricks of a cell grid
+// (grid_dda.h) by a 3-D DDA, with distance-field jumps where the grid has them.
+enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4, grid = 5 };
 
 // Leaves of a built tree: one per brick, or merged over subtrees that fill their box.
 enum class LeafShape : int { brick = 0, merged = 1 };
@@ -89,6 +90,28 @@ struct BuildOutput {
     int key_bits = 30;       // Morton code width used
 };
 
+// A cell grid held by one backend (grid_dda.h): one byte per brick, 0 for a non-empty brick,
+// else the radius of the empty cube around it (1 everywhere for the plain macrocell grid).
+class GridCore {
+public:
+    GridCore();
+    ~GridCore();
+    int64_t cell_count() const;
+    int max_radius() const;
+    void copy_cells(uint8_t* out) const;
+
+    struct Impl;
+    std::unique_ptr<Impl> impl;
+};
+
+// Result of build_grid: the grid, phase times (classify, cells, distance) and counts.
+struct GridBuildOutput {
+    std::shared_ptr<GridCore> grid;
+    PhaseTimes times;
+    int64_t bricks_total = 0;
+    int64_t bricks_nonempty = 0;
+};
+
 // Per-ray ordered brick lists (CSR), brick ids are linear brick indices.
 struct BrickSequenceData {
     const int64_t* offsets = nullptr;  // rays + 1 entries
@@ -102,6 +125,7 @@ struct RenderParams {
     float step = 0.5f;       // sample spacing in voxels
     float ert = 2.0f;        // early termination threshold (> 1: off)
     bool pixel_stats = false;
+    const GridCore* grid = nullptr;  // RenderPath::grid
 };
 
 // Rendered image, its time and traversal statistics.
@@ -147,6 +171,9 @@ public:
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache,
                            const ShapeOptions& shape = {});
     void clear_cache();
+    // Classifies and builds a cell grid: max_radius 1 is the plain macrocell grid, larger
+    // values the Chebyshev distance field capped there (at most kMaxGridRadius).
+    GridBuildOutput build_grid(const TransferFunctionData& tf, ClassifyMode mode, int max_radius);
     RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,
                         const BrickSequenceData* seq, const RenderParams& params);
     RaySetupOutput ray_setup(const CameraParams& cam, float step);

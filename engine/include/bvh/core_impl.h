@@ -108,6 +108,11 @@ struct TreeCore::Impl {
     thrust::device_vector<WideLeaf> wide_leaves;  // width per wide node
 };
 
+struct GridCore::Impl {
+    thrust::device_vector<uint8_t> cells;
+    int max_radius = 1;
+};
+
 // One rebuild-cache slot: the classification and shape a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
@@ -138,6 +143,7 @@ struct VolumeCore::Impl {
     thrust::device_vector<WideNode<4>> shape_wide4;
     thrust::device_vector<WideNode<8>> shape_wide8;
     thrust::device_vector<WideLeaf> shape_wide_leaves;
+    thrust::device_vector<uint8_t> grid_scratch;  // distance-field passes (grid.cu)
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;

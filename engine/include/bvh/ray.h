@@ -100,21 +100,35 @@ BVH_HDI RaySegment pixel_segment(const CameraParams& cam, const VolumeFrame& f, 
     return ray_segment(camera_ray(cam, ix, iy), f, dt);
 }
 
+// Widened interval [tn, tf] of the segment between the planes lo and hi of axis a (d[a] != 0):
+// the per-axis part of box_interval, also used by the grid sweep (grid_dda.h) so that both
+// compute the same times bit for bit.
+BVH_HDI void slab_interval(const RaySegment& r, int a, float lo, float hi, float& tn, float& tf) {
+    float e = r.e[a];
+    float ta = (lo - e) * r.inv[a];
+    float tb = (hi - e) * r.inv[a];
+    tn = min_of(ta, tb);
+    tf = max_of(ta, tb);
+    tn -= fabsf(tn) * 1e-6f;
+    tf += fabsf(tf) * 1e-6f;
+}
+
+// Half-open inside test of a zero direction component: lo <= e < hi, or e == hi == extent.
+BVH_HDI bool inside_slab(const RaySegment& r, int a, float lo, float hi) {
+    float e = r.e[a];
+    return lo <= e && (e < hi || (e == hi && hi == r.ext[a]));
+}
+
 // Conservative interval [t0, t1] of the segment inside box [lo, hi]; false if none.
 BVH_HDI bool box_interval(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
     t0 = 0.0f;
     t1 = r.L;
     for (int a = 0; a < 3; ++a) {
-        float e = r.e[a];
         if (r.d[a] == 0.0f) {
-            bool inside = lo[a] <= e && (e < hi[a] || (e == hi[a] && hi[a] == r.ext[a]));
-            if (!inside) return false;
+            if (!inside_slab(r, a, lo[a], hi[a])) return false;
         } else {
-            float ta = (lo[a] - e) * r.inv[a];
-            float tb = (hi[a] - e) * r.inv[a];
-            float tn = min_of(ta, tb), tf = max_of(ta, tb);
-            tn -= fabsf(tn) * 1e-6f;
-            tf += fabsf(tf) * 1e-6f;
+            float tn, tf;
+            slab_interval(r, a, lo[a], hi[a], tn, tf);
             t0 = max_of(t0, tn);
             t1 = min_of(t1, tf);
         }

@@ -1,0 +1,41 @@
+// bind_grid.cpp — build_grid (macrocell grid / distance field) and the GridCore handle.
+#include "common.h"
+
+namespace bvh {
+namespace BVH_NS {
+
+void bind_grid(nb::module_& m) {
+    nb::class_<GridCore>(m, "GridCore")
+        .def_prop_ro("cell_count", &GridCore::cell_count)
+        .def_prop_ro("max_radius", &GridCore::max_radius)
+        .def(
+            "cells",
+            [](const GridCore& g) {
+                std::vector<uint8_t> out(static_cast<size_t>(g.cell_count()));
+                g.copy_cells(out.data());
+                size_t n = out.size();
+                return to_numpy(std::move(out), {n});
+            },
+            "Host copy of the cell bytes (0: non-empty brick, else the empty radius), linear brick order.");
+    m.def(
+        "build_grid",
+        [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int max_radius) {
+            TransferFunctionData tf = tf_from(table, lo, hi);
+            GridBuildOutput out;
+            {
+                nb::gil_scoped_release release;
+                out = v.build_grid(tf, static_cast<ClassifyMode>(mode), max_radius);
+            }
+            nb::dict d;
+            d["grid"] = out.grid;
+            d["times"] = times_to_list(out.times);
+            d["bricks_total"] = out.bricks_total;
+            d["bricks_nonempty"] = out.bricks_nonempty;
+            return d;
+        },
+        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
+        "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");
+}
+
+}  // namespace BVH_NS
+}  // namespace bvh

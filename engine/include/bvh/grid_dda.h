@@ -1,0 +1,222 @@
+// grid_dda.h — empty-space skipping on the brick grid itself (a value-range macrocell grid, as
+// in Open VKL), with optional distance-field jumps; CPU and CUDA from this one source.
+//
+// Cells. One byte per brick: 0 for a non-empty brick, else a radius r >= 1 such that every
+// brick within Chebyshev distance r - 1 is empty (r = min(cap, distance to the nearest
+// non-empty brick)). cap 1 is the plain macrocell grid; cap > 1 the distance field, computed
+// from the classification flags by three separable passes (`ChebyshevPass`, one per axis).
+//
+// Traversal (`traverse_grid`): a 3-D DDA in the manner of Amanatides and Woo, made exactly
+// conservative. For each axis with a non-zero direction component the slabs of the brick grid
+// have widened intervals [tn, tf] (`slab_interval`, the very formula of `box_interval`), and
+// a brick is hit by `box_interval` iff its three slab intervals and [0, L] share a point. The
+// sweep keeps, per axis, the window of slabs whose interval contains the current time (one
+// slab, two near a plane crossing) and moves time from event to event: a slab joins at its
+// tn, leaves after its tf (joins first on equal times). When a slab joins, the bricks it
+// forms with the other axes' windows are exactly those whose box_interval entry t0 is this
+// time, so every hit brick is emitted once, in non-decreasing t0; an axis with a zero
+// component holds the one slab of the half-open rule (ray.h). Non-empty emitted bricks are
+// marched with `march_box`; since their entries, hence their first samples floor(t0/dt) - 1,
+// never decrease, every sample any of them covers is taken once, in increasing k, and the
+// image equals naive marching bit for bit (as for a BVH with one brick per leaf).
+//
+// Jumps. After a join, if every brick of the current windows has radius >= 2, let R be the
+// least radius minus 1: the windows widened by R on every side are all empty, so the sweep
+// processes every event before the first join of a slab outside that box without emitting
+// anything (same state as stepping through, fewer cell reads).
+#pragma once
+
+#include "bricks.h"
+#include "marcher.h"
+#include "traversal.h"
+
+namespace bvh {
+
+// Largest radius a distance field may store.
+constexpr int kMaxGridRadius = 255;
+
+// One axis of the sweep: slab u (traversal order) is brick index u (step +1) or n-1-u
+// (step -1); a zero direction component holds one slab (step 0). Active window [first, next).
+struct SweepAxis {
+    int n, step, B, ext;
+    int first, next;
+    float join, leave;  // tn of slab `next`, tf of slab `first` (kNoEvent when none)
+};
+
+constexpr float kNoEvent = 3.0e38f;
+
+// Brick index of slab u.
+BVH_HDI int sweep_brick(const SweepAxis& ax, int u) { return ax.step < 0 ? ax.n - 1 - u : u; }
+
+// Widened interval of slab u on axis a.
+BVH_HDI void sweep_slab(const RaySegment& r, int a, const SweepAxis& ax, int u, float& tn, float& tf) {
+    int i = sweep_brick(ax, u);
+    slab_interval(r, a, static_cast<float>(i * ax.B), static_cast<float>(min_of(i * ax.B + ax.B, ax.ext)), tn, tf);
+}
+
+// Refreshes the event times of an axis after its window moved.
+BVH_HDI void sweep_events(const RaySegment& r, int a, SweepAxis& ax) {
+    if (ax.step == 0) return;
+    float tn, tf;
+    ax.join = kNoEvent;
+    if (ax.next < ax.n) {
+        sweep_slab(r, a, ax, ax.next, tn, tf);
+        ax.join = tn;
+    }
+    ax.leave = kNoEvent;
+    if (ax.first < ax.next) {
+        sweep_slab(r, a, ax, ax.first, tn, tf);
+        ax.leave = tf;
+    }
+}
+
+// Moves an axis's window to time t: every slab with tn < t (or tn <= t with `inclusive`) has
+// joined, every slab with tf < t has left. Windows only move forward.
+BVH_HDI void sweep_advance(const RaySegment& r, int a, SweepAxis& ax, float t, bool inclusive) {
+    if (ax.step == 0) return;
+    float tn, tf;
+    while (ax.next < ax.n) {
+        sweep_slab(r, a, ax, ax.next, tn, tf);
+        if (inclusive ? !(tn <= t) : !(tn < t)) break;
+        ++ax.next;
+    }
+    while (ax.first < ax.next) {
+        sweep_slab(r, a, ax, ax.first, tn, tf);
+        if (!(tf < t)) break;
+        ++ax.first;
+    }
+    sweep_events(r, a, ax);
+}
+
+// Sets up the axes of a ray: the window of each is the slabs active at time 0.
+BVH_HDI void sweep_start(const RaySegment& r, const BrickGrid& bg, SweepAxis ax[3]) {
+    int n[3] = {bg.bnx, bg.bny, bg.bnz};
+    int ext[3] = {bg.nx, bg.ny, bg.nz};
+    for (int a = 0; a < 3; ++a) {
+        float d = r.d[a];
+        ax[a] = {n[a], d > 0.0f ? 1 : (d < 0.0f ? -1 : 0), bg.B, ext[a], 0, 0, kNoEvent, kNoEvent};
+        // The brick holding the entry point (clamped); one slab before it in traversal order
+        // is where the windows may start (every earlier slab lies a whole brick behind e).
+        int i = clamp_to(static_cast<int>(floorf(r.e[a] / static_cast<float>(bg.B))), 0, n[a] - 1);
+        if (ax[a].step == 0) {
+            ax[a].first = i;
+            ax[a].next = i + 1;
+            continue;
+        }
+        int u = ax[a].step > 0 ? i : n[a] - 1 - i;
+        ax[a].first = ax[a].next = max_of(u - 1, 0);
+        sweep_advance(r, a, ax[a], 0.0f, true);
+    }
+}
+
+// Linear brick id of window coordinates (u per axis).
+BVH_HDI int64_t sweep_cell(const SweepAxis ax[3], const BrickGrid& bg, int ux, int uy, int uz) {
+    return bg.linear({sweep_brick(ax[0], ux), sweep_brick(ax[1], uy), sweep_brick(ax[2], uz)});
+}
+
+// Visits the bricks of the windows with slab `u_fixed` on axis `a_fixed` (or every brick of
+// the windows when a_fixed < 0): marches the non-empty ones; returns the least radius seen
+// over the whole windows (0 when one is non-empty or the windows hold no brick).
+template <class T>
+BVH_HDI int sweep_visit(const uint8_t* cells, const BrickGrid& bg, const SweepAxis ax[3], int a_fixed, int u_fixed,
+                        const RaySegment& r, const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop,
+                        MarchState& st, TraversalCounts& cnt) {
+    int least = kMaxGridRadius + 1;
+    for (int uz = ax[2].first; uz < ax[2].next; ++uz)
+        for (int uy = ax[1].first; uy < ax[1].next; ++uy)
+            for (int ux = ax[0].first; ux < ax[0].next; ++ux) {
+                int64_t id = sweep_cell(ax, bg, ux, uy, uz);
+                ++cnt.fetches;
+                int rad = cells[id];
+                least = min_of(least, rad);
+                int u = a_fixed == 0 ? ux : (a_fixed == 1 ? uy : uz);
+                if (rad != 0 || (a_fixed >= 0 && u != u_fixed) || st.done) continue;
+                float lo[3], hi[3];
+                bg.box(bg.coord(id), lo, hi);
+                ++cnt.leaves;
+                march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+            }
+    return least > kMaxGridRadius ? 0 : least;
+}
+
+// After a join: if every brick of the windows has radius >= 2, processes (silently) every
+// event before the first join of a slab outside the windows widened by radius - 1. Returns
+// false when that time lies past the segment (nothing left to march).
+BVH_HDI bool sweep_jump(const RaySegment& r, SweepAxis ax[3], int least, TraversalCounts& cnt) {
+    if (least < 2) return true;
+    int R = least - 1;
+    float t_out = kNoEvent;
+    for (int a = 0; a < 3; ++a) {
+        int past = ax[a].next + R;  // first slab beyond the widened window
+        if (ax[a].step == 0 || past >= ax[a].n) continue;
+        float tn, tf;
+        sweep_slab(r, a, ax[a], past, tn, tf);
+        t_out = min_of(t_out, tn);
+    }
+    ++cnt.tests;
+    if (t_out > r.L) return false;
+    for (int a = 0; a < 3; ++a) sweep_advance(r, a, ax[a], t_out, false);
+    return true;
+}
+
+// Marches one ray through the cell grid (one byte per brick, see above), front to back.
+template <class T>
+BVH_HDI void traverse_grid(const uint8_t* cells, const BrickGrid& bg, const RaySegment& r, const VoxelGrid<T>& grid,
+                           const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+    if (r.K == 0 || bg.count() == 0) return;
+    SweepAxis ax[3];
+    sweep_start(r, bg, ax);
+    ++cnt.tests;
+    int least = sweep_visit(cells, bg, ax, -1, 0, r, grid, tf, dt, t_stop, st, cnt);
+    if (!sweep_jump(r, ax, least, cnt)) return;
+    while (!st.done) {
+        int aj = 0, al = 0;
+        for (int a = 1; a < 3; ++a) {
+            if (ax[a].join < ax[aj].join) aj = a;
+            if (ax[a].leave < ax[al].leave) al = a;
+        }
+        ++cnt.tests;
+        if (ax[aj].join <= ax[al].leave) {
+            if (ax[aj].join > r.L) return;
+            int u = ax[aj].next++;
+            sweep_events(r, aj, ax[aj]);
+            least = sweep_visit(cells, bg, ax, aj, u, r, grid, tf, dt, t_stop, st, cnt);
+            if (!sweep_jump(r, ax, least, cnt)) return;
+        } else {
+            ++ax[al].first;
+            sweep_events(r, al, ax[al]);
+        }
+    }
+}
+
+// cells[i] = 0 for a non-empty brick (flag set), cap otherwise.
+struct CellsFromFlags {
+    const uint8_t* flags;
+    uint8_t* cells;
+    uint8_t cap;
+    BVH_HD void operator()(int64_t i) const { cells[i] = flags[i] ? uint8_t(0) : cap; }
+};
+
+// One axis pass of the capped Chebyshev distance: out[c] = min over |k| < in[c] of
+// max(|k|, in[c + k along axis]) (bricks outside the grid do not count). Three passes (x, y,
+// z) over CellsFromFlags give min(cap, Chebyshev distance to the nearest non-empty brick).
+struct ChebyshevPass {
+    BrickGrid bg;
+    int axis;
+    const uint8_t* in;
+    uint8_t* out;
+    BVH_HD void operator()(int64_t id) const {
+        BrickCoord c = bg.coord(id);
+        int x = axis == 0 ? c.x : (axis == 1 ? c.y : c.z);
+        int n = axis == 0 ? bg.bnx : (axis == 1 ? bg.bny : bg.bnz);
+        int64_t stride = axis == 0 ? 1 : (axis == 1 ? bg.bnx : static_cast<int64_t>(bg.bnx) * bg.bny);
+        int best = in[id];
+        for (int k = 1; k < best; ++k) {  // max(k, .) >= k: no farther brick can do better
+            if (x - k >= 0) best = min_of(best, max_of(k, static_cast<int>(in[id - k * stride])));
+            if (x + k < n) best = min_of(best, max_of(k, static_cast<int>(in[id + k * stride])));
+        }
+        out[id] = static_cast<uint8_t>(best);
+    }
+};
+
+}  // namespace bvh
