@@ -9,6 +9,11 @@ Registered builders:
   (2, 4, 8) and ``min_fill`` (engine.build_lbvh); suites give each shape its own label;
 - ``embree``: Embree's SAH BVH over the brick boxes (``baselines.embree``); its accelerator
   is an ``EmbreeBrickScene`` that turns a camera's rays into per-ray brick lists;
+- ``grid-dda``: the brick grid itself as a value-range macrocell grid (engine.build_grid with
+  max_radius 1), marched by the engine's exact 3-D DDA; its build is the classification plus
+  one byte per brick;
+- ``grid-distance``: the same grid with a Chebyshev distance field capped at option
+  ``max_radius`` (default 8), so that the DDA jumps up to max_radius - 1 empty bricks at once;
 - ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
   Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree. Option
   ``max_prims_per_leaf`` (default 1: one brick per leaf). PLOC trees have overlapping
@@ -20,7 +25,7 @@ Registered builders:
 
 Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``build_ms`` is the
 construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
-classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
+all grid phases (classify, cells, distance); classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
 classify + the builder call for obvhs (file I/O, the process start and the import are listed
 apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
 max_depth, depth_histogram, sah_cost, separable, overlapping_siblings) plus
@@ -102,6 +107,20 @@ def _build_naive(volume, tf, mode, **options) -> BuildResult:
     return BuildResult(builder="naive", backend=volume.backend, mode=None, accelerator=None, bricks=None)
 
 
+def _engine_result(name: str, volume, mode, accelerator, info, stats: dict) -> BuildResult:
+    """BuildResult of an engine build (engine.BuildInfo): every phase counts as construction."""
+    return BuildResult(
+        builder=name,
+        backend=volume.backend,
+        mode=mode,
+        accelerator=accelerator,
+        bricks=accelerator.bricks,
+        timings_ms=dict(info.phases),
+        build_phases=tuple(info.phases),
+        stats=stats,
+    )
+
+
 @register("lbvh")
 def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False, leaves: str = "brick",
                 width: int = 2, min_fill: float = 1.0) -> BuildResult:
@@ -109,16 +128,8 @@ def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False,
 
     tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width,
                                    min_fill=min_fill)
-    return BuildResult(
-        builder="lbvh",
-        backend=volume.backend,
-        mode=mode,
-        accelerator=tree,
-        bricks=tree.bricks,
-        timings_ms=dict(info.phases),
-        build_phases=tuple(info.phases),
-        stats={**tree_stats(tree), "refit": refit, "cached": info.cached, "tree_shape": info.shape},
-    )
+    stats = {**tree_stats(tree), "refit": refit, "cached": info.cached, "tree_shape": info.shape}
+    return _engine_result("lbvh", volume, mode, tree, info, stats)
 
 
 @register("embree")
@@ -136,6 +147,23 @@ def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
         build_phases=("classify", "commit"),
         stats=scene.stats(),
     )
+
+
+def _build_grid(name: str, volume, tf, mode, max_radius: int) -> BuildResult:
+    import engine
+
+    grid, info = engine.build_grid(volume, tf, mode=mode, max_radius=max_radius)
+    return _engine_result(name, volume, mode, grid, info, grid.stats())
+
+
+@register("grid-dda")
+def _build_grid_dda(volume, tf, mode) -> BuildResult:
+    return _build_grid("grid-dda", volume, tf, mode, 1)
+
+
+@register("grid-distance")
+def _build_grid_distance(volume, tf, mode, max_radius: int = 8) -> BuildResult:
+    return _build_grid("grid-distance", volume, tf, mode, max_radius)
 
 
 def _build_obvhs(preset: str):

@@ -123,6 +123,8 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
         seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
     elif isinstance(accel, MacrocellGrid):
         _check_grid(volume, accel)
+        if accel.dims != volume.dims:
+            raise ValueError(f"grid was built for a volume of {accel.dims} voxels, this one has {volume.dims}")
         if accel.backend != volume.backend:
             raise ValueError(f"grid was built on backend {accel.backend!r}, the volume is on {volume.backend!r}")
         if path != "naive":
