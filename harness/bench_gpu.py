@@ -13,6 +13,8 @@ is there) at 1024^3 and 2048^3 with a 2160x2160 orthographic camera, measured si
   - tree shapes (merged leaves, 4/8-wide nodes, engine.build_lbvh): per shape the rebuild, its
     extra cost over the binary tree, the forced-tree render with node fetches, box tests,
     leaves and samples per ray, the automatic path's choice and time, and equality to naive;
+  - cell grids (engine.build_grid: the macrocell DDA and distance fields): rebuild beside the
+    LBVH's range rebuild, render with cell reads, steps, bricks and samples per ray, equality;
   - the dense preset: what the engine does by default (it marches naively when no brick is
     empty) against naive marching, with the forced BVH beside it;
   - the paper's variants (walk-to-root refit, per-voxel vote) beside ours;
@@ -195,6 +197,7 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
         f"equal bitwise: {row['render']['bvh_equals_naive_bitwise']}")
 
     row["shapes"] = bench_shapes(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
+    row["grids"] = bench_grids(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
 
     if first:
         row["render"]["brick_size_16"] = render_with_brick_size(arr, sparse, args, 16)
@@ -266,6 +269,39 @@ def bench_shapes(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log,
     return out
 
 
+GRID_RADII = (1, 8, 16)  # engine.build_grid max_radius: 1 the macrocell grid, more the distance field
+
+
+def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:
+    """The cell grids (macrocell DDA, distance fields) on the sparse preset: rebuild after a TF
+    change beside the LBVH's range rebuild, render with counters, equality to naive, frame."""
+    import engine
+
+    out = {}
+    for radius in GRID_RADII:
+        runs = []
+        for r in range(2 + args.repeats):
+            grid, info = engine.build_grid(vol, tfs[r % len(tfs)], mode="range", max_radius=radius)
+            runs.append(info)
+        runs = runs[2:]
+        build_ms = _median([i.total_ms for i in runs])
+        rend = time_render(vol, tfs[0], cam, grid, args.repeats)
+        out[grid.builder] = {
+            "max_radius": radius, "build_ms": build_ms,
+            "phases_ms": {p: _median([i.phases[p] for i in runs]) for p in engine.GRID_PHASES},
+            "build_over_lbvh_range_rebuild": build_ms / binary_build["build_ms"] if binary_build["build_ms"] else None,
+            "render": {k: v for k, v in rend.items() if k != "image"},
+            "speedup_over_naive": naive["ms"] / rend["ms"] if rend["ms"] > 0 else None,
+            "frame_ms": build_ms + rend["ms"], "equals_naive_bitwise": bool(np.array_equal(naive["image"], rend["image"])),
+        }
+        pr = rend["per_ray"]
+        log(f"{size}^3 {grid.builder}: build {build_ms:.3f} ms ({out[grid.builder]['build_over_lbvh_range_rebuild']:.2f}x "
+            f"the LBVH range rebuild), render {rend['ms']:.2f} ms, per ray: cell reads {pr['fetches']:.1f}, steps "
+            f"{pr['box_tests']:.1f}, bricks {pr['leaves']:.2f}, samples {pr['samples']:.1f}; "
+            f"equal {out[grid.builder]['equals_naive_bitwise']}")
+    return out
+
+
 def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
     """Range rebuild and BVH render with another brick size (fewer, larger leaves): not a target, the trade-off."""
     import engine
@@ -331,6 +367,11 @@ def targets(result: dict) -> list[dict]:
             add(f"every shape's image == naive {s}^3",
                 1.0 if all(v["forced_equals_naive_bitwise"] and v["auto_equals_naive_bitwise"] for v in shapes.values())
                 else 0.0, 1.0, ">=", "bool")
+        for name, g in row.get("grids", {}).items():
+            add(f"{name} rebuild / LBVH range rebuild {s}^3", g["build_over_lbvh_range_rebuild"], 1.0, "<=", "x")
+        if row.get("grids"):
+            add(f"every grid's image == naive {s}^3",
+                1.0 if all(g["equals_naive_bitwise"] for g in row["grids"].values()) else 0.0, 1.0, ">=", "bool")
         add(f"identical trees over repeated builds {s}^3", 1.0 if row["deterministic_trees"] else 0.0, 1.0, ">=", "bool")
         d = row["dense"]
         if d["bricks_nonempty"] >= 4_000_000:
@@ -376,6 +417,15 @@ def print_tables(result: dict) -> None:
                   f"{sh['auto']['ms']:>8.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive']:>7.2f} "
                   f"{sh['auto_frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
                   f"{pr['samples']:>11.1f} {int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}")
+    print(f"\n{'size':>5} {'grid':<17} {'build':>7} {'x lbvh':>7} {'render':>8} {'x naive':>7} {'frame':>7} "
+          f"{'reads/ray':>9} {'steps/ray':>9} {'bricks/ray':>10} {'samples/ray':>11} eq")
+    for row in result["rows"]:
+        for name, g in row.get("grids", {}).items():
+            pr = g["render"]["per_ray"]
+            print(f"{row['size']:>5} {name:<17} {g['build_ms']:>7.3f} {g['build_over_lbvh_range_rebuild'] or 0:>7.2f} "
+                  f"{g['render']['ms']:>8.2f} {g['speedup_over_naive'] or 0:>7.2f} {g['frame_ms']:>7.2f} "
+                  f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f} "
+                  f"{int(g['equals_naive_bitwise'])}")
     for row in result["rows"]:
         b16 = row["render"].get("brick_size_16")
         if b16:

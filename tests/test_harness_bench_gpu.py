@@ -44,6 +44,19 @@ def test_every_section_is_written(bench_result):
                 assert sh["forced"]["path"] == f"bvh-wide{SHAPES[name]['width']}" and sh["wide_nodes"] >= 1
 
 
+def test_grid_rows_are_written(bench_result):
+    from harness.bench_gpu import GRID_RADII
+
+    for row in bench_result["rows"]:
+        assert len(row["grids"]) == len(GRID_RADII) and "grid-dda" in row["grids"]
+        for g in row["grids"].values():
+            assert g["render"]["path"] == "grid" and g["equals_naive_bitwise"]
+            assert g["build_ms"] >= g["phases_ms"]["classify"] >= 0 and g["render"]["per_ray"]["samples"] > 0
+        assert row["grids"]["grid-dda"]["phases_ms"]["distance"] == 0.0
+    names = [t["target"] for t in bench_result["targets"]]
+    assert "grid-distance8 rebuild / LBVH range rebuild 24^3" in names and "every grid's image == naive 16^3" in names
+
+
 def test_exactness_checks_hold(bench_result):
     for row in bench_result["rows"]:
         assert row["deterministic_trees"]
