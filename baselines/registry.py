@@ -14,6 +14,9 @@ Registered builders:
   one byte per brick;
 - ``grid-distance``: the same grid with a Chebyshev distance field capped at option
   ``max_radius`` (default 8), so that the DDA jumps up to max_radius - 1 empty bricks at once;
+- ``ploc-r8``, ``ploc-r16``: the engine's PLOC builder (Meister and Bittner 2018) with search
+  radius 8 or 16, over the same Morton-sorted bricks as the LBVH, on the volume's backend;
+  its siblings may overlap, so the engine renders it with the ordered traversal;
 - ``obvhs-fastest``, ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``: obvhs 0.4.0's PLOC
   Bvh2 with that preset (``baselines.obvhs``), imported into an engine Tree. Option
   ``max_prims_per_leaf`` (default 1: one brick per leaf). PLOC trees have overlapping
@@ -25,7 +28,7 @@ Registered builders:
 
 Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``build_ms`` is the
 construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
-all grid phases (classify, cells, distance); classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
+all grid and PLOC phases; classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
 classify + the builder call for obvhs (file I/O, the process start and the import are listed
 apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
 max_depth, depth_histogram, sah_cost, separable, overlapping_siblings) plus
@@ -42,6 +45,7 @@ from baselines.embree import EmbreeBrickScene
 from baselines.tree_arrays import TreeArrays, sibling_overlap
 
 OBVHS_PRESETS = ("fastest", "fast", "medium", "slow")
+PLOC_RADII = (8, 16)
 
 
 @dataclass
@@ -164,6 +168,20 @@ def _build_grid_dda(volume, tf, mode) -> BuildResult:
 @register("grid-distance")
 def _build_grid_distance(volume, tf, mode, max_radius: int = 8) -> BuildResult:
     return _build_grid("grid-distance", volume, tf, mode, max_radius)
+
+
+def _build_ploc(radius: int):
+    def builder(volume, tf, mode) -> BuildResult:
+        import engine
+
+        tree, info = engine.build_ploc(volume, tf, mode=mode, radius=radius)
+        return _engine_result(f"ploc-r{radius}", volume, mode, tree, info, {**tree_stats(tree), "radius": radius})
+
+    return builder
+
+
+for _radius in PLOC_RADII:
+    register(f"ploc-r{_radius}")(_build_ploc(_radius))
 
 
 def _build_obvhs(preset: str):

@@ -8,7 +8,7 @@ images are equal bit for bit (DESIGN.md, the exact-equality contract).
     img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
 """
 from ._backend import available_backends, device_info
-from .build import NAMED_SHAPES, PHASES, BuildInfo, build_lbvh, shape_name
+from .build import NAMED_SHAPES, PHASES, PLOC_PHASES, BuildInfo, build_lbvh, build_ploc, shape_name
 from .grid import GRID_PHASES, MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import RenderInfo, ray_setup, render
@@ -17,7 +17,7 @@ from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 
 __all__ = [
-    "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
+    "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "PLOC_PHASES", "build_ploc", "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera",
     "rotation_matrix", "GRID_PHASES", "MacrocellGrid", "build_grid", "RenderInfo", "ray_setup", "render", "TransferFunction", "BrickSequence", "BrickSet", "Tree",
     "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
 ]

@@ -102,3 +102,29 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
     if cache:
         trees[key] = tree
     return tree, info
+
+
+PLOC_PHASES = ("classify", "compact", "morton", "sort", "cluster")
+
+
+def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
+    """Builds a PLOC tree (Meister and Bittner 2018; engine/include/bvh/ploc.h) over the bricks
+    of `volume` that `tf` makes non-empty, in the LBVH's Morton order, with search `radius`
+    clusters on either side. Returns (Tree, BuildInfo); phases PLOC_PHASES, no rebuild cache.
+    Siblings may overlap, so engine.render takes the ordered traversal; images equal naive.
+    """
+    if not isinstance(volume, Volume):
+        raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
+    check_tf(tf)
+    code = check_mode(mode)
+    if isinstance(radius, bool) or int(radius) != radius or int(radius) < 1:
+        raise ValueError(f"radius must be a positive integer, got {radius!r}")
+    out = _backend.core(volume.backend).build_ploc(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
+                                                   int(radius))
+    name = f"ploc-r{int(radius)}"
+    info = BuildInfo(phases={p: float(ms) for p, ms in out["times"]}, bricks_total=int(out["bricks_total"]),
+                     bricks_nonempty=int(out["bricks_nonempty"]), key_bits=int(out["key_bits"]), mode=mode,
+                     backend=volume.backend, shape=name)
+    core = out["tree"]
+    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode)
+    return Tree(core, volume.backend, bricks, builder=f"{name}-{volume.backend}"), info

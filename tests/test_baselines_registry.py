@@ -12,8 +12,8 @@ from baselines import registry  # noqa: E402
 from baselines.embree import EmbreeBrickScene  # noqa: E402
 from baselines.render_build import render_build  # noqa: E402
 
-BUILDERS = ["naive", "lbvh", "embree", "grid-dda", "grid-distance", "obvhs-fastest", "obvhs-fast", "obvhs-medium",
-            "obvhs-slow"]
+BUILDERS = ["naive", "lbvh", "embree", "grid-dda", "grid-distance", "ploc-r8", "ploc-r16", "obvhs-fastest",
+            "obvhs-fast", "obvhs-medium", "obvhs-slow"]
 MODES = ["vote", "range"]
 
 

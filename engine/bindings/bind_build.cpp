@@ -4,6 +4,18 @@
 namespace bvh {
 namespace BVH_NS {
 
+// Tree, phase times and counts of a build, as a dict.
+static nb::dict build_dict(const BuildOutput& out) {
+    nb::dict d;
+    d["tree"] = out.tree;
+    d["times"] = times_to_list(out.times);
+    d["cached"] = out.cached;
+    d["bricks_total"] = out.bricks_total;
+    d["bricks_nonempty"] = out.bricks_nonempty;
+    d["key_bits"] = out.key_bits;
+    return d;
+}
+
 void bind_build(nb::module_& m) {
     m.def(
         "build_lbvh",
@@ -20,18 +32,24 @@ void bind_build(nb::module_& m) {
                 out = v.build_lbvh(tf, static_cast<ClassifyMode>(mode), static_cast<RefitMode>(refit), use_cache,
                                    shape);
             }
-            nb::dict d;
-            d["tree"] = out.tree;
-            d["times"] = times_to_list(out.times);
-            d["cached"] = out.cached;
-            d["bricks_total"] = out.bricks_total;
-            d["bricks_nonempty"] = out.bricks_nonempty;
-            d["key_bits"] = out.key_bits;
-            return d;
+            return build_dict(out);
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
         "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
+    m.def(
+        "build_ploc",
+        [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int radius) {
+            TransferFunctionData tf = tf_from(table, lo, hi);
+            BuildOutput out;
+            {
+                nb::gil_scoped_release release;
+                out = v.build_ploc(tf, static_cast<ClassifyMode>(mode), radius);
+            }
+            return build_dict(out);
+        },
+        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
+        "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");
     using Coords = nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
     using Keys = nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     m.def(

@@ -1,12 +1,14 @@
 // build.cu — the LBVH pipeline after classification (Zellmann, Hellmann and Lang 2019):
 // compact non-empty bricks, Morton codes, radix sort, Karras split, refit, the optional
-// tree shaping (shape.cu: merged leaves, wide nodes), world boxes.
+// tree shaping (shape.cu: merged leaves, wide nodes), world boxes; and the PLOC builder
+// (ploc.h) over the same compacted, Morton-sorted bricks.
 // Each phase is timed on its own; a classification equal to the previous one for the
 // same mode and refit variant returns the cached tree.
 #include <thrust/copy.h>
 #include <thrust/equal.h>
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
+#include <thrust/scan.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/sequence.h>
 #include <thrust/sort.h>
@@ -18,6 +20,7 @@
 #endif
 #include "bvh/karras.h"
 #include "bvh/morton.h"
+#include "bvh/ploc.h"
 #include "bvh/refit.h"
 
 namespace bvh {
@@ -84,10 +87,11 @@ static int morton_end_bit(const BrickGrid& bg, int key_bits) {
     return min_of(3 * max_of(per_axis, 1), key_bits);
 }
 
-// Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
+// Morton codes and radix sort of n >= 1 compacted bricks (phases morton, sort); returns the
+// sorted keys and the sorted position -> brick index order.
 template <class Key>
-static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>& ids, int n, RefitMode refit,
-                            const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
+static std::pair<Key*, int32_t*> morton_sort(VolumeCore::Impl& s, const thrust::device_vector<int32_t>& ids, int n,
+                                             PhaseTimes& times) {
     const BrickGrid& bg = s.grid;
     PhaseTimer timer;
     timer.start();
@@ -102,7 +106,16 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     timer.start();
     auto sorted = sort_pairs<Key>(s, raw(keys), raw(s.order), n, morton_end_bit(bg, sizeof(Key) == 4 ? 30 : 63));
     times.emplace_back("sort", timer.stop());
+    return sorted;
+}
 
+// Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
+template <class Key>
+static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>& ids, int n, RefitMode refit,
+                            const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
+    const BrickGrid& bg = s.grid;
+    auto sorted = morton_sort<Key>(s, ids, n, times);
+    PhaseTimer timer;
     timer.start();
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
     tree.nodes.resize(n_nodes);
@@ -151,19 +164,94 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     times.emplace_back("world", timer.stop());
 }
 
-BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit,
-                                   bool use_cache, const ShapeOptions& shape) {
-    Impl& s = *impl;
+// Compacts the flagged bricks into t.brick_ids (phase compact); returns their number.
+static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& times) {
+    PhaseTimer timer;
+    timer.start();
+    grow(s.compacted, static_cast<size_t>(s.grid.count()));
+    auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
+                               thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
+                               s.flags.begin(), s.compacted.begin(), FlagIsSet{});
+    int n = static_cast<int>(end - s.compacted.begin());
+    t.brick_ids.assign(s.compacted.begin(), end);
+    times.emplace_back("compact", timer.stop());
+    return n;
+}
+
+// PLOC clustering (ploc.h) of n >= 1 bricks sorted by Morton code: leaves, then iterations of
+// nearest neighbours, mutual merges and compaction until one cluster (phase cluster).
+template <class Key>
+static void ploc_hierarchy(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius, PhaseTimes& times) {
+    auto sorted = morton_sort<Key>(s, t.brick_ids, n, times);
+    PhaseTimer timer;
+    timer.start();
+    t.nodes.resize(2 * static_cast<int64_t>(n) - 1);
+    t.prims.resize(n);
+    auto first = thrust::counting_iterator<int>(0);
+    thrust::for_each(s.async_policy(), first, first + n,
+                     LeafBoxes{s.grid, raw(t.brick_ids), sorted.second, raw(t.nodes), raw(t.prims), n});
+    for (auto* v : {&s.ploc_clusters, &s.ploc_next, &s.ploc_nn, &s.ploc_merge, &s.ploc_offset}) grow(*v, n);
+    grow(s.ploc_keep, n);
+    thrust::sequence(s.async_policy(), s.ploc_clusters.begin(), s.ploc_clusters.begin() + n, n - 1);
+    int m = n, top = n - 2;
+    while (m > 1) {
+        thrust::for_each(s.async_policy(), first, first + m,
+                         PlocNearest{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), m, radius});
+        thrust::for_each(s.async_policy(), first, first + m,
+                         PlocMutual{raw(s.ploc_nn), raw(s.ploc_merge), raw(s.ploc_keep)});
+        thrust::exclusive_scan(s.async_policy(), s.ploc_merge.begin(), s.ploc_merge.begin() + m,
+                               s.ploc_offset.begin());
+        int merges = s.ploc_offset[m - 1] + s.ploc_merge[m - 1];
+        thrust::for_each(s.async_policy(), first, first + m,
+                         PlocMerge{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_merge),
+                                   raw(s.ploc_offset), top});
+        auto end = thrust::copy_if(s.async_policy(), s.ploc_clusters.begin(), s.ploc_clusters.begin() + m,
+                                   s.ploc_keep.begin(), s.ploc_next.begin(), FlagIsSet{});
+        m = static_cast<int>(end - s.ploc_next.begin());
+        top -= merges;
+        s.ploc_clusters.swap(s.ploc_next);
+    }
+    times.emplace_back("cluster", timer.stop());
+}
+
+// Counts and key width of a build, and its classification into s.flags (phase classify).
+static BuildOutput classify_for_build(VolumeCore::Impl& s, const TransferFunctionData& tfd, ClassifyMode mode) {
     BuildOutput out;
     out.bricks_total = s.grid.count();
     int max_axis = max_of(s.grid.bnx, max_of(s.grid.bny, s.grid.bnz));
     out.key_bits = max_axis <= kMorton30MaxBricksPerAxis ? 30 : 63;
     const TFTable& tf = s.classification_tf(tfd);
     PhaseTimer timer;
-
     timer.start();
     s.classify_into_flags(tf, mode);
     out.times.emplace_back("classify", timer.stop());
+    return out;
+}
+
+BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode mode, int radius) {
+    if (radius < 1) throw std::invalid_argument("PLOC search radius must be at least 1");
+    Impl& s = *impl;
+    BuildOutput out = classify_for_build(s, tfd, mode);
+    auto tree = std::make_shared<TreeCore>();
+    TreeCore::Impl& t = *tree->impl;
+    int n = compact_bricks(s, t, out.times);
+    out.bricks_nonempty = n;
+    if (n == 0) {
+        for (const char* phase : {"morton", "sort", "cluster"}) out.times.emplace_back(phase, 0.0);
+    } else if (out.key_bits == 30) {
+        ploc_hierarchy<uint32_t>(s, t, n, radius, out.times);
+    } else {
+        ploc_hierarchy<uint64_t>(s, t, n, radius, out.times);
+    }
+    out.tree = tree;
+    return out;
+}
+
+BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit,
+                                   bool use_cache, const ShapeOptions& shape) {
+    Impl& s = *impl;
+    BuildOutput out = classify_for_build(s, tfd, mode);
+    PhaseTimer timer;
 
     BuildCacheEntry& slot = s.cache[static_cast<int>(mode)][static_cast<int>(refit)];
     if (use_cache && slot.tree && slot.shape == shape) {
@@ -178,16 +266,9 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
         }
     }
 
-    timer.start();
     auto tree = std::make_shared<TreeCore>();
     TreeCore::Impl& t = *tree->impl;
-    grow(s.compacted, static_cast<size_t>(s.grid.count()));
-    auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
-                               thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
-                               s.flags.begin(), s.compacted.begin(), FlagIsSet{});
-    int n = static_cast<int>(end - s.compacted.begin());
-    t.brick_ids.assign(s.compacted.begin(), end);
-    out.times.emplace_back("compact", timer.stop());
+    int n = compact_bricks(s, t, out.times);
     out.bricks_nonempty = n;
 
     if (n == 0) {

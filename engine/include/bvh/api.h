@@ -171,6 +171,9 @@ public:
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache,
                            const ShapeOptions& shape = {});
     void clear_cache();
+    // Classifies and builds a PLOC tree (ploc.h) with the given search radius; no cache, no
+    // world boxes; phases classify, compact, morton, sort, cluster.
+    BuildOutput build_ploc(const TransferFunctionData& tf, ClassifyMode mode, int radius);
     // Classifies and builds a cell grid: max_radius 1 is the plain macrocell grid, larger
     // values the Chebyshev distance field capped there (at most kMaxGridRadius).
     GridBuildOutput build_grid(const TransferFunctionData& tf, ClassifyMode mode, int max_radius);

@@ -144,6 +144,9 @@ struct VolumeCore::Impl {
     thrust::device_vector<WideNode<8>> shape_wide8;
     thrust::device_vector<WideLeaf> shape_wide_leaves;
     thrust::device_vector<uint8_t> grid_scratch;  // distance-field passes (grid.cu)
+    // PLOC clustering buffers (build.cu, ploc.h).
+    thrust::device_vector<int32_t> ploc_clusters, ploc_next, ploc_nn, ploc_merge, ploc_offset;
+    thrust::device_vector<uint8_t> ploc_keep;
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;

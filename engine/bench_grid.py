@@ -1,0 +1,91 @@
+"""Benchmark (not a test): cell grids against the LBVH on the quick suite's volumes, one backend.
+
+    python -m engine.bench_grid --backend cpu [--sizes 128 256] [--image 256] [--repeats 3]
+
+Per dataset and size, for naive marching, the LBVH (binary and merged-wide8, forced tree path),
+the macrocell grid and distance fields: rebuild after a TF change (median ms), render (median
+ms), frame (their sum), per-ray counters (fetches/cell reads, tests/steps, leaves/bricks,
+samples) and equality to naive. Timings on a shared machine are noisy: compare ratios of one run.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import numpy as np
+
+STRUCTURES = {"lbvh": dict(kind="lbvh"), "lbvh-merged-wide8": dict(kind="lbvh", leaves="merged", width=8),
+              "grid-dda": dict(kind="grid", max_radius=1), "grid-distance8": dict(kind="grid", max_radius=8),
+              "grid-distance16": dict(kind="grid", max_radius=16)}
+
+
+def _build(volume, tf, spec):
+    import engine
+
+    opts = {k: v for k, v in spec.items() if k != "kind"}
+    if spec["kind"] == "lbvh":
+        return engine.build_lbvh(volume, tf, mode="range", cache=False, **opts)
+    return engine.build_grid(volume, tf, mode="range", **opts)
+
+
+def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dict]:
+    """Rows of one volume: naive first, then every structure."""
+    import engine
+
+    volume = engine.Volume(array, backend=backend)
+    cam = engine.OrthoCamera.fit(volume, image, image, (30, 45, 0))
+    path = {"lbvh": "bvh", "grid": "auto"}
+
+    def render(accel, p="auto"):
+        engine.render(volume, tfs[0], cam, accel, path=p)
+        runs = [engine.render(volume, tfs[0], cam, accel, path=p) for _ in range(repeats)]
+        return runs[-1][0], runs[-1][1], statistics.median(i.ms for _, i in runs)
+
+    naive_img, ni, naive_ms = render(None)
+    rows = [{"structure": "naive", "build_ms": 0.0, "render_ms": naive_ms, "frame_ms": naive_ms, "equal": True,
+             **ni.per_ray()}]
+    for name, spec in STRUCTURES.items():
+        builds = [_build(volume, tfs[r % len(tfs)], spec) for r in range(1 + repeats)]
+        build_ms = statistics.median(info.total_ms for _, info in builds[1:])
+        accel = _build(volume, tfs[0], spec)[0]
+        img, info, ms = render(accel, path[spec["kind"]])
+        rows.append({"structure": name, "build_ms": build_ms, "render_ms": ms, "frame_ms": build_ms + ms,
+                     "equal": bool(np.array_equal(img, naive_img)), "path": info.path, **info.per_ray()})
+    return rows
+
+
+def main(argv=None) -> int:
+    """Prints one table per dataset and size."""
+    import engine
+    from datasets_gen import cache, presets
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backend", default="cpu")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256])
+    ap.add_argument("--datasets", nargs="+", default=["nbody", "aneurism"])
+    ap.add_argument("--image", type=int, default=256)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args(argv)
+    print(f"device: {engine.device_info(args.backend) if hasattr(engine, 'device_info') else args.backend}")
+    for dataset in args.datasets:
+        for size in args.sizes:
+            if dataset == "aneurism" and size != 256:
+                continue
+            data = cache.get_or_generate(dataset, size, "uint8", 0)
+            p = presets.get(dataset, "sparse", "uint8")
+            table = p.table.copy()
+            table[:, 3] *= 0.9
+            tfs = (engine.TransferFunction(p.table, p.domain), engine.TransferFunction(table, p.domain))
+            rows = bench_volume(np.array(data.array), tfs, args.backend, args.image, args.repeats)
+            print(f"\n{dataset} {size}^3, {args.image}^2, sparse preset")
+            print(f"{'structure':<18} {'build':>8} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
+                  f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq")
+            for r in rows:
+                print(f"{r['structure']:<18} {r['build_ms']:>8.2f} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
+                      f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
+                      f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
