@@ -13,6 +13,8 @@ is there) at 1024^3 and 2048^3 with a 2160x2160 orthographic camera, measured si
   - tree shapes (merged leaves, 4/8-wide nodes, engine.build_lbvh): per shape the rebuild, its
     extra cost over the binary tree, the forced-tree render with node fetches, box tests,
     leaves and samples per ray, the automatic path's choice and time, and equality to naive;
+  - PLOC trees (engine.build_ploc, radius 8 and 16): build and bricks/s, SAH cost against the
+    LBVH's, the ordered traversal's render with counters, equality;
   - cell grids (engine.build_grid: the macrocell DDA and distance fields): rebuild beside the
     LBVH's range rebuild, render with cell reads, steps, bricks and samples per ray, equality;
   - the dense preset: what the engine does by default (it marches naively when no brick is
@@ -198,6 +200,7 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
 
     row["shapes"] = bench_shapes(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
     row["grids"] = bench_grids(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
+    row["ploc"] = bench_ploc(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
 
     if first:
         row["render"]["brick_size_16"] = render_with_brick_size(arr, sparse, args, 16)
@@ -302,6 +305,39 @@ def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, 
     return out
 
 
+PLOC_RADII = (8, 16)  # engine.build_ploc search radii
+
+
+def bench_ploc(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:
+    """PLOC trees on the sparse preset beside the binary LBVH: build (and bricks/s), SAH cost,
+    node visits per ray and render time of the ordered traversal, equality to naive."""
+    import engine
+
+    lbvh_sah = binary_build["tree"].validate().sah_cost
+    out = {}
+    for radius in PLOC_RADII:
+        runs = [engine.build_ploc(vol, tfs[r % len(tfs)], mode="range", radius=radius) for r in range(2 + args.repeats)]
+        build_ms = _median([info.total_ms for _, info in runs[2:]])
+        tree, info = runs[-1]
+        rend = time_render(vol, tfs[0], cam, tree, args.repeats, path="bvh")
+        sah = tree.validate().sah_cost
+        post = build_ms - _median([i.phases["classify"] for _, i in runs[2:]])
+        out[f"ploc-r{radius}"] = {
+            "radius": radius, "build_ms": build_ms, "phases_ms": {p: _median([i.phases[p] for _, i in runs[2:]])
+                                                                  for p in engine.PLOC_PHASES},
+            "bricks_per_s": info.bricks_nonempty / (build_ms / 1e3) if build_ms > 0 else None,
+            "post_classify_bricks_per_s": info.bricks_nonempty / (post / 1e3) if post > 0 else None,
+            "sah_cost": sah, "lbvh_sah_cost": lbvh_sah, "render": {k: v for k, v in rend.items() if k != "image"},
+            "frame_ms": build_ms + rend["ms"],
+            "equals_naive_bitwise": bool(np.array_equal(naive["image"], rend["image"])),
+        }
+        pr = rend["per_ray"]
+        log(f"{size}^3 ploc-r{radius}: build {build_ms:.3f} ms (LBVH {binary_build['build_ms']:.3f}), SAH {sah:.1f} "
+            f"(LBVH {lbvh_sah:.1f}), render {rend['ms']:.2f} ms ({rend['path']}), per ray: fetches {pr['fetches']:.1f}, "
+            f"leaves {pr['leaves']:.2f}; equal {out[f'ploc-r{radius}']['equals_naive_bitwise']}")
+    return out
+
+
 def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
     """Range rebuild and BVH render with another brick size (fewer, larger leaves): not a target, the trade-off."""
     import engine
@@ -369,6 +405,12 @@ def targets(result: dict) -> list[dict]:
                 else 0.0, 1.0, ">=", "bool")
         for name, g in row.get("grids", {}).items():
             add(f"{name} rebuild / LBVH range rebuild {s}^3", g["build_over_lbvh_range_rebuild"], 1.0, "<=", "x")
+        for name, p in row.get("ploc", {}).items():
+            if row["builds"]["range/bottom_up"]["bricks_nonempty"] >= 100_000:
+                add(f"{name} build {s}^3", p["bricks_per_s"] / 1e9, 0.5, ">=", "G bricks/s")
+            add(f"{name} SAH / LBVH SAH {s}^3", p["sah_cost"] / p["lbvh_sah_cost"] if p["lbvh_sah_cost"] else None,
+                1.0, "<=", "x")
+            add(f"{name} image == naive {s}^3", 1.0 if p["equals_naive_bitwise"] else 0.0, 1.0, ">=", "bool")
         if row.get("grids"):
             add(f"every grid's image == naive {s}^3",
                 1.0 if all(g["equals_naive_bitwise"] for g in row["grids"].values()) else 0.0, 1.0, ">=", "bool")
@@ -417,15 +459,19 @@ def print_tables(result: dict) -> None:
                   f"{sh['auto']['ms']:>8.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive']:>7.2f} "
                   f"{sh['auto_frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
                   f"{pr['samples']:>11.1f} {int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}")
-    print(f"\n{'size':>5} {'grid':<17} {'build':>7} {'x lbvh':>7} {'render':>8} {'x naive':>7} {'frame':>7} "
-          f"{'reads/ray':>9} {'steps/ray':>9} {'bricks/ray':>10} {'samples/ray':>11} eq")
+    print(f"\n{'size':>5} {'structure':<17} {'build':>7} {'ratio':>7} {'render':>8} {'path':<11} {'x naive':>7} "
+          f"{'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq")
+    print("      (ratio: grids, rebuild / LBVH range rebuild; PLOC, SAH / LBVH SAH)")
     for row in result["rows"]:
-        for name, g in row.get("grids", {}).items():
-            pr = g["render"]["per_ray"]
-            print(f"{row['size']:>5} {name:<17} {g['build_ms']:>7.3f} {g['build_over_lbvh_range_rebuild'] or 0:>7.2f} "
-                  f"{g['render']['ms']:>8.2f} {g['speedup_over_naive'] or 0:>7.2f} {g['frame_ms']:>7.2f} "
-                  f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f} "
-                  f"{int(g['equals_naive_bitwise'])}")
+        items = [(n, g, g["build_over_lbvh_range_rebuild"]) for n, g in row.get("grids", {}).items()]
+        items += [(n, p, p["sah_cost"] / p["lbvh_sah_cost"] if p["lbvh_sah_cost"] else None)
+                  for n, p in row.get("ploc", {}).items()]
+        for name, x, ratio in items:
+            pr, ms = x["render"]["per_ray"], x["render"]["ms"]
+            print(f"{row['size']:>5} {name:<17} {x['build_ms']:>7.3f} {ratio or 0:>7.2f} {ms:>8.2f} "
+                  f"{x['render']['path']:<11} {row['render']['naive']['ms'] / ms if ms > 0 else 0:>7.2f} "
+                  f"{x['frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
+                  f"{pr['samples']:>11.1f} {int(x['equals_naive_bitwise'])}")
     for row in result["rows"]:
         b16 = row["render"].get("brick_size_16")
         if b16:

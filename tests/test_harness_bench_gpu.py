@@ -57,6 +57,18 @@ def test_grid_rows_are_written(bench_result):
     assert "grid-distance8 rebuild / LBVH range rebuild 24^3" in names and "every grid's image == naive 16^3" in names
 
 
+def test_ploc_rows_are_written(bench_result):
+    from harness.bench_gpu import PLOC_RADII
+
+    for row in bench_result["rows"]:
+        assert set(row["ploc"]) == {f"ploc-r{r}" for r in PLOC_RADII}
+        for p in row["ploc"].values():
+            assert p["equals_naive_bitwise"] and p["sah_cost"] > 0 and p["build_ms"] >= p["phases_ms"]["cluster"] >= 0
+            assert p["render"]["path"] in ("bvh", "bvh-ordered") and p["render"]["per_ray"]["samples"] > 0
+    names = [t["target"] for t in bench_result["targets"]]
+    assert "ploc-r8 SAH / LBVH SAH 16^3" in names and "ploc-r16 image == naive 24^3" in names
+
+
 def test_exactness_checks_hold(bench_result):
     for row in bench_result["rows"]:
         assert row["deterministic_trees"]

@@ -1,11 +1,13 @@
-"""Benchmark (not a test): cell grids against the LBVH on the quick suite's volumes, one backend.
+"""Benchmark (not a test): PLOC trees and cell grids against the LBVH on the quick suite's
+volumes, one backend.
 
-    python -m engine.bench_grid --backend cpu [--sizes 128 256] [--image 256] [--repeats 3]
+    python -m engine.bench_structures --backend cpu [--sizes 128 256] [--image 256] [--repeats 3]
 
 Per dataset and size, for naive marching, the LBVH (binary and merged-wide8, forced tree path),
-the macrocell grid and distance fields: rebuild after a TF change (median ms), render (median
-ms), frame (their sum), per-ray counters (fetches/cell reads, tests/steps, leaves/bricks,
-samples) and equality to naive. Timings on a shared machine are noisy: compare ratios of one run.
+PLOC (radius 8 and 16, ordered traversal), the macrocell grid and distance fields: rebuild after
+a TF change (median ms), SAH cost of the trees, render (median ms), frame (their sum), per-ray
+counters (fetches/cell reads, tests/steps, leaves/bricks, samples) and equality to naive.
+Timings on a shared machine are noisy: compare ratios of one run.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ import statistics
 import numpy as np
 
 STRUCTURES = {"lbvh": dict(kind="lbvh"), "lbvh-merged-wide8": dict(kind="lbvh", leaves="merged", width=8),
+              "ploc-r8": dict(kind="ploc", radius=8), "ploc-r16": dict(kind="ploc", radius=16),
               "grid-dda": dict(kind="grid", max_radius=1), "grid-distance8": dict(kind="grid", max_radius=8),
               "grid-distance16": dict(kind="grid", max_radius=16)}
 
@@ -25,6 +28,8 @@ def _build(volume, tf, spec):
     opts = {k: v for k, v in spec.items() if k != "kind"}
     if spec["kind"] == "lbvh":
         return engine.build_lbvh(volume, tf, mode="range", cache=False, **opts)
+    if spec["kind"] == "ploc":
+        return engine.build_ploc(volume, tf, mode="range", **opts)
     return engine.build_grid(volume, tf, mode="range", **opts)
 
 
@@ -34,7 +39,7 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
 
     volume = engine.Volume(array, backend=backend)
     cam = engine.OrthoCamera.fit(volume, image, image, (30, 45, 0))
-    path = {"lbvh": "bvh", "grid": "auto"}
+    path = {"lbvh": "bvh", "ploc": "auto", "grid": "auto"}
 
     def render(accel, p="auto"):
         engine.render(volume, tfs[0], cam, accel, path=p)
@@ -43,14 +48,15 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
 
     naive_img, ni, naive_ms = render(None)
     rows = [{"structure": "naive", "build_ms": 0.0, "render_ms": naive_ms, "frame_ms": naive_ms, "equal": True,
-             **ni.per_ray()}]
+             "sah": None, **ni.per_ray()}]
     for name, spec in STRUCTURES.items():
         builds = [_build(volume, tfs[r % len(tfs)], spec) for r in range(1 + repeats)]
         build_ms = statistics.median(info.total_ms for _, info in builds[1:])
         accel = _build(volume, tfs[0], spec)[0]
         img, info, ms = render(accel, path[spec["kind"]])
+        sah = accel.validate().sah_cost if isinstance(accel, engine.Tree) else None
         rows.append({"structure": name, "build_ms": build_ms, "render_ms": ms, "frame_ms": build_ms + ms,
-                     "equal": bool(np.array_equal(img, naive_img)), "path": info.path, **info.per_ray()})
+                     "equal": bool(np.array_equal(img, naive_img)), "path": info.path, "sah": sah, **info.per_ray()})
     return rows
 
 
@@ -78,10 +84,11 @@ def main(argv=None) -> int:
             tfs = (engine.TransferFunction(p.table, p.domain), engine.TransferFunction(table, p.domain))
             rows = bench_volume(np.array(data.array), tfs, args.backend, args.image, args.repeats)
             print(f"\n{dataset} {size}^3, {args.image}^2, sparse preset")
-            print(f"{'structure':<18} {'build':>8} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
+            print(f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
                   f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq")
             for r in rows:
-                print(f"{r['structure']:<18} {r['build_ms']:>8.2f} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
+                sah = f"{r['sah']:>6.1f}" if r["sah"] is not None else f"{'-':>6}"
+                print(f"{r['structure']:<18} {r['build_ms']:>8.2f} {sah} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
                       f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
                       f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}")
     return 0
