@@ -201,14 +201,14 @@ static void ploc_hierarchy(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int ra
                          PlocMutual{raw(s.ploc_nn), raw(s.ploc_merge), raw(s.ploc_keep)});
         thrust::exclusive_scan(s.async_policy(), s.ploc_merge.begin(), s.ploc_merge.begin() + m,
                                s.ploc_offset.begin());
-        int merges = s.ploc_offset[m - 1] + s.ploc_merge[m - 1];
         thrust::for_each(s.async_policy(), first, first + m,
                          PlocMerge{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_merge),
                                    raw(s.ploc_offset), top});
         auto end = thrust::copy_if(s.async_policy(), s.ploc_clusters.begin(), s.ploc_clusters.begin() + m,
                                    s.ploc_keep.begin(), s.ploc_next.begin(), FlagIsSet{});
-        m = static_cast<int>(end - s.ploc_next.begin());
-        top -= merges;
+        int survivors = static_cast<int>(end - s.ploc_next.begin());
+        top -= m - survivors;  // each merge retires one cluster
+        m = survivors;
         s.ploc_clusters.swap(s.ploc_next);
     }
     times.emplace_back("cluster", timer.stop());
