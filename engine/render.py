@@ -18,7 +18,8 @@ MAX_SAMPLES_PER_RAY = 2**31 - 1
 
 @dataclass
 class RenderInfo:
-    """Time and traversal statistics of one render (counters are the same on every backend)."""
+    """Time and traversal statistics of one render (counters are the same on every backend; on
+    the grid path fetches are cell reads, box_tests DDA steps and leaves the bricks marched)."""
     ms: float            # render time; with path choice "auto" the probe included
     path: str            # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence", "grid"
     samples: int         # samples taken over all rays

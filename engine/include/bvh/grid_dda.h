@@ -24,6 +24,9 @@
 // least radius minus 1: the windows widened by R on every side are all empty, so the sweep
 // processes every event before the first join of a slab outside that box without emitting
 // anything (same state as stepping through, fewer cell reads).
+//
+// Counters (TraversalCounts): fetches = cell bytes read, tests = sweep steps (events and
+// jumps), leaves = bricks marched.
 #pragma once
 
 #include "bricks.h"
