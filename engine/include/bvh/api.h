@@ -23,8 +23,9 @@ enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
 enum class ClassifyPath : int { fastest = 0, per_brick = 1, runs = 2, slabs = 3 };
 // Render paths. `bvh` takes the tree's own traversal (binary or wide); `automatic` renders a
 // probe of the image with the tree first and then takes naive or bvh, whichever the cost
-// model (path_cost.h) predicts faster.
-enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4 };
+// model (path_cost.h) predicts faster. `grid` marches the non-empty bricks of a cell grid
+// (grid_dda.h) by a 3-D DDA, with distance-field jumps where the grid has them.
+enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4, grid = 5 };
 
 // Leaves of a built tree: one per brick; merged over subtrees that fill their box (or
 // min_fill of it); or merged where the cost model predicts marching the subtree's box cheaper
@@ -96,6 +97,28 @@ struct BuildOutput {
     int key_bits = 30;       // Morton code width used
 };
 
+// A cell grid held by one backend (grid_dda.h): one byte per brick, 0 for a non-empty brick,
+// else the radius of the empty cube around it (1 everywhere for the plain macrocell grid).
+class GridCore {
+public:
+    GridCore();
+    ~GridCore();
+    int64_t cell_count() const;
+    int max_radius() const;
+    void copy_cells(uint8_t* out) const;
+
+    struct Impl;
+    std::unique_ptr<Impl> impl;
+};
+
+// Result of build_grid: the grid, phase times (classify, cells, distance) and counts.
+struct GridBuildOutput {
+    std::shared_ptr<GridCore> grid;
+    PhaseTimes times;
+    int64_t bricks_total = 0;
+    int64_t bricks_nonempty = 0;
+};
+
 // Per-ray ordered brick lists (CSR), brick ids are linear brick indices.
 struct BrickSequenceData {
     const int64_t* offsets = nullptr;  // rays + 1 entries
@@ -113,6 +136,7 @@ struct RenderParams {
     // (RenderOutput::interrupted). The bindings pass one that checks for Python signals.
     bool (*interrupted)(void* ctx) = nullptr;
     void* interrupt_ctx = nullptr;
+    const GridCore* grid = nullptr;  // RenderPath::grid
 };
 
 // A cpu render runs in bands of pixels (one OpenMP region each) and polls for interruption
@@ -166,6 +190,12 @@ public:
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache,
                            const ShapeOptions& shape = {});
     void clear_cache();
+    // Classifies and builds a PLOC tree (ploc.h) with the given search radius; no cache, no
+    // world boxes; phases classify, compact, morton, sort, cluster.
+    BuildOutput build_ploc(const TransferFunctionData& tf, ClassifyMode mode, int radius);
+    // Classifies and builds a cell grid: max_radius 1 is the plain macrocell grid, larger
+    // values the Chebyshev distance field capped there (at most kMaxGridRadius).
+    GridBuildOutput build_grid(const TransferFunctionData& tf, ClassifyMode mode, int max_radius);
     RenderOutput render(const TransferFunctionData& tf, const CameraParams& cam, const TreeCore* tree,
                         const BrickSequenceData* seq, const RenderParams& params);
     RaySetupOutput ray_setup(const CameraParams& cam, float step);

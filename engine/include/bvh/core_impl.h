@@ -128,6 +128,11 @@ struct TreeStoragePool {
     std::unique_ptr<TreeCore::Impl> spare;
 };
 
+struct GridCore::Impl {
+    thrust::device_vector<uint8_t> cells;
+    int max_radius = 1;
+};
+
 // One rebuild-cache slot: the classification and shape a tree was built from.
 struct BuildCacheEntry {
     thrust::device_vector<uint8_t> flags;
@@ -162,6 +167,10 @@ struct VolumeCore::Impl {
     thrust::device_vector<WideNode<8>> shape_wide8;
     thrust::device_vector<WideLeaf> shape_wide_leaves;
     std::shared_ptr<TreeStoragePool> tree_pool = std::make_shared<TreeStoragePool>();
+    thrust::device_vector<uint8_t> grid_scratch;  // distance-field passes (grid.cu)
+    // PLOC clustering buffers (build.cu, ploc.h).
+    thrust::device_vector<int32_t> ploc_clusters, ploc_next, ploc_nn, ploc_merge, ploc_offset;
+    thrust::device_vector<uint8_t> ploc_keep;
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
