@@ -19,6 +19,7 @@ import argparse
 import json
 import statistics
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,13 +31,19 @@ VIEWS = ((0.0, 0.0, 0.0), (30.0, 45.0, 0.0), (90.0, 20.0, 60.0))
 PRESETS = ("sparse", "narrow", "dense")
 
 
+# Measure the process's CPU time instead of the engine's wall time (cpu backend, one thread):
+# on a shared machine wall time mostly measures the neighbours.
+CPU_TIME = {"on": False}
+
+
 def median_render(volume, tf, cam, accel, path: str, repeats: int):
     """(median ms, last RenderInfo) of `repeats` renders after one warm-up."""
     engine.render(volume, tf, cam, accel, path=path)
     times, info = [], None
     for _ in range(repeats):
+        start = time.process_time()
         _, info = engine.render(volume, tf, cam, accel, path=path)
-        times.append(info.ms)
+        times.append((time.process_time() - start) * 1e3 if CPU_TIME["on"] else info.ms)
     return float(statistics.median(times)), info
 
 
@@ -135,7 +142,15 @@ def main(argv=None) -> int:
     ap.add_argument("--image", type=int, default=256)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("reports/bench/path_choice.json"))
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="cpu backend: time renders by process CPU time on one thread (for a shared machine)")
     args = ap.parse_args(argv)
+    if args.cpu_time:
+        if args.backend != "cpu":
+            print("--cpu-time applies to the cpu backend", file=sys.stderr)
+            return 2
+        CPU_TIME["on"] = True
+        engine._backend.set_thread_count("cpu", 1)
     if args.backend not in engine.available_backends():
         print(f"backend {args.backend} is not available here", file=sys.stderr)
         return 2
