@@ -53,6 +53,11 @@ class RunSummary:
     errors: list = field(default_factory=list)
 
 
+def new_run_id() -> str:
+    """A fresh run id: the start time and a random suffix."""
+    return f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}"
+
+
 def _slug(text: str) -> str:
     """File-name-safe version of a label."""
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_")
@@ -171,7 +176,7 @@ class Runner:
 
     def run(self) -> RunSummary:
         """Runs every configuration not yet measured; returns the summary (rows are in the store)."""
-        summary = RunSummary(run_id=f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}")
+        summary = RunSummary(run_id=new_run_id())
         configs = self.suite.configurations(self.stride, self.backends)
         summary.planned = len(configs)
         if not configs:
@@ -184,11 +189,9 @@ class Runner:
             self.log(f"skipping {summary.skipped} configurations already measured at commit "
                      f"{self.commit['commit'][:10]} on this machine (use --force to measure again)")
         flusher = _Flusher(self.store)
-        todo = self._prepare_builders(todo, flusher, summary)
         bar = self._bar(len(todo))
         try:
-            for volume_key, by_volume in _group(todo, lambda c: c.volume_key).items():
-                self._run_volume(volume_key, by_volume, flusher, bar, summary)
+            self.measure(todo, flusher, bar, summary)
         except KeyboardInterrupt:
             summary.interrupted = True
         finally:
@@ -200,7 +203,14 @@ class Runner:
             self.store.compact()
         return summary
 
-    def _prepare_builders(self, configs, flusher, summary) -> list:
+    def measure(self, configs: list[Configuration], sink, bar, summary: RunSummary) -> None:
+        """Measures `configs` in suite order with self.machine and self.commit set, handing each configuration's
+        rows to sink.add (a _Flusher, or a cluster task's collector) and advancing `bar` (or None) per configuration."""
+        configs = self._prepare_builders(configs, sink, bar, summary)
+        for volume_key, by_volume in _group(configs, lambda c: c.volume_key).items():
+            self._run_volume(volume_key, by_volume, sink, bar, summary)
+
+    def _prepare_builders(self, configs, flusher, bar, summary) -> list:
         """Set-up outside every measurement: builds the obvhs binary (cargo, first use) when the suite needs it.
         Configurations of a builder whose set-up fails get an error row with the reason; returns the others."""
         if not any(c.builder.name.startswith("obvhs") for c in configs):
@@ -212,7 +222,7 @@ class Runner:
             path = obvhs.ensure_binary()
         except Exception as err:
             failed = [c for c in configs if c.builder.name.startswith("obvhs")]
-            self._fail_all(failed, f"obvhs binary unavailable: {type(err).__name__}: {err}", flusher, None, summary)
+            self._fail_all(failed, f"obvhs binary unavailable: {type(err).__name__}: {err}", flusher, bar, summary)
             return [c for c in configs if not c.builder.name.startswith("obvhs")]
         self.log(f"obvhs binary ready in {time.perf_counter() - started:.1f} s: {path}")
         return configs
@@ -374,9 +384,7 @@ class Runner:
         path = self.out_dir / RENDERS_DIR / f"{view_id}.png"
         if path.exists():
             return str(path.relative_to(self.out_dir))
-        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
-                 config.height, config.camera)
-        views = self.gallery_counts.setdefault(scene, set())
+        views = self.gallery_counts.setdefault(gallery_scene(config), set())
         if config.rotation not in views and len(views) >= self.gallery_views:
             return None
         views.add(config.rotation)
@@ -411,9 +419,7 @@ class Runner:
         pixels = int(self.accuracy.get("pixels", 0))
         if pixels <= 0 or image is None:
             return {}
-        scene = (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.ert,
-                 config.width, config.height, config.camera)
-        views = self.error_views.setdefault(scene, [])
+        views = self.error_views.setdefault(error_scene(config), [])
         if config.rotation not in views:
             if len(views) >= int(self.accuracy.get("views", 1)):
                 return {}
@@ -445,6 +451,18 @@ class Runner:
         colours = (render_reference(data.array, tf, camera, data.spacing, data.origin, step=step, pixels=chosen)
                    if chosen.size else np.zeros((0, 4)))
         return _ErrorReference(chosen, colours, step)
+
+
+def gallery_scene(config: Configuration) -> tuple:
+    """The scene whose first `gallery_views` rotations get a gallery render (Runner.gallery_counts key)."""
+    return (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
+            config.height, config.camera)
+
+
+def error_scene(config: Configuration) -> tuple:
+    """The scene whose first [accuracy] `views` rotations get the float64 reference error (Runner.error_views key)."""
+    return (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.ert,
+            config.width, config.height, config.camera)
 
 
 def _group(items, key) -> "OrderedDict":
