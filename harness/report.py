@@ -31,7 +31,8 @@ SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "b
                  "backend", "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera")
 VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size", "step", "ert", "image_w", "image_h",
                     "camera")
-MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python")
+MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python",
+                   "gpu_device", "cpu_workers_on_host")  # the last two: cluster rows only (harness.cluster)
 SECTIONS = (("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
             ("Builder comparison", "builders"), ("Image equality", "equality"),
@@ -189,11 +190,28 @@ def _run_section(sec: Section, rows: pd.DataFrame, latest: pd.DataFrame, configs
     if not configs.empty and "stop_reason" in configs:
         reasons = configs["stop_reason"].value_counts()
         sec.add(Paragraph("Repeats stopped by: " + ", ".join(f"{k} ({v})" for k, v in reasons.items()) + "."))
+    shared = shared_cpu_rows(latest)
+    if len(shared):
+        hosts = shared.groupby("hostname")["cpu_workers_on_host"].max()
+        sec.add(Paragraph(
+            f"Shared CPU: {shared['config_key'].nunique()} cpu-backend configurations were timed while several "
+            "cluster workers of their host could time cpu configurations at once ("
+            + ", ".join(f"{h}: {int(n)} workers" for h, n in hosts.items())
+            + "; `bvhbench run --cluster` with --cpu-workers-per-host above 1). Their timings disturb each other; "
+            "the rows carry cpu_workers_on_host."))
     if len(failed):
         sec.add(Table(["dataset", "size", "tf", "builder", "mode", "backend", "rotation", "error"],
                       [[r["dataset"], r["size"], r["tf"], r["builder"], r["mode"], r["backend"],
                         f"({r['rot_x']:g}, {r['rot_y']:g}, {r['rot_z']:g})", r["error"]]
                        for _, r in failed.iterrows()], "Failed configurations (no timings; the reason is recorded)"))
+
+
+def shared_cpu_rows(rows: pd.DataFrame) -> pd.DataFrame:
+    """Rows of cpu-backend configurations timed while more than one cluster worker of their host held CPU."""
+    if rows.empty or "cpu_workers_on_host" not in rows:
+        return rows.iloc[0:0]
+    workers = pd.to_numeric(rows["cpu_workers_on_host"], errors="coerce")
+    return rows[(rows["backend"] == "cpu") & (workers > 1)]
 
 
 def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:

@@ -21,6 +21,12 @@ def register(subparsers) -> None:
     p.add_argument("--backend", action="append", dest="backends", choices=("cpu", "cuda"),
                    help="restrict to these backends (repeatable; default: every available backend)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--cluster", metavar="local:N|ADDRESS",
+                   help="measure on a Dask distributed cluster: local:N starts N worker processes here (one per "
+                        "GPU), an address (tcp://host:8786) joins a running scheduler; see README")
+    p.add_argument("--cpu-workers-per-host", type=int, default=1, metavar="K",
+                   help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
+                        "rows measured with more are marked)")
     p.set_defaults(func=run_command)
 
     p = subparsers.add_parser("report", help="write the report of stored results")
@@ -57,8 +63,19 @@ def run_command(args) -> int:
         log = tqdm.write
     started = time.perf_counter()
     print(f"suite {suite.name}: {suite.description}")
-    summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
-                        log=log, backends=args.backends)
+    if args.cluster:
+        from harness.cluster import ClusterError, run_suite_on_cluster
+
+        try:
+            summary = run_suite_on_cluster(suite, args.out, args.cluster, args.cpu_workers_per_host,
+                                           stride=args.stride, force=args.force, progress=not args.no_progress,
+                                           log=log, backends=args.backends)
+        except ClusterError as err:
+            print(f"bvhbench run: {err}", file=sys.stderr)
+            return 2
+    else:
+        summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
+                            log=log, backends=args.backends)
     elapsed = time.perf_counter() - started
     if summary.planned == 0:
         import engine
