@@ -28,6 +28,7 @@ import os
 import shutil
 import tempfile
 import threading
+import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -240,6 +241,22 @@ def plan(todo: list[Configuration], slots: dict, gallery_limit: int, error_limit
     return out
 
 
+def prepare_volumes(todo: list[Configuration], log=print) -> None:
+    """Generates the volumes of `todo` into this host's dataset cache before the tasks start, so that local
+    workers read them instead of generating one volume N times at once, beside other workers' timings. A volume
+    that cannot be made is left to its tasks, which record the reason in error rows."""
+    from datasets_gen import cache
+
+    for dataset, size, dtype, seed in OrderedDict.fromkeys(c.volume_key for c in todo):
+        started = time.perf_counter()
+        try:
+            cache.get_or_generate(dataset, size, dtype, seed)
+        except Exception as err:
+            log(f"volume {dataset} {size}^3 not prepared ({_one_line(err)}); its tasks will record the error")
+            continue
+        log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) in the cache after {time.perf_counter() - started:.1f} s")
+
+
 class _TaskRows:
     """The sink of a task's runner: keeps the rows and posts a progress event per finished configuration."""
 
@@ -378,6 +395,8 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
             "the cluster's machines (use --force to measure again)")
     slots = {b: sum(1 for w in workers if w.resources.get(BACKEND_RESOURCE[b]) and b in w.backends)
              for b in backends}
+    if handle.local is not None:
+        prepare_volumes(todo, log)
     work = plan(todo, slots, runner.gallery_views, int(runner.accuracy.get("views", 1)))
     bar = _Progress(len(todo), suite.name, progress, log, on_event)
     client.subscribe_topic(PROGRESS_TOPIC, bar.event)
@@ -427,11 +446,11 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     return summary
 
 
-def run_suite_on_cluster(suite: Suite, out_dir, spec: str, cpu_workers_per_host: int = 1, stride: int = 1,
-                         force: bool = False, progress: bool = True, log=print,
-                         backends: list[str] | None = None) -> RunSummary:
+def run_suite_on_cluster(suite: Suite, out_dir, spec: str, cpu_workers_per_host: int = 1,
+                         timeout: float = CONNECT_TIMEOUT_S, stride: int = 1, force: bool = False,
+                         progress: bool = True, log=print, backends: list[str] | None = None) -> RunSummary:
     """Connects to (or starts) the cluster `spec`, measures `suite` into `out_dir` on it, and disconnects."""
-    handle = connect(spec, cpu_workers_per_host, log=log)
+    handle = connect(spec, cpu_workers_per_host, timeout, log=log)
     try:
         return run_on_cluster(suite, out_dir, handle, stride, force, progress, log, backends)
     finally:

@@ -27,6 +27,8 @@ def register(subparsers) -> None:
     p.add_argument("--cpu-workers-per-host", type=int, default=1, metavar="K",
                    help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
                         "rows measured with more are marked)")
+    p.add_argument("--cluster-timeout", type=float, default=10.0, metavar="S",
+                   help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker (default 10)")
     p.set_defaults(func=run_command)
 
     p = subparsers.add_parser("report", help="write the report of stored results")
@@ -68,8 +70,8 @@ def run_command(args) -> int:
 
         try:
             summary = run_suite_on_cluster(suite, args.out, args.cluster, args.cpu_workers_per_host,
-                                           stride=args.stride, force=args.force, progress=not args.no_progress,
-                                           log=log, backends=args.backends)
+                                           timeout=args.cluster_timeout, stride=args.stride, force=args.force,
+                                           progress=not args.no_progress, log=log, backends=args.backends)
         except ClusterError as err:
             print(f"bvhbench run: {err}", file=sys.stderr)
             return 2
