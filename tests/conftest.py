@@ -72,3 +72,18 @@ def assert_images_equal(img: np.ndarray, ref: np.ndarray, name: str) -> None:
     bad = np.any(img != ref, axis=-1)
     raise AssertionError(f"{name}: {int(bad.sum())} pixels differ, max abs diff "
                          f"{float(np.abs(img - ref).max()):.3g}; images written to {where}")
+
+
+@pytest.fixture(scope="module")
+def dataset_cache(tmp_path_factory):
+    """A dataset cache (BVHBENCH_CACHE) shared by a module's runs, set before any cluster worker starts
+    (generation is deterministic from the seed)."""
+    path = tmp_path_factory.getbasetemp() / "bvhbench-datasets"
+    path.mkdir(exist_ok=True)
+    old = os.environ.get("BVHBENCH_CACHE")
+    os.environ["BVHBENCH_CACHE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("BVHBENCH_CACHE", None)
+    else:
+        os.environ["BVHBENCH_CACHE"] = old

@@ -4,7 +4,6 @@ headless Chromium with every image loaded."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -30,20 +29,6 @@ IMAGE_CHECK = ('<script>window.addEventListener("load",function(){var imgs=Array
                'document.body.appendChild(pre);});</script>')
 MACHINE_FIELDS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "machine_id", "commit",
                   "dirty")
-
-
-@pytest.fixture(scope="module")
-def dataset_cache(tmp_path_factory):
-    """A dataset cache shared by this module's runs (generation is deterministic from the seed)."""
-    path = tmp_path_factory.getbasetemp() / "bvhbench-datasets"
-    path.mkdir(exist_ok=True)
-    old = os.environ.get("BVHBENCH_CACHE")
-    os.environ["BVHBENCH_CACHE"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("BVHBENCH_CACHE", None)
-    else:
-        os.environ["BVHBENCH_CACHE"] = old
 
 
 @pytest.fixture(scope="module")
