@@ -5,8 +5,8 @@ store, so the store stays the one truth even when the workers sit on other hosts
 
 - **Tasks.** The configurations still to measure are grouped as the serial runner groups them (volume, backend,
   brick size; then views, which share a naive reference image) and each group is cut into tasks of consecutive
-  views, about one task per worker that can take the backend (at most MAX_VIEWS_PER_TASK views each), so a large
-  volume is loaded and uploaded once per task, not once per configuration. A task runs on one worker with the
+  views, about TASKS_PER_SLOT tasks per worker that can take the backend (at most MAX_VIEWS_PER_TASK views each),
+  so a large volume is loaded and uploaded once per task, not once per configuration. A task runs on one worker with the
   serial runner's own code (`Runner.measure`) and returns its rows and the files it wrote (renders, difference
   images, saved builds); the driver writes both. Rows land only when their task has finished: a worker killed
   mid-task leaves no half-done rows, and Dask re-queues the task on another worker (or on the restarted one).
@@ -41,6 +41,7 @@ from harness.suite import Configuration, Suite
 LOCAL_PREFIX = "local:"
 CONNECT_TIMEOUT_S = 10.0
 MAX_VIEWS_PER_TASK = 16
+TASKS_PER_SLOT = 2  # tasks per worker and (volume, backend, brick size): uneven views still balance
 PROGRESS_TOPIC = "bvhbench-progress"
 BACKEND_RESOURCE = {"cuda": "GPU", "cpu": "CPU"}  # the worker resource each backend's configurations need
 # Dask's nanny sets these to 1 in its workers unless they are set already; local:N workers keep this process's
@@ -223,9 +224,10 @@ def check_workers(workers: list[WorkerInfo], commit: str, backends: list[str]) -
 
 
 def plan(todo: list[Configuration], slots: dict, gallery_limit: int, error_limit: int) -> ClusterPlan:
-    """Cuts `todo` (suite order) into tasks: per (volume, backend, brick size), consecutive views in chunks of
-    ceil(views / slots[backend]) (at most MAX_VIEWS_PER_TASK); and notes, per scene, the first rotations that a
-    serial run would give a gallery render and a reference-error check, so tasks pick the same ones."""
+    """Cuts `todo` (suite order) into tasks: per (volume, backend, brick size), whole consecutive views until a
+    task holds 1 / (TASKS_PER_SLOT * slots[backend]) of the group's configurations (or MAX_VIEWS_PER_TASK views);
+    and notes, per scene, the first rotations that a serial run would give a gallery render and a
+    reference-error check, so tasks pick the same ones."""
     out = ClusterPlan()
     for c in todo:
         for table, scene, limit in ((out.gallery_views, gallery_scene(c), gallery_limit),
@@ -234,10 +236,16 @@ def plan(todo: list[Configuration], slots: dict, gallery_limit: int, error_limit
             if c.rotation not in rotations and len(rotations) < limit:
                 rotations.append(c.rotation)
     for (_, backend, _), group in _group(todo, lambda c: (c.volume_key, c.backend, c.brick_size)).items():
-        views = list(_group(group, lambda c: c.view_key).values())
-        per_task = min(MAX_VIEWS_PER_TASK, max(1, -(-len(views) // max(1, slots.get(backend, 1)))))
-        for start in range(0, len(views), per_task):
-            out.tasks.append([c for view in views[start:start + per_task] for c in view])
+        target = -(-len(group) // (TASKS_PER_SLOT * max(1, slots.get(backend, 1))))
+        task, views = [], 0
+        for view in _group(group, lambda c: c.view_key).values():
+            task.extend(view)
+            views += 1
+            if len(task) >= target or views == MAX_VIEWS_PER_TASK:
+                out.tasks.append(task)
+                task, views = [], 0
+        if task:
+            out.tasks.append(task)
     return out
 
 
@@ -260,15 +268,15 @@ def prepare_volumes(todo: list[Configuration], log=print) -> None:
 class _TaskRows:
     """The sink of a task's runner: keeps the rows and posts a progress event per finished configuration."""
 
-    def __init__(self, worker):
-        self.worker, self.rows = worker, []
+    def __init__(self, worker, run_id: str):
+        self.worker, self.run_id, self.rows = worker, run_id, []
 
     def add(self, rows: list[dict]) -> None:
         """Keeps rows and tells the driver which configurations they finish."""
         self.rows.extend(rows)
         keys = list(OrderedDict.fromkeys(r["config_key"] for r in rows))
-        self.worker.log_event(PROGRESS_TOPIC, {"config_keys": keys, "worker": str(self.worker.name),
-                                               "pid": os.getpid()})
+        self.worker.log_event(PROGRESS_TOPIC, {"run_id": self.run_id, "config_keys": keys,
+                                               "worker": str(self.worker.name), "pid": os.getpid()})
 
     def flush(self) -> None:
         """Nothing to do: the rows travel back with the task's result."""
@@ -293,7 +301,7 @@ def measure_task(suite: Suite, configs: list[Configuration], run_id: str, commit
             runner.gallery_counts.setdefault(gallery_scene(c), set(gallery_views.get(gallery_scene(c), ())))
             runner.error_views.setdefault(error_scene(c), list(error_views.get(error_scene(c), ())))
         summary = RunSummary(run_id=run_id)
-        sink = _TaskRows(worker)
+        sink = _TaskRows(worker, run_id)
         runner.measure(configs, sink, None, summary)
         files = {str(p.relative_to(scratch)): p.read_bytes() for p in sorted(scratch.rglob("*")) if p.is_file()}
         return {"rows": sink.rows, "files": files, "measured": summary.measured, "failed": summary.failed,
@@ -315,8 +323,8 @@ def _write_file(path: Path, data: bytes) -> None:
 class _Progress:
     """Configurations done/total across the cluster: a tqdm bar, or a log line per finished task."""
 
-    def __init__(self, total: int, name: str, progress: bool, log, on_event=None):
-        self.total, self.done, self.log, self.on_event = total, set(), log, on_event
+    def __init__(self, run_id: str, total: int, name: str, progress: bool, log, on_event=None):
+        self.run_id, self.total, self.done, self.log, self.on_event = run_id, total, set(), log, on_event
         self.lock = threading.Lock()
         self.bar = None
         if progress:
@@ -325,8 +333,10 @@ class _Progress:
             self.bar = tqdm(total=total, unit="config", desc=f"{name} (cluster)", dynamic_ncols=True)
 
     def event(self, event) -> None:
-        """A worker's progress event (timestamp, message): counts its configurations once each."""
+        """A worker's progress event (timestamp, message) of this run: counts its configurations once each."""
         _, message = event
+        if message.get("run_id") != self.run_id:
+            return
         self.count(message["config_keys"])
         if self.on_event is not None:
             self.on_event(message)
@@ -364,16 +374,19 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     summary = RunSummary(run_id=new_run_id())
     commit = commit_info()
     workers = survey(client)
+    for w in workers:
+        log(f"worker {w.name} pid {w.pid} on {w.hostname} (machine {w.machine_id}): resources "
+            f"{w.resources or 'none'}, CUDA_VISIBLE_DEVICES={w.gpu_device!r}")
     if backends is None:
         backends = sorted({b for w in workers for b in w.backends if w.resources.get(BACKEND_RESOURCE.get(b))})
+        if not backends:
+            raise ClusterError(f"no worker of {handle.spec} offers the resource GPU or CPU (see README: "
+                               "dask worker --resources)")
     configs = suite.configurations(stride, backends)
     summary.planned = len(configs)
     if not configs:
         return summary
     cpu_workers = check_workers(workers, commit["commit"], sorted({c.backend for c in configs}))
-    for w in workers:
-        log(f"worker {w.name} pid {w.pid} on {w.hostname} (machine {w.machine_id}): resources "
-            f"{w.resources or 'none'}, CUDA_VISIBLE_DEVICES={w.gpu_device!r}")
     for w in workers:
         if w.resources.get("CPU") and w.engine_threads == 1 < w.cpu_count:
             log(f"worker {w.name} on {w.hostname} runs the cpu engine on 1 of {w.cpu_count} cores (OMP_NUM_THREADS=1, "
@@ -398,7 +411,7 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     if handle.local is not None:
         prepare_volumes(todo, log)
     work = plan(todo, slots, runner.gallery_views, int(runner.accuracy.get("views", 1)))
-    bar = _Progress(len(todo), suite.name, progress, log, on_event)
+    bar = _Progress(summary.run_id, len(todo), suite.name, progress, log, on_event)
     client.subscribe_topic(PROGRESS_TOPIC, bar.event)
     flusher, stored = _Flusher(store), set()
     futures = {}

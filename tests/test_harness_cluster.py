@@ -192,13 +192,13 @@ def test_worker_checks_refuse_other_commits_shared_cards_and_missing_resources()
             cluster.check_workers(workers, "c", backends)
 
 
-def test_plan_cuts_views_per_worker_and_keeps_the_serial_choice_of_views():
+def test_plan_cuts_whole_views_per_worker_and_keeps_the_serial_choice_of_views():
     suite = parse_suite(SUITE)
     todo = suite.configurations(backends=["cpu"])
     work = cluster.plan(todo, {"cpu": 2}, gallery_limit=1, error_limit=1)
-    assert [len(t) for t in work.tasks] == [6, 6, 2, 2]  # 4 views x 3 on one volume, 2 views x 2 on the other
+    assert [len(t) for t in work.tasks] == [3, 3, 3, 3, 2, 2]  # 4 views x 3 on one volume, 2 views x 2 on the other
     assert sorted(c.key for t in work.tasks for c in t) == sorted(c.key for c in todo)
-    assert all(len({c.view_key for c in t}) * 3 == len(t) for t in work.tasks[:2])
+    assert all(len({c.view_key for c in t}) == 1 for t in work.tasks)  # two tasks per worker and volume
     first_rotation = {"gallery": [todo[0].rotation], "error": [todo[0].rotation]}
     assert work.gallery_views == {gallery_scene(todo[0]): first_rotation["gallery"],
                                   gallery_scene(todo[-1]): first_rotation["gallery"]}
@@ -208,4 +208,4 @@ def test_plan_cuts_views_per_worker_and_keeps_the_serial_choice_of_views():
     assert two.gallery_views[gallery_scene(todo[0])] == [todo[0].rotation, todo[1].rotation]
     assert len(two.error_views[error_scene(todo[0])]) == 3
     many = cluster.plan(todo, {"cpu": 1}, 1, 1)
-    assert [len(t) for t in many.tasks] == [12, 4]
+    assert [len(t) for t in many.tasks] == [6, 6, 2, 2]
