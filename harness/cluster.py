@@ -44,9 +44,10 @@ MAX_VIEWS_PER_TASK = 16
 TASKS_PER_SLOT = 2  # tasks per worker and (volume, backend, brick size): uneven views still balance
 PROGRESS_TOPIC = "bvhbench-progress"
 BACKEND_RESOURCE = {"cuda": "GPU", "cpu": "CPU"}  # the worker resource each backend's configurations need
-# Dask's nanny sets these to 1 in its workers unless they are set already; local:N workers keep this process's
-# values (unset: OpenMP uses every core), so cluster and serial CPU timings use the same engine threads.
-THREAD_LIMITS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+# Dask's nanny sets these in its workers unless they are set already (the thread counts to 1, a 64 KiB malloc
+# trim threshold); local:N workers keep this process's environment instead (unset: OpenMP uses every core), so
+# cluster and serial timings run the engine alike.
+NANNY_ENVIRON = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")
 
 
 class ClusterError(Exception):
@@ -152,7 +153,7 @@ def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_T
         for s in specs.values():
             s["cls"] = Nanny
         try:
-            with dask.config.set({f"distributed.nanny.pre-spawn-environ.{k}": None for k in THREAD_LIMITS}):
+            with dask.config.set({f"distributed.nanny.pre-spawn-environ.{k}": None for k in NANNY_ENVIRON}):
                 local = SpecCluster(workers=specs, scheduler={"cls": Scheduler, "options": {
                     "host": "127.0.0.1", "dashboard_address": None}}, silence_logs=logging.ERROR)
         except Exception as err:
