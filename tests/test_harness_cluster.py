@@ -82,7 +82,8 @@ def test_cluster_run_measures_the_serial_set_and_skips_it_next_time(serial, suit
     try:
         address = handle.client.scheduler.address
         out = tmp_path / "cluster"
-        args = ["run", "--suite", str(suite_file), "--out", str(out), "--no-progress", "--cluster", address]
+        args = ["run", "--suite", str(suite_file), "--out", str(out), "--no-progress", "--backend", "cpu",
+                "--cluster", address]
         assert cli_main(args) == 0
         rows = read_results(out)
         assert_measured_once(rows, serial["config_key"].unique())
@@ -98,7 +99,7 @@ def test_cluster_run_measures_the_serial_set_and_skips_it_next_time(serial, suit
             assert chosen(rows) == chosen(serial), column
         for rel in rows["render_png"].dropna().tolist() + rows["tree_npz"].dropna().tolist():
             assert (out / rel).is_file(), rel
-        again = cluster.run_on_cluster(parse_suite(SUITE), out, handle, **SILENT)
+        again = cluster.run_on_cluster(parse_suite(SUITE), out, handle, backends=["cpu"], **SILENT)
         assert again.planned == again.skipped == rows["config_key"].nunique()  # a second cluster run measures nothing
         assert len(read_results(out)) == len(rows)
     finally:
@@ -121,7 +122,7 @@ def test_killed_worker_loses_nothing_after_a_resume(serial, tmp_path, dataset_ca
 
     handle = cluster.connect("local:2", log=lambda *_: None)  # the default: one worker times cpu configurations
     try:
-        first = cluster.run_on_cluster(suite, out, handle, on_event=kill_on_first_result, **SILENT)
+        first = cluster.run_on_cluster(suite, out, handle, backends=["cpu"], on_event=kill_on_first_result, **SILENT)
     finally:
         handle.close()
     assert killed and _exited(killed[0])
