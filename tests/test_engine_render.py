@@ -168,8 +168,9 @@ def test_rays_that_miss_cost_nothing(backend):
     assert info.pixel_stats["samples"][0, 0] == 0 and info.rays_hit == 20 * 20
 
 
-def test_dense_scene_takes_naive_path_unless_forced(backend):
-    """No empty space: the cost model picks naive marching; forcing the tree gives the same image."""
+def test_dense_scene_path_follows_the_cost_model(backend):
+    """No empty space: the path follows the cost model's two predictions (on the GPU weights the
+    tree loses; on the CPU's its leaf marching can win); forcing the tree gives the same image."""
     volume = engine.Volume(blobs((24, 24, 24)), backend=backend)
     tf = dense_tf()
     tree, info = engine.build_lbvh(volume, tf)
@@ -178,7 +179,8 @@ def test_dense_scene_takes_naive_path_unless_forced(backend):
     naive, ni = engine.render(volume, tf, cam)
     img, di = engine.render(volume, tf, cam, tree)
     forced, fi = engine.render(volume, tf, cam, tree, force_bvh=True)
-    assert di.path == "naive" and di.choice == "auto" and di.cost_bvh > di.cost_naive > 0
+    assert di.choice == "auto" and di.cost_naive > 0 and di.cost_bvh > 0
+    assert di.path == ("naive" if di.cost_bvh > di.cost_naive else "bvh")
     assert fi.path == "bvh" and fi.choice == "forced"
     assert_images_equal(img, naive, f"{backend}-dense-default")
     assert_images_equal(forced, naive, f"{backend}-dense-forced")

@@ -4,8 +4,8 @@
 // tests and leaves of the tree path, and the samples naive marching would take on the same
 // ray (up to the same early-termination sample). Each count is weighted by a per-backend
 // cost in units of one naive sample; the cheaper prediction renders the image. The weights
-// were fitted by least squares to measured render times (`python -m engine.bench_path_choice`,
-// which prints the fit and the choice table; reports/gpu_notes.md has the GPU fit).
+// come from a least-squares fit of measured render times (`python -m engine.bench_path_choice`,
+// which prints the fit and the choice table).
 #pragma once
 
 #include <cstdint>
@@ -31,12 +31,17 @@ struct PathCost {
 // Weights of this backend for trees of `width` children per node.
 inline PathCost path_cost(int width) {
 #if defined(__CUDACC__)
-    // H100 fit (reports/gpu_notes.md): traversal diverges within a warp and its node loads are
-    // latency bound, so a node step costs several samples; wide records cost one fetch each.
+    // Estimates from the H100 run 1 (reports/gpu_notes.md): 220 box tests and 14.4 leaves per ray
+    // cost about 24 ms against 5 ms for 152 samples, so a node step costs several samples; not yet
+    // fitted on a GPU (no machine in session 3): `python -m engine.bench_path_choice --backend cuda`.
     return width == 2 ? PathCost{1.0, 1.6, 1.0, 4.0} : PathCost{1.0, 3.0, 0.6, 4.0};
 #else
-    // CPU fit on the 2-core development machine (engine.bench_path_choice).
-    return width == 2 ? PathCost{1.0, 0.5, 0.5, 3.0} : PathCost{1.0, 1.0, 0.4, 3.0};
+    // CPU fit (engine.bench_path_choice --cpu-time, 2-core development machine, 108 renders of
+    // n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets;
+    // two runs, median error 8-11 %, rounded between them): a sample marched in a wide tree's leaf
+    // costs what a naive one does, in the binary kernel less (its loop compiles tighter); binary
+    // tests and fetches are collinear (one test per record), so their weight sits on the fetch.
+    return width == 2 ? PathCost{0.7, 0.7, 0.0, 2.3} : PathCost{1.0, 0.5, 0.5, 2.0};
 #endif
 }
 
