@@ -194,8 +194,9 @@ def _builder_mode(r) -> str:
 
 def headline_winners(scenes: pd.DataFrame) -> list[dict]:
     """Per volume and backend (sparse preset, primary setting): the accelerated builder/mode with the lowest frame
-    time, its frame ms and half-IQR, naive's and the runner-up's frame ms, and whether the runner-up is within
-    the spread (the two error bars overlap)."""
+    time among those whose images equal naive marching (paper mode is not exact and cannot win), its frame ms
+    and half-IQR, naive's and the runner-up's frame ms, and whether the runner-up is within the spread (the two
+    error bars overlap)."""
     if scenes.empty:
         return []
     view = primary_scenes(scenes)
@@ -203,7 +204,9 @@ def headline_winners(scenes: pd.DataFrame) -> list[dict]:
     out = []
     for (dataset, size, dims, backend), sub in view.groupby(["dataset", "size", "dims", "backend"], sort=True):
         naive = sub[sub["builder_name"] == "naive"]
-        accel = sub[(sub["builder_name"] != "naive") & sub["frame_ms"].notna()].sort_values("frame_ms", kind="stable")
+        exact = sub["repeats_equal"] == sub["repeats_measured"] if "repeats_equal" in sub else True
+        accel = sub[(sub["builder_name"] != "naive") & sub["frame_ms"].notna() & (sub["mode"] != "paper") & exact]
+        accel = accel.sort_values("frame_ms", kind="stable")
         if accel.empty:
             continue
         best = accel.iloc[0]

@@ -71,18 +71,19 @@ def test_headline_names_the_winner_its_margins_and_the_equality_line(tmp_path):
     naive = rows_of(config("naive", None), [30.0, 30.0, 30.0])
     lbvh = rows_of(config("lbvh", "range"), [10.0, 10.0, 10.0])
     embree = rows_of(config("embree", "range"), [12.5, 12.5, 12.5])
-    paper = rows_of(config("lbvh", "paper"), [11.0, 11.0, 11.0], image_equal=[False] * 3,
+    paper = rows_of(config("lbvh", "paper"), [9.0, 9.0, 9.0], image_equal=[False] * 3,
                     differing_pixels=[3, 4, 4], max_abs_diff=[0.01, 0.02, 0.02])
     rows = frame(naive, lbvh, embree, paper)
     configs, scenes = _scenes(rows)
     (w,) = headline_winners(scenes)
     assert (w["winner"], w["frame_ms"], w["naive_ms"]) == ("lbvh/range", 10.0, 30.0)
-    assert (w["runner_up"], w["runner_up_ms"], w["tie"]) == ("lbvh/paper", 11.0, False)
+    # paper mode is faster here but not exact: it can neither win nor be the runner-up
+    assert (w["runner_up"], w["runner_up_ms"], w["tie"]) == ("embree/range", 12.5, False)
     assert equality_line(configs) == ("All 2 range/vote configurations (every view) of embree, lbvh give images "
                                       "bit-identical to naive marching; 1 of 1 paper-mode configurations differ "
                                       "(4 px at most, max abs 0.0200).")
     doc, _ = build_document(rows, tmp_path)
     assert doc.sections[0].anchor == "headline"
     text = to_markdown(doc)
-    assert "nbody 64x64x64 (cpu): lbvh/range wins the frame at 10 ms, 3x faster than naive (30 ms) and 1.10x ahead " \
-           "of the runner-up lbvh/paper (11 ms)." in text
+    assert "nbody 64x64x64 (cpu): lbvh/range wins the frame at 10 ms, 3x faster than naive (30 ms) and 1.25x ahead " \
+           "of the runner-up embree/range (12.5 ms)." in text
