@@ -102,37 +102,51 @@ BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegmen
 }
 
 // Tests the children of a wide node; bit p of the result is set when the child at order
-// position p (octant `oct`) is hit. The slots are tested in storage order with the arithmetic of
-// box_interval (so exactly its answers), then the hits are mapped to order positions.
+// position p (octant `oct`) is hit. Axis by axis over all W slots (loops the compiler can
+// vectorise), with the arithmetic of box_interval in its order, so each slot gets exactly
+// box_interval's answer; the hits are then mapped to order positions.
 template <int W>
 BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegment& r, TraversalCounts& cnt) {
     ++cnt.fetches;
     int count = nd.count;
     cnt.tests += count;
-    uint32_t slot_hits = 0;
+    float t0[W], t1[W];
+    bool inside[W];
     BVH_UNROLL
     for (int s = 0; s < W; ++s) {
-        if (s >= count) break;
-        float t0 = 0.0f, t1 = r.L;
-        bool inside = true;
-        for (int a = 0; a < 3; ++a) {
-            float lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
-            float hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), r.ext[a]);
-            float e = r.e[a];
-            if (r.d[a] == 0.0f) {
-                inside = inside && lo <= e && (e < hi || (e == hi && hi == r.ext[a]));
-            } else {
-                float ta = (lo - e) * r.inv[a];
-                float tb = (hi - e) * r.inv[a];
+        t0[s] = 0.0f;
+        t1[s] = r.L;
+        inside[s] = true;
+    }
+    BVH_UNROLL
+    for (int a = 0; a < 3; ++a) {
+        float e = r.e[a], inv = r.inv[a], ext = r.ext[a];
+        if (r.d[a] == 0.0f) {
+            BVH_UNROLL
+            for (int s = 0; s < W; ++s) {
+                float lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
+                float hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+                inside[s] = inside[s] && lo <= e && (e < hi || (e == hi && hi == ext));
+            }
+        } else {
+            BVH_UNROLL
+            for (int s = 0; s < W; ++s) {
+                float lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
+                float hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+                float ta = (lo - e) * inv;
+                float tb = (hi - e) * inv;
                 float tn = min_of(ta, tb), tf = max_of(ta, tb);
                 tn -= fabsf(tn) * 1e-6f;
                 tf += fabsf(tf) * 1e-6f;
-                t0 = max_of(t0, tn);
-                t1 = min_of(t1, tf);
+                t0[s] = max_of(t0[s], tn);
+                t1[s] = min_of(t1[s], tf);
             }
         }
-        if (inside && t0 <= t1) slot_hits |= 1u << s;
     }
+    uint32_t slot_hits = 0;
+    BVH_UNROLL
+    for (int s = 0; s < W; ++s)
+        if (s < count && inside[s] && t0[s] <= t1[s]) slot_hits |= 1u << s;
     if (slot_hits == 0) return 0;
     uint32_t order = order_word(nd, oct), mask = 0;
     for (int p = 0; p < count; ++p)
