@@ -224,11 +224,17 @@ def _deposit_slabs(displacement, scale, cell_refine, size, slab_starts, thicknes
                         out[z0 + l, y, x] = slab[l, y, x]
 
 
+# Slabs per thread over the whole volume: 4 per batch of deposit_lattice, so that there are at
+# least PROGRESS_STEPS batches and the progress bar advances in steps of a quarter or less.
+PROGRESS_STEPS = 4
+
+
 def slab_thickness(size: int, itemsize: int, threads: int) -> int:
-    """Planes per slab: enough slabs to balance the threads, buffers together within the output's own size."""
+    """Planes per slab: enough slabs to balance the threads and to report progress in
+    PROGRESS_STEPS batches or more, buffers together within the output's own size."""
     budget = max(size ** 3 * itemsize, 256 * 2 ** 20)
     by_memory = budget // (4 * size * size * max(threads, 1))
-    by_balance = -(-size // (4 * max(threads, 1)))
+    by_balance = -(-size // (4 * PROGRESS_STEPS * max(threads, 1)))
     return int(max(1, min(64, by_memory, by_balance)))
 
 

@@ -66,6 +66,14 @@ def test_progress_reaches_one():
     assert seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
 
 
+def test_deposit_progress_advances_in_steps():
+    """The deposit (the last 70 % of the bar) reports at least four steps, not one jump to 100 %."""
+    seen = []
+    nbody.generate(64, "uint8", seed=0, progress=seen.append)
+    deposit = [f for f in seen if f > 0.3 + 1e-9]
+    assert len(deposit) >= 4 and max(b - a for a, b in zip([0.3] + deposit, deposit)) <= 0.7 / 4 + 1e-9
+
+
 def test_poisson_solver_attracts_towards_mass():
     n = 32
     density = np.zeros((n, n, n))
