@@ -75,6 +75,7 @@ struct PixelOutputs {
     int32_t* fetches;
     int32_t* tests;
     int32_t* leaves;
+    uint8_t* in_volume;  // 1 where the ray's segment enters the volume box
 };
 
 // One pixel: trace, then store colour, opacity and counts.
@@ -93,6 +94,7 @@ struct PixelRenderer {
         out.fetches[pix] = cnt.fetches;
         out.tests[pix] = cnt.tests;
         out.leaves[pix] = cnt.leaves;
+        out.in_volume[pix] = r.K > 0 ? 1 : 0;
     }
 };
 
@@ -181,13 +183,6 @@ struct PositiveCount {
     BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
 };
 
-// Rays whose segment enters the volume box.
-struct InVolume {
-    CameraParams cam;
-    VolumeFrame frame;
-    float dt;
-    BVH_HD int64_t operator()(int64_t pix) const { return pixel_segment(cam, frame, dt, pix).K > 0 ? 1 : 0; }
-};
 
 // Probe grid stride: about min(4096, pixels / 64) probe rays (at least 16, or every pixel of a
 // tinier image), so that the probe costs under 2 % of a render that takes the tree.
@@ -209,6 +204,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     DeviceTF tf(tfd, params.step);
     thrust::device_vector<Rgba> image(n_pix);
     thrust::device_vector<int32_t> samples(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
+    thrust::device_vector<uint8_t> in_volume(n_pix);
     thrust::device_vector<int64_t> seq_offsets;
     thrust::device_vector<int32_t> seq_bricks;
     if (params.path == RenderPath::sequence) {
@@ -235,7 +231,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     }
     RenderOutput out;
     out.path = params.path;
-    PixelOutputs po{raw(image), raw(samples), raw(fetches), raw(tests), raw(leaves)};
+    PixelOutputs po{raw(image), raw(samples), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
     // Tracer of voxel type T, path P and tree width W.
     auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
         using T = decltype(type_tag);
@@ -337,10 +333,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.total_leaves = thrust::reduce(s.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
     out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{},
                                             int64_t(0), thrust::plus<int64_t>());
-    out.rays_in_volume = thrust::transform_reduce(s.policy(), thrust::counting_iterator<int64_t>(0),
-                                                  thrust::counting_iterator<int64_t>(n_pix),
-                                                  InVolume{cam, s.frame, params.step}, int64_t(0),
-                                                  thrust::plus<int64_t>());
+    out.rays_in_volume = thrust::reduce(s.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
     if (params.pixel_stats) {
         std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {
             {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.tests}, {&leaves, &out.leaves}};

@@ -92,13 +92,17 @@ BVH_HDI int ray_octant(const RaySegment& r) {
     return (r.d.x < 0.0f ? 1 : 0) | (r.d.y < 0.0f ? 2 : 0) | (r.d.z < 0.0f ? 4 : 0);
 }
 
+// Voxel-space bounds on axis a of child slot s of a wide node (brick size B, clamped to ext).
+template <int W>
+BVH_HDI void wide_slot_bounds(const WideNode<W>& nd, int a, int s, int B, float ext, float& lo, float& hi) {
+    lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
+    hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+}
+
 // Voxel-space box of child slot s of a wide node (brick size B, clamped to the volume).
 template <int W>
 BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegment& r, float lo[3], float hi[3]) {
-    for (int a = 0; a < 3; ++a) {
-        lo[a] = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
-        hi[a] = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), r.ext[a]);
-    }
+    for (int a = 0; a < 3; ++a) wide_slot_bounds(nd, a, s, B, r.ext[a], lo[a], hi[a]);
 }
 
 // Tests the children of a wide node; bit p of the result is set when the child at order
@@ -124,15 +128,15 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegme
         if (r.d[a] == 0.0f) {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
-                float hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+                float lo, hi;
+                wide_slot_bounds(nd, a, s, B, ext, lo, hi);
                 inside[s] = inside[s] && lo <= e && (e < hi || (e == hi && hi == ext));
             }
         } else {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
-                float hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+                float lo, hi;
+                wide_slot_bounds(nd, a, s, B, ext, lo, hi);
                 float ta = (lo - e) * inv;
                 float tb = (hi - e) * inv;
                 float tn = min_of(ta, tb), tf = max_of(ta, tb);
