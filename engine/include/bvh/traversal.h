@@ -41,6 +41,27 @@ BVH_HDI bool visit_first(const RaySegment& r, const Node& a, const Node& b, floa
     return ta <= tb;
 }
 
+// Node record i, read into registers. CUDA: two 16-byte read-only loads (a tree's records lie
+// in a device buffer, so every 32-byte record is 16-byte aligned); elsewhere a plain copy.
+BVH_HDI Node load_node(const Node* nodes, int i) {
+#if defined(__CUDA_ARCH__)
+    const float4* p = reinterpret_cast<const float4*>(nodes + i);
+    float4 a = __ldg(p), b = __ldg(p + 1);
+    Node n;
+    n.lo[0] = a.x;
+    n.lo[1] = a.y;
+    n.lo[2] = a.z;
+    n.hi[0] = a.w;
+    n.hi[1] = b.x;
+    n.hi[2] = b.y;
+    n.left = __float_as_int(b.z);
+    n.right = __float_as_int(b.w);
+    return n;
+#else
+    return nodes[i];
+#endif
+}
+
 // Marches one ray through the tree; nodes[0] is the root; n_nodes may be 0.
 template <class T>
 BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
@@ -49,18 +70,19 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
     float t0, t1;
     ++cnt.fetches;
     ++cnt.tests;
-    if (!box_interval(r, nodes[0].lo, nodes[0].hi, t0, t1)) return;
+    Node cur = load_node(nodes, 0);
+    if (!box_interval(r, cur.lo, cur.hi, t0, t1)) return;
     int stack[kTraversalStackSize];
     int sp = 0;
-    int node = 0;
     // "While-while" form (Aila and Laine 2009): descend to the next leaf in an inner loop, then
     // march it, so that the lanes of a warp march their leaves together instead of waiting on
     // each other's descents one step at a time. The visit order is that of the plain loop.
+    // The record of the node being entered was loaded when its box was tested, so a descent
+    // step costs one dependent round of loads (the two children), not two.
     while (true) {
-        while (!is_leaf(nodes[node])) {
-            const Node& n = nodes[node];
-            const Node& a = nodes[n.left];
-            const Node& b = nodes[n.right];
+        while (!is_leaf(cur)) {
+            Node a = load_node(nodes, cur.left);
+            Node b = load_node(nodes, cur.right);
             float a0, a1, b0, b1;
             cnt.fetches += 2;
             cnt.tests += 2;
@@ -68,28 +90,87 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
             bool hit_b = box_interval(r, b.lo, b.hi, b0, b1);
             if (hit_a && hit_b) {
                 bool a_first = visit_first(r, a, b, a0, b0);
-                stack[sp++] = a_first ? n.right : n.left;
-                node = a_first ? n.left : n.right;
+                stack[sp++] = a_first ? cur.right : cur.left;
+                cur = a_first ? a : b;
             } else if (hit_a) {
-                node = n.left;
+                cur = a;
             } else if (hit_b) {
-                node = n.right;
+                cur = b;
             } else {
                 if (sp == 0) return;
-                node = stack[--sp];
+                cur = load_node(nodes, stack[--sp]);
             }
         }
-        const Node& leaf = nodes[node];
         ++cnt.leaves;
-        march_box(r, leaf.lo, leaf.hi, grid, tf, dt, t_stop, st);
+        march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st);
         if (st.done || sp == 0) return;
-        node = stack[--sp];
+        cur = load_node(nodes, stack[--sp]);
     }
 }
 
 // Direction octant of a ray: bit a set when d[a] < 0 (zero counts as positive).
 BVH_HDI int ray_octant(const RaySegment& r) {
     return (r.d.x < 0.0f ? 1 : 0) | (r.d.y < 0.0f ? 2 : 0) | (r.d.z < 0.0f ? 4 : 0);
+}
+
+// One axis row of a wide node's child bounds (W brick coordinates), read into registers.
+template <int W>
+struct SlotRow {
+    uint32_t word[W / 2];  // slot s in bits [16 (s & 1), 16 (s & 1) + 16) of word s / 2
+
+    BVH_HDI int operator[](int s) const { return static_cast<int>((word[s >> 1] >> (16 * (s & 1))) & 0xffffu); }
+};
+
+// Loads a row of W uint16 bounds. CUDA: one 16-byte (W = 8) or 8-byte (W = 4) read-only load;
+// rows sit at multiples of 2W bytes in records of 16W bytes, so the load is aligned.
+template <int W>
+BVH_HDI SlotRow<W> load_row(const uint16_t (&row)[W]) {
+    SlotRow<W> out;
+#if defined(__CUDA_ARCH__)
+    if constexpr (W == 8) {
+        uint4 q = __ldg(reinterpret_cast<const uint4*>(row));
+        out.word[0] = q.x;
+        out.word[1] = q.y;
+        out.word[2] = q.z;
+        out.word[3] = q.w;
+    } else {
+        uint2 q = __ldg(reinterpret_cast<const uint2*>(row));
+        out.word[0] = q.x;
+        out.word[1] = q.y;
+    }
+#else
+    BVH_UNROLL
+    for (int k = 0; k < W / 2; ++k)
+        out.word[k] = static_cast<uint32_t>(row[2 * k]) | static_cast<uint32_t>(row[2 * k + 1]) << 16;
+#endif
+    return out;
+}
+
+// What traversal needs of a wide node besides its boxes: children and their order.
+struct WideMeta {
+    int32_t first_child;     // wide index of the first internal child
+    uint32_t count;          // children (1..W)
+    uint32_t internal_mask;  // bit s: slot s is a wide node
+    uint32_t order;          // packed front-to-back slots for the ray's octant (order_word)
+};
+
+// Loads the child fields and the octant's order of a wide node (CUDA: one 8-byte load for
+// first_child, count and internal_mask, at byte 12W + 8 kOrderBytes, a multiple of 8).
+template <int W>
+BVH_HDI WideMeta load_meta(const WideNode<W>& nd, int oct) {
+    WideMeta m;
+#if defined(__CUDA_ARCH__)
+    int2 q = __ldg(reinterpret_cast<const int2*>(&nd.first_child));
+    m.first_child = q.x;
+    m.count = static_cast<uint32_t>(q.y) & 0xffu;
+    m.internal_mask = (static_cast<uint32_t>(q.y) >> 8) & 0xffu;
+#else
+    m.first_child = nd.first_child;
+    m.count = nd.count;
+    m.internal_mask = nd.internal_mask;
+#endif
+    m.order = order_word(nd, oct);
+    return m;
 }
 
 // Voxel-space bounds on axis a of child slot s of a wide node (brick size B, clamped to ext).
@@ -105,14 +186,16 @@ BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegmen
     for (int a = 0; a < 3; ++a) wide_slot_bounds(nd, a, s, B, r.ext[a], lo[a], hi[a]);
 }
 
-// Tests the children of a wide node; bit p of the result is set when the child at order
-// position p (octant `oct`) is hit. Axis by axis over all W slots (loops the compiler can
-// vectorise), with the arithmetic of box_interval in its order, so each slot gets exactly
-// box_interval's answer; the hits are then mapped to order positions.
+// Tests the children of a wide node whose fields `m` holds; bit p of the result is set when
+// the child at order position p is hit. Axis by axis over all W slots (one row load per
+// bound and axis; loops the compiler can vectorise), with the arithmetic of box_interval in
+// its order, so each slot gets exactly box_interval's answer; the hits are then mapped to
+// order positions.
 template <int W>
-BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegment& r, TraversalCounts& cnt) {
+BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, const RaySegment& r,
+                           TraversalCounts& cnt) {
     ++cnt.fetches;
-    int count = nd.count;
+    int count = static_cast<int>(m.count);
     cnt.tests += count;
     float t0[W], t1[W];
     bool inside[W];
@@ -125,18 +208,19 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegme
     BVH_UNROLL
     for (int a = 0; a < 3; ++a) {
         float e = r.e[a], inv = r.inv[a], ext = r.ext[a];
+        SlotRow<W> lo_row = load_row<W>(nd.lo[a]), hi_row = load_row<W>(nd.hi[a]);
         if (r.d[a] == 0.0f) {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo, hi;
-                wide_slot_bounds(nd, a, s, B, ext, lo, hi);
+                float lo = static_cast<float>(lo_row[s] * B);
+                float hi = min_of(static_cast<float>(hi_row[s] * B), ext);
                 inside[s] = inside[s] && lo <= e && (e < hi || (e == hi && hi == ext));
             }
         } else {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo, hi;
-                wide_slot_bounds(nd, a, s, B, ext, lo, hi);
+                float lo = static_cast<float>(lo_row[s] * B);
+                float hi = min_of(static_cast<float>(hi_row[s] * B), ext);
                 float ta = (lo - e) * inv;
                 float tb = (hi - e) * inv;
                 float tn = min_of(ta, tb), tf = max_of(ta, tb);
@@ -152,14 +236,17 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, int oct, int B, const RaySegme
     for (int s = 0; s < W; ++s)
         if (s < count && inside[s] && t0[s] <= t1[s]) slot_hits |= 1u << s;
     if (slot_hits == 0) return 0;
-    uint32_t order = order_word(nd, oct), mask = 0;
+    uint32_t mask = 0;
     for (int p = 0; p < count; ++p)
-        if ((slot_hits >> order_slot<W>(order, p)) & 1u) mask |= 1u << p;
+        if ((slot_hits >> order_slot<W>(m.order, p)) & 1u) mask |= 1u << p;
     return mask;
 }
 
 // Marches one ray through a wide tree (node 0 is the root; n_nodes may be 0). Children of a
 // node are taken front to back by the node's order table, so samples stay in increasing k.
+// While-while form as in traverse_bvh: the inner loop walks (pops, descends) to the next leaf
+// child, then the leaf is marched, so the lanes of a warp march together. The fields of the
+// node whose children are being taken stay in registers (`m`); a pop reloads them.
 template <class T, int W>
 BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const RaySegment& r,
                            const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop, MarchState& st,
@@ -170,35 +257,37 @@ BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, con
     uint32_t stack_mask[kTraversalStackSize];
     int sp = 0;
     int node = 0;
-    uint32_t mask = wide_hits(nodes[0], oct, B, r, cnt);
+    WideMeta m = load_meta(nodes[0], oct);
+    uint32_t mask = wide_hits(nodes[0], m, B, r, cnt);
     while (true) {
-        while (mask == 0) {
-            if (sp == 0) return;
-            --sp;
-            node = stack_node[sp];
-            mask = stack_mask[sp];
-        }
-        int p = ctz32(mask);
-        mask &= mask - 1;
-        const WideNode<W>& nd = nodes[node];
-        int s = order_slot<W>(order_word(nd, oct), p);
-        uint32_t internal = nd.internal_mask;
-        if ((internal >> s) & 1u) {
-            int child = nd.first_child + popc32(internal & ((1u << s) - 1u));
+        int s;
+        while (true) {
+            while (mask == 0) {
+                if (sp == 0) return;
+                --sp;
+                node = stack_node[sp];
+                mask = stack_mask[sp];
+                m = load_meta(nodes[node], oct);
+            }
+            int p = ctz32(mask);
+            mask &= mask - 1;
+            s = order_slot<W>(m.order, p);
+            if (!((m.internal_mask >> s) & 1u)) break;
+            int child = m.first_child + popc32(m.internal_mask & ((1u << s) - 1u));
             if (mask != 0) {
                 stack_node[sp] = node;
                 stack_mask[sp] = mask;
                 ++sp;
             }
             node = child;
-            mask = wide_hits(nodes[child], oct, B, r, cnt);
-        } else {
-            float lo[3], hi[3];
-            wide_child_box(nd, s, B, r, lo, hi);
-            ++cnt.leaves;
-            march_box(r, lo, hi, grid, tf, dt, t_stop, st);
-            if (st.done) return;
+            m = load_meta(nodes[child], oct);
+            mask = wide_hits(nodes[child], m, B, r, cnt);
         }
+        float lo[3], hi[3];
+        wide_child_box(nodes[node], s, B, r, lo, hi);
+        ++cnt.leaves;
+        march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+        if (st.done) return;
     }
 }
 
