@@ -39,6 +39,9 @@ class RenderInfo:
     cost_naive: float = 0.0  # predicted cost per probe ray (naive-sample units), "auto" only
     cost_bvh: float = 0.0
     probe_ms: float = 0.0
+    # "auto" only: the probe's summed counts (naive_samples, samples, fetches, tests, leaves,
+    # rays entering the volume), so that other cost weights can be judged on the same probe
+    probe_counts: dict | None = None
 
     @property
     def samples_per_ray(self) -> float:
@@ -152,7 +155,8 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
                       rays_hit=int(out["rays_hit"]), backend=volume.backend, pixel_stats=per_pixel,
                       fetches=int(out["fetches"]), box_tests=int(out["tests"]), rays_in_volume=int(out["rays_in_volume"]),
                       choice=choice, probe_rays=int(out["probe_rays"]), cost_naive=float(out["cost_naive"]),
-                      cost_bvh=float(out["cost_bvh"]), probe_ms=float(out["probe_ms"]))
+                      cost_bvh=float(out["cost_bvh"]), probe_ms=float(out["probe_ms"]),
+                      probe_counts={k: int(v) for k, v in out["probe_counts"].items()} if choice == "auto" else None)
     return out["image"], info
 
 

@@ -52,6 +52,10 @@ void bind_render(nb::module_& m) {
             d["cost_naive"] = out.cost_naive;
             d["cost_bvh"] = out.cost_bvh;
             d["probe_ms"] = out.probe_ms;
+            nb::dict probe;
+            const char* names[] = {"naive_samples", "samples", "fetches", "tests", "leaves", "rays"};
+            for (int k = 0; k < 6; ++k) probe[names[k]] = out.probe_counts[k];
+            d["probe_counts"] = probe;
             if (pixel_stats) {
                 d["pixel_samples"] = to_numpy(std::move(out.samples), {h, w});
                 d["pixel_fetches"] = to_numpy(std::move(out.fetches), {h, w});

@@ -12,6 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <type_traits>
 
 #include "bvh/core_impl.h"
@@ -26,6 +29,8 @@ namespace BVH_NS {
 // each path's kernel gets only its own registers and stack) decide how samples are visited.
 template <class T, RenderPath Path, int Width = 2>
 struct PixelTracer {
+    static constexpr RenderPath kPath = Path;
+    static constexpr int kWidth = Width;
     VoxelGrid<T> grid;
     TFTable tf;
     CameraParams cam;
@@ -112,18 +117,65 @@ struct ProbeSum {
     }
 };
 
-// Traces probe ray q, the pixel at the centre of cell q of a stride x stride grid.
+// The pixel tile one CUDA warp renders (TiledPixels) and the probe traces (ProbeLayout).
+constexpr int kWarpTileW = 8, kWarpTileH = 4;
+
+// Where the probe's rays are: tiles of kTileW x kTileH adjacent pixels (the tile a CUDA warp
+// renders), one at the centre of each cell of a tiles_x x tiles_y grid over the image.
+// Adjacent rays keep a warp's probe rays as coherent as the render's, so the probe takes about
+// one warp's share of a render instead of the serialised paths of 32 scattered rays.
+struct ProbeLayout {
+    static constexpr int kTileW = kWarpTileW, kTileH = kWarpTileH, kTileRays = kTileW * kTileH;
+    int cell_w, cell_h, tiles_x, tiles_y;
+
+    // About min(4096, pixels / 64) probe rays (at least one tile), so that the probe costs a
+    // few per cent of a render that takes the tree.
+    static ProbeLayout of(int width, int height) {
+        double pixels = static_cast<double>(width) * height;
+        double rays = std::min(4096.0, std::max(16.0, pixels / 64.0));
+        int tiles = std::max(1, static_cast<int>(std::round(rays / kTileRays)));
+        int cell = static_cast<int>(std::ceil(std::sqrt(pixels / tiles)));
+        ProbeLayout l;
+        l.cell_w = std::min(std::max(cell, kTileW), std::max(width, kTileW));
+        l.tiles_x = std::max(1, width / l.cell_w);
+        int rows = std::max(1, tiles / l.tiles_x);
+        l.cell_h = std::min(std::max(height / rows, kTileH), std::max(height, kTileH));
+        l.tiles_y = std::max(1, height / l.cell_h);
+        return l;
+    }
+    // First pixel column (row) of the tile in cell column tx (row ty).
+    BVH_HD int tile_x(int tx) const { return tx * cell_w + (cell_w - kTileW) / 2; }
+    BVH_HD int tile_y(int ty) const { return ty * cell_h + (cell_h - kTileH) / 2; }
+    // Work items of the probe (kTileRays per tile).
+    int64_t items() const { return static_cast<int64_t>(tiles_x) * tiles_y * kTileRays; }
+    // Probe rays inside a width x height image (all items unless the image is smaller than a tile).
+    int64_t rays(int width, int height) const {
+        int64_t cols = 0, rows = 0;
+        for (int tx = 0; tx < tiles_x; ++tx) cols += std::min(kTileW, std::max(0, width - tile_x(tx)));
+        for (int ty = 0; ty < tiles_y; ++ty) rows += std::min(kTileH, std::max(0, height - tile_y(ty)));
+        return cols * rows;
+    }
+};
+
+// Traces probe ray q: lane q % 32 of tile q / 32 of the probe layout (pixels past the image's
+// edge, in images smaller than a tile, count as no ray).
 template <class Tracer>
 struct ProbeRenderer {
     Tracer tracer;
-    int stride, probe_w, width, height;
+    ProbeLayout layout;
+    int width, height;
     ProbeCounts* out;
 
     BVH_HD void operator()(int64_t q) const {
-        int x = static_cast<int>(q % probe_w) * stride + stride / 2;
-        int y = static_cast<int>(q / probe_w) * stride + stride / 2;
-        x = min_of(x, width - 1);
-        y = min_of(y, height - 1);
+        int64_t tile = q / ProbeLayout::kTileRays;
+        int lane = static_cast<int>(q % ProbeLayout::kTileRays);
+        int tx = static_cast<int>(tile % layout.tiles_x), ty = static_cast<int>(tile / layout.tiles_x);
+        int x = layout.tile_x(tx) + lane % ProbeLayout::kTileW;
+        int y = layout.tile_y(ty) + lane / ProbeLayout::kTileW;
+        if (x >= width || y >= height) {
+            out[q] = {0, 0, 0, 0, 0, 0};
+            return;
+        }
         RaySegment r;
         MarchState st;
         TraversalCounts cnt;
@@ -141,7 +193,7 @@ template <class F>
 struct TiledPixels {
     F f;
     int width, height, tiles_x;
-    static constexpr int kTileW = 8, kTileH = 4;
+    static constexpr int kTileW = kWarpTileW, kTileH = kWarpTileH;
 
     static int64_t work_items(int width, int height) {
         int64_t tx = (width + kTileW - 1) / kTileW, ty = (height + kTileH - 1) / kTileH;
@@ -156,6 +208,39 @@ struct TiledPixels {
         if (x < width && y < height) f(static_cast<int64_t>(y) * width + x);
     }
 };
+#endif
+
+#if defined(__CUDACC__)
+// CUDA tuning of occupancy: the render kernel in blocks of kRenderBlock threads, compiled so
+// that at least MinBlocks blocks fit on an SM (the register cap that implies: 65536 /
+// (MinBlocks * kRenderBlock)). Per pixel it calls the same functor as the CPU.
+constexpr int kRenderBlock = 256;
+
+template <int MinBlocks, class F>
+__global__ void __launch_bounds__(kRenderBlock, MinBlocks) render_kernel(F f, int64_t n) {
+    int64_t i = static_cast<int64_t>(blockIdx.x) * kRenderBlock + threadIdx.x;
+    if (i < n) f(i);
+}
+
+// Launches render_kernel<MinBlocks> over n work items on the default stream (no wait).
+template <int MinBlocks, class F>
+void launch_render(const F& f, int64_t n) {
+    if (n == 0) return;
+    render_kernel<MinBlocks><<<static_cast<unsigned>((n + kRenderBlock - 1) / kRenderBlock), kRenderBlock>>>(f, n);
+    cudaError_t err = cudaGetLastError();
+    if (err != cudaSuccess) throw std::runtime_error(std::string("render kernel launch: ") + cudaGetErrorString(err));
+}
+
+// Blocks per SM the binary-tree kernel is compiled for: 3 (at most 85 registers, 37.5 %
+// occupancy) unless BVH_CUDA_BVH_BLOCKS=2 (up to 128 registers, 25 %, no spills); a tuning
+// knob for the GPU run that decides between them (reports/gpu_notes.md), read once.
+inline int bvh_min_blocks() {
+    static const int value = [] {
+        const char* v = std::getenv("BVH_CUDA_BVH_BLOCKS");
+        return v && std::string(v) == "2" ? 2 : 3;
+    }();
+    return value;
+}
 #endif
 
 // Ray segment of each pixel, for callers that enumerate bricks themselves.
@@ -183,15 +268,6 @@ struct PositiveCount {
     BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
 };
 
-
-// Probe grid stride: about min(4096, pixels / 64) probe rays (at least 16, or every pixel of a
-// tinier image), so that the probe costs under 2 % of a render that takes the tree.
-static int probe_stride(int width, int height) {
-    double pixels = static_cast<double>(width) * height;
-    double target = std::min(pixels, std::min(4096.0, std::max(16.0, pixels / 64.0)));
-    int stride = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(width) * height / target)));
-    return std::max(stride, 1);
-}
 
 struct NegativeCount {
     BVH_HD int64_t operator()(int32_t v) const { return v < 0 ? 1 : 0; }
@@ -247,9 +323,19 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         PixelRenderer<decltype(tr)> f{tr, po};
 #if defined(__CUDACC__)
         using Tiled = TiledPixels<decltype(f)>;
-        thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
-                         thrust::counting_iterator<int64_t>(Tiled::work_items(cam.width, cam.height)),
-                         Tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW});
+        using Tr = decltype(tr);
+        Tiled tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW};
+        int64_t items = Tiled::work_items(cam.width, cam.height);
+        if constexpr (Tr::kPath == RenderPath::naive) {
+            launch_render<4>(tiled, items);  // 64 registers, 50 % occupancy, as under thrust::for_each
+        } else if constexpr (Tr::kPath == RenderPath::bvh && Tr::kWidth == 2) {
+            if (bvh_min_blocks() == 2)
+                launch_render<2>(tiled, items);
+            else
+                launch_render<3>(tiled, items);
+        } else {
+            launch_render<2>(tiled, items);
+        }
 #else
         double ray_samples = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz) / params.step;
         int64_t band = static_cast<int64_t>(kRenderBandSamples / (ray_samples > 1.0 ? ray_samples : 1.0));
@@ -295,19 +381,20 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             case RenderPath::automatic:
                 with_width([&](auto w) {
                     auto bvh_tracer = tracer(tag, BvhTag{}, w);
-                    int stride = probe_stride(cam.width, cam.height);
-                    int pw = (cam.width + stride - 1) / stride, ph = (cam.height + stride - 1) / stride;
-                    int64_t n_probe = static_cast<int64_t>(pw) * ph;
+                    ProbeLayout layout = ProbeLayout::of(cam.width, cam.height);
+                    int64_t n_probe = layout.items();
                     thrust::device_vector<ProbeCounts> probe(n_probe);
                     thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
                                      thrust::counting_iterator<int64_t>(n_probe),
-                                     ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, stride, pw, cam.width,
-                                                                         cam.height, raw(probe)});
+                                     ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height,
+                                                                         raw(probe)});
                     ProbeCounts sum = thrust::reduce(s.policy(), probe.begin(), probe.end(),
                                                      ProbeCounts{0, 0, 0, 0, 0, 0}, ProbeSum{});
                     PathCost cost = path_cost(decltype(w)::value);
                     double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
-                    out.probe_rays = n_probe;
+                    out.probe_rays = layout.rays(cam.width, cam.height);
+                    int64_t counts[6] = {sum.naive_samples, sum.samples, sum.fetches, sum.tests, sum.leaves, sum.rays};
+                    std::copy(counts, counts + 6, out.probe_counts);
                     out.cost_naive = cost.naive(sum.naive_samples) / rays;
                     out.cost_bvh = cost.bvh(sum.samples, sum.fetches, sum.tests, sum.leaves) / rays;
                     out.probe_ms = timer.stop();

@@ -159,6 +159,9 @@ struct RenderOutput {
     // ray, path_cost.h) and the probe's share of the render time.
     int64_t probe_rays = 0;
     double cost_naive = 0.0, cost_bvh = 0.0, probe_ms = 0.0;
+    // `automatic` only: the probe's summed counts (naive samples, tree samples, fetches, box
+    // tests, leaves, rays entering the volume), from which any cost weights can be judged.
+    int64_t probe_counts[6] = {0, 0, 0, 0, 0, 0};
     double ms = 0.0;
     bool interrupted = false;     // stopped early by RenderParams::interrupted (image incomplete)
 };
