@@ -4,6 +4,8 @@
 #   tests    the gpu-marked tests under PYTEST_PATHS (default tests; PYTEST_ARGS adds arguments)
 #   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
+#   benchtune bench-gpu again under the environment assignments in TUNE_ENV (e.g.
+#            "BVH_CUDA_BVH_BLOCKS=2") with TUNE_ARGS (default --sizes 1024), JSON to $OUT/bench_gpu_tune.json
 #   pathchoice python -m engine.bench_path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
 #   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
 #   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,
@@ -40,6 +42,12 @@ done
 fi
 if [[ $steps == *" benchgpu "* ]]; then
   python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
+fi
+if [[ $steps == *" benchtune "* ]]; then
+  echo "== bench-gpu under ${TUNE_ENV:-}"
+  env ${TUNE_ENV:-} python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu_tune.json" ${TUNE_ARGS:---sizes 1024 --compare-image 0} \
+    > "$OUT/bench_gpu_tune.log" 2>&1
+  grep -E "render:|shape (binary|merged|merged-wide8|cost-wide8):" "$OUT/bench_gpu_tune.log" | cut -c1-200
 fi
 if [[ $steps == *" pathchoice "* ]]; then
   python3 -m engine.bench_path_choice --backend cuda ${PATH_CHOICE_ARGS:---sizes 256 512 --image 1024} \

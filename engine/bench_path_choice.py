@@ -72,33 +72,72 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
                             "naive_ms": naive_ms, "tree_ms": tree_ms, "auto_ms": auto_ms, "auto_path": auto.path,
                             "naive_samples": naive.samples, "samples": forced.samples, "fetches": forced.fetches,
                             "tests": forced.box_tests, "leaves": forced.leaves, "cost_naive": auto.cost_naive,
-                            "cost_bvh": auto.cost_bvh, "probe_ms": auto.probe_ms})
+                            "cost_bvh": auto.cost_bvh, "probe_ms": auto.probe_ms, "probe": auto.probe_counts})
                         r = rows[-1]
                         log(f"{dataset}{size} {preset:6s} {str(view):18s} {name:13s} naive {naive_ms:8.2f} "
                             f"tree {tree_ms:8.2f} auto {auto_ms:8.2f} ({auto.path})")
     return rows
 
 
+def _fit_class(sub: list[dict]) -> dict | None:
+    """Non-negative least-squares weights (sample, fetch, test, leaf) of the forced tree renders
+    `sub`, in naive-sample units, with their median relative error; None for too few rows."""
+    from scipy.optimize import nnls
+
+    if len(sub) < 4:
+        return None
+    a = np.array([[r["samples"], r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
+    b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
+    scale = a.max(axis=0)
+    scale[scale == 0] = 1.0
+    w, _ = nnls(a / scale, b)
+    w = w / scale
+    pred = a @ w
+    return {"sample_tree": w[0], "fetch": w[1], "test": w[2], "leaf": w[3], "rows": len(sub),
+            "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9)))}
+
+
+WIDTH_CLASSES = (("binary", lambda r: r["width"] == 2), ("wide", lambda r: r["width"] > 2))
+
+
+def _usable(r: dict) -> bool:
+    return r["naive_samples"] > 0 and r["samples"] + r["fetches"] > 0
+
+
 def fit_weights(rows: list[dict]) -> dict:
     """Least-squares weights per width class (binary, wide): a tree sample, node fetch, box test
     and leaf, each in units of one naive sample of the same scene (tree time divided by the
-    scene's naive time per sample, so that scenes with dearer samples weigh alike); non-negative."""
-    from scipy.optimize import nnls
+    scene's naive time per sample, so that scenes with dearer samples weigh alike); non-negative.
+    Also the same fit per dataset left out ("held_out"), for judging choices on unseen scenes."""
+    out = {"classes": {}, "held_out": {}}
+    for cls, pick in WIDTH_CLASSES:
+        fit = _fit_class([r for r in rows if pick(r) and _usable(r)])
+        if fit:
+            out["classes"][cls] = fit
+        for dataset in sorted({r["dataset"] for r in rows}):
+            held = _fit_class([r for r in rows if pick(r) and _usable(r) and r["dataset"] != dataset])
+            if held:
+                out["held_out"].setdefault(dataset, {})[cls] = held
+    return out
 
-    out = {"classes": {}}
-    for cls, pick in (("binary", lambda r: r["width"] == 2), ("wide", lambda r: r["width"] > 2)):
-        sub = [r for r in rows if pick(r) and r["naive_samples"] > 0 and r["samples"] + r["fetches"] > 0]
-        if len(sub) < 4:
+
+def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
+    """The choice each automatic render would have made with the weights fitted on the other
+    datasets (fit["held_out"]), from its probe's counts, timed like choice_table's."""
+    out = []
+    for r in rows:
+        cls = "binary" if r["width"] == 2 else "wide"
+        w = fit["held_out"].get(r["dataset"], {}).get(cls)
+        p = r.get("probe")
+        if not w or not p:
             continue
-        a = np.array([[r["samples"], r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
-        b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
-        scale = a.max(axis=0)
-        scale[scale == 0] = 1.0
-        w, _ = nnls(a / scale, b)
-        w = w / scale
-        pred = a @ w
-        out["classes"][cls] = {"sample_tree": w[0], "fetch": w[1], "test": w[2], "leaf": w[3], "rows": len(sub),
-                               "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9)))}
+        cost_bvh = (w["sample_tree"] * p["samples"] + w["fetch"] * p["fetches"] + w["test"] * p["tests"] +
+                    w["leaf"] * p["leaves"])
+        path = "naive" if cost_bvh > p["naive_samples"] else "tree"
+        best = min(r["naive_ms"], r["tree_ms"])
+        chosen = r["naive_ms"] if path == "naive" else r["tree_ms"]
+        probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
+        out.append({"auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan"), "path": path})
     return out
 
 
@@ -118,7 +157,7 @@ def choice_table(rows: list[dict]) -> list[dict]:
     return out
 
 
-def print_report(fit: dict, table: list[dict]) -> None:
+def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) -> None:
     print("\ncost-model fit (path_cost.h weights, naive-sample units):")
     for cls, w in fit["classes"].items():
         print(f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
@@ -133,6 +172,11 @@ def print_report(fit: dict, table: list[dict]) -> None:
     worst = max(t["auto_over_best"] for t in table)
     within = sum(t["auto_over_best"] <= 1.05 for t in table)
     print(f"\nautomatic choice within 5 % of the better path: {within}/{len(table)}; worst {worst:.3f}x")
+    if refit:
+        worst = max(t["auto_over_best"] for t in refit)
+        within = sum(t["auto_over_best"] <= 1.05 for t in refit)
+        print(f"with the weights fitted on the other dataset (held out), same probes: {within}/{len(refit)} "
+              f"within 5 %; worst {worst:.3f}x")
 
 
 def main(argv=None) -> int:
@@ -157,10 +201,11 @@ def main(argv=None) -> int:
     rows = measure(args.backend, args.sizes, args.image, args.repeats)
     fit = fit_weights(rows)
     table = choice_table(rows)
+    refit = refit_choice(rows, fit)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"machine": engine.device_info(args.backend), "fit": fit, "rows": rows,
-                                    "choice": table}, indent=2, default=float))
-    print_report(fit, table)
+                                    "choice": table, "held_out_choice": refit}, indent=2, default=float))
+    print_report(fit, table, refit)
     print(f"\nwrote {args.out}")
     return 0
 

@@ -31,10 +31,12 @@ struct PathCost {
 // Weights of this backend for trees of `width` children per node.
 inline PathCost path_cost(int width) {
 #if defined(__CUDACC__)
-    // Estimates from the H100 run 1 (reports/gpu_notes.md): 220 box tests and 14.4 leaves per ray
-    // cost about 24 ms against 5 ms for 152 samples, so a node step costs several samples; not yet
-    // fitted on a GPU (no machine in session 3): `python -m engine.bench_path_choice --backend cuda`.
-    return width == 2 ? PathCost{1.0, 1.6, 1.0, 4.0} : PathCost{1.0, 3.0, 0.6, 4.0};
+    // Fit of H100 run 3 (reports/gpu_notes.md; engine.bench_path_choice --backend cuda, 72 forced
+    // renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and dense
+    // presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost
+    // about 2.9 samples (tests and fetches are collinear, so the weight sits on the fetch); a wide
+    // node about 11 samples plus a third of one per child tested; leaves cost nothing separate.
+    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0} : PathCost{0.92, 10.8, 0.33, 0.0};
 #else
     // CPU fit (engine.bench_path_choice --cpu-time, 2-core development machine, 108 renders of
     // n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets;
