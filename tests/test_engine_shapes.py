@@ -1,4 +1,4 @@
-"""Tree shapes (engine/include/bvh/shape.h): merged leaves, level order and wide nodes validate,
+"""Tree shapes (engine/include/bvh/shape.h): merged leaves, depth-first order and wide nodes validate,
 render bit-identically to naive marching at degenerate and 2^k+-1 brick counts, need fewer node
 fetches than the binary tree, and `validate()` rejects broken wide trees."""
 import numpy as np
@@ -69,6 +69,31 @@ def test_merged_leaves_follow_fill(backend):
         img, info = engine.render(row, TF, cam, t, path="bvh")
         assert_images_equal(img, naive, f"{backend}-row-{t.builder}")
     assert engine.render(row, TF, cam, loose, path="bvh")[1].samples > engine.render(row, TF, cam, exact, path="bvh")[1].samples
+
+
+@pytest.mark.parametrize("opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5),
+                                  dict(leaves="cost", step=0.01)])
+def test_binary_shapes_are_in_depth_first_order(backend, opts):
+    """A shaped binary tree lists its nodes in pre-order: a stack walk from the root (left child
+    first) meets node 0, 1, 2, ... in turn, and every node is met once; the leaves' prim ranges
+    follow each other in the same order."""
+    volume, tf = sparse_scene(backend)
+    tree, _ = engine.build_lbvh(volume, tf, **opts)
+    left, right = tree.arrays["left"], tree.arrays["right"]
+    n = len(left)
+    assert n == tree.validate().nodes and n > 3
+    order, stack, next_prim = [], [0], 0
+    while stack:
+        x = stack.pop()
+        order.append(x)
+        if right[x] < 0:
+            assert left[x] == next_prim
+            next_prim += -right[x]
+        else:
+            assert left[x] == x + 1
+            stack += [right[x], left[x]]
+    assert order == list(range(n))
+    assert next_prim == len(tree.arrays["prims"])
 
 
 def test_cost_leaves_merge_by_step(backend):

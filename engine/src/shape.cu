@@ -1,7 +1,7 @@
-// shape.cu — the tree-shaping phase of build_lbvh: merged leaves, level order and wide nodes
-// derived from the binary LBVH (shape.h), level by level. Each level is two parallel passes
-// and an inclusive scan; the scan's last element (the next level's size) is the only value
-// read back per level.
+// shape.cu — the tree-shaping phase of build_lbvh: merged leaves, depth-first binary order and
+// wide nodes derived from the binary LBVH (shape.h). Binary shapes take two passes and a scan;
+// wide shapes go level by level, each level two parallel passes and an inclusive scan whose last
+// element (the next level's size) is the only value read back per level.
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
@@ -10,6 +10,9 @@
 #include "bvh/core_impl.h"
 #include "bvh/path_cost.h"
 #include "bvh/shape.h"
+
+#include <utility>
+#include <vector>
 
 namespace bvh {
 namespace BVH_NS {
@@ -90,6 +93,39 @@ static void shape_wide(VolumeCore::Impl& s, TreeCore::Impl& t, const ShapeInput&
     t.width = W;
 }
 
+#if !defined(__CUDACC__)
+// CPU: the depth-first binary shape by one sequential pre-order walk over the shaped nodes only
+// (linear, where DepthFirstReach walks every node's ancestors); the same tree as the parallel
+// passes the CUDA build runs (test_cuda_images_match_cpu compares them). Returns the node count.
+static int64_t shape_depth_first_cpu(const ShapeInput& in, const uint8_t* leafy, Node* out) {
+    std::vector<std::pair<int32_t, int64_t>> stack;  // (binary node, output node whose right child it is)
+    stack.emplace_back(0, -1);
+    int64_t w = 0;
+    while (!stack.empty()) {
+        auto [x, patch] = stack.back();
+        stack.pop_back();
+        if (patch >= 0) out[patch].right = static_cast<int32_t>(w);
+        const Node& nd = in.nodes[x];
+        Node& o = out[w];
+        for (int a = 0; a < 3; ++a) {
+            o.lo[a] = nd.lo[a];
+            o.hi[a] = nd.hi[a];
+        }
+        if (leafy[x]) {
+            LeafRange r = in.range(x);
+            o.left = r.first;
+            o.right = -(r.last - r.first + 1);
+        } else {
+            o.left = static_cast<int32_t>(w + 1);
+            stack.emplace_back(nd.right, w);
+            stack.emplace_back(nd.left, -1);
+        }
+        ++w;
+    }
+    return w;
+}
+#endif
+
 void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& shape) {
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
     grow_to(shape_leafy, n_nodes);
@@ -112,17 +148,30 @@ void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& 
                          thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
                          MarkShapeLeaves{in, shape.leaves != LeafShape::brick, shape.min_fill, raw(shape_leafy)});
     }
-    thrust::fill_n(async_policy(), shape_src.begin(), 1, 0);
     if (shape.width == 2) {
         grow_to(shape_nodes, n_nodes);
-        BinaryShapeSelect select{in, raw(shape_leafy), raw(shape_src), raw(shape_nodes), raw(shape_counts), 0};
-        BinaryShapeLink link{in, raw(shape_src), raw(shape_nodes), raw(shape_counts), raw(shape_scan), 0, 0};
-        int64_t count = shape_levels(*this, select, link);
+#if defined(__CUDACC__)
+        // Depth-first: reach and depth, ends per leaf position, their scan, placement.
+        thrust::fill_n(async_policy(), shape_counts.begin(), n, 0);
+        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
+                         thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
+                         DepthFirstReach{in, raw(parent), raw(shape_leafy), raw(shape_src), raw(shape_counts)});
+        thrust::inclusive_scan(async_policy(), shape_counts.begin(), shape_counts.begin() + n, shape_scan.begin());
+        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
+                         thrust::counting_iterator<int>(static_cast<int>(n_nodes)),
+                         DepthFirstPlace{in, raw(shape_leafy), raw(shape_src), raw(shape_counts), raw(shape_scan),
+                                         raw(shape_nodes)});
+        int64_t count = shape_scan[n - 1];
+#else
+        int64_t count = shape_depth_first_cpu(in, raw(shape_leafy), raw(shape_nodes));
+#endif
         t.nodes.assign(shape_nodes.begin(), shape_nodes.begin() + count);
         t.width = 2;
     } else if (shape.width == 4) {
+        thrust::fill_n(async_policy(), shape_src.begin(), 1, 0);
         shape_wide<4>(*this, t, in);
     } else {
+        thrust::fill_n(async_policy(), shape_src.begin(), 1, 0);
         shape_wide<8>(*this, t, in);
     }
 }

@@ -1,5 +1,5 @@
-// shape.h — tree shapes derived from a binary LBVH in one linear top-down pass: merged
-// leaves, level order with adjacent siblings, and wide (4- or 8-ary) nodes.
+// shape.h — tree shapes derived from a binary LBVH: merged leaves, depth-first node order, and
+// wide (4- or 8-ary) nodes.
 //
 // Merged leaves: a subtree whose bricks fill at least `min_fill` of its box (1: exactly, e.g.
 // a full Morton block) becomes one leaf, marched as one box. Cost leaves decide the same
@@ -21,9 +21,11 @@
 // along such an axis a ray lies in at most one side of a split plane, by the half-open box
 // rule of ray.h, so the order of the children it can hit does not depend on it).
 //
-// Both outputs are written level by level: one parallel pass over the level's nodes picks
-// their children, an inclusive scan of the child counts places the next level, and a second
-// pass links the children; node indices are deterministic and siblings are adjacent.
+// Binary shapes are written in depth-first pre-order (left child right after its parent) by
+// two parallel passes and one scan, with no per-level steps (DepthFirstReach/Place). Wide
+// nodes are written level by level: one parallel pass over the level's nodes picks their
+// children, an inclusive scan of the child counts places the next level, and a second pass
+// links the children; wide siblings are adjacent. Node indices are deterministic either way.
 #pragma once
 
 #include <cuda/atomic>
@@ -159,19 +161,51 @@ BVH_HDI void split_plane(const Node& a, const Node& b, int& axis, bool& a_low) {
     a_low = a.lo[0] <= b.lo[0];
 }
 
-// Binary level order, pass 1: output node w = level_begin + i copies binary node src[w]; a
-// shaped leaf gets its prim range, an internal node asks for 2 children.
-struct BinaryShapeSelect {
+// Depth-first binary shape, pass 1 (one thread per binary node x): x belongs to the shaped
+// tree when no proper ancestor is a shaped leaf; then depth[x] is its number of ancestors and
+// ends[p] counts the shaped nodes whose sorted leaf range ends at position p. Otherwise
+// depth[x] = -1. In pre-order, the nodes before x are its ancestors and the nodes whose ranges
+// end before x's begins, so pre-order position = depth + (shaped nodes ending before first(x)).
+struct DepthFirstReach {
+    ShapeInput in;
+    const int32_t* parent;  // 2n-1 entries, -1 at the root
+    const uint8_t* leafy;
+    int32_t* depth;         // 2n-1 entries
+    int32_t* ends;          // n counters, zero on entry
+
+    BVH_HD void operator()(int x) const {
+        int d = 0;
+        for (int a = parent[x]; a >= 0; a = parent[a]) {
+            if (leafy[a]) {
+                depth[x] = -1;
+                return;
+            }
+            ++d;
+        }
+        depth[x] = d;
+        cuda::atomic_ref<int32_t, cuda::thread_scope_device> counter(ends[in.range(x).last]);
+        counter.fetch_add(1, cuda::memory_order_relaxed);
+    }
+};
+
+// Depth-first binary shape, pass 2: shaped node x goes to its pre-order position; a shaped
+// leaf gets its prim range, an internal node its children (the left one right after it).
+struct DepthFirstPlace {
     ShapeInput in;
     const uint8_t* leafy;
-    const int32_t* src;  // output node -> binary node
+    const int32_t* depth;
+    const int32_t* ends;
+    const int32_t* ends_scan;  // inclusive scan of ends
     Node* out;
-    int32_t* counts;     // per level position: children to place
-    int level_begin;
 
-    BVH_HD void operator()(int i) const {
-        int w = level_begin + i;
-        int x = src[w];
+    // Shaped nodes whose leaf ranges end before position p.
+    BVH_HDI int32_t before(int p) const { return ends_scan[p] - ends[p]; }
+
+    BVH_HD void operator()(int x) const {
+        int d = depth[x];
+        if (d < 0) return;
+        LeafRange r = in.range(x);
+        int w = d + before(r.first);
         const Node& nd = in.nodes[x];
         Node o;
         for (int a = 0; a < 3; ++a) {
@@ -179,37 +213,13 @@ struct BinaryShapeSelect {
             o.hi[a] = nd.hi[a];
         }
         if (leafy[x]) {
-            LeafRange r = in.range(x);
             o.left = r.first;
             o.right = -(r.last - r.first + 1);
-            counts[i] = 0;
         } else {
-            o.left = 0;
-            o.right = 0;
-            counts[i] = 2;
+            o.left = w + 1;
+            o.right = d + 1 + before(in.range(nd.right).first);
         }
         out[w] = o;
-    }
-};
-
-// Binary level order, pass 2: children of output node w go to level_end + (scan - count).
-struct BinaryShapeLink {
-    ShapeInput in;
-    int32_t* src;
-    Node* out;
-    const int32_t* counts;
-    const int32_t* scan;  // inclusive scan of counts
-    int level_begin, level_end;
-
-    BVH_HD void operator()(int i) const {
-        if (counts[i] == 0) return;
-        int w = level_begin + i;
-        int x = src[w];
-        int c = level_end + scan[i] - counts[i];
-        out[w].left = c;
-        out[w].right = c + 1;
-        src[c] = in.nodes[x].left;
-        src[c + 1] = in.nodes[x].right;
     }
 };
 
