@@ -113,38 +113,39 @@ BVH_HDI int ray_octant(const RaySegment& r) {
     return (r.d.x < 0.0f ? 1 : 0) | (r.d.y < 0.0f ? 2 : 0) | (r.d.z < 0.0f ? 4 : 0);
 }
 
-// One axis row of a wide node's child bounds (W brick coordinates), read into registers.
+#if defined(__CUDA_ARCH__)
+// CUDA: one axis row of a wide node's child bounds (W brick coordinates) in registers, read by
+// one 16-byte (W = 8) or 8-byte (W = 4) read-only load; rows sit at multiples of 2W bytes in
+// records of 16W bytes, so the load is aligned.
 template <int W>
 struct SlotRow {
     uint32_t word[W / 2];  // slot s in bits [16 (s & 1), 16 (s & 1) + 16) of word s / 2
 
-    BVH_HDI int operator[](int s) const { return static_cast<int>((word[s >> 1] >> (16 * (s & 1))) & 0xffffu); }
-};
-
-// Loads a row of W uint16 bounds. CUDA: one 16-byte (W = 8) or 8-byte (W = 4) read-only load;
-// rows sit at multiples of 2W bytes in records of 16W bytes, so the load is aligned.
-template <int W>
-BVH_HDI SlotRow<W> load_row(const uint16_t (&row)[W]) {
-    SlotRow<W> out;
-#if defined(__CUDA_ARCH__)
-    if constexpr (W == 8) {
-        uint4 q = __ldg(reinterpret_cast<const uint4*>(row));
-        out.word[0] = q.x;
-        out.word[1] = q.y;
-        out.word[2] = q.z;
-        out.word[3] = q.w;
-    } else {
-        uint2 q = __ldg(reinterpret_cast<const uint2*>(row));
-        out.word[0] = q.x;
-        out.word[1] = q.y;
+    __device__ explicit SlotRow(const uint16_t (&row)[W]) {
+        if constexpr (W == 8) {
+            uint4 q = __ldg(reinterpret_cast<const uint4*>(row));
+            word[0] = q.x;
+            word[1] = q.y;
+            word[2] = q.z;
+            word[3] = q.w;
+        } else {
+            uint2 q = __ldg(reinterpret_cast<const uint2*>(row));
+            word[0] = q.x;
+            word[1] = q.y;
+        }
     }
+    __device__ int operator[](int s) const { return static_cast<int>((word[s >> 1] >> (16 * (s & 1))) & 0xffffu); }
+};
 #else
-    BVH_UNROLL
-    for (int k = 0; k < W / 2; ++k)
-        out.word[k] = static_cast<uint32_t>(row[2 * k]) | static_cast<uint32_t>(row[2 * k + 1]) << 16;
+// Elsewhere the row is read in place (the loops over it vectorise as they are).
+template <int W>
+struct SlotRow {
+    const uint16_t* row;
+
+    explicit SlotRow(const uint16_t (&r)[W]) : row(r) {}
+    int operator[](int s) const { return static_cast<int>(row[s]); }
+};
 #endif
-    return out;
-}
 
 // What traversal needs of a wide node besides its boxes: children and their order.
 struct WideMeta {
@@ -208,7 +209,7 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
     BVH_UNROLL
     for (int a = 0; a < 3; ++a) {
         float e = r.e[a], inv = r.inv[a], ext = r.ext[a];
-        SlotRow<W> lo_row = load_row<W>(nd.lo[a]), hi_row = load_row<W>(nd.hi[a]);
+        SlotRow<W> lo_row(nd.lo[a]), hi_row(nd.hi[a]);
         if (r.d[a] == 0.0f) {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
