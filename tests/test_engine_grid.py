@@ -6,6 +6,7 @@ LBVH; the distance field equals a brute-force one; degenerate grids (0, 1, 2 bri
 2^k +- 1 bricks per axis, nothing or everything non-empty) render like naive."""
 import numpy as np
 import pytest
+from scipy import ndimage
 
 import engine
 from conftest import assert_images_equal
@@ -72,6 +73,46 @@ def test_distance_field_equals_brute_force(backend, seed):
         grid, info = engine.build_grid(volume, tf, max_radius=cap)
         assert np.array_equal(grid.cells, brute_force_cells(mask, cap)), f"cap {cap}"
         assert info.phases["distance"] >= 0 and grid.bricks == plain.bricks
+
+
+def reference_cells(mask, cap):
+    """min(cap, Chebyshev distance to the nearest True) per cell (0 on True), by scipy's chessboard
+    distance transform: an implementation independent of the engine's separable passes."""
+    if not mask.any():
+        return np.full(mask.shape, cap, np.uint8)
+    d = ndimage.distance_transform_cdt(~mask, metric="chessboard")
+    return np.minimum(d, cap).astype(np.uint8)
+
+
+def random_masks(seed):
+    """(label, mask) pairs: random densities on shapes whose x extent crosses the CPU schedule's
+    64-brick runs, one-brick-thin grids, single bricks in corners, lines and empty/full grids."""
+    rng = np.random.default_rng(seed)
+    for shape in [(9, 13, 70), (5, 3, 130), (1, 1, 64), (17, 1, 65), (1, 40, 1), (30, 2, 63)]:
+        for density in (0.0, 0.002, 0.03, 0.3, 1.0):
+            yield f"{shape}-{density}", rng.random(shape) < density
+    corner = np.zeros((11, 12, 67), bool)
+    corner[0, 0, 0] = corner[-1, -1, -1] = True
+    yield "corners", corner
+    line = np.zeros((20, 21, 66), bool)
+    line[7, :, 40] = True
+    line[:, 3, 65] = True
+    yield "lines", line
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_grid_cells_both_schedules_equal_reference(backend, seed):
+    """Both schedules of the distance field (the backend's own and the per-brick CUDA one) give
+    the reference's bytes on every mask and cap, including caps the volumes never reach."""
+    core = engine._backend.core(backend)
+    for label, mask in random_masks(seed):
+        flags = mask.astype(np.uint8) * np.uint8(1 + seed)  # any non-zero flag is non-empty
+        for cap in (1, 2, 3, 8, 16, 255):
+            want = reference_cells(mask, cap)
+            for per_brick in (False, True):
+                got = np.asarray(core.grid_cells(flags, cap, per_brick))
+                assert got.shape == mask.shape
+                assert np.array_equal(got, want), f"{label} cap {cap} per_brick {per_brick}"
 
 
 def degenerate_volume(shape, kind, seed=7):

@@ -35,6 +35,21 @@ void bind_grid(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
         "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");
+    using Flags = nb::ndarray<const uint8_t, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+    m.def(
+        "grid_cells",
+        [](Flags flags, int max_radius, bool per_brick) {
+            int bnz = static_cast<int>(flags.shape(0)), bny = static_cast<int>(flags.shape(1)),
+                bnx = static_cast<int>(flags.shape(2));
+            std::vector<uint8_t> out;
+            {
+                nb::gil_scoped_release release;
+                out = grid_cells(flags.data(), bnx, bny, bnz, max_radius, per_brick);
+            }
+            return to_numpy(std::move(out), {flags.shape(0), flags.shape(1), flags.shape(2)});
+        },
+        nb::arg("flags"), nb::arg("max_radius"), nb::arg("per_brick"),
+        "Cell bytes of build_grid from (bnz, bny, bnx) flags; per_brick: the CUDA schedule (test hook).");
 }
 
 }  // namespace BVH_NS

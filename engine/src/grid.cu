@@ -1,5 +1,6 @@
 // grid.cu — the cell grid of grid_dda.h: the plain macrocell grid (the classification, one
-// byte per brick) and the capped Chebyshev distance field (three separable passes).
+// byte per brick) and the capped Chebyshev distance field (three separable passes, scheduled
+// per backend: distance_passes).
 #include <thrust/copy.h>
 #include <thrust/count.h>
 #include <thrust/for_each.h>
@@ -20,6 +21,32 @@ void GridCore::copy_cells(uint8_t* out) const { thrust::copy(impl->cells.begin()
 struct FlagSet {
     BVH_HD bool operator()(uint8_t f) const { return f != 0; }
 };
+
+// Distance field in `cells` from the cell bytes of CellsFromFlags in `scratch` (both bnx*bny*bnz
+// bytes; scratch is overwritten). CUDA (and per_brick): ChebyshevPass brick by brick, x, y, z,
+// one thread per brick. CPU: the z pass as one sweep per column (ChebyshevColumnSweep), then the
+// y and x passes run by run (ChebyshevRunPass); the separable passes commute (each is a min over
+// offsets of a max), so both schedules give min(cap, Chebyshev distance) byte for byte.
+template <class Policy>
+void distance_passes(Policy&& policy, const BrickGrid& bg, uint8_t cap, uint8_t* scratch, uint8_t* cells,
+                     bool per_brick) {
+    auto first = thrust::counting_iterator<int64_t>(0);
+    int64_t n = bg.count();
+#if !defined(__CUDACC__)
+    if (!per_brick) {
+        ChebyshevColumnSweep z{bg, cap, scratch, cells};
+        ChebyshevRunPass y{bg, 1, cells, scratch}, x{bg, 0, scratch, cells};
+        thrust::for_each(policy, first, first + z.items(), z);
+        thrust::for_each(policy, first, first + y.items(), y);
+        thrust::for_each(policy, first, first + x.items(), x);
+        return;
+    }
+#endif
+    (void)per_brick;
+    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 0, scratch, cells});
+    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 1, cells, scratch});
+    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 2, scratch, cells});
+}
 
 GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, ClassifyMode mode, int max_radius) {
     if (max_radius < 1 || max_radius > kMaxGridRadius)
@@ -50,14 +77,27 @@ GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, Classify
     out.times.emplace_back("cells", timer.stop());
 
     timer.start();
-    if (field) {  // x, y, z passes ending in the grid's own cells
-        thrust::for_each(s.async_policy(), first, first + n, ChebyshevPass{s.grid, 0, scratch, cells});
-        thrust::for_each(s.async_policy(), first, first + n, ChebyshevPass{s.grid, 1, cells, scratch});
-        thrust::for_each(s.async_policy(), first, first + n, ChebyshevPass{s.grid, 2, scratch, cells});
-    }
+    if (field) distance_passes(s.async_policy(), s.grid, static_cast<uint8_t>(max_radius), scratch, cells, false);
     out.times.emplace_back("distance", field ? timer.stop() : 0.0);
     out.bricks_nonempty = thrust::count_if(s.policy(), s.flags.begin(), s.flags.end(), FlagSet{});
     out.grid = grid;
+    return out;
+}
+
+std::vector<uint8_t> grid_cells(const uint8_t* flags, int bnx, int bny, int bnz, int max_radius, bool per_brick) {
+    if (bnx < 1 || bny < 1 || bnz < 1) throw std::invalid_argument("brick counts must be positive");
+    if (max_radius < 1 || max_radius > kMaxGridRadius)
+        throw std::invalid_argument("max_radius must be in [1, " + std::to_string(kMaxGridRadius) + "]");
+    BrickGrid bg = BrickGrid::make(bnx, bny, bnz, 1);
+    int64_t n = bg.count();
+    thrust::device_vector<uint8_t> f(flags, flags + n), cells(n), scratch(n);
+    auto first = thrust::counting_iterator<int64_t>(0);
+    bool field = max_radius > 1;
+    auto cap = static_cast<uint8_t>(max_radius);
+    thrust::for_each(thrust::device, first, first + n, CellsFromFlags{raw(f), field ? raw(scratch) : raw(cells), cap});
+    if (field) distance_passes(thrust::device, bg, cap, raw(scratch), raw(cells), per_brick);
+    std::vector<uint8_t> out(static_cast<size_t>(n));
+    thrust::copy(cells.begin(), cells.end(), out.begin());
     return out;
 }
 

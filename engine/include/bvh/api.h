@@ -210,6 +210,10 @@ std::vector<uint64_t> morton_codes(const int32_t* xyz, int64_t n, int bits);
 // Karras hierarchy over n sorted unique keys: child links and parents of all 2n-1 nodes.
 void karras_links(const uint64_t* keys, int64_t n, int bits, std::vector<int32_t>& left, std::vector<int32_t>& right,
                   std::vector<int32_t>& parent);
+// Cell bytes of build_grid from classification flags (bnx*bny*bnz bytes, x fastest, non-zero
+// = non-empty) and max_radius; per_brick runs ChebyshevPass brick by brick (the CUDA schedule)
+// instead of this backend's own, so that tests can hold either schedule to the other.
+std::vector<uint8_t> grid_cells(const uint8_t* flags, int bnx, int bny, int bnz, int max_radius, bool per_brick);
 
 // Reference speeds measured in the same run as the targets (median of `repeats`, after a
 // warm-up): device-to-device copy bandwidth in GB/s (bytes read + written), and the time of

@@ -4,7 +4,9 @@
 // Cells. One byte per brick: 0 for a non-empty brick, else a radius r >= 1 such that every
 // brick within Chebyshev distance r - 1 is empty (r = min(cap, distance to the nearest
 // non-empty brick)). cap 1 is the plain macrocell grid; cap > 1 the distance field, computed
-// from the classification flags by three separable passes (`ChebyshevPass`, one per axis).
+// from the classification flags by three separable passes (`ChebyshevPass`, one per axis, one
+// thread per brick on CUDA; on the CPU the same passes as `ChebyshevColumnSweep` and
+// `ChebyshevRunPass`, which vectorise and give the same bytes).
 //
 // Traversal (`traverse_grid`): a 3-D DDA in the manner of Amanatides and Woo, made exactly
 // conservative. For each axis with a non-zero direction component the slabs of the brick grid
@@ -219,6 +221,97 @@ struct ChebyshevPass {
             if (x + k < n) best = min_of(best, max_of(k, static_cast<int>(in[id + k * stride])));
         }
         out[id] = static_cast<uint8_t>(best);
+    }
+};
+
+// Bricks along x per work item of ChebyshevRunPass and ChebyshevColumnSweep.
+constexpr int kChebyshevRun = 64;
+
+// Runs of up to kChebyshevRun bricks per x row of the grid.
+BVH_HDI int x_runs(const BrickGrid& bg) { return (bg.bnx + kChebyshevRun - 1) / kChebyshevRun; }
+
+// The z pass of ChebyshevPass for the CPU on cells that are 0 or cap (as CellsFromFlags writes
+// them): out[c] = min(cap, |dz| to the nearest 0 of c's z column), which is what ChebyshevPass
+// gives on such input, from one forward and one backward sweep per column. Columns go run by
+// run along x so that the inner loops vectorise; items: x_runs per y.
+struct ChebyshevColumnSweep {
+    BrickGrid bg;
+    uint8_t cap;
+    const uint8_t* in;
+    uint8_t* out;
+
+    BVH_HDI int64_t items() const { return static_cast<int64_t>(bg.bny) * x_runs(bg); }
+
+    // Distance so far after one more brick of the column: 0 on a zero cell, else one more (capped).
+    BVH_HDI uint8_t step(uint8_t d, uint8_t cell) const {
+        return cell == 0 ? uint8_t(0) : (d < cap ? static_cast<uint8_t>(d + 1) : cap);
+    }
+
+    BVH_HD void operator()(int64_t item) const {
+        int x0 = static_cast<int>(item % x_runs(bg)) * kChebyshevRun;
+        int w = min_of(kChebyshevRun, bg.bnx - x0);
+        int64_t plane = static_cast<int64_t>(bg.bnx) * bg.bny;
+        int64_t base = (item / x_runs(bg)) * bg.bnx + x0;
+        uint8_t d[kChebyshevRun];
+        for (int i = 0; i < w; ++i) d[i] = cap;
+        for (int z = 0; z < bg.bnz; ++z) {
+            int64_t p = base + z * plane;
+            for (int i = 0; i < w; ++i) {
+                d[i] = step(d[i], in[p + i]);
+                out[p + i] = d[i];
+            }
+        }
+        for (int i = 0; i < w; ++i) d[i] = cap;
+        for (int z = bg.bnz - 1; z >= 0; --z) {
+            int64_t p = base + z * plane;
+            for (int i = 0; i < w; ++i) {
+                d[i] = step(d[i], in[p + i]);
+                out[p + i] = min_of(out[p + i], d[i]);
+            }
+        }
+    }
+};
+
+// ChebyshevPass over a run of up to kChebyshevRun bricks along x (one y, one z) per work item,
+// for the CPU: the same out[c] brick for brick, with the offset k outermost so that the inner
+// loops are plain byte min/max over the run (vectorised, no division per brick). The run
+// stops at offset K once K >= out[c] for every brick of the run: as in ChebyshevPass, no
+// farther brick can lower any of them. Items: x_runs per x row, rows in linear order.
+struct ChebyshevRunPass {
+    BrickGrid bg;
+    int axis;
+    const uint8_t* in;
+    uint8_t* out;
+
+    BVH_HDI int64_t items() const { return static_cast<int64_t>(bg.bny) * bg.bnz * x_runs(bg); }
+
+    BVH_HD void operator()(int64_t item) const {
+        int64_t row = item / x_runs(bg);
+        int x0 = static_cast<int>(item % x_runs(bg)) * kChebyshevRun;
+        int w = min_of(kChebyshevRun, bg.bnx - x0);
+        int64_t base = row * bg.bnx + x0;
+        uint8_t best[kChebyshevRun];
+        int K = 0;
+        for (int i = 0; i < w; ++i) {
+            best[i] = in[base + i];
+            K = max_of(K, static_cast<int>(best[i]));
+        }
+        int pos = axis == 0 ? x0 : (axis == 1 ? static_cast<int>(row % bg.bny) : static_cast<int>(row / bg.bny));
+        int n = axis == 0 ? bg.bnx : (axis == 1 ? bg.bny : bg.bnz);
+        int64_t stride = axis == 0 ? 1 : (axis == 1 ? bg.bnx : static_cast<int64_t>(bg.bnx) * bg.bny);
+        for (int k = 1; k < K; ++k) {
+            uint8_t kk = static_cast<uint8_t>(k);
+            // Bricks i of the run whose neighbour at -k / +k lies inside the grid: i in [lo, w) / [0, hi).
+            int lo = axis == 0 ? min_of(max_of(k - x0, 0), w) : (pos - k >= 0 ? 0 : w);
+            int hi = axis == 0 ? max_of(min_of(n - x0 - k, w), 0) : (pos + k < n ? w : 0);
+            int64_t below = base - k * stride, above = base + k * stride;
+            for (int i = lo; i < w; ++i) best[i] = min_of(best[i], max_of(kk, in[below + i]));
+            for (int i = 0; i < hi; ++i) best[i] = min_of(best[i], max_of(kk, in[above + i]));
+            uint8_t m = 0;
+            for (int i = 0; i < w; ++i) m = max_of(m, best[i]);
+            K = m;
+        }
+        for (int i = 0; i < w; ++i) out[base + i] = best[i];
     }
 };
 
