@@ -75,22 +75,65 @@ BVH_HDI void sweep_events(const RaySegment& r, int a, SweepAxis& ax) {
     }
 }
 
+// What sweep_search looks for: slabs joined by time t (tn < t, or tn <= t), or left (tf < t).
+enum class SweepTest { joined, joined_inclusive, left };
+
+// The two slab intervals of one axis that sweep_advance used last (slab -1: none); a new one
+// replaces the less recently used. Scalars, not arrays, so that CUDA keeps them in registers.
+struct SlabMemo {
+    int u0 = -1, u1 = -1;
+    float tn0, tf0, tn1, tf1;
+    bool last1 = false;  // entry 1 used most recently
+};
+
+// Whether slab u passes `test` at time t; `ev` gets its event time (tn, or tf for `left`).
+BVH_HDI bool sweep_passes(const RaySegment& r, int a, const SweepAxis& ax, int u, float t, SweepTest test,
+                          SlabMemo& m, float& ev) {
+    bool one = m.u1 == u;
+    if (!one && m.u0 != u) {  // miss: replace the less recently used entry
+        one = !m.last1;
+        float tn, tf;
+        sweep_slab(r, a, ax, u, tn, tf);
+        if (one) {
+            m.u1 = u, m.tn1 = tn, m.tf1 = tf;
+        } else {
+            m.u0 = u, m.tn0 = tn, m.tf0 = tf;
+        }
+    }
+    m.last1 = one;
+    ev = test == SweepTest::left ? (one ? m.tf1 : m.tf0) : (one ? m.tn1 : m.tn0);
+    return test == SweepTest::joined_inclusive ? ev <= t : ev < t;
+}
+
+// First slab u in [lo, hi) that fails `test` at time t, or hi; `ev` gets its event time
+// (kNoEvent for hi). tn and tf never decrease along the traversal order (each is a monotone
+// float function of the slab's plane), so the slabs passing a test form a prefix and the search
+// may start anywhere: from `guess`, near the answer, it takes a step or two however far the
+// window moves, and finds what stepping slab by slab from lo would.
+BVH_HDI int sweep_search(const RaySegment& r, int a, const SweepAxis& ax, int lo, int hi, int guess, float t,
+                         SweepTest test, SlabMemo& m, float& ev) {
+    int u = clamp_to(guess, lo, hi);
+    while (u > lo && !sweep_passes(r, a, ax, u - 1, t, test, m, ev)) --u;
+    for (; u < hi; ++u)
+        if (!sweep_passes(r, a, ax, u, t, test, m, ev)) return u;
+    ev = kNoEvent;
+    return hi;
+}
+
 // Moves an axis's window to time t: every slab with tn < t (or tn <= t with `inclusive`) has
-// joined, every slab with tf < t has left. Windows only move forward.
+// joined, every slab with tf < t has left, and the event times are refreshed. Windows only
+// move forward. The search for `next` starts after the slab u holding the ray's position at t,
+// the one for `first` at the new `next`; they share their slab intervals, typically those of
+// u + 1, u and u - 1 (three per axis however far the window moved).
 BVH_HDI void sweep_advance(const RaySegment& r, int a, SweepAxis& ax, float t, bool inclusive) {
     if (ax.step == 0) return;
-    float tn, tf;
-    while (ax.next < ax.n) {
-        sweep_slab(r, a, ax, ax.next, tn, tf);
-        if (inclusive ? !(tn <= t) : !(tn < t)) break;
-        ++ax.next;
-    }
-    while (ax.first < ax.next) {
-        sweep_slab(r, a, ax, ax.first, tn, tf);
-        if (!(tf < t)) break;
-        ++ax.first;
-    }
-    sweep_events(r, a, ax);
+    float p = (r.e[a] + t * r.d[a]) / static_cast<float>(ax.B);
+    int i = static_cast<int>(clamp_to(floorf(p), -1.0f, static_cast<float>(ax.n)));
+    int u = ax.step > 0 ? i : ax.n - 1 - i;
+    SlabMemo m;
+    ax.next = sweep_search(r, a, ax, ax.next, ax.n, u + 1, t,
+                           inclusive ? SweepTest::joined_inclusive : SweepTest::joined, m, ax.join);
+    ax.first = sweep_search(r, a, ax, ax.first, ax.next, ax.next, t, SweepTest::left, m, ax.leave);
 }
 
 // Sets up the axes of a ray: the window of each is the slabs active at time 0.
