@@ -36,7 +36,8 @@ VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size",
                     "camera")
 MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python",
                    "gpu_device", "cpu_workers_on_host")  # the last two: cluster rows only (harness.cluster)
-SECTIONS = (("Headline", "headline"), ("Run", "run"), ("Table 1: LBVH construction and frame times", "table1"),
+SECTIONS = (("Headline", "headline"), ("Run", "run"),
+            ("Table 1: LBVH and cell-grid construction and frame times", "table1"),
             ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
             ("Builder comparison", "builders"), ("Timing statistics", "timing"), ("Image equality", "equality"),
             ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
@@ -328,37 +329,87 @@ def shared_cpu_rows(rows: pd.DataFrame) -> pd.DataFrame:
     return rows[(rows["backend"] == "cpu") & (workers > 1)]
 
 
+def _grid_rows(scenes: pd.DataFrame) -> pd.Series:
+    """Rows of the cell-grid builders (grid-dda, grid-distance and their labelled variants)."""
+    return scenes["builder_name"].astype(str).str.startswith("grid-")
+
+
+def _table1_order(scenes: pd.DataFrame) -> pd.DataFrame:
+    """Table 1's rows in reading order: per dataset, size and backend, the LBVH's modes, then the grids."""
+    return scenes.assign(_v=scenes["size"].astype(float), _g=_grid_rows(scenes)).sort_values(
+        ["dataset", "_v", "backend", "_g", "builder", "mode"], kind="stable")
+
+
+def _frame_vs_fastest(rows: pd.DataFrame) -> dict:
+    """Per Table 1 row (by index): its frame against the fastest exact (range/vote) row of its dataset, size and
+    backend: 'fastest', or 'x1.42' (1.42 times that frame; paper mode is not exact and is compared, not ranked)."""
+    out = {}
+    for _, sub in rows.groupby(["dataset", "dims", "backend"], sort=False):
+        exact = sub[sub["mode"].isin(["range", "vote"]) & sub["frame_ms"].notna()]
+        best = exact["frame_ms"].min() if len(exact) else float("nan")
+        for idx, r in sub.iterrows():
+            if math.isnan(best) or not r["frame_ms"] > 0:
+                out[idx] = NOT_MEASURED
+            elif r["mode"] in ("range", "vote") and r["frame_ms"] == best:
+                out[idx] = "fastest"
+            else:
+                out[idx] = f"x{fmt(r['frame_ms'] / best)}"
+    return out
+
+
+def _per_ray_cell(r) -> str:
+    """'fetches / leaves / samples' per ray entering the volume, n/m where not recorded."""
+    per = _per_ray(r)
+    return " / ".join(NOT_MEASURED if math.isnan(per[k]) else fmt(per[k]) for k in ("fetches", "leaves_visited",
+                                                                                    "samples"))
+
+
 def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
-    """The paper's Table 1: LBVH construction, total frame, naive and no-empty-space times."""
+    """The paper's Table 1 (LBVH construction, total frame, naive and no-empty-space times), with the cell grids
+    beside the LBVH: their rebuild, render and frame, and which structure wins the frame and by how much."""
     if scenes.empty or not (scenes["builder_name"] == "lbvh").any():
         sec.add(Paragraph("No LBVH rows in these results, so Table 1 cannot be drawn.", note=True))
         return
     scenes = primary_scenes(scenes)
-    lbvh = scenes[_plain_lbvh(scenes) & (scenes["tf"] == "sparse")]
+    sparse = scenes["tf"] == "sparse"
+    lbvh = scenes[_plain_lbvh(scenes) & sparse]
     naive = {_key(r, VIEW_SET_COLUMNS): r for _, r in scenes[(scenes["builder_name"] == "naive")
-                                                               & (scenes["tf"] == "sparse")].iterrows()}
-    dense = {_key(r, VIEW_SET_COLUMNS + ("mode",)): r for _, r in scenes[_plain_lbvh(scenes)
-                                                                          & (scenes["tf"] == "dense")].iterrows()}
+                                                               & sparse].iterrows()}
+    dense = {_key(r, VIEW_SET_COLUMNS + ("builder", "mode")): r
+             for _, r in scenes[(_plain_lbvh(scenes) | _grid_rows(scenes)) & (scenes["tf"] == "dense")].iterrows()}
     if lbvh.empty:
         sec.add(Paragraph("No LBVH rows with the sparse transfer function in these results.", note=True))
         return
+    rows = _table1_order(scenes[(_plain_lbvh(scenes) | _grid_rows(scenes)) & sparse])
+    versus = _frame_vs_fastest(rows)
     body = []
-    for _, r in lbvh.assign(_v=lbvh["size"].astype(float)).sort_values(["dataset", "_v", "backend", "mode"]).iterrows():
+    for idx, r in rows.iterrows():
         n = naive.get(_key(r, VIEW_SET_COLUMNS))
-        d = dense.get(_key(r, VIEW_SET_COLUMNS + ("mode",)))
+        d = dense.get(_key(r, VIEW_SET_COLUMNS + ("builder", "mode")))
         nonempty = r["bricks_nonempty"] / r["bricks_total"] if r.get("bricks_total") else float("nan")
-        body.append([r["dataset"], r["dims"], r["backend"], r["mode"], _image(r), int(r["views"]),
+        body.append([r["dataset"], r["dims"], r["backend"], _builder_mode(r), int(r["views"]),
                      f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
-                     fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
+                     fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), versus[idx],
+                     fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
                      fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
-                     _speedup(n, "render_ms", r["render_ms"]), _speedup(n, "frame_ms", r["frame_ms"]),
-                     report_stats.flags(r)])
-    sec.add(Table(["dataset", "dims", "backend", "mode", "image", "views", "non-empty bricks", "LBVH construction ms",
-                   "render ms", "total frame ms", "naive ms", "no-empty-space ms", "render speed-up vs naive",
-                   "frame speed-up vs naive", "flags"], body,
-                  "Sparse transfer function. Total frame = construction + render (the paper rebuilds on every "
-                  "transfer-function change). No empty space: the same LBVH under the dense preset, every brick "
-                  f"non-empty. {SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. {_setting_caption(lbvh)}."))
+                     f"{_speedup(n, 'render_ms', r['render_ms'])} / {_speedup(n, 'frame_ms', r['frame_ms'])}",
+                     _per_ray_cell(r), report_stats.flags(r)])
+    images = ", ".join(dict.fromkeys(_image(r) for _, r in rows.iterrows()))
+    sec.add(Table(["dataset", "dims", "backend", "structure/mode", "views", "non-empty bricks",
+                   "construction ms", "render ms", "total frame ms", "frame vs fastest", "naive ms",
+                   "no-empty-space ms", "speed-up vs naive (render / frame)",
+                   "per ray: fetches / leaves / samples", "flags"], body,
+                  "Sparse transfer function. Structures: the LBVH (plain binary tree, every classification mode) "
+                  "and the cell grids (grid-dda: the brick grid as a macrocell grid, marched by a 3-D DDA; "
+                  "grid-distance<r>: the same with a Chebyshev distance field capped at r for multi-brick jumps). "
+                  "Construction: what a transfer-function change costs, i.e. the LBVH build or the grid rebuild "
+                  "(classification, cell bytes, distance passes). Total frame = construction + render (the paper "
+                  "rebuilds on every transfer-function change). Frame vs fastest: the row's frame over the fastest "
+                  "exact (range/vote) row of the same dataset, size and backend. No empty space: the same structure "
+                  "under the dense preset, every brick non-empty. Per ray entering the volume: node fetches (LBVH) "
+                  "or cell bytes read (grids); leaves entered or bricks marched; samples taken. "
+                  f"{SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. Images: {images}. "
+                  f"{_setting_caption(lbvh)}."))
 
 
 def _plain_lbvh(scenes: pd.DataFrame) -> pd.Series:
@@ -432,6 +483,7 @@ BUILD_COLUMNS = IDENTITY_COLUMNS + (
     ("max depth", lambda r, n: fmt(r.get("max_depth"))),
     ("SAH cost", lambda r, n: fmt(r.get("sah_cost"))),
     ("sibling overlap", lambda r, n: fmt(r.get("overlapping_fraction"), 2)),
+    ("grid cap / mean empty radius", lambda r, n: _grid_radii(r)),
     ("flags", lambda r, n: report_stats.flags(r)),
 )
 RENDER_COLUMNS = IDENTITY_COLUMNS + (
@@ -440,13 +492,21 @@ RENDER_COLUMNS = IDENTITY_COLUMNS + (
     ("frame ms", lambda r, n: fmt_iqr(r["frame_ms"], r["frame_ms_iqr"])),
     ("render speed-up vs naive", lambda r, n: _speedup(n, "render_ms", _render_with_enumeration(r))),
     ("frame speed-up vs naive", lambda r, n: _speedup(n, "frame_ms", r["frame_ms"])),
-    ("node fetches / ray", lambda r, n: fmt(_per_ray(r)["fetches"])),
-    ("box tests / ray", lambda r, n: fmt(_per_ray(r)["box_tests"])),
-    ("leaves entered / ray", lambda r, n: fmt(_per_ray(r)["leaves_visited"])),
+    ("node fetches or cell reads / ray", lambda r, n: fmt(_per_ray(r)["fetches"])),
+    ("box tests or DDA steps / ray", lambda r, n: fmt(_per_ray(r)["box_tests"])),
+    ("leaves entered or bricks marched / ray", lambda r, n: fmt(_per_ray(r)["leaves_visited"])),
     ("samples / ray", lambda r, n: fmt(_per_ray(r)["samples"])),
     ("render path", lambda r, n: _path_label(r)),
 )
 BUILDER_TABLES = (("construction and tree", BUILD_COLUMNS), ("rendering and frame", RENDER_COLUMNS))
+
+
+def _grid_radii(row) -> str:
+    """'8 / 3.94' for a cell grid (its distance cap, the mean radius of its empty cells), n/m otherwise."""
+    cap, mean = (pd.to_numeric(row.get(k), errors="coerce") for k in ("max_radius", "mean_empty_radius"))
+    if cap is None or mean is None or math.isnan(cap) or math.isnan(mean):
+        return NOT_MEASURED
+    return f"{int(cap)} / {fmt(mean)}"
 
 
 def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures: list) -> None:
@@ -474,10 +534,13 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
                       "(Embree's own SAH tree, imported and rendered by the engine's traversal like the others); "
                       "classify + commit for embree-recast (Embree's ray-tracing scene, enumerated by recasting rays "
                       "from Python: it measures that loop, not a tree); classify + "
-                      "the obvhs builder call (process start, file I/O and import listed apart in the rows). Embree's "
+                      "the obvhs builder call (process start, file I/O and import listed apart in the rows); "
+                      "classify + cell bytes + distance passes for the cell grids (grid-dda, grid-distance), all "
+                      "PLOC phases for ploc-r<radius>. Embree's "
                       "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
                       "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
-                      "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken. "
+                      "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken; "
+                      "for the cell grids, cell bytes read, DDA steps (events and jumps) and bricks marched. "
                       "Render path: the path that drew the image; 'auto' marks the engine's choice by its cost model "
                       "from a probe of the image (naive marching or the tree), 'forced' a path the caller fixed."))
 

@@ -36,7 +36,7 @@ from harness.timing import measure_interleaved
 FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
                      "disjoint_leaves", "tree_shape", "width", "wide_nodes", "wide_leaves", "mean_children",
-                     "merged_leaves")
+                     "merged_leaves", "max_radius", "mean_empty_radius")
 RENDERS_DIR, DIFFS_DIR, TREES_DIR = "renders", "diffs", "trees"
 MAX_SAVED_TREE_BRICKS = 500_000  # larger builds are not saved for the 3-D view (file size, pyvista time)
 

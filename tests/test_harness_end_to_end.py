@@ -93,7 +93,9 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
 def test_tiny_report_has_every_section(tiny_report):
     found = assert_report_complete(tiny_report)
     assert "aneurism" in found["table1"] and "nbody" in found["table1"]
-    assert all(b in found["builders"] for b in ("obvhs-fastest", "embree-sah", "embree-recast"))
+    assert all(b in found["table1"] for b in ("grid-dda", "grid-distance", "fastest"))
+    assert all(b in found["builders"] for b in ("obvhs-fastest", "embree-sah", "embree-recast", "ploc-r8", "grid-dda",
+                                                "grid-distance"))
     rows = read_results(tiny_report)
     unequal = rows[~rows["image_equal"].astype(bool)]
     assert set(unequal["mode"]) <= {"paper"}  # only the paper's voting (no apron) may differ from naive
