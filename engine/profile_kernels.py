@@ -1,7 +1,7 @@
 """Runs each kernel the GPU targets depend on exactly once, for a profiler to attach to:
 vote and paper classification, a range build, naive and BVH renders of the n-body volume.
 
-    ncu --kernel-name regex:'vote_cells_u8|vote_voxels_u8|PixelRenderer' --section SpeedOfLight \
+    ncu --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \
         python -m engine.profile_kernels --size 1024 --image 2160
 
 Not a benchmark (no repeats, no timing printed beyond the engine's own): see `bvhbench bench-gpu`.
