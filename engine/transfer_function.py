@@ -85,14 +85,5 @@ class TransferFunction:
         out[:, 3] = np.where(a >= 1.0, 1.0, 1.0 - np.power(1.0 - a, float(step))).astype(np.float32)
         return out
 
-    def nonzero_alpha_range(self) -> tuple[float, float] | None:
-        """Smallest and largest table value whose alpha is non-zero (None if all zero)."""
-        idx = np.nonzero(self.table[:, 3] > 0)[0]
-        if idx.size == 0:
-            return None
-        lo, hi = self.domain
-        step = (hi - lo) / (self.size - 1)
-        return lo + idx[0] * step, lo + idx[-1] * step
-
     def __repr__(self) -> str:
         return f"TransferFunction(n={self.size}, domain={self.domain})"

@@ -18,11 +18,6 @@ BIMODAL_FLOOR_MS = 0.005  # repeats below this (a skipped phase, a cached tree) 
 BIMODAL_MIN_MAX_MS = 0.1  # a timing whose slowest repeat is faster than this is scheduler noise, not judged
 
 
-def timing_columns(rows: pd.DataFrame, base: tuple) -> list[str]:
-    """The base timing columns present in rows, then every phase_*_ms column."""
-    return [c for c in base if c in rows] + [c for c in rows.columns if c.startswith("phase_") and c.endswith("_ms")]
-
-
 def max_over_min(values: pd.Series) -> float:
     """max/min of the timings at or above BIMODAL_FLOOR_MS (nan when fewer than two, or all under
     BIMODAL_MIN_MAX_MS)."""

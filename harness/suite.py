@@ -49,9 +49,6 @@ SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
 # [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels
 # (fixed `seed`) of the first `views` views of each scene, the reference marched at `reference_step`.
 ACCURACY_KEYS = ("pixels", "views", "reference_step", "seed")
-# The columns Configuration.fields() writes into every result row: a configuration's identity.
-CONFIG_COLUMNS = ("dataset", "size", "dtype", "seed", "tf", "builder", "builder_name", "builder_options", "backend",
-                  "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera", "rot_x", "rot_y", "rot_z")
 
 
 @dataclass(frozen=True)
