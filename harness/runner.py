@@ -269,9 +269,6 @@ class Runner:
         except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
-        if not data.array.flags.writeable:
-            # the cache memory-maps large volumes read-only; engine.Volume takes writable arrays only
-            data.array = np.array(data.array)
         generate_s = time.perf_counter() - started
         self.log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) ready in {generate_s:.1f} s")
         for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():

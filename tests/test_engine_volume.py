@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import engine
+from conftest import assert_images_equal
 from volumes import blobs, threshold_tf
 
 
@@ -116,3 +117,20 @@ def test_read_only_and_memory_mapped_arrays(tmp_path):
     ref = engine.Volume(arr).brick_value_ranges()
     assert np.array_equal(engine.Volume(ro).brick_value_ranges(), ref)
     assert np.array_equal(engine.Volume(mapped).brick_value_ranges(), ref)
+
+
+def test_read_only_memory_map_renders_like_the_array(tmp_path):
+    """A read-only memory map goes to the engine as it is and gives the images of the in-memory array."""
+    arr = blobs((30, 26, 33))
+    np.save(tmp_path / "v.npy", arr)
+    mapped = np.load(tmp_path / "v.npy", mmap_mode="r")
+    assert not mapped.flags.writeable
+    tf = threshold_tf()
+    images = []
+    for data in (arr, mapped):
+        volume = engine.Volume(data, brick_size=8)
+        tree, _ = engine.build_lbvh(volume, tf, mode="range", cache=False)
+        camera = engine.OrthoCamera.fit(volume, 40, 36, (20.0, 35.0, 0.0))
+        images.append([engine.render(volume, tf, camera, accel)[0] for accel in (None, tree)])
+    for name, want, got in zip(("naive", "lbvh"), images[0], images[1]):
+        assert_images_equal(got, want, f"memmap_{name}")

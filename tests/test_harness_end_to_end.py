@@ -46,6 +46,23 @@ def tiny_report(tmp_path_factory, dataset_cache):
     return out
 
 
+def small_suite(name: str, builders: str, extra: str = ""):
+    """A one-repeat suite of the aneurism-like 48^3 volume at 16x16 pixels; builders and extra axes as TOML."""
+    return parse_suite(f"""
+name = "{name}"
+[timing]
+warmup = 0
+min_repeats = 1
+max_repeats = 1
+[axes]
+dataset = ["aneurism"]
+size = [48]
+builder = {builders}
+image = [[16, 16]]
+{extra}
+""")
+
+
 def sections(html: str) -> dict:
     """{anchor: section html} of a report page."""
     parts = re.findall(r'<section id="([^"]+)">(.*?)</section>', html, flags=re.S)
@@ -173,20 +190,8 @@ def test_report_without_renders_or_accuracy_says_what_is_missing(tiny_report, tm
 
 
 def test_interrupted_run_keeps_finished_configurations_and_resumes(tmp_path, dataset_cache, monkeypatch):
-    suite = parse_suite("""
-name = "resume"
-[timing]
-warmup = 0
-min_repeats = 1
-max_repeats = 1
-[axes]
-dataset = ["aneurism"]
-size = [48]
-builder = ["naive", "lbvh"]
-mode = ["range", "vote", "paper"]
-image = [[16, 16]]
-rotations = [[0, 0, 0], [30, 45, 0]]
-""")
+    suite = small_suite("resume", builders='["naive", "lbvh"]', extra='mode = ["range", "vote", "paper"]\n'
+                        'rotations = [[0, 0, 0], [30, 45, 0]]')
     real_measure = runner_module.measure_interleaved
     calls = {"n": 0}
 
@@ -219,18 +224,7 @@ def test_suite_without_configurations_for_this_machine_is_refused(capsys, tmp_pa
 
 
 def test_failing_builder_is_recorded_with_its_reason(tmp_path, dataset_cache):
-    suite = parse_suite("""
-name = "failing"
-[timing]
-warmup = 0
-min_repeats = 1
-max_repeats = 1
-[axes]
-dataset = ["aneurism"]
-size = [48]
-builder = ["naive", { name = "lbvh", refit = "sideways" }]
-image = [[16, 16]]
-""")
+    suite = small_suite("failing", builders='["naive", { name = "lbvh", refit = "sideways" }]')
     summary = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
     assert summary.failed == 1 and summary.measured == 1
     rows = read_results(tmp_path)
@@ -280,3 +274,29 @@ def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_ever
                            + "x" * 400 + '</td></tr></table></div></body></html>')
     check = _chromium_image_check(broken_page, tmp_path)
     assert check["broken"] == ["missing.png"] and len(check["too_wide"]) == 1  # the checks can fail
+
+
+def test_runner_hands_a_memory_mapped_volume_to_the_engine_uncopied(tmp_path, dataset_cache, monkeypatch):
+    """The cache memory-maps large volumes read-only; the runner gives that map to engine.Volume as it is (a
+    copy would cost the volume's size in memory: 8 GB at 2048^3) and its images still equal naive's."""
+    import numpy as np
+
+    import engine
+    from datasets_gen import cache
+
+    monkeypatch.setattr(cache, "MMAP_THRESHOLD_BYTES", 0)
+    handed = []
+
+    class RecordingVolume(engine.Volume):
+        """engine.Volume that records what array it was given."""
+
+        def __init__(self, array, *args, **kwargs):
+            handed.append((isinstance(array, np.memmap), array.flags.writeable))
+            super().__init__(array, *args, **kwargs)
+
+    monkeypatch.setattr(engine, "Volume", RecordingVolume)
+    suite = small_suite("memmap", builders='["naive", "lbvh"]', extra='mode = ["range"]')
+    summary = run_suite(suite, tmp_path, progress=False, log=lambda *_: None, backends=["cpu"])
+    assert summary.measured == 2 and summary.failed == 0
+    assert handed == [(True, False)]
+    assert read_results(tmp_path)["image_equal"].astype(bool).all()
