@@ -40,11 +40,6 @@ class RenderInfo:
     cost_bvh: float = 0.0
     probe_ms: float = 0.0
 
-    @property
-    def samples_per_ray(self) -> float:
-        """Mean samples per ray that took a sample."""
-        return self.samples / self.rays_hit if self.rays_hit else 0.0
-
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
         n = self.rays_in_volume or 1
