@@ -109,8 +109,8 @@ class WideTree:
 
 @dataclass
 class TreeStats:
-    """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability, and for wide
-    trees the wide nodes' own counts."""
+    """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability and overlap, the
+    depth of every node, and for wide trees the wide nodes' own counts."""
     nodes: int
     leaves: int
     internal: int
@@ -119,7 +119,9 @@ class TreeStats:
     depth_histogram: list = field(default_factory=list)  # leaves per depth (root depth 0)
     sah_cost: float = 0.0
     separable: bool = True
-    overlapping_siblings: int = 0
+    overlapping_siblings: int = 0   # internal nodes whose two children no axis-aligned plane separates
+    overlapping_fraction: float = 0.0     # overlapping_siblings over all internal nodes
+    overlap_volume_fraction: float = 0.0  # mean over those of intersection / smaller child's volume
     disjoint_leaves: bool = True  # no two leaf boxes share a brick cell (needed by the ordered traversal)
     width: int = 2                # children per traversed node
     wide_nodes: int = 0           # wide nodes (width 4/8)
@@ -127,10 +129,13 @@ class TreeStats:
     wide_max_depth: int = 0       # deepest wide node (root 0)
     mean_children: float = 0.0    # children per traversed internal node
     merged_leaves: int = 0        # traversed leaves that hold more than one brick
+    # (M,) int32 depth of every binary node (root 0), read-only; not a result-row field.
+    node_depths: np.ndarray = field(default_factory=lambda: frozen_copy(np.zeros(0), np.int32), repr=False,
+                                    compare=False)
 
     def as_dict(self) -> dict:
-        """Plain dict for result rows."""
-        return dict(self.__dict__)
+        """Plain dict of the scalar fields and the depth histogram, for result rows."""
+        return {k: v for k, v in self.__dict__.items() if k != "node_depths"}
 
 
 class Tree:
@@ -245,6 +250,19 @@ class Tree:
         return f"Tree(builder={self.builder!r}, nodes={self.node_count}, bricks={self.bricks.count}, backend={self.backend!r})"
 
 
+def _box_volume(lo, hi):
+    return np.prod(np.maximum(hi.astype(np.float64) - lo.astype(np.float64), 0.0), axis=-1)
+
+
+def _overlap_volume_fraction(a_lo, a_hi, b_lo, b_hi) -> float:
+    """Mean over sibling pairs of their intersection volume over the smaller child's volume (0 if none)."""
+    if a_lo.shape[0] == 0:
+        return 0.0
+    inter = _box_volume(np.maximum(a_lo, b_lo), np.minimum(a_hi, b_hi))
+    smaller = np.minimum(_box_volume(a_lo, a_hi), _box_volume(b_lo, b_hi))
+    return float(np.mean(np.where(smaller > 0, inter / np.where(smaller > 0, smaller, 1.0), 0.0)))
+
+
 def _surface(lo, hi):
     e = np.maximum(hi.astype(np.float64) - lo, 0.0)
     return 2.0 * (e[..., 0] * e[..., 1] + e[..., 1] * e[..., 2] + e[..., 2] * e[..., 0])
@@ -321,6 +339,7 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
     a_lo, a_hi, b_lo, b_hi = lo[left[inner]], hi[left[inner]], lo[right[inner]], hi[right[inner]]
     separated = np.any((a_hi <= b_lo) | (b_hi <= a_lo), axis=1)
     separable = bool(np.all(separated))
+    overlapping = ~separated
     root_area = _surface(lo[0], hi[0])
     sah = 0.0
     if root_area > 0:
@@ -328,11 +347,15 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
     return TreeStats(
         nodes=int(m), leaves=int(leaves.size), internal=int(inner.size), bricks=bricks.count, max_depth=max_depth,
         depth_histogram=np.bincount(depth[leaves]).tolist(), sah_cost=sah,
-        separable=separable, overlapping_siblings=int(np.count_nonzero(~separated)),
+        separable=separable, overlapping_siblings=int(np.count_nonzero(overlapping)),
+        overlapping_fraction=float(np.count_nonzero(overlapping) / inner.size) if inner.size else 0.0,
+        overlap_volume_fraction=_overlap_volume_fraction(a_lo[overlapping], a_hi[overlapping], b_lo[overlapping],
+                                                         b_hi[overlapping]),
         # Separated siblings everywhere make all leaves disjoint (each pair has a separated
         # common ancestor), so the cell check is needed for overlapping trees only.
         disjoint_leaves=True if separable else _leaves_disjoint(lo[leaves], hi[leaves], bricks),
         mean_children=2.0 if inner.size else 0.0, merged_leaves=int(np.count_nonzero(count > 1)),
+        node_depths=frozen_copy(depth, np.int32),
     )
 
 
@@ -472,6 +495,14 @@ class BrickSequence:
     def rays(self) -> int:
         """Number of rays."""
         return self.offsets.size - 1
+
+    def of_ray(self, ray: int) -> np.ndarray:
+        """The ordered brick indices of one ray."""
+        return self.brick_indices[self.offsets[ray]:self.offsets[ray + 1]]
+
+    def counts(self) -> np.ndarray:
+        """(rays,) int64 number of bricks each ray visits."""
+        return np.diff(self.offsets)
 
     def linear_ids(self) -> np.ndarray:
         """Brick linear ids of every list entry (what the engine marches)."""

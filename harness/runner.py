@@ -104,19 +104,6 @@ def _tree_rows(result) -> dict:
     return out
 
 
-def _node_depths(left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """Depth of every node of a common Tree (root 0; an internal node has right >= 0)."""
-    depth = np.full(left.size, -1, dtype=np.int32)
-    depth[0] = 0
-    level, d = np.array([0]), 0
-    while level.size:
-        inner = level[right[level] >= 0]
-        level = np.concatenate([left[inner], right[inner]])
-        d += 1
-        depth[level] = d
-    return depth
-
-
 def _save_tree(result, path: Path) -> Path | None:
     """Writes the brick boxes and, for tree builders, node boxes, node depths and each brick's position in
     leaf order as .npz (the input of harness.leaves_view); None if the build has no bricks."""
@@ -136,7 +123,7 @@ def _save_tree(result, path: Path) -> Path | None:
         offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         leaf_order = np.zeros(result.bricks.count, dtype=np.int32)
         leaf_order[a["prims"][starts + offsets]] = np.repeat(np.arange(leaves.size, dtype=np.int32), counts)
-        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=_node_depths(left, right), leaf_order=leaf_order)
+        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=result.accelerator.stats.node_depths, leaf_order=leaf_order)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **arrays)
     return path

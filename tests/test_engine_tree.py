@@ -26,6 +26,21 @@ def test_validate_stats(built):
     assert np.allclose(world[:, :3], tree.arrays["lo"] * np.array(v.spacing) + np.array(v.origin))
 
 
+def test_node_depths_and_overlap_join_the_stats(built):
+    _, tree = built
+    s = tree.stats
+    a = tree.arrays
+    inner = np.flatnonzero(a["right"] >= 0)
+    depth = s.node_depths
+    assert depth.shape == (tree.node_count,) and depth[0] == 0 and not depth.flags.writeable
+    assert np.all(depth[a["left"][inner]] == depth[inner] + 1) and np.all(depth[a["right"][inner]] == depth[inner] + 1)
+    leaves = np.flatnonzero(a["right"] < 0)
+    assert depth[leaves].max() == s.max_depth and np.bincount(depth[leaves]).tolist() == s.depth_histogram
+    assert s.overlapping_fraction == 0.0 and s.overlap_volume_fraction == 0.0
+    row = s.as_dict()
+    assert "node_depths" not in row and {"overlapping_fraction", "overlap_volume_fraction"} <= set(row)
+
+
 def _copy(tree):
     return {k: np.array(tree.arrays[k]) for k in ("lo", "hi", "left", "right", "prims")}
 
