@@ -16,9 +16,9 @@ Modules:
 - ``render_build``: one frame with any result (tree, Embree brick lists, or naive);
 - ``embree``: Embree's SAH BVH over the brick boxes and the front-to-back brick enumeration;
 - ``brick_sequences``: the per-ray brick-list rule (shared with the engine) and its
-  brute-force reference, CSR lists;
+  brute-force reference, as ``engine.BrickSequence``;
 - ``obvhs``: builds and runs the ``obvhs_bvh`` Rust crate (``baselines/obvhs_bvh``) and
-  imports its Bvh2 into the common tree;
-- ``tree_arrays``: the common tree's array layout and the sibling-overlap measure;
+  imports its Bvh2 as an ``engine.Tree``;
+- ``embree_sah``: Embree's own SAH BVH (``rtcBuildBVH``), imported as an ``engine.Tree``;
 - ``bench_builders``: the builder benchmark (``python -m baselines.bench_builders``).
 """

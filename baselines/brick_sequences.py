@@ -21,53 +21,34 @@ before and after it, so no sample is lost. The bricks on a ray are listed in inc
 ``t_in`` (ties broken by brick index); their open intervals are disjoint.
 
 ``brute_force_sequences`` evaluates the rule against every brick (the reference used in the
-tests); ``baselines.embree`` produces the same lists with Embree.
+tests); ``baselines.embree`` produces the same lists with Embree. Both return an
+``engine.BrickSequence``; the CSR helpers here build its (offsets, brick indices) arrays.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-
-@dataclass(frozen=True)
-class BrickSequences:
-    """Ordered brick lists for R rays in CSR form: ray r visits ``bricks[offsets[r]:offsets[r+1]]``."""
-
-    offsets: np.ndarray  # (R + 1,) int64, offsets[0] == 0, non-decreasing
-    bricks: np.ndarray  # (offsets[-1],) int32 indices into the BrickSet's coords
-
-    @property
-    def ray_count(self) -> int:
-        """Number of rays R."""
-        return int(self.offsets.shape[0] - 1)
-
-    def of_ray(self, ray: int) -> np.ndarray:
-        """Return the ordered brick indices of one ray."""
-        return self.bricks[self.offsets[ray] : self.offsets[ray + 1]]
-
-    def counts(self) -> np.ndarray:
-        """Return the number of bricks each ray visits, (R,) int64."""
-        return np.diff(self.offsets)
-
-    @staticmethod
-    def from_pairs(ray_count: int, rays: np.ndarray, bricks: np.ndarray, t_in: np.ndarray) -> "BrickSequences":
-        """Group (ray, brick, t_in) triples into CSR lists ordered by t_in, then by brick index."""
-        rays = np.asarray(rays, dtype=np.int64)
-        bricks = np.asarray(bricks, dtype=np.int32)
-        order = np.lexsort((bricks, np.asarray(t_in, dtype=np.float64), rays))
-        offsets = np.zeros(ray_count + 1, dtype=np.int64)
-        np.cumsum(np.bincount(rays, minlength=ray_count), out=offsets[1:])
-        return BrickSequences(offsets=offsets, bricks=np.ascontiguousarray(bricks[order]))
+import engine
 
 
-def concatenate_sequences(parts: list) -> BrickSequences:
-    """Join CSR lists of consecutive ray ranges into one (rays of ``parts[0]`` first)."""
+def csr_from_pairs(ray_count: int, rays: np.ndarray, bricks: np.ndarray, t_in: np.ndarray):
+    """(offsets (R + 1,) int64, brick indices int32) of (ray, brick, t_in) triples, each ray's bricks ordered
+    by t_in, then by brick index."""
+    rays = np.asarray(rays, dtype=np.int64)
+    bricks = np.asarray(bricks, dtype=np.int32)
+    order = np.lexsort((bricks, np.asarray(t_in, dtype=np.float64), rays))
+    offsets = np.zeros(ray_count + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rays, minlength=ray_count), out=offsets[1:])
+    return offsets, np.ascontiguousarray(bricks[order])
+
+
+def concatenate_csr(parts: list):
+    """Join (offsets, brick indices) pairs of consecutive ray ranges into one (rays of ``parts[0]`` first)."""
     if not parts:
-        return BrickSequences(np.zeros(1, np.int64), np.zeros(0, np.int32))
-    shifts = np.cumsum([0] + [int(p.offsets[-1]) for p in parts[:-1]])
-    offsets = np.concatenate([parts[0].offsets[:1]] + [p.offsets[1:] + shift for p, shift in zip(parts, shifts)])
-    return BrickSequences(offsets=offsets.astype(np.int64), bricks=np.concatenate([p.bricks for p in parts]).astype(np.int32))
+        return np.zeros(1, np.int64), np.zeros(0, np.int32)
+    shifts = np.cumsum([0] + [int(offsets[-1]) for offsets, _ in parts[:-1]])
+    offsets = np.concatenate([parts[0][0][:1]] + [o[1:] + shift for (o, _), shift in zip(parts, shifts)])
+    return offsets.astype(np.int64), np.concatenate([indices for _, indices in parts]).astype(np.int32)
 
 
 def as_ray_arrays(entry: np.ndarray, direction: np.ndarray, length: np.ndarray):
@@ -116,33 +97,26 @@ def ray_brick_intervals(
     return t_in, t_out, planes_ok & (t_in < t_out)
 
 
-def brute_force_sequences(
-    entry: np.ndarray,
-    direction: np.ndarray,
-    length: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    extent,
-    chunk: int = 4096,
-) -> BrickSequences:
-    """Reference enumeration: test every ray against every brick box, O(R * n)."""
+def brute_force_sequences(entry: np.ndarray, direction: np.ndarray, length: np.ndarray, bricks: engine.BrickSet,
+                          chunk: int = 4096) -> engine.BrickSequence:
+    """Reference enumeration: test every ray against every box of ``bricks`` (in its volume of ``bricks.dims``),
+    O(R * n)."""
     entry, direction, length = as_ray_arrays(entry, direction, length)
-    lo = np.asarray(lo, dtype=np.float32).reshape(-1, 3)
-    hi = np.asarray(hi, dtype=np.float32).reshape(-1, 3)
+    lo, hi = bricks.boxes()
     ray_count = entry.shape[0]
-    rays, bricks, t_ins = [], [], []
+    rays, found, t_ins = [], [], []
     step = max(1, chunk // max(1, lo.shape[0]))
     for start in range(0, ray_count, step):
         sl = slice(start, min(ray_count, start + step))
         t_in, _, on = ray_brick_intervals(
-            entry[sl, None, :], direction[sl, None, :], length[sl, None], lo[None], hi[None], extent
+            entry[sl, None, :], direction[sl, None, :], length[sl, None], lo[None], hi[None], bricks.dims
         )
         r, b = np.nonzero(on)
         rays.append(r + start)
-        bricks.append(b)
+        found.append(b)
         t_ins.append(t_in[r, b])
-    if not rays:
-        return BrickSequences(np.zeros(ray_count + 1, np.int64), np.zeros(0, np.int32))
-    return BrickSequences.from_pairs(
-        ray_count, np.concatenate(rays), np.concatenate(bricks), np.concatenate(t_ins)
-    )
+    if rays:
+        offsets, indices = csr_from_pairs(ray_count, np.concatenate(rays), np.concatenate(found), np.concatenate(t_ins))
+    else:
+        offsets, indices = np.zeros(ray_count + 1, np.int64), np.zeros(0, np.int32)
+    return engine.BrickSequence(offsets, indices, bricks, builder="brute-force")

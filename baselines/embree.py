@@ -47,7 +47,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from baselines.brick_sequences import BrickSequences, as_ray_arrays, concatenate_sequences, ray_brick_intervals
+import engine
+from baselines.brick_sequences import as_ray_arrays, concatenate_csr, csr_from_pairs, ray_brick_intervals
 
 DEFAULT_MAX_THREADS = 4
 BOX_PAD = 1.0 / 64.0
@@ -120,8 +121,9 @@ class _ClassScene:
 
 @dataclass
 class EmbreeBrickScene:
-    """Embree scenes over the non-empty brick boxes; ``sequences`` enumerates bricks front to back."""
+    """Embree scenes over the boxes of an engine BrickSet; ``sequences`` enumerates bricks front to back."""
 
+    bricks: engine.BrickSet
     lo: np.ndarray
     hi: np.ndarray
     extent: tuple
@@ -129,18 +131,13 @@ class EmbreeBrickScene:
     _classes: list = field(default_factory=list, repr=False)
 
     @classmethod
-    def build(cls, lo: np.ndarray, hi: np.ndarray, coords: np.ndarray, extent, robust: bool = True):
-        """Build the 8 parity-class scenes over boxes [lo, hi] of bricks at ``coords``; times mesh and commit."""
+    def from_brick_set(cls, bricks: engine.BrickSet, extent, robust: bool = True):
+        """Build the 8 parity-class scenes over the boxes of ``bricks`` (``.boxes()``, ``.coords``) in a volume of
+        ``extent`` (nx, ny, nz); times mesh and commit."""
         EmbreeScene, TriangleMesh = _import_embreex()
-        lo = np.ascontiguousarray(lo, dtype=np.float32).reshape(-1, 3)
-        hi = np.ascontiguousarray(hi, dtype=np.float32).reshape(-1, 3)
-        coords = np.asarray(coords).reshape(-1, 3)
-        if not (lo.shape == hi.shape == coords.shape):
-            raise ValueError(f"lo {lo.shape}, hi {hi.shape} and coords {coords.shape} must agree")
-        if np.any(lo > hi):
-            raise ValueError("a brick box has lo > hi")
-        result = cls(lo=lo, hi=hi, extent=tuple(float(v) for v in extent))
-        klass = parity_class(coords)
+        lo, hi = (np.ascontiguousarray(v) for v in bricks.boxes())
+        result = cls(bricks=bricks, lo=lo, hi=hi, extent=tuple(float(v) for v in extent))
+        klass = parity_class(bricks.coords)
         mesh_ms = 0.0
         commit_ms = 0.0
         empty = np.zeros((0, 3), dtype=np.float32)
@@ -160,12 +157,6 @@ class EmbreeBrickScene:
             result._classes.append(_ClassScene(scene=scene, bricks=members, boxes=boxes))
         result.timings_ms = {"mesh": mesh_ms, "commit": commit_ms}
         return result
-
-    @classmethod
-    def from_brick_set(cls, bricks, extent, robust: bool = True):
-        """Build from an engine BrickSet (``.boxes()`` and ``.coords``) in a volume of ``extent`` (nx, ny, nz)."""
-        lo, hi = bricks.boxes()
-        return cls.build(lo, hi, bricks.coords, extent, robust=robust)
 
     @property
     def brick_count(self) -> int:
@@ -207,8 +198,8 @@ class EmbreeBrickScene:
             return np.zeros(0, np.int64), np.zeros(0, np.int32)
         return np.concatenate(rays_found), np.concatenate(bricks_found)
 
-    def _chunk_sequences(self, e, d, length) -> BrickSequences:
-        """Exact brick lists of a chunk of rays, over all classes."""
+    def _chunk_sequences(self, e, d, length):
+        """Exact brick lists of a chunk of rays, over all classes: (offsets, brick indices)."""
         zero = d == 0
         norm = np.sqrt((d.astype(np.float64) ** 2).sum(axis=1))
         rays = {
@@ -222,14 +213,16 @@ class EmbreeBrickScene:
         }
         found = [self._candidates_of_class(part, rays) for part in self._classes]
         if not found:
-            return BrickSequences(np.zeros(e.shape[0] + 1, np.int64), np.zeros(0, np.int32))
+            return np.zeros(e.shape[0] + 1, np.int64), np.zeros(0, np.int32)
         ray_ids = np.concatenate([f[0] for f in found])
         bricks = np.concatenate([f[1] for f in found])
         t_in, _, on = ray_brick_intervals(e[ray_ids], d[ray_ids], length[ray_ids], self.lo[bricks], self.hi[bricks], self.extent)
-        return BrickSequences.from_pairs(e.shape[0], ray_ids[on], bricks[on], t_in[on])
+        return csr_from_pairs(e.shape[0], ray_ids[on], bricks[on], t_in[on])
 
-    def sequences(self, entry, direction, length, threads: int | None = None, chunk: int = 16384) -> BrickSequences:
-        """Return each ray's bricks front to back (the rule of ``baselines.brick_sequences``) as CSR.
+    def sequences(self, entry, direction, length, threads: int | None = None, chunk: int = 16384,
+                  builder: str = "embree") -> engine.BrickSequence:
+        """Return each ray's bricks front to back (the rule of ``baselines.brick_sequences``) as an
+        ``engine.BrickSequence`` over this scene's BrickSet.
 
         ``entry``/``direction``/``length`` are the engine's voxel-space rays (any leading shape,
         flattened in C order). Chunks of ``chunk`` rays are cast on ``threads`` Python threads
@@ -253,4 +246,5 @@ class EmbreeBrickScene:
         else:
             with ThreadPoolExecutor(max_workers=threads) as pool:
                 parts = list(pool.map(run_chunk, starts))
-        return concatenate_sequences(parts)
+        offsets, indices = concatenate_csr(parts)
+        return engine.BrickSequence(offsets, indices, self.bricks, builder=builder)

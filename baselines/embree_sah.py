@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.tree_arrays import TreeArrays
+import engine
 
 SOURCE = Path(__file__).resolve().parent / "embree_sah_native" / "embree_sah.cpp"
 BUILD_DIR = SOURCE.parent / "build"
@@ -74,22 +74,23 @@ def ensure_library() -> ctypes.CDLL:
 
 @dataclass(frozen=True)
 class EmbreeSahBuild:
-    """A build: the tree in the common layout and its timings (``builder``: rtcBuildBVH alone, ms)."""
+    """A build: the imported engine Tree and its timings (``builder``: rtcBuildBVH alone; ``call``: the ctypes
+    call; ``import``: engine.Tree.from_arrays; ms)."""
 
-    tree: TreeArrays
+    tree: engine.Tree
     timings_ms: dict
 
 
-def build(lo: np.ndarray, hi: np.ndarray, max_leaf: int = 1, quality: str = "medium", traversal_cost: float = 1.0,
-          intersection_cost: float = 1.0) -> EmbreeSahBuild:
-    """Embree's SAH BVH over boxes [lo, hi] ((n, 3) each), flattened depth first (RuntimeError if Embree fails)."""
+def build(bricks: engine.BrickSet, max_leaf: int = 1, quality: str = "medium", traversal_cost: float = 1.0,
+          intersection_cost: float = 1.0, backend: str = "cpu") -> EmbreeSahBuild:
+    """Embree's SAH BVH over the boxes of ``bricks``, flattened depth first and imported as an engine Tree on
+    ``backend`` (RuntimeError if Embree fails, ValueError if the engine refuses the tree)."""
     if quality not in QUALITY:
         raise ValueError(f"quality must be one of {tuple(QUALITY)}, got {quality!r}")
     if max_leaf < 1:
         raise ValueError(f"max_leaf must be at least 1, got {max_leaf}")
     lib = ensure_library()
-    lo = np.ascontiguousarray(lo, dtype=np.float32).reshape(-1, 3)
-    hi = np.ascontiguousarray(hi, dtype=np.float32).reshape(-1, 3)
+    lo, hi = (np.ascontiguousarray(v) for v in bricks.boxes())
     n = lo.shape[0]
     cap = max(1, 2 * n - 1)
     out_lo, out_hi = np.zeros((cap, 3), np.float32), np.zeros((cap, 3), np.float32)
@@ -102,5 +103,8 @@ def build(lo: np.ndarray, hi: np.ndarray, max_leaf: int = 1, quality: str = "med
     if code != 0:
         raise RuntimeError(f"Embree's rtcBuildBVH failed (error {code}) over {n} boxes")
     m = int(nodes[0])
-    tree = TreeArrays(out_lo[:m], out_hi[:m], left[:m], right[:m], prims[:n] if m else prims[:0])
-    return EmbreeSahBuild(tree, {"builder": float(ms[0]), "call": call_ms})
+    start = time.perf_counter()
+    tree = engine.Tree.from_arrays(out_lo[:m], out_hi[:m], left[:m], right[:m], prims[:n] if m else prims[:0],
+                                   bricks=bricks, backend=backend, builder="embree-sah")
+    import_ms = (time.perf_counter() - start) * 1e3
+    return EmbreeSahBuild(tree, {"builder": float(ms[0]), "call": call_ms, "import": import_ms})

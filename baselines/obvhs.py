@@ -1,4 +1,4 @@
-"""obvhs baseline: runs the ``obvhs_bvh`` Rust binary and imports its Bvh2 into the common tree.
+"""obvhs baseline: runs the ``obvhs_bvh`` Rust binary and imports its Bvh2 as an ``engine.Tree``.
 
 Algorithm (in the binary, obvhs 0.4.0): PLOC (Meister & Bittner, "Parallel Locally-Ordered
 Clustering for Bounding Volume Hierarchy Construction", IEEE TVCG 24(3), 2018), then
@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.tree_arrays import TreeArrays
+import engine
 
 CRATE_DIR = Path(__file__).resolve().parent / "obvhs_bvh"
 BINARY_NAME = "obvhs_bvh"
@@ -181,8 +181,9 @@ def read_hits(path) -> np.ndarray:
     return np.frombuffer(data, dtype="<u4", count=count, offset=12).astype(np.uint32)
 
 
-def to_tree_arrays(nodes: Bvh2Nodes) -> TreeArrays:
-    """Convert obvhs Bvh2 nodes to the common tree layout (same node numbering, root 0).
+def to_tree_arrays(nodes: Bvh2Nodes) -> dict:
+    """Convert obvhs Bvh2 nodes to the arrays ``engine.Tree.from_arrays`` takes (lo, hi, left, right,
+    prims; same node numbering, root 0).
 
     Inner node: left = first_index, right = first_index + 1. Leaf: left = first_index,
     right = -prim_count, and ``prims`` is obvhs's primitive_indices.
@@ -198,23 +199,18 @@ def to_tree_arrays(nodes: Bvh2Nodes) -> TreeArrays:
     first = nodes.first_index.astype(np.int64)
     left = first.astype(np.int32)
     right = np.where(leaf, -nodes.prim_count.astype(np.int64), first + 1).astype(np.int32)
-    return TreeArrays(
-        lo=nodes.min,
-        hi=nodes.max,
-        left=left,
-        right=right,
-        prims=nodes.primitive_indices.astype(np.int32),
-    )
+    return {"lo": nodes.min, "hi": nodes.max, "left": left, "right": right,
+            "prims": nodes.primitive_indices.astype(np.int32)}
 
 
 @dataclass(frozen=True)
 class ObvhsBuild:
-    """Result of one obvhs build: the tree, the binary's report and host-side timings (ms)."""
+    """Result of one obvhs build: the imported engine Tree, the binary's report and host-side timings (ms)."""
 
-    tree: TreeArrays
+    tree: engine.Tree
     nodes: Bvh2Nodes
     report: dict
-    timings_ms: dict  # builder (binary's build_ms), write_boxes, process (binary wall), read_tree, convert
+    timings_ms: dict  # builder (binary's build_ms), write_boxes, process (binary wall), read_tree, convert, import
 
 
 def _run_binary(args: list[str]) -> dict:
@@ -230,15 +226,16 @@ def _check_preset(preset: str) -> None:
         raise ValueError(f"unknown obvhs preset {preset!r}; one of {', '.join(PRESETS)}")
 
 
-def build(lo: np.ndarray, hi: np.ndarray, preset: str = "medium", max_prims_per_leaf: int | None = None, repeats: int = 1) -> ObvhsBuild:
-    """Build an obvhs Bvh2 over boxes [lo, hi] with ``preset``; return the tree in the common layout.
+def build(bricks: engine.BrickSet, preset: str = "medium", max_prims_per_leaf: int | None = None, repeats: int = 1,
+          backend: str = "cpu") -> ObvhsBuild:
+    """Build an obvhs Bvh2 over the boxes of ``bricks`` with ``preset``, imported as an engine Tree on ``backend``
+    (validated by ``engine.Tree.from_arrays``: ValueError if malformed).
 
     ``max_prims_per_leaf`` overrides the preset's leaf size (1: one brick per leaf).
     ``repeats`` builds that many times in the binary; ``timings_ms["builder"]`` is their median.
     """
     _check_preset(preset)
-    lo = np.asarray(lo, dtype=np.float32).reshape(-1, 3)
-    hi = np.asarray(hi, dtype=np.float32).reshape(-1, 3)
+    lo, hi = bricks.boxes()
     with tempfile.TemporaryDirectory(prefix="obvhs_") as tmp:
         boxes_path = os.path.join(tmp, "boxes.bin")
         tree_path = os.path.join(tmp, "tree.bin")
@@ -255,14 +252,18 @@ def build(lo: np.ndarray, hi: np.ndarray, preset: str = "medium", max_prims_per_
         nodes = read_tree(tree_path)
         read_ms = (time.perf_counter() - start) * 1e3
     start = time.perf_counter()
-    tree = to_tree_arrays(nodes)
+    arrays = to_tree_arrays(nodes)
     convert_ms = (time.perf_counter() - start) * 1e3
+    start = time.perf_counter()
+    tree = engine.Tree.from_arrays(**arrays, bricks=bricks, backend=backend, builder=f"obvhs-{preset}")
+    import_ms = (time.perf_counter() - start) * 1e3
     timings = {
         "builder": float(report["build_ms"]),
         "write_boxes": write_ms,
         "process": process_ms,
         "read_tree": read_ms,
         "convert": convert_ms,
+        "import": import_ms,
     }
     return ObvhsBuild(tree=tree, nodes=nodes, report=report, timings_ms=timings)
 

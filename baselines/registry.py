@@ -35,19 +35,17 @@ Every builder returns a ``BuildResult``. ``timings_ms`` holds each phase; ``buil
 construction proper, the sum of the phases named in ``build_phases``: all LBVH phases;
 all grid and PLOC phases; classify + commit for Embree (mesh setup, embreex's copy of the triangles, is listed apart);
 classify + the builder call for obvhs (file I/O, the process start and the import are listed
-apart) and for embree-sah (rtcBuildBVH alone; device start-up and the import are listed apart). ``stats`` has the engine's tree statistics where a tree exists (nodes, leaves,
-max_depth, depth_histogram, sah_cost, separable, overlapping_siblings) plus
-``baselines.tree_arrays.sibling_overlap``.
+apart) and for embree-sah (rtcBuildBVH alone; device start-up and the import are listed apart). ``stats`` has the
+engine's tree statistics where a tree exists (``engine.TreeStats.as_dict``: nodes, leaves, max_depth,
+depth_histogram, sah_cost, separable, overlapping_siblings, overlapping_fraction, overlap_volume_fraction, ...).
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 from baselines import obvhs
 from baselines.embree import EmbreeBrickScene
-from baselines.tree_arrays import TreeArrays, sibling_overlap
 
 OBVHS_PRESETS = ("fastest", "fast", "medium", "slow")
 PLOC_RADII = (8, 16)
@@ -99,16 +97,6 @@ def build(name: str, volume, tf, mode: str = "range", **options) -> BuildResult:
     return _BUILDERS[name](volume, tf, mode, **options)
 
 
-def tree_stats(tree, arrays=None) -> dict:
-    """Engine tree statistics plus sibling overlap, as one dict."""
-    stats = tree.validate().as_dict()
-    if arrays is None:
-        a = tree.arrays
-        arrays = TreeArrays(a["lo"], a["hi"], a["left"], a["right"], a["prims"])
-    stats.update(sibling_overlap(arrays))
-    return stats
-
-
 @register("naive")
 def _build_naive(volume, tf, mode, **options) -> BuildResult:
     if options:
@@ -137,7 +125,7 @@ def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False,
 
     tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width,
                                    min_fill=min_fill)
-    stats = {**tree_stats(tree), "refit": refit, "cached": info.cached, "tree_shape": info.shape}
+    stats = {**tree.stats.as_dict(), "refit": refit, "cached": info.cached, "tree_shape": info.shape}
     return _engine_result("lbvh", volume, mode, tree, info, stats)
 
 
@@ -163,15 +151,11 @@ def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "mediu
     from baselines import embree_sah
 
     bricks = volume.classify(tf, mode=mode)
-    lo, hi = bricks.boxes()
-    result = embree_sah.build(lo, hi, max_leaf=max_leaf, quality=quality)
-    start = time.perf_counter()
-    tree = result.tree.to_engine(bricks, backend=volume.backend, builder="embree-sah")
-    import_ms = (time.perf_counter() - start) * 1e3
-    timings = {"classify": float(bricks.classify_ms), **result.timings_ms, "import": import_ms}
-    stats = {**tree_stats(tree, result.tree), "max_leaf": max_leaf, "quality": quality}
-    return BuildResult(builder="embree-sah", backend=volume.backend, mode=mode, accelerator=tree, bricks=bricks,
-                       timings_ms=timings, build_phases=("classify", "builder"), stats=stats)
+    result = embree_sah.build(bricks, max_leaf=max_leaf, quality=quality, backend=volume.backend)
+    timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
+    stats = {**result.tree.stats.as_dict(), "max_leaf": max_leaf, "quality": quality}
+    return BuildResult(builder="embree-sah", backend=volume.backend, mode=mode, accelerator=result.tree,
+                       bricks=bricks, timings_ms=timings, build_phases=("classify", "builder"), stats=stats)
 
 
 def _build_grid(name: str, volume, tf, mode, max_radius: int) -> BuildResult:
@@ -196,7 +180,7 @@ def _build_ploc(radius: int):
         import engine
 
         tree, info = engine.build_ploc(volume, tf, mode=mode, radius=radius)
-        return _engine_result(f"ploc-r{radius}", volume, mode, tree, info, {**tree_stats(tree), "radius": radius})
+        return _engine_result(f"ploc-r{radius}", volume, mode, tree, info, {**tree.stats.as_dict(), "radius": radius})
 
     return builder
 
@@ -208,13 +192,10 @@ for _radius in PLOC_RADII:
 def _build_obvhs(preset: str):
     def builder(volume, tf, mode, max_prims_per_leaf: int | None = 1, repeats: int = 1) -> BuildResult:
         bricks = volume.classify(tf, mode=mode)
-        lo, hi = bricks.boxes()
-        result = obvhs.build(lo, hi, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats)
-        start = time.perf_counter()
-        tree = result.tree.to_engine(bricks, backend=volume.backend, builder=f"obvhs-{preset}")
-        import_ms = (time.perf_counter() - start) * 1e3
-        timings = {"classify": float(bricks.classify_ms), **result.timings_ms, "import": import_ms}
-        stats = tree_stats(tree, result.tree)
+        result = obvhs.build(bricks, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats,
+                             backend=volume.backend)
+        timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
+        stats = result.tree.stats.as_dict()
         stats["preset_params"] = result.report.get("params", {})
         stats["build_threads"] = result.report.get("build_threads")
         stats["max_prims_per_leaf"] = result.report["params"]["max_prims_per_leaf"]
@@ -222,7 +203,7 @@ def _build_obvhs(preset: str):
             builder=f"obvhs-{preset}",
             backend=volume.backend,
             mode=mode,
-            accelerator=tree,
+            accelerator=result.tree,
             bricks=bricks,
             timings_ms=timings,
             build_phases=("classify", "builder"),

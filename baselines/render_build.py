@@ -27,9 +27,8 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
     if isinstance(accel, EmbreeBrickScene):
         start = time.perf_counter()
         rays = engine.ray_setup(volume, camera, step=step)
-        lists = accel.sequences(rays["entry"], rays["dir"], rays["length"], threads=threads)
+        accel = accel.sequences(rays["entry"], rays["dir"], rays["length"], threads=threads, builder=result.builder)
         enumerate_ms = (time.perf_counter() - start) * 1e3
-        accel = engine.BrickSequence(lists.offsets, lists.bricks, result.bricks, builder=result.builder)
     image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert)
     return image, {
         "path": info.path,

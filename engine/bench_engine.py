@@ -179,11 +179,10 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
     row["sort_over_bare"] = row["sort_ms"] / row["bare_sort_ms"]
     if baselines:
         bricks = vol.classify(tf, mode="range")
-        lo, hi = bricks.boxes()
         try:
             from baselines import obvhs
 
-            row["obvhs_fastest_ms"] = obvhs.build(lo, hi, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms["builder"]
+            row["obvhs_fastest_ms"] = obvhs.build(bricks, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms["builder"]
             row["obvhs_over_lbvh"] = row["obvhs_fastest_ms"] / post
         except Exception as err:  # no cargo / crate build failure: report, don't stop the run
             row["obvhs_error"] = str(err)[:120]

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.brick_sequences import BrickSequences, brute_force_sequences, ray_brick_intervals
+import engine
+from baselines.brick_sequences import brute_force_sequences, ray_brick_intervals
 from baselines.embree import (
     PARITY_CLASSES,
     TRIANGLES_PER_BOX,
@@ -25,14 +26,19 @@ def grid_coords(dims=DIMS, brick=BRICK) -> np.ndarray:
     return np.stack(np.meshgrid(*[np.arange(k) for k in nb], indexing="ij"), -1).reshape(-1, 3)
 
 
-def brick_set(count: int, seed: int, dims=DIMS, brick=BRICK):
-    """count distinct bricks of the grid, chosen with a fixed seed; returns coords, lo, hi."""
+def brick_set(count: int, seed: int, dims=DIMS, brick=BRICK) -> engine.BrickSet:
+    """An engine BrickSet of count distinct bricks of the grid, chosen with a fixed seed."""
     rng = np.random.default_rng(seed)
     all_coords = grid_coords(dims, brick)
     coords = all_coords[np.sort(rng.choice(all_coords.shape[0], size=count, replace=False))]
-    lo = (coords * brick).astype(np.float32)
-    hi = np.minimum((coords + 1) * brick, dims).astype(np.float32)
-    return coords, lo, hi
+    return bricks_at(coords, dims, brick)
+
+
+def bricks_at(coords: np.ndarray, dims=DIMS, brick=BRICK) -> engine.BrickSet:
+    """The BrickSet of the bricks at (x, y, z) coords."""
+    nb = -(-np.asarray(dims) // brick)
+    ids = coords[:, 0] + nb[0] * (coords[:, 1] + nb[1] * coords[:, 2])
+    return engine.BrickSet(np.sort(ids), tuple(nb), brick, tuple(dims))
 
 
 def clip_to_volume(origin: np.ndarray, direction: np.ndarray, dims=DIMS):
@@ -82,12 +88,12 @@ def face_plane_rays(seed: int):
     return entry, direction.astype(np.float32), length
 
 
-def assert_same_sequences(got: BrickSequences, want: BrickSequences):
-    assert got.ray_count == want.ray_count
+def assert_same_sequences(got: engine.BrickSequence, want: engine.BrickSequence):
+    assert got.rays == want.rays
     bad = np.nonzero(got.counts() != want.counts())[0]
     assert bad.size == 0, f"{bad.size} rays differ in brick count, first ray {bad[0]}: {got.of_ray(bad[0])} vs {want.of_ray(bad[0])}"
     assert np.array_equal(got.offsets, want.offsets)
-    assert np.array_equal(got.bricks, want.bricks)
+    assert np.array_equal(got.brick_indices, want.brick_indices)
 
 
 def test_box_mesh_has_twelve_triangles_covering_all_six_faces():
@@ -123,29 +129,29 @@ def test_bricks_of_one_parity_class_share_no_point():
 
 @pytest.mark.parametrize("count", [0, 1, 2, 3, 7, 9, 15, 17, 31, 33])
 def test_sequences_equal_brute_force_on_random_rays(count):
-    coords, lo, hi = brick_set(count, seed=count)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    bricks = brick_set(count, seed=count)
+    scene = EmbreeBrickScene.from_brick_set(bricks, DIMS)
     entry, direction, length = random_rays(3000, seed=100 + count)
-    assert_same_sequences(scene.sequences(entry, direction, length), brute_force_sequences(entry, direction, length, lo, hi, DIMS))
+    assert_same_sequences(scene.sequences(entry, direction, length), brute_force_sequences(entry, direction, length, bricks))
 
 
 @pytest.mark.parametrize("count", [1, 2, 33, 65])
 def test_sequences_equal_brute_force_on_face_plane_rays(count):
-    coords, lo, hi = brick_set(count, seed=7 * count)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    bricks = brick_set(count, seed=7 * count)
+    scene = EmbreeBrickScene.from_brick_set(bricks, DIMS)
     entry, direction, length = face_plane_rays(seed=count)
     assert np.any(np.signbit(direction) & (direction == 0)), "the test needs -0.0 components"
-    want = brute_force_sequences(entry, direction, length, lo, hi, DIMS)
-    assert want.bricks.size > 0
+    want = brute_force_sequences(entry, direction, length, bricks)
+    assert want.brick_indices.size > 0
     assert_same_sequences(scene.sequences(entry, direction, length), want)
 
 
 def test_all_bricks_and_rays_along_brick_edges():
-    coords, lo, hi = brick_set(grid_coords().shape[0], seed=0)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    bricks = brick_set(grid_coords().shape[0], seed=0)
+    scene = EmbreeBrickScene.from_brick_set(bricks, DIMS)
     entry, direction, length = face_plane_rays(seed=5)
     seq = scene.sequences(entry, direction, length)
-    assert_same_sequences(seq, brute_force_sequences(entry, direction, length, lo, hi, DIMS))
+    assert_same_sequences(seq, brute_force_sequences(entry, direction, length, bricks))
     # every brick grid is full: a ray along an axis visits ceil(extent / 8) bricks, one per layer
     axis = np.argmax(np.abs(direction), axis=1)
     expected = -(-DIMS[axis] // BRICK)
@@ -153,13 +159,14 @@ def test_all_bricks_and_rays_along_brick_edges():
 
 
 def test_face_plane_rule_is_half_open_except_at_the_far_face():
-    lo = np.array([[0, 0, 0], [8, 0, 0], [32, 0, 0]], np.float32)
-    hi = np.array([[8, 8, 8], [16, 8, 8], [37, 8, 8]], np.float32)
+    bricks = bricks_at(np.array([[0, 0, 0], [1, 0, 0], [4, 0, 0]]))  # boxes x in [0, 8], [8, 16], [32, 37]
+    lo, hi = bricks.boxes()
+    assert lo[:, 0].tolist() == [0, 8, 32] and hi[:, 0].tolist() == [8, 16, 37] and np.all(hi[:, 1:] == 8)
     # rays along +y in the plane x = 8 (shared by bricks 0 and 1), x = 37 (far face), x = 0
     entry = np.array([[8, 0, 4], [37, 0, 4], [0, 0, 4], [16, 0, 4]], np.float32)
     direction = np.array([[-0.0, 1, 0.0], [0.0, 1, -0.0], [0.0, 1, 0.0], [0.0, 1, 0.0]], np.float32)
     length = np.full(4, 29, np.float32)
-    seq = brute_force_sequences(entry, direction, length, lo, hi, DIMS)
+    seq = brute_force_sequences(entry, direction, length, bricks)
     assert [list(seq.of_ray(r)) for r in range(4)] == [[1], [2], [0], []]
 
 
@@ -174,7 +181,6 @@ def test_corner_touch_is_not_on_the_ray():
 
 
 def test_engine_rays_give_brute_force_lists():
-    engine = pytest.importorskip("engine")
     rng = np.random.default_rng(11)
     data = (rng.random((DIMS[2], DIMS[1], DIMS[0])) > 0.97).astype(np.uint8) * 200
     volume = engine.Volume(data, brick_size=BRICK)
@@ -182,17 +188,15 @@ def test_engine_rays_give_brute_force_lists():
     bricks = volume.classify(tf, mode="range")
     assert 0 < bricks.count < bricks.total
     scene = EmbreeBrickScene.from_brick_set(bricks, volume.dims)
-    lo, hi = bricks.boxes()
     for rotation in [(0, 0, 0), (0, 90, 0), (90, 0, 0), (17, 33, 5)]:
         for camera in (engine.OrthoCamera.fit(volume, 40, 30, rotation=rotation), engine.PerspectiveCamera.fit(volume, 40, 30, rotation=rotation)):
             rays = engine.ray_setup(volume, camera)
             got = scene.sequences(rays["entry"], rays["dir"], rays["length"])
-            assert_same_sequences(got, brute_force_sequences(rays["entry"], rays["dir"], rays["length"], lo, hi, volume.dims))
+            assert_same_sequences(got, brute_force_sequences(rays["entry"], rays["dir"], rays["length"], bricks))
 
 
 def test_thread_count_does_not_change_the_lists():
-    coords, lo, hi = brick_set(65, seed=3)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    scene = EmbreeBrickScene.from_brick_set(brick_set(65, seed=3), DIMS)
     entry, direction, length = random_rays(5000, seed=4)
     one = scene.sequences(entry, direction, length, threads=1, chunk=512)
     many = scene.sequences(entry, direction, length, threads=4, chunk=512)
@@ -201,29 +205,23 @@ def test_thread_count_does_not_change_the_lists():
 
 
 def test_zero_rays_and_missing_rays():
-    coords, lo, hi = brick_set(5, seed=1)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    scene = EmbreeBrickScene.from_brick_set(brick_set(5, seed=1), DIMS)
     empty = scene.sequences(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
-    assert empty.ray_count == 0 and empty.offsets.tolist() == [0]
+    assert empty.rays == 0 and empty.offsets.tolist() == [0]
     missed = scene.sequences(np.zeros((4, 3)), np.tile([[1.0, 0, 0]], (4, 1)), np.zeros(4))
     assert missed.offsets.tolist() == [0, 0, 0, 0, 0]
 
 
 def test_timings_and_stats_are_reported():
-    coords, lo, hi = brick_set(17, seed=2)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    bricks = brick_set(17, seed=2)
+    scene = EmbreeBrickScene.from_brick_set(bricks, DIMS)
     assert set(scene.timings_ms) == {"mesh", "commit"}
     assert all(v >= 0 for v in scene.timings_ms.values())
-    assert scene.stats() == {"bricks": 17, "triangles": 17 * 12, "scenes": len(np.unique(parity_class(coords)))}
+    assert scene.stats() == {"bricks": 17, "triangles": 17 * 12, "scenes": len(np.unique(parity_class(bricks.coords)))}
 
 
 def test_bad_input_is_rejected():
-    coords, lo, hi = brick_set(3, seed=1)
-    with pytest.raises(ValueError, match="lo > hi"):
-        EmbreeBrickScene.build(hi, lo, coords, DIMS)
-    with pytest.raises(ValueError, match="must agree"):
-        EmbreeBrickScene.build(lo, hi, coords[:2], DIMS)
-    scene = EmbreeBrickScene.build(lo, hi, coords, DIMS)
+    scene = EmbreeBrickScene.from_brick_set(brick_set(3, seed=1), DIMS)
     with pytest.raises(ValueError, match="disagree"):
         scene.sequences(np.zeros((3, 3)), np.ones((2, 3)), np.ones(3))
     with pytest.raises(ValueError, match="finite"):

@@ -25,25 +25,25 @@ def brick_set(count: int, seed: int, brick_dims=(9, 5, 7), dims=(70, 33, 50)):
 def test_tree_holds_every_brick_once_and_imports_into_the_engine(count, max_leaf):
     bricks = brick_set(count, seed=count)
     lo, hi = bricks.boxes()
-    result = embree_sah.build(lo, hi, max_leaf=max_leaf)
-    t = result.tree
-    assert sorted(t.prims.tolist()) == list(range(count))
-    leaves = t.right < 0
-    assert (-t.right[leaves]).max() <= max_leaf
-    assert t.node_count == 2 * leaves.sum() - 1  # a binary tree
-    assert np.allclose(t.lo[0], lo.min(axis=0)) and np.allclose(t.hi[0], hi.max(axis=0))
-    tree = t.to_engine(bricks, builder="embree-sah")  # the engine validates containment and indices
-    assert tree.validate().as_dict()["leaves"] == int(leaves.sum())
+    result = embree_sah.build(bricks, max_leaf=max_leaf)  # imported: the engine validates containment and indices
+    tree = result.tree
+    t = tree.arrays
+    assert sorted(t["prims"].tolist()) == list(range(count))
+    leaves = t["right"] < 0
+    assert (-t["right"][leaves]).max() <= max_leaf
+    assert tree.node_count == 2 * leaves.sum() - 1  # a binary tree
+    assert np.allclose(t["lo"][0], lo.min(axis=0)) and np.allclose(t["hi"][0], hi.max(axis=0))
+    assert tree.builder == "embree-sah" and tree.validate().as_dict()["leaves"] == int(leaves.sum())
     assert result.timings_ms["builder"] > 0 and result.timings_ms["call"] >= result.timings_ms["builder"]
 
 
 def test_empty_and_bad_arguments():
-    empty = embree_sah.build(np.zeros((0, 3)), np.zeros((0, 3)))
+    empty = embree_sah.build(brick_set(0, seed=0))
     assert empty.tree.node_count == 0
     with pytest.raises(ValueError):
-        embree_sah.build(np.zeros((1, 3)), np.ones((1, 3)), max_leaf=0)
+        embree_sah.build(brick_set(1, seed=0), max_leaf=0)
     with pytest.raises(ValueError):
-        embree_sah.build(np.zeros((1, 3)), np.ones((1, 3)), quality="ultra")
+        embree_sah.build(brick_set(1, seed=0), quality="ultra")
 
 
 @pytest.mark.parametrize("mode", ["range", "vote"])

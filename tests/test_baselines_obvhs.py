@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from baselines import obvhs
-from baselines.tree_arrays import TreeArrays, sibling_overlap
 
 engine = pytest.importorskip("engine")
 
@@ -40,48 +39,43 @@ def test_binary_builds_and_lists_the_presets(binary):
 @pytest.mark.parametrize("count", [0, 1, 2, 3, 7, 9, 31, 33, 65, 315])
 def test_every_preset_gives_a_valid_tree(binary, preset, count):
     bricks = brick_set(count, seed=count)
-    lo, hi = bricks.boxes()
-    result = obvhs.build(lo, hi, preset)
-    tree = result.tree.to_engine(bricks)
-    stats = tree.validate()
+    result = obvhs.build(bricks, preset)
+    stats = result.tree.validate()
     assert stats.bricks == count
     assert stats.nodes == result.report["nodes"] == result.tree.node_count
     assert result.report["prims"] == count
     if count:
-        assert np.array_equal(np.sort(result.tree.prims), np.arange(count))
+        assert np.array_equal(np.sort(result.tree.arrays["prims"]), np.arange(count))
         assert stats.nodes <= 2 * count - 1
     else:
         assert stats.nodes == 0
     assert result.timings_ms["builder"] >= 0
-    assert set(result.timings_ms) == {"builder", "write_boxes", "process", "read_tree", "convert"}
+    assert set(result.timings_ms) == {"builder", "write_boxes", "process", "read_tree", "convert", "import"}
 
 
 @pytest.mark.parametrize("count", [1, 2, 17, 64])
 def test_one_brick_per_leaf_when_forced(binary, count):
     bricks = brick_set(count, seed=1)
-    lo, hi = bricks.boxes()
-    result = obvhs.build(lo, hi, "medium", max_prims_per_leaf=1)
-    stats = result.tree.to_engine(bricks).validate()
+    result = obvhs.build(bricks, "medium", max_prims_per_leaf=1)
+    stats = result.tree.validate()
     assert stats.leaves == count and stats.nodes == 2 * count - 1
-    leaf = result.tree.right < 0
-    assert np.all(result.tree.right[leaf] == -1)
+    right = result.tree.arrays["right"]
+    assert np.all(right[right < 0] == -1)
 
 
 def test_leaf_boxes_are_the_union_of_their_bricks(binary):
     bricks = brick_set(120, seed=4)
     lo, hi = bricks.boxes()
-    result = obvhs.build(lo, hi, "slow")
-    t = result.tree
-    for node in np.nonzero(t.right < 0)[0]:
-        members = t.prims[t.left[node] : t.left[node] - t.right[node]]
-        assert np.array_equal(t.lo[node], lo[members].min(axis=0))
-        assert np.array_equal(t.hi[node], hi[members].max(axis=0))
+    t = obvhs.build(bricks, "slow").tree.arrays
+    for node in np.nonzero(t["right"] < 0)[0]:
+        members = t["prims"][t["left"][node] : t["left"][node] - t["right"][node]]
+        assert np.array_equal(t["lo"][node], lo[members].min(axis=0))
+        assert np.array_equal(t["hi"][node], hi[members].max(axis=0))
 
 
 def test_repeats_report_every_run_and_their_median(binary):
     bricks = brick_set(200, seed=2)
-    lo, hi = bricks.boxes()
-    result = obvhs.build(lo, hi, "fast", repeats=5)
+    result = obvhs.build(bricks, "fast", repeats=5)
     runs = result.report["build_ms_runs"]
     assert len(runs) == 5
     assert result.timings_ms["builder"] == pytest.approx(float(np.median(runs)))
@@ -97,9 +91,9 @@ def test_tree_file_round_trip(tmp_path):
     path.write_bytes(b"BVHT" + struct.pack("<III", 1, 3, 2) + nodes.tobytes() + np.array([1, 0], "<u4").tobytes())
     read = obvhs.read_tree(path)
     arrays = obvhs.to_tree_arrays(read)
-    assert arrays.left.tolist() == [1, 0, 1]
-    assert arrays.right.tolist() == [2, -1, -1]
-    assert arrays.prims.tolist() == [1, 0]
+    assert arrays["left"].tolist() == [1, 0, 1]
+    assert arrays["right"].tolist() == [2, -1, -1]
+    assert arrays["prims"].tolist() == [1, 0]
     path.write_bytes(b"BVHT" + struct.pack("<III", 2, 0, 0))
     with pytest.raises(ValueError, match="version"):
         obvhs.read_tree(path)
@@ -120,53 +114,53 @@ def test_binary_rejects_bad_input(binary, tmp_path):
     with pytest.raises(RuntimeError, match="unknown preset"):
         obvhs._run_binary(["build", "--boxes", str(boxes), "--preset", "quick"])
     with pytest.raises(ValueError, match="unknown obvhs preset"):
-        obvhs.build(np.zeros((1, 3)), np.ones((1, 3)), "quick")
+        obvhs.build(brick_set(1, seed=0), "quick")
 
 
-def corrupt(tree: TreeArrays, name: str, index: int, value) -> TreeArrays:
-    """A copy of ``tree`` with ``tree.<name>[index] = value``."""
-    fields = {k: np.array(getattr(tree, k), copy=True) for k in ("lo", "hi", "left", "right", "prims")}
+def corrupt(arrays: dict, name: str, index: int, value) -> dict:
+    """A copy of tree arrays with ``arrays[name][index] = value``."""
+    fields = {k: np.array(v, copy=True) for k, v in arrays.items() if k in ("lo", "hi", "left", "right", "prims")}
     fields[name][index] = value
-    return TreeArrays(**fields)
+    return fields
 
 
 def test_malformed_trees_are_rejected_before_render(binary):
     bricks = brick_set(40, seed=9)
-    lo, hi = bricks.boxes()
-    good = obvhs.build(lo, hi, "medium", max_prims_per_leaf=1).tree
-    good.to_engine(bricks)
-    inner = np.nonzero(good.right >= 0)[0]
-    leaves = np.nonzero(good.right < 0)[0]
+    good = obvhs.build(bricks, "medium", max_prims_per_leaf=1).tree.arrays
+    lo, left, right, prims = good["lo"], good["left"], good["right"], good["prims"]
+    inner = np.nonzero(right >= 0)[0]
+    leaves = np.nonzero(right < 0)[0]
     deepest_inner = int(inner[-1])
-    child = int(good.left[0])
+    child = int(left[0])
     cases = [
-        ("child out of range", corrupt(good, "left", 0, good.node_count + 5), "out of range"),
-        ("box does not contain its child", corrupt(good, "lo", 0, good.lo[0] + 1), "does not contain"),
-        ("leaf box does not contain its brick", corrupt(good, "hi", int(leaves[0]), good.lo[leaves[0]]), "does not contain"),
-        ("brick listed twice, another missing", corrupt(good, "prims", int(good.left[leaves[1]]), good.prims[good.left[leaves[0]]]), "missing|more than once"),
+        ("child out of range", corrupt(good, "left", 0, left.size + 5), "out of range"),
+        ("box does not contain its child", corrupt(good, "lo", 0, lo[0] + 1), "does not contain"),
+        ("leaf box does not contain its brick", corrupt(good, "hi", int(leaves[0]), lo[leaves[0]]), "does not contain"),
+        ("brick listed twice, another missing", corrupt(good, "prims", int(left[leaves[1]]), prims[left[leaves[0]]]), "missing|more than once"),
         ("brick index outside the set", corrupt(good, "prims", 0, bricks.count), "outside"),
-        ("shared child", corrupt(good, "right", deepest_inner, int(good.left[deepest_inner])), "more than once"),
+        ("shared child", corrupt(good, "right", deepest_inner, int(left[deepest_inner])), "more than once"),
         ("cycle back to the root's child", corrupt(good, "left", deepest_inner, child), "more than once|cycle"),
     ]
-    for what, tree, message in cases:
+    for what, arrays, message in cases:
         with pytest.raises(ValueError, match=message):
-            tree.to_engine(bricks)
-    empty = TreeArrays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+            engine.Tree.from_arrays(**arrays, bricks=bricks)
     with pytest.raises(ValueError, match="empty tree"):
-        empty.to_engine(bricks)
+        engine.Tree.from_arrays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0), bricks=bricks)
 
 
 def test_sibling_overlap_measure():
-    # root with two overlapping leaves, and one with a separable pair
+    # root with two overlapping leaves (bricks (0,0,0) and (1,0,0), the second leaf's box widened to x = 4),
+    # and one with a separable pair
+    bricks = engine.BrickSet([0, 1], (2, 1, 1), BRICK, (16, 8, 8))
     lo = np.array([[0, 0, 0], [0, 0, 0], [4, 0, 0]], np.float32)
     hi = np.array([[16, 8, 8], [8, 8, 8], [16, 8, 8]], np.float32)
-    overlapping = TreeArrays(lo, hi, np.array([1, 0, 1]), np.array([2, -1, -1]), np.array([0, 1]))
-    got = sibling_overlap(overlapping)
-    assert got["overlapping_siblings"] == 1 and got["overlapping_fraction"] == 1.0
-    assert got["overlap_volume_fraction"] == pytest.approx(4 / 8)
+    left, right, prims = np.array([1, 0, 1]), np.array([2, -1, -1]), np.array([0, 1])
+    got = engine.Tree.from_arrays(lo, hi, left, right, prims, bricks=bricks).stats
+    assert got.overlapping_siblings == 1 and got.overlapping_fraction == 1.0
+    assert got.overlap_volume_fraction == pytest.approx(4 / 8)
     lo2 = lo.copy()
     lo2[2, 0] = 8
-    assert sibling_overlap(TreeArrays(lo2, hi, overlapping.left, overlapping.right, overlapping.prims))["overlapping_siblings"] == 0
+    assert engine.Tree.from_arrays(lo2, hi, left, right, prims, bricks=bricks).stats.overlapping_siblings == 0
 
 
 def slab_hits(origin, direction, tmax, lo, hi):
