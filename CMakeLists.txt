@@ -69,7 +69,8 @@ set(BVH_BINDING_SOURCES
   engine/bindings/bind_tree.cpp
   engine/bindings/bind_build.cpp
   engine/bindings/bind_render.cpp
-  engine/bindings/bind_grid.cpp)
+  engine/bindings/bind_grid.cpp
+  engine/bindings/bind_constants.cpp)
 
 # Floating-point contraction is off everywhere: every path (and both backends) must round
 # the same expressions the same way (docs/ARCHITECTURE.md, exact-equality contract).

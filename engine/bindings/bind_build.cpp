@@ -1,4 +1,7 @@
 // bind_build.cpp — build_lbvh: the timed LBVH pipeline with its rebuild cache.
+#include <algorithm>
+#include <iterator>
+
 #include "common.h"
 
 namespace bvh {
@@ -25,7 +28,8 @@ void bind_build(nb::module_& m) {
             if (leaves < 0 || leaves > 2) throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
             if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
             if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
-            if (width != 2 && width != 4 && width != 8) throw std::invalid_argument("width must be 2, 4 or 8");
+            if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
+                throw std::invalid_argument("width must be 2, 4 or 8");
             ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width, step};
             BuildOutput out;
             {

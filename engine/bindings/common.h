@@ -72,11 +72,12 @@ inline double finite_double(const nb::handle& value, const char* what) {
     return v;
 }
 
-// An image side in [1, 65536] from a Python integer (ValueError otherwise, never a bad_cast).
+// An image side in [1, kMaxImageSide] from a Python integer (ValueError otherwise, never a bad_cast).
 inline int image_side(const nb::handle& value, const char* what) {
     long long v = 0;
-    if (!nb::try_cast<long long>(value, v) || v < 1 || v > 65536)
-        throw std::invalid_argument(std::string("camera ") + what + " must be an integer in [1, 65536]");
+    if (!nb::try_cast<long long>(value, v) || v < 1 || v > kMaxImageSide)
+        throw std::invalid_argument(std::string("camera ") + what + " must be an integer in [1, " +
+                                    std::to_string(kMaxImageSide) + "]");
     return static_cast<int>(v);
 }
 
@@ -110,6 +111,7 @@ void bind_tree(nb::module_& m);
 void bind_build(nb::module_& m);
 void bind_render(nb::module_& m);
 void bind_grid(nb::module_& m);
+void bind_constants(nb::module_& m);
 
 }  // namespace BVH_NS
 }  // namespace bvh

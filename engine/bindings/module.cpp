@@ -22,4 +22,5 @@ BVH_NB_MODULE(BVH_MODULE_NAME, m) {
     bind_build(m);
     bind_render(m);
     bind_grid(m);
+    bind_constants(m);
 }

@@ -50,6 +50,16 @@ struct ShapeOptions {
 // Phase name -> milliseconds, in pipeline order.
 using PhaseTimes = std::vector<std::pair<std::string, double>>;
 
+// The phases each builder reports, in pipeline order (bindings export them; Python reads them
+// from there). A build_lbvh that checks the rebuild cache appends "cache_check".
+inline constexpr const char* kLbvhPhases[] = {"classify", "compact", "morton", "sort", "split", "refit", "shape", "world"};
+inline constexpr const char* kPlocPhases[] = {"classify", "compact", "morton", "sort", "cluster"};
+inline constexpr const char* kGridPhases[] = {"classify", "cells", "distance"};
+
+// Brick edge lengths a volume may use, and children per node a built tree may have.
+inline constexpr int kBrickSizes[] = {4, 8, 16, 32};
+inline constexpr int kTreeWidths[] = {2, 4, 8};
+
 // Host copy of a transfer function: raw table (alpha per voxel of distance) and domain.
 struct TransferFunctionData {
     std::vector<Rgba> table;

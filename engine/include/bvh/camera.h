@@ -7,6 +7,7 @@
 namespace bvh {
 
 enum CameraKind : int { kOrthographic = 0, kPerspective = 1 };
+constexpr int kMaxImageSide = 1 << 16;  // pixels per image side
 
 // Camera parameters in world space; forward/right/up form an orthonormal basis.
 struct CameraParams {
