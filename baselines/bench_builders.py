@@ -225,7 +225,7 @@ def main(argv=None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
     parser.add_argument("--backends", nargs="+", default=["cpu"], choices=["cpu", "cuda"])
     parser.add_argument("--builders", nargs="+", default=registry.builder_names())
-    parser.add_argument("--mode", default="range", choices=["range", "vote", "paper"])
+    parser.add_argument("--mode", default="range", choices=list(engine.CLASSIFY_MODES))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--image", type=int, default=512, help="square image size in pixels")
     parser.add_argument("--rotation", type=float, nargs=3, default=[20.0, 30.0, 0.0])

@@ -16,11 +16,12 @@ from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
 from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
+from . import vocabulary
 
 __all__ = [
     "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "PLOC_PHASES", "build_ploc",
     "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera", "rotation_matrix", "GRID_PHASES", "MacrocellGrid",
     "build_grid", "RenderInfo", "ray_setup", "render", "SceneKey", "SceneMismatchError", "TransferFunction",
     "BrickSequence", "BrickSet", "Tree",
-    "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume",
+    "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume", "vocabulary",
 ]

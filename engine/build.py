@@ -6,12 +6,10 @@ from dataclasses import dataclass, field
 from . import _backend
 from .scene_key import SceneKey
 from .tree import BrickSet, Tree
+from .vocabulary import LEAF_SHAPES, PHASES, PLOC_PHASES, REFIT_MODES
+from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 
-REFIT_MODES = {"bottom_up": 0, "walk_to_root": 1}
-PHASES = ("classify", "compact", "morton", "sort", "split", "refit", "shape", "world")
-LEAF_SHAPES = {"brick": 0, "merged": 1, "cost": 2}
-WIDTHS = (2, 4, 8)
 # The tree shapes the benchmarks compare, by name (shape_name of their options).
 NAMED_SHAPES = {"binary": {}, "merged": dict(leaves="merged"), "wide4": dict(width=4), "wide8": dict(width=8),
                 "merged-wide4": dict(leaves="merged", width=4), "merged-wide8": dict(leaves="merged", width=8),
@@ -123,9 +121,6 @@ def _build_locked(volume: Volume, tf, mode: str, code: int, refit: str, cache: b
     if cache:
         trees[key] = tree
     return tree, info
-
-
-PLOC_PHASES = ("classify", "compact", "morton", "sort", "cluster")
 
 
 def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):

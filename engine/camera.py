@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 
-ORTHOGRAPHIC, PERSPECTIVE = 0, 1
-MAX_IMAGE_SIDE = 1 << 16      # pixels per image side
+from .vocabulary import CAMERA_ORTHOGRAPHIC as ORTHOGRAPHIC
+from .vocabulary import CAMERA_PERSPECTIVE as PERSPECTIVE
+from .vocabulary import MAX_IMAGE_SIDE
+
 MAX_IMAGE_PIXELS = 1 << 28    # pixels per image (a 4 GiB float32 RGBA image)
 # Camera positions and image extents must stay within this many volume diagonals of the volume
 # centre, so that ray parameters keep sub-voxel precision in double and finite float32 lengths.

@@ -8,10 +8,9 @@ from . import _backend
 from .build import BuildInfo
 from .scene_key import SceneKey
 from .tree import BrickSet
+from .vocabulary import GRID_PHASES
+from .vocabulary import MAX_GRID_RADIUS as MAX_RADIUS
 from .volume import Volume, check_mode, check_tf
-
-GRID_PHASES = ("classify", "cells", "distance")
-MAX_RADIUS = 255  # grid_dda.h kMaxGridRadius
 
 
 class MacrocellGrid:

@@ -8,7 +8,7 @@ import numpy as np
 
 from . import _backend
 
-STACK_SIZE = 64  # engine/include/bvh/traversal.h kTraversalStackSize
+from .vocabulary import TRAVERSAL_STACK_SIZE as STACK_SIZE
 
 
 def frozen_copy(value, dtype) -> np.ndarray:

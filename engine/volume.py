@@ -9,12 +9,10 @@ import numpy as np
 from . import _backend
 from .scene_key import SceneKey, new_volume_token
 from .transfer_function import TransferFunction
+from .vocabulary import BRICK_SIZES, CLASSIFY_MODES, CLASSIFY_PATHS, VOXEL_TYPES
 
-VOXEL_DTYPES = {np.dtype(np.uint8): 0, np.dtype(np.uint16): 1, np.dtype(np.float32): 2}
-CLASSIFY_MODES = {"paper": 0, "vote": 1, "range": 2}
-# Classification implementations, in the order of the engine's ClassifyPath codes.
-CLASSIFY_PATHS = ("fastest", "per_brick", "runs", "slabs")
-BRICK_SIZES = (4, 8, 16, 32)
+_NUMPY_TYPES = {"u8": np.uint8, "u16": np.uint16, "f32": np.float32}  # numpy's type of each engine voxel type
+VOXEL_DTYPES = {np.dtype(_NUMPY_TYPES[name]): code for name, code in VOXEL_TYPES.items()}
 # Spacing and |origin| bounds: voxel-space ray parameters stay finite and precise in double.
 SPACING_RANGE = (1e-30, 1e30)
 ORIGIN_LIMIT = 1e30

@@ -31,8 +31,8 @@ from harness.reference_renderer import REFERENCE_STEP, render_reference
 
 STEPS = (2.0, 1.0, 0.5, 0.25, 0.125)
 ERTS = (None, 0.99, 0.95)
-BRICK_SIZES = (4, 8, 16, 32)
-MODES = ("paper", "vote", "range")
+BRICK_SIZES = engine.BRICK_SIZES
+MODES = tuple(engine.CLASSIFY_MODES)
 OBVHS_BUILDERS = ("obvhs-fastest", "obvhs-fast", "obvhs-medium", "obvhs-slow")
 
 ROW_FIELDS = (

@@ -336,7 +336,7 @@ def brick_face_planes() -> StressResult:
     cams = {"z+": _grid_plane_camera(arr.shape[::-1], 2, 1.0), "x-": _grid_plane_camera(arr.shape[::-1], 0, -1.0),
             "y+half": _grid_plane_camera(arr.shape[::-1], 1, 1.0, pixel=0.5)}
     return check_scene("rays inside brick face planes", _expect("rays in brick face planes and along brick edges"),
-                       arr, tf, cams, brick_sizes=(4, 8, 16, 32), erts=(None, 0.99))
+                       arr, tf, cams, brick_sizes=engine.BRICK_SIZES, erts=(None, 0.99))
 
 
 def _diagonal_camera(centre, direction, up, pixel, size):
@@ -566,7 +566,7 @@ def dims_1() -> StressResult:
     """A single voxel (one partial brick), every brick size."""
     arr = np.full((1, 1, 1), 200, np.uint8)
     return check_scene("dims 1x1x1", _expect("one voxel, one partial brick", tr=TOL_REF_HARD), arr, ramp_tf(30),
-                       _views(arr.shape), brick_sizes=(4, 8, 16, 32), tol_ref=TOL_REF_HARD)
+                       _views(arr.shape), brick_sizes=engine.BRICK_SIZES, tol_ref=TOL_REF_HARD)
 
 
 @case("dims 1x1xN")
@@ -599,7 +599,7 @@ def dims_8k1() -> StressResult:
     arr[-1, :, :] = 180
     arr[:, -1, :] = np.maximum(arr[:, -1, :], 150)
     return check_scene("dims 8k+1", _expect("one-voxel bricks at the far faces"), arr, ramp_tf(30), _views(arr.shape),
-                       brick_sizes=(4, 8, 16, 32))
+                       brick_sizes=engine.BRICK_SIZES)
 
 
 @case("one non-empty voxel at each corner")
@@ -703,7 +703,7 @@ def engine_sample_offsets(k, dt):
     return (np.asarray(k, dtype=np.int64).astype(np.float64) * np.float64(np.float32(dt))).astype(np.float32)
 
 
-ANCHOR_SAMPLES = 32  # engine/include/bvh/marcher.h kAnchorSamples
+ANCHOR_SAMPLES = engine.vocabulary.ANCHOR_SAMPLES
 
 
 def engine_sample_positions(entry, direction, k, dt):

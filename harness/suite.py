@@ -32,6 +32,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import engine
 from harness.timing import TimingPolicy
 
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
@@ -42,8 +43,8 @@ AXIS_DEFAULTS = {"dtype": ["uint8"], "seed": [0], "tf": ["sparse"], "backend": [
 REQUIRED_AXES = ("dataset", "size", "builder")
 CAMERAS = ("ortho", "perspective")
 DTYPES = ("uint8", "uint16", "float32")
-MODES = ("range", "vote", "paper")
-BRICK_SIZES = (4, 8, 16, 32)
+MODES = tuple(engine.CLASSIFY_MODES)
+BRICK_SIZES = engine.BRICK_SIZES
 MAX_SIZE = 4096
 SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
 # [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels

@@ -9,8 +9,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import engine
+from datasets_gen import cache
 from harness import runner as runner_module
 from harness.cli import main as cli_main
 from harness.report import SECTIONS, write_report
@@ -99,7 +102,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
     assert {"naive", "lbvh", "embree-recast", "embree-sah", "obvhs-fastest"} <= set(rows["builder"])
     assert {"range", "vote", "paper"} <= set(rows["mode"])
     lbvh = rows[rows["builder"] == "lbvh"]
-    for phase in ("classify", "compact", "morton", "sort", "split", "refit", "world"):
+    for phase in engine.PHASES:
         assert (lbvh[f"phase_{phase}_ms"] >= 0).all()
     exact = rows[rows["mode"].isin(["range", "vote"])]
     assert exact["image_equal"].astype(bool).all()  # the exact-equality contract holds for conservative modes
@@ -279,11 +282,6 @@ def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_ever
 def test_runner_hands_a_memory_mapped_volume_to_the_engine_uncopied(tmp_path, dataset_cache, monkeypatch):
     """The cache memory-maps large volumes read-only; the runner gives that map to engine.Volume as it is (a
     copy would cost the volume's size in memory: 8 GB at 2048^3) and its images still equal naive's."""
-    import numpy as np
-
-    import engine
-    from datasets_gen import cache
-
     monkeypatch.setattr(cache, "MMAP_THRESHOLD_BYTES", 0)
     handed = []
 
