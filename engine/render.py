@@ -13,7 +13,11 @@ from .grid import MacrocellGrid
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = 0, 1, 2, 3, 4, 5
+from .vocabulary import RenderPath
+
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
+    int(RenderPath.naive), int(RenderPath.bvh), int(RenderPath.sequence), int(RenderPath.bvh_ordered),
+    int(RenderPath.automatic), int(RenderPath.grid))
 PATH_CHOICES = ("auto", "bvh", "naive")
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
