@@ -42,7 +42,7 @@ depth_histogram, sah_cost, separable, overlapping_siblings, overlapping_fraction
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable
 
 from baselines import obvhs
 from baselines.embree import EmbreeBrickScene

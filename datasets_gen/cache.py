@@ -310,7 +310,7 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
     except OSError as err:
         raise CacheError(f"writing {data_path} failed ({err.strerror or err}); the partial file was removed") from None
     finally:
-        out = None
+        out = None  # noqa: F841 (drops the memory map before the unlink)
         if temp.exists():
             temp.unlink()
     _fsync_dir(directory)

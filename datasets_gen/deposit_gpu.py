@@ -86,7 +86,7 @@ def resolve_device(device: str, size: int) -> str:
     return device
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _kernels() -> dict[str, Any]:
     """The CuPy RawKernels of kernels/deposit_tracers.cu, by name (compiled by NVRTC on first launch, disk-cached)."""
     import cupy

@@ -4,7 +4,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
 
 from datasets_gen import aneurism, nbody
 from datasets_gen.deposit_gpu import DEVICES

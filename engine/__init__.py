@@ -8,8 +8,8 @@ images are equal bit for bit (docs/ARCHITECTURE.md, the exact-equality contract)
     img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
 """
 from ._backend import available_backends, device_info
-from .build import NAMED_SHAPES, PHASES, PLOC_PHASES, BuildInfo, build_lbvh, build_ploc, shape_name
-from .grid import GRID_PHASES, MacrocellGrid, build_grid
+from .build import NAMED_SHAPES, BuildInfo, build_lbvh, build_ploc, shape_name
+from .grid import MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import RenderInfo, ray_setup, render
 from .scene_key import SceneKey, SceneMismatchError
@@ -17,6 +17,7 @@ from .transfer_function import TransferFunction
 from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
+from .vocabulary import GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
     "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "PLOC_PHASES", "build_ploc",

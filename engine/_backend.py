@@ -13,7 +13,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 BACKENDS = ("cpu", "cuda")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _import(backend: str):
     return importlib.import_module(f"engine._core_{backend}")
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from . import _backend
 from .scene_key import SceneKey
 from .tree import BrickSet, Tree
-from .vocabulary import LEAF_SHAPES, PHASES, PLOC_PHASES, REFIT_MODES
+from .vocabulary import LEAF_SHAPES, REFIT_MODES
 from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 

@@ -8,7 +8,6 @@ from . import _backend
 from .build import BuildInfo
 from .scene_key import SceneKey
 from .tree import BrickSet
-from .vocabulary import GRID_PHASES
 from .vocabulary import MAX_GRID_RADIUS as MAX_RADIUS
 from .volume import Volume, check_mode, check_tf
 

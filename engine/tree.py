@@ -418,7 +418,6 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     listed = prims[idx]
     if np.any(np.bincount(listed, minlength=bricks.count) != 1):
         raise ValueError("wide leaf slots do not list every brick exactly once")
-    b = bricks.brick_size
     c_lo = np.repeat(lo.transpose(0, 2, 1)[leaf], n, axis=0)
     c_hi = np.repeat(hi.transpose(0, 2, 1)[leaf], n, axis=0)
     brick_c = bricks.coords[listed].astype(np.int64)

@@ -2,7 +2,6 @@
 are equal bit for bit) that writes a PNG; the quickest check that an install works."""
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np

@@ -146,9 +146,12 @@ def _timed(renderer, camera, step, ert, repeats):
     return (img, statistics.median(r[1] for r in runs), statistics.median(r[2] for r in runs), runs[0][3], runs[0][4])
 
 
-def run_sweep(scenes, config: SweepConfig = SweepConfig(), progress=None) -> list[dict]:
+def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[dict]:
     """Rows (one per scene x camera x builder x brick size x mode x step x ert; naive once per
-    step x ert) with time and error against each scene's float64 reference; Pareto marked."""
+    step x ert) with time and error against each scene's float64 reference; Pareto marked.
+    config: the sweep's axes (default SweepConfig())."""
+    if config is None:
+        config = SweepConfig()
     rows = []
     for scene in scenes:
         base = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin, backend=config.backend)

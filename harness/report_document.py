@@ -50,7 +50,7 @@ class Section:
     anchor: str
     blocks: list = field(default_factory=list)
 
-    def add(self, block) -> "Section":
+    def add(self, block) -> Section:
         """Appends a block; returns the section."""
         self.blocks.append(block)
         return self

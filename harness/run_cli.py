@@ -119,7 +119,7 @@ def run_command(args) -> int:
     for label, message in summary.errors[:20]:
         print(f"  failed: {label}: {message}", file=sys.stderr)
     if summary.interrupted:
-        print(f"interrupted: the finished configurations are stored; run the same command again to resume",
+        print("interrupted: the finished configurations are stored; run the same command again to resume",
               file=sys.stderr)
         return 130
     from harness.results_store import ResultsStore

@@ -494,7 +494,7 @@ def error_scene(config: Configuration) -> tuple:
             config.width, config.height, config.camera)
 
 
-def _group(items, key) -> "OrderedDict":
+def _group(items, key) -> OrderedDict:
     """Items grouped by key(item), groups and items in first-seen order."""
     out: OrderedDict = OrderedDict()
     for item in items:

@@ -141,7 +141,7 @@ def test_malformed_trees_are_rejected_before_render(binary):
         ("shared child", corrupt(good, "right", deepest_inner, int(left[deepest_inner])), "more than once"),
         ("cycle back to the root's child", corrupt(good, "left", deepest_inner, child), "more than once|cycle"),
     ]
-    for what, arrays, message in cases:
+    for _what, arrays, message in cases:
         with pytest.raises(ValueError, match=message):
             engine.Tree.from_arrays(**arrays, bricks=bricks)
     with pytest.raises(ValueError, match="empty tree"):

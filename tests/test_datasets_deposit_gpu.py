@@ -30,7 +30,7 @@ def gpu():
     return cupy
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _simulation(seed: int) -> np.ndarray:
     """The (size-independent) particle-mesh displacements of a seed, in lattice cells."""
     return nbody.simulate(seed)

@@ -128,7 +128,7 @@ def overlapping_tree(bricks, seed):
     nodes = [(lo_b[i], hi_b[i], i, -1) for i in range(bricks.count)]
     ids = list(range(bricks.count))
     out_lo, out_hi, out_l, out_r = [], [], [], []
-    for i, (lo, hi, first, count) in enumerate(nodes):
+    for lo, hi, first, count in nodes:
         out_lo.append(lo), out_hi.append(hi), out_l.append(first), out_r.append(count)
     while len(ids) > 1:
         rng.shuffle(ids)

@@ -95,7 +95,9 @@ def test_cluster_run_measures_the_serial_set_and_skips_it_next_time(serial, suit
         report = (out / "index.html").read_text()
         assert f"Shared CPU: {rows['config_key'].nunique()} cpu-backend configurations" in report
         for column in ("ref_rmse", "render_png", "tree_npz"):  # the serial run's choice of views and builds
-            chosen = lambda f: set(f.loc[f[column].notna(), "config_key"])
+            def chosen(f, column=column):
+                return set(f.loc[f[column].notna(), "config_key"])
+
             assert chosen(rows) == chosen(serial), column
         for rel in rows["render_png"].dropna().tolist() + rows["tree_npz"].dropna().tolist():
             assert (out / rel).is_file(), rel

@@ -216,7 +216,7 @@ def test_cached_rebuild_under_an_equal_classification_renders_exactly(scene):
 def test_accelerator_arrays_are_read_only(scene):
     volume, tf, cam = scene
     tree, _ = engine.build_lbvh(volume, tf, cache=False)
-    for name, array in tree.arrays.items():
+    for array in tree.arrays.values():
         with pytest.raises(ValueError, match="read-only"):
             array[...] = 0
     with pytest.raises(ValueError, match="read-only"):
