@@ -73,7 +73,6 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
                             "naive_samples": naive.samples, "samples": forced.samples, "fetches": forced.fetches,
                             "tests": forced.box_tests, "leaves": forced.leaves, "cost_naive": auto.cost_naive,
                             "cost_bvh": auto.cost_bvh, "probe_ms": auto.probe_ms})
-                        r = rows[-1]
                         log(f"{dataset}{size} {preset:6s} {str(view):18s} {name:13s} naive {naive_ms:8.2f} "
                             f"tree {tree_ms:8.2f} auto {auto_ms:8.2f} ({auto.path})")
     return rows

@@ -35,9 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
+
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
 ROTATION = (20.0, 30.0, 0.0)
-from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
 
 
 def register(subparsers) -> None:
