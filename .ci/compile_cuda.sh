@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Compiles every CUDA source of the engine, and the run-time (CuPy) kernels of datasets_gen,
-# for sm_90 with PyPI's nvcc (compile only: no GPU is needed or used).
+# for sm_90 with PyPI's nvcc (compile only: no GPU is needed or used). The engine's nvcc
+# options are CMake's (engine/cuda_flags.cmake), plus -O3 of its Release build.
 # Usage: .ci/compile_cuda.sh [python]  (the python whose site-packages hold nvidia-cuda-nvcc,
 # nvidia-cuda-runtime, nvidia-cuda-crt and nvidia-cuda-cccl).
 set -euo pipefail
@@ -12,11 +13,12 @@ nvcc="$cu/bin/nvcc"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$nvcc" --version | tail -1
+read -r -a flags <<< "$(cmake -P "$here/engine/cuda_flags.cmake")"
+echo "engine nvcc options (engine/cuda_flags.cmake): ${flags[*]}"
 status=0
 for src in "$here"/engine/src/*.cu; do
   name=$(basename "$src" .cu)
-  if "$nvcc" -std=c++17 -O3 -arch=sm_90 --fmad=false --expt-relaxed-constexpr -Xcompiler=-ffp-contract=off \
-       -DBVH_BACKEND_CUDA=1 -I"$here/engine/include" -I"$cu/include" \
+  if "$nvcc" "${flags[@]}" -O3 -arch=sm_90 -I"$here/engine/include" -I"$cu/include" \
        -c "$src" -o "$out/$name.o"; then
     echo "compiled $name.cu for sm_90 ($(stat -c %s "$out/$name.o") bytes)"
   else
