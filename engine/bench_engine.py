@@ -29,26 +29,7 @@ import numpy as np
 
 import engine
 from engine import ceilings
-
-
-def clustered_standin(size: int, seed: int = 0) -> tuple[np.ndarray, engine.TransferFunction]:
-    """Stand-in sparse volume: log-density of Gaussian clusters along random filaments (uint8)."""
-    rng = np.random.default_rng(seed)
-    vol = np.zeros((size, size, size), np.float32)
-    centres = rng.uniform(0.05, 0.95, (max(8, size // 8), 3)) * size
-    radius = size / 64.0
-    r = int(4 * radius) + 1
-    g = np.arange(-r, r + 1, dtype=np.float32)
-    kernel = np.exp(-(g[:, None, None] ** 2 + g[None, :, None] ** 2 + g[None, None, :] ** 2) / (2 * radius**2))
-    for c in centres.astype(int):
-        lo = np.maximum(c - r, 0)
-        hi = np.minimum(c + r + 1, size)
-        k = kernel[lo[2] - c[2] + r: hi[2] - c[2] + r, lo[1] - c[1] + r: hi[1] - c[1] + r, lo[0] - c[0] + r: hi[0] - c[0] + r]
-        vol[lo[2]:hi[2], lo[1]:hi[1], lo[0]:hi[0]] += k * rng.uniform(0.5, 1.0)
-    arr = np.clip(vol * 255, 0, 255).astype(np.uint8)
-    tf = engine.TransferFunction.from_points([(0, 0, 0, 0, 0), (40, 0.2, 0.3, 0.9, 0.0), (120, 0.9, 0.6, 0.2, 0.3),
-                                              (255, 1, 1, 1, 0.9)], (0, 255), n=256)
-    return arr, tf
+from engine.scenes import clustered_standin
 
 
 def nbody_volume(size: int, seed: int = 0):

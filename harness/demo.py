@@ -34,7 +34,7 @@ def run(args) -> int:
         return 2
 
     import engine
-    from engine.bench_engine import clustered_standin
+    from engine.scenes import clustered_standin
 
     arr, tf = clustered_standin(args.size, seed=1)
     vol = engine.Volume(arr, backend=args.backend)

@@ -40,6 +40,7 @@ from collections.abc import Callable
 import numpy as np
 
 import engine
+from engine.scenes import blob_volume, face_plane_camera, ramp_tf
 from harness.image_metrics import image_error
 from harness.reference_renderer import render_reference, voxel_segments
 
@@ -153,54 +154,6 @@ def _jsonable(value):
 # Scenes and the common check
 # ---------------------------------------------------------------------------------------------
 
-def blob_volume(shape, seed=0, count=4, radius=3.0, dtype=np.uint8, peak=230.0):
-    """Gaussian blobs (values 0..peak) on a zero background, shape (nz, ny, nx), fixed seed."""
-    rng = np.random.default_rng(seed)
-    nz, ny, nx = shape
-    z, y, x = np.meshgrid(np.arange(nz) + 0.5, np.arange(ny) + 0.5, np.arange(nx) + 0.5, indexing="ij")
-    out = np.zeros(shape)
-    for _ in range(count):
-        c = rng.uniform(0, 1, 3) * np.array([nx, ny, nz])
-        out += peak * np.exp(-((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) / (2 * radius ** 2))
-    if np.dtype(dtype) == np.float32:
-        return out.astype(np.float32)
-    scale = 257.0 if np.dtype(dtype) == np.uint16 else 1.0
-    return np.clip(out * scale, 0, np.iinfo(dtype).max).astype(dtype)
-
-
-def ramp_tf(threshold=40.0, domain=(0.0, 255.0), n=256, peak=0.5):
-    """Zero alpha below ``threshold``, colour and opacity rising to ``peak`` at the top."""
-    lo, hi = domain
-    return engine.TransferFunction.from_points(
-        [(lo, 0, 0, 0, 0), (threshold, 0.2, 0.3, 0.9, 0.0), (lo + 0.7 * (hi - lo), 0.9, 0.6, 0.2, 0.3 * peak / 0.5),
-         (hi, 1, 1, 1, peak)], domain, n=n)
-
-
-def _grid_plane_camera(dims, axis, sign, pixel=1.0, origin=(0, 0, 0), spacing=(1, 1, 1), zero_sign=1.0, margin=3):
-    """Orthographic view along +-axis whose pixel centres sit on multiples of ``pixel`` in voxel
-    space (pixel 1: every ray inside voxel face planes, those on multiples of 8 inside brick face
-    planes, the crossings of two such planes on brick edges). Zero components of the forward
-    and up vectors carry the sign ``zero_sign`` (+0.0 or -0.0)."""
-    z = math.copysign(0.0, zero_sign)
-    forward = [z, z, z]
-    forward[axis] = float(sign)
-    up_axis = (axis + 1) % 3
-    up = [z, z, z]
-    up[up_axis] = 1.0
-    r_axis = 3 - axis - up_axis
-    dims = np.asarray(dims, dtype=np.float64)
-    w = int(dims[r_axis] / pixel) + 2 * margin
-    h = int(dims[up_axis] / pixel) + 2 * margin
-    w += w % 2
-    h += h % 2
-    eye = np.zeros(3)
-    eye[axis] = -5.0 if sign > 0 else dims[axis] + 5.0
-    eye[r_axis] = np.floor(dims[r_axis] / 2) + 0.5 * pixel
-    eye[up_axis] = np.floor(dims[up_axis] / 2) + 0.5 * pixel
-    sp = np.asarray(spacing, dtype=np.float64)
-    return engine.OrthoCamera(np.asarray(origin) + eye * sp, forward, up, w, h, pixel * sp[r_axis])
-
-
 def grid_error(image, array, tf, camera, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), step=0.5, pixels=None):
     """Max abs (over pixels and channels) of an engine image against the float64 same-grid
     reference, each pixel compared with the closer of two references whose ray lengths are
@@ -308,7 +261,7 @@ def axis_aligned_signed_zero() -> StressResult:
         for sign in (1.0, -1.0):
             zs = sign * (-1.0) ** axis
             cams[f"{'xyz'[axis]}{'+' if sign > 0 else '-'}/zero{'+' if zs > 0 else '-'}"] = \
-                _grid_plane_camera(arr.shape[::-1], axis, sign, zero_sign=zs)
+                face_plane_camera(arr.shape[::-1], axis, sign, zero_sign=zs)
 
     def zeros(details):
         vol = engine.Volume(arr)
@@ -333,8 +286,8 @@ def brick_face_planes() -> StressResult:
     face planes, and at crossings of two of them along brick edges; brick sizes 4, 8, 16, 32."""
     arr = blob_volume((34, 33, 35), seed=2, count=6, radius=3.0)
     tf = ramp_tf(30)
-    cams = {"z+": _grid_plane_camera(arr.shape[::-1], 2, 1.0), "x-": _grid_plane_camera(arr.shape[::-1], 0, -1.0),
-            "y+half": _grid_plane_camera(arr.shape[::-1], 1, 1.0, pixel=0.5)}
+    cams = {"z+": face_plane_camera(arr.shape[::-1], 2, 1.0), "x-": face_plane_camera(arr.shape[::-1], 0, -1.0),
+            "y+half": face_plane_camera(arr.shape[::-1], 1, 1.0, pixel=0.5)}
     return check_scene("rays inside brick face planes", _expect("rays in brick face planes and along brick edges"),
                        arr, tf, cams, brick_sizes=engine.BRICK_SIZES, erts=(None, 0.99))
 
@@ -902,7 +855,8 @@ _MEMORY_SCRIPT = textwrap.dedent("""
     import json, sys
     import numpy as np
     import engine
-    from harness.stress_suite import blob_volume, ramp_tf, peak_rss_bytes, current_rss_bytes
+    from engine.scenes import blob_volume, ramp_tf
+    from harness.stress_suite import peak_rss_bytes, current_rss_bytes
     size = int(sys.argv[1])
     arr = blob_volume((32, 32, 32), seed=16, count=5, radius=4.0)
     tf = ramp_tf(30)

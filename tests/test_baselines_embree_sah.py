@@ -48,7 +48,7 @@ def test_empty_and_bad_arguments():
 
 @pytest.mark.parametrize("mode", ["range", "vote"])
 def test_registry_build_renders_the_naive_image(mode):
-    from engine.bench_engine import clustered_standin
+    from engine.scenes import clustered_standin
 
     arr, tf = clustered_standin(48, seed=3)
     volume = engine.Volume(arr, backend="cpu")

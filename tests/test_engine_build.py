@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import engine
-from volumes import blobs, dense_tf, threshold_tf
+from engine.scenes import blobs, dense_tf, threshold_tf
 
 
 def test_phases_named_and_timed(backend):
@@ -77,7 +77,7 @@ import hashlib, json, sys
 import numpy as np
 sys.path.insert(0, sys.argv[1])
 import engine
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 v = engine.Volume(blobs((48, 40, 44), count=10), spacing=(1, 1.3, 0.7))
 tf = threshold_tf()
 out = {}

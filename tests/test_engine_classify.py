@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import engine
-from volumes import band_tf, blobs, shell, threshold_tf
+from engine.scenes import band_tf, blobs, shell, threshold_tf
 
 GENERIC_SHAPES = [((1, 1, 1), 8), ((7, 9, 13), 4), ((33, 17, 40), 8), ((41, 64, 23), 16), ((65, 33, 31), 32)]
 # (nz, ny, nx): x runs of 1, 3, 4 and 34 (two blocks, a partial one), z chunks ending mid-chunk,

@@ -10,7 +10,7 @@ import pytest
 import engine
 from conftest import assert_images_equal
 from test_engine_render import VOLUMES, cameras
-from volumes import blobs, dense_tf, noise_cubes, threshold_tf
+from engine.scenes import blobs, dense_tf, noise_cubes, threshold_tf
 
 RADII = (1, 2, 5, 255)
 
@@ -159,7 +159,7 @@ def test_grid_is_checked_against_the_volume(backend):
 
 def test_grid_and_ploc_are_bound_to_their_scene():
     """A grid or PLOC tree built under one transfer function is refused under another."""
-    from volumes import blobs, threshold_tf
+    from engine.scenes import blobs, threshold_tf
 
     volume = engine.Volume(blobs((24, 24, 24)))
     cam = engine.OrthoCamera.fit(volume, 16, 16)

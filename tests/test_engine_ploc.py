@@ -9,7 +9,7 @@ import engine
 from conftest import assert_images_equal
 from test_engine_grid import degenerate_volume
 from test_engine_render import VOLUMES, cameras
-from volumes import dense_tf, threshold_tf
+from engine.scenes import dense_tf, threshold_tf
 
 RADII = (1, 8, 16)
 

@@ -6,7 +6,8 @@ import pytest
 
 import engine
 from conftest import assert_images_equal
-from volumes import band_tf, blobs, dense_tf, noise_cubes, shell, threshold_tf
+from engine import scenes
+from engine.scenes import band_tf, blobs, dense_tf, noise_cubes, shell, threshold_tf
 
 VOLUMES = {
     "blobs-u8": (lambda: blobs((45, 39, 50)), threshold_tf(), (1.0, 1.0, 1.0)),
@@ -17,26 +18,9 @@ VOLUMES = {
 
 
 def face_plane_camera(volume, axis, sign, pixel=1.0):
-    """Orthographic view along +-axis whose pixel centres lie on multiples of `pixel` in voxel
-    space: with pixel 1 every ray runs inside voxel and brick face planes, some on the volume's faces."""
-    dims = np.array(volume.dims)
-    forward = np.zeros(3)
-    forward[axis] = sign
-    up_axis = (axis + 1) % 3
-    up = np.zeros(3)
-    up[up_axis] = 1.0
-    right = np.cross(forward, up)
-    r_axis = int(np.nonzero(right)[0][0])
-    w = int(dims[r_axis] / pixel) + 4
-    h = int(dims[up_axis] / pixel) + 4
-    w += w % 2
-    h += h % 2
-    eye = np.zeros(3)
-    eye[axis] = -5.0 if sign > 0 else dims[axis] + 5.0
-    eye[r_axis] = np.floor(dims[r_axis] / 2) + 0.5 * pixel
-    eye[up_axis] = np.floor(dims[up_axis] / 2) + 0.5 * pixel
-    eye = np.array(volume.origin) + eye * np.array(volume.spacing)
-    return engine.OrthoCamera(eye, forward, up, w, h, pixel * volume.spacing[r_axis])
+    """engine.scenes.face_plane_camera of `volume` with two pixels of margin: with pixel 1 every ray runs
+    inside voxel and brick face planes, some on the volume's faces."""
+    return scenes.face_plane_camera(volume.dims, axis, sign, pixel, volume.origin, volume.spacing, margin=2)
 
 
 def cameras(volume):

@@ -6,7 +6,7 @@ import pytest
 
 import engine
 from conftest import assert_images_equal
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 SHAPE_OPTIONS = [dict(), dict(leaves="merged"), dict(width=4), dict(width=8), dict(leaves="merged", width=4),
                  dict(leaves="merged", width=8), dict(leaves="merged", width=8, min_fill=0.5),

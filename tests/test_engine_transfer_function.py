@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import engine
-from volumes import band_tf, blobs, shell, threshold_tf
+from engine.scenes import band_tf, blobs, shell, threshold_tf
 
 
 @pytest.mark.parametrize("table,domain,message", [

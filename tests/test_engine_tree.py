@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import engine
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 
 @pytest.fixture

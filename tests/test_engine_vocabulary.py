@@ -8,7 +8,7 @@ import pytest
 
 import engine
 from engine import _backend, vocabulary
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 
 def test_python_names_are_the_extensions():

@@ -4,7 +4,7 @@ import pytest
 
 import engine
 from conftest import assert_images_equal
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 
 def reference_ranges(arr, b):

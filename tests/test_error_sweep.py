@@ -11,7 +11,7 @@ import engine
 from harness.accuracy_figures import plot_runtime_vs_error
 from harness.error_sweep import (ROW_FIELDS, SweepConfig, SweepScene, available_builders, pareto_front, pareto_rows,
                                  read_rows, run_sweep, write_rows)
-from harness.stress_suite import blob_volume, ramp_tf
+from engine.scenes import blob_volume, ramp_tf
 
 
 @pytest.fixture(scope="module")

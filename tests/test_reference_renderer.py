@@ -7,7 +7,7 @@ import pytest
 
 import engine
 from harness.reference_renderer import REFERENCE_STEP, camera_rays, render_reference, voxel_segments
-from harness.stress_suite import blob_volume, ramp_tf
+from engine.scenes import blob_volume, ramp_tf
 
 
 def constant_tf(alpha, rgb=(0.8, 0.4, 0.2)):

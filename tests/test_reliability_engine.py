@@ -18,7 +18,7 @@ import pytest
 import engine
 from engine import _backend
 from engine.scene_key import SceneKey, SceneMismatchError
-from tests.volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -135,7 +135,7 @@ def test_inputs_that_used_to_crash_raise_in_a_subprocess():
     """The crash and hang cases of issue 16 each raise ValueError; a SIGSEGV or hang fails here."""
     out = run_python("""
         import numpy as np, engine
-        from tests.volumes import blobs, threshold_tf
+        from engine.scenes import blobs, threshold_tf
         vol = engine.Volume(blobs((20, 18, 22)))
         tf = threshold_tf()
         cases = {
@@ -240,7 +240,7 @@ def test_mutating_a_brick_sequence_cannot_crash():
     """Writing into a sequence's arrays (once a SIGSEGV) is refused; run in a subprocess to catch a crash."""
     out = run_python("""
         import numpy as np, engine
-        from tests.volumes import blobs, threshold_tf
+        from engine.scenes import blobs, threshold_tf
         vol = engine.Volume(blobs((20, 18, 22)))
         tf = threshold_tf()
         cam = engine.OrthoCamera.fit(vol, 8, 8)
@@ -264,7 +264,7 @@ def test_sixteen_threads_share_one_volume():
     the serial one (run in a subprocess so an abort or SIGSEGV fails the test)."""
     out = run_python("""
         import threading, numpy as np, engine
-        from tests.volumes import blobs, threshold_tf
+        from engine.scenes import blobs, threshold_tf
         vol = engine.Volume(blobs((40, 36, 44), count=8), brick_size=8)
         cam = engine.OrthoCamera.fit(vol, 24, 20, (10, 20, 0))
         tfs = [threshold_tf(40 + 10 * i) for i in range(16)]
@@ -333,7 +333,7 @@ def test_long_render_answers_ctrl_c():
     """SIGINT during a render of minutes stops it with KeyboardInterrupt; the Volume stays usable."""
     code = textwrap.dedent("""
         import signal, sys, time, engine
-        from tests.volumes import blobs, threshold_tf
+        from engine.scenes import blobs, threshold_tf
         signal.signal(signal.SIGINT, signal.default_int_handler)
         vol = engine.Volume(blobs((64, 64, 64), count=10))
         tf = threshold_tf(1)

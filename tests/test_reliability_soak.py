@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 SOAK = """
 import gc, os, engine, numpy as np
-from tests.volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 def rss_bytes():
     with open("/proc/self/statm") as f:

@@ -19,8 +19,9 @@ import pytest
 
 import engine
 from harness.reference_renderer import camera_rays
-from harness.stress_suite import (POSITION_TARGET, blob_volume, engine_sample_count, engine_sample_offsets,
-                                  engine_sample_positions, float32_segments, position_errors, sample_position_study)
+from engine.scenes import blob_volume
+from harness.stress_suite import (POSITION_TARGET, engine_sample_count, engine_sample_offsets, engine_sample_positions,
+                                  float32_segments, position_errors, sample_position_study)
 
 
 def test_mirror_inputs_equal_the_engine():
