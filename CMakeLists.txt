@@ -16,11 +16,14 @@ find_package(nanobind CONFIG REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 # --- which backends ---------------------------------------------------------------------
+include("${CMAKE_CURRENT_SOURCE_DIR}/engine/cuda_flags.cmake")  # BVH_CUDA_STANDARD, _OPTIONS, _DEFINITIONS
 set(BVH_WITH_CUDA OFF)
 if(BVH_CUDA STREQUAL "ON" OR BVH_CUDA STREQUAL "AUTO")
   include(CheckLanguage)
   check_language(CUDA)
   if(CMAKE_CUDA_COMPILER)
+    set(CMAKE_CUDA_STANDARD ${BVH_CUDA_STANDARD})
+    set(CMAKE_CUDA_STANDARD_REQUIRED ON)
     enable_language(CUDA)
     find_package(CUDAToolkit REQUIRED)
     set(BVH_WITH_CUDA ON)
@@ -69,7 +72,8 @@ set(BVH_BINDING_SOURCES
   engine/bindings/bind_tree.cpp
   engine/bindings/bind_build.cpp
   engine/bindings/bind_render.cpp
-  engine/bindings/bind_grid.cpp)
+  engine/bindings/bind_grid.cpp
+  engine/bindings/bind_constants.cpp)
 
 # Floating-point contraction is off everywhere: every path (and both backends) must round
 # the same expressions the same way (docs/ARCHITECTURE.md, exact-equality contract).
@@ -99,14 +103,13 @@ install(TARGETS _core_cpu LIBRARY DESTINATION engine)
 if(BVH_WITH_CUDA)
   add_library(bvh_pipeline_cuda STATIC ${BVH_PIPELINE_SOURCES})
   target_include_directories(bvh_pipeline_cuda PUBLIC engine/include)
-  target_compile_definitions(bvh_pipeline_cuda PUBLIC BVH_BACKEND_CUDA=1)
-  target_compile_options(bvh_pipeline_cuda PRIVATE
-    $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false --expt-relaxed-constexpr -lineinfo -Xcompiler=-ffp-contract=off>)
+  target_compile_definitions(bvh_pipeline_cuda PUBLIC ${BVH_CUDA_DEFINITIONS})
+  target_compile_options(bvh_pipeline_cuda PRIVATE "$<$<COMPILE_LANGUAGE:CUDA>:${BVH_CUDA_OPTIONS};-lineinfo>")
   target_link_libraries(bvh_pipeline_cuda PUBLIC CUDA::cudart_static)
   set_target_properties(bvh_pipeline_cuda PROPERTIES CUDA_RUNTIME_LIBRARY Static)
 
   nanobind_add_module(_core_cuda NB_STATIC ${BVH_BINDING_SOURCES})
-  target_compile_definitions(_core_cuda PRIVATE BVH_MODULE_NAME=_core_cuda BVH_BACKEND_CUDA=1)
+  target_compile_definitions(_core_cuda PRIVATE BVH_MODULE_NAME=_core_cuda ${BVH_CUDA_DEFINITIONS})
   target_include_directories(_core_cuda PRIVATE ${CUDAToolkit_INCLUDE_DIRS})
   target_compile_options(_core_cuda PRIVATE ${BVH_HOST_FLAGS})
   target_link_libraries(_core_cuda PRIVATE bvh_pipeline_cuda)

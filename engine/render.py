@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from . import _backend
 from .camera import check_params
@@ -13,7 +12,11 @@ from .grid import MacrocellGrid
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = 0, 1, 2, 3, 4, 5
+from .vocabulary import RenderPath
+
+PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
+    int(RenderPath.naive), int(RenderPath.bvh), int(RenderPath.sequence), int(RenderPath.bvh_ordered),
+    int(RenderPath.automatic), int(RenderPath.grid))
 PATH_CHOICES = ("auto", "bvh", "naive")
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
@@ -42,11 +45,6 @@ class RenderInfo:
     # "auto" only: the probe's summed counts (naive_samples, samples, fetches, tests, leaves,
     # rays entering the volume), so that other cost weights can be judged on the same probe
     probe_counts: dict | None = None
-
-    @property
-    def samples_per_ray(self) -> float:
-        """Mean samples per ray that took a sample."""
-        return self.samples / self.rays_hit if self.rays_hit else 0.0
 
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""

@@ -31,8 +31,8 @@ from harness.reference_renderer import REFERENCE_STEP, render_reference
 
 STEPS = (2.0, 1.0, 0.5, 0.25, 0.125)
 ERTS = (None, 0.99, 0.95)
-BRICK_SIZES = (4, 8, 16, 32)
-MODES = ("paper", "vote", "range")
+BRICK_SIZES = engine.BRICK_SIZES
+MODES = tuple(engine.CLASSIFY_MODES)
 OBVHS_BUILDERS = ("obvhs-fastest", "obvhs-fast", "obvhs-medium", "obvhs-slow")
 
 ROW_FIELDS = (
@@ -146,9 +146,12 @@ def _timed(renderer, camera, step, ert, repeats):
     return (img, statistics.median(r[1] for r in runs), statistics.median(r[2] for r in runs), runs[0][3], runs[0][4])
 
 
-def run_sweep(scenes, config: SweepConfig = SweepConfig(), progress=None) -> list[dict]:
+def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[dict]:
     """Rows (one per scene x camera x builder x brick size x mode x step x ert; naive once per
-    step x ert) with time and error against each scene's float64 reference; Pareto marked."""
+    step x ert) with time and error against each scene's float64 reference; Pareto marked.
+    config: the sweep's axes (default SweepConfig())."""
+    if config is None:
+        config = SweepConfig()
     rows = []
     for scene in scenes:
         base = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin, backend=config.backend)

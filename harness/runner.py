@@ -104,19 +104,6 @@ def _tree_rows(result) -> dict:
     return out
 
 
-def _node_depths(left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """Depth of every node of a common Tree (root 0; an internal node has right >= 0)."""
-    depth = np.full(left.size, -1, dtype=np.int32)
-    depth[0] = 0
-    level, d = np.array([0]), 0
-    while level.size:
-        inner = level[right[level] >= 0]
-        level = np.concatenate([left[inner], right[inner]])
-        d += 1
-        depth[level] = d
-    return depth
-
-
 def _save_tree(result, path: Path) -> Path | None:
     """Writes the brick boxes and, for tree builders, node boxes, node depths and each brick's position in
     leaf order as .npz (the input of harness.leaves_view); None if the build has no bricks."""
@@ -136,7 +123,7 @@ def _save_tree(result, path: Path) -> Path | None:
         offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         leaf_order = np.zeros(result.bricks.count, dtype=np.int32)
         leaf_order[a["prims"][starts + offsets]] = np.repeat(np.arange(leaves.size, dtype=np.int32), counts)
-        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=_node_depths(left, right), leaf_order=leaf_order)
+        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=result.accelerator.stats.node_depths, leaf_order=leaf_order)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **arrays)
     return path
@@ -269,9 +256,6 @@ class Runner:
         except Exception as err:  # a volume that cannot be made fails all its configurations, with the reason
             self._fail_all(configs, f"volume {dataset} {size}^3: {type(err).__name__}: {err}", flusher, bar, summary)
             return
-        if not data.array.flags.writeable:
-            # the cache memory-maps large volumes read-only; engine.Volume takes writable arrays only
-            data.array = np.array(data.array)
         generate_s = time.perf_counter() - started
         self.log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) ready in {generate_s:.1f} s")
         for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():
@@ -510,7 +494,7 @@ def error_scene(config: Configuration) -> tuple:
             config.width, config.height, config.camera)
 
 
-def _group(items, key) -> "OrderedDict":
+def _group(items, key) -> OrderedDict:
     """Items grouped by key(item), groups and items in first-seen order."""
     out: OrderedDict = OrderedDict()
     for item in items:

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import engine
-from volumes import blobs, threshold_tf
+from engine.scenes import blobs, threshold_tf
 
 
 @pytest.fixture
@@ -24,6 +24,21 @@ def test_validate_stats(built):
     assert s.sah_cost > 1.0
     world = tree.arrays["world"]
     assert np.allclose(world[:, :3], tree.arrays["lo"] * np.array(v.spacing) + np.array(v.origin))
+
+
+def test_node_depths_and_overlap_join_the_stats(built):
+    _, tree = built
+    s = tree.stats
+    a = tree.arrays
+    inner = np.flatnonzero(a["right"] >= 0)
+    depth = s.node_depths
+    assert depth.shape == (tree.node_count,) and depth[0] == 0 and not depth.flags.writeable
+    assert np.all(depth[a["left"][inner]] == depth[inner] + 1) and np.all(depth[a["right"][inner]] == depth[inner] + 1)
+    leaves = np.flatnonzero(a["right"] < 0)
+    assert depth[leaves].max() == s.max_depth and np.bincount(depth[leaves]).tolist() == s.depth_histogram
+    assert s.overlapping_fraction == 0.0 and s.overlap_volume_fraction == 0.0
+    row = s.as_dict()
+    assert "node_depths" not in row and {"overlapping_fraction", "overlap_volume_fraction"} <= set(row)
 
 
 def _copy(tree):
@@ -113,7 +128,7 @@ def overlapping_tree(bricks, seed):
     nodes = [(lo_b[i], hi_b[i], i, -1) for i in range(bricks.count)]
     ids = list(range(bricks.count))
     out_lo, out_hi, out_l, out_r = [], [], [], []
-    for i, (lo, hi, first, count) in enumerate(nodes):
+    for lo, hi, first, count in nodes:
         out_lo.append(lo), out_hi.append(hi), out_l.append(first), out_r.append(count)
     while len(ids) > 1:
         rng.shuffle(ids)
