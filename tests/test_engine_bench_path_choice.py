@@ -13,7 +13,7 @@ def synthetic_rows(seed=3):
     rng = np.random.default_rng(seed)
     rows = []
     for dataset in ("nbody", "aneurism"):
-        for k in range(12):
+        for _k in range(12):
             for width in (2, 8):
                 naive_samples = int(rng.integers(10**6, 10**7))
                 samples = int(naive_samples * rng.uniform(0.02, 1.0))
