@@ -41,6 +41,9 @@ DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
 ROTATION = (20.0, 30.0, 0.0)
 
 
+SECTIONS = ("shapes", "grids", "ploc")  # optional per-size sections of the benchmark
+
+
 def register(subparsers) -> None:
     """Adds the `bench-gpu` subcommand."""
     p = subparsers.add_parser("bench-gpu", help="check and time the engine's GPU targets; print a table, write JSON")
@@ -53,6 +56,8 @@ def register(subparsers) -> None:
     p.add_argument("--repeats", type=int, default=7, help="timed repeats per measurement, after warm-ups (default 7)")
     p.add_argument("--compare-image", type=int, default=256,
                    help="image edge of the GPU-vs-CPU image comparison on the first size (default 256; 0: skip)")
+    p.add_argument("--skip", nargs="+", default=[], choices=SECTIONS, metavar="SECTION",
+                   help=f"sections not to run ({', '.join(SECTIONS)}); their rows and targets are left out")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT})")
     p.set_defaults(func=bench_gpu_command)
 
@@ -199,9 +204,10 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     log(f"{size}^3 render: naive {naive['ms']:.2f} ms, BVH {bvh['ms']:.2f} ms, "
         f"equal bitwise: {row['render']['bvh_equals_naive_bitwise']}")
 
-    row["shapes"] = bench_shapes(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
-    row["grids"] = bench_grids(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
-    row["ploc"] = bench_ploc(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
+    sections = {"shapes": bench_shapes, "grids": bench_grids, "ploc": bench_ploc}
+    for name, bench in sections.items():
+        if name not in getattr(args, "skip", ()):
+            row[name] = bench(vol, (sparse, sparse2), cam, naive, builds["range/bottom_up"], args, log, size)
 
     if first:
         row["render"]["brick_size_16"] = render_with_brick_size(arr, sparse, args, 16)
@@ -503,6 +509,7 @@ def bench_gpu_command(args) -> int:
                           **engine.device_info(args.backend)},
               "ceilings": {"copy_gbs": ceilings.copy_bandwidth_gbs(args.backend, copy_bytes), "copy_bytes": copy_bytes},
               "settings": {"sizes": args.sizes, "image": args.image, "repeats": args.repeats, "backend": args.backend,
+                           "skipped": list(args.skip),
                            "dataset": "nbody seed 0, uint8, sparse preset (dense preset for the dense rows)",
                            "brick_size": 8, "step": 0.5, "ert": 0.99, "rotation": list(ROTATION)},
               "rows": []}

@@ -97,3 +97,16 @@ def test_missing_backend_is_a_clear_error(capsys, monkeypatch):
     monkeypatch.setattr(engine, "available_backends", lambda: ["cpu"])
     assert cli.main(["bench-gpu", "--backend", "cuda", "--sizes", "16"]) == 2
     assert "cuda backend is not available" in capsys.readouterr().err
+
+
+def test_skipped_sections_leave_no_rows_or_targets(tmp_path):
+    out = tmp_path / "bench.json"
+    rc = cli.main(["bench-gpu", "--backend", "cpu", "--sizes", "16", "--image", "16", "--repeats", "1",
+                   "--generate-on", "cpu", "--compare-image", "0", "--skip", "ploc", "grids", "--out", str(out)])
+    assert rc == 0
+    result = json.loads(out.read_text())
+    assert result["settings"]["skipped"] == ["ploc", "grids"]
+    row = result["rows"][0]
+    assert "shapes" in row and "ploc" not in row and "grids" not in row
+    names = [t["target"] for t in result["targets"]]
+    assert not any("ploc" in n or "grid" in n for n in names) and any("shape" in n for n in names)
