@@ -13,6 +13,8 @@ BVH_NB_MODULE(BVH_MODULE_NAME, m) {
     m.def("thread_count", &thread_count, "OpenMP threads of the cpu backend (0 for cuda).");
     m.def("set_thread_count", &set_thread_count, nb::arg("n"),
           "Sets the OpenMP threads of later cpu-backend calls from the calling thread (no-op for cuda).");
+    m.def("set_parallel_min_items", &set_parallel_min_items, nb::arg("n"),
+          "Test hook: items from which the cpu build primitives run in parallel; returns the previous value.");
     m.def("copy_bandwidth_gbs", &copy_bandwidth_gbs, nb::arg("bytes"), nb::arg("repeats") = 5,
           nb::call_guard<nb::gil_scoped_release>(), "Device-to-device copy bandwidth, GB/s (read + write).");
     m.def("sort_pairs_ms", &sort_pairs_ms, nb::arg("n"), nb::arg("repeats") = 5,

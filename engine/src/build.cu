@@ -144,13 +144,14 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
                          KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent),
                                           shape.shaped() ? raw(s.leaf_ranges) : nullptr});
 #else
-    // The same links and parents in one O(n) pass; s.arrivals receives the post order the CPU refit walks
-    // (and the shaping's leaf ranges are taken along it).
+    // The same links, parents and leaf ranges in O(n), chunked over the threads; s.arrivals receives the
+    // chunks' post orders and s.split_work the tables the CPU refit walks.
+    SplitChunks& chunks = SplitChunks::mine();
     grow(s.arrivals, n);
     if (n > 1) {
-        grow(s.split_work, 4 * static_cast<size_t>(n - 1));
-        karras_split_cpu(sorted.first, n, raw(tree.nodes), raw(s.parent), raw(s.arrivals), raw(s.split_work));
-        if (shape.shaped()) leaf_ranges_post_order_cpu(raw(tree.nodes), raw(s.arrivals), n, raw(s.leaf_ranges));
+        grow(s.split_work, 5 * static_cast<size_t>(n - 1));
+        karras_split_cpu(sorted.first, n, raw(tree.nodes), raw(s.parent), shape.shaped() ? raw(s.leaf_ranges) : nullptr,
+                         raw(s.arrivals), raw(s.split_work), chunks);
     } else {
         raw(s.parent)[0] = -1;
     }
@@ -167,7 +168,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
             thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
 #else
-            refit_post_order_cpu(raw(tree.nodes), raw(s.arrivals), n - 1);  // the same boxes, no atomics
+            refit_chunks_cpu(raw(tree.nodes), raw(s.arrivals), raw(s.split_work), n, chunks);  // the same boxes, no atomics
 #endif
         } else {
             for_each_index(s, n - 1, ResetInternalBoxes{raw(tree.nodes)});
@@ -395,6 +396,15 @@ static void karras_links_typed(const uint64_t* keys, int64_t n, std::vector<int3
     }
     parent.resize(m);
     thrust::copy(par.begin(), par.end(), parent.begin());
+}
+
+int64_t set_parallel_min_items(int64_t n) {
+#if defined(__CUDACC__)
+    (void)n;
+    return 0;
+#else
+    return parallel_min_items_setting().exchange(n < 1 ? 1 : n);
+#endif
 }
 
 void karras_links(const uint64_t* keys, int64_t n, int bits, std::vector<int32_t>& left, std::vector<int32_t>& right,

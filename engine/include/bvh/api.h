@@ -225,6 +225,9 @@ std::string device_name();
 int thread_count();
 // Sets the OpenMP threads of later cpu-backend calls from this thread (no-op on cuda).
 void set_thread_count(int n);
+// Test hook: sets the item count from which the cpu backend's build primitives (compaction,
+// radix sort, split, refit) run in parallel, and returns the previous one (cuda: no-op, 0).
+int64_t set_parallel_min_items(int64_t n);
 
 }  // namespace BVH_NS
 }  // namespace bvh
