@@ -31,9 +31,9 @@ namespace bvh {
 namespace BVH_NS {
 
 // Morton code of each compacted brick, and the identity order the sort permutes (one pass).
-template <class Key>
+template <class Key, class Grid>
 struct BrickMorton {
-    BrickGrid bg;
+    Grid bg;
     const int32_t* ids;
     Key* keys;
     int32_t* order;
@@ -46,6 +46,14 @@ struct BrickMorton {
         order[i] = i;
     }
 };
+
+// The brick grid of the build's Morton and leaf passes: BrickGrid on CUDA, on the CPU one whose
+// coord() needs no division (build_cpu.h).
+#if defined(__CUDACC__)
+using BuildGrid = BrickGrid;
+#else
+using BuildGrid = BrickGridCpu;
+#endif
 
 struct FlagIsSet {
     BVH_HD bool operator()(uint8_t f) const { return f != 0; }
@@ -115,7 +123,7 @@ static std::pair<Key*, int32_t*> morton_sort(VolumeCore::Impl& s, const thrust::
     thrust::device_vector<Key>& keys = key_buffer<Key>(s);
     grow(keys, 2 * static_cast<size_t>(n));
     grow(s.order, 2 * static_cast<size_t>(n));
-    for_each_index(s, n, BrickMorton<Key>{bg, raw(ids), raw(keys), raw(s.order)});
+    for_each_index(s, n, BrickMorton<Key, BuildGrid>{BuildGrid(bg), raw(ids), raw(keys), raw(s.order)});
     times.emplace_back("morton", timer.stop());
 
     timer.start();
@@ -145,11 +153,11 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
                                           shape.shaped() ? raw(s.leaf_ranges) : nullptr});
 #else
     // The same links, parents and leaf ranges in O(n), chunked over the threads; s.arrivals receives the
-    // chunks' post orders and s.split_work the tables the CPU refit walks.
+    // chunks' post orders the CPU refit walks.
     SplitChunks& chunks = SplitChunks::mine();
     grow(s.arrivals, n);
     if (n > 1) {
-        grow(s.split_work, 5 * static_cast<size_t>(n - 1));
+        grow(s.split_work, 4 * static_cast<size_t>(n - 1));
         karras_split_cpu(sorted.first, n, raw(tree.nodes), raw(s.parent), shape.shaped() ? raw(s.leaf_ranges) : nullptr,
                          raw(s.arrivals), raw(s.split_work), chunks);
     } else {
@@ -159,7 +167,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     times.emplace_back("split", timer.stop());
 
     timer.start();
-    for_each_index(s, n, LeafBoxes{bg, raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
+    for_each_index(s, n, LeafBoxesOn<BuildGrid>{BuildGrid(bg), raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
     if (n > 1) {
         if (refit == RefitMode::bottom_up) {
 #if defined(__CUDACC__)
@@ -168,7 +176,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
             thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
 #else
-            refit_chunks_cpu(raw(tree.nodes), raw(s.arrivals), raw(s.split_work), n, chunks);  // the same boxes, no atomics
+            refit_chunks_cpu(raw(tree.nodes), raw(s.arrivals), chunks);  // the same boxes, no atomics
 #endif
         } else {
             for_each_index(s, n - 1, ResetInternalBoxes{raw(tree.nodes)});
@@ -214,17 +222,20 @@ static std::shared_ptr<TreeCore> pooled_tree(VolumeCore::Impl& s) {
 static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& times) {
     PhaseTimer timer;
     timer.start();
-    grow(s.compacted, static_cast<size_t>(s.grid.count()));
 #if defined(__CUDACC__)
+    grow(s.compacted, static_cast<size_t>(s.grid.count()));
     auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
                                thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
                                s.flags.begin(), s.compacted.begin(), FlagIsSet{});
     int n = static_cast<int>(end - s.compacted.begin());
-#else
-    int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), raw(s.compacted)));
-    auto end = s.compacted.begin() + n;
-#endif
     t.brick_ids.assign(s.compacted.begin(), end);
+#else
+    SingleLevelOpenMP single_level;  // a growing resize fills in parallel: inside the region, on its thread
+    int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), [&](int64_t total) {
+        t.brick_ids.resize(total);  // written in place: the pooled tree's storage, no copy
+        return raw(t.brick_ids);
+    }));
+#endif
     times.emplace_back("compact", timer.stop());
     return n;
 }

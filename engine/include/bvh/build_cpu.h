@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "bricks.h"
 #include "karras.h"
 #include "platform.h"
 #include "records.h"
@@ -97,10 +98,38 @@ std::pair<Key*, int32_t*> radix_sort_pairs_cpu(Key* keys, int32_t* values, Key* 
     return passes % 2 == 0 ? std::make_pair(keys, values) : std::make_pair(keys_alt, values_alt);
 }
 
-// Writes the indices of the non-zero bytes of flags[0, count) to out, ascending; returns how many.
-inline int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, int32_t* out) {
+// Bit b set where byte b of w is non-zero.
+inline unsigned nonzero_byte_mask(uint64_t w) {
+    constexpr uint64_t low7 = 0x7F7F7F7F7F7F7F7Full;
+    const uint64_t high = ((((w & low7) + low7) | w) & ~low7) >> 7;  // bit 8b: byte b non-zero
+    return static_cast<unsigned>((high * 0x0102040810204080ull) >> 56);  // gathers bit 8b at bit b, no carries
+}
+
+// Per 8-bit mask: the positions of its set bits, ascending (the rest 0), and how many there are.
+struct ByteMaskTable {
+    int32_t positions[256][8];  // int32, so the 8 writes of a word vectorise
+    uint8_t count[256];
+    constexpr ByteMaskTable() : positions{}, count{} {
+        for (int mask = 0; mask < 256; ++mask) {
+            int c = 0;
+            for (int b = 0; b < 8; ++b)
+                if (mask >> b & 1) positions[mask][c++] = b;
+            count[mask] = static_cast<uint8_t>(c);
+        }
+    }
+};
+inline constexpr ByteMaskTable kByteMasks{};
+
+// Writes the indices of the non-zero bytes of flags[0, count) ascending to out(total), which
+// receives their number and returns where they go (called once, on one thread); returns the
+// number. Branch-free per word of 8 flags: its mask selects 8 table positions, all 8 are
+// written (vectorised) and the output advances by the mask's count, while at least 8 of the
+// thread's slots remain (so no write passes them); the rest byte by byte.
+template <class Out>
+int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
     const int max_threads = count >= parallel_min_items() ? omp_get_max_threads() : 1;
     int64_t* offsets = reuse_counters(static_cast<size_t>(max_threads) + 1);
+    int32_t* dst_all = nullptr;
     int64_t total = 0;
 #pragma omp parallel num_threads(max_threads)
     {
@@ -108,20 +137,15 @@ inline int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, int32_t* o
         // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
         const int64_t words = (count + 7) / 8;
         const int64_t lo = 8 * (words * t / threads), hi = std::min(count, 8 * (words * (t + 1) / threads));
-        auto scan = [&](auto&& visit) {
-            int64_t i = lo;
-            for (; i + 8 <= hi; i += 8) {
-                uint64_t w;
-                std::memcpy(&w, flags + i, 8);
-                if (w == 0) continue;
-                for (int q = 0; q < 8; ++q)
-                    if (flags[i + q]) visit(i + q);
-            }
-            for (; i < hi; ++i)
-                if (flags[i]) visit(i);
+        const int64_t full = lo + (hi - lo) / 8 * 8;
+        auto word_mask = [&](int64_t i) {
+            uint64_t w;
+            std::memcpy(&w, flags + i, 8);
+            return nonzero_byte_mask(w);
         };
         int64_t mine = 0;
-        scan([&](int64_t) { ++mine; });
+        for (int64_t i = lo; i < full; i += 8) mine += kByteMasks.count[word_mask(i)];
+        for (int64_t i = full; i < hi; ++i) mine += flags[i] != 0;
         offsets[t + 1] = mine;
 #pragma omp barrier
 #pragma omp single
@@ -129,12 +153,49 @@ inline int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, int32_t* o
             offsets[0] = 0;
             for (int q = 0; q < threads; ++q) offsets[q + 1] += offsets[q];
             total = offsets[threads];
+            dst_all = out(total);
         }
-        int32_t* dst = out + offsets[t];
-        scan([&](int64_t i) { *dst++ = static_cast<int32_t>(i); });
+        int32_t* dst = dst_all + offsets[t];
+        int32_t* const end = dst_all + offsets[t + 1];
+        int64_t i = lo;
+        for (; i < full && end - dst >= 8; i += 8) {
+            const unsigned mask = word_mask(i);
+            const int32_t* pos = kByteMasks.positions[mask];
+            for (int q = 0; q < 8; ++q) dst[q] = static_cast<int32_t>(i) + pos[q];
+            dst += kByteMasks.count[mask];
+        }
+        for (; i < hi; ++i)
+            if (flags[i]) *dst++ = static_cast<int32_t>(i);
     }
     return total;
 }
+
+// Exact n / d for 0 <= n < 2^31 and 1 <= d < 2^31 with one 64-bit multiply: n * M >> k with
+// k = 31 + ceil(log2 d) and M = ceil(2^k / d) < 2^32 + 1 (the error n (M d - 2^k) / (d 2^k) < 2^31 / 2^k
+// <= 1/d cannot carry n/d past the next integer). The CPU build's brick coordinates use it in
+// place of the 64-bit divisions of BrickGrid::coord.
+struct FastDivide {
+    uint64_t mul;
+    int shift;
+    explicit FastDivide(uint32_t d) {
+        int l = 0;
+        while ((uint64_t{1} << l) < d) ++l;
+        shift = 31 + l;
+        mul = ((uint64_t{1} << shift) + d - 1) / d;
+    }
+    uint32_t operator()(uint32_t n) const { return static_cast<uint32_t>((n * mul) >> shift); }
+};
+
+// A BrickGrid whose coord() takes brick ids below 2^31 (the compacted int32 ids) without division;
+// the CPU build's Morton and leaf functors run on it.
+struct BrickGridCpu : BrickGrid {
+    FastDivide by_x, by_y;
+    explicit BrickGridCpu(const BrickGrid& g) : BrickGrid(g), by_x(g.bnx), by_y(g.bny) {}
+    BrickCoord coord(int64_t id) const {
+        const uint32_t r = by_x(static_cast<uint32_t>(id)), z = by_y(r);
+        return {static_cast<int>(id) - static_cast<int>(r) * bnx, static_cast<int>(r - z * bny), static_cast<int>(z)};
+    }
+};
 
 // Calls f(i) for i in [0, n), in parallel from parallel_min_items() items on (one fork/join).
 template <class F>
@@ -143,17 +204,25 @@ void for_n_cpu(int64_t n, const F& f) {
     for (int64_t i = 0; i < n; ++i) f(static_cast<int>(i));
 }
 
-// Where the chunked Karras split (karras_split_cpu) leaves the state its refit reuses: the
-// splits 0..n-2 cut into `count` chunks, each run by one thread. One per calling thread,
+// A split whose nearest smaller neighbours are not both inside its chunk: split g, the nearest
+// split left of it with delta <= delta(g) (-1: none) and right of it with delta < delta(g) (m: none).
+struct OpenSplit {
+    int32_t g, left, right;
+};
+
+// Where the chunked Karras split (karras_split_cpu) leaves what its refit (refit_chunks_cpu)
+// walks: the splits 0..n-2 cut into `count` chunks, one per thread. One per calling thread,
 // grow-only (no allocation per build).
 struct SplitChunks {
     int count = 0;                    // chunks: the OpenMP threads, 1 below parallel_min_items() splits
     std::vector<int32_t> bounds;      // count+1 split indices
-    std::vector<int32_t> popped;      // per chunk: splits completed inside it, in post order at post + bounds[c]
-    std::vector<int32_t> open_left;   // per chunk: its prefix minima (at P + bounds[c]), nearest smaller left unknown
-    std::vector<int32_t> open_right;  // per chunk: its final stack (at stack + bounds[c]), nearest smaller right unknown
-    std::vector<int32_t> deferred;    // internal node indices of the splits of a chunk's prefix minima or final
-                                      // stack (their subtrees cross a chunk edge), smaller leaf ranges first
+    std::vector<int32_t> popped;      // per chunk: nodes completed inside it, in post order at post + bounds[c]
+    std::vector<int32_t> minima;      // per chunk: its prefix minima (at work + bounds[c])
+    std::vector<int32_t> stacked;     // per chunk: its final stack (at work + 2m + bounds[c])
+    std::vector<OpenSplit> open;      // the splits of all prefix minima and final stacks
+    std::vector<int32_t> global;      // the stack across chunks, as indices into open
+    std::vector<int32_t> deferred;    // node indices of the open splits (their subtrees cross a chunk
+                                      // edge), smaller leaf ranges first
 
     // The calling thread's instance.
     static SplitChunks& mine() {
@@ -162,122 +231,104 @@ struct SplitChunks {
     }
 };
 
-// Work tables of karras_split_cpu over m = n-1 splits, five arrays of m ints in one buffer:
-// delta(g) = common prefix of keys g and g+1, the nearest split to the left with delta <= delta(g)
-// (-1: none) and to the right with delta < delta(g) (m: none), and per-chunk stacks and prefix minima.
-struct SplitTables {
-    int32_t* delta;
-    int32_t* left;
-    int32_t* right;
-    int32_t* stack;
-    int32_t* minima;
-    int m;
-
-    SplitTables(int32_t* work, int splits)
-        : delta(work), left(work + splits), right(work + 2 * static_cast<int64_t>(splits)),
-          stack(work + 3 * static_cast<int64_t>(splits)), minima(work + 4 * static_cast<int64_t>(splits)), m(splits) {}
-
-    // Karras node index of split g: its parent is the nearer-in-depth of its two neighbours (the
-    // deeper one, larger delta; the right one on a tie, as the stack pass pops); a left child of
-    // split p is node p, a right child node p+1, the root node 0.
-    int node_of(int g) const {
-        const int l = left[g], r = right[g];
-        if (l < 0 && r >= m) return 0;
-        return (r < m && (l < 0 || delta[l] <= delta[r])) ? r : l + 1;
-    }
-};
+// Writes internal node i of split g with nearest smaller neighbours l and r (see OpenSplit):
+// children (an internal left child iff a split lies between l and g, then node g; likewise
+// right, node g+1), their parents, and its leaf range [l+1, r].
+inline void write_split_cpu(Node* nodes, int32_t* parent, LeafRange* ranges, int m, int g, int l, int r, int i) {
+    Node& node = nodes[i];
+    node.left = l < g - 1 ? g : m + g;
+    node.right = r > g + 1 ? g + 1 : m + g + 1;
+    parent[node.left] = i;
+    parent[node.right] = i;
+    if (ranges) ranges[i] = {l + 1, r};
+}
 
 // Karras hierarchy of n >= 2 sorted unique keys (see the header comment): writes the child
 // links of the n-1 internal nodes and parent[] of every node (parent[0] = -1), and the leaf
-// range of each internal node when `ranges` is set; `chunks` receives what the refit
-// (refit_chunks_cpu) walks. The binary radix tree is the Cartesian tree of delta: each split's
-// parent is one of its nearest smaller neighbours. Each chunk finds them with the stack pass
-// where they lie inside it; a sequential pass over the chunks' open ends (at most key bits + 1
-// per chunk, since deltas on a stack strictly increase for unique keys) finds the others, so
-// links, parents and ranges do not depend on the chunk count. work: 5(n-1) ints.
+// range of each internal node when `ranges` is set; `chunks` and post receive what the refit
+// walks. A split's parent is the deeper (larger delta; the right one on a tie, as a stack pass
+// pops) of its nearest smaller neighbours, and it is that parent's left child (node r) or right
+// child (node l + 1). Each chunk's stack pass writes the splits whose neighbours both lie
+// inside it as it pops them; one sequential pass over the chunks' prefix minima and final
+// stacks (at most key bits + 1 each: deltas on a stack strictly increase for unique keys)
+// writes the others, so the tree does not depend on the chunk count. work: 4(n-1) ints.
 template <class Key>
 void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, LeafRange* ranges, int32_t* post,
                       int32_t* work, SplitChunks& chunks) {
     const int m = n - 1;
-    SplitTables tab(work, m);
+    auto delta = [&](int g) { return clz_key(static_cast<Key>(keys[g] ^ keys[g + 1])); };
     const int count = m >= parallel_min_items() ? omp_get_max_threads() : 1;
     chunks.count = count;
-    for (auto* v : {&chunks.bounds, &chunks.popped, &chunks.open_left, &chunks.open_right})
+    for (auto* v : {&chunks.bounds, &chunks.popped, &chunks.minima, &chunks.stacked})
         if (v->size() < static_cast<size_t>(count) + 1) v->resize(count + 1);
     for (int c = 0; c <= count; ++c) chunks.bounds[c] = static_cast<int32_t>(int64_t{m} * c / count);
-#pragma omp parallel num_threads(count)
-    {
-        // Stack pass over this thread's chunk: a split popped by g has g as its nearest smaller
-        // right neighbour; the top left after the pops is g's nearest smaller-or-equal left one.
-#pragma omp for schedule(static, 1)
-        for (int c = 0; c < count; ++c) {
-            const int a = chunks.bounds[c], b = chunks.bounds[c + 1];
-            int32_t* stack = tab.stack + a;
-            int32_t* minima = tab.minima + a;
-            int top = 0, done = 0, open = 0;
-            for (int g = a; g < b; ++g) {
-                const int d = clz_key(static_cast<Key>(keys[g] ^ keys[g + 1]));
-                tab.delta[g] = d;
-                while (top > 0 && tab.delta[stack[top - 1]] > d) {
-                    const int x = stack[--top];
-                    tab.right[x] = g;
-                    post[a + done++] = x;
+    int32_t* minima = work;                   // prefix minima of each chunk ...
+    int32_t* minima_right = work + m;         // ... and the split that popped each (-1: none in the chunk)
+    int32_t* stack = work + 2 * int64_t{m};   // the stack pass's splits ...
+    int32_t* stack_delta = work + 3 * int64_t{m};  // ... and their delta
+#pragma omp parallel for schedule(static, 1) num_threads(count) if (count > 1)
+    for (int c = 0; c < count; ++c) {
+        const int a = chunks.bounds[c], b = chunks.bounds[c + 1];
+        int32_t* st = stack + a;
+        int32_t* sd = stack_delta + a;
+        int top = 0, done = 0, open = 0;
+        for (int g = a; g < b; ++g) {
+            const int d = delta(g);
+            // g is the nearest smaller right neighbour of every split it pops; the one below a popped
+            // split is its nearest smaller-or-equal left neighbour (none inside the chunk: a prefix minimum).
+            while (top > 0 && sd[top - 1] > d) {
+                const int x = st[--top];
+                if (top == 0) {
+                    minima_right[a + open - 1] = g;
+                    continue;
                 }
-                if (top > 0) {
-                    tab.left[g] = stack[top - 1];
-                } else {
-                    tab.left[g] = -1;
-                    minima[open++] = g;
-                }
-                stack[top++] = g;
+                const int l = st[top - 1];
+                const int i = sd[top - 1] > d ? l + 1 : g;
+                write_split_cpu(nodes, parent, ranges, m, x, l, g, i);
+                post[a + done++] = i;
             }
-            chunks.popped[c] = done;
-            chunks.open_left[c] = open;
-            chunks.open_right[c] = top;
-        }
-        // The chunks' open ends, in order, against the stack of everything left of them.
-#pragma omp single
-        {
-            std::vector<int32_t>& deferred = chunks.deferred;
-            deferred.clear();
-            // The stack of all splits left of chunk c, kept in the stack table from its start: it holds
-            // at most the open right ends of chunks 0..c-1, so its top never passes the entry of chunk
-            // c's stack being read.
-            int32_t* global = tab.stack;
-            int top = 0;
-            for (int c = 0; c < count; ++c) {
-                const int a = chunks.bounds[c];
-                for (int q = 0; q < chunks.open_left[c]; ++q) {
-                    const int p = tab.minima[a + q];
-                    while (top > 0 && tab.delta[global[top - 1]] > tab.delta[p]) tab.right[global[--top]] = p;
-                    tab.left[p] = top > 0 ? global[top - 1] : -1;
-                    deferred.push_back(p);
-                }
-                for (int q = 0; q < chunks.open_right[c]; ++q) {
-                    const int x = tab.stack[a + q];
-                    if (q > 0) deferred.push_back(x);  // the bottom is the chunk's last prefix minimum
-                    global[top++] = x;
-                }
+            if (top == 0) {
+                minima[a + open] = g;
+                minima_right[a + open++] = -1;
             }
-            while (top > 0) tab.right[global[--top]] = m;
-            std::sort(deferred.begin(), deferred.end(), [&](int32_t x, int32_t y) {
-                const int sx = tab.right[x] - tab.left[x], sy = tab.right[y] - tab.left[y];
-                return sx != sy ? sx < sy : x < y;
-            });
-            for (int32_t& x : deferred) x = tab.node_of(x);
+            st[top] = g;
+            sd[top++] = d;
         }
-        // Links, parents and ranges of every split from its two neighbours alone.
-#pragma omp for schedule(static)
-        for (int g = 0; g < m; ++g) {
-            const int i = tab.node_of(g);
-            const int l = tab.left[g], r = tab.right[g];
-            Node& node = nodes[i];
-            node.left = l < g - 1 ? g : m + g;       // an internal left child iff a split lies between l and g
-            node.right = r > g + 1 ? g + 1 : m + g + 1;
-            parent[node.left] = i;
-            parent[node.right] = i;
-            if (ranges) ranges[i] = {l + 1, r};
+        chunks.popped[c] = done;
+        chunks.minima[c] = open;
+        chunks.stacked[c] = top;
+    }
+    // The open splits, chunk by chunk, against the stack of all splits left of the chunk.
+    std::vector<OpenSplit>& open = chunks.open;
+    std::vector<int32_t>& global = chunks.global;
+    open.clear();
+    global.clear();
+    for (int c = 0; c < count; ++c) {
+        const int a = chunks.bounds[c];
+        for (int q = 0; q < chunks.minima[c]; ++q) {
+            const int p = minima[a + q], dp = delta(p);
+            while (!global.empty() && delta(open[global.back()].g) > dp) {
+                open[global.back()].right = p;
+                global.pop_back();
+            }
+            open.push_back({p, global.empty() ? -1 : open[global.back()].g, minima_right[a + q] < 0 ? m : minima_right[a + q]});
         }
+        for (int q = 0; q < chunks.stacked[c]; ++q) {
+            // The bottom is the chunk's last prefix minimum, already open; the one below each other is its left.
+            if (q > 0) open.push_back({stack[a + q], stack[a + q - 1], m});
+            global.push_back(static_cast<int32_t>(open.size() - 1));
+        }
+    }
+    std::vector<int32_t>& deferred = chunks.deferred;
+    deferred.clear();
+    std::sort(open.begin(), open.end(), [](const OpenSplit& x, const OpenSplit& y) {
+        return x.right - x.left != y.right - y.left ? x.right - x.left < y.right - y.left : x.g < y.g;
+    });
+    for (const OpenSplit& o : open) {
+        int i = 0;
+        if (o.left >= 0 || o.right < m) i = (o.right < m && (o.left < 0 || delta(o.left) <= delta(o.right))) ? o.right : o.left + 1;
+        write_split_cpu(nodes, parent, ranges, m, o.g, o.left, o.right, i);
+        deferred.push_back(i);
     }
     parent[0] = -1;
 }
@@ -293,18 +344,13 @@ inline void refit_node_cpu(Node* nodes, int i) {
     }
 }
 
-// Internal node boxes from their children's (leaf boxes set) after karras_split_cpu over the
-// same work tables: each chunk's subtrees in its post order (one thread per chunk), then the
-// few nodes crossing a chunk edge, smaller ranges (so children) first.
-inline void refit_chunks_cpu(Node* nodes, const int32_t* post, int32_t* work, int n, const SplitChunks& chunks) {
-    const SplitTables tab(work, n - 1);
-#pragma omp parallel for schedule(static, 1) num_threads(chunks.count)
+// Internal node boxes from their children's (leaf boxes set) after karras_split_cpu: each
+// chunk's nodes in its post order (one thread per chunk), then the open ones, children first.
+inline void refit_chunks_cpu(Node* nodes, const int32_t* post, const SplitChunks& chunks) {
+#pragma omp parallel for schedule(static, 1) num_threads(chunks.count) if (chunks.count > 1)
     for (int c = 0; c < chunks.count; ++c) {
-        const int a = chunks.bounds[c];
-        for (int q = 0; q < chunks.popped[c]; ++q) {
-            const int x = post[a + q];
-            if (tab.left[x] >= a) refit_node_cpu(nodes, tab.node_of(x));  // else its subtree crosses the edge at a
-        }
+        const int32_t* order = post + chunks.bounds[c];
+        for (int q = 0; q < chunks.popped[c]; ++q) refit_node_cpu(nodes, order[q]);
     }
     for (int32_t i : chunks.deferred) refit_node_cpu(nodes, i);
 }

@@ -155,7 +155,7 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
     thrust::device_vector<int32_t> split_work;  // CPU: karras_split_cpu's stack and tables (build_cpu.h)
-    thrust::device_vector<int32_t> compacted;  // compaction output, one slot per brick
+    thrust::device_vector<int32_t> compacted;  // CUDA compaction output, one slot per brick
     // Tree shaping scratch (shape.cu).
     thrust::device_vector<LeafRange> leaf_ranges;
     thrust::device_vector<uint8_t> shape_leafy;

@@ -18,9 +18,11 @@
 
 namespace bvh {
 
-// Writes the box of leaf m (node n-1+m) from the brick it holds; prims[m] = m.
-struct LeafBoxes {
-    BrickGrid grid;
+// Writes the box of leaf m (node n-1+m) from the brick it holds; prims[m] = m. Grid: a BrickGrid
+// or one with the same coord() and box() (the CPU build's BrickGridCpu).
+template <class Grid>
+struct LeafBoxesOn {
+    Grid grid;
     const int32_t* brick_ids;  // compacted linear brick ids (BrickSet order)
     const int32_t* order;      // sorted position -> BrickSet index
     Node* nodes;
@@ -35,6 +37,7 @@ struct LeafBoxes {
         prims[m] = order[m];
     }
 };
+using LeafBoxes = LeafBoxesOn<BrickGrid>;
 
 // Second-arriving child merges; the first one stops (one thread per leaf).
 struct RefitBottomUp {
