@@ -30,6 +30,9 @@
 namespace bvh {
 namespace BVH_NS {
 
+// 30-bit Morton code of c on grid g (the CPU build's grid, build_cpu.h, looks it up in a table).
+BVH_HDI uint32_t grid_morton30(const BrickGrid&, BrickCoord c) { return morton30(c); }
+
 // Morton code of each compacted brick, and the identity order the sort permutes (one pass).
 template <class Key, class Grid>
 struct BrickMorton {
@@ -40,7 +43,7 @@ struct BrickMorton {
     BVH_HD void operator()(int i) const {
         BrickCoord c = bg.coord(ids[i]);
         if constexpr (sizeof(Key) == 4)
-            keys[i] = morton30(c);
+            keys[i] = grid_morton30(bg, c);
         else
             keys[i] = morton63(c);
         order[i] = i;

@@ -27,6 +27,7 @@
 
 #include "bricks.h"
 #include "karras.h"
+#include "morton.h"
 #include "platform.h"
 #include "records.h"
 
@@ -186,6 +187,16 @@ struct FastDivide {
     uint32_t operator()(uint32_t n) const { return static_cast<uint32_t>((n * mul) >> shift); }
 };
 
+// spread_bits_10 of every 10-bit value (bit b to bit 3b), 4 KB.
+struct Spread10Table {
+    uint32_t bits[1024];
+    constexpr Spread10Table() : bits{} {
+        for (uint32_t v = 0; v < 1024; ++v)
+            for (int b = 0; b < 10; ++b) bits[v] |= (v >> b & 1u) << (3 * b);
+    }
+};
+inline constexpr Spread10Table kSpread10{};
+
 // A BrickGrid whose coord() takes brick ids below 2^31 (the compacted int32 ids) without division;
 // the CPU build's Morton and leaf functors run on it.
 struct BrickGridCpu : BrickGrid {
@@ -196,6 +207,11 @@ struct BrickGridCpu : BrickGrid {
         return {static_cast<int>(id) - static_cast<int>(r) * bnx, static_cast<int>(r - z * bny), static_cast<int>(z)};
     }
 };
+
+// morton30(c) by table lookups (coordinates below 1024, as 30-bit codes require).
+inline uint32_t grid_morton30(const BrickGridCpu&, BrickCoord c) {
+    return (kSpread10.bits[c.x] << 2) | (kSpread10.bits[c.y] << 1) | kSpread10.bits[c.z];
+}
 
 // Calls f(i) for i in [0, n), in parallel from parallel_min_items() items on (one fork/join).
 template <class F>
