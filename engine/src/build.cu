@@ -233,7 +233,6 @@ static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& ti
     int n = static_cast<int>(end - s.compacted.begin());
     t.brick_ids.assign(s.compacted.begin(), end);
 #else
-    SingleLevelOpenMP single_level;  // a growing resize fills in parallel: inside the region, on its thread
     int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), [&](int64_t total) {
         t.brick_ids.resize(total);  // written in place: the pooled tree's storage, no copy
         return raw(t.brick_ids);

@@ -122,42 +122,41 @@ struct ByteMaskTable {
 inline constexpr ByteMaskTable kByteMasks{};
 
 // Writes the indices of the non-zero bytes of flags[0, count) ascending to out(total), which
-// receives their number and returns where they go (called once, on one thread); returns the
-// number. Branch-free per word of 8 flags: its mask selects 8 table positions, all 8 are
-// written (vectorised) and the output advances by the mask's count, while at least 8 of the
-// thread's slots remain (so no write passes them); the rest byte by byte.
+// receives their number and returns where they go (called between the two parallel loops, on
+// the calling thread: out may allocate, Thrust's fill then opens no nested team); returns the
+// number. One chunk of words per thread: a counting loop, then a writing loop, branch-free per
+// word of 8 flags: its mask selects 8 table positions, all 8 are written (vectorised) and the
+// output advances by the mask's count, while at least 8 of the chunk's slots remain (so no
+// write passes them); the rest byte by byte.
 template <class Out>
 int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
-    const int max_threads = count >= parallel_min_items() ? omp_get_max_threads() : 1;
-    int64_t* offsets = reuse_counters(static_cast<size_t>(max_threads) + 1);
-    int32_t* dst_all = nullptr;
-    int64_t total = 0;
-#pragma omp parallel num_threads(max_threads)
-    {
-        const int t = omp_get_thread_num(), threads = omp_get_num_threads();
-        // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
-        const int64_t words = (count + 7) / 8;
-        const int64_t lo = 8 * (words * t / threads), hi = std::min(count, 8 * (words * (t + 1) / threads));
-        const int64_t full = lo + (hi - lo) / 8 * 8;
-        auto word_mask = [&](int64_t i) {
-            uint64_t w;
-            std::memcpy(&w, flags + i, 8);
-            return nonzero_byte_mask(w);
-        };
+    const int chunks = count >= parallel_min_items() ? omp_get_max_threads() : 1;
+    int64_t* offsets = reuse_counters(static_cast<size_t>(chunks) + 1);
+    // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
+    const int64_t words = (count + 7) / 8;
+    auto lo_of = [&](int c) { return std::min(count, 8 * (words * c / chunks)); };
+    auto word_mask = [&](int64_t i) {
+        uint64_t w;
+        std::memcpy(&w, flags + i, 8);
+        return nonzero_byte_mask(w);
+    };
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+    for (int c = 0; c < chunks; ++c) {
+        const int64_t lo = lo_of(c), hi = lo_of(c + 1), full = lo + (hi - lo) / 8 * 8;
         int64_t mine = 0;
         for (int64_t i = lo; i < full; i += 8) mine += kByteMasks.count[word_mask(i)];
         for (int64_t i = full; i < hi; ++i) mine += flags[i] != 0;
-        offsets[t + 1] = mine;
-#pragma omp barrier
-#pragma omp single
-        {
-            offsets[0] = 0;
-            for (int q = 0; q < threads; ++q) offsets[q + 1] += offsets[q];
-            total = offsets[threads];
-            dst_all = out(total);
-        }
-        int32_t* dst = dst_all + offsets[t];
-        int32_t* const end = dst_all + offsets[t + 1];
+        offsets[c + 1] = mine;
+    }
+    offsets[0] = 0;
+    for (int c = 0; c < chunks; ++c) offsets[c + 1] += offsets[c];
+    const int64_t total = offsets[chunks];
+    int32_t* const dst_all = out(total);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+    for (int c = 0; c < chunks; ++c) {
+        const int64_t lo = lo_of(c), hi = lo_of(c + 1), full = lo + (hi - lo) / 8 * 8;
+        int32_t* dst = dst_all + offsets[c];
+        int32_t* const end = dst_all + offsets[c + 1];
         int64_t i = lo;
         for (; i < full && end - dst >= 8; i += 8) {
             const unsigned mask = word_mask(i);
