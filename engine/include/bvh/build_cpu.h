@@ -2,14 +2,16 @@
 // algorithms, one fork/join per call) or the GPU-shaped functors cost more than the work:
 //  - an LSD radix sort of (key, value) pairs over the used key bits only (what CUB does on CUDA);
 //  - the compaction of non-empty brick flags into ids;
-//  - the Karras hierarchy in one O(n) sequential pass: the binary radix tree over sorted
+//  - the Karras hierarchy in O(n), chunked over the threads: the binary radix tree over sorted
 //    unique keys is the Cartesian tree of delta(i) = common_prefix(i, i+1) (the split of a
-//    node's range is the unique minimum of delta over it), built with a stack; node indices
-//    follow Karras's layout (a left internal child of split g is node g, a right one node
-//    g+1, the root node 0), so nodes and parents equal KarrasSplit's bit for bit;
-//  - the bottom-up refit as one pass over the internal nodes in the post-order the stack
-//    pops them in (no atomics).
-// The parallel ones run in one OpenMP region, on one thread below kParallelMinItems; their
+//    node's range is the unique minimum of delta over it), so each split's parent is one of
+//    its nearest smaller neighbours, found with a stack pass per chunk and one short pass over
+//    the chunks' open ends; node indices follow Karras's layout (a left internal child of split
+//    g is node g, a right one node g+1, the root node 0), so nodes and parents equal
+//    KarrasSplit's bit for bit, for any chunk count;
+//  - the bottom-up refit per chunk in the post order its stack pass popped the nodes in, then
+//    the few nodes that cross a chunk edge (no atomics).
+// The parallel ones run in one OpenMP region, on one thread below parallel_min_items(); their
 // small per-thread tables are grown once and reused (no allocation per build). Host-only,
 // included from build.cu and ceilings.cu.
 #pragma once
@@ -17,19 +19,29 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <utility>
 #include <vector>
 
+#include "bricks.h"
 #include "karras.h"
+#include "morton.h"
 #include "platform.h"
 #include "records.h"
 
 namespace bvh {
 
 constexpr int kRadixMaxBits = 11;             // digit width: 2048 buckets per thread fit in L1
-constexpr int64_t kParallelMinItems = 16384;  // below this one thread is faster than a fork/join
+constexpr int64_t kParallelMinItems = 16384;  // default: below this one thread is faster than a fork/join
+
+// Items from which the primitives below run in parallel (kParallelMinItems unless a test lowers it).
+inline std::atomic<int64_t>& parallel_min_items_setting() {
+    static std::atomic<int64_t> items{kParallelMinItems};
+    return items;
+}
+inline int64_t parallel_min_items() { return parallel_min_items_setting().load(std::memory_order_relaxed); }
 
 // Grow-only per-calling-thread table of int64 counters (at least n entries).
 inline int64_t* reuse_counters(size_t n) {
@@ -47,7 +59,7 @@ std::pair<Key*, int32_t*> radix_sort_pairs_cpu(Key* keys, int32_t* values, Key* 
     const int passes = (end_bit + kRadixMaxBits - 1) / kRadixMaxBits;
     const int bits = (end_bit + passes - 1) / passes;
     const int64_t buckets = int64_t{1} << bits;
-    const int max_threads = n >= kParallelMinItems ? omp_get_max_threads() : 1;
+    const int max_threads = n >= parallel_min_items() ? omp_get_max_threads() : 1;
     int64_t* hist = reuse_counters(static_cast<size_t>(buckets) * max_threads);
     Key* src_k = keys;
     int32_t* src_v = values;
@@ -87,118 +99,275 @@ std::pair<Key*, int32_t*> radix_sort_pairs_cpu(Key* keys, int32_t* values, Key* 
     return passes % 2 == 0 ? std::make_pair(keys, values) : std::make_pair(keys_alt, values_alt);
 }
 
-// Writes the indices of the non-zero bytes of flags[0, count) to out, ascending; returns how many.
-inline int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, int32_t* out) {
-    const int max_threads = count >= kParallelMinItems ? omp_get_max_threads() : 1;
-    int64_t* offsets = reuse_counters(static_cast<size_t>(max_threads) + 1);
-    int64_t total = 0;
-#pragma omp parallel num_threads(max_threads)
-    {
-        const int t = omp_get_thread_num(), threads = omp_get_num_threads();
-        // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
-        const int64_t words = (count + 7) / 8;
-        const int64_t lo = 8 * (words * t / threads), hi = std::min(count, 8 * (words * (t + 1) / threads));
-        auto scan = [&](auto&& visit) {
-            int64_t i = lo;
-            for (; i + 8 <= hi; i += 8) {
-                uint64_t w;
-                std::memcpy(&w, flags + i, 8);
-                if (w == 0) continue;
-                for (int q = 0; q < 8; ++q)
-                    if (flags[i + q]) visit(i + q);
-            }
-            for (; i < hi; ++i)
-                if (flags[i]) visit(i);
-        };
-        int64_t mine = 0;
-        scan([&](int64_t) { ++mine; });
-        offsets[t + 1] = mine;
-#pragma omp barrier
-#pragma omp single
-        {
-            offsets[0] = 0;
-            for (int q = 0; q < threads; ++q) offsets[q + 1] += offsets[q];
-            total = offsets[threads];
+// Bit b set where byte b of w is non-zero.
+inline unsigned nonzero_byte_mask(uint64_t w) {
+    constexpr uint64_t low7 = 0x7F7F7F7F7F7F7F7Full;
+    const uint64_t high = ((((w & low7) + low7) | w) & ~low7) >> 7;  // bit 8b: byte b non-zero
+    return static_cast<unsigned>((high * 0x0102040810204080ull) >> 56);  // gathers bit 8b at bit b, no carries
+}
+
+// Per 8-bit mask: the positions of its set bits, ascending (the rest 0), and how many there are.
+struct ByteMaskTable {
+    int32_t positions[256][8];  // int32, so the 8 writes of a word vectorise
+    uint8_t count[256];
+    constexpr ByteMaskTable() : positions{}, count{} {
+        for (int mask = 0; mask < 256; ++mask) {
+            int c = 0;
+            for (int b = 0; b < 8; ++b)
+                if (mask >> b & 1) positions[mask][c++] = b;
+            count[mask] = static_cast<uint8_t>(c);
         }
-        int32_t* dst = out + offsets[t];
-        scan([&](int64_t i) { *dst++ = static_cast<int32_t>(i); });
+    }
+};
+inline constexpr ByteMaskTable kByteMasks{};
+
+// Writes the indices of the non-zero bytes of flags[0, count) ascending to out(total), which
+// receives their number and returns where they go (called between the two parallel loops, on
+// the calling thread: out may allocate, Thrust's fill then opens no nested team); returns the
+// number. One chunk of words per thread: a counting loop, then a writing loop, branch-free per
+// word of 8 flags: its mask selects 8 table positions, all 8 are written (vectorised) and the
+// output advances by the mask's count, while at least 8 of the chunk's slots remain (so no
+// write passes them); the rest byte by byte.
+template <class Out>
+int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
+    const int chunks = count >= parallel_min_items() ? omp_get_max_threads() : 1;
+    int64_t* offsets = reuse_counters(static_cast<size_t>(chunks) + 1);
+    // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
+    const int64_t words = (count + 7) / 8;
+    auto lo_of = [&](int c) { return std::min(count, 8 * (words * c / chunks)); };
+    auto word_mask = [&](int64_t i) {
+        uint64_t w;
+        std::memcpy(&w, flags + i, 8);
+        return nonzero_byte_mask(w);
+    };
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+    for (int c = 0; c < chunks; ++c) {
+        const int64_t lo = lo_of(c), hi = lo_of(c + 1), full = lo + (hi - lo) / 8 * 8;
+        int64_t mine = 0;
+        for (int64_t i = lo; i < full; i += 8) mine += kByteMasks.count[word_mask(i)];
+        for (int64_t i = full; i < hi; ++i) mine += flags[i] != 0;
+        offsets[c + 1] = mine;
+    }
+    offsets[0] = 0;
+    for (int c = 0; c < chunks; ++c) offsets[c + 1] += offsets[c];
+    const int64_t total = offsets[chunks];
+    int32_t* const dst_all = out(total);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+    for (int c = 0; c < chunks; ++c) {
+        const int64_t lo = lo_of(c), hi = lo_of(c + 1), full = lo + (hi - lo) / 8 * 8;
+        int32_t* dst = dst_all + offsets[c];
+        int32_t* const end = dst_all + offsets[c + 1];
+        int64_t i = lo;
+        for (; i < full && end - dst >= 8; i += 8) {
+            const unsigned mask = word_mask(i);
+            const int32_t* pos = kByteMasks.positions[mask];
+            for (int q = 0; q < 8; ++q) dst[q] = static_cast<int32_t>(i) + pos[q];
+            dst += kByteMasks.count[mask];
+        }
+        for (; i < hi; ++i)
+            if (flags[i]) *dst++ = static_cast<int32_t>(i);
     }
     return total;
 }
 
-// Calls f(i) for i in [0, n), in parallel from kParallelMinItems items on (one fork/join).
+// Exact n / d for 0 <= n < 2^31 and 1 <= d < 2^31 with one 64-bit multiply: n * M >> k with
+// k = 31 + ceil(log2 d) and M = ceil(2^k / d) < 2^32 + 1 (the error n (M d - 2^k) / (d 2^k) < 2^31 / 2^k
+// <= 1/d cannot carry n/d past the next integer). The CPU build's brick coordinates use it in
+// place of the 64-bit divisions of BrickGrid::coord.
+struct FastDivide {
+    uint64_t mul;
+    int shift;
+    explicit FastDivide(uint32_t d) {
+        int l = 0;
+        while ((uint64_t{1} << l) < d) ++l;
+        shift = 31 + l;
+        mul = ((uint64_t{1} << shift) + d - 1) / d;
+    }
+    uint32_t operator()(uint32_t n) const { return static_cast<uint32_t>((n * mul) >> shift); }
+};
+
+// spread_bits_10 of every 10-bit value (bit b to bit 3b), 4 KB.
+struct Spread10Table {
+    uint32_t bits[1024];
+    constexpr Spread10Table() : bits{} {
+        for (uint32_t v = 0; v < 1024; ++v)
+            for (int b = 0; b < 10; ++b) bits[v] |= (v >> b & 1u) << (3 * b);
+    }
+};
+inline constexpr Spread10Table kSpread10{};
+
+// A BrickGrid whose coord() takes brick ids below 2^31 (the compacted int32 ids) without division;
+// the CPU build's Morton and leaf functors run on it.
+struct BrickGridCpu : BrickGrid {
+    FastDivide by_x, by_y;
+    explicit BrickGridCpu(const BrickGrid& g) : BrickGrid(g), by_x(g.bnx), by_y(g.bny) {}
+    BrickCoord coord(int64_t id) const {
+        const uint32_t r = by_x(static_cast<uint32_t>(id)), z = by_y(r);
+        return {static_cast<int>(id) - static_cast<int>(r) * bnx, static_cast<int>(r - z * bny), static_cast<int>(z)};
+    }
+};
+
+// morton30(c) by table lookups (coordinates below 1024, as 30-bit codes require).
+inline uint32_t grid_morton30(const BrickGridCpu&, BrickCoord c) {
+    return (kSpread10.bits[c.x] << 2) | (kSpread10.bits[c.y] << 1) | kSpread10.bits[c.z];
+}
+
+// Calls f(i) for i in [0, n), in parallel from parallel_min_items() items on (one fork/join).
 template <class F>
 void for_n_cpu(int64_t n, const F& f) {
-#pragma omp parallel for schedule(static) if (n >= kParallelMinItems)
+#pragma omp parallel for schedule(static) if (n >= parallel_min_items())
     for (int64_t i = 0; i < n; ++i) f(static_cast<int>(i));
 }
 
+// A split whose nearest smaller neighbours are not both inside its chunk: split g, the nearest
+// split left of it with delta <= delta(g) (-1: none) and right of it with delta < delta(g) (m: none).
+struct OpenSplit {
+    int32_t g, left, right;
+};
+
+// Where the chunked Karras split (karras_split_cpu) leaves what its refit (refit_chunks_cpu)
+// walks: the splits 0..n-2 cut into `count` chunks, one per thread. One per calling thread,
+// grow-only (no allocation per build).
+struct SplitChunks {
+    int count = 0;                    // chunks: the OpenMP threads, 1 below parallel_min_items() splits
+    std::vector<int32_t> bounds;      // count+1 split indices
+    std::vector<int32_t> popped;      // per chunk: nodes completed inside it, in post order at post + bounds[c]
+    std::vector<int32_t> minima;      // per chunk: its prefix minima (at work + bounds[c])
+    std::vector<int32_t> stacked;     // per chunk: its final stack (at work + 2m + bounds[c])
+    std::vector<OpenSplit> open;      // the splits of all prefix minima and final stacks
+    std::vector<int32_t> global;      // the stack across chunks, as indices into open
+    std::vector<int32_t> deferred;    // node indices of the open splits (their subtrees cross a chunk
+                                      // edge), smaller leaf ranges first
+
+    // The calling thread's instance.
+    static SplitChunks& mine() {
+        static thread_local SplitChunks chunks;
+        return chunks;
+    }
+};
+
+// Writes internal node i of split g with nearest smaller neighbours l and r (see OpenSplit):
+// children (an internal left child iff a split lies between l and g, then node g; likewise
+// right, node g+1), their parents, and its leaf range [l+1, r].
+inline void write_split_cpu(Node* nodes, int32_t* parent, LeafRange* ranges, int m, int g, int l, int r, int i) {
+    Node& node = nodes[i];
+    node.left = l < g - 1 ? g : m + g;
+    node.right = r > g + 1 ? g + 1 : m + g + 1;
+    parent[node.left] = i;
+    parent[node.right] = i;
+    if (ranges) ranges[i] = {l + 1, r};
+}
+
 // Karras hierarchy of n >= 2 sorted unique keys (see the header comment): writes the child
-// links of the n-1 internal nodes and parent[] of every node (parent[0] = -1); post receives
-// the n-1 internal node indices, children before parents. work: 4(n-1) ints.
+// links of the n-1 internal nodes and parent[] of every node (parent[0] = -1), and the leaf
+// range of each internal node when `ranges` is set; `chunks` and post receive what the refit
+// walks. A split's parent is the deeper (larger delta; the right one on a tie, as a stack pass
+// pops) of its nearest smaller neighbours, and it is that parent's left child (node r) or right
+// child (node l + 1). Each chunk's stack pass writes the splits whose neighbours both lie
+// inside it as it pops them; one sequential pass over the chunks' prefix minima and final
+// stacks (at most key bits + 1 each: deltas on a stack strictly increase for unique keys)
+// writes the others, so the tree does not depend on the chunk count. work: 4(n-1) ints.
 template <class Key>
-void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, int32_t* post, int32_t* work) {
-    const int m = n - 1;                // splits g = 0 .. n-2
-    int32_t* index = work;              // Karras node index of split g
-    int32_t* kids = work + m;           // bit 0: split g has an internal left child, bit 1: right
-    int32_t* stack = work + 2 * m;      // splits whose right spine is still open ...
-    int32_t* stack_delta = work + 3 * m;  // ... and their delta
-    int top = 0, done = 0;
-    for (int g = 0; g < m; ++g) {
-        const int d = clz_key(static_cast<Key>(keys[g] ^ keys[g + 1]));
-        kids[g] = 0;
-        int last = -1;
-        // Deeper splits on the stack are complete: the last one popped is g's left child (node
-        // g), each other one the right child of the one popped after it.
-        while (top > 0 && stack_delta[top - 1] > d) {
-            last = stack[--top];
-            post[done++] = last;
+void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, LeafRange* ranges, int32_t* post,
+                      int32_t* work, SplitChunks& chunks) {
+    const int m = n - 1;
+    auto delta = [&](int g) { return clz_key(static_cast<Key>(keys[g] ^ keys[g + 1])); };
+    const int count = m >= parallel_min_items() ? omp_get_max_threads() : 1;
+    chunks.count = count;
+    for (auto* v : {&chunks.bounds, &chunks.popped, &chunks.minima, &chunks.stacked})
+        if (v->size() < static_cast<size_t>(count) + 1) v->resize(count + 1);
+    for (int c = 0; c <= count; ++c) chunks.bounds[c] = static_cast<int32_t>(int64_t{m} * c / count);
+    int32_t* minima = work;                   // prefix minima of each chunk ...
+    int32_t* minima_right = work + m;         // ... and the split that popped each (-1: none in the chunk)
+    int32_t* stack = work + 2 * int64_t{m};   // the stack pass's splits ...
+    int32_t* stack_delta = work + 3 * int64_t{m};  // ... and their delta
+#pragma omp parallel for schedule(static, 1) num_threads(count) if (count > 1)
+    for (int c = 0; c < count; ++c) {
+        const int a = chunks.bounds[c], b = chunks.bounds[c + 1];
+        int32_t* st = stack + a;
+        int32_t* sd = stack_delta + a;
+        int top = 0, done = 0, open = 0;
+        for (int g = a; g < b; ++g) {
+            const int d = delta(g);
+            // g is the nearest smaller right neighbour of every split it pops; the one below a popped
+            // split is its nearest smaller-or-equal left neighbour (none inside the chunk: a prefix minimum).
+            while (top > 0 && sd[top - 1] > d) {
+                const int x = st[--top];
+                if (top == 0) {
+                    minima_right[a + open - 1] = g;
+                    continue;
+                }
+                const int l = st[top - 1];
+                const int i = sd[top - 1] > d ? l + 1 : g;
+                write_split_cpu(nodes, parent, ranges, m, x, l, g, i);
+                post[a + done++] = i;
+            }
+            if (top == 0) {
+                minima[a + open] = g;
+                minima_right[a + open++] = -1;
+            }
+            st[top] = g;
+            sd[top++] = d;
         }
-        if (last >= 0) {
-            kids[g] |= 1;
-            index[last] = g;
-        }
-        if (top > 0) {  // g is (for now) the right child of the open split below it
-            kids[stack[top - 1]] |= 2;
-            index[g] = stack[top - 1] + 1;
-        }
-        stack[top] = g;
-        stack_delta[top++] = d;
+        chunks.popped[c] = done;
+        chunks.minima[c] = open;
+        chunks.stacked[c] = top;
     }
-    index[stack[0]] = 0;  // the bottom of the stack is the root
-    while (top > 0) post[done++] = stack[--top];
-    parent[0] = -1;
-    for_n_cpu(m, [&](int g) {
-        Node& node = nodes[index[g]];
-        node.left = (kids[g] & 1) ? g : m + g;
-        node.right = (kids[g] & 2) ? g + 1 : m + g + 1;
-        parent[node.left] = index[g];
-        parent[node.right] = index[g];
+    // The open splits, chunk by chunk, against the stack of all splits left of the chunk.
+    std::vector<OpenSplit>& open = chunks.open;
+    std::vector<int32_t>& global = chunks.global;
+    open.clear();
+    global.clear();
+    for (int c = 0; c < count; ++c) {
+        const int a = chunks.bounds[c];
+        for (int q = 0; q < chunks.minima[c]; ++q) {
+            const int p = minima[a + q], dp = delta(p);
+            while (!global.empty() && delta(open[global.back()].g) > dp) {
+                open[global.back()].right = p;
+                global.pop_back();
+            }
+            open.push_back({p, global.empty() ? -1 : open[global.back()].g, minima_right[a + q] < 0 ? m : minima_right[a + q]});
+        }
+        for (int q = 0; q < chunks.stacked[c]; ++q) {
+            // The bottom is the chunk's last prefix minimum, already open; the one below each other is its left.
+            if (q > 0) open.push_back({stack[a + q], stack[a + q - 1], m});
+            global.push_back(static_cast<int32_t>(open.size() - 1));
+        }
+    }
+    std::vector<int32_t>& deferred = chunks.deferred;
+    deferred.clear();
+    std::sort(open.begin(), open.end(), [](const OpenSplit& x, const OpenSplit& y) {
+        return x.right - x.left != y.right - y.left ? x.right - x.left < y.right - y.left : x.g < y.g;
     });
-    for_n_cpu(m, [&](int q) { post[q] = index[post[q]]; });
+    for (const OpenSplit& o : open) {
+        int i = 0;
+        if (o.left >= 0 || o.right < m) i = (o.right < m && (o.left < 0 || delta(o.left) <= delta(o.right))) ? o.right : o.left + 1;
+        write_split_cpu(nodes, parent, ranges, m, o.g, o.left, o.right, i);
+        deferred.push_back(i);
+    }
+    parent[0] = -1;
 }
 
-// Internal node boxes from their children's, over the internal nodes in post order.
-inline void refit_post_order_cpu(Node* nodes, const int32_t* post, int m) {
-    for (int q = 0; q < m; ++q) {
-        Node& node = nodes[post[q]];
-        const Node& a = nodes[node.left];
-        const Node& b = nodes[node.right];
-        for (int k = 0; k < 3; ++k) {
-            node.lo[k] = min_of(a.lo[k], b.lo[k]);
-            node.hi[k] = max_of(a.hi[k], b.hi[k]);
-        }
+// Internal node i's box from its children's.
+inline void refit_node_cpu(Node* nodes, int i) {
+    Node& node = nodes[i];
+    const Node& a = nodes[node.left];
+    const Node& b = nodes[node.right];
+    for (int k = 0; k < 3; ++k) {
+        node.lo[k] = min_of(a.lo[k], b.lo[k]);
+        node.hi[k] = max_of(a.hi[k], b.hi[k]);
     }
 }
 
-// Leaf range [first, last] of every internal node of a Karras tree (leaf m is node n-1+m), in
-// the post order `post` of its n-1 internal nodes (children first), as KarrasSplit writes them.
-inline void leaf_ranges_post_order_cpu(const Node* nodes, const int32_t* post, int n, LeafRange* ranges) {
-    auto range = [&](int x) { return x >= n - 1 ? LeafRange{x - (n - 1), x - (n - 1)} : ranges[x]; };
-    for (int q = 0; q < n - 1; ++q) {
-        int x = post[q];
-        ranges[x] = {range(nodes[x].left).first, range(nodes[x].right).last};
+// Internal node boxes from their children's (leaf boxes set) after karras_split_cpu: each
+// chunk's nodes in its post order (one thread per chunk), then the open ones, children first.
+inline void refit_chunks_cpu(Node* nodes, const int32_t* post, const SplitChunks& chunks) {
+#pragma omp parallel for schedule(static, 1) num_threads(chunks.count) if (chunks.count > 1)
+    for (int c = 0; c < chunks.count; ++c) {
+        const int32_t* order = post + chunks.bounds[c];
+        for (int q = 0; q < chunks.popped[c]; ++q) refit_node_cpu(nodes, order[q]);
     }
+    for (int32_t i : chunks.deferred) refit_node_cpu(nodes, i);
 }
 
 }  // namespace bvh
