@@ -2,6 +2,8 @@
 with a SAH cost no higher than the LBVH's here, rendered by the ordered traversal with images
 equal to naive marching bit for bit (every camera of the render tests, modes vote and range,
 early termination on and off), and on degenerate brick sets."""
+import hashlib
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,7 @@ import engine
 from conftest import assert_images_equal
 from test_engine_grid import degenerate_volume
 from test_engine_render import VOLUMES, cameras
-from volumes import dense_tf, threshold_tf
+from volumes import blobs, dense_tf, threshold_tf
 
 RADII = (1, 8, 16)
 
@@ -70,3 +72,56 @@ def test_ploc_radius_is_checked():
     for bad in (0, -3, 2.5, True):
         with pytest.raises(ValueError, match="radius"):
             engine.build_ploc(volume, tf, radius=bad)
+
+
+def _scatter(shape, p, seed):
+    """Isolated bright voxels at random (fixed seed): many small, scattered non-empty bricks."""
+    rng = np.random.default_rng(seed)
+    return np.where(rng.random(shape) < p, 255, 0).astype(np.uint8)
+
+
+# Scenes of a few hundred to a few thousand bricks (several clustering tiles, dense ties), and
+# the SHA-256 prefix of their PLOC trees for radii 1, 8 and 16, as built before the CUDA
+# clustering loop was restructured (commit 7439dc3): any change to the tree's node indices,
+# boxes or prims changes them.
+PINNED_SCENES = {
+    "blobs-u8": (lambda: VOLUMES["blobs-u8"][0](), lambda: VOLUMES["blobs-u8"][1]),
+    "blobs-wide": (lambda: blobs(shape=(136, 150, 160), count=40, seed=5, radius=9.0), lambda: threshold_tf(60)),
+    "scatter": (lambda: _scatter((128, 136, 120), 0.0004, 11), lambda: threshold_tf(100)),
+    "scatter-big": (lambda: _scatter((200, 200, 200), 0.001, 12), lambda: threshold_tf(100)),
+    "dense-ties": (lambda: np.full((96, 104, 88), 200, np.uint8), lambda: threshold_tf(100)),
+}
+PINNED_TREES = {
+    ("blobs-u8", 1): "8e81856bc645d2ba",  # 67 bricks
+    ("blobs-u8", 8): "af06a6afb4109397",  # 67 bricks
+    ("blobs-u8", 16): "67dfd47304f27ba1",  # 67 bricks
+    ("blobs-wide", 1): "77774408ba834293",  # 2318 bricks
+    ("blobs-wide", 8): "bfc3b1d4b2b872b6",  # 2318 bricks
+    ("blobs-wide", 16): "3e4b58c23b23048e",  # 2318 bricks
+    ("scatter", 1): "bb7cfddf663a55c1",  # 1313 bricks
+    ("scatter", 8): "9bcbe4b3c1ba7a4f",  # 1313 bricks
+    ("scatter", 16): "4213e56fc8108d60",  # 1313 bricks
+    ("scatter-big", 1): "a5112cc916ae7a23",  # 9719 bricks
+    ("scatter-big", 8): "c465f711612a291d",  # 9719 bricks
+    ("scatter-big", 16): "9a6c45ba1855da59",  # 9719 bricks
+    ("dense-ties", 1): "a9c7e06af9cb1c30",  # 1716 bricks
+    ("dense-ties", 8): "8e7e75cf413b7c06",  # 1716 bricks
+    ("dense-ties", 16): "673fec20f7ed7706",  # 1716 bricks
+}
+
+
+def _tree_digest(tree):
+    h = hashlib.sha256()
+    for key in ("lo", "hi", "left", "right", "prims"):
+        a = np.ascontiguousarray(tree.arrays[key])
+        h.update(key.encode() + str(a.dtype).encode() + a.tobytes())
+    return h.hexdigest()[:16]
+
+
+@pytest.mark.parametrize("name", list(PINNED_SCENES))
+def test_ploc_trees_are_pinned(backend, name):
+    make, tf = PINNED_SCENES[name]
+    volume = engine.Volume(make(), backend=backend)
+    for radius in RADII:
+        tree, info = engine.build_ploc(volume, tf(), radius=radius)
+        assert _tree_digest(tree) == PINNED_TREES[name, radius], (name, radius, info.bricks_nonempty)
