@@ -4,6 +4,8 @@
 // (ploc.h) over the same compacted, Morton-sorted bricks.
 // Each phase is timed on its own; a classification equal to the previous one for the
 // same mode and refit variant returns the cached tree.
+#include <cmath>
+
 #include <thrust/copy.h>
 #include <thrust/equal.h>
 #include <thrust/fill.h>
@@ -228,6 +230,71 @@ static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& ti
     return n;
 }
 
+// The CUDA clustering iterations after PlocInit (ploc.h): while more than kPlocFinish clusters
+// may remain, batches of iterations of two kernels each (flags, emit), sized by the last count
+// read back (an upper bound: blocks past the true count, read on the device, return); the
+// count is read back only after each batch, and a batch is as long as the last one's rate of
+// reduction predicts it takes to reach kPlocFinish; then one single-block kernel finishes.
+// Launches and host syncs per build (read from the code): PlocInit, 2 per iteration above
+// kPlocFinish, 1 finisher; one read-back per batch (typically 2-3). The former loop took about
+// 7 launches (3 for_each, exclusive_scan and copy_if with 2 kernels each) and one read-back
+// per iteration, over every iteration. An iteration removes about 20% of the clusters (a
+// replay on 82k random bricks: 43 iterations at r8, 51 at r16, 16 and 20 of them above 2048),
+// so at ~205k bricks, r8: ~48 iterations, ~21 above 2048: before ~340 launches + ~48 syncs
+// (~1.5-2.5 ms of overhead alone), now ~44 launches + ~3 syncs (~0.2-0.25 ms).
+#if defined(__CUDACC__)
+static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius) {
+    int32_t* count = raw(s.ploc_count);
+    int parity = 0, bound = n, batch = 4;
+    while (bound > kPlocFinish) {
+        unsigned blocks = static_cast<unsigned>((bound + kPlocTile - 1) / kPlocTile);
+        for (int r = 0; r < batch; ++r) {
+            ploc_flags_kernel<<<blocks, kPlocTile>>>(raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn),
+                                                     raw(s.ploc_flags), raw(s.ploc_sums), count + parity, radius);
+            ploc_emit_kernel<<<blocks, kPlocTile>>>(raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_next),
+                                                    raw(s.ploc_nn), raw(s.ploc_flags), raw(s.ploc_sums),
+                                                    count + parity, count + (parity ^ 1));
+            s.ploc_clusters.swap(s.ploc_next);
+            parity ^= 1;
+        }
+        int before = bound;
+        cuda_check(cudaMemcpy(&bound, count + parity, sizeof(int32_t), cudaMemcpyDeviceToHost), "PLOC count");
+        if (bound > kPlocFinish) {
+            double per_batch = std::log(static_cast<double>(before) / bound);
+            double needed = std::ceil(batch * std::log(static_cast<double>(bound) / kPlocFinish) / per_batch);
+            batch = static_cast<int>(min_of(max_of(needed, 1.0), 64.0));
+        }
+    }
+    if (bound > 1)
+        ploc_finish_kernel<<<1, kPlocFinishThreads>>>(raw(t.nodes), raw(s.ploc_clusters), count + parity, radius);
+    cuda_check(cudaGetLastError(), "PLOC kernels");
+}
+#else
+// The CPU clustering iterations after PlocInit: the same two passes per iteration, tile by
+// tile (OpenMP over tiles), with the tile sums scanned on the host.
+static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius) {
+    int m = n;
+    while (m > 1) {
+        int tiles = (m + kPlocTile - 1) / kPlocTile;
+        auto first = thrust::counting_iterator<int>(0);
+        thrust::for_each(s.async_policy(), first, first + tiles,
+                         PlocTileFlags{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_flags),
+                                       raw(s.ploc_sums), m, radius});
+        PlocCount total = 0, *sums = raw(s.ploc_sums);
+        for (int k = 0; k < tiles; ++k) {
+            PlocCount sum = sums[k];
+            sums[k] = total;
+            total += sum;
+        }
+        thrust::for_each(s.async_policy(), first, first + tiles,
+                         PlocTileEmit{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_next), raw(s.ploc_nn),
+                                      raw(s.ploc_flags), raw(s.ploc_sums), m});
+        m -= ploc_removed(total);
+        s.ploc_clusters.swap(s.ploc_next);
+    }
+}
+#endif
+
 // PLOC clustering (ploc.h) of n >= 1 bricks sorted by Morton code: leaves, then iterations of
 // nearest neighbours, mutual merges and compaction until one cluster (phase cluster).
 template <class Key>
@@ -240,27 +307,12 @@ static void ploc_hierarchy(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int ra
     auto first = thrust::counting_iterator<int>(0);
     thrust::for_each(s.async_policy(), first, first + n,
                      LeafBoxes{s.grid, raw(t.brick_ids), sorted.second, raw(t.nodes), raw(t.prims), n});
-    for (auto* v : {&s.ploc_clusters, &s.ploc_next, &s.ploc_nn, &s.ploc_merge, &s.ploc_offset}) grow(*v, n);
-    grow(s.ploc_keep, n);
-    thrust::sequence(s.async_policy(), s.ploc_clusters.begin(), s.ploc_clusters.begin() + n, n - 1);
-    int m = n, top = n - 2;
-    while (m > 1) {
-        thrust::for_each(s.async_policy(), first, first + m,
-                         PlocNearest{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), m, radius});
-        thrust::for_each(s.async_policy(), first, first + m,
-                         PlocMutual{raw(s.ploc_nn), raw(s.ploc_merge), raw(s.ploc_keep)});
-        thrust::exclusive_scan(s.async_policy(), s.ploc_merge.begin(), s.ploc_merge.begin() + m,
-                               s.ploc_offset.begin());
-        thrust::for_each(s.async_policy(), first, first + m,
-                         PlocMerge{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_merge),
-                                   raw(s.ploc_offset), top});
-        auto end = thrust::copy_if(s.async_policy(), s.ploc_clusters.begin(), s.ploc_clusters.begin() + m,
-                                   s.ploc_keep.begin(), s.ploc_next.begin(), FlagIsSet{});
-        int survivors = static_cast<int>(end - s.ploc_next.begin());
-        top -= m - survivors;  // each merge retires one cluster
-        m = survivors;
-        s.ploc_clusters.swap(s.ploc_next);
-    }
+    for (auto* v : {&s.ploc_clusters, &s.ploc_next, &s.ploc_nn}) grow(*v, n);
+    grow(s.ploc_count, 2);
+    grow(s.ploc_flags, n);
+    grow(s.ploc_sums, static_cast<size_t>((n + kPlocTile - 1) / kPlocTile));
+    thrust::for_each(s.async_policy(), first, first + n, PlocInit{raw(s.ploc_clusters), raw(s.ploc_count), n});
+    ploc_iterations(s, t, n, radius);
     times.emplace_back("cluster", timer.stop());
 }
 

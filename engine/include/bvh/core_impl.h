@@ -168,9 +168,10 @@ struct VolumeCore::Impl {
     thrust::device_vector<WideLeaf> shape_wide_leaves;
     std::shared_ptr<TreeStoragePool> tree_pool = std::make_shared<TreeStoragePool>();
     thrust::device_vector<uint8_t> grid_scratch;  // distance-field passes (grid.cu)
-    // PLOC clustering buffers (build.cu, ploc.h).
-    thrust::device_vector<int32_t> ploc_clusters, ploc_next, ploc_nn, ploc_merge, ploc_offset;
-    thrust::device_vector<uint8_t> ploc_keep;
+    // PLOC clustering buffers (build.cu, ploc.h): cluster lists, nearest neighbours, the two
+    // survivor counts an iteration reads and writes, packed per-cluster and per-tile counts.
+    thrust::device_vector<int32_t> ploc_clusters, ploc_next, ploc_nn, ploc_count;
+    thrust::device_vector<uint64_t> ploc_flags, ploc_sums;  // PlocCount (ploc.h)
     // Device copy of the last classification transfer function, reused while it is unchanged.
     TransferFunctionData tf_host;
     std::unique_ptr<DeviceTF> tf_device;
