@@ -38,6 +38,7 @@ import numpy as np
 
 from datasets_gen.deposit_gpu import require_gpu
 from datasets_gen.generators import get_generator, resolve_device
+from datasets_gen.loaders.npy import read_header
 from datasets_gen.volume import VolumeData
 
 ENV_VAR = "BVHBENCH_CACHE"
@@ -202,13 +203,7 @@ def _npy_layout(path: Path) -> tuple[tuple[int, ...], np.dtype, int] | None:
     """(shape, dtype, data offset) from a .npy header, or None if it cannot be read."""
     try:
         with open(path, "rb") as f:
-            version = np.lib.format.read_magic(f)
-            if version == (1, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
-            elif version == (2, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
-            else:
-                return None
+            shape, fortran, dtype = read_header(f)
             return (tuple(shape), dtype, f.tell()) if not fortran else None
     except (OSError, ValueError):
         return None

@@ -239,3 +239,20 @@ def test_fuzz_sidecar_fields(tmp_path_factory, suffix, changes):
     except VolumeFileError:
         return
     assert_valid(volume)
+
+
+@pytest.mark.parametrize("text", ["{'descr': '<f4', 'shape': (4,", "{'descr': '<f4', 'shape': \"\"\"(4,)"])
+def test_npy_header_that_does_not_parse_is_a_volume_file_error(tmp_path, text):
+    """Headers numpy's parser fails on with tokenize.TokenError (an unclosed bracket or string,
+    the case the fuzz test found): the loader and the dataset cache refuse them cleanly."""
+    from datasets_gen.cache import _npy_layout
+
+    path = tmp_path / "broken.npy"
+    body = text.encode("latin1")
+    pad = 63 - (10 + len(body)) % 64
+    with open(path, "wb") as f:
+        f.write(b"\x93NUMPY\x01\x00" + (len(body) + pad + 1).to_bytes(2, "little") + body + b" " * pad + b"\n")
+        f.write(b"\0" * 64)
+    with pytest.raises(VolumeFileError, match="not a readable .npy file"):
+        load(path)
+    assert _npy_layout(path) is None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import tokenize
 from pathlib import Path
 
 import numpy as np
@@ -14,18 +15,27 @@ from datasets_gen.loaders.sidecar import check_geometry, dims3, loader_errors, r
 from datasets_gen.volume import VolumeData
 
 
+def read_header(f) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """(shape, fortran order, dtype) of the .npy file open at its start in `f`; ValueError for
+    anything unreadable (numpy's header parser can also raise SyntaxError, TypeError, EOFError and
+    tokenize.TokenError on corrupt headers; they are all turned into ValueError here)."""
+    try:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            return np.lib.format.read_array_header_1_0(f)
+        if version == (2, 0):
+            return np.lib.format.read_array_header_2_0(f)
+    except (ValueError, EOFError, SyntaxError, TypeError, tokenize.TokenError) as err:
+        raise ValueError(str(err)) from None
+    raise ValueError(f"unsupported .npy format version {version}")
+
+
 def _check_header(path: Path) -> None:
     """Reads the .npy header and checks shape, dtype and file size before anything is allocated."""
     with open(path, "rb") as f:
         try:
-            version = np.lib.format.read_magic(f)
-            if version == (1, 0):
-                header = np.lib.format.read_array_header_1_0(f)
-            elif version == (2, 0):
-                header = np.lib.format.read_array_header_2_0(f)
-            else:
-                raise ValueError(f"unsupported .npy format version {version}")
-        except (ValueError, OSError, EOFError, SyntaxError, TypeError) as err:
+            header = read_header(f)
+        except (ValueError, OSError) as err:
             raise VolumeFileError(path, f"not a readable .npy file ({err})") from None
         shape, fortran, dtype = header
         offset = f.tell()
