@@ -10,8 +10,16 @@ from .vocabulary import LEAF_SHAPES, REFIT_MODES
 from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 
+# Leaves of build_lbvh's default shape: merged exact boxes. H100 run 3 (reports/gpu_notes.md,
+# 2160², n-body 1024³ and 2048³ sparse) measured the merged binary tree fastest per frame of all
+# shapes (range rebuild + render 13.2 against the one-brick-per-leaf tree's 13.5 ms at 1024³,
+# 27.0 against 28.5 at 2048³); the issue's rule makes the fastest per frame the default. The
+# harness's `lbvh` builder keeps the paper's one brick per leaf unless asked otherwise.
+DEFAULT_LEAVES = "merged"
+
 # The tree shapes the benchmarks compare, by name (shape_name of their options).
-NAMED_SHAPES = {"binary": {}, "merged": dict(leaves="merged"), "wide4": dict(width=4), "wide8": dict(width=8),
+NAMED_SHAPES = {"binary": dict(leaves="brick"), "merged": dict(leaves="merged"), "wide4": dict(leaves="brick", width=4),
+                "wide8": dict(leaves="brick", width=8),
                 "merged-wide4": dict(leaves="merged", width=4), "merged-wide8": dict(leaves="merged", width=8),
                 "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
                 "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5),
@@ -67,7 +75,7 @@ def check_shape(leaves, width, min_fill) -> tuple[int, int, float]:
 
 
 def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up", cache: bool = True,
-               leaves: str = "brick", width: int = 2, min_fill: float = 1.0, step: float = 0.5):
+               leaves: str = DEFAULT_LEAVES, width: int = 2, min_fill: float = 1.0, step: float = 0.5):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
     Returns (Tree, BuildInfo). With `cache`, a classification equal to the previous build's

@@ -87,3 +87,12 @@ def dataset_cache(tmp_path_factory):
         os.environ.pop("BVHBENCH_CACHE", None)
     else:
         os.environ["BVHBENCH_CACHE"] = old
+
+
+def build_brick_lbvh(volume, tf, **kw):
+    """engine.build_lbvh with the paper's one brick per leaf, for tests of the Karras tree itself
+    (build_lbvh's default shape merges exact boxes)."""
+    import engine
+
+    kw.setdefault("leaves", "brick")
+    return engine.build_lbvh(volume, tf, **kw)

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 import engine
+from conftest import build_brick_lbvh
 from engine.scenes import blobs, dense_tf, threshold_tf
 
 
 def test_phases_named_and_timed(backend):
     v = engine.Volume(blobs(), backend=backend)
-    tree, info = engine.build_lbvh(v, threshold_tf(), cache=False)
+    tree, info = build_brick_lbvh(v, threshold_tf(), cache=False)
     assert list(info.phases) == list(engine.PHASES)
     assert all(ms >= 0 for ms in info.phases.values())
     assert not info.cached and info.bricks_total == v.brick_count
@@ -24,49 +25,49 @@ def test_phases_named_and_timed(backend):
 def test_rebuild_cache(backend):
     v = engine.Volume(blobs(), backend=backend)
     tf = threshold_tf(60)
-    t1, i1 = engine.build_lbvh(v, tf)
-    t2, i2 = engine.build_lbvh(v, tf)
+    t1, i1 = build_brick_lbvh(v, tf)
+    t2, i2 = build_brick_lbvh(v, tf)
     assert i2.cached and t2 is t1 and list(i2.phases) == ["classify", "cache_check"]
     # A different table with the same non-empty bricks is a cache hit too: the same engine tree,
     # bound to the new transfer function (the old binding stays with t1).
     tf3 = engine.TransferFunction(tf.table * np.float32(0.5), tf.domain)
-    t3, i3 = engine.build_lbvh(v, tf3)
+    t3, i3 = build_brick_lbvh(v, tf3)
     assert i3.cached and t3._core is t1._core and t3.bricks == t1.bricks
     assert t3.scene == engine.scene_key.SceneKey.of(v, tf3, "range") and t1.scene != t3.scene
-    t4, i4 = engine.build_lbvh(v, threshold_tf(150))
+    t4, i4 = build_brick_lbvh(v, threshold_tf(150))
     assert not i4.cached and t4.bricks.count < t1.bricks.count
-    t5, i5 = engine.build_lbvh(v, tf, mode="vote")
+    t5, i5 = build_brick_lbvh(v, tf, mode="vote")
     assert not i5.cached
-    _, i6 = engine.build_lbvh(v, tf, cache=False)
+    _, i6 = build_brick_lbvh(v, tf, cache=False)
     assert not i6.cached
 
 
 def test_refit_variants_agree(backend):
     v = engine.Volume(blobs((50, 41, 37), count=9), backend=backend)
-    a, _ = engine.build_lbvh(v, threshold_tf(), refit="bottom_up", cache=False)
-    b, _ = engine.build_lbvh(v, threshold_tf(), refit="walk_to_root", cache=False)
+    a, _ = build_brick_lbvh(v, threshold_tf(), refit="bottom_up", cache=False)
+    b, _ = build_brick_lbvh(v, threshold_tf(), refit="walk_to_root", cache=False)
     for k in ("lo", "hi", "left", "right", "prims"):
         assert np.array_equal(a.arrays[k], b.arrays[k]), k
     with pytest.raises(ValueError, match="refit"):
-        engine.build_lbvh(v, threshold_tf(), refit="top_down")
+        build_brick_lbvh(v, threshold_tf(), refit="top_down")
 
 
 def test_no_one_and_all_bricks(backend):
     arr = np.zeros((16, 16, 16), np.uint8)
     v = engine.Volume(arr, backend=backend)
-    tree, info = engine.build_lbvh(v, threshold_tf())
+    tree, info = build_brick_lbvh(v, threshold_tf())
     assert info.bricks_nonempty == 0 and tree.validate().nodes == 0
     arr[3, 3, 3] = 255
     v = engine.Volume(arr, backend=backend)
-    tree, info = engine.build_lbvh(v, threshold_tf())
+    tree, info = build_brick_lbvh(v, threshold_tf())
     assert info.bricks_nonempty == 1 and tree.validate().nodes == 1
-    tree, info = engine.build_lbvh(v, dense_tf())
+    tree, info = build_brick_lbvh(v, dense_tf())
     assert info.bricks_nonempty == 8 and tree.validate().leaves == 8
 
 
 def test_repeated_builds_identical(backend):
     v = engine.Volume(blobs((60, 50, 40), count=12), backend=backend)
-    trees = [engine.build_lbvh(v, threshold_tf(), cache=False)[0] for _ in range(3)]
+    trees = [build_brick_lbvh(v, threshold_tf(), cache=False)[0] for _ in range(3)]
     for t in trees[1:]:
         for k in ("lo", "hi", "left", "right", "prims"):
             assert np.array_equal(trees[0].arrays[k], t.arrays[k])
@@ -130,7 +131,7 @@ def test_links_equal_karras_split(backend, seed):
     arr = blobs(shape, count=int(rng.integers(1, 12)), seed=seed) if seed % 2 else rng.integers(0, 256, shape, dtype=np.uint8)
     tf = threshold_tf(50) if seed % 2 else threshold_tf(250)
     for b in (4, 8):
-        tree, info = engine.build_lbvh(engine.Volume(arr, brick_size=b, backend=backend), tf, cache=False)
+        tree, info = build_brick_lbvh(engine.Volume(arr, brick_size=b, backend=backend), tf, cache=False)
         n = info.bricks_nonempty
         if n < 2:
             continue

@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 
 import engine
+from conftest import build_brick_lbvh
 from engine import _backend
 from engine.scenes import threshold_tf
 
 GRID = 16  # bricks per axis of the test volume (brick size 4: 64^3 voxels, 4096 bricks)
 COUNTS = [0, 1, 2, 3, 5, 7, 9, 15, 17, 31, 33, 63, 65, 127, 129, 255, 257, 1023, 1025, 2047, 2049, 4095, 4096]
-SHAPES = [{}, {"refit": "walk_to_root"}, {"leaves": "merged"}, {"leaves": "merged", "width": 8}]
+SHAPES = [{"leaves": "brick"}, {"leaves": "brick", "refit": "walk_to_root"}, {"leaves": "merged"},
+          {"leaves": "merged", "width": 8}]
 
 
 @contextmanager
@@ -43,7 +45,7 @@ def tree_arrays(arr: np.ndarray, threads: int, parallel: bool, **shape) -> tuple
     """Non-empty brick count and host arrays of the LBVH of `arr` (brick size 4) built as cpu_build says."""
     vol = engine.Volume(arr, brick_size=4, backend="cpu")
     with cpu_build(threads, parallel):
-        tree, info = engine.build_lbvh(vol, threshold_tf(), cache=False, **shape)
+        tree, info = build_brick_lbvh(vol, threshold_tf(), cache=False, **shape)
     return info.bricks_nonempty, {k: np.array(v) for k, v in tree.arrays.items()}
 
 
@@ -94,7 +96,7 @@ def test_chunked_links_equal_karras_split():
     arr = volume_with_bricks(1025, seed=7)
     vol = engine.Volume(arr, brick_size=4, backend="cpu")
     with cpu_build(3, True):
-        tree, info = engine.build_lbvh(vol, threshold_tf(), cache=False)
+        tree, info = build_brick_lbvh(vol, threshold_tf(), cache=False)
     n, a = info.bricks_nonempty, tree.arrays
     core = _backend.core("cpu")
     keys = core.morton_codes(np.ascontiguousarray(tree.bricks.coords[a["prims"][:n]].astype(np.int32)), info.key_bits)

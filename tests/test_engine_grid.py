@@ -9,7 +9,7 @@ import pytest
 from scipy import ndimage
 
 import engine
-from conftest import assert_images_equal
+from conftest import assert_images_equal, build_brick_lbvh
 from test_engine_render import VOLUMES, cameras
 from engine.scenes import blobs, dense_tf, noise_cubes, threshold_tf
 
@@ -38,7 +38,7 @@ def test_grid_equals_naive(backend, name, mode):
         assert 0 < info.bricks_nonempty < info.bricks_total
         assert tuple(info.phases) == engine.GRID_PHASES and info.shape == grid.builder
         grids.append(grid)
-    tree, _ = engine.build_lbvh(volume, tf, mode=mode)
+    tree, _ = build_brick_lbvh(volume, tf, mode=mode)
     assert all(g.bricks == tree.bricks for g in grids)
     for cam_name, cam in cameras(volume).items():
         for ert in (0.95, None):

@@ -37,10 +37,10 @@ def cameras(volume):
 
 # Tree shapes of build_lbvh: (leaves, width, min_fill) -> the path name the forced render reports.
 SHAPES = {
-    "binary": (dict(), "bvh"),
+    "binary": (dict(leaves="brick"), "bvh"),
     "merged": (dict(leaves="merged"), "bvh"),
-    "wide4": (dict(width=4), "bvh-wide4"),
-    "wide8": (dict(width=8), "bvh-wide8"),
+    "wide4": (dict(leaves="brick", width=4), "bvh-wide4"),
+    "wide8": (dict(leaves="brick", width=8), "bvh-wide8"),
     "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
     "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
     "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),

@@ -8,7 +8,8 @@ import engine
 from conftest import assert_images_equal
 from engine.scenes import blobs, threshold_tf
 
-SHAPE_OPTIONS = [dict(), dict(leaves="merged"), dict(width=4), dict(width=8), dict(leaves="merged", width=4),
+SHAPE_OPTIONS = [dict(leaves="brick"), dict(leaves="merged"), dict(leaves="brick", width=4), dict(leaves="brick", width=8),
+                 dict(leaves="merged", width=4),
                  dict(leaves="merged", width=8), dict(leaves="merged", width=8, min_fill=0.5),
                  dict(leaves="cost", width=8), dict(leaves="cost", step=0.01)]
 TF = threshold_tf(60)
@@ -144,14 +145,16 @@ def test_shape_options_and_cache(backend):
     with pytest.raises(ValueError, match="min_fill"):
         engine.build_lbvh(volume, tf, leaves="merged", min_fill=0)
     with pytest.raises(ValueError, match="merged leaves only"):
-        engine.build_lbvh(volume, tf, min_fill=0.5)
-    a, ia = engine.build_lbvh(volume, tf, width=8)
-    b, ib = engine.build_lbvh(volume, tf, width=8)
+        engine.build_lbvh(volume, tf, leaves="brick", min_fill=0.5)
+    a, ia = engine.build_lbvh(volume, tf, leaves="brick", width=8)
+    b, ib = engine.build_lbvh(volume, tf, leaves="brick", width=8)
     assert not ia.cached and ib.cached and b is a and ib.shape == "wide8"
-    c, ic = engine.build_lbvh(volume, tf, width=4)
+    c, ic = engine.build_lbvh(volume, tf, leaves="brick", width=4)
     assert not ic.cached and c.width == 4 and ic.phases["shape"] > 0
-    d, idd = engine.build_lbvh(volume, tf)
+    d, idd = engine.build_lbvh(volume, tf, leaves="brick")
     assert d.width == 2 and idd.phases["shape"] == 0.0 and list(idd.phases) == list(engine.PHASES)
+    e, ie = engine.build_lbvh(volume, tf)  # the default shape: merged exact boxes, binary
+    assert not ie.cached and ie.shape == "merged" and e.width == 2 and ie.phases["shape"] > 0
 
 
 def test_wide_tree_survives_upload(backend):

@@ -3,13 +3,14 @@ import numpy as np
 import pytest
 
 import engine
+from conftest import build_brick_lbvh
 from engine.scenes import blobs, threshold_tf
 
 
 @pytest.fixture
 def built():
     v = engine.Volume(blobs((40, 33, 29)))
-    tree, _ = engine.build_lbvh(v, threshold_tf())
+    tree, _ = build_brick_lbvh(v, threshold_tf())
     return v, tree
 
 
