@@ -56,9 +56,9 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
     for mode in ("range", "vote", "paper"):
         for refit in ("bottom_up", "walk_to_root") if mode == "range" else ("bottom_up",):
             runs = []
-            engine.build_lbvh(vol, tf, mode=mode, refit=refit, cache=False)
+            engine.build_lbvh(vol, tf, mode=mode, refit=refit, cache=False, leaves="brick")
             for _ in range(repeats):
-                tree, info = engine.build_lbvh(vol, tf, mode=mode, refit=refit, cache=False)
+                tree, info = engine.build_lbvh(vol, tf, mode=mode, refit=refit, cache=False, leaves="brick")
                 runs.append(info)
             phases = {p: _median([r.phases[p] for r in runs]) for p in engine.PHASES}
             total = _median([r.total_ms for r in runs])
@@ -76,7 +76,7 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
                        "bare_sort_ms": bare_sort, "sort_over_bare": row["modes"]["range/bottom_up"]["phases_ms"]["sort"] / bare_sort}
     vote_ms = row["modes"]["vote/bottom_up"]["phases_ms"]["classify"]
     row["ceilings"]["vote_read_gbs"] = arr.nbytes / (vote_ms * 1e6) if vote_ms > 0 else None
-    tree, _ = engine.build_lbvh(vol, tf, mode="range")
+    tree, _ = engine.build_lbvh(vol, tf, mode="range", leaves="brick")
     cam = engine.OrthoCamera.fit(vol, image, image, (20, 30, 0))
     renders = {}
     for name, accel in (("naive", None), ("bvh", tree)):
@@ -150,9 +150,9 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
     """LBVH build after classification (range mode) against obvhs fastest and Embree on the same bricks."""
     vol = engine.Volume(arr, backend=backend)
     infos = []
-    engine.build_lbvh(vol, tf, mode="range", cache=False)
+    engine.build_lbvh(vol, tf, mode="range", cache=False, leaves="brick")
     for _ in range(repeats):
-        infos.append(engine.build_lbvh(vol, tf, mode="range", cache=False)[1])
+        infos.append(engine.build_lbvh(vol, tf, mode="range", cache=False, leaves="brick")[1])
     post = _median([sum(v for k, v in i.phases.items() if k != "classify") for i in infos])
     n = infos[0].bricks_nonempty
     row = {"bricks": n, "lbvh_post_classify_ms": post, "lbvh_build_ms": _median([i.total_ms for i in infos]),

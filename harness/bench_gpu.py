@@ -111,7 +111,8 @@ def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 
     for r in range(warmup + repeats):
         tf = tfs[r % len(tfs)]
         t0 = time.perf_counter()
-        tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=False, **(shape or {}))
+        tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=False,
+                                       **(shape or engine.NAMED_SHAPES["binary"]))
         wall = (time.perf_counter() - t0) * 1e3
         if r >= warmup:
             runs.append(info)
@@ -178,7 +179,7 @@ def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
             f"{b['bricks_nonempty']} bricks")
     trees = [builds["range/bottom_up"]["tree"]]
     for _ in range(2):
-        trees.append(engine.build_lbvh(vol, sparse, mode="range", cache=False)[0])
+        trees.append(engine.build_lbvh(vol, sparse, mode="range", cache=False, **engine.NAMED_SHAPES["binary"])[0])
     row["deterministic_trees"] = trees_identical(trees)
     for key in ("vote/bottom_up", "paper/bottom_up"):
         c = builds[key]["phases_ms"]["classify"]
@@ -364,7 +365,7 @@ def compare_backends(vol, arr, tf, tree, edge: int, log: Log) -> dict:
 
     cpu = engine.Volume(arr, backend="cpu")
     cam = engine.OrthoCamera.fit(vol, edge, edge, ROTATION)
-    cpu_tree, _ = engine.build_lbvh(cpu, tf, mode="range", cache=False)
+    cpu_tree, _ = engine.build_lbvh(cpu, tf, mode="range", cache=False, **engine.NAMED_SHAPES["binary"])
     out = {"image": f"{edge}x{edge}", "same_tree": bool(np.array_equal(cpu_tree.bricks.ids, tree.bricks.ids))}
     for name, g_acc, c_acc in (("naive", None, None), ("bvh", tree, cpu_tree)):
         g, _ = engine.render(vol, tf, cam, g_acc)

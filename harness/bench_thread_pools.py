@@ -45,7 +45,7 @@ CHILD = textwrap.dedent("""
         ctypes.CDLL(path).omp_set_max_active_levels(8)
     p = presets.get("nbody", "sparse", "uint8")
     tf = engine.TransferFunction(p.table, p.domain)
-    phases = [engine.build_lbvh(volume, tf, mode="range", cache=False)[1].phases for _ in range(builds)]
+    phases = [engine.build_lbvh(volume, tf, mode="range", cache=False, leaves="brick")[1].phases for _ in range(builds)]
     numba = sys.modules.get("numba")
     layer = numba.threading_layer() if numba is not None and how == "generated" else "not started"
     print(json.dumps({"layer": layer, "phases": phases[3:]}))
