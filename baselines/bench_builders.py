@@ -14,6 +14,7 @@ and for Embree the brick enumeration is timed on 1, 2, 4, ... threads up to the 
 which shows whether embreex releases the GIL. A builder whose tree the engine cannot render
 exactly (overlapping siblings) is reported with its build numbers and the reason.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,6 +30,7 @@ import numpy as np
 from baselines import obvhs, registry
 from baselines.embree import EmbreeBrickScene, core_count
 from baselines.render_build import render_build
+
 
 def load_volume(dataset: str, size: int, seed: int, cache_dir: Path | None) -> np.ndarray:
     """The dataset's uint8 volume of ``size``^3 from the datasets_gen cache (generated once), writable."""
@@ -87,11 +89,20 @@ def obvhs_traversal(preset, bricks, rays, repeats) -> dict:
     lo, hi = bricks.boxes()
     hit = rays["length"].reshape(-1) > 0
     result = obvhs.traverse_any_hit(
-        lo, hi, rays["entry"].reshape(-1, 3)[hit], rays["dir"].reshape(-1, 3)[hit], rays["length"].reshape(-1)[hit],
-        preset=preset, repeats=repeats,
+        lo,
+        hi,
+        rays["entry"].reshape(-1, 3)[hit],
+        rays["dir"].reshape(-1, 3)[hit],
+        rays["length"].reshape(-1)[hit],
+        preset=preset,
+        repeats=repeats,
     )
-    return {"traverse_ms": result.traverse_ms, "rays": int(hit.sum()), "hits": int(result.hits.sum()),
-            "threads": result.report["threads"]}
+    return {
+        "traverse_ms": result.traverse_ms,
+        "rays": int(hit.sum()),
+        "hits": int(result.hits.sum()),
+        "threads": result.report["threads"],
+    }
 
 
 def bench_volume(array, size, backends, builders, args) -> list[dict]:
@@ -107,16 +118,30 @@ def bench_volume(array, size, backends, builders, args) -> list[dict]:
         naive = registry.build("naive", volume, tf)
         reference, naive_times = time_renders(naive, volume, tf, camera, args.repeats, args.step)
         for name in builders:
-            row = {"dataset": args.dataset, "preset": args.preset, "size": size, "backend": backend, "builder": name, "mode": args.mode}
+            row = {
+                "dataset": args.dataset,
+                "preset": args.preset,
+                "size": size,
+                "backend": backend,
+                "builder": name,
+                "mode": args.mode,
+            }
             if name == "naive":
                 row.update({"build_ms": 0.0, "phases_ms": {}, "stats": {}, **naive_times, "equal_to_naive": True})
                 rows.append(row)
                 print(_line(row), flush=True)
                 continue
             result, phases, build_ms = time_builds(name, volume, tf, args.mode, args.repeats)
-            row.update({"build_ms": build_ms, "build_phases": list(result.build_phases), "phases_ms": phases,
-                        "bricks_total": result.bricks.total, "bricks_nonempty": result.bricks.count,
-                        "stats": {k: v for k, v in result.stats.items() if k != "preset_params"}})
+            row.update(
+                {
+                    "build_ms": build_ms,
+                    "build_phases": list(result.build_phases),
+                    "phases_ms": phases,
+                    "bricks_total": result.bricks.total,
+                    "bricks_nonempty": result.bricks.count,
+                    "stats": {k: v for k, v in result.stats.items() if k != "preset_params"},
+                }
+            )
             try:
                 image, times = time_renders(result, volume, tf, camera, args.repeats, args.step)
                 row.update(times)
@@ -125,7 +150,7 @@ def bench_volume(array, size, backends, builders, args) -> list[dict]:
             except ValueError as err:
                 row["render_error"] = str(err)
             if name.startswith("obvhs-"):
-                row["obvhs_any_hit"] = obvhs_traversal(name[len("obvhs-"):], result.bricks, rays, args.repeats)
+                row["obvhs_any_hit"] = obvhs_traversal(name[len("obvhs-") :], result.bricks, rays, args.repeats)
             if name == "embree" and args.thread_scaling:
                 row["enumerate_ms_by_threads"] = embree_thread_scaling(result.accelerator, rays, args.repeats)
             rows.append(row)
@@ -175,34 +200,46 @@ def _fmt(value, width=9, digits=2):
     return str(value).rjust(width)
 
 
-HEADER = (f"{'size':>5} {'backend':>7} {'builder':>14} {'build ms':>9} {'nodes':>8} {'leaves':>8} {'depth':>5} "
-          f"{'SAH':>8} {'overlap':>7} {'frame ms':>9} {'equal':>5} path")
+HEADER = (
+    f"{'size':>5} {'backend':>7} {'builder':>14} {'build ms':>9} {'nodes':>8} {'leaves':>8} {'depth':>5} "
+    f"{'SAH':>8} {'overlap':>7} {'frame ms':>9} {'equal':>5} path"
+)
 
 
 def _line(r) -> str:
     s = r.get("stats", {})
     equal = "n/a" if "render_error" in r else ("yes" if r.get("equal_to_naive") else "NO")
-    return (f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ms'))} {_fmt(s.get('nodes'), 8)} "
-            f"{_fmt(s.get('leaves'), 8)} {_fmt(s.get('max_depth'), 5)} {_fmt(s.get('sah_cost'), 8, 1)} "
-            f"{_fmt(s.get('overlapping_fraction'), 7, 3)} {_fmt(r.get('frame_ms'))} {equal:>5} {r.get('path', '-')}")
+    return (
+        f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ms'))} {_fmt(s.get('nodes'), 8)} "
+        f"{_fmt(s.get('leaves'), 8)} {_fmt(s.get('max_depth'), 5)} {_fmt(s.get('sah_cost'), 8, 1)} "
+        f"{_fmt(s.get('overlapping_fraction'), 7, 3)} {_fmt(r.get('frame_ms'))} {equal:>5} {r.get('path', '-')}"
+    )
 
 
 def summary(rows) -> str:
     """Table of build/frame ratios to lbvh-cpu and the extra timings."""
-    out = [f"{'size':>5} {'backend':>7} {'builder':>14} {'build/lbvh':>10} {'call ms':>9} {'call/lbvh':>9} {'frame/lbvh':>10}  notes"]
+    out = [
+        f"{'size':>5} {'backend':>7} {'builder':>14} {'build/lbvh':>10} {'call ms':>9} {'call/lbvh':>9} {'frame/lbvh':>10}  notes"
+    ]
     for r in rows:
         notes = []
         if "render_error" in r:
             notes.append("not rendered: " + r["render_error"][:70])
         if "obvhs_any_hit" in r:
-            notes.append(f"obvhs any-hit {r['obvhs_any_hit']['traverse_ms']:.2f} ms on {r['obvhs_any_hit']['threads']} threads")
+            notes.append(
+                f"obvhs any-hit {r['obvhs_any_hit']['traverse_ms']:.2f} ms on {r['obvhs_any_hit']['threads']} threads"
+            )
         if "enumerate_ms_by_threads" in r:
-            notes.append("enumerate ms by threads " + ", ".join(f"{k}: {v:.1f}" for k, v in r["enumerate_ms_by_threads"].items()))
+            notes.append(
+                "enumerate ms by threads " + ", ".join(f"{k}: {v:.1f}" for k, v in r["enumerate_ms_by_threads"].items())
+            )
         if r["builder"] != "naive" and r.get("phases_ms"):
             notes.append("phases " + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_ms"].items()))
-        out.append(f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ratio_to_lbvh_cpu'), 10, 3)} "
-                   f"{_fmt(r.get('call_ms'), 9, 3)} {_fmt(r.get('call_ratio_to_lbvh_cpu'), 9, 2)} "
-                   f"{_fmt(r.get('frame_ratio_to_lbvh_cpu'), 10, 3)}  {'; '.join(notes)}")
+        out.append(
+            f"{r['size']:>5} {r['backend']:>7} {r['builder']:>14} {_fmt(r.get('build_ratio_to_lbvh_cpu'), 10, 3)} "
+            f"{_fmt(r.get('call_ms'), 9, 3)} {_fmt(r.get('call_ratio_to_lbvh_cpu'), 9, 2)} "
+            f"{_fmt(r.get('frame_ratio_to_lbvh_cpu'), 10, 3)}  {'; '.join(notes)}"
+        )
     return "\n".join(out)
 
 
@@ -210,8 +247,12 @@ def machine_info() -> dict:
     """Host description for the JSON."""
     import engine
 
-    info = {"python": sys.version.split()[0], "platform": platform.platform(), "cores": core_count(),
-            "processor": platform.processor()}
+    info = {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cores": core_count(),
+        "processor": platform.processor(),
+    }
     for backend in engine.available_backends():
         info[f"device_{backend}"] = engine.device_info(backend)
     return info
@@ -254,8 +295,11 @@ def main(argv=None) -> int:
     print(summary(rows))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"machine": machine_info(), "args": {k: str(v) for k, v in vars(args).items()},
-                                         "rows": rows}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {"machine": machine_info(), "args": {k: str(v) for k, v in vars(args).items()}, "rows": rows}, indent=1
+            )
+        )
         print(f"wrote {args.json}")
     return 0
 

@@ -24,6 +24,7 @@ before and after it, so no sample is lost. The bricks on a ray are listed in inc
 tests); ``baselines.embree`` produces the same lists with Embree. Both return an
 ``engine.BrickSequence``; the CSR helpers here build its (offsets, brick indices) arrays.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,8 +59,7 @@ def as_ray_arrays(entry: np.ndarray, direction: np.ndarray, length: np.ndarray):
     length = np.ascontiguousarray(np.asarray(length, dtype=np.float32).reshape(-1))
     if not (entry.shape[0] == direction.shape[0] == length.shape[0]):
         raise ValueError(
-            f"ray arrays disagree: {entry.shape[0]} entries, {direction.shape[0]} directions, "
-            f"{length.shape[0]} lengths"
+            f"ray arrays disagree: {entry.shape[0]} entries, {direction.shape[0]} directions, {length.shape[0]} lengths"
         )
     return entry, direction, length
 
@@ -97,8 +97,9 @@ def ray_brick_intervals(
     return t_in, t_out, planes_ok & (t_in < t_out)
 
 
-def brute_force_sequences(entry: np.ndarray, direction: np.ndarray, length: np.ndarray, bricks: engine.BrickSet,
-                          chunk: int = 4096) -> engine.BrickSequence:
+def brute_force_sequences(
+    entry: np.ndarray, direction: np.ndarray, length: np.ndarray, bricks: engine.BrickSet, chunk: int = 4096
+) -> engine.BrickSequence:
     """Reference enumeration: test every ray against every box of ``bricks`` (in its volume of ``bricks.dims``),
     O(R * n)."""
     entry, direction, length = as_ray_arrays(entry, direction, length)

@@ -38,6 +38,7 @@ enumerated 1024^2 rays over 12k bricks in 2416 / 1174 / 785 / 1242 / 2095 ms (me
 the earlier float64 stepping, about twice slower on one thread than this one). The default is
 therefore ``min(cores, DEFAULT_MAX_THREADS)``; ``baselines.bench_builders`` measures it.
 """
+
 from __future__ import annotations
 
 import os
@@ -61,12 +62,18 @@ _BOX_CORNER_BITS = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in
 # Two triangles per face over the corners above (-x, +x, -y, +y, -z, +z).
 _BOX_TRIANGLES = np.array(
     [
-        [0, 4, 6], [0, 6, 2],
-        [1, 3, 7], [1, 7, 5],
-        [0, 1, 5], [0, 5, 4],
-        [2, 6, 7], [2, 7, 3],
-        [0, 2, 3], [0, 3, 1],
-        [4, 5, 7], [4, 7, 6],
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
     ],
     dtype=np.int32,
 )
@@ -77,9 +84,7 @@ def _import_embreex():
         from embreex.mesh_construction import TriangleMesh
         from embreex.rtcore_scene import EmbreeScene
     except ImportError as err:
-        raise RuntimeError(
-            "the Embree baseline needs the embreex package (pip install embreex)"
-        ) from err
+        raise RuntimeError("the Embree baseline needs the embreex package (pip install embreex)") from err
     return EmbreeScene, TriangleMesh
 
 
@@ -216,11 +221,14 @@ class EmbreeBrickScene:
             return np.zeros(e.shape[0] + 1, np.int64), np.zeros(0, np.int32)
         ray_ids = np.concatenate([f[0] for f in found])
         bricks = np.concatenate([f[1] for f in found])
-        t_in, _, on = ray_brick_intervals(e[ray_ids], d[ray_ids], length[ray_ids], self.lo[bricks], self.hi[bricks], self.extent)
+        t_in, _, on = ray_brick_intervals(
+            e[ray_ids], d[ray_ids], length[ray_ids], self.lo[bricks], self.hi[bricks], self.extent
+        )
         return csr_from_pairs(e.shape[0], ray_ids[on], bricks[on], t_in[on])
 
-    def sequences(self, entry, direction, length, threads: int | None = None, chunk: int = 16384,
-                  builder: str = "embree") -> engine.BrickSequence:
+    def sequences(
+        self, entry, direction, length, threads: int | None = None, chunk: int = 16384, builder: str = "embree"
+    ) -> engine.BrickSequence:
         """Return each ray's bricks front to back (the rule of ``baselines.brick_sequences``) as an
         ``engine.BrickSequence`` over this scene's BrickSet.
 

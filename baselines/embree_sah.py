@@ -9,6 +9,7 @@ binned SAH (build quality medium, no spatial splits: a brick may not be split ac
 at most ``max_leaf`` bricks per leaf; one brick per leaf (the default) keeps leaves disjoint, which
 the engine's ordered traversal needs for trees whose siblings overlap.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -56,17 +57,42 @@ def ensure_library() -> ctypes.CDLL:
         if not path.is_file() or path.stat().st_mtime < SOURCE.stat().st_mtime:
             BUILD_DIR.mkdir(parents=True, exist_ok=True)
             temp = path.with_name(f".{path.name}.{os.getpid()}")
-            command = [os.environ.get("CXX", "c++"), "-O2", "-std=c++17", "-shared", "-fPIC", str(SOURCE),
-                       str(embree), f"-Wl,-rpath,{embree.parent}", "-o", str(temp)]
+            command = [
+                os.environ.get("CXX", "c++"),
+                "-O2",
+                "-std=c++17",
+                "-shared",
+                "-fPIC",
+                str(SOURCE),
+                str(embree),
+                f"-Wl,-rpath,{embree.parent}",
+                "-o",
+                str(temp),
+            ]
             done = subprocess.run(command, capture_output=True, text=True)
             if done.returncode != 0:
                 raise RuntimeError(f"compiling the Embree helper failed ({' '.join(command)}):\n{done.stderr[-3000:]}")
             os.replace(temp, path)
         lib = ctypes.CDLL(str(path))
-        f32, i32, i64, f64 = (np.ctypeslib.ndpointer(t, flags="C_CONTIGUOUS")
-                              for t in (np.float32, np.int32, np.int64, np.float64))
-        lib.embree_sah_build.argtypes = [f32, f32, ctypes.c_int64, ctypes.c_int, ctypes.c_int, ctypes.c_float,
-                                         ctypes.c_float, f32, f32, i32, i32, i32, i64, f64]
+        f32, i32, i64, f64 = (
+            np.ctypeslib.ndpointer(t, flags="C_CONTIGUOUS") for t in (np.float32, np.int32, np.int64, np.float64)
+        )
+        lib.embree_sah_build.argtypes = [
+            f32,
+            f32,
+            ctypes.c_int64,
+            ctypes.c_int,
+            ctypes.c_int,
+            ctypes.c_float,
+            ctypes.c_float,
+            f32,
+            f32,
+            i32,
+            i32,
+            i32,
+            i64,
+            f64,
+        ]
         lib.embree_sah_build.restype = ctypes.c_int
         _library = lib
         return lib
@@ -81,8 +107,14 @@ class EmbreeSahBuild:
     timings_ms: dict
 
 
-def build(bricks: engine.BrickSet, max_leaf: int = 1, quality: str = "medium", traversal_cost: float = 1.0,
-          intersection_cost: float = 1.0, backend: str = "cpu") -> EmbreeSahBuild:
+def build(
+    bricks: engine.BrickSet,
+    max_leaf: int = 1,
+    quality: str = "medium",
+    traversal_cost: float = 1.0,
+    intersection_cost: float = 1.0,
+    backend: str = "cpu",
+) -> EmbreeSahBuild:
     """Embree's SAH BVH over the boxes of ``bricks``, flattened depth first and imported as an engine Tree on
     ``backend`` (RuntimeError if Embree fails, ValueError if the engine refuses the tree)."""
     if quality not in QUALITY:
@@ -97,14 +129,36 @@ def build(bricks: engine.BrickSet, max_leaf: int = 1, quality: str = "medium", t
     left, right, prims = np.zeros(cap, np.int32), np.zeros(cap, np.int32), np.zeros(max(1, n), np.int32)
     nodes, ms = np.zeros(1, np.int64), np.zeros(1, np.float64)
     start = time.perf_counter()
-    code = lib.embree_sah_build(lo, hi, n, int(max_leaf), QUALITY[quality], float(traversal_cost),
-                                float(intersection_cost), out_lo, out_hi, left, right, prims, nodes, ms)
+    code = lib.embree_sah_build(
+        lo,
+        hi,
+        n,
+        int(max_leaf),
+        QUALITY[quality],
+        float(traversal_cost),
+        float(intersection_cost),
+        out_lo,
+        out_hi,
+        left,
+        right,
+        prims,
+        nodes,
+        ms,
+    )
     call_ms = (time.perf_counter() - start) * 1e3
     if code != 0:
         raise RuntimeError(f"Embree's rtcBuildBVH failed (error {code}) over {n} boxes")
     m = int(nodes[0])
     start = time.perf_counter()
-    tree = engine.Tree.from_arrays(out_lo[:m], out_hi[:m], left[:m], right[:m], prims[:n] if m else prims[:0],
-                                   bricks=bricks, backend=backend, builder="embree-sah")
+    tree = engine.Tree.from_arrays(
+        out_lo[:m],
+        out_hi[:m],
+        left[:m],
+        right[:m],
+        prims[:n] if m else prims[:0],
+        bricks=bricks,
+        backend=backend,
+        builder="embree-sah",
+    )
     import_ms = (time.perf_counter() - start) * 1e3
     return EmbreeSahBuild(tree, {"builder": float(ms[0]), "call": call_ms, "import": import_ms})

@@ -26,6 +26,7 @@ File formats (little-endian, no padding), also documented at the top of ``src/ma
 The binary prints one JSON object; ``build_ms`` is the builder call alone (Instant around
 ``build_bvh2``), file I/O is reported apart from it.
 """
+
 from __future__ import annotations
 
 import json
@@ -199,8 +200,13 @@ def to_tree_arrays(nodes: Bvh2Nodes) -> dict:
     first = nodes.first_index.astype(np.int64)
     left = first.astype(np.int32)
     right = np.where(leaf, -nodes.prim_count.astype(np.int64), first + 1).astype(np.int32)
-    return {"lo": nodes.min, "hi": nodes.max, "left": left, "right": right,
-            "prims": nodes.primitive_indices.astype(np.int32)}
+    return {
+        "lo": nodes.min,
+        "hi": nodes.max,
+        "left": left,
+        "right": right,
+        "prims": nodes.primitive_indices.astype(np.int32),
+    }
 
 
 @dataclass(frozen=True)
@@ -226,8 +232,13 @@ def _check_preset(preset: str) -> None:
         raise ValueError(f"unknown obvhs preset {preset!r}; one of {', '.join(PRESETS)}")
 
 
-def build(bricks: engine.BrickSet, preset: str = "medium", max_prims_per_leaf: int | None = None, repeats: int = 1,
-          backend: str = "cpu") -> ObvhsBuild:
+def build(
+    bricks: engine.BrickSet,
+    preset: str = "medium",
+    max_prims_per_leaf: int | None = None,
+    repeats: int = 1,
+    backend: str = "cpu",
+) -> ObvhsBuild:
     """Build an obvhs Bvh2 over the boxes of ``bricks`` with ``preset``, imported as an engine Tree on ``backend``
     (validated by ``engine.Tree.from_arrays``: ValueError if malformed).
 
@@ -242,7 +253,17 @@ def build(bricks: engine.BrickSet, preset: str = "medium", max_prims_per_leaf: i
         start = time.perf_counter()
         write_boxes(boxes_path, lo, hi)
         write_ms = (time.perf_counter() - start) * 1e3
-        args = ["build", "--boxes", boxes_path, "--preset", preset, "--tree-out", tree_path, "--repeats", str(max(1, repeats))]
+        args = [
+            "build",
+            "--boxes",
+            boxes_path,
+            "--preset",
+            preset,
+            "--tree-out",
+            tree_path,
+            "--repeats",
+            str(max(1, repeats)),
+        ]
         if max_prims_per_leaf is not None:
             args += ["--max-prims-per-leaf", str(int(max_prims_per_leaf))]
         start = time.perf_counter()
@@ -277,7 +298,17 @@ class ObvhsTraversal:
     report: dict
 
 
-def traverse_any_hit(lo, hi, origin, direction, tmax, preset: str = "medium", max_prims_per_leaf: int | None = None, repeats: int = 1, threads: int | None = None) -> ObvhsTraversal:
+def traverse_any_hit(
+    lo,
+    hi,
+    origin,
+    direction,
+    tmax,
+    preset: str = "medium",
+    max_prims_per_leaf: int | None = None,
+    repeats: int = 1,
+    threads: int | None = None,
+) -> ObvhsTraversal:
     """Build with ``preset`` and time obvhs's ``Bvh2::ray_traverse_anyhit`` over the rays.
 
     A box counts as hit when obvhs's slab test puts its entry before ``tmax`` (and its exit
@@ -291,7 +322,19 @@ def traverse_any_hit(lo, hi, origin, direction, tmax, preset: str = "medium", ma
         hits_path = os.path.join(tmp, "hits.bin")
         write_boxes(boxes_path, lo, hi)
         write_rays(rays_path, origin, direction, tmax)
-        args = ["traverse", "--boxes", boxes_path, "--rays", rays_path, "--preset", preset, "--hits-out", hits_path, "--repeats", str(max(1, repeats))]
+        args = [
+            "traverse",
+            "--boxes",
+            boxes_path,
+            "--rays",
+            rays_path,
+            "--preset",
+            preset,
+            "--hits-out",
+            hits_path,
+            "--repeats",
+            str(max(1, repeats)),
+        ]
         if max_prims_per_leaf is not None:
             args += ["--max-prims-per-leaf", str(int(max_prims_per_leaf))]
         if threads is not None:

@@ -39,6 +39,7 @@ apart) and for embree-sah (rtcBuildBVH alone; device start-up and the import are
 engine's tree statistics where a tree exists (``engine.TreeStats.as_dict``: nodes, leaves, max_depth,
 depth_histogram, sah_cost, separable, overlapping_siblings, overlapping_fraction, overlap_volume_fraction, ...).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -119,12 +120,21 @@ def _engine_result(name: str, volume, mode, accelerator, info, stats: dict) -> B
 
 
 @register("lbvh")
-def _build_lbvh(volume, tf, mode, refit: str = "bottom_up", cache: bool = False, leaves: str = "brick",
-                width: int = 2, min_fill: float = 1.0) -> BuildResult:
+def _build_lbvh(
+    volume,
+    tf,
+    mode,
+    refit: str = "bottom_up",
+    cache: bool = False,
+    leaves: str = "brick",
+    width: int = 2,
+    min_fill: float = 1.0,
+) -> BuildResult:
     import engine
 
-    tree, info = engine.build_lbvh(volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width,
-                                   min_fill=min_fill)
+    tree, info = engine.build_lbvh(
+        volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width, min_fill=min_fill
+    )
     stats = {**tree.stats.as_dict(), "refit": refit, "cached": info.cached, "tree_shape": info.shape}
     return _engine_result("lbvh", volume, mode, tree, info, stats)
 
@@ -154,8 +164,16 @@ def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "mediu
     result = embree_sah.build(bricks, max_leaf=max_leaf, quality=quality, backend=volume.backend)
     timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
     stats = {**result.tree.stats.as_dict(), "max_leaf": max_leaf, "quality": quality}
-    return BuildResult(builder="embree-sah", backend=volume.backend, mode=mode, accelerator=result.tree,
-                       bricks=bricks, timings_ms=timings, build_phases=("classify", "builder"), stats=stats)
+    return BuildResult(
+        builder="embree-sah",
+        backend=volume.backend,
+        mode=mode,
+        accelerator=result.tree,
+        bricks=bricks,
+        timings_ms=timings,
+        build_phases=("classify", "builder"),
+        stats=stats,
+    )
 
 
 def _build_grid(name: str, volume, tf, mode, max_radius: int) -> BuildResult:
@@ -192,8 +210,9 @@ for _radius in PLOC_RADII:
 def _build_obvhs(preset: str):
     def builder(volume, tf, mode, max_prims_per_leaf: int | None = 1, repeats: int = 1) -> BuildResult:
         bricks = volume.classify(tf, mode=mode)
-        result = obvhs.build(bricks, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats,
-                             backend=volume.backend)
+        result = obvhs.build(
+            bricks, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats, backend=volume.backend
+        )
         timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
         stats = result.tree.stats.as_dict()
         stats["preset_params"] = result.report.get("params", {})

@@ -5,6 +5,7 @@ voxel-space segment, ``EmbreeBrickScene.sequences`` lists its bricks front to ba
 engine marches those lists (``engine.BrickSequence``). Its frame time is therefore
 ``enumerate_ms`` (ray setup + Embree casts) plus the engine's ``render_ms``.
 """
+
 from __future__ import annotations
 
 import time

@@ -9,6 +9,7 @@ transfer-function presets, brick sparsity and the volume cache.
 - `sparsity.nonempty_brick_fraction(array, preset, brick_size=8)`: the engine's `range` rule.
 - `cli.register(subparsers)`: `bvhbench generate` and `bvhbench datasets`.
 """
+
 from datasets_gen.volume import VolumeData
 
 __all__ = ["VolumeData"]

@@ -8,6 +8,7 @@ maximum occupancy, and intensities are occupancy-weighted between background and
 levels, plus a smooth low-frequency background (trilinear upsampling of a coarse random
 grid) and Gaussian acquisition noise. Deterministic from the seed.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -102,8 +103,13 @@ def rasterise(tree: VesselTree, size: int) -> tuple[np.ndarray, np.ndarray]:
     return vessels, sacs
 
 
-def generate(size: int = DEFAULT_SIZE, seed: int = 0, dtype: str = "uint8", out: np.ndarray | None = None,
-             progress: Callable[[float], None] | None = None) -> VolumeData:
+def generate(
+    size: int = DEFAULT_SIZE,
+    seed: int = 0,
+    dtype: str = "uint8",
+    out: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> VolumeData:
     """Generate the aneurism-like volume (size^3, default 256^3 uint8), deterministic from seed.
 
     float32 output holds the same intensities before rounding (range 0..255).

@@ -12,6 +12,7 @@ host file, the fixed-point unit and the slab split (warm-up compiles the kernel 
     python -m datasets_gen.bench_generate --sizes 256 1024
     python -m datasets_gen.bench_generate --datasets nbody --device gpu --sizes 512 1024 2048 --skip-sparsity
 """
+
 from __future__ import annotations
 
 import argparse
@@ -61,8 +62,9 @@ def run_one(name: str, size: int, dtype: str, seed: int, device: str = "cpu", sp
     if device == "gpu":
         result.update(gpu_deposit_timings(size, dtype, seed))
     with tempfile.TemporaryDirectory(dir=os.environ.get("BVHBENCH_BENCH_DIR")) as tmp:
-        out = np.lib.format.open_memmap(os.path.join(tmp, "volume.npy"), mode="w+", dtype=dtype,
-                                        shape=(size, size, size))
+        out = np.lib.format.open_memmap(
+            os.path.join(tmp, "volume.npy"), mode="w+", dtype=dtype, shape=(size, size, size)
+        )
         started = time.perf_counter()
         generator.run(size, dtype, seed, out, None, **device_args)
         out.flush()
@@ -73,13 +75,22 @@ def run_one(name: str, size: int, dtype: str, seed: int, device: str = "cpu", sp
         if sparsity_stats:
             started = time.perf_counter()
             brick_min, brick_max = sparsity.brick_value_ranges(out)
-            fractions = {p: float(sparsity.nonempty_bricks(brick_min, brick_max, presets.get(name, p, dtype)).mean())
-                         for p in presets.PRESET_NAMES}
+            fractions = {
+                p: float(sparsity.nonempty_bricks(brick_min, brick_max, presets.get(name, p, dtype)).mean())
+                for p in presets.PRESET_NAMES
+            }
             sparsity_seconds = time.perf_counter() - started
         del out
-    result.update({"seconds": seconds, "warmup_seconds": warmup, "peak_rss_bytes": peak_rss,
-                   "output_bytes": size ** 3 * np.dtype(dtype).itemsize, "fractions": fractions,
-                   "sparsity_seconds": sparsity_seconds})
+    result.update(
+        {
+            "seconds": seconds,
+            "warmup_seconds": warmup,
+            "peak_rss_bytes": peak_rss,
+            "output_bytes": size**3 * np.dtype(dtype).itemsize,
+            "fractions": fractions,
+            "sparsity_seconds": sparsity_seconds,
+        }
+    )
     return result
 
 
@@ -90,23 +101,41 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", nargs="+", type=int, default=[256, 1024], help="n-body sizes (aneurism: 256)")
     parser.add_argument("--dtypes", nargs="+", default=["uint8"])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--device", choices=("cpu", "gpu"), default="cpu",
-                        help="where the n-body deposit runs (gpu: CuPy; the aneurism generator is CPU only)")
+    parser.add_argument(
+        "--device",
+        choices=("cpu", "gpu"),
+        default="cpu",
+        help="where the n-body deposit runs (gpu: CuPy; the aneurism generator is CPU only)",
+    )
     parser.add_argument("--skip-sparsity", action="store_true", help="do not compute the brick fractions")
     parser.add_argument("--one", nargs=3, metavar=("NAME", "SIZE", "DTYPE"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.one:
         device = args.device if args.one[0] == "nbody" else "cpu"
-        print(json.dumps(run_one(args.one[0], int(args.one[1]), args.one[2], args.seed, device,
-                                 not args.skip_sparsity)))
+        print(
+            json.dumps(run_one(args.one[0], int(args.one[1]), args.one[2], args.seed, device, not args.skip_sparsity))
+        )
         return 0
-    print(f"{'dataset':9} {'size':>6} {'dtype':8} {'device':>6} {'threads':>7} {'seconds':>8} {'warm-up':>8} "
-          f"{'peak RSS':>10} {'output':>10}  non-empty bricks sparse/dense/narrow")
+    print(
+        f"{'dataset':9} {'size':>6} {'dtype':8} {'device':>6} {'threads':>7} {'seconds':>8} {'warm-up':>8} "
+        f"{'peak RSS':>10} {'output':>10}  non-empty bricks sparse/dense/narrow"
+    )
     for name in args.datasets:
-        for size in (args.sizes if name == "nbody" else [256]):
+        for size in args.sizes if name == "nbody" else [256]:
             for dtype in args.dtypes:
-                command = [sys.executable, "-m", "datasets_gen.bench_generate", "--seed", str(args.seed),
-                           "--device", args.device, "--one", name, str(size), dtype]
+                command = [
+                    sys.executable,
+                    "-m",
+                    "datasets_gen.bench_generate",
+                    "--seed",
+                    str(args.seed),
+                    "--device",
+                    args.device,
+                    "--one",
+                    name,
+                    str(size),
+                    dtype,
+                ]
                 if args.skip_sparsity:
                     command.insert(-4, "--skip-sparsity")
                 done = subprocess.run(command, capture_output=True, text=True)
@@ -115,17 +144,22 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 r = json.loads(done.stdout.strip().splitlines()[-1])
                 f = r["fractions"]
-                bricks = (f"{100 * f['sparse']:.1f}% / {100 * f['dense']:.1f}% / {100 * f['narrow']:.1f}%"
-                          if f else "-")
-                print(f"{name:9} {size:>6} {dtype:8} {r['device']:>6} {r['threads']:>7} {r['seconds']:>8.1f} "
-                      f"{r['warmup_seconds']:>8.1f} {r['peak_rss_bytes'] / 2**30:>8.2f} G "
-                      f"{r['output_bytes'] / 2**30:>8.2f} G  {bricks}", flush=True)
+                bricks = f"{100 * f['sparse']:.1f}% / {100 * f['dense']:.1f}% / {100 * f['narrow']:.1f}%" if f else "-"
+                print(
+                    f"{name:9} {size:>6} {dtype:8} {r['device']:>6} {r['threads']:>7} {r['seconds']:>8.1f} "
+                    f"{r['warmup_seconds']:>8.1f} {r['peak_rss_bytes'] / 2**30:>8.2f} G "
+                    f"{r['output_bytes'] / 2**30:>8.2f} G  {bricks}",
+                    flush=True,
+                )
                 if "gpu_deposit_seconds" in r:
                     g = r["gpu_info"]
-                    print(f"{'':9} {size:>6} gpu: simulate {r['simulate_seconds']:.1f} s, deposit into GPU memory "
-                          f"{r['gpu_deposit_seconds']:.2f} s ({g['accumulator_bits']}-bit words, unit "
-                          f"2^-{g['unit_exponent']}, {g['attempts']} attempt(s), {g['slabs']} slab(s) of "
-                          f"{g['slab_planes']} planes)", flush=True)
+                    print(
+                        f"{'':9} {size:>6} gpu: simulate {r['simulate_seconds']:.1f} s, deposit into GPU memory "
+                        f"{r['gpu_deposit_seconds']:.2f} s ({g['accumulator_bits']}-bit words, unit "
+                        f"2^-{g['unit_exponent']}, {g['attempts']} attempt(s), {g['slabs']} slab(s) of "
+                        f"{g['slab_planes']} planes)",
+                        flush=True,
+                    )
     return 0
 
 

@@ -21,6 +21,7 @@ OSError (CacheError), never a SIGBUS in the memory-mapped write; the temporary i
 cache directory that cannot be created or written (read-only, or BVHBENCH_CACHE naming a
 file) is a CacheError with one line naming it.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -42,11 +43,11 @@ from datasets_gen.loaders.npy import read_header
 from datasets_gen.volume import VolumeData
 
 ENV_VAR = "BVHBENCH_CACHE"
-MMAP_THRESHOLD_BYTES = 64 * 2 ** 20
+MMAP_THRESHOLD_BYTES = 64 * 2**20
 STALE_TEMP_SECONDS = 24 * 3600
 TEMP_MARKER = ".tmp-"
-FREE_SPACE_MARGIN_BYTES = 64 * 2 ** 20
-HASH_CHUNK_BYTES = 16 * 2 ** 20
+FREE_SPACE_MARGIN_BYTES = 64 * 2**20
+HASH_CHUNK_BYTES = 16 * 2**20
 _VERIFIED: dict[str, tuple[int, int]] = {}  # data path -> (size, mtime_ns) verified in this process
 
 
@@ -60,8 +61,10 @@ def cache_dir(override: str | os.PathLike | None = None) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise CacheError(f"dataset cache directory {path} cannot be created ({err.strerror or err}); "
-                         f"set {ENV_VAR} to a writable directory") from None
+        raise CacheError(
+            f"dataset cache directory {path} cannot be created ({err.strerror or err}); "
+            f"set {ENV_VAR} to a writable directory"
+        ) from None
     if not path.is_dir():
         raise CacheError(f"dataset cache directory {path} is not a directory; set {ENV_VAR} to a directory")
     return path
@@ -73,12 +76,16 @@ def _require_writable(directory: Path, need_bytes: int) -> None:
         with tempfile.TemporaryFile(dir=directory):
             pass
     except OSError as err:
-        raise CacheError(f"dataset cache directory {directory} is not writable ({err.strerror or err}); "
-                         f"set {ENV_VAR} to a writable directory") from None
+        raise CacheError(
+            f"dataset cache directory {directory} is not writable ({err.strerror or err}); "
+            f"set {ENV_VAR} to a writable directory"
+        ) from None
     free = shutil.disk_usage(directory).free
     if free < need_bytes + FREE_SPACE_MARGIN_BYTES:
-        raise CacheError(f"dataset cache directory {directory} has {free / 2**20:.0f} MiB free, generating needs "
-                         f"{(need_bytes + FREE_SPACE_MARGIN_BYTES) / 2**20:.0f} MiB")
+        raise CacheError(
+            f"dataset cache directory {directory} has {free / 2**20:.0f} MiB free, generating needs "
+            f"{(need_bytes + FREE_SPACE_MARGIN_BYTES) / 2**20:.0f} MiB"
+        )
 
 
 def file_sha256(path: Path) -> str:
@@ -118,8 +125,13 @@ def cache_key(name: str, size: int, dtype: str, seed: int, device: str = "cpu") 
     generator = get_generator(name)
     if device not in ("cpu", "gpu"):
         raise ValueError(f"cache keys are for device 'cpu' or 'gpu', got {device!r}")
-    params = {"generator": name, "version": generator.version, "size": int(size),
-              "dtype": np.dtype(dtype).name, "seed": int(seed)}
+    params = {
+        "generator": name,
+        "version": generator.version,
+        "size": int(size),
+        "dtype": np.dtype(dtype).name,
+        "seed": int(seed),
+    }
     if device == "gpu":
         params["device"] = "gpu"
     digest = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
@@ -256,17 +268,29 @@ def _locate(name: str, size: int | None, dtype: str, seed: int, directory, devic
     return generator, size, dtype, device, key, params, directory / f"{entry_stem(params, key)}.json"
 
 
-def lookup(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
-           directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData | None:
+def lookup(
+    name: str,
+    size: int | None = None,
+    dtype: str = "uint8",
+    seed: int = 0,
+    directory: str | os.PathLike | None = None,
+    device: str = "cpu",
+) -> VolumeData | None:
     """The cached volume for (generator, size, dtype, seed, device), or None when it is not cached (never generates)."""
     *_, record_path = _locate(name, size, dtype, seed, directory, device)
     record = read_record(record_path)
     return None if record is None else _open_entry(record_path, record)
 
 
-def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", seed: int = 0,
-                    progress: Callable[[float], None] | None = None,
-                    directory: str | os.PathLike | None = None, device: str = "cpu") -> VolumeData:
+def get_or_generate(
+    name: str,
+    size: int | None = None,
+    dtype: str = "uint8",
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+    directory: str | os.PathLike | None = None,
+    device: str = "cpu",
+) -> VolumeData:
     """The cached volume for (generator, size, dtype, seed, device), generating and caching it atomically if needed.
 
     device: "cpu", "gpu" or "auto" (the GPU where the generator has a GPU path, one is
@@ -285,7 +309,7 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
         return _open_entry(record_path, record)
     if device == "gpu":
         require_gpu()
-    nbytes = size ** 3 * np.dtype(dtype).itemsize
+    nbytes = size**3 * np.dtype(dtype).itemsize
     _require_writable(directory, nbytes)
     temp = _temp_path(data_path)
     started = time.perf_counter()
@@ -310,11 +334,20 @@ def get_or_generate(name: str, size: int | None = None, dtype: str = "uint8", se
             temp.unlink()
     _fsync_dir(directory)
     record = {
-        "complete": True, "key": key, "params": params, "name": volume.name,
-        "shape": [size, size, size], "dtype": dtype, "bytes": size ** 3 * np.dtype(dtype).itemsize,
-        "spacing": list(volume.spacing), "origin": list(volume.origin), "meta": volume.meta,
-        "generated_at": time.strftime("%Y-%m-%dT%H:%M:%S"), "generation_seconds": time.perf_counter() - started,
-        "stats": {}, "sha256": file_sha256(data_path),
+        "complete": True,
+        "key": key,
+        "params": params,
+        "name": volume.name,
+        "shape": [size, size, size],
+        "dtype": dtype,
+        "bytes": size**3 * np.dtype(dtype).itemsize,
+        "spacing": list(volume.spacing),
+        "origin": list(volume.origin),
+        "meta": volume.meta,
+        "generated_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "generation_seconds": time.perf_counter() - started,
+        "stats": {},
+        "sha256": file_sha256(data_path),
     }
     _VERIFIED[str(data_path)] = (data_path.stat().st_size, data_path.stat().st_mtime_ns)
     write_json_atomic(record_path, record)

@@ -17,6 +17,7 @@ memory-mapped file for large volumes). Slabs run in parallel, handed out one at 
 whichever thread is free; every slab is summed by one thread in a fixed cell order, so the
 result does not depend on the number of threads.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,8 +31,9 @@ MAX_REFINE_FACTOR = 2
 
 
 @numba.njit(parallel=True, cache=True)
-def cell_plane_ranges(displacement: np.ndarray, scale: float, max_refine: int,
-                      lo: np.ndarray, hi: np.ndarray, refine: np.ndarray) -> None:
+def cell_plane_ranges(
+    displacement: np.ndarray, scale: float, max_refine: int, lo: np.ndarray, hi: np.ndarray, refine: np.ndarray
+) -> None:
     """Per lattice cell: first and last output z-plane its tracers' CIC weights can touch (unwrapped), and its refinement.
 
     A cell gets ceil(scale) tracers per axis, raised to ceil(scale * cbrt(expansion)) (at
@@ -198,8 +200,21 @@ def _deposit_slab(displacement, scale, cell_refine, size, z0, thickness, plane_l
 
 
 @numba.njit(parallel=True, cache=True)
-def _deposit_slabs(displacement, scale, cell_refine, size, slab_starts, thickness, plane_lo, plane_hi, cell_mass,
-                   log_lo, log_hi, to_uint8, out):
+def _deposit_slabs(
+    displacement,
+    scale,
+    cell_refine,
+    size,
+    slab_starts,
+    thickness,
+    plane_lo,
+    plane_hi,
+    cell_mass,
+    log_lo,
+    log_hi,
+    to_uint8,
+    out,
+):
     """Deposit and write the output planes of every slab in slab_starts (one slab per parallel iteration)."""
     for s in numba.prange(slab_starts.shape[0]):
         z0 = slab_starts[s]
@@ -232,7 +247,7 @@ PROGRESS_STEPS = 4
 def slab_thickness(size: int, itemsize: int, threads: int) -> int:
     """Planes per slab: enough slabs to balance the threads and to report progress in
     PROGRESS_STEPS batches or more, buffers together within the output's own size."""
-    budget = max(size ** 3 * itemsize, 256 * 2 ** 20)
+    budget = max(size**3 * itemsize, 256 * 2**20)
     by_memory = budget // (4 * size * size * max(threads, 1))
     by_balance = -(-size // (4 * PROGRESS_STEPS * max(threads, 1)))
     return int(max(1, min(64, by_memory, by_balance)))
@@ -259,12 +274,14 @@ def deposit_lattice(
         raise ValueError(f"output dtype must be uint8 or float32, got {out.dtype}")
     nq = displacement.shape[1]
     scale = size / nq
-    cell_mass = size ** 3 / float(nq) ** 3
+    cell_mass = size**3 / float(nq) ** 3
     plane_lo = np.empty((nq, nq, nq), dtype=np.int64)
     plane_hi = np.empty((nq, nq, nq), dtype=np.int64)
     cell_refine = np.empty((nq, nq, nq), dtype=np.int64)
     displacement = np.ascontiguousarray(displacement, dtype=np.float64)
-    cell_plane_ranges(displacement, scale, max(1, MAX_REFINE_FACTOR * math.ceil(scale)), plane_lo, plane_hi, cell_refine)
+    cell_plane_ranges(
+        displacement, scale, max(1, MAX_REFINE_FACTOR * math.ceil(scale)), plane_lo, plane_hi, cell_refine
+    )
     threads = numba.get_num_threads()
     thickness = slab_thickness(size, out.dtype.itemsize, threads)
     starts = np.arange(0, size, thickness, dtype=np.int64)
@@ -275,9 +292,22 @@ def deposit_lattice(
     numba.set_parallel_chunksize(1)
     try:
         for first in range(0, len(starts), batch):
-            batch_starts = starts[first:first + batch]
-            _deposit_slabs(displacement, scale, cell_refine, size, batch_starts, thickness, plane_lo, plane_hi,
-                           cell_mass, float(log_range[0]), float(log_range[1]), to_uint8, target)
+            batch_starts = starts[first : first + batch]
+            _deposit_slabs(
+                displacement,
+                scale,
+                cell_refine,
+                size,
+                batch_starts,
+                thickness,
+                plane_lo,
+                plane_hi,
+                cell_mass,
+                float(log_range[0]),
+                float(log_range[1]),
+                to_uint8,
+                target,
+            )
             if progress is not None:
                 progress(int(min(size, batch_starts[-1] + thickness) - batch_starts[0]))
     finally:

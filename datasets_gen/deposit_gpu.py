@@ -28,6 +28,7 @@ Memory: the accumulation grid (8 or 4 bytes a voxel) and the output are processe
 z-slabs of equal thickness sized to the free GPU memory (all planes in one slab when they
 fit); tracers whose CIC planes fall outside a slab are skipped, as in deposit.py.
 """
+
 from __future__ import annotations
 
 import functools
@@ -46,12 +47,18 @@ UNIT_EXPONENTS = {64: (32, 24, 16), 32: (18, 12, 6)}
 DEVICES = ("cpu", "gpu", "auto")
 GPU_AUTO_MIN_SIZE = 512
 BLOCK_THREADS = 256
-MAX_GRID_BLOCKS = 2 ** 31 - 1
-MEMORY_RESERVE_BYTES = 2 ** 30
+MAX_GRID_BLOCKS = 2**31 - 1
+MEMORY_RESERVE_BYTES = 2**30
 MEMORY_RESERVE_FRACTION = 0.05
 OUTPUT_DTYPES = ("uint8", "float32")
-_KERNEL_NAMES = ("deposit_tracers_u64", "deposit_tracers_u32", "counts_u64_to_float32", "counts_u32_to_float32",
-                 "counts_u64_to_uint8", "counts_u32_to_uint8")
+_KERNEL_NAMES = (
+    "deposit_tracers_u64",
+    "deposit_tracers_u32",
+    "counts_u64_to_float32",
+    "counts_u32_to_float32",
+    "counts_u64_to_uint8",
+    "counts_u32_to_uint8",
+)
 
 
 def gpu_available() -> bool:
@@ -71,8 +78,9 @@ def require_gpu() -> None:
     try:
         import cupy  # noqa: F401
     except Exception as err:
-        raise RuntimeError(f"device='gpu' needs CuPy and a CUDA GPU, but CuPy does not import ({err}); "
-                           "use device='cpu' (or 'auto')") from None
+        raise RuntimeError(
+            f"device='gpu' needs CuPy and a CUDA GPU, but CuPy does not import ({err}); use device='cpu' (or 'auto')"
+        ) from None
     if not gpu_available():
         raise RuntimeError("device='gpu' needs a CUDA GPU, but CuPy sees none; use device='cpu' (or 'auto')")
 
@@ -131,8 +139,9 @@ def _slab_planes(size: int, bytes_per_plane: int, max_slab_planes: int | None) -
     if max_slab_planes is not None:
         planes = min(planes, int(max_slab_planes))
     if planes < 1:
-        raise MemoryError(f"GPU deposit: {free / 2**30:.1f} GiB free, a {size}^2 plane needs "
-                          f"{bytes_per_plane / 2**30:.2f} GiB")
+        raise MemoryError(
+            f"GPU deposit: {free / 2**30:.1f} GiB free, a {size}^2 plane needs {bytes_per_plane / 2**30:.2f} GiB"
+        )
     slabs = -(-size // planes)
     return -(-size // slabs)
 
@@ -142,17 +151,26 @@ def _launch_blocks(threads: int) -> int:
     return int(max(1, min(-(-threads // BLOCK_THREADS), MAX_GRID_BLOCKS)))
 
 
-def _deposit(displacement: np.ndarray, size: int, dtype: str, log_range: tuple[float, float],
-             progress: Callable[[float], None] | None, accumulator_bits: int, unit_exponents: tuple[int, ...],
-             max_slab_planes: int | None, out_device: Any, out_host: np.ndarray | None,
-             info: dict[str, Any] | None) -> None:
+def _deposit(
+    displacement: np.ndarray,
+    size: int,
+    dtype: str,
+    log_range: tuple[float, float],
+    progress: Callable[[float], None] | None,
+    accumulator_bits: int,
+    unit_exponents: tuple[int, ...],
+    max_slab_planes: int | None,
+    out_device: Any,
+    out_host: np.ndarray | None,
+    info: dict[str, Any] | None,
+) -> None:
     """Fill out_device (cupy) or out_host (numpy) slab by slab, redoing everything with a coarser unit on overflow."""
     import cupy
 
     kernels = _kernels()
     nq = displacement.shape[1]
     scale = size / nq
-    cell_mass = size ** 3 / float(nq) ** 3
+    cell_mass = size**3 / float(nq) ** 3
     max_refine = max(1, MAX_REFINE_FACTOR * math.ceil(scale))
     displacement = np.ascontiguousarray(displacement, dtype=np.float64)
     plane_lo = np.empty((nq, nq, nq), dtype=np.int64)
@@ -172,7 +190,7 @@ def _deposit(displacement: np.ndarray, size: int, dtype: str, log_range: tuple[f
     overflow = cupy.zeros(1, dtype=np.uint32)
     deposit_kernel = kernels[f"deposit_tracers_u{accumulator_bits}"]
     map_kernel = kernels[f"counts_u{accumulator_bits}_to_{dtype}"]
-    deposit_blocks = _launch_blocks(max_refine * nq ** 3)
+    deposit_blocks = _launch_blocks(max_refine * nq**3)
     log_lo = float(log_range[0])
     gain = 255.0 / (float(log_range[1]) - log_lo)
     reported = 0.0
@@ -184,20 +202,36 @@ def _deposit(displacement: np.ndarray, size: int, dtype: str, log_range: tuple[f
             count = thickness * size * size
             slab = accumulator[:count]
             slab.fill(0)
-            deposit_kernel((deposit_blocks,), (BLOCK_THREADS,),
-                           (d_displacement, d_refine, d_plane_lo, d_plane_hi, np.int32(nq), np.float64(scale),
-                            np.int32(max_refine), np.int64(size), np.int64(z0), np.int64(thickness),
-                            np.float64(cell_mass), np.float64(math.ldexp(1.0, exponent)), slab, overflow))
+            deposit_kernel(
+                (deposit_blocks,),
+                (BLOCK_THREADS,),
+                (
+                    d_displacement,
+                    d_refine,
+                    d_plane_lo,
+                    d_plane_hi,
+                    np.int32(nq),
+                    np.float64(scale),
+                    np.int32(max_refine),
+                    np.int64(size),
+                    np.int64(z0),
+                    np.int64(thickness),
+                    np.float64(cell_mass),
+                    np.float64(math.ldexp(1.0, exponent)),
+                    slab,
+                    overflow,
+                ),
+            )
             if int(overflow.get()[0]) != 0:
                 overflowed = True
                 break
-            target = out_device[z0:z0 + thickness].reshape(count) if out_host is None else staging[:count]
+            target = out_device[z0 : z0 + thickness].reshape(count) if out_host is None else staging[:count]
             map_args = (slab, target, np.int64(count), np.float64(unit))
             if dtype == "uint8":
                 map_args += (np.float64(log_lo), np.float64(gain))
             map_kernel((_launch_blocks(count),), (BLOCK_THREADS,), map_args)
             if out_host is not None:
-                target.reshape(thickness, size, size).get(out=out_host[z0:z0 + thickness])
+                target.reshape(thickness, size, size).get(out=out_host[z0 : z0 + thickness])
             else:
                 cupy.cuda.get_current_stream().synchronize()
             fraction = (z0 + thickness) / size
@@ -206,12 +240,21 @@ def _deposit(displacement: np.ndarray, size: int, dtype: str, log_range: tuple[f
                 progress(fraction)
         if not overflowed:
             if info is not None:
-                info.update({"accumulator_bits": accumulator_bits, "unit_exponent": exponent, "attempts": attempt,
-                             "slab_planes": planes, "slabs": -(-size // planes)})
+                info.update(
+                    {
+                        "accumulator_bits": accumulator_bits,
+                        "unit_exponent": exponent,
+                        "attempts": attempt,
+                        "slab_planes": planes,
+                        "slabs": -(-size // planes),
+                    }
+                )
             return
         overflow.fill(0)
-    raise RuntimeError(f"GPU deposit: some voxel overflows {accumulator_bits}-bit words even with the coarsest "
-                       f"unit 2^-{unit_exponents[-1]}")
+    raise RuntimeError(
+        f"GPU deposit: some voxel overflows {accumulator_bits}-bit words even with the coarsest "
+        f"unit 2^-{unit_exponents[-1]}"
+    )
 
 
 def _free_pools() -> None:
@@ -252,8 +295,19 @@ def deposit_lattice_gpu(
 
     out = cupy.empty((size, size, size), dtype=dtype)
     try:
-        _deposit(displacement, size, dtype, log_range, progress, accumulator_bits, exponents, max_slab_planes,
-                 out, None, info)
+        _deposit(
+            displacement,
+            size,
+            dtype,
+            log_range,
+            progress,
+            accumulator_bits,
+            exponents,
+            max_slab_planes,
+            out,
+            None,
+            info,
+        )
     except BaseException:
         del out
         _free_pools()
@@ -287,8 +341,19 @@ def deposit_lattice_gpu_into(
     require_gpu()
     target = out if out.flags.c_contiguous else np.empty(out.shape, dtype=out.dtype)
     try:
-        _deposit(displacement, size, dtype, log_range, progress, accumulator_bits, exponents, max_slab_planes,
-                 None, target, info)
+        _deposit(
+            displacement,
+            size,
+            dtype,
+            log_range,
+            progress,
+            accumulator_bits,
+            exponents,
+            max_slab_planes,
+            None,
+            target,
+            info,
+        )
     finally:
         _free_pools()
     if target is not out:

@@ -1,4 +1,5 @@
 """The registry of named volume generators: what `bvhbench generate NAME` and the cache can build."""
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -32,14 +33,26 @@ class Generator:
 
 GENERATORS = {
     "nbody": Generator(
-        "nbody", nbody.GENERATOR_VERSION, nbody.DTYPES, 256,
-        lambda size, dtype, seed, out, progress, device="cpu": nbody.generate(size, dtype, seed, out=out,
-                                                                              progress=progress, device=device),
-        "particle-mesh n-body density (halos, filaments, voids)", ("cpu", "gpu"), nbody.MIN_SIZE),
+        "nbody",
+        nbody.GENERATOR_VERSION,
+        nbody.DTYPES,
+        256,
+        lambda size, dtype, seed, out, progress, device="cpu": nbody.generate(
+            size, dtype, seed, out=out, progress=progress, device=device
+        ),
+        "particle-mesh n-body density (halos, filaments, voids)",
+        ("cpu", "gpu"),
+        nbody.MIN_SIZE,
+    ),
     "aneurism": Generator(
-        "aneurism", aneurism.GENERATOR_VERSION, aneurism.DTYPES, aneurism.DEFAULT_SIZE,
+        "aneurism",
+        aneurism.GENERATOR_VERSION,
+        aneurism.DTYPES,
+        aneurism.DEFAULT_SIZE,
         lambda size, dtype, seed, out, progress: aneurism.generate(size, seed, dtype, out=out, progress=progress),
-        "branching vessel tree with saccular aneurysms (angiography-like)", min_size=aneurism.MIN_SIZE),
+        "branching vessel tree with saccular aneurysms (angiography-like)",
+        min_size=aneurism.MIN_SIZE,
+    ),
 }
 
 

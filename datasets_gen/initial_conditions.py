@@ -5,6 +5,7 @@ Method: Zel'dovich (1970) first-order Lagrangian perturbation theory, as used to
 n-body runs (Efstathiou, Davis, Frenk & White 1985). Units: lengths in particle-lattice
 cells, Einstein-de Sitter background, linear growth D(a) = a.
 """
+
 from __future__ import annotations
 
 import numpy as np

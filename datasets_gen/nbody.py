@@ -14,6 +14,7 @@ The GPU deposit is deterministic run to run (fixed-point integer sums) but not b
 the CPU one, which sums float32 in a fixed order: from 32^3 up densities agree to about 1e-5
 relative and uint8 values differ by at most 1, in a few voxels per million.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -48,7 +49,7 @@ def simulate(seed: int, progress: Callable[[float], None] | None = None) -> np.n
     lattice = np.indices((n, n, n), dtype=np.float64)[::-1].reshape(3, -1).T * ratio
     psi = psi.reshape(3, -1).T * ratio
     positions = lattice + A_START * psi
-    momenta = A_START ** 1.5 * psi
+    momenta = A_START**1.5 * psi
     del psi
     done = [0]
 
@@ -114,13 +115,14 @@ def generate(
         "seed": int(seed),
         "quantity": "log10 density mapped to 0..255" if dtype == "uint8" else "density / mean density",
         "log10_density_range": list(LOG10_DENSITY_RANGE),
-        "particles": LATTICE_SIZE ** 3,
+        "particles": LATTICE_SIZE**3,
         "pm_mesh": MESH_SIZE,
         "pm_steps": STEPS,
         "spectral_index": SPECTRAL_INDEX,
         "device": device,
     }
     if device == "gpu":
-        meta["deposit_fixed_point"] = (f"{deposit_info['accumulator_bits']}-bit words, "
-                                       f"unit 2^-{deposit_info['unit_exponent']} of the mean density")
+        meta["deposit_fixed_point"] = (
+            f"{deposit_info['accumulator_bits']}-bit words, unit 2^-{deposit_info['unit_exponent']} of the mean density"
+        )
     return VolumeData(out, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0), "nbody", meta)

@@ -12,6 +12,7 @@ Particles are stored particle-major, (P, 3) float64 with components (x, y, z), i
 cells; meshes are (z, y, x). Mass assignment sums a fixed number of particle groups into
 private meshes in a fixed order, so results do not depend on the thread count.
 """
+
 from __future__ import annotations
 
 import math
@@ -94,10 +95,14 @@ def cic_kick(field: np.ndarray, positions: np.ndarray, momenta: np.ndarray, fact
         w111 = fz * fy * fx
         for c in range(3):
             momenta[p, c] += factor * (
-                w000 * field[k0, j0, i0, c] + w001 * field[k0, j0, i1, c]
-                + w010 * field[k0, j1, i0, c] + w011 * field[k0, j1, i1, c]
-                + w100 * field[k1, j0, i0, c] + w101 * field[k1, j0, i1, c]
-                + w110 * field[k1, j1, i0, c] + w111 * field[k1, j1, i1, c]
+                w000 * field[k0, j0, i0, c]
+                + w001 * field[k0, j0, i1, c]
+                + w010 * field[k0, j1, i0, c]
+                + w011 * field[k0, j1, i1, c]
+                + w100 * field[k1, j0, i0, c]
+                + w101 * field[k1, j0, i1, c]
+                + w110 * field[k1, j1, i0, c]
+                + w111 * field[k1, j1, i1, c]
             )
 
 

@@ -8,6 +8,7 @@ uint8 volumes have 256 entries over (0, 255), one per value. The n-body float32 
 holds linear density (mean 1), so its tables sample the same log-density curves as the
 uint8 ones over (0, 1000) with 4096 entries.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -48,14 +49,24 @@ def _colour_ramp(t: np.ndarray, stops: list[tuple[float, tuple[float, float, flo
     return np.stack([np.interp(t, positions, colours[:, c]) for c in range(3)], axis=1)
 
 
-NBODY_COLOURS = [(0.0, (0.05, 0.02, 0.25)), (0.35, (0.55, 0.1, 0.55)), (0.6, (0.95, 0.45, 0.15)),
-                 (0.85, (1.0, 0.85, 0.4)), (1.0, (1.0, 1.0, 0.95))]
-ANEURISM_COLOURS = [(0.0, (0.35, 0.05, 0.05)), (0.4, (0.8, 0.15, 0.1)), (0.75, (0.95, 0.7, 0.55)),
-                    (1.0, (1.0, 1.0, 1.0))]
+NBODY_COLOURS = [
+    (0.0, (0.05, 0.02, 0.25)),
+    (0.35, (0.55, 0.1, 0.55)),
+    (0.6, (0.95, 0.45, 0.15)),
+    (0.85, (1.0, 0.85, 0.4)),
+    (1.0, (1.0, 1.0, 0.95)),
+]
+ANEURISM_COLOURS = [
+    (0.0, (0.35, 0.05, 0.05)),
+    (0.4, (0.8, 0.15, 0.1)),
+    (0.75, (0.95, 0.7, 0.55)),
+    (1.0, (1.0, 1.0, 1.0)),
+]
 
 
-def _rgba_over_values(values: np.ndarray, preset_name: str, threshold: float, band: tuple[float, float],
-                      colours, peak_alpha: float) -> np.ndarray:
+def _rgba_over_values(
+    values: np.ndarray, preset_name: str, threshold: float, band: tuple[float, float], colours, peak_alpha: float
+) -> np.ndarray:
     """RGBA rows for uint8-scale values (may be non-integer; -inf allowed) under one preset."""
     v = np.clip(values, 0.0, 255.0)
     rgba = np.zeros((len(values), 4))
@@ -64,7 +75,7 @@ def _rgba_over_values(values: np.ndarray, preset_name: str, threshold: float, ba
         rgba[:, 3] = np.where((values >= band[0]) & (values <= band[1]), peak_alpha, 0.0)
         return rgba
     ramp = np.clip((v - threshold) / (255.0 - threshold), 0.0, 1.0)
-    alpha = np.where(values >= threshold, 0.02 + (peak_alpha - 0.02) * ramp ** 1.5, 0.0)
+    alpha = np.where(values >= threshold, 0.02 + (peak_alpha - 0.02) * ramp**1.5, 0.0)
     if preset_name == "dense":
         alpha = np.maximum(alpha, DENSE_FLOOR_ALPHA)
     rgba[:, 3] = alpha

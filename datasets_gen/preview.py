@@ -1,4 +1,5 @@
 """Preview images: a maximum-intensity projection of a volume written as a PNG."""
+
 from __future__ import annotations
 
 import os
@@ -13,7 +14,7 @@ def maximum_intensity_projection(array: np.ndarray, axis: str = "z", slab: int =
         raise ValueError(f"axis must be 'x', 'y' or 'z', got {axis!r}")
     result = None
     for z0 in range(0, array.shape[0], slab):
-        part = np.asarray(array[z0:z0 + slab])
+        part = np.asarray(array[z0 : z0 + slab])
         if axis == "z":
             reduced = part.max(axis=0)
             result = reduced if result is None else np.maximum(result, reduced)

@@ -7,6 +7,7 @@ non-empty iff some table entry with alpha > 0 lies among indices
 floor(xmin) - 1 .. floor(xmax) + 2, clamped to [0, N - 1]. The volume is processed in
 z-slabs of bricks, so memory stays at a few slabs even for 1024^3 and larger volumes.
 """
+
 from __future__ import annotations
 
 import numpy as np

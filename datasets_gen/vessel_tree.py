@@ -8,6 +8,7 @@ measured in human arterial trees (Zamir 1999). Aneurysms are spheres attached by
 to the side of a vessel near a bifurcation, where saccular aneurysms typically form.
 All lengths are in voxels of the target grid.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -58,8 +59,14 @@ def _rotate_away(direction: np.ndarray, angle: float, azimuth: float) -> np.ndar
     return _unit(np.cos(angle) * direction + np.sin(angle) * perpendicular)
 
 
-def grow_tree(size: int, rng: np.random.Generator, root_radius: float = 7.5, min_radius: float = 1.0,
-              min_bifurcations: int = 20, aneurysm_count: int = 3) -> VesselTree:
+def grow_tree(
+    size: int,
+    rng: np.random.Generator,
+    root_radius: float = 7.5,
+    min_radius: float = 1.0,
+    min_bifurcations: int = 20,
+    aneurysm_count: int = 3,
+) -> VesselTree:
     """Grow a branching vessel tree filling a size^3 volume, with at least min_bifurcations and aneurysm_count aneurysms."""
     scale = size / 256.0
     margin = 6.0 * scale
@@ -99,7 +106,7 @@ def grow_tree(size: int, rng: np.random.Generator, root_radius: float = 7.5, min
             if not inside:
                 continue
             asymmetry = rng.uniform(0.55, 1.0)
-            r_major = end_radius / (1.0 + asymmetry ** 3) ** (1.0 / 3.0)
+            r_major = end_radius / (1.0 + asymmetry**3) ** (1.0 / 3.0)
             r_minor = asymmetry * r_major
             if r_minor < min_radius * scale:
                 continue
@@ -138,6 +145,7 @@ def _place_aneurysms(bifurcations, count: int, scale: float, size: int, rng: np.
         neck_point = point - direction * radius
         sac_centre = neck_point + side * (radius + 0.7 * sac_radius)
         sac_centre = np.clip(sac_centre, sac_radius + 2.0, size - sac_radius - 2.0)
-        aneurysms.append(Aneurysm(tuple(sac_centre), sac_radius, tuple(neck_point),
-                                  max(0.8 * radius, 0.5 * sac_radius)))
+        aneurysms.append(
+            Aneurysm(tuple(sac_centre), sac_radius, tuple(neck_point), max(0.8 * radius, 0.5 * sac_radius))
+        )
     return aneurysms

@@ -1,4 +1,5 @@
 """The in-memory volume record that every generator and loader returns."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

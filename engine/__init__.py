@@ -7,6 +7,7 @@ images are equal bit for bit (docs/ARCHITECTURE.md, the exact-equality contract)
     tree, info = engine.build_lbvh(vol, tf, mode="range")
     img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
 """
+
 from ._backend import available_backends, device_info
 from .build import NAMED_SHAPES, BuildInfo, build_lbvh, build_ploc, shape_name
 from .grid import MacrocellGrid, build_grid
@@ -20,9 +21,34 @@ from . import vocabulary
 from .vocabulary import GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
-    "available_backends", "device_info", "NAMED_SHAPES", "shape_name", "PHASES", "PLOC_PHASES", "build_ploc",
-    "BuildInfo", "build_lbvh", "OrthoCamera", "PerspectiveCamera", "rotation_matrix", "GRID_PHASES", "MacrocellGrid",
-    "build_grid", "RenderInfo", "ray_setup", "render", "SceneKey", "SceneMismatchError", "TransferFunction",
-    "BrickSequence", "BrickSet", "Tree",
-    "TreeStats", "validate_arrays", "BRICK_SIZES", "CLASSIFY_MODES", "Volume", "vocabulary",
+    "available_backends",
+    "device_info",
+    "NAMED_SHAPES",
+    "shape_name",
+    "PHASES",
+    "PLOC_PHASES",
+    "build_ploc",
+    "BuildInfo",
+    "build_lbvh",
+    "OrthoCamera",
+    "PerspectiveCamera",
+    "rotation_matrix",
+    "GRID_PHASES",
+    "MacrocellGrid",
+    "build_grid",
+    "RenderInfo",
+    "ray_setup",
+    "render",
+    "SceneKey",
+    "SceneMismatchError",
+    "TransferFunction",
+    "BrickSequence",
+    "BrickSet",
+    "Tree",
+    "TreeStats",
+    "validate_arrays",
+    "BRICK_SIZES",
+    "CLASSIFY_MODES",
+    "Volume",
+    "vocabulary",
 ]

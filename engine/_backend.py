@@ -1,4 +1,5 @@
 """Loads the compiled engine module of a backend (`_core_cpu` always, `_core_cuda` when built)."""
+
 from __future__ import annotations
 
 import functools

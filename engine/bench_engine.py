@@ -15,6 +15,7 @@ Volumes come from datasets_gen's n-body generator with its sparse preset (`--sou
 the default) or from a labelled stand-in of clustered blobs (`--source standin`).
 Timings: one warm-up, then the median of --repeats runs. Not a test: nothing is asserted.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,8 +52,15 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
     arr, tf = nbody_volume(size) if source == "nbody" else clustered_standin(size)
     gen_s = time.perf_counter() - t0
     vol = engine.Volume(arr, backend=backend)
-    row = {"size": size, "source": source, "generate_s": gen_s, "upload_ms": vol.upload_ms,
-           "brick_ranges_ms": vol.ranges_ms, "bricks_total": vol.brick_count, "modes": {}}
+    row = {
+        "size": size,
+        "source": source,
+        "generate_s": gen_s,
+        "upload_ms": vol.upload_ms,
+        "brick_ranges_ms": vol.ranges_ms,
+        "bricks_total": vol.brick_count,
+        "modes": {},
+    }
     for mode in ("range", "vote", "paper"):
         for refit in ("bottom_up", "walk_to_root") if mode == "range" else ("bottom_up",):
             runs = []
@@ -65,15 +73,22 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
             post = sum(v for k, v in phases.items() if k != "classify")
             n = runs[0].bricks_nonempty
             row["modes"][f"{mode}/{refit}"] = {
-                "phases_ms": phases, "build_ms": total, "bricks_nonempty": n,
+                "phases_ms": phases,
+                "build_ms": total,
+                "bricks_nonempty": n,
                 "bricks_per_s_build": n / (total / 1e3) if total > 0 else None,
                 "bricks_per_s_post_classify": n / (post / 1e3) if post > 0 else None,
-                "classify_bricks_per_s": vol.brick_count / (phases["classify"] / 1e3) if phases["classify"] > 0 else None,
+                "classify_bricks_per_s": vol.brick_count / (phases["classify"] / 1e3)
+                if phases["classify"] > 0
+                else None,
             }
     n = row["modes"]["range/bottom_up"]["bricks_nonempty"]
     bare_sort = ceilings.sort_pairs_ms(backend, max(n, 1))
-    row["ceilings"] = {"copy_gbs": ceilings.copy_bandwidth_gbs(backend, 1 << 30 if backend == "cuda" else 1 << 28),
-                       "bare_sort_ms": bare_sort, "sort_over_bare": row["modes"]["range/bottom_up"]["phases_ms"]["sort"] / bare_sort}
+    row["ceilings"] = {
+        "copy_gbs": ceilings.copy_bandwidth_gbs(backend, 1 << 30 if backend == "cuda" else 1 << 28),
+        "bare_sort_ms": bare_sort,
+        "sort_over_bare": row["modes"]["range/bottom_up"]["phases_ms"]["sort"] / bare_sort,
+    }
     vote_ms = row["modes"]["vote/bottom_up"]["phases_ms"]["classify"]
     row["ceilings"]["vote_read_gbs"] = arr.nbytes / (vote_ms * 1e6) if vote_ms > 0 else None
     tree, _ = engine.build_lbvh(vol, tf, mode="range", leaves="brick")
@@ -85,9 +100,16 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
         for _ in range(repeats):
             img, info = engine.render(vol, tf, cam, accel, path="bvh")
             times.append(info.ms)
-        renders[name] = {"ms": _median(times), "samples": info.samples, "leaves": info.leaves, "nodes": info.nodes,
-                         "fetches": info.fetches, "per_ray": info.per_ray(), "path": info.path,
-                         "samples_per_s": info.samples / (_median(times) / 1e3)}
+        renders[name] = {
+            "ms": _median(times),
+            "samples": info.samples,
+            "leaves": info.leaves,
+            "nodes": info.nodes,
+            "fetches": info.fetches,
+            "per_ray": info.per_ray(),
+            "path": info.path,
+            "samples_per_s": info.samples / (_median(times) / 1e3),
+        }
     renders["speedup_bvh_over_naive"] = renders["naive"]["ms"] / renders["bvh"]["ms"]
     renders["image"] = f"{image}x{image}"
     row["render"] = renders
@@ -106,8 +128,10 @@ def bench_shapes(vol, tf, cam, naive_ms: float, repeats: int) -> dict:
         opts = engine.NAMED_SHAPES[name]
         builds = [engine.build_lbvh(vol, tf, mode="range", cache=False, **opts) for _ in range(repeats + 1)][1:]
         tree = builds[-1][0]
-        entry = {"build_ms": _median([i.total_ms for _, i in builds]),
-                 "shape_ms": _median([i.phases["shape"] for _, i in builds])}
+        entry = {
+            "build_ms": _median([i.total_ms for _, i in builds]),
+            "shape_ms": _median([i.phases["shape"] for _, i in builds]),
+        }
         for path in ("bvh", "auto"):
             engine.render(vol, tf, cam, tree, path=path)
             runs = [engine.render(vol, tf, cam, tree, path=path)[1] for _ in range(repeats)]
@@ -140,8 +164,18 @@ def classify_floor(arr: np.ndarray, tf, backend: str, copy_gbs: float, repeats: 
         read_ms = data.nbytes / (copy_gbs * 1e6)
         for mode in ("vote", "paper"):
             ms = _timed(lambda: vol.classify(dtf, mode).classify_ms, repeats)
-            out.append({"dtype": dtype, "mode": mode, "ms": ms, "bytes": data.nbytes, "read_ms": read_ms,
-                        "gbs": data.nbytes / (ms * 1e6), "x_read": ms / read_ms, "fraction_of_copy": read_ms / ms})
+            out.append(
+                {
+                    "dtype": dtype,
+                    "mode": mode,
+                    "ms": ms,
+                    "bytes": data.nbytes,
+                    "read_ms": read_ms,
+                    "gbs": data.nbytes / (ms * 1e6),
+                    "x_read": ms / read_ms,
+                    "fraction_of_copy": read_ms / ms,
+                }
+            )
         del vol
     return out
 
@@ -155,23 +189,34 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
         infos.append(engine.build_lbvh(vol, tf, mode="range", cache=False, leaves="brick")[1])
     post = _median([sum(v for k, v in i.phases.items() if k != "classify") for i in infos])
     n = infos[0].bricks_nonempty
-    row = {"bricks": n, "lbvh_post_classify_ms": post, "lbvh_build_ms": _median([i.total_ms for i in infos]),
-           "sort_ms": _median([i.phases["sort"] for i in infos]), "bare_sort_ms": ceilings.sort_pairs_ms(backend, max(n, 1))}
+    row = {
+        "bricks": n,
+        "lbvh_post_classify_ms": post,
+        "lbvh_build_ms": _median([i.total_ms for i in infos]),
+        "sort_ms": _median([i.phases["sort"] for i in infos]),
+        "bare_sort_ms": ceilings.sort_pairs_ms(backend, max(n, 1)),
+    }
     row["sort_over_bare"] = row["sort_ms"] / row["bare_sort_ms"]
     if baselines:
         bricks = vol.classify(tf, mode="range")
         try:
             from baselines import obvhs
 
-            row["obvhs_fastest_ms"] = obvhs.build(bricks, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms["builder"]
+            row["obvhs_fastest_ms"] = obvhs.build(bricks, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms[
+                "builder"
+            ]
             row["obvhs_over_lbvh"] = row["obvhs_fastest_ms"] / post
         except Exception as err:  # no cargo / crate build failure: report, don't stop the run
             row["obvhs_error"] = str(err)[:120]
         try:
             from baselines.embree import EmbreeBrickScene
 
-            row["embree_commit_ms"] = _median([EmbreeBrickScene.from_brick_set(bricks, vol.dims).timings_ms["commit"]
-                                               for _ in range(max(1, min(repeats, 3)))])
+            row["embree_commit_ms"] = _median(
+                [
+                    EmbreeBrickScene.from_brick_set(bricks, vol.dims).timings_ms["commit"]
+                    for _ in range(max(1, min(repeats, 3)))
+                ]
+            )
             row["embree_over_lbvh"] = row["embree_commit_ms"] / post
         except Exception as err:
             row["embree_error"] = str(err)[:120]
@@ -214,28 +259,38 @@ def print_floor(floor):
     def fmt(v, spec):
         return format(v, spec) if isinstance(v, (int, float)) else "-".rjust(int(spec.split(".")[0].lstrip(">") or 1))
 
-    print(f"\n{'thr':>3} {'size':>5} {'dtype':>8} {'mode':>5} {'ms':>8} {'GB/s':>7} {'1 read ms':>9} {'x read':>7} "
-          f"{'of copy':>7}   (target x read <= 5, aim 2)")
+    print(
+        f"\n{'thr':>3} {'size':>5} {'dtype':>8} {'mode':>5} {'ms':>8} {'GB/s':>7} {'1 read ms':>9} {'x read':>7} "
+        f"{'of copy':>7}   (target x read <= 5, aim 2)"
+    )
     for t, rows in floor["threads"].items():
         for size, items in rows["classify"].items():
             for c in items:
-                print(f"{t:>3} {size:>5} {c['dtype']:>8} {c['mode']:>5} {c['ms']:>8.2f} {c['gbs']:>7.1f} {c['read_ms']:>9.2f} "
-                      f"{c['x_read']:>7.2f} {c['fraction_of_copy']:>7.2f}   copy {rows['copy_gbs']:.1f} GB/s")
-    print(f"\n{'thr':>3} {'size':>5} {'bricks':>7} {'lbvh ms':>8} {'obvhs ms':>9} {'embree ms':>10} {'obvhs/lbvh':>10} "
-          f"{'embree/lbvh':>11} {'sort ms':>8} {'bare ms':>8} {'sort/bare':>9}   (lbvh: after classify; targets 2x, 10x)")
+                print(
+                    f"{t:>3} {size:>5} {c['dtype']:>8} {c['mode']:>5} {c['ms']:>8.2f} {c['gbs']:>7.1f} {c['read_ms']:>9.2f} "
+                    f"{c['x_read']:>7.2f} {c['fraction_of_copy']:>7.2f}   copy {rows['copy_gbs']:.1f} GB/s"
+                )
+    print(
+        f"\n{'thr':>3} {'size':>5} {'bricks':>7} {'lbvh ms':>8} {'obvhs ms':>9} {'embree ms':>10} {'obvhs/lbvh':>10} "
+        f"{'embree/lbvh':>11} {'sort ms':>8} {'bare ms':>8} {'sort/bare':>9}   (lbvh: after classify; targets 2x, 10x)"
+    )
     for t, rows in floor["threads"].items():
         for size, b in rows["build"].items():
-            print(f"{t:>3} {size:>5} {b['bricks']:>7} {b['lbvh_post_classify_ms']:>8.3f} {fmt(b.get('obvhs_fastest_ms'), '>9.3f')} "
-                  f"{fmt(b.get('embree_commit_ms'), '>10.2f')} {fmt(b.get('obvhs_over_lbvh'), '>10.2f')} "
-                  f"{fmt(b.get('embree_over_lbvh'), '>11.1f')} {b['sort_ms']:>8.3f} {b['bare_sort_ms']:>8.3f} {b['sort_over_bare']:>9.2f}")
+            print(
+                f"{t:>3} {size:>5} {b['bricks']:>7} {b['lbvh_post_classify_ms']:>8.3f} {fmt(b.get('obvhs_fastest_ms'), '>9.3f')} "
+                f"{fmt(b.get('embree_commit_ms'), '>10.2f')} {fmt(b.get('obvhs_over_lbvh'), '>10.2f')} "
+                f"{fmt(b.get('embree_over_lbvh'), '>11.1f')} {b['sort_ms']:>8.3f} {b['bare_sort_ms']:>8.3f} {b['sort_over_bare']:>9.2f}"
+            )
 
 
 def print_render_bound(rows):
     """Naive vs BVH sample rates and the bound on the BVH speed-up: if skipping were free, the
     BVH frame would cost the naive one times the fraction of samples it keeps. The rest of the
     BVH frame (its time minus its samples at the naive rate) is traversal: per node visited."""
-    print(f"\n{'size':>5} {'naive Ms/s':>11} {'bvh Ms/s':>9} {'kept':>6} {'bound x':>8} {'speedup':>8} {'of bound':>8} "
-          f"{'march ms':>9} {'rest ms':>8} {'Mnodes':>7} {'ns/node':>8}")
+    print(
+        f"\n{'size':>5} {'naive Ms/s':>11} {'bvh Ms/s':>9} {'kept':>6} {'bound x':>8} {'speedup':>8} {'of bound':>8} "
+        f"{'march ms':>9} {'rest ms':>8} {'Mnodes':>7} {'ns/node':>8}"
+    )
     for row in rows:
         r = row["render"]
         kept = r["bvh"]["samples"] / r["naive"]["samples"] if r["naive"]["samples"] else float("nan")
@@ -243,39 +298,57 @@ def print_render_bound(rows):
         march_ms = r["bvh"]["samples"] / r["naive"]["samples_per_s"] * 1e3
         rest_ms = r["bvh"]["ms"] - march_ms
         nodes = r["bvh"]["nodes"] or 0
-        print(f"{row['size']:>5} {r['naive']['samples_per_s'] / 1e6:>11.2f} {r['bvh']['samples_per_s'] / 1e6:>9.2f} "
-              f"{kept:>6.3f} {bound:>8.2f} {r['speedup_bvh_over_naive']:>8.2f} {r['speedup_bvh_over_naive'] / bound:>8.2f} "
-              f"{march_ms:>9.1f} {rest_ms:>8.1f} {nodes / 1e6:>7.2f} {rest_ms * 1e6 / nodes if nodes else float('nan'):>8.1f}")
+        print(
+            f"{row['size']:>5} {r['naive']['samples_per_s'] / 1e6:>11.2f} {r['bvh']['samples_per_s'] / 1e6:>9.2f} "
+            f"{kept:>6.3f} {bound:>8.2f} {r['speedup_bvh_over_naive']:>8.2f} {r['speedup_bvh_over_naive'] / bound:>8.2f} "
+            f"{march_ms:>9.1f} {rest_ms:>8.1f} {nodes / 1e6:>7.2f} {rest_ms * 1e6 / nodes if nodes else float('nan'):>8.1f}"
+        )
 
 
 def print_table(rows):
     widths = (9, 8, 7, 7, 7, 7, 7, 7)
-    print(f"\n{'size':>5} {'mode/refit':<18} " + " ".join(f"{p:>{w}}" for p, w in zip(engine.PHASES, widths))
-          + f" {'build ms':>9} {'bricks':>8} {'Mbricks/s':>9}")
+    print(
+        f"\n{'size':>5} {'mode/refit':<18} "
+        + " ".join(f"{p:>{w}}" for p, w in zip(engine.PHASES, widths))
+        + f" {'build ms':>9} {'bricks':>8} {'Mbricks/s':>9}"
+    )
     for row in rows:
         for key, m in row["modes"].items():
             p = m["phases_ms"]
             rate = (m["bricks_per_s_build"] or 0) / 1e6
-            print(f"{row['size']:>5} {key:<18} " + " ".join(f"{p[k]:>{w}.3f}" for k, w in
-                  zip(engine.PHASES, widths)) + f" {m['build_ms']:>9.3f} {m['bricks_nonempty']:>8} {rate:>9.2f}")
-    print(f"\n{'size':>5} {'image':>9} {'naive ms':>10} {'bvh ms':>10} {'speedup':>8} {'naive Msamples':>15} {'bvh Msamples':>13}")
+            print(
+                f"{row['size']:>5} {key:<18} "
+                + " ".join(f"{p[k]:>{w}.3f}" for k, w in zip(engine.PHASES, widths))
+                + f" {m['build_ms']:>9.3f} {m['bricks_nonempty']:>8} {rate:>9.2f}"
+            )
+    print(
+        f"\n{'size':>5} {'image':>9} {'naive ms':>10} {'bvh ms':>10} {'speedup':>8} {'naive Msamples':>15} {'bvh Msamples':>13}"
+    )
     for row in rows:
         r = row["render"]
-        print(f"{row['size']:>5} {r['image']:>9} {r['naive']['ms']:>10.2f} {r['bvh']['ms']:>10.2f} "
-              f"{r['speedup_bvh_over_naive']:>8.2f} {r['naive']['samples'] / 1e6:>15.2f} {r['bvh']['samples'] / 1e6:>13.2f}")
-    print(f"\n{'size':>5} {'shape':<17} {'build ms':>9} {'shape ms':>9} {'tree ms':>9} {'auto ms':>9} {'auto path':<10} "
-          f"{'x naive':>8} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}")
+        print(
+            f"{row['size']:>5} {r['image']:>9} {r['naive']['ms']:>10.2f} {r['bvh']['ms']:>10.2f} "
+            f"{r['speedup_bvh_over_naive']:>8.2f} {r['naive']['samples'] / 1e6:>15.2f} {r['bvh']['samples'] / 1e6:>13.2f}"
+        )
+    print(
+        f"\n{'size':>5} {'shape':<17} {'build ms':>9} {'shape ms':>9} {'tree ms':>9} {'auto ms':>9} {'auto path':<10} "
+        f"{'x naive':>8} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}"
+    )
     for row in rows:
         for name, sh in row.get("shapes", {}).items():
             pr = sh["bvh"]["per_ray"]
-            print(f"{row['size']:>5} {name:<17} {sh['build_ms']:>9.3f} {sh['shape_ms']:>9.3f} {sh['bvh']['ms']:>9.2f} "
-                  f"{sh['auto']['ms']:>9.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive'] or 0:>8.2f} "
-                  f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}")
+            print(
+                f"{row['size']:>5} {name:<17} {sh['build_ms']:>9.3f} {sh['shape_ms']:>9.3f} {sh['bvh']['ms']:>9.2f} "
+                f"{sh['auto']['ms']:>9.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive'] or 0:>8.2f} "
+                f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}"
+            )
     print(f"\n{'size':>5} {'copy GB/s':>10} {'vote read GB/s':>15} {'bare sort ms':>13} {'sort/bare':>10}")
     for row in rows:
         c = row["ceilings"]
-        print(f"{row['size']:>5} {c['copy_gbs']:>10.1f} {c['vote_read_gbs'] or 0:>15.1f} {c['bare_sort_ms']:>13.3f} "
-              f"{c['sort_over_bare']:>10.2f}")
+        print(
+            f"{row['size']:>5} {c['copy_gbs']:>10.1f} {c['vote_read_gbs'] or 0:>15.1f} {c['bare_sort_ms']:>13.3f} "
+            f"{c['sort_over_bare']:>10.2f}"
+        )
 
 
 def main(argv=None) -> int:
@@ -286,18 +359,34 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--image", type=int, default=512)
     ap.add_argument("--out", type=Path, default=Path("reports/bench_engine.json"))
-    ap.add_argument("--build-sizes", type=int, nargs="*", default=[256, 512, 1024],
-                    help="sizes of the LBVH-vs-obvhs/Embree build rows (n-body from the datasets_gen cache)")
-    ap.add_argument("--threads", type=int, nargs="*", default=None,
-                    help="thread counts of the memory-floor rows (cpu; default 1 and all)")
+    ap.add_argument(
+        "--build-sizes",
+        type=int,
+        nargs="*",
+        default=[256, 512, 1024],
+        help="sizes of the LBVH-vs-obvhs/Embree build rows (n-body from the datasets_gen cache)",
+    )
+    ap.add_argument(
+        "--threads",
+        type=int,
+        nargs="*",
+        default=None,
+        help="thread counts of the memory-floor rows (cpu; default 1 and all)",
+    )
     ap.add_argument("--no-floor", dest="floor", action="store_false", help="skip the memory-floor rows")
     args = ap.parse_args(argv)
     rows = []
     for size in args.sizes:
         print(f"[bench] {args.backend} {size}^3 ({args.source}) ...", flush=True)
         rows.append(bench_size(size, args.backend, args.source, args.repeats, args.image))
-    result = {"machine": {"platform": platform.platform(), "python": sys.version.split()[0],
-                          **engine.device_info(args.backend)}, "rows": rows}
+    result = {
+        "machine": {
+            "platform": platform.platform(),
+            "python": sys.version.split()[0],
+            **engine.device_info(args.backend),
+        },
+        "rows": rows,
+    }
     if args.floor:
         most = engine.device_info(args.backend)["threads"] or 1
         threads = args.threads or (sorted({1, most}) if args.backend == "cpu" else [most])

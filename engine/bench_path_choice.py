@@ -13,6 +13,7 @@ the median of --repeats. The choice is judged by the forced render of the path i
 the probe's share, so that render-to-render noise is not counted as a wrong choice. Not a
 test: nothing is asserted.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -66,15 +67,34 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
                     for name, tree in trees.items():
                         tree_ms, forced = median_render(volume, tf, cam, tree, "bvh", repeats)
                         auto_ms, auto = median_render(volume, tf, cam, tree, "auto", repeats)
-                        rows.append({
-                            "dataset": dataset, "size": size, "preset": preset, "view": list(view), "shape": name,
-                            "width": tree.width, "bricks_fraction": tree.bricks.fraction,
-                            "naive_ms": naive_ms, "tree_ms": tree_ms, "auto_ms": auto_ms, "auto_path": auto.path,
-                            "naive_samples": naive.samples, "samples": forced.samples, "fetches": forced.fetches,
-                            "tests": forced.box_tests, "leaves": forced.leaves, "cost_naive": auto.cost_naive,
-                            "cost_bvh": auto.cost_bvh, "probe_ms": auto.probe_ms, "probe": auto.probe_counts})
-                        log(f"{dataset}{size} {preset:6s} {str(view):18s} {name:13s} naive {naive_ms:8.2f} "
-                            f"tree {tree_ms:8.2f} auto {auto_ms:8.2f} ({auto.path})")
+                        rows.append(
+                            {
+                                "dataset": dataset,
+                                "size": size,
+                                "preset": preset,
+                                "view": list(view),
+                                "shape": name,
+                                "width": tree.width,
+                                "bricks_fraction": tree.bricks.fraction,
+                                "naive_ms": naive_ms,
+                                "tree_ms": tree_ms,
+                                "auto_ms": auto_ms,
+                                "auto_path": auto.path,
+                                "naive_samples": naive.samples,
+                                "samples": forced.samples,
+                                "fetches": forced.fetches,
+                                "tests": forced.box_tests,
+                                "leaves": forced.leaves,
+                                "cost_naive": auto.cost_naive,
+                                "cost_bvh": auto.cost_bvh,
+                                "probe_ms": auto.probe_ms,
+                                "probe": auto.probe_counts,
+                            }
+                        )
+                        log(
+                            f"{dataset}{size} {preset:6s} {str(view):18s} {name:13s} naive {naive_ms:8.2f} "
+                            f"tree {tree_ms:8.2f} auto {auto_ms:8.2f} ({auto.path})"
+                        )
     return rows
 
 
@@ -92,8 +112,14 @@ def _fit_class(sub: list[dict]) -> dict | None:
     w, _ = nnls(a / scale, b)
     w = w / scale
     pred = a @ w
-    return {"sample_tree": w[0], "fetch": w[1], "test": w[2], "leaf": w[3], "rows": len(sub),
-            "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9)))}
+    return {
+        "sample_tree": w[0],
+        "fetch": w[1],
+        "test": w[2],
+        "leaf": w[3],
+        "rows": len(sub),
+        "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9))),
+    }
 
 
 WIDTH_CLASSES = (("binary", lambda r: r["width"] == 2), ("wide", lambda r: r["width"] > 2))
@@ -130,8 +156,12 @@ def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
         p = r.get("probe")
         if not w or not p:
             continue
-        cost_bvh = (w["sample_tree"] * p["samples"] + w["fetch"] * p["fetches"] + w["test"] * p["tests"] +
-                    w["leaf"] * p["leaves"])
+        cost_bvh = (
+            w["sample_tree"] * p["samples"]
+            + w["fetch"] * p["fetches"]
+            + w["test"] * p["tests"]
+            + w["leaf"] * p["leaves"]
+        )
         path = "naive" if cost_bvh > p["naive_samples"] else "tree"
         best = min(r["naive_ms"], r["tree_ms"])
         chosen = r["naive_ms"] if path == "naive" else r["tree_ms"]
@@ -149,33 +179,45 @@ def choice_table(rows: list[dict]) -> list[dict]:
         best = min(r["naive_ms"], r["tree_ms"])
         chosen = r["naive_ms"] if r["auto_path"] == "naive" else r["tree_ms"]
         probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
-        out.append({**{k: r[k] for k in ("dataset", "size", "preset", "view", "shape", "auto_path")},
-                    "naive_ms": r["naive_ms"], "tree_ms": r["tree_ms"], "auto_ms": r["auto_ms"],
-                    "probe_share": probe,
-                    "auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan")})
+        out.append(
+            {
+                **{k: r[k] for k in ("dataset", "size", "preset", "view", "shape", "auto_path")},
+                "naive_ms": r["naive_ms"],
+                "tree_ms": r["tree_ms"],
+                "auto_ms": r["auto_ms"],
+                "probe_share": probe,
+                "auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan"),
+            }
+        )
     return out
 
 
 def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) -> None:
     print("\ncost-model fit (path_cost.h weights, naive-sample units):")
     for cls, w in fit["classes"].items():
-        print(f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
-              f"test {w['test']:.3f} leaf {w['leaf']:.3f}  ({w['rows']} renders, median |rel err| "
-              f"{100 * w['median_abs_rel_error']:.1f} %)")
+        print(
+            f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
+            f"test {w['test']:.3f} leaf {w['leaf']:.3f}  ({w['rows']} renders, median |rel err| "
+            f"{100 * w['median_abs_rel_error']:.1f} %)"
+        )
     print(f"\n{'scene':<30} {'shape':<13} {'naive':>8} {'tree':>8} {'auto':>8} {'path':<10} {'auto/best':>9}")
     for t in table:
         scene = f"{t['dataset']}{t['size']} {t['preset']} {tuple(int(v) for v in t['view'])}"
         flag = "" if t["auto_over_best"] <= 1.05 else "  > 5 %"
-        print(f"{scene:<30} {t['shape']:<13} {t['naive_ms']:>8.2f} {t['tree_ms']:>8.2f} {t['auto_ms']:>8.2f} "
-              f"{t['auto_path']:<10} {t['auto_over_best']:>9.3f}{flag}")
+        print(
+            f"{scene:<30} {t['shape']:<13} {t['naive_ms']:>8.2f} {t['tree_ms']:>8.2f} {t['auto_ms']:>8.2f} "
+            f"{t['auto_path']:<10} {t['auto_over_best']:>9.3f}{flag}"
+        )
     worst = max(t["auto_over_best"] for t in table)
     within = sum(t["auto_over_best"] <= 1.05 for t in table)
     print(f"\nautomatic choice within 5 % of the better path: {within}/{len(table)}; worst {worst:.3f}x")
     if refit:
         worst = max(t["auto_over_best"] for t in refit)
         within = sum(t["auto_over_best"] <= 1.05 for t in refit)
-        print(f"with the weights fitted on the other dataset (held out), same probes: {within}/{len(refit)} "
-              f"within 5 %; worst {worst:.3f}x")
+        print(
+            f"with the weights fitted on the other dataset (held out), same probes: {within}/{len(refit)} "
+            f"within 5 %; worst {worst:.3f}x"
+        )
 
 
 def main(argv=None) -> int:
@@ -185,8 +227,11 @@ def main(argv=None) -> int:
     ap.add_argument("--image", type=int, default=256)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("reports/bench/path_choice.json"))
-    ap.add_argument("--cpu-time", action="store_true",
-                    help="cpu backend: time renders by process CPU time on one thread (for a shared machine)")
+    ap.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="cpu backend: time renders by process CPU time on one thread (for a shared machine)",
+    )
     args = ap.parse_args(argv)
     if args.cpu_time:
         if args.backend != "cpu":
@@ -202,8 +247,19 @@ def main(argv=None) -> int:
     table = choice_table(rows)
     refit = refit_choice(rows, fit)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": engine.device_info(args.backend), "fit": fit, "rows": rows,
-                                    "choice": table, "held_out_choice": refit}, indent=2, default=float))
+    args.out.write_text(
+        json.dumps(
+            {
+                "machine": engine.device_info(args.backend),
+                "fit": fit,
+                "rows": rows,
+                "choice": table,
+                "held_out_choice": refit,
+            },
+            indent=2,
+            default=float,
+        )
+    )
     print_report(fit, table, refit)
     print(f"\nwrote {args.out}")
     return 0

@@ -12,6 +12,7 @@
    time mostly measures the neighbours. Target: not worse than the binary tree (ratio printed;
    'not worse' is read as <= 1.03, the spread of this measure here).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -50,12 +51,22 @@ def counters(sizes, image: int, log=print) -> list[dict]:
                 _, info = engine.render(volume, tf, cam, tree, path="bvh")
                 pr = info.per_ray()
                 base = base or pr
-                rows.append({"size": size, "view": view, "shape": name, **pr,
-                             "fetch_ratio": pr["fetches"] / base["fetches"], "leaf_ratio": pr["leaves"] / base["leaves"],
-                             "sample_ratio": pr["samples"] / base["samples"]})
-                log(f"{size}^3 {view:8s} {name:17s} fetches {pr['fetches']:7.1f} ({rows[-1]['fetch_ratio']:.2f}) "
+                rows.append(
+                    {
+                        "size": size,
+                        "view": view,
+                        "shape": name,
+                        **pr,
+                        "fetch_ratio": pr["fetches"] / base["fetches"],
+                        "leaf_ratio": pr["leaves"] / base["leaves"],
+                        "sample_ratio": pr["samples"] / base["samples"],
+                    }
+                )
+                log(
+                    f"{size}^3 {view:8s} {name:17s} fetches {pr['fetches']:7.1f} ({rows[-1]['fetch_ratio']:.2f}) "
                     f"tests {pr['box_tests']:7.1f} leaves {pr['leaves']:6.2f} ({rows[-1]['leaf_ratio']:.2f}) "
-                    f"samples {pr['samples']:7.1f} ({rows[-1]['sample_ratio']:.2f})")
+                    f"samples {pr['samples']:7.1f} ({rows[-1]['sample_ratio']:.2f})"
+                )
     return rows
 
 
@@ -75,8 +86,16 @@ def cpu_times(sizes, image: int, repeats: int, log=print) -> list[dict]:
                     engine.render(volume, tf, cam, tree, path="bvh")
                     best[name] = min(best[name], (time.process_time() - start) * 1e3)
             for name in trees:
-                rows.append({"dataset": dataset, "size": size, "view": list(rot), "shape": name, "cpu_ms": best[name],
-                             "ratio": best[name] / best["binary"]})
+                rows.append(
+                    {
+                        "dataset": dataset,
+                        "size": size,
+                        "view": list(rot),
+                        "shape": name,
+                        "cpu_ms": best[name],
+                        "ratio": best[name] / best["binary"],
+                    }
+                )
             log(f"{dataset}{size} {str(rot):18s} " + " ".join(f"{n}={best[n] / best['binary']:.2f}" for n in trees))
     return rows
 
@@ -90,8 +109,17 @@ def summary(count_rows: list[dict], time_rows: list[dict]) -> list[dict]:
         fetch = max(r["fetch_ratio"] for r in c) if c else float("nan")
         leaf = max(r["leaf_ratio"] for r in c) if c else float("nan")
         slow = max(r["ratio"] for r in t) if t else float("nan")
-        out.append({"shape": name, "worst_fetch_ratio": fetch, "worst_leaf_ratio": leaf, "worst_cpu_time_ratio": slow,
-                    "fetch_pass": fetch <= 1 / 3, "leaf_pass": leaf <= 0.5, "time_pass": slow <= TIME_TOLERANCE})
+        out.append(
+            {
+                "shape": name,
+                "worst_fetch_ratio": fetch,
+                "worst_leaf_ratio": leaf,
+                "worst_cpu_time_ratio": slow,
+                "fetch_pass": fetch <= 1 / 3,
+                "leaf_pass": leaf <= 0.5,
+                "time_pass": slow <= TIME_TOLERANCE,
+            }
+        )
     return out
 
 
@@ -111,14 +139,23 @@ def main(argv=None) -> int:
     count_rows = counters(args.sizes, args.image)
     time_rows = cpu_times(args.time_sizes, args.image, args.repeats)
     table = summary(count_rows, time_rows)
-    print(f"\n{'shape':<18} {'fetches/binary':>14} {'leaves/binary':>13} {'CPU time/binary':>15}  "
-          f"(worst over sizes and views; targets <= 0.333, <= 0.5, <= {TIME_TOLERANCE})")
+    print(
+        f"\n{'shape':<18} {'fetches/binary':>14} {'leaves/binary':>13} {'CPU time/binary':>15}  "
+        f"(worst over sizes and views; targets <= 0.333, <= 0.5, <= {TIME_TOLERANCE})"
+    )
     for r in table:
-        print(f"{r['shape']:<18} {r['worst_fetch_ratio']:>9.3f} {mark(r['fetch_pass'])} {r['worst_leaf_ratio']:>8.3f} "
-              f"{mark(r['leaf_pass'])} {r['worst_cpu_time_ratio']:>10.3f} {mark(r['time_pass'])}")
+        print(
+            f"{r['shape']:<18} {r['worst_fetch_ratio']:>9.3f} {mark(r['fetch_pass'])} {r['worst_leaf_ratio']:>8.3f} "
+            f"{mark(r['leaf_pass'])} {r['worst_cpu_time_ratio']:>10.3f} {mark(r['time_pass'])}"
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": engine.device_info("cpu"), "counters": count_rows,
-                                    "cpu_times": time_rows, "summary": table}, indent=2, default=float))
+    args.out.write_text(
+        json.dumps(
+            {"machine": engine.device_info("cpu"), "counters": count_rows, "cpu_times": time_rows, "summary": table},
+            indent=2,
+            default=float,
+        )
+    )
     print(f"\nwrote {args.out}")
     return 0
 

@@ -9,6 +9,7 @@ a TF change (median ms), SAH cost of the trees, render (median ms), frame (their
 counters (fetches/cell reads, tests/steps, leaves/bricks, samples) and equality to naive.
 Timings on a shared machine are noisy: compare ratios of one run.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,10 +17,15 @@ import statistics
 
 import numpy as np
 
-STRUCTURES = {"lbvh": dict(kind="lbvh"), "lbvh-merged-wide8": dict(kind="lbvh", leaves="merged", width=8),
-              "ploc-r8": dict(kind="ploc", radius=8), "ploc-r16": dict(kind="ploc", radius=16),
-              "grid-dda": dict(kind="grid", max_radius=1), "grid-distance8": dict(kind="grid", max_radius=8),
-              "grid-distance16": dict(kind="grid", max_radius=16)}
+STRUCTURES = {
+    "lbvh": dict(kind="lbvh"),
+    "lbvh-merged-wide8": dict(kind="lbvh", leaves="merged", width=8),
+    "ploc-r8": dict(kind="ploc", radius=8),
+    "ploc-r16": dict(kind="ploc", radius=16),
+    "grid-dda": dict(kind="grid", max_radius=1),
+    "grid-distance8": dict(kind="grid", max_radius=8),
+    "grid-distance16": dict(kind="grid", max_radius=16),
+}
 
 
 def _build(volume, tf, spec):
@@ -47,16 +53,35 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
         return runs[-1][0], runs[-1][1], statistics.median(i.ms for _, i in runs)
 
     naive_img, ni, naive_ms = render(None)
-    rows = [{"structure": "naive", "build_ms": 0.0, "render_ms": naive_ms, "frame_ms": naive_ms, "equal": True,
-             "sah": None, **ni.per_ray()}]
+    rows = [
+        {
+            "structure": "naive",
+            "build_ms": 0.0,
+            "render_ms": naive_ms,
+            "frame_ms": naive_ms,
+            "equal": True,
+            "sah": None,
+            **ni.per_ray(),
+        }
+    ]
     for name, spec in STRUCTURES.items():
         builds = [_build(volume, tfs[r % len(tfs)], spec) for r in range(1 + repeats)]
         build_ms = statistics.median(info.total_ms for _, info in builds[1:])
         accel = _build(volume, tfs[0], spec)[0]
         img, info, ms = render(accel, path[spec["kind"]])
         sah = accel.validate().sah_cost if isinstance(accel, engine.Tree) else None
-        rows.append({"structure": name, "build_ms": build_ms, "render_ms": ms, "frame_ms": build_ms + ms,
-                     "equal": bool(np.array_equal(img, naive_img)), "path": info.path, "sah": sah, **info.per_ray()})
+        rows.append(
+            {
+                "structure": name,
+                "build_ms": build_ms,
+                "render_ms": ms,
+                "frame_ms": build_ms + ms,
+                "equal": bool(np.array_equal(img, naive_img)),
+                "path": info.path,
+                "sah": sah,
+                **info.per_ray(),
+            }
+        )
     return rows
 
 
@@ -84,13 +109,17 @@ def main(argv=None) -> int:
             tfs = (engine.TransferFunction(p.table, p.domain), engine.TransferFunction(table, p.domain))
             rows = bench_volume(np.array(data.array), tfs, args.backend, args.image, args.repeats)
             print(f"\n{dataset} {size}^3, {args.image}^2, sparse preset")
-            print(f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
-                  f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq")
+            print(
+                f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
+                f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq"
+            )
             for r in rows:
                 sah = f"{r['sah']:>6.1f}" if r["sah"] is not None else f"{'-':>6}"
-                print(f"{r['structure']:<18} {r['build_ms']:>8.2f} {sah} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
-                      f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
-                      f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}")
+                print(
+                    f"{r['structure']:<18} {r['build_ms']:>8.2f} {sah} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
+                    f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
+                    f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}"
+                )
     return 0
 
 

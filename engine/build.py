@@ -1,4 +1,5 @@
 """build_lbvh: the timed LBVH pipeline (classify, compact, morton, sort, split, refit, shape, world)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -18,17 +19,23 @@ from .volume import Volume, check_mode, check_tf
 DEFAULT_LEAVES = "merged"
 
 # The tree shapes the benchmarks compare, by name (shape_name of their options).
-NAMED_SHAPES = {"binary": dict(leaves="brick"), "merged": dict(leaves="merged"), "wide4": dict(leaves="brick", width=4),
-                "wide8": dict(leaves="brick", width=8),
-                "merged-wide4": dict(leaves="merged", width=4), "merged-wide8": dict(leaves="merged", width=8),
-                "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
-                "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5),
-                "cost-wide8": dict(leaves="cost", width=8)}
+NAMED_SHAPES = {
+    "binary": dict(leaves="brick"),
+    "merged": dict(leaves="merged"),
+    "wide4": dict(leaves="brick", width=4),
+    "wide8": dict(leaves="brick", width=8),
+    "merged-wide4": dict(leaves="merged", width=4),
+    "merged-wide8": dict(leaves="merged", width=8),
+    "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
+    "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5),
+    "cost-wide8": dict(leaves="cost", width=8),
+}
 
 
 @dataclass
 class BuildInfo:
     """Phase timings (ms, pipeline order) and counts of one build."""
+
     phases: dict = field(default_factory=dict)
     cached: bool = False
     bricks_total: int = 0
@@ -74,8 +81,17 @@ def check_shape(leaves, width, min_fill) -> tuple[int, int, float]:
     return LEAF_SHAPES[leaves], int(width), min_fill
 
 
-def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up", cache: bool = True,
-               leaves: str = DEFAULT_LEAVES, width: int = 2, min_fill: float = 1.0, step: float = 0.5):
+def build_lbvh(
+    volume: Volume,
+    tf,
+    mode: str = "range",
+    refit: str = "bottom_up",
+    cache: bool = True,
+    leaves: str = DEFAULT_LEAVES,
+    width: int = 2,
+    min_fill: float = 1.0,
+    step: float = 0.5,
+):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
     Returns (Tree, BuildInfo). With `cache`, a classification equal to the previous build's
@@ -104,23 +120,54 @@ def build_lbvh(volume: Volume, tf, mode: str = "range", refit: str = "bottom_up"
         return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill, step)
 
 
-def _build_locked(volume: Volume, tf, mode: str, code: int, refit: str, cache: bool, leaves: str, leaf_code: int,
-                  width: int, min_fill: float, step: float):
+def _build_locked(
+    volume: Volume,
+    tf,
+    mode: str,
+    code: int,
+    refit: str,
+    cache: bool,
+    leaves: str,
+    leaf_code: int,
+    width: int,
+    min_fill: float,
+    step: float,
+):
     """build_lbvh's engine call and tree cache, with the volume's lock held."""
-    out = _backend.core(volume.backend).build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
-                                                   REFIT_MODES[refit], bool(cache), leaf_code, min_fill, width, step)
+    out = _backend.core(volume.backend).build_lbvh(
+        volume._core,
+        tf.table,
+        tf.domain[0],
+        tf.domain[1],
+        code,
+        REFIT_MODES[refit],
+        bool(cache),
+        leaf_code,
+        min_fill,
+        width,
+        step,
+    )
     shape = shape_name(leaves, width, min_fill)
-    info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, cached=bool(out["cached"]),
-                     bricks_total=int(out["bricks_total"]), bricks_nonempty=int(out["bricks_nonempty"]),
-                     key_bits=int(out["key_bits"]), mode=mode, refit=refit, backend=volume.backend, shape=shape)
+    info = BuildInfo(
+        phases={name: float(ms) for name, ms in out["times"]},
+        cached=bool(out["cached"]),
+        bricks_total=int(out["bricks_total"]),
+        bricks_nonempty=int(out["bricks_nonempty"]),
+        key_bits=int(out["key_bits"]),
+        mode=mode,
+        refit=refit,
+        backend=volume.backend,
+        shape=shape,
+    )
     key = (mode, refit, shape)
     trees = volume._tree_cache
     scene = SceneKey.of(volume, tf, mode)
     if info.cached and key in trees:
         tree = trees[key]
         if tree.scene != scene:  # an equal classification under another transfer function
-            tree = tree.rebound(BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims,
-                                         mode=mode, scene=scene))
+            tree = tree.rebound(
+                BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
+            )
         return tree, info
     core = out["tree"]
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
@@ -144,13 +191,26 @@ def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
     if isinstance(radius, bool) or int(radius) != radius or int(radius) < 1:
         raise ValueError(f"radius must be a positive integer, got {radius!r}")
     with volume.lock:
-        out = _backend.core(volume.backend).build_ploc(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
-                                                       int(radius))
+        out = _backend.core(volume.backend).build_ploc(
+            volume._core, tf.table, tf.domain[0], tf.domain[1], code, int(radius)
+        )
     name = f"ploc-r{int(radius)}"
-    info = BuildInfo(phases={p: float(ms) for p, ms in out["times"]}, bricks_total=int(out["bricks_total"]),
-                     bricks_nonempty=int(out["bricks_nonempty"]), key_bits=int(out["key_bits"]), mode=mode,
-                     backend=volume.backend, shape=name)
+    info = BuildInfo(
+        phases={p: float(ms) for p, ms in out["times"]},
+        bricks_total=int(out["bricks_total"]),
+        bricks_nonempty=int(out["bricks_nonempty"]),
+        key_bits=int(out["key_bits"]),
+        mode=mode,
+        backend=volume.backend,
+        shape=name,
+    )
     core = out["tree"]
-    bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode,
-                      scene=SceneKey.of(volume, tf, mode))
+    bricks = BrickSet(
+        core.brick_ids(),
+        volume.brick_dims,
+        volume.brick_size,
+        volume.dims,
+        mode=mode,
+        scene=SceneKey.of(volume, tf, mode),
+    )
     return Tree(core, volume.backend, bricks, builder=f"{name}-{volume.backend}"), info

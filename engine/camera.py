@@ -1,5 +1,6 @@
 """Cameras: orthographic (the paper's setup) and perspective, with `fit` constructors that
 frame a whole volume under a rotation about its centre."""
+
 from __future__ import annotations
 
 import math
@@ -10,7 +11,7 @@ from .vocabulary import CAMERA_ORTHOGRAPHIC as ORTHOGRAPHIC
 from .vocabulary import CAMERA_PERSPECTIVE as PERSPECTIVE
 from .vocabulary import MAX_IMAGE_SIDE
 
-MAX_IMAGE_PIXELS = 1 << 28    # pixels per image (a 4 GiB float32 RGBA image)
+MAX_IMAGE_PIXELS = 1 << 28  # pixels per image (a 4 GiB float32 RGBA image)
 # Camera positions and image extents must stay within this many volume diagonals of the volume
 # centre, so that ray parameters keep sub-voxel precision in double and finite float32 lengths.
 MAX_DIAGONALS = 1e6
@@ -71,8 +72,9 @@ def check_params(params: dict, volume) -> dict:
     MAX_DIAGONALS volume diagonals of the volume centre. Raises ValueError naming the field.
     """
     if params.get("kind") not in (ORTHOGRAPHIC, PERSPECTIVE):
-        raise ValueError(f"camera kind must be {ORTHOGRAPHIC} (ortho) or {PERSPECTIVE} (perspective), "
-                         f"got {params.get('kind')!r}")
+        raise ValueError(
+            f"camera kind must be {ORTHOGRAPHIC} (ortho) or {PERSPECTIVE} (perspective), got {params.get('kind')!r}"
+        )
     _check_size(params.get("width"), params.get("height"))
     vecs = {name: _vec3(params.get(name), name) for name in ("eye", "forward", "right", "up")}
     for name in ("forward", "right", "up"):
@@ -82,9 +84,14 @@ def check_params(params: dict, volume) -> dict:
     diag = float(np.linalg.norm(hi - lo))
     limit = MAX_DIAGONALS * diag
     if np.linalg.norm(vecs["eye"] - (lo + hi) / 2) > limit:
-        raise ValueError(f"camera eye {params['eye']!r} is more than {MAX_DIAGONALS:g} volume diagonals from the volume")
-    field, value = ("pixel_size", params.get("pixel_size")) if params["kind"] == ORTHOGRAPHIC else \
-        ("tan_half_fovy", params.get("tan_half_fovy"))
+        raise ValueError(
+            f"camera eye {params['eye']!r} is more than {MAX_DIAGONALS:g} volume diagonals from the volume"
+        )
+    field, value = (
+        ("pixel_size", params.get("pixel_size"))
+        if params["kind"] == ORTHOGRAPHIC
+        else ("tan_half_fovy", params.get("tan_half_fovy"))
+    )
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -92,8 +99,10 @@ def check_params(params: dict, volume) -> dict:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"camera {field} must be a positive finite number, got {value!r}")
     if params["kind"] == ORTHOGRAPHIC and value * max(params["width"], params["height"]) > limit:
-        raise ValueError(f"camera image extent {value * max(params['width'], params['height']):g} exceeds "
-                         f"{MAX_DIAGONALS:g} volume diagonals")
+        raise ValueError(
+            f"camera image extent {value * max(params['width'], params['height']):g} exceeds "
+            f"{MAX_DIAGONALS:g} volume diagonals"
+        )
     return params
 
 
@@ -126,9 +135,17 @@ class OrthoCamera:
 
     def params(self) -> dict:
         """Parameter record read by the engine."""
-        return {"kind": ORTHOGRAPHIC, "width": self.width, "height": self.height, "eye": self.eye.tolist(),
-                "forward": self.forward.tolist(), "right": self.right.tolist(), "up": self.up.tolist(),
-                "pixel_size": self.pixel_size, "tan_half_fovy": 0.0}
+        return {
+            "kind": ORTHOGRAPHIC,
+            "width": self.width,
+            "height": self.height,
+            "eye": self.eye.tolist(),
+            "forward": self.forward.tolist(),
+            "right": self.right.tolist(),
+            "up": self.up.tolist(),
+            "pixel_size": self.pixel_size,
+            "tan_half_fovy": 0.0,
+        }
 
     def __repr__(self) -> str:
         return f"OrthoCamera({self.width}x{self.height}, eye={self.eye.tolist()}, forward={self.forward.tolist()})"
@@ -157,9 +174,17 @@ class PerspectiveCamera:
 
     def params(self) -> dict:
         """Parameter record read by the engine."""
-        return {"kind": PERSPECTIVE, "width": self.width, "height": self.height, "eye": self.eye.tolist(),
-                "forward": self.forward.tolist(), "right": self.right.tolist(), "up": self.up.tolist(),
-                "pixel_size": 0.0, "tan_half_fovy": math.tan(math.radians(self.fovy) / 2)}
+        return {
+            "kind": PERSPECTIVE,
+            "width": self.width,
+            "height": self.height,
+            "eye": self.eye.tolist(),
+            "forward": self.forward.tolist(),
+            "right": self.right.tolist(),
+            "up": self.up.tolist(),
+            "pixel_size": 0.0,
+            "tan_half_fovy": math.tan(math.radians(self.fovy) / 2),
+        }
 
     def __repr__(self) -> str:
         return f"PerspectiveCamera({self.width}x{self.height}, eye={self.eye.tolist()}, fovy={self.fovy})"

@@ -1,5 +1,6 @@
 """Reference speeds for the GPU targets, measured in the same run: copy bandwidth and a bare
 radix sort of as many 32-bit key/value pairs as there are bricks."""
+
 from __future__ import annotations
 
 from . import _backend

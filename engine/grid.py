@@ -1,5 +1,6 @@
 """build_grid: the brick grid as the accelerator (a value-range macrocell grid, as in Open VKL),
 optionally with a Chebyshev distance field for multi-brick jumps (engine/include/bvh/grid_dda.h)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,8 +56,12 @@ class MacrocellGrid:
         """Cell counts and the radius histogram summary, for result rows."""
         c = self.cells
         empty = c[c > 0].astype(np.float64)
-        return {"cells": int(c.size), "bricks": self.bricks.count, "max_radius": self.max_radius,
-                "mean_empty_radius": float(empty.mean()) if empty.size else 0.0}
+        return {
+            "cells": int(c.size),
+            "bricks": self.bricks.count,
+            "max_radius": self.max_radius,
+            "mean_empty_radius": float(empty.mean()) if empty.size else 0.0,
+        }
 
     def __repr__(self) -> str:
         return f"MacrocellGrid({self.builder}, bricks={self.brick_dims}, backend={self.backend!r})"
@@ -78,10 +83,16 @@ def build_grid(volume: Volume, tf, mode: str = "range", max_radius: int = 1):
     if isinstance(max_radius, bool) or int(max_radius) != max_radius or not 1 <= int(max_radius) <= MAX_RADIUS:
         raise ValueError(f"max_radius must be an integer in [1, {MAX_RADIUS}], got {max_radius!r}")
     with volume.lock:
-        out = _backend.core(volume.backend).build_grid(volume._core, tf.table, tf.domain[0], tf.domain[1], code,
-                                                       int(max_radius))
+        out = _backend.core(volume.backend).build_grid(
+            volume._core, tf.table, tf.domain[0], tf.domain[1], code, int(max_radius)
+        )
     grid = MacrocellGrid(out["grid"], volume, mode, int(max_radius), scene=SceneKey.of(volume, tf, mode))
-    info = BuildInfo(phases={name: float(ms) for name, ms in out["times"]}, bricks_total=int(out["bricks_total"]),
-                     bricks_nonempty=int(out["bricks_nonempty"]), mode=mode, backend=volume.backend,
-                     shape=grid.builder)
+    info = BuildInfo(
+        phases={name: float(ms) for name, ms in out["times"]},
+        bricks_total=int(out["bricks_total"]),
+        bricks_nonempty=int(out["bricks_nonempty"]),
+        mode=mode,
+        backend=volume.backend,
+        shape=grid.builder,
+    )
     return grid, info

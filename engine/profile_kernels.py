@@ -6,6 +6,7 @@ vote and paper classification, a range build, naive and BVH renders of the n-bod
 
 Not a benchmark (no repeats, no timing printed beyond the engine's own): see `bvhbench bench-gpu`.
 """
+
 from __future__ import annotations
 
 import argparse

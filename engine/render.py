@@ -1,4 +1,5 @@
 """render: naive marching, BVH traversal or brick-sequence marching of one image."""
+
 from __future__ import annotations
 
 import math
@@ -15,8 +16,13 @@ from .volume import Volume, check_tf
 from .vocabulary import RenderPath
 
 PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
-    int(RenderPath.naive), int(RenderPath.bvh), int(RenderPath.sequence), int(RenderPath.bvh_ordered),
-    int(RenderPath.automatic), int(RenderPath.grid))
+    int(RenderPath.naive),
+    int(RenderPath.bvh),
+    int(RenderPath.sequence),
+    int(RenderPath.bvh_ordered),
+    int(RenderPath.automatic),
+    int(RenderPath.grid),
+)
 PATH_CHOICES = ("auto", "bvh", "naive")
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
@@ -25,19 +31,20 @@ MAX_SAMPLES_PER_RAY = 2**31 - 1
 class RenderInfo:
     """Time and traversal statistics of one render (counters are the same on every backend; on
     the grid path fetches are cell reads, box_tests DDA steps and leaves the bricks marched)."""
-    ms: float            # render time; with path choice "auto" the probe included
-    path: str            # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence", "grid"
-    samples: int         # samples taken over all rays
-    nodes: int           # node boxes tested (= box_tests; kept for older callers)
-    leaves: int          # leaves (or sequence bricks) entered
+
+    ms: float  # render time; with path choice "auto" the probe included
+    path: str  # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence", "grid"
+    samples: int  # samples taken over all rays
+    nodes: int  # node boxes tested (= box_tests; kept for older callers)
+    leaves: int  # leaves (or sequence bricks) entered
     rays: int
-    rays_hit: int        # rays that took at least one sample
+    rays_hit: int  # rays that took at least one sample
     backend: str
     pixel_stats: dict | None = None
-    fetches: int = 0         # node records loaded (binary: one per box test; wide: one per wide node entered)
-    box_tests: int = 0       # ray/box slab tests
+    fetches: int = 0  # node records loaded (binary: one per box test; wide: one per wide node entered)
+    box_tests: int = 0  # ray/box slab tests
     rays_in_volume: int = 0  # rays whose segment enters the volume box (the per-ray denominator)
-    choice: str = "forced"   # "auto": chosen by the cost model from a probe; "forced": as asked
+    choice: str = "forced"  # "auto": chosen by the cost model from a probe; "forced": as asked
     probe_rays: int = 0
     cost_naive: float = 0.0  # predicted cost per probe ray (naive-sample units), "auto" only
     cost_bvh: float = 0.0
@@ -49,8 +56,12 @@ class RenderInfo:
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
         n = self.rays_in_volume or 1
-        return {"fetches": self.fetches / n, "box_tests": self.box_tests / n, "leaves": self.leaves / n,
-                "samples": self.samples / n}
+        return {
+            "fetches": self.fetches / n,
+            "box_tests": self.box_tests / n,
+            "leaves": self.leaves / n,
+            "samples": self.samples / n,
+        }
 
 
 def _check_step(volume, step):
@@ -78,8 +89,17 @@ def _check_camera(camera, volume):
     return check_params(camera.params(), volume)
 
 
-def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, force_bvh: bool = False,
-           pixel_stats: bool = False, path: str = "auto"):
+def render(
+    volume: Volume,
+    tf,
+    camera,
+    accel=None,
+    step: float = 0.5,
+    ert=0.99,
+    force_bvh: bool = False,
+    pixel_stats: bool = False,
+    path: str = "auto",
+):
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
     accel: None (naive marching), a Tree (BVH traversal), a BrickSequence or a MacrocellGrid
@@ -111,8 +131,10 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
     if isinstance(accel, Tree):
         stats = accel.validate()
         if not stats.separable and not stats.disjoint_leaves:
-            raise ValueError(f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
-                             "overlapping leaves: no front-to-back order exists")
+            raise ValueError(
+                f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
+                "overlapping leaves: no front-to-back order exists"
+            )
         if path != "naive":
             tree_core = accel.core_for(volume.backend)
             if not stats.separable:
@@ -136,25 +158,55 @@ def render(volume: Volume, tf, camera, accel=None, step: float = 0.5, ert=0.99, 
         if path != "naive":
             code, grid_core = PATH_GRID, accel._core
     elif accel is not None:
-        raise TypeError("accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
-                        f"got {type(accel).__name__}")
+        raise TypeError(
+            "accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
+            f"got {type(accel).__name__}"
+        )
     with volume.lock:
-        out = module.render(volume._core, tf.table, tf.domain[0], tf.domain[1], cam, tree_core, seq_offsets,
-                            seq_bricks, code, step, ert, bool(pixel_stats), grid_core)
+        out = module.render(
+            volume._core,
+            tf.table,
+            tf.domain[0],
+            tf.domain[1],
+            cam,
+            tree_core,
+            seq_offsets,
+            seq_bricks,
+            code,
+            step,
+            ert,
+            bool(pixel_stats),
+            grid_core,
+        )
     if out["queue_overflows"]:
-        raise RuntimeError(f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
-                           "deep or overlapping for exact ordered traversal")
+        raise RuntimeError(
+            f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
+            "deep or overlapping for exact ordered traversal"
+        )
     per_pixel = None
     if pixel_stats:
         per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "fetches", "tests", "leaves")}
         per_pixel["nodes"] = per_pixel["tests"]
-    info = RenderInfo(ms=float(out["ms"]), path=_path_name(int(out["path"]), tree_core), samples=int(out["samples"]),
-                      nodes=int(out["tests"]), leaves=int(out["leaves"]), rays=cam["width"] * cam["height"],
-                      rays_hit=int(out["rays_hit"]), backend=volume.backend, pixel_stats=per_pixel,
-                      fetches=int(out["fetches"]), box_tests=int(out["tests"]), rays_in_volume=int(out["rays_in_volume"]),
-                      choice=choice, probe_rays=int(out["probe_rays"]), cost_naive=float(out["cost_naive"]),
-                      cost_bvh=float(out["cost_bvh"]), probe_ms=float(out["probe_ms"]),
-                      probe_counts={k: int(v) for k, v in out["probe_counts"].items()} if choice == "auto" else None)
+    info = RenderInfo(
+        ms=float(out["ms"]),
+        path=_path_name(int(out["path"]), tree_core),
+        samples=int(out["samples"]),
+        nodes=int(out["tests"]),
+        leaves=int(out["leaves"]),
+        rays=cam["width"] * cam["height"],
+        rays_hit=int(out["rays_hit"]),
+        backend=volume.backend,
+        pixel_stats=per_pixel,
+        fetches=int(out["fetches"]),
+        box_tests=int(out["tests"]),
+        rays_in_volume=int(out["rays_in_volume"]),
+        choice=choice,
+        probe_rays=int(out["probe_rays"]),
+        cost_naive=float(out["cost_naive"]),
+        cost_bvh=float(out["cost_bvh"]),
+        probe_ms=float(out["probe_ms"]),
+        probe_counts={k: int(v) for k, v in out["probe_counts"].items()} if choice == "auto" else None,
+    )
     return out["image"], info
 
 
@@ -167,8 +219,10 @@ def _path_name(code: int, tree_core) -> str:
 
 def _check_grid(volume, bricks):
     if bricks.brick_dims != volume.brick_dims or bricks.brick_size != volume.brick_size:
-        raise ValueError(f"accelerator was built for brick grid {bricks.brick_dims} (size {bricks.brick_size}), "
-                         f"the volume has {volume.brick_dims} (size {volume.brick_size})")
+        raise ValueError(
+            f"accelerator was built for brick grid {bricks.brick_dims} (size {bricks.brick_size}), "
+            f"the volume has {volume.brick_dims} (size {volume.brick_size})"
+        )
 
 
 def ray_setup(volume: Volume, camera, step: float = 0.5) -> dict:

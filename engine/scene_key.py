@@ -7,6 +7,7 @@ an accelerator bound to another Volume object, another transfer function (table 
 or another brick size with a SceneMismatchError. An accelerator over a BrickSet built by
 hand (no key) is unbound: only its brick grid is checked.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -56,11 +57,16 @@ def check_scene(key: SceneKey | None, volume, tf, what: str = "accelerator") -> 
     if key is None:
         return
     if key.volume != volume.token:
-        raise SceneMismatchError(f"{what} was built for another Volume (token {key.volume}, this one is "
-                                 f"{volume.token}); rebuild it for this volume")
+        raise SceneMismatchError(
+            f"{what} was built for another Volume (token {key.volume}, this one is "
+            f"{volume.token}); rebuild it for this volume"
+        )
     if key.brick_size != volume.brick_size:
-        raise SceneMismatchError(f"{what} was built with brick size {key.brick_size}, the volume has "
-                                 f"{volume.brick_size}")
+        raise SceneMismatchError(
+            f"{what} was built with brick size {key.brick_size}, the volume has {volume.brick_size}"
+        )
     if key.tf != tf_fingerprint(tf):
-        raise SceneMismatchError(f"{what} was built under another transfer function (table or domain differs); "
-                                 f"rebuild it with this one (mode {key.mode!r})")
+        raise SceneMismatchError(
+            f"{what} was built under another transfer function (table or domain differs); "
+            f"rebuild it with this one (mode {key.mode!r})"
+        )

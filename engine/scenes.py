@@ -1,6 +1,7 @@
 """Small synthetic scenes with fixed seeds, defined once for the tests, the stress cases, the demo
 and the benchmarks: volumes (Gaussian blobs, a noisy shell, hard-edged cubes, filament clusters),
 transfer functions, and the face-plane camera whose rays run inside voxel and brick face planes."""
+
 from __future__ import annotations
 
 import math
@@ -64,11 +65,16 @@ def clustered_standin(size: int, seed: int = 0) -> tuple[np.ndarray, TransferFun
     for c in centres.astype(int):
         lo = np.maximum(c - r, 0)
         hi = np.minimum(c + r + 1, size)
-        k = kernel[lo[2] - c[2] + r: hi[2] - c[2] + r, lo[1] - c[1] + r: hi[1] - c[1] + r, lo[0] - c[0] + r: hi[0] - c[0] + r]
-        vol[lo[2]:hi[2], lo[1]:hi[1], lo[0]:hi[0]] += k * rng.uniform(0.5, 1.0)
+        k = kernel[
+            lo[2] - c[2] + r : hi[2] - c[2] + r,
+            lo[1] - c[1] + r : hi[1] - c[1] + r,
+            lo[0] - c[0] + r : hi[0] - c[0] + r,
+        ]
+        vol[lo[2] : hi[2], lo[1] : hi[1], lo[0] : hi[0]] += k * rng.uniform(0.5, 1.0)
     arr = np.clip(vol * 255, 0, 255).astype(np.uint8)
-    tf = TransferFunction.from_points([(0, 0, 0, 0, 0), (40, 0.2, 0.3, 0.9, 0.0), (120, 0.9, 0.6, 0.2, 0.3),
-                                       (255, 1, 1, 1, 0.9)], (0, 255), n=256)
+    tf = TransferFunction.from_points(
+        [(0, 0, 0, 0, 0), (40, 0.2, 0.3, 0.9, 0.0), (120, 0.9, 0.6, 0.2, 0.3), (255, 1, 1, 1, 0.9)], (0, 255), n=256
+    )
     return arr, tf
 
 
@@ -83,23 +89,45 @@ def _cast(values, dtype):
 def threshold_tf(lo_value=60.0, domain=(0.0, 255.0), n=128):
     """Zero alpha below lo_value, rising colour and opacity above."""
     return TransferFunction.from_points(
-        [(domain[0], 0, 0, 0, 0), (lo_value, 0.1, 0.2, 0.9, 0.0),
-         (lo_value + (domain[1] - lo_value) * 0.3, 0.9, 0.6, 0.1, 0.25), (domain[1], 1, 1, 1, 0.9)], domain, n=n)
+        [
+            (domain[0], 0, 0, 0, 0),
+            (lo_value, 0.1, 0.2, 0.9, 0.0),
+            (lo_value + (domain[1] - lo_value) * 0.3, 0.9, 0.6, 0.1, 0.25),
+            (domain[1], 1, 1, 1, 0.9),
+        ],
+        domain,
+        n=n,
+    )
 
 
 def ramp_tf(threshold=40.0, domain=(0.0, 255.0), n=256, peak=0.5):
     """Zero alpha below ``threshold``, colour and opacity rising to ``peak`` at the top."""
     lo, hi = domain
     return TransferFunction.from_points(
-        [(lo, 0, 0, 0, 0), (threshold, 0.2, 0.3, 0.9, 0.0), (lo + 0.7 * (hi - lo), 0.9, 0.6, 0.2, 0.3 * peak / 0.5),
-         (hi, 1, 1, 1, peak)], domain, n=n)
+        [
+            (lo, 0, 0, 0, 0),
+            (threshold, 0.2, 0.3, 0.9, 0.0),
+            (lo + 0.7 * (hi - lo), 0.9, 0.6, 0.2, 0.3 * peak / 0.5),
+            (hi, 1, 1, 1, peak),
+        ],
+        domain,
+        n=n,
+    )
 
 
 def band_tf(center, width, domain, n=256):
     """Non-zero alpha only in a narrow band around `center`."""
     return TransferFunction.from_points(
-        [(domain[0], 0, 0, 0, 0), (center - width, 1, 0.5, 0, 0), (center, 1, 0.8, 0.2, 0.6),
-         (center + width, 1, 0.5, 0, 0), (domain[1], 0, 0, 0, 0)], domain, n=n)
+        [
+            (domain[0], 0, 0, 0, 0),
+            (center - width, 1, 0.5, 0, 0),
+            (center, 1, 0.8, 0.2, 0.6),
+            (center + width, 1, 0.5, 0, 0),
+            (domain[1], 0, 0, 0, 0),
+        ],
+        domain,
+        n=n,
+    )
 
 
 def dense_tf(domain=(0.0, 255.0)):

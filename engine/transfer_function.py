@@ -1,4 +1,5 @@
 """Transfer functions: an RGBA table over a value domain, with the same lookup the engine uses."""
+
 from __future__ import annotations
 
 import math
@@ -25,11 +26,14 @@ def check_domain(domain, entries: int) -> tuple[float, float]:
     if not (np.isfinite(lo32) and np.isfinite(hi32)):
         raise ValueError(f"transfer-function domain {domain!r} lies beyond the float32 range")
     if not lo32 < hi32:
-        raise ValueError(f"transfer-function domain {domain!r} collapses to one value in float32 ({float(lo32)!r}); "
-                         "widen it")
+        raise ValueError(
+            f"transfer-function domain {domain!r} collapses to one value in float32 ({float(lo32)!r}); widen it"
+        )
     if not (np.isfinite(scale) and scale >= np.finfo(np.float32).tiny):
-        raise ValueError(f"transfer-function domain {domain!r} is too narrow or too wide for float32 "
-                         f"({entries} entries give scale {float(scale)!r})")
+        raise ValueError(
+            f"transfer-function domain {domain!r} is too narrow or too wide for float32 "
+            f"({entries} entries give scale {float(scale)!r})"
+        )
     return lo, hi
 
 

@@ -1,5 +1,6 @@
 """BrickSet (the non-empty bricks), the common Tree every traverser accepts, its validation,
 and BrickSequence (per-ray ordered brick lists)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -74,8 +75,12 @@ class BrickSet:
         return m.reshape(bz, by, bx)
 
     def __eq__(self, other) -> bool:
-        return (isinstance(other, BrickSet) and self.brick_dims == other.brick_dims
-                and self.brick_size == other.brick_size and np.array_equal(self.ids, other.ids))
+        return (
+            isinstance(other, BrickSet)
+            and self.brick_dims == other.brick_dims
+            and self.brick_size == other.brick_size
+            and np.array_equal(self.ids, other.ids)
+        )
 
     def __repr__(self) -> str:
         return f"BrickSet({self.count}/{self.total} non-empty, brick_size={self.brick_size})"
@@ -84,8 +89,17 @@ class BrickSet:
 def wide_dtype(width: int) -> np.dtype:
     """numpy layout of one WideNode<width> record (engine/include/bvh/records.h)."""
     order_bytes = 1 if width == 4 else 3
-    dt = np.dtype([("lo", "<u2", (3, width)), ("hi", "<u2", (3, width)), ("order", "u1", (8, order_bytes)),
-                   ("first_child", "<i4"), ("count", "u1"), ("internal_mask", "u1"), ("pad", "<u2")])
+    dt = np.dtype(
+        [
+            ("lo", "<u2", (3, width)),
+            ("hi", "<u2", (3, width)),
+            ("order", "u1", (8, order_bytes)),
+            ("first_child", "<i4"),
+            ("count", "u1"),
+            ("internal_mask", "u1"),
+            ("pad", "<u2"),
+        ]
+    )
     assert dt.itemsize == (64 if width == 4 else 128)
     return dt
 
@@ -94,6 +108,7 @@ def wide_dtype(width: int) -> np.dtype:
 class WideTree:
     """The wide nodes of a tree of width 4 or 8: records (structured, `wide_dtype`) and the
     prim range (first, count) of every leaf slot, shape (nodes, width, 2)."""
+
     width: int
     records: np.ndarray
     leaves: np.ndarray
@@ -111,6 +126,7 @@ class WideTree:
 class TreeStats:
     """What `Tree.validate` found: sizes, depth, SAH cost, sibling separability and overlap, the
     depth of every node, and for wide trees the wide nodes' own counts."""
+
     nodes: int
     leaves: int
     internal: int
@@ -119,19 +135,20 @@ class TreeStats:
     depth_histogram: list = field(default_factory=list)  # leaves per depth (root depth 0)
     sah_cost: float = 0.0
     separable: bool = True
-    overlapping_siblings: int = 0   # internal nodes whose two children no axis-aligned plane separates
-    overlapping_fraction: float = 0.0     # overlapping_siblings over all internal nodes
+    overlapping_siblings: int = 0  # internal nodes whose two children no axis-aligned plane separates
+    overlapping_fraction: float = 0.0  # overlapping_siblings over all internal nodes
     overlap_volume_fraction: float = 0.0  # mean over those of intersection / smaller child's volume
     disjoint_leaves: bool = True  # no two leaf boxes share a brick cell (needed by the ordered traversal)
-    width: int = 2                # children per traversed node
-    wide_nodes: int = 0           # wide nodes (width 4/8)
-    wide_leaves: int = 0          # leaf slots of the wide nodes
-    wide_max_depth: int = 0       # deepest wide node (root 0)
-    mean_children: float = 0.0    # children per traversed internal node
-    merged_leaves: int = 0        # traversed leaves that hold more than one brick
+    width: int = 2  # children per traversed node
+    wide_nodes: int = 0  # wide nodes (width 4/8)
+    wide_leaves: int = 0  # leaf slots of the wide nodes
+    wide_max_depth: int = 0  # deepest wide node (root 0)
+    mean_children: float = 0.0  # children per traversed internal node
+    merged_leaves: int = 0  # traversed leaves that hold more than one brick
     # (M,) int32 depth of every binary node (root 0), read-only; not a result-row field.
-    node_depths: np.ndarray = field(default_factory=lambda: frozen_copy(np.zeros(0), np.int32), repr=False,
-                                    compare=False)
+    node_depths: np.ndarray = field(
+        default_factory=lambda: frozen_copy(np.zeros(0), np.int32), repr=False, compare=False
+    )
 
     def as_dict(self) -> dict:
         """Plain dict of the scalar fields and the depth histogram, for result rows."""
@@ -174,12 +191,16 @@ class Tree:
 
     def _upload(self, backend):
         a = self.arrays
-        core = _backend.core(backend).TreeCore.from_host(a["lo"], a["hi"], a["left"], a["right"], a["prims"],
-                                                         self.bricks.ids)
+        core = _backend.core(backend).TreeCore.from_host(
+            a["lo"], a["hi"], a["left"], a["right"], a["prims"], self.bricks.ids
+        )
         wide = self.wide
         if wide is not None:
-            core.set_wide(wide.width, wide.records.view(np.uint8).reshape(len(wide.records), -1),
-                          np.ascontiguousarray(wide.leaves, dtype=np.int32))
+            core.set_wide(
+                wide.width,
+                wide.records.view(np.uint8).reshape(len(wide.records), -1),
+                np.ascontiguousarray(wide.leaves, dtype=np.int32),
+            )
         return core
 
     @property
@@ -273,7 +294,9 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
     lo, hi, left, right, prims = a["lo"], a["hi"], a["left"], a["right"], a["prims"]
     m = left.size
     if not (lo.shape == hi.shape == (m, 3) and right.size == m):
-        raise ValueError(f"tree arrays disagree in length: lo {lo.shape}, hi {hi.shape}, left {left.shape}, right {right.shape}")
+        raise ValueError(
+            f"tree arrays disagree in length: lo {lo.shape}, hi {hi.shape}, left {left.shape}, right {right.shape}"
+        )
     if m == 0:
         if bricks.count:
             raise ValueError(f"empty tree but {bricks.count} non-empty bricks")
@@ -302,7 +325,9 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
         children = np.concatenate([left[inner], right[inner]])
         np.add.at(seen, children, 1)
         if np.any(seen[children] > 1):
-            raise ValueError(f"node {int(children[seen[children] > 1][0])} is reached more than once (shared child or cycle)")
+            raise ValueError(
+                f"node {int(children[seen[children] > 1][0])} is reached more than once (shared child or cycle)"
+            )
         level += 1
         depth[children] = level
         frontier = children
@@ -343,18 +368,28 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
     root_area = _surface(lo[0], hi[0])
     sah = 0.0
     if root_area > 0:
-        sah = float((_surface(lo[inner], hi[inner]).sum() + (_surface(lo[leaves], hi[leaves]) * count).sum()) / root_area)
+        sah = float(
+            (_surface(lo[inner], hi[inner]).sum() + (_surface(lo[leaves], hi[leaves]) * count).sum()) / root_area
+        )
     return TreeStats(
-        nodes=int(m), leaves=int(leaves.size), internal=int(inner.size), bricks=bricks.count, max_depth=max_depth,
-        depth_histogram=np.bincount(depth[leaves]).tolist(), sah_cost=sah,
-        separable=separable, overlapping_siblings=int(np.count_nonzero(overlapping)),
+        nodes=int(m),
+        leaves=int(leaves.size),
+        internal=int(inner.size),
+        bricks=bricks.count,
+        max_depth=max_depth,
+        depth_histogram=np.bincount(depth[leaves]).tolist(),
+        sah_cost=sah,
+        separable=separable,
+        overlapping_siblings=int(np.count_nonzero(overlapping)),
         overlapping_fraction=float(np.count_nonzero(overlapping) / inner.size) if inner.size else 0.0,
-        overlap_volume_fraction=_overlap_volume_fraction(a_lo[overlapping], a_hi[overlapping], b_lo[overlapping],
-                                                         b_hi[overlapping]),
+        overlap_volume_fraction=_overlap_volume_fraction(
+            a_lo[overlapping], a_hi[overlapping], b_lo[overlapping], b_hi[overlapping]
+        ),
         # Separated siblings everywhere make all leaves disjoint (each pair has a separated
         # common ancestor), so the cell check is needed for overlapping trees only.
         disjoint_leaves=True if separable else _leaves_disjoint(lo[leaves], hi[leaves], bricks),
-        mean_children=2.0 if inner.size else 0.0, merged_leaves=int(np.count_nonzero(count > 1)),
+        mean_children=2.0 if inner.size else 0.0,
+        merged_leaves=int(np.count_nonzero(count > 1)),
         node_depths=frozen_copy(depth, np.int32),
     )
 
@@ -372,7 +407,9 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     count = rec["count"].astype(np.int64)
     mask = rec["internal_mask"].astype(np.int64)
     if np.any(count < 1) or np.any(count > w):
-        raise ValueError(f"wide node {int(np.nonzero((count < 1) | (count > w))[0][0])} has a child count outside [1, {w}]")
+        raise ValueError(
+            f"wide node {int(np.nonzero((count < 1) | (count > w))[0][0])} has a child count outside [1, {w}]"
+        )
     slot = np.arange(w)
     used = slot[None, :] < count[:, None]
     internal = ((mask[:, None] >> slot[None, :]) & 1).astype(bool)
@@ -406,8 +443,9 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     pi, ps = np.nonzero(internal)
     c = child[pi, ps]
     cu = used[c]
-    if np.any((lo[c] < lo[pi, :, ps][:, :, None]) & cu[:, None, :]) or \
-            np.any((hi[c] > hi[pi, :, ps][:, :, None]) & cu[:, None, :]):
+    if np.any((lo[c] < lo[pi, :, ps][:, :, None]) & cu[:, None, :]) or np.any(
+        (hi[c] > hi[pi, :, ps][:, :, None]) & cu[:, None, :]
+    ):
         raise ValueError("a wide child box does not contain its own children")
     # Leaf slots: prim ranges cover every brick exactly once, inside the slot box.
     leaf = used & ~internal
@@ -430,7 +468,9 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     onehot = (order[..., :, None] == slot[None, None, None, :]) & pos_used[..., None]
     if np.any(onehot.sum(axis=2) != used[:, None, :]):
         i, o = (int(v[0]) for v in np.nonzero(np.any(onehot.sum(axis=2) != used[:, None, :], axis=2)))
-        raise ValueError(f"wide node {i}: octant {o} order {order[i, o, :int(count[i])].tolist()} is not a permutation")
+        raise ValueError(
+            f"wide node {i}: octant {o} order {order[i, o, : int(count[i])].tolist()} is not a permutation"
+        )
     neg = ((np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1).astype(bool)  # (8, 3)
     for p in range(w):
         for q in range(p + 1, w):
@@ -443,8 +483,10 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
             ok = np.any(((a_hi <= b_lo) & ~neg[None]) | ((b_hi <= a_lo) & neg[None]), axis=2)
             if np.any(~ok & valid):
                 i, o = (int(v[0]) for v in np.nonzero(~ok & valid))
-                raise ValueError(f"wide node {i}: octant {o} visits slot {int(a[i, o])} before {int(bq[i, o])} "
-                                 "without a separating plane in that order")
+                raise ValueError(
+                    f"wide node {i}: octant {o} visits slot {int(a[i, o])} before {int(bq[i, o])} "
+                    "without a separating plane in that order"
+                )
     binary.width = w
     binary.wide_nodes = int(m)
     binary.wide_leaves = int(leaf.sum())
@@ -497,7 +539,7 @@ class BrickSequence:
 
     def of_ray(self, ray: int) -> np.ndarray:
         """The ordered brick indices of one ray."""
-        return self.brick_indices[self.offsets[ray]:self.offsets[ray + 1]]
+        return self.brick_indices[self.offsets[ray] : self.offsets[ray + 1]]
 
     def counts(self) -> np.ndarray:
         """(rays,) int64 number of bricks each ray visits."""

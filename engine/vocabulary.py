@@ -2,6 +2,7 @@
 voxel types, classification modes and paths, refit modes, leaf shapes, render paths, camera
 kinds, phase names and limits. Both backends compile the same definitions; the cpu module is
 always built, so the names are read from it. Nothing here is written down a second time."""
+
 from __future__ import annotations
 
 from . import _backend
@@ -14,20 +15,20 @@ def _codes(enum) -> dict:
     return {member.name: int(member) for member in sorted(enum, key=int)}
 
 
-VOXEL_TYPES = _codes(_core.VoxelType)          # {"u8": 0, "u16": 1, "f32": 2}
-CLASSIFY_MODES = _codes(_core.ClassifyMode)    # {"paper": 0, "vote": 1, "range": 2}
+VOXEL_TYPES = _codes(_core.VoxelType)  # {"u8": 0, "u16": 1, "f32": 2}
+CLASSIFY_MODES = _codes(_core.ClassifyMode)  # {"paper": 0, "vote": 1, "range": 2}
 CLASSIFY_PATHS = tuple(_codes(_core.ClassifyPath))
 REFIT_MODES = _codes(_core.RefitMode)
 LEAF_SHAPES = _codes(_core.LeafShape)
-RenderPath = _core.RenderPath                  # IntEnum: naive, bvh, sequence, bvh_ordered, automatic, grid
+RenderPath = _core.RenderPath  # IntEnum: naive, bvh, sequence, bvh_ordered, automatic, grid
 CAMERA_ORTHOGRAPHIC = int(_core.CAMERA_ORTHOGRAPHIC)
 CAMERA_PERSPECTIVE = int(_core.CAMERA_PERSPECTIVE)
-MAX_IMAGE_SIDE = int(_core.MAX_IMAGE_SIDE)     # pixels per image side
-PHASES = tuple(_core.LBVH_PHASES)              # build_lbvh, pipeline order ("cache_check" may follow)
+MAX_IMAGE_SIDE = int(_core.MAX_IMAGE_SIDE)  # pixels per image side
+PHASES = tuple(_core.LBVH_PHASES)  # build_lbvh, pipeline order ("cache_check" may follow)
 PLOC_PHASES = tuple(_core.PLOC_PHASES)
 GRID_PHASES = tuple(_core.GRID_PHASES)
 BRICK_SIZES = tuple(_core.BRICK_SIZES)
 TREE_WIDTHS = tuple(_core.TREE_WIDTHS)
 TRAVERSAL_STACK_SIZE = int(_core.TRAVERSAL_STACK_SIZE)  # deepest tree the traversal stack takes
-ANCHOR_SAMPLES = int(_core.ANCHOR_SAMPLES)     # samples between double-precision position anchors
-MAX_GRID_RADIUS = int(_core.MAX_GRID_RADIUS)   # largest distance-field radius of a cell grid
+ANCHOR_SAMPLES = int(_core.ANCHOR_SAMPLES)  # samples between double-precision position anchors
+MAX_GRID_RADIUS = int(_core.MAX_GRID_RADIUS)  # largest distance-field radius of a cell grid

@@ -1,4 +1,5 @@
 """Volume: a voxel array on one backend, its brick grid and per-brick value ranges."""
+
 from __future__ import annotations
 
 import math
@@ -56,8 +57,9 @@ class Volume:
     (i+0.5, j+0.5, k+0.5). NaN/Inf voxels raise unless `nonfinite` gives a replacement value.
     """
 
-    def __init__(self, array, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), brick_size=8, backend="cpu",
-                 nonfinite="error"):
+    def __init__(
+        self, array, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), brick_size=8, backend="cpu", nonfinite="error"
+    ):
         arr = np.asarray(array)
         if arr.ndim != 3:
             raise ValueError(f"volume array must be 3-D (nz, ny, nx), got {arr.ndim}-D shape {arr.shape}")
@@ -68,8 +70,10 @@ class Volume:
         if not arr.dtype.isnative and arr.dtype.newbyteorder("=") in VOXEL_DTYPES:
             arr = arr.astype(arr.dtype.newbyteorder("="))
         if arr.dtype not in VOXEL_DTYPES:
-            raise ValueError(f"unsupported voxel dtype {arr.dtype}: expected uint8, uint16 or float32 "
-                             "(datasets_gen.loaders converts other types)")
+            raise ValueError(
+                f"unsupported voxel dtype {arr.dtype}: expected uint8, uint16 or float32 "
+                "(datasets_gen.loaders converts other types)"
+            )
         if arr.dtype == np.float32:
             arr = self._replace_nonfinite(arr, nonfinite)
         if isinstance(brick_size, bool) or int(brick_size) != brick_size or int(brick_size) not in BRICK_SIZES:
@@ -82,8 +86,9 @@ class Volume:
         self.shape = arr.shape
         self.dims = (arr.shape[2], arr.shape[1], arr.shape[0])
         module = _backend.core(backend)
-        self._core = module.VolumeCore(np.ascontiguousarray(arr), VOXEL_DTYPES[arr.dtype], self.brick_size,
-                                       self.origin, self.spacing)
+        self._core = module.VolumeCore(
+            np.ascontiguousarray(arr), VOXEL_DTYPES[arr.dtype], self.brick_size, self.origin, self.spacing
+        )
         self.brick_dims = tuple(self._core.brick_dims)
         self.brick_count = int(self._core.brick_count)
         self.upload_ms = float(self._core.upload_ms)
@@ -102,8 +107,10 @@ class Volume:
             if nonfinite != "error":
                 raise ValueError(f"nonfinite must be 'error' or a replacement number, got {nonfinite!r}")
             k, j, i = (int(v[0]) for v in np.nonzero(bad))
-            raise ValueError(f"volume has {count} NaN/Inf voxels (first at x={i}, y={j}, z={k}); "
-                             "pass nonfinite=<value> to replace them")
+            raise ValueError(
+                f"volume has {count} NaN/Inf voxels (first at x={i}, y={j}, z={k}); "
+                "pass nonfinite=<value> to replace them"
+            )
         value = float(nonfinite)
         if not math.isfinite(value):
             raise ValueError(f"nonfinite replacement must be finite, got {nonfinite!r}")
@@ -136,8 +143,15 @@ class Volume:
             raise ValueError(f"classify path must be one of {CLASSIFY_PATHS}, got {path!r}")
         with self.lock:
             ids, ms = self._core.classify(tf.table, tf.domain[0], tf.domain[1], code, CLASSIFY_PATHS.index(path))
-        return BrickSet(ids, self.brick_dims, self.brick_size, self.dims, classify_ms=ms, mode=mode,
-                        scene=SceneKey.of(self, tf, mode))
+        return BrickSet(
+            ids,
+            self.brick_dims,
+            self.brick_size,
+            self.dims,
+            classify_ms=ms,
+            mode=mode,
+            scene=SceneKey.of(self, tf, mode),
+        )
 
     def clear_cache(self) -> None:
         """Drop the trees kept for rebuilds with an unchanged classification."""
@@ -146,5 +160,7 @@ class Volume:
             self._tree_cache.clear()
 
     def __repr__(self) -> str:
-        return (f"Volume(dims={self.dims}, dtype={self.dtype}, spacing={self.spacing}, brick_size={self.brick_size}, "
-                f"backend={self.backend!r})")
+        return (
+            f"Volume(dims={self.dims}, dtype={self.dtype}, spacing={self.spacing}, brick_size={self.brick_size}, "
+            f"backend={self.backend!r})"
+        )

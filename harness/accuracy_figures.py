@@ -1,4 +1,5 @@
 """Figures of the accuracy study: run time against error with the Pareto front (matplotlib, Agg)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,10 +8,15 @@ ERT_MARKERS = {None: "o", 0.99: "s", 0.95: "^"}
 OTHER_MARKERS = ("D", "v", "P", "X", "*", "<", ">")
 OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#0072B2", "#D55E00", "#CC79A7", "#999999")
 RMSE_FLOOR = 1e-7  # zero errors are drawn here on the log axis
-AXIS_WORDS = {"frame_ms": "frame time (ms, median over repeats)", "build_ms": "build time (ms, median over repeats)",
-              "render_ms": "render time (ms, median over repeats)", "rmse": "RMSE against the float64 reference",
-              "max_abs": "largest error against the float64 reference", "psnr": "PSNR against the reference (dB)",
-              "frac_off": "fraction of pixels off by more than 1/255"}
+AXIS_WORDS = {
+    "frame_ms": "frame time (ms, median over repeats)",
+    "build_ms": "build time (ms, median over repeats)",
+    "render_ms": "render time (ms, median over repeats)",
+    "rmse": "RMSE against the float64 reference",
+    "max_abs": "largest error against the float64 reference",
+    "psnr": "PSNR against the reference (dB)",
+    "frac_off": "fraction of pixels off by more than 1/255",
+}
 
 
 def _mode_style(builder: str, colour) -> dict:
@@ -50,16 +56,26 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     markers = {e: ERT_MARKERS[e] if e in ERT_MARKERS else next(others) for e in erts}
     n = len(groups)
     cols = min(n, 2)
-    fig, axes = plt.subplots((n + cols - 1) // cols, cols, figsize=(6.4 * cols, 4.8 * ((n + cols - 1) // cols)),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        (n + cols - 1) // cols,
+        cols,
+        figsize=(6.4 * cols, 4.8 * ((n + cols - 1) // cols)),
+        squeeze=False,
+        layout="constrained",
+    )
     for ax, ((dataset, camera), members) in zip(axes.ravel(), sorted(groups.items())):
         for b in builders:
             for ert, marker in markers.items():
                 pts = [r for r in members if r["builder"] == b and r.get("ert") == ert]
                 if pts:
-                    ax.scatter([max(r[x], 1e-6) for r in pts], [max(r[y], RMSE_FLOOR) for r in pts], s=16,
-                               marker=marker, label=f"{b}, ert {ert if ert is not None else 'off'}",
-                               **_mode_style(b, colours[b]))
+                    ax.scatter(
+                        [max(r[x], 1e-6) for r in pts],
+                        [max(r[y], RMSE_FLOOR) for r in pts],
+                        s=16,
+                        marker=marker,
+                        label=f"{b}, ert {ert if ert is not None else 'off'}",
+                        **_mode_style(b, colours[b]),
+                    )
         front = sorted((r for r in members if r.get("pareto")), key=lambda r: r[x])
         if front:
             fx = [max(r[x], 1e-6) for r in front]

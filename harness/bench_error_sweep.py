@@ -15,6 +15,7 @@ Writes, in ``--out`` (default reports/accuracy):
 
 Datasets come from datasets_gen (n-body and aneurism-like, "sparse" presets) at ``--size``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,8 +31,18 @@ import numpy as np
 
 import engine
 from harness.accuracy_figures import plot_runtime_vs_error
-from harness.error_sweep import (BRICK_SIZES, ERTS, MODES, STEPS, SweepConfig, SweepScene, available_builders,
-                                 pareto_rows, run_sweep, write_rows)
+from harness.error_sweep import (
+    BRICK_SIZES,
+    ERTS,
+    MODES,
+    STEPS,
+    SweepConfig,
+    SweepScene,
+    available_builders,
+    pareto_rows,
+    run_sweep,
+    write_rows,
+)
 from harness.image_metrics import image_error
 from harness.reference_renderer import REFERENCE_STEP, render_reference
 
@@ -49,8 +60,9 @@ def load_scenes(names, size, image, seed=0) -> list[SweepScene]:
         preset = presets.get(name, "sparse", "uint8")
         tf = engine.TransferFunction(preset.table, preset.domain)
         camera = {"ortho-rot": lambda v, n=image: engine.OrthoCamera.fit(v, n, n, ROTATION)}
-        scenes.append(SweepScene(f"{name}{size}", np.ascontiguousarray(data.array), tf, camera, data.spacing,
-                                 data.origin))
+        scenes.append(
+            SweepScene(f"{name}{size}", np.ascontiguousarray(data.array), tf, camera, data.spacing, data.origin)
+        )
     return scenes
 
 
@@ -58,17 +70,33 @@ def errors_per_step(rows, scenes, reference_step) -> list[dict]:
     """Naive error per step with ert off, and the reference's self-convergence, per dataset."""
     out = []
     for scene in scenes:
-        naive = sorted((r for r in rows if r["dataset"] == scene.name and r["builder"] == "naive" and r["ert"] is None),
-                       key=lambda r: -r["step"])
+        naive = sorted(
+            (r for r in rows if r["dataset"] == scene.name and r["builder"] == "naive" and r["ert"] is None),
+            key=lambda r: -r["step"],
+        )
         vol = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin)
         cam = next(iter(scene.cameras.values()))(vol)
         fine = render_reference(scene.array, scene.tf, cam, scene.spacing, scene.origin, step=reference_step)
         coarse = render_reference(scene.array, scene.tf, cam, scene.spacing, scene.origin, step=2 * reference_step)
         self_err = image_error(coarse, fine)
-        out.append({"dataset": scene.name, "reference_step": reference_step,
-                    "reference_2h_vs_h": self_err.as_dict(),
-                    "naive": [{"step": r["step"], "rmse": r["rmse"], "max_abs": r["max_abs"], "psnr": r["psnr"],
-                               "frac_off": r["frac_off"], "render_ms": r["render_ms"]} for r in naive]})
+        out.append(
+            {
+                "dataset": scene.name,
+                "reference_step": reference_step,
+                "reference_2h_vs_h": self_err.as_dict(),
+                "naive": [
+                    {
+                        "step": r["step"],
+                        "rmse": r["rmse"],
+                        "max_abs": r["max_abs"],
+                        "psnr": r["psnr"],
+                        "frac_off": r["frac_off"],
+                        "render_ms": r["render_ms"],
+                    }
+                    for r in naive
+                ],
+            }
+        )
     return out
 
 
@@ -77,24 +105,36 @@ def errors_markdown(summary) -> str:
     lines = []
     for s in summary:
         ref = s["reference_2h_vs_h"]
-        lines += [f"### {s['dataset']}", "",
-                  f"Reference: midpoint rule, step {s['reference_step']:g} voxel; at twice the step it moves by "
-                  f"RMSE {ref['rmse']:.2g}, max abs {ref['max_abs']:.2g} (its own error is below that).", "",
-                  "| step | RMSE | max abs | PSNR dB | pixels > 1/255 | render ms |", "|---|---|---|---|---|---|"]
-        lines += [f"| {r['step']:g} | {r['rmse']:.3g} | {r['max_abs']:.3g} | {r['psnr']:.1f} | "
-                  f"{100 * r['frac_off']:.1f}% | {r['render_ms']:.2f} |" for r in s["naive"]]
+        lines += [
+            f"### {s['dataset']}",
+            "",
+            f"Reference: midpoint rule, step {s['reference_step']:g} voxel; at twice the step it moves by "
+            f"RMSE {ref['rmse']:.2g}, max abs {ref['max_abs']:.2g} (its own error is below that).",
+            "",
+            "| step | RMSE | max abs | PSNR dB | pixels > 1/255 | render ms |",
+            "|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['step']:g} | {r['rmse']:.3g} | {r['max_abs']:.3g} | {r['psnr']:.1f} | "
+            f"{100 * r['frac_off']:.1f}% | {r['render_ms']:.2f} |"
+            for r in s["naive"]
+        ]
         lines.append("")
     return "\n".join(lines)
 
 
 def pareto_markdown(rows) -> str:
     """The Pareto-optimal rows as a Markdown table."""
-    lines = ["| dataset | builder | mode | brick | step | ert | frame ms | build ms | RMSE | PSNR dB |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| dataset | builder | mode | brick | step | ert | frame ms | build ms | RMSE | PSNR dB |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in pareto_rows(rows):
-        lines.append(f"| {r['dataset']} | {r['builder']} | {r['mode'] or '-'} | {r['brick_size'] or '-'} | "
-                     f"{r['step']:g} | {r['ert'] if r['ert'] is not None else 'off'} | {r['frame_ms']:.2f} | "
-                     f"{r['build_ms']:.2f} | {r['rmse']:.3g} | {r['psnr']:.1f} |")
+        lines.append(
+            f"| {r['dataset']} | {r['builder']} | {r['mode'] or '-'} | {r['brick_size'] or '-'} | "
+            f"{r['step']:g} | {r['ert'] if r['ert'] is not None else 'off'} | {r['frame_ms']:.2f} | "
+            f"{r['build_ms']:.2f} | {r['rmse']:.3g} | {r['psnr']:.1f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -102,8 +142,9 @@ def _commit():
     root = Path(__file__).resolve().parent.parent
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True,
-                                    text=True).stdout.strip())
+        dirty = bool(
+            subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True, text=True).stdout.strip()
+        )
         return sha, dirty
     except OSError:
         return None, None
@@ -125,11 +166,25 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     builders = tuple(args.builders.split(",")) if args.builders else tuple(available_builders())
     if args.quick:
-        config = SweepConfig(steps=(1.0, 0.25), erts=(None, 0.95), brick_sizes=(8,), modes=MODES, builders=builders,
-                             repeats=args.repeats, reference_step=args.reference_step)
+        config = SweepConfig(
+            steps=(1.0, 0.25),
+            erts=(None, 0.95),
+            brick_sizes=(8,),
+            modes=MODES,
+            builders=builders,
+            repeats=args.repeats,
+            reference_step=args.reference_step,
+        )
     else:
-        config = SweepConfig(steps=STEPS, erts=ERTS, brick_sizes=BRICK_SIZES, modes=MODES, builders=builders,
-                             repeats=args.repeats, reference_step=args.reference_step)
+        config = SweepConfig(
+            steps=STEPS,
+            erts=ERTS,
+            brick_sizes=BRICK_SIZES,
+            modes=MODES,
+            builders=builders,
+            repeats=args.repeats,
+            reference_step=args.reference_step,
+        )
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     scenes = load_scenes(args.datasets.split(","), args.size, args.image)
@@ -148,14 +203,30 @@ def main(argv=None) -> int:
         results = run_suite(include_slow=args.slow)
         write_stability_table(results, args.out / "stability.json", args.out / "stability.md")
         print(stability_markdown(results))
-        stress_summary = {"cases": len(results), "passed": sum(r.passed for r in results),
-                          "failed": [r.case for r in results if not r.passed]}
+        stress_summary = {
+            "cases": len(results),
+            "passed": sum(r.passed for r in results),
+            "failed": [r.case for r in results if not r.passed],
+        }
     sha, dirty = _commit()
-    meta = {"config": {k: v for k, v in vars(config).items()}, "datasets": args.datasets, "size": args.size,
-            "image": args.image, "rotation": ROTATION, "rows": len(rows), "seconds": time.perf_counter() - start,
-            "machine": {"platform": platform.platform(), "python": sys.version.split()[0],
-                        "cpu": engine.device_info("cpu"), "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY")},
-            "commit": sha, "dirty": dirty, "stress": stress_summary}
+    meta = {
+        "config": {k: v for k, v in vars(config).items()},
+        "datasets": args.datasets,
+        "size": args.size,
+        "image": args.image,
+        "rotation": ROTATION,
+        "rows": len(rows),
+        "seconds": time.perf_counter() - start,
+        "machine": {
+            "platform": platform.platform(),
+            "python": sys.version.split()[0],
+            "cpu": engine.device_info("cpu"),
+            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+        },
+        "commit": sha,
+        "dirty": dirty,
+        "stress": stress_summary,
+    }
     (args.out / "meta.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     print(f"wrote {args.out}/ ({len(rows)} sweep rows) in {time.perf_counter() - start:.0f} s")
     return 0

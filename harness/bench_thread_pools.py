@@ -19,6 +19,7 @@ in four ran *every* phase 4-6x slower for its whole life (compact 0.02 -> 0.13 m
 the three states, with and without OMP_WAIT_POLICY=passive: machine load, not process state,
 as far as 17 runs tell. Compare runs, not single processes, and watch the bimodal flags.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,8 +56,9 @@ CHILD = textwrap.dedent("""
 def run_child(how: str, size: int, builds: int, cache_dir: str) -> dict:
     """Runs one measuring process; returns its numba layer and per-build phase times."""
     env = {**os.environ, "BVHBENCH_CACHE": cache_dir}
-    done = subprocess.run([sys.executable, "-c", CHILD, how, str(size), str(builds)], env=env, capture_output=True,
-                          text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, how, str(size), str(builds)], env=env, capture_output=True, text=True, check=True
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -69,16 +71,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--builds", type=int, default=30, help="range builds per process (default 30)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bvhbench-bench-pools-") as cache_dir:
-        results = {how: run_child(how, args.size, args.builds, cache_dir)
-                   for how in ("generated", "cached", "nesting on")}
+        results = {
+            how: run_child(how, args.size, args.builds, cache_dir) for how in ("generated", "cached", "nesting on")
+        }
     medians = {how: {p: float(np.median([b[p] for b in r["phases"]])) for p in PHASES} for how, r in results.items()}
     print(f"n-body {args.size}^3, range builds, median ms per phase over {args.builds - 3} builds (3 discarded)")
     print(f"{'process':<12} {'numba layer':<12} " + " ".join(f"{p:>9}" for p in PHASES))
     for how, m in medians.items():
         print(f"{how:<12} {results[how]['layer']:<12} " + " ".join(f"{m[p]:>9.4f}" for p in PHASES))
     for how in ("generated", "nesting on"):
-        print(f"{how + ' / cached':<25} " + " ".join(f"{medians[how][p] / medians['cached'][p]:>9.2f}"
-                                                     for p in PHASES))
+        print(f"{how + ' / cached':<25} " + " ".join(f"{medians[how][p] / medians['cached'][p]:>9.2f}" for p in PHASES))
     return 0
 
 

@@ -3,6 +3,7 @@
 Each package that adds subcommands exposes `register(subparsers)`; this module only
 collects them, so a package can grow its own commands without touching the others.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,11 +20,15 @@ COMMAND_MODULES = (
 )
 
 
-DESCRIPTION = ("Benchmark and validate BVH builders for empty-space skipping in direct volume rendering: "
-               "generate sparse test volumes, measure every builder's construction and render time against naive "
-               "ray marching (checking each image bit for bit), and write an HTML/Markdown report.")
-EPILOG = ("Start with `bvhbench demo` (a 10-second install check), then `bvhbench run` (the quick suite and its "
-          "report in reports/latest). `bvhbench COMMAND --help` describes each command.")
+DESCRIPTION = (
+    "Benchmark and validate BVH builders for empty-space skipping in direct volume rendering: "
+    "generate sparse test volumes, measure every builder's construction and render time against naive "
+    "ray marching (checking each image bit for bit), and write an HTML/Markdown report."
+)
+EPILOG = (
+    "Start with `bvhbench demo` (a 10-second install check), then `bvhbench run` (the quick suite and its "
+    "report in reports/latest). `bvhbench COMMAND --help` describes each command."
+)
 
 
 def _version() -> str:

@@ -1,5 +1,6 @@
 """argparse helpers shared by the bvhbench subcommands: typed arguments that fail as usage errors (one line,
 exit status 2) before any work starts, and the up-front backend check."""
+
 from __future__ import annotations
 
 import argparse
@@ -55,5 +56,7 @@ def backend_problem(requested) -> str | None:
     missing = unavailable_backends(requested)
     if not missing:
         return None
-    return (f"backend {', '.join(missing)} is not available on this machine (no CUDA build or no GPU); "
-            f"available: {', '.join(engine.available_backends()) or 'none'}")
+    return (
+        f"backend {', '.join(missing)} is not available on this machine (no CUDA build or no GPU); "
+        f"available: {', '.join(engine.available_backends()) or 'none'}"
+    )

@@ -21,6 +21,7 @@ store, so the store stays the one truth even when the workers sit on other hosts
 - **Progress.** Workers post an event per finished configuration; the driver's bar counts configurations
   done/total across the cluster (a re-queued configuration is counted once).
 """
+
 from __future__ import annotations
 
 import logging
@@ -34,8 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness.machine_info import NOT_AVAILABLE, _nvidia_smi, commit_info, machine_info
-from harness.runner import (Runner, RunSummary, _Flusher, _group, error_scene, gallery_scene,
-                            new_run_id)
+from harness.runner import Runner, RunSummary, _Flusher, _group, error_scene, gallery_scene, new_run_id
 from harness.suite import Configuration, Suite
 
 LOCAL_PREFIX = "local:"
@@ -117,9 +117,17 @@ def local_worker_specs(workers: int, gpu_devices: list[str], cpu_workers_per_hos
         if i < cpu_workers_per_host:
             resources["CPU"] = 1
         env = {"CUDA_VISIBLE_DEVICES": gpu_devices[i] if i < len(gpu_devices) else ""}
-        specs[f"local-{i}"] = {"options": {"nthreads": 1, "resources": resources, "env": env, "memory_limit": 0,
-                                           "host": "127.0.0.1", "silence_logs": logging.ERROR,
-                                           "name": f"local-{i}"}}
+        specs[f"local-{i}"] = {
+            "options": {
+                "nthreads": 1,
+                "resources": resources,
+                "env": env,
+                "memory_limit": 0,
+                "host": "127.0.0.1",
+                "silence_logs": logging.ERROR,
+                "name": f"local-{i}",
+            }
+        }
     return specs
 
 
@@ -127,14 +135,13 @@ def parse_local(spec: str) -> int | None:
     """N of 'local:N' (N >= 1); None for a scheduler address; ClusterError for a malformed local spec."""
     if not spec.startswith(LOCAL_PREFIX):
         return None
-    count = spec[len(LOCAL_PREFIX):]
+    count = spec[len(LOCAL_PREFIX) :]
     if not count.isdigit() or int(count) < 1:
         raise ClusterError(f"--cluster {spec!r}: expected local:N with N a positive number of workers")
     return int(count)
 
 
-def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_TIMEOUT_S, log=print
-            ) -> ClusterHandle:
+def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_TIMEOUT_S, log=print) -> ClusterHandle:
     """Starts `local:N` (N worker processes on this host) or connects to the Dask scheduler at an address and
     waits for its first worker; raises ClusterError with a one-line reason when neither works."""
     import dask
@@ -148,14 +155,19 @@ def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_T
         specs = local_worker_specs(workers, gpus, cpu_workers_per_host)
         idle = [name for name, s in specs.items() if not s["options"]["resources"]]
         if idle:
-            log(f"cluster {spec}: {len(idle)} of {workers} workers get neither a GPU ({len(gpus)} here) nor a CPU "
-                f"slot (--cpu-workers-per-host {cpu_workers_per_host}) and stay idle")
+            log(
+                f"cluster {spec}: {len(idle)} of {workers} workers get neither a GPU ({len(gpus)} here) nor a CPU "
+                f"slot (--cpu-workers-per-host {cpu_workers_per_host}) and stay idle"
+            )
         for s in specs.values():
             s["cls"] = Nanny
         try:
             with dask.config.set({f"distributed.nanny.pre-spawn-environ.{k}": None for k in NANNY_ENVIRON}):
-                local = SpecCluster(workers=specs, scheduler={"cls": Scheduler, "options": {
-                    "host": "127.0.0.1", "dashboard_address": None}}, silence_logs=logging.ERROR)
+                local = SpecCluster(
+                    workers=specs,
+                    scheduler={"cls": Scheduler, "options": {"host": "127.0.0.1", "dashboard_address": None}},
+                    silence_logs=logging.ERROR,
+                )
         except Exception as err:
             raise ClusterError(f"cannot start the local cluster {spec}: {type(err).__name__}: {err}") from err
         return ClusterHandle(Client(local), spec, local)
@@ -179,12 +191,18 @@ def _one_line(err: BaseException) -> str:
 def _probe(dask_worker=None) -> dict:
     """Runs on a worker (Client.run): its process, machine, commit, backends, resources and pinned card."""
     info = machine_info()
-    return {"name": str(dask_worker.name), "pid": os.getpid(), "hostname": info["hostname"],
-            "machine_id": info["machine_id"], "commit": commit_info()["commit"],
-            "engine_threads": info["engine_threads"], "cpu_count": info["cpu_count"],
-            "backends": tuple(b for b in info["backends"].split(",") if b),
-            "resources": dict(dask_worker.state.total_resources),
-            "gpu_device": os.environ.get("CUDA_VISIBLE_DEVICES")}
+    return {
+        "name": str(dask_worker.name),
+        "pid": os.getpid(),
+        "hostname": info["hostname"],
+        "machine_id": info["machine_id"],
+        "commit": commit_info()["commit"],
+        "engine_threads": info["engine_threads"],
+        "cpu_count": info["cpu_count"],
+        "backends": tuple(b for b in info["backends"].split(",") if b),
+        "resources": dict(dask_worker.state.total_resources),
+        "gpu_device": os.environ.get("CUDA_VISIBLE_DEVICES"),
+    }
 
 
 def survey(client) -> list[WorkerInfo]:
@@ -198,8 +216,10 @@ def check_workers(workers: list[WorkerInfo], commit: str, backends: list[str]) -
     and backends no worker can take; returns {hostname: number of workers there holding CPU}."""
     for w in workers:
         if w.commit != commit:
-            raise ClusterError(f"worker {w.name} on {w.hostname} runs commit {w.commit[:10]}, this checkout is "
-                               f"{commit[:10]}: install the same commit on every worker")
+            raise ClusterError(
+                f"worker {w.name} on {w.hostname} runs commit {w.commit[:10]}, this checkout is "
+                f"{commit[:10]}: install the same commit on every worker"
+            )
     cards: dict = {}
     for w in workers:
         if not w.resources.get("GPU"):
@@ -207,17 +227,22 @@ def check_workers(workers: list[WorkerInfo], commit: str, backends: list[str]) -
         if "cuda" not in w.backends:
             raise ClusterError(f"worker {w.name} on {w.hostname} offers a GPU but its engine has no cuda backend")
         if not w.gpu_device or "," in w.gpu_device:
-            raise ClusterError(f"worker {w.name} on {w.hostname} offers a GPU but is not pinned to one card: "
-                               "start it with CUDA_VISIBLE_DEVICES=<one card>")
+            raise ClusterError(
+                f"worker {w.name} on {w.hostname} offers a GPU but is not pinned to one card: "
+                "start it with CUDA_VISIBLE_DEVICES=<one card>"
+            )
         other = cards.setdefault((w.hostname, w.gpu_device), w.name)
         if other != w.name:
-            raise ClusterError(f"workers {other} and {w.name} on {w.hostname} share GPU {w.gpu_device}: one worker "
-                               "per card")
+            raise ClusterError(
+                f"workers {other} and {w.name} on {w.hostname} share GPU {w.gpu_device}: one worker per card"
+            )
     for backend in backends:
         resource = BACKEND_RESOURCE[backend]
         if not any(w.resources.get(resource) and backend in w.backends for w in workers):
-            raise ClusterError(f"no worker offers the resource {resource} for the {backend} backend "
-                               f"(start one with: dask worker ADDRESS --nthreads 1 --resources {resource}=1)")
+            raise ClusterError(
+                f"no worker offers the resource {resource} for the {backend} backend "
+                f"(start one with: dask worker ADDRESS --nthreads 1 --resources {resource}=1)"
+            )
     hosts: dict = {}
     for w in workers:
         hosts[w.hostname] = hosts.get(w.hostname, 0) + (1 if w.resources.get("CPU") else 0)
@@ -231,8 +256,10 @@ def plan(todo: list[Configuration], slots: dict, gallery_limit: int, error_limit
     reference-error check, so tasks pick the same ones."""
     out = ClusterPlan()
     for c in todo:
-        for table, scene, limit in ((out.gallery_views, gallery_scene(c), gallery_limit),
-                                    (out.error_views, error_scene(c), error_limit)):
+        for table, scene, limit in (
+            (out.gallery_views, gallery_scene(c), gallery_limit),
+            (out.error_views, error_scene(c), error_limit),
+        ):
             rotations = table.setdefault(scene, [])
             if c.rotation not in rotations and len(rotations) < limit:
                 rotations.append(c.rotation)
@@ -276,15 +303,24 @@ class _TaskRows:
         """Keeps rows and tells the driver which configurations they finish."""
         self.rows.extend(rows)
         keys = list(OrderedDict.fromkeys(r["config_key"] for r in rows))
-        self.worker.log_event(PROGRESS_TOPIC, {"run_id": self.run_id, "config_keys": keys,
-                                               "worker": str(self.worker.name), "pid": os.getpid()})
+        self.worker.log_event(
+            PROGRESS_TOPIC,
+            {"run_id": self.run_id, "config_keys": keys, "worker": str(self.worker.name), "pid": os.getpid()},
+        )
 
     def flush(self) -> None:
         """Nothing to do: the rows travel back with the task's result."""
 
 
-def measure_task(suite: Suite, configs: list[Configuration], run_id: str, commit: dict, cpu_workers: dict,
-                 gallery_views: dict, error_views: dict) -> dict:
+def measure_task(
+    suite: Suite,
+    configs: list[Configuration],
+    run_id: str,
+    commit: dict,
+    cpu_workers: dict,
+    gallery_views: dict,
+    error_views: dict,
+) -> dict:
     """Runs on a worker: measures `configs` with the serial runner into a scratch directory; returns the rows
     (with this worker's machine info), the files written there as {relative path: bytes} and the counts."""
     from distributed import get_worker
@@ -294,9 +330,12 @@ def measure_task(suite: Suite, configs: list[Configuration], run_id: str, commit
     try:
         runner = Runner(suite, scratch, progress=False, log=lambda *_: None)
         info = machine_info()
-        runner.machine = {**info, "cluster_worker": str(worker.name),
-                          "gpu_device": os.environ.get("CUDA_VISIBLE_DEVICES") or "",
-                          "cpu_workers_on_host": int(cpu_workers.get(info["hostname"], 0))}
+        runner.machine = {
+            **info,
+            "cluster_worker": str(worker.name),
+            "gpu_device": os.environ.get("CUDA_VISIBLE_DEVICES") or "",
+            "cpu_workers_on_host": int(cpu_workers.get(info["hostname"], 0)),
+        }
         runner.commit = commit
         for c in configs:
             runner.gallery_counts.setdefault(gallery_scene(c), set(gallery_views.get(gallery_scene(c), ())))
@@ -305,8 +344,14 @@ def measure_task(suite: Suite, configs: list[Configuration], run_id: str, commit
         sink = _TaskRows(worker, run_id)
         runner.measure(configs, sink, None, summary)
         files = {str(p.relative_to(scratch)): p.read_bytes() for p in sorted(scratch.rglob("*")) if p.is_file()}
-        return {"rows": sink.rows, "files": files, "measured": summary.measured, "failed": summary.failed,
-                "errors": summary.errors, "worker": str(worker.name)}
+        return {
+            "rows": sink.rows,
+            "files": files,
+            "measured": summary.measured,
+            "failed": summary.failed,
+            "errors": summary.errors,
+            "worker": str(worker.name),
+        }
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
@@ -363,9 +408,17 @@ class _Progress:
             self.bar.close()
 
 
-def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1, force: bool = False,
-                   progress: bool = True, log=print, backends: list[str] | None = None, on_event=None
-                   ) -> RunSummary:
+def run_on_cluster(
+    suite: Suite,
+    out_dir,
+    handle: ClusterHandle,
+    stride: int = 1,
+    force: bool = False,
+    progress: bool = True,
+    log=print,
+    backends: list[str] | None = None,
+    on_event=None,
+) -> RunSummary:
     """Measures `suite` on the cluster into the results store at `out_dir` (this process writes every row);
     `on_event(message)` sees each worker progress event. Raises ClusterError for an unusable cluster."""
     from distributed import as_completed
@@ -376,13 +429,16 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     commit = commit_info()
     workers = survey(client)
     for w in workers:
-        log(f"worker {w.name} pid {w.pid} on {w.hostname} (machine {w.machine_id}): resources "
-            f"{w.resources or 'none'}, CUDA_VISIBLE_DEVICES={w.gpu_device!r}")
+        log(
+            f"worker {w.name} pid {w.pid} on {w.hostname} (machine {w.machine_id}): resources "
+            f"{w.resources or 'none'}, CUDA_VISIBLE_DEVICES={w.gpu_device!r}"
+        )
     if backends is None:
         backends = sorted({b for w in workers for b in w.backends if w.resources.get(BACKEND_RESOURCE.get(b))})
         if not backends:
-            raise ClusterError(f"no worker of {handle.spec} offers the resource GPU or CPU (see README: "
-                               "dask worker --resources)")
+            raise ClusterError(
+                f"no worker of {handle.spec} offers the resource GPU or CPU (see README: dask worker --resources)"
+            )
     configs = suite.configurations(stride, backends)
     summary.planned = len(configs)
     if not configs:
@@ -390,12 +446,16 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     cpu_workers = check_workers(workers, commit["commit"], sorted({c.backend for c in configs}))
     for w in workers:
         if w.resources.get("CPU") and w.engine_threads == 1 < w.cpu_count:
-            log(f"worker {w.name} on {w.hostname} runs the cpu engine on 1 of {w.cpu_count} cores (OMP_NUM_THREADS=1, "
-                "Dask's nanny default): start it with OMP_NUM_THREADS set to the cores it may use")
+            log(
+                f"worker {w.name} on {w.hostname} runs the cpu engine on 1 of {w.cpu_count} cores (OMP_NUM_THREADS=1, "
+                "Dask's nanny default): start it with OMP_NUM_THREADS set to the cores it may use"
+            )
     shared = {h: n for h, n in cpu_workers.items() if n > 1}
     if shared and "cpu" in backends:
-        log(f"cpu timings on {', '.join(f'{h} ({n} workers)' for h, n in shared.items())} share the host's CPU: "
-            "they disturb each other and are marked in the store (cpu_workers_on_host) and the report")
+        log(
+            f"cpu timings on {', '.join(f'{h} ({n} workers)' for h, n in shared.items())} share the host's CPU: "
+            "they disturb each other and are marked in the store (cpu_workers_on_host) and the report"
+        )
     runner = Runner(suite, out_dir, stride, force, progress=False, log=log, backends=backends)
     store = runner.store
     done = set()
@@ -405,10 +465,11 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     todo = [c for c in configs if c.key not in done]
     summary.skipped = len(configs) - len(todo)
     if summary.skipped:
-        log(f"skipping {summary.skipped} configurations already measured at commit {commit['commit'][:10]} on "
-            "the cluster's machines (use --force to measure again)")
-    slots = {b: sum(1 for w in workers if w.resources.get(BACKEND_RESOURCE[b]) and b in w.backends)
-             for b in backends}
+        log(
+            f"skipping {summary.skipped} configurations already measured at commit {commit['commit'][:10]} on "
+            "the cluster's machines (use --force to measure again)"
+        )
+    slots = {b: sum(1 for w in workers if w.resources.get(BACKEND_RESOURCE[b]) and b in w.backends) for b in backends}
     if handle.local is not None:
         prepare_volumes(todo, log)
     work = plan(todo, slots, runner.gallery_views, int(runner.accuracy.get("views", 1)))
@@ -421,10 +482,18 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
             scenes_g = {gallery_scene(c) for c in configs_of_task}
             scenes_e = {error_scene(c) for c in configs_of_task}
             future = client.submit(
-                measure_task, suite, configs_of_task, summary.run_id, commit, cpu_workers,
-                {s: work.gallery_views[s] for s in scenes_g}, {s: work.error_views[s] for s in scenes_e},
-                resources={BACKEND_RESOURCE[configs_of_task[0].backend]: 1}, pure=False,
-                key=f"bvhbench-{summary.run_id}-{len(futures)}")
+                measure_task,
+                suite,
+                configs_of_task,
+                summary.run_id,
+                commit,
+                cpu_workers,
+                {s: work.gallery_views[s] for s in scenes_g},
+                {s: work.error_views[s] for s in scenes_e},
+                resources={BACKEND_RESOURCE[configs_of_task[0].backend]: 1},
+                pure=False,
+                key=f"bvhbench-{summary.run_id}-{len(futures)}",
+            )
             futures[future] = configs_of_task
         for future in as_completed(list(futures)):
             configs_of_task = futures.pop(future)
@@ -460,9 +529,18 @@ def run_on_cluster(suite: Suite, out_dir, handle: ClusterHandle, stride: int = 1
     return summary
 
 
-def run_suite_on_cluster(suite: Suite, out_dir, spec: str, cpu_workers_per_host: int = 1,
-                         timeout: float = CONNECT_TIMEOUT_S, stride: int = 1, force: bool = False,
-                         progress: bool = True, log=print, backends: list[str] | None = None) -> RunSummary:
+def run_suite_on_cluster(
+    suite: Suite,
+    out_dir,
+    spec: str,
+    cpu_workers_per_host: int = 1,
+    timeout: float = CONNECT_TIMEOUT_S,
+    stride: int = 1,
+    force: bool = False,
+    progress: bool = True,
+    log=print,
+    backends: list[str] | None = None,
+) -> RunSummary:
     """Connects to (or starts) the cluster `spec`, measures `suite` into `out_dir` on it, and disconnects."""
     handle = connect(spec, cpu_workers_per_host, timeout, log=log)
     try:

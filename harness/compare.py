@@ -14,6 +14,7 @@ where noise moves a median by several per cent. With few repeats no p can be und
 against three repeats give p >= 0.1): such rows are SAME and counted in the summary as
 undecidable. Machines and commits need not match; the output says which they are.
 """
+
 from __future__ import annotations
 
 import math
@@ -87,8 +88,13 @@ def verdict(a, b, factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) 
     return Verdict(label, ratio, p)
 
 
-def compare_results(a_rows: pd.DataFrame, b_rows: pd.DataFrame, metric: str = "frame_ms",
-                    factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) -> pd.DataFrame:
+def compare_results(
+    a_rows: pd.DataFrame,
+    b_rows: pd.DataFrame,
+    metric: str = "frame_ms",
+    factor: float = DEFAULT_FACTOR,
+    alpha: float = DEFAULT_ALPHA,
+) -> pd.DataFrame:
     """One row per configuration in both sets: its description, both medians and IQRs, repeats, the ratio B/A,
     the U test's p, the smallest p its repeat counts allow, and the label; sorted by ratio, largest first."""
     if metric not in METRICS:
@@ -101,19 +107,37 @@ def compare_results(a_rows: pd.DataFrame, b_rows: pd.DataFrame, metric: str = "f
         v = verdict(a, b, factor, alpha)
         d = describe.loc[key]
         qa, qb = np.percentile(a, [25, 75]), np.percentile(b, [25, 75])
-        out.append({
-            "config_key": key, "dataset": d["dataset"], "size": d["size"], "tf": d["tf"], "builder": d["builder"],
-            "mode": d["mode"], "backend": d["backend"], "image": f"{int(d['image_w'])}x{int(d['image_h'])}",
-            "step": f"{float(d['step']):g}", "ert": f"{float(d['ert']):g}" if d["ert"] else "off",
-            "rotation": f"({d['rot_x']:g},{d['rot_y']:g},{d['rot_z']:g})",
-            "a_median": float(np.median(a)), "a_iqr": float(qa[1] - qa[0]), "a_repeats": int(a.size),
-            "b_median": float(np.median(b)), "b_iqr": float(qb[1] - qb[0]), "b_repeats": int(b.size),
-            "ratio": v.ratio, "change": v.ratio - 1.0, "p_value": v.p_value,
-            "smallest_p": smallest_p(int(a.size), int(b.size)), "label": v.label,
-        })
+        out.append(
+            {
+                "config_key": key,
+                "dataset": d["dataset"],
+                "size": d["size"],
+                "tf": d["tf"],
+                "builder": d["builder"],
+                "mode": d["mode"],
+                "backend": d["backend"],
+                "image": f"{int(d['image_w'])}x{int(d['image_h'])}",
+                "step": f"{float(d['step']):g}",
+                "ert": f"{float(d['ert']):g}" if d["ert"] else "off",
+                "rotation": f"({d['rot_x']:g},{d['rot_y']:g},{d['rot_z']:g})",
+                "a_median": float(np.median(a)),
+                "a_iqr": float(qa[1] - qa[0]),
+                "a_repeats": int(a.size),
+                "b_median": float(np.median(b)),
+                "b_iqr": float(qb[1] - qb[0]),
+                "b_repeats": int(b.size),
+                "ratio": v.ratio,
+                "change": v.ratio - 1.0,
+                "p_value": v.p_value,
+                "smallest_p": smallest_p(int(a.size), int(b.size)),
+                "label": v.label,
+            }
+        )
     table = pd.DataFrame(out)
     if not table.empty:
-        table = table.sort_values(["ratio", "config_key"], ascending=[False, True], kind="stable").reset_index(drop=True)
+        table = table.sort_values(["ratio", "config_key"], ascending=[False, True], kind="stable").reset_index(
+            drop=True
+        )
     return table
 
 
@@ -129,14 +153,18 @@ def summary_line(table: pd.DataFrame, factor: float = DEFAULT_FACTOR, alpha: flo
     outside = (table["ratio"] >= factor) | (table["ratio"] <= 1.0 / factor)
     unsure = int((outside & (table["label"] == SAME)).sum())
     undecidable = int((table["smallest_p"] >= alpha).sum())
-    line = (f"SLOWER: {counts.get(SLOWER, 0)}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts.get(SAME, 0)} "
-            f"of {len(table)} configurations in both (B/A ratio of medians past {factor:g}x and Mann-Whitney U "
-            f"p < {alpha:g}); geometric-mean ratio {geo:.3f}")
+    line = (
+        f"SLOWER: {counts.get(SLOWER, 0)}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts.get(SAME, 0)} "
+        f"of {len(table)} configurations in both (B/A ratio of medians past {factor:g}x and Mann-Whitney U "
+        f"p < {alpha:g}); geometric-mean ratio {geo:.3f}"
+    )
     if unsure:
         line += f"; {unsure} past the factor but not significant"
     if undecidable:
-        line += (f"; {undecidable} with too few repeats to ever reach p < {alpha:g} (measure more repeats, "
-                 "e.g. a suite with a higher min_repeats)")
+        line += (
+            f"; {undecidable} with too few repeats to ever reach p < {alpha:g} (measure more repeats, "
+            "e.g. a suite with a higher min_repeats)"
+        )
     return line
 
 
@@ -149,27 +177,45 @@ def _origin(rows: pd.DataFrame) -> str:
     return f"commit {', '.join(commits)} on {', '.join(hosts)} (GPU: {', '.join(gpus)})"
 
 
-def format_comparison(table: pd.DataFrame, metric: str, a_name: str, b_name: str, a_origin: str = "",
-                      b_origin: str = "", factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) -> str:
+def format_comparison(
+    table: pd.DataFrame,
+    metric: str,
+    a_name: str,
+    b_name: str,
+    a_origin: str = "",
+    b_origin: str = "",
+    factor: float = DEFAULT_FACTOR,
+    alpha: float = DEFAULT_ALPHA,
+) -> str:
     """Plain-text comparison: the summary line first, then the table sorted by ratio (largest first)."""
-    lines = [summary_line(table, factor, alpha), f"A: {a_name} {a_origin}".rstrip(),
-             f"B: {b_name} {b_origin}".rstrip(), f"metric: {metric}", ""]
+    lines = [
+        summary_line(table, factor, alpha),
+        f"A: {a_name} {a_origin}".rstrip(),
+        f"B: {b_name} {b_origin}".rstrip(),
+        f"metric: {metric}",
+        "",
+    ]
     if table.empty:
         return "\n".join(lines[:-1])
-    header = (f"{'label':<7} {'dataset':<9} {'size':>5} {'tf':<7} {'builder':<16} {'mode':<6} {'backend':<7} "
-              f"{'image':<10} {'step':>5} {'ert':>5} {'rotation':<14} {'A median':>10} {'A IQR':>8} {'nA':>3} "
-              f"{'B median':>10} {'B IQR':>8} {'nB':>3} {'B/A':>7} {'p':>8}")
+    header = (
+        f"{'label':<7} {'dataset':<9} {'size':>5} {'tf':<7} {'builder':<16} {'mode':<6} {'backend':<7} "
+        f"{'image':<10} {'step':>5} {'ert':>5} {'rotation':<14} {'A median':>10} {'A IQR':>8} {'nA':>3} "
+        f"{'B median':>10} {'B IQR':>8} {'nB':>3} {'B/A':>7} {'p':>8}"
+    )
     lines += [header, "-" * len(header)]
     for r in table.itertuples():
-        lines.append(f"{r.label:<7} {r.dataset:<9} {r.size:>5} {r.tf:<7} {r.builder:<16} {r.mode:<6} {r.backend:<7} "
-                     f"{r.image:<10} {r.step:>5} {r.ert:>5} {r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} "
-                     f"{r.a_repeats:>3} {r.b_median:>10.3f} {r.b_iqr:>8.3f} {r.b_repeats:>3} {r.ratio:>7.3f} "
-                     f"{r.p_value:>8.2g}")
+        lines.append(
+            f"{r.label:<7} {r.dataset:<9} {r.size:>5} {r.tf:<7} {r.builder:<16} {r.mode:<6} {r.backend:<7} "
+            f"{r.image:<10} {r.step:>5} {r.ert:>5} {r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} "
+            f"{r.a_repeats:>3} {r.b_median:>10.3f} {r.b_iqr:>8.3f} {r.b_repeats:>3} {r.ratio:>7.3f} "
+            f"{r.p_value:>8.2g}"
+        )
     return "\n".join(lines)
 
 
-def compare_paths(a: str, b: str, metric: str = "frame_ms", factor: float = DEFAULT_FACTOR,
-                  alpha: float = DEFAULT_ALPHA) -> tuple[pd.DataFrame, str]:
+def compare_paths(
+    a: str, b: str, metric: str = "frame_ms", factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA
+) -> tuple[pd.DataFrame, str]:
     """Reads two result sets (files or directories), compares them; returns (table, text)."""
     a_rows, b_rows = read_results(a), read_results(b)
     for name, rows in (("A", a_rows), ("B", b_rows)):

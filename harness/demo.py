@@ -1,5 +1,6 @@
 """`bvhbench demo`: a small end-to-end render (build an LBVH, render naive and BVH, check they
 are equal bit for bit) that writes a PNG; the quickest check that an install works."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,10 +15,18 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="render a small synthetic volume naive and with the LBVH, write a PNG")
     p.add_argument("--size", type=int_at_least(16), default=128, help="volume edge in voxels (default 128)")
     p.add_argument("--image", type=int_at_least(1), default=256, help="image edge in pixels (default 256)")
-    p.add_argument("--backend", default="cpu", choices=("cpu", "cuda"),
-                   help="engine backend: cpu (Thrust/OpenMP, default) or cuda (needs the CUDA build and a GPU)")
-    p.add_argument("--out", type=Path, default=Path("reports/latest/demo.png"),
-                   help="PNG to write (default reports/latest/demo.png)")
+    p.add_argument(
+        "--backend",
+        default="cpu",
+        choices=("cpu", "cuda"),
+        help="engine backend: cpu (Thrust/OpenMP, default) or cuda (needs the CUDA build and a GPU)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reports/latest/demo.png"),
+        help="PNG to write (default reports/latest/demo.png)",
+    )
     p.set_defaults(func=run)
 
 
@@ -46,8 +55,10 @@ def run(args) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     rgb = np.clip(img[..., :3] + (1 - img[..., 3:4]) * 0.05, 0, 1)
     Image.fromarray((rgb * 255 + 0.5).astype(np.uint8)).save(args.out)
-    print(f"volume {vol.dims} ({args.backend}): {info.bricks_nonempty}/{info.bricks_total} bricks non-empty, "
-          f"build {info.total_ms:.2f} ms")
+    print(
+        f"volume {vol.dims} ({args.backend}): {info.bricks_nonempty}/{info.bricks_total} bricks non-empty, "
+        f"build {info.total_ms:.2f} ms"
+    )
     print(f"render {args.image}x{args.image}: naive {ni.ms:.2f} ms, bvh {bi.ms:.2f} ms, images equal: {equal}")
     print(f"wrote {args.out}")
     return 0 if equal else 1

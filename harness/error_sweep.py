@@ -13,6 +13,7 @@ e.g. Kung, Luccio, Preparata, "On finding the maxima of a set of vectors", JACM 
 Rows are plain dicts (``ROW_FIELDS``); ``write_rows`` stores them as JSON and CSV and
 ``harness.accuracy_figures.plot_runtime_vs_error`` draws them.
 """
+
 from __future__ import annotations
 
 import csv
@@ -36,9 +37,31 @@ MODES = tuple(engine.CLASSIFY_MODES)
 OBVHS_BUILDERS = ("obvhs-fastest", "obvhs-fast", "obvhs-medium", "obvhs-slow")
 
 ROW_FIELDS = (
-    "dataset", "dims", "dtype", "camera", "image", "builder", "backend", "mode", "brick_size", "step", "ert",
-    "build_ms", "render_ms", "frame_ms", "samples", "path", "bricks_nonempty", "bricks_total",
-    "rmse", "max_abs", "psnr", "frac_off", "equal_to_naive", "pixels_differing_from_naive", "reference_step",
+    "dataset",
+    "dims",
+    "dtype",
+    "camera",
+    "image",
+    "builder",
+    "backend",
+    "mode",
+    "brick_size",
+    "step",
+    "ert",
+    "build_ms",
+    "render_ms",
+    "frame_ms",
+    "samples",
+    "path",
+    "bricks_nonempty",
+    "bricks_total",
+    "rmse",
+    "max_abs",
+    "psnr",
+    "frac_off",
+    "equal_to_naive",
+    "pixels_differing_from_naive",
+    "reference_step",
     "pareto",
 )
 
@@ -50,6 +73,7 @@ class SweepScene:
     ``cameras`` maps a name to an engine camera, or to a function of an engine.Volume returning
     one (e.g. ``lambda v: engine.OrthoCamera.fit(v, 128, 128, (20, 30, 0))``).
     """
+
     name: str
     array: np.ndarray
     tf: object
@@ -61,6 +85,7 @@ class SweepScene:
 @dataclass
 class SweepConfig:
     """The axes of the sweep; ``builders`` are names of ``baselines.registry`` (or ``naive``/``lbvh``)."""
+
     steps: tuple = STEPS
     erts: tuple = ERTS
     brick_sizes: tuple = BRICK_SIZES
@@ -157,12 +182,19 @@ def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[
         base = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin, backend=config.backend)
         cams = {n: _camera(c, base) for n, c in scene.cameras.items()}
         t0 = time.perf_counter()
-        refs = {n: render_reference(scene.array, scene.tf, c, scene.spacing, scene.origin, step=config.reference_step)
-                for n, c in cams.items()}
+        refs = {
+            n: render_reference(scene.array, scene.tf, c, scene.spacing, scene.origin, step=config.reference_step)
+            for n, c in cams.items()
+        }
         if progress:
             progress(f"{scene.name}: reference ({len(cams)} camera(s)) in {time.perf_counter() - t0:.1f} s")
-        common = {"dataset": scene.name, "dims": "x".join(map(str, base.dims)), "dtype": str(scene.array.dtype),
-                  "backend": config.backend, "reference_step": config.reference_step}
+        common = {
+            "dataset": scene.name,
+            "dims": "x".join(map(str, base.dims)),
+            "dtype": str(scene.array.dtype),
+            "backend": config.backend,
+            "reference_step": config.reference_step,
+        }
         naive = {}
         renderer = _Renderer("naive", base, scene.tf, "range")
         for cam_name, cam in cams.items():
@@ -170,37 +202,114 @@ def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[
                 for ert in config.erts:
                     img, rms, fms, samples, path = _timed(renderer, cam, step, ert, config.repeats)
                     naive[cam_name, step, ert] = img
-                    rows.append(_row(common, cam_name, cam, "naive", None, None, step, ert, 0.0, rms, fms, samples, path,
-                                     None, base.brick_count, img, refs[cam_name], img))
+                    rows.append(
+                        _row(
+                            common,
+                            cam_name,
+                            cam,
+                            "naive",
+                            None,
+                            None,
+                            step,
+                            ert,
+                            0.0,
+                            rms,
+                            fms,
+                            samples,
+                            path,
+                            None,
+                            base.brick_count,
+                            img,
+                            refs[cam_name],
+                            img,
+                        )
+                    )
         for builder in config.builders:
             if builder == "naive":
                 continue
             for bs in config.brick_sizes:
-                vol = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin, brick_size=bs,
-                                    backend=config.backend)
+                vol = engine.Volume(
+                    scene.array, spacing=scene.spacing, origin=scene.origin, brick_size=bs, backend=config.backend
+                )
                 for mode in config.modes:
                     r = _Renderer(builder, vol, scene.tf, mode)
                     for cam_name, cam in cams.items():
                         for step in config.steps:
                             for ert in config.erts:
                                 img, rms, fms, samples, path = _timed(r, cam, step, ert, config.repeats)
-                                rows.append(_row(common, cam_name, cam, builder, mode, bs, step, ert, r.build_ms, rms,
-                                                 fms, samples, path, r.bricks_nonempty, r.bricks_total, img,
-                                                 refs[cam_name], naive[cam_name, step, ert]))
+                                rows.append(
+                                    _row(
+                                        common,
+                                        cam_name,
+                                        cam,
+                                        builder,
+                                        mode,
+                                        bs,
+                                        step,
+                                        ert,
+                                        r.build_ms,
+                                        rms,
+                                        fms,
+                                        samples,
+                                        path,
+                                        r.bricks_nonempty,
+                                        r.bricks_total,
+                                        img,
+                                        refs[cam_name],
+                                        naive[cam_name, step, ert],
+                                    )
+                                )
                     if progress:
                         progress(f"{scene.name}: {builder} brick {bs} {mode} done")
     return pareto_front(rows)
 
 
-def _row(common, cam_name, cam, builder, mode, bs, step, ert, build_ms, render_ms, frame_ms, samples, path,
-         nonempty, total, img, ref, naive_img):
+def _row(
+    common,
+    cam_name,
+    cam,
+    builder,
+    mode,
+    bs,
+    step,
+    ert,
+    build_ms,
+    render_ms,
+    frame_ms,
+    samples,
+    path,
+    nonempty,
+    total,
+    img,
+    ref,
+    naive_img,
+):
     err = image_error(img, ref)
     differing = int(np.count_nonzero(np.any(img != naive_img, axis=-1)))
-    return {**common, "camera": cam_name, "image": f"{cam.width}x{cam.height}", "builder": builder, "mode": mode,
-            "brick_size": bs, "step": step, "ert": ert, "build_ms": float(build_ms), "render_ms": float(render_ms),
-            "frame_ms": float(frame_ms), "samples": int(samples), "path": path, "bricks_nonempty": nonempty,
-            "bricks_total": total, "rmse": err.rmse, "max_abs": err.max_abs, "psnr": err.psnr, "frac_off": err.frac_off,
-            "equal_to_naive": differing == 0, "pixels_differing_from_naive": differing, "pareto": False}
+    return {
+        **common,
+        "camera": cam_name,
+        "image": f"{cam.width}x{cam.height}",
+        "builder": builder,
+        "mode": mode,
+        "brick_size": bs,
+        "step": step,
+        "ert": ert,
+        "build_ms": float(build_ms),
+        "render_ms": float(render_ms),
+        "frame_ms": float(frame_ms),
+        "samples": int(samples),
+        "path": path,
+        "bricks_nonempty": nonempty,
+        "bricks_total": total,
+        "rmse": err.rmse,
+        "max_abs": err.max_abs,
+        "psnr": err.psnr,
+        "frac_off": err.frac_off,
+        "equal_to_naive": differing == 0,
+        "pixels_differing_from_naive": differing,
+        "pareto": False,
+    }
 
 
 def pareto_front(rows, x: str = "frame_ms", y: str = "rmse", by=("dataset", "camera")) -> list[dict]:
@@ -238,7 +347,9 @@ def write_rows(rows, json_path=None, csv_path=None) -> None:
     """Writes rows as a JSON list and/or a CSV table (columns ``ROW_FIELDS``; None as empty)."""
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(json.dumps([{k: _plain(r.get(k)) for k in ROW_FIELDS} for r in rows], indent=1) + "\n")
+        Path(json_path).write_text(
+            json.dumps([{k: _plain(r.get(k)) for k in ROW_FIELDS} for r in rows], indent=1) + "\n"
+        )
     if csv_path is not None:
         Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
         with open(csv_path, "w", newline="") as f:

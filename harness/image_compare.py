@@ -1,4 +1,5 @@
 """Image comparison against the naive reference, and the PNGs the report shows (renders, differences)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,8 +21,12 @@ class ImageComparison:
 
     def as_row(self) -> dict:
         """Result-row fields."""
-        return {"image_equal": self.bitwise_equal, "max_abs_diff": self.max_abs_diff,
-                "differing_pixels": self.differing_pixels, "pixels": self.pixels}
+        return {
+            "image_equal": self.bitwise_equal,
+            "max_abs_diff": self.max_abs_diff,
+            "differing_pixels": self.differing_pixels,
+            "pixels": self.pixels,
+        }
 
 
 def compare_images(image: np.ndarray, reference: np.ndarray) -> ImageComparison:
@@ -84,8 +89,8 @@ def _halo(mask: np.ndarray, radius: int) -> np.ndarray:
     h, w = mask.shape
     for dy in range(-radius, radius + 1):
         for dx in range(-radius, radius + 1):
-            src = mask[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)]
-            grown[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)] |= src
+            src = mask[max(0, -dy) : h - max(0, dy), max(0, -dx) : w - max(0, dx)]
+            grown[max(0, dy) : h - max(0, -dy), max(0, dx) : w - max(0, -dx)] |= src
     return grown
 
 

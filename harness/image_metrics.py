@@ -4,6 +4,7 @@ All metrics are computed in float64 over the RGBA channels of images with values
 (peak 1 for PSNR). A pixel is "off" when the largest of its four channel differences exceeds
 1/255, one step of an 8-bit display.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,10 +18,11 @@ OFF_THRESHOLD = 1.0 / 255.0
 @dataclass(frozen=True)
 class ImageError:
     """Error of an image against a reference; ``psnr`` is inf for identical images."""
+
     rmse: float
     max_abs: float
     psnr: float
-    frac_off: float   # share of pixels whose largest channel difference exceeds 1/255
+    frac_off: float  # share of pixels whose largest channel difference exceeds 1/255
     pixels: int
 
     def as_dict(self) -> dict:

@@ -7,6 +7,7 @@ cannot open an off-screen context gives a reason, not a crash of the report. The
 ``brick_lo``/``brick_hi`` (voxel-space boxes), ``dims`` and, for trees, ``node_lo``/``node_hi``/
 ``node_depth`` and ``leaf_order`` (each brick's position in leaf order).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,20 +23,37 @@ NODE_DEPTH_SHOWN = 4
 WINDOW = (900, 720)
 # A vertical colour bar at the right edge, clear of the title (top left) and the orientation marker (lower
 # left), with integer labels (leaf order is a brick index).
-SCALAR_BAR = {"title": "brick order in the leaves", "color": "black", "vertical": True, "position_x": 0.86,
-              "position_y": 0.12, "width": 0.05, "height": 0.7, "fmt": "%.0f", "n_labels": 5,
-              "title_font_size": 14, "label_font_size": 12}
+SCALAR_BAR = {
+    "title": "brick order in the leaves",
+    "color": "black",
+    "vertical": True,
+    "position_x": 0.86,
+    "position_y": 0.12,
+    "width": 0.05,
+    "height": 0.7,
+    "fmt": "%.0f",
+    "n_labels": 5,
+    "title_font_size": 14,
+    "label_font_size": 12,
+}
 
 
-def render_leaves_view(npz_path: str | os.PathLike, png_path: str | os.PathLike, title: str = "",
-                       timeout_s: float = 180.0) -> tuple[bool, str]:
+def render_leaves_view(
+    npz_path: str | os.PathLike, png_path: str | os.PathLike, title: str = "", timeout_s: float = 180.0
+) -> tuple[bool, str]:
     """Renders the view in a child process; returns (True, "") or (False, the reason it could not render)."""
     env = dict(os.environ)
     env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", EGL_WINDOW)
     cmd = [sys.executable, "-m", "harness.leaves_view", str(npz_path), str(png_path), "--title", title]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env,
-                              cwd=str(Path(__file__).resolve().parent.parent))
+        proc = subprocess.run(
+            cmd,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            env=env,
+            cwd=str(Path(__file__).resolve().parent.parent),
+        )
     except subprocess.TimeoutExpired:
         return False, f"pyvista did not finish within {timeout_s:.0f} s"
     if proc.returncode == 0 and Path(png_path).is_file():
@@ -87,13 +105,17 @@ def draw(npz_path: Path, png_path: Path, title: str) -> None:
         order = data["leaf_order"] if "leaf_order" in data else np.arange(lo.shape[0])
         grid.cell_data["leaf order"] = order.astype(np.float64)
         surface = grid.clean().extract_surface()
-        plotter.add_mesh(surface, scalars="leaf order", cmap="turbo", show_scalar_bar=True, opacity=1.0,
-                         scalar_bar_args=SCALAR_BAR)
+        plotter.add_mesh(
+            surface, scalars="leaf order", cmap="turbo", show_scalar_bar=True, opacity=1.0, scalar_bar_args=SCALAR_BAR
+        )
     if "node_lo" in data and data["node_lo"].shape[0]:
         depth = data["node_depth"]
         shown = depth == min(NODE_DEPTH_SHOWN, int(depth.max()))
-        plotter.add_mesh(_box_edges(data["node_lo"][shown].astype(np.float64), data["node_hi"][shown].astype(np.float64)),
-                         color="#222222", line_width=1.2)
+        plotter.add_mesh(
+            _box_edges(data["node_lo"][shown].astype(np.float64), data["node_hi"][shown].astype(np.float64)),
+            color="#222222",
+            line_width=1.2,
+        )
     if title:
         plotter.add_text(title, font_size=10, color="black")
     plotter.add_axes(color="black", xlabel="x", ylabel="y", zlabel="z")  # orientation marker, lower left

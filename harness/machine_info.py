@@ -1,4 +1,5 @@
 """Where a result came from: the machine (CPU, threads, GPU, driver) and the source commit (id, dirty flag)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -32,8 +33,13 @@ def _nvidia_smi() -> tuple[str, str]:
     if not exe:
         return NOT_AVAILABLE, NOT_AVAILABLE
     try:
-        out = subprocess.run([exe, "--query-gpu=name,driver_version", "--format=csv,noheader"], capture_output=True,
-                             text=True, timeout=20, check=True).stdout
+        out = subprocess.run(
+            [exe, "--query-gpu=name,driver_version", "--format=csv,noheader"],
+            capture_output=True,
+            text=True,
+            timeout=20,
+            check=True,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return NOT_AVAILABLE, NOT_AVAILABLE
     rows = [line.split(",") for line in out.strip().splitlines() if line.strip()]
@@ -76,10 +82,12 @@ def machine_info() -> dict:
 
 def commit_info(repo: Path = REPO_ROOT) -> dict:
     """{'commit': HEAD id or 'unknown', 'dirty': whether tracked or untracked, non-ignored files differ}."""
+
     def git(*args):
         """Output of a git command in the repository."""
-        return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=30,
-                              check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=30, check=True
+        ).stdout.strip()
 
     try:
         commit = git("rev-parse", "HEAD")

@@ -35,6 +35,7 @@ Sample rules:
   then interpolated), in float64: the same discrete sum as the engine, so the difference to an
   engine image is the engine's float32 rounding alone.
 """
+
 from __future__ import annotations
 
 import math
@@ -164,8 +165,18 @@ def _sample_plan(length, step, rule):
     return count, np.full_like(length, step)
 
 
-def render_reference(array, tf, camera, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), step=REFERENCE_STEP,
-                     rule="midpoint", pixels=None, max_block=DEFAULT_BLOCK, length_scale=1.0) -> np.ndarray:
+def render_reference(
+    array,
+    tf,
+    camera,
+    spacing=(1.0, 1.0, 1.0),
+    origin=(0.0, 0.0, 0.0),
+    step=REFERENCE_STEP,
+    rule="midpoint",
+    pixels=None,
+    max_block=DEFAULT_BLOCK,
+    length_scale=1.0,
+) -> np.ndarray:
     """Float64 RGBA image (H, W, 4) of ``array`` (nz, ny, nx) through ``tf`` from an engine ``camera``.
 
     ``tf`` is anything with ``table`` (N, 4) and ``domain`` (an engine.TransferFunction);
@@ -200,10 +211,11 @@ def render_reference(array, tf, camera, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.
         longest = int(count[order[start]])
         block = max(1, min(longest, max_block))
         rays = max(1, max_block // block)
-        group = order[start:start + rays]
+        group = order[start : start + rays]
         start += rays
-        out[group] = _march_group(flat, arr.shape, table, entry[group], dv[group], count[group], last[group],
-                                  step, rule, block)
+        out[group] = _march_group(
+            flat, arr.shape, table, entry[group], dv[group], count[group], last[group], step, rule, block
+        )
     p = camera.params()
     return out if pixels is not None else out.reshape(int(p["height"]), int(p["width"]), 4)
 

@@ -10,6 +10,7 @@ bars are half the IQR of all repeats of all views pooled, so they include the sp
 views. The timing-statistics section gives median, IQR, min and repeat count per scene and
 flags configurations stopped on a cap or with bimodal repeats (harness.report_stats).
 """
+
 from __future__ import annotations
 
 import json
@@ -30,26 +31,76 @@ from harness.results_store import STATUS_OK, latest_rows, read_results
 
 LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
 TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
-SCENE_COLUMNS = ("dataset", "size", "dims", "dtype", "seed", "tf", "builder", "builder_name", "builder_options",
-                 "backend", "mode", "brick_size", "step", "ert", "image_w", "image_h", "camera")
-VIEW_SET_COLUMNS = ("dataset", "size", "dtype", "seed", "backend", "brick_size", "step", "ert", "image_w", "image_h",
-                    "camera")
-MACHINE_COLUMNS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "backends", "os", "python",
-                   "gpu_device", "cpu_workers_on_host")  # the last two: cluster rows only (harness.cluster)
-SECTIONS = (("Headline", "headline"), ("Run", "run"),
-            ("Table 1: LBVH and cell-grid construction and frame times", "table1"),
-            ("Figure 3: LBVH phases per size", "figure3"), ("Figure 4: construction vs rendering", "figure4"),
-            ("Builder comparison", "builders"), ("Timing statistics", "timing"), ("Image equality", "equality"),
-            ("Run time against error", "runtime-error"), ("Numerical stability", "stability"), ("Gallery", "gallery"),
-            ("3-D view of bricks and BVH leaves", "leaves"), ("Machine and commit", "machine"))
+SCENE_COLUMNS = (
+    "dataset",
+    "size",
+    "dims",
+    "dtype",
+    "seed",
+    "tf",
+    "builder",
+    "builder_name",
+    "builder_options",
+    "backend",
+    "mode",
+    "brick_size",
+    "step",
+    "ert",
+    "image_w",
+    "image_h",
+    "camera",
+)
+VIEW_SET_COLUMNS = (
+    "dataset",
+    "size",
+    "dtype",
+    "seed",
+    "backend",
+    "brick_size",
+    "step",
+    "ert",
+    "image_w",
+    "image_h",
+    "camera",
+)
+MACHINE_COLUMNS = (
+    "hostname",
+    "cpu",
+    "cpu_count",
+    "engine_threads",
+    "gpu",
+    "gpu_driver",
+    "backends",
+    "os",
+    "python",
+    "gpu_device",
+    "cpu_workers_on_host",
+)  # the last two: cluster rows only (harness.cluster)
+SECTIONS = (
+    ("Headline", "headline"),
+    ("Run", "run"),
+    ("Table 1: LBVH and cell-grid construction and frame times", "table1"),
+    ("Figure 3: LBVH phases per size", "figure3"),
+    ("Figure 4: construction vs rendering", "figure4"),
+    ("Builder comparison", "builders"),
+    ("Timing statistics", "timing"),
+    ("Image equality", "equality"),
+    ("Run time against error", "runtime-error"),
+    ("Numerical stability", "stability"),
+    ("Gallery", "gallery"),
+    ("3-D view of bricks and BVH leaves", "leaves"),
+    ("Machine and commit", "machine"),
+)
 NOT_MEASURED = "n/m"
 MAX_LEAF_VIEWS = 4
 FIGURES_DIR = "figures"
-SPREAD_LEGEND = ("'a ± b': a is the mean over views of the per-view medians, b half the IQR of all repeats of all "
-                 "views pooled (so it includes the spread between views). Flags: 'cap k/v', k of v views stopped on "
-                 "the time cap or the repeat limit rather than on the spread rule; 'bimodal', a timing's max/min "
-                 f"over one configuration's repeats exceeds {report_stats.BIMODAL_FACTOR:g}x (see Timing "
-                 "statistics).")
+SPREAD_LEGEND = (
+    "'a ± b': a is the mean over views of the per-view medians, b half the IQR of all repeats of all "
+    "views pooled (so it includes the spread between views). Flags: 'cap k/v', k of v views stopped on "
+    "the time cap or the repeat limit rather than on the spread rule; 'bimodal', a timing's max/min "
+    f"over one configuration's repeats exceeds {report_stats.BIMODAL_FACTOR:g}x (see Timing "
+    "statistics)."
+)
 
 
 @dataclass
@@ -130,9 +181,14 @@ def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) ->
     Also the lowest and highest per-view median, the views stopped on a cap and the bimodal flags."""
     if configs.empty:
         return pd.DataFrame()
-    numeric = [c for c in configs.columns if c.startswith("phase_") or c in TIMING_COLUMNS
-               or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS)
-               or c in ("samples", "rays_hit", "fetches", "box_tests", "leaves_visited", "rays_in_volume")]
+    numeric = [
+        c
+        for c in configs.columns
+        if c.startswith("phase_")
+        or c in TIMING_COLUMNS
+        or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS)
+        or c in ("samples", "rays_hit", "fetches", "box_tests", "leaves_visited", "rays_in_volume")
+    ]
     frame = configs.copy()
     for col in numeric:
         frame[col] = pd.to_numeric(frame[col], errors="coerce")
@@ -146,10 +202,12 @@ def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) ->
     out["repeats_equal"] = grouped["repeats_equal"].sum()
     out["max_abs_diff"] = grouped["max_abs_diff"].max()
     out["differing_pixels"] = grouped["differing_pixels"].max()
-    out["capped_views"] = grouped["stop_reason"].agg(lambda v: sum(report_stats.capped(x) for x in v)) \
-        if "stop_reason" in frame else 0
-    out["bimodal"] = grouped["bimodal"].agg(lambda v: "; ".join(dict.fromkeys(x for x in v if x))) \
-        if "bimodal" in frame else ""
+    out["capped_views"] = (
+        grouped["stop_reason"].agg(lambda v: sum(report_stats.capped(x) for x in v)) if "stop_reason" in frame else 0
+    )
+    out["bimodal"] = (
+        grouped["bimodal"].agg(lambda v: "; ".join(dict.fromkeys(x for x in v if x))) if "bimodal" in frame else ""
+    )
     timings = [c for c in TIMING_COLUMNS if c in frame]
     out = out.join(report_stats.view_median_range(frame, list(SCENE_COLUMNS), timings))
     if ok_rows is not None and not ok_rows.empty:
@@ -174,8 +232,7 @@ def primary_scenes(scenes: pd.DataFrame) -> pd.DataFrame:
 def _setting_caption(scenes: pd.DataFrame) -> str:
     """'step 0.5 voxel, early termination at 0.99' for the settings present in scenes."""
     pairs = sorted({(float(s), float(e)) for s, e in zip(scenes["step"], scenes["ert"])})
-    return "; ".join(f"step {s:g} voxel, early termination {'off' if not e else f'at opacity {e:g}'}"
-                     for s, e in pairs)
+    return "; ".join(f"step {s:g} voxel, early termination {'off' if not e else f'at opacity {e:g}'}" for s, e in pairs)
 
 
 def _key(row, columns) -> tuple:
@@ -212,13 +269,25 @@ def headline_winners(scenes: pd.DataFrame) -> list[dict]:
             continue
         best = accel.iloc[0]
         half = lambda r: (r.get("frame_ms_iqr") or 0.0) / 2  # noqa: E731
-        row = {"dataset": dataset, "size": size, "dims": dims, "backend": backend, "winner": _builder_mode(best),
-               "frame_ms": float(best["frame_ms"]), "naive_ms": float(naive["frame_ms"].iloc[0]) if len(naive) else None,
-               "runner_up": None, "runner_up_ms": None, "tie": False}
+        row = {
+            "dataset": dataset,
+            "size": size,
+            "dims": dims,
+            "backend": backend,
+            "winner": _builder_mode(best),
+            "frame_ms": float(best["frame_ms"]),
+            "naive_ms": float(naive["frame_ms"].iloc[0]) if len(naive) else None,
+            "runner_up": None,
+            "runner_up_ms": None,
+            "tie": False,
+        }
         if len(accel) > 1:
             second = accel.iloc[1]
-            row.update(runner_up=_builder_mode(second), runner_up_ms=float(second["frame_ms"]),
-                       tie=bool(best["frame_ms"] + half(best) >= second["frame_ms"] - half(second)))
+            row.update(
+                runner_up=_builder_mode(second),
+                runner_up_ms=float(second["frame_ms"]),
+                tie=bool(best["frame_ms"] + half(best) >= second["frame_ms"] - half(second)),
+            )
         out.append(row)
     return sorted(out, key=lambda r: (r["dataset"], float(r["size"]), r["backend"]))
 
@@ -236,20 +305,26 @@ def equality_line(configs: pd.DataFrame) -> str:
     n_exact, n_exact_equal = int(exact.sum()), int((exact & equal).sum())
     builders = sorted(set(accel.loc[exact, "builder"]))
     if n_exact and n_exact_equal == n_exact:
-        text = f"All {n_exact} range/vote configurations (every view) of {', '.join(builders)} give images " \
-               "bit-identical to naive marching"
+        text = (
+            f"All {n_exact} range/vote configurations (every view) of {', '.join(builders)} give images "
+            "bit-identical to naive marching"
+        )
     elif n_exact:
-        text = (f"{n_exact - n_exact_equal} of {n_exact} range/vote configurations DIFFER from naive marching "
-                "(they must not: see Image equality)")
+        text = (
+            f"{n_exact - n_exact_equal} of {n_exact} range/vote configurations DIFFER from naive marching "
+            "(they must not: see Image equality)"
+        )
     else:
         text = "No range/vote configurations in these results"
     paper = accel[accel["mode"] == "paper"]
     if len(paper):
         differ = paper[paper["repeats_equal"] < paper["repeats_measured"]]
         if len(differ):
-            text += (f"; {len(differ)} of {len(paper)} paper-mode configurations differ "
-                     f"({fmt(differ['differing_pixels'].max())} px at most, max abs "
-                     f"{fmt(differ['max_abs_diff'].max())})")
+            text += (
+                f"; {len(differ)} of {len(paper)} paper-mode configurations differ "
+                f"({fmt(differ['differing_pixels'].max())} px at most, max abs "
+                f"{fmt(differ['max_abs_diff'].max())})"
+            )
         else:
             text += f"; all {len(paper)} paper-mode configurations are bit-identical too"
     return text + "."
@@ -268,57 +343,108 @@ def _headline_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame)
     if not winners:
         sec.add(Paragraph("No accelerated configuration under the sparse preset: no frame to win.", note=True))
     for w in winners:
-        versus = [f"{_times(w['frame_ms'], w['naive_ms'])} naive ({fmt(w['naive_ms'])} ms)"
-                  if w["naive_ms"] else "naive not measured"]
+        versus = [
+            f"{_times(w['frame_ms'], w['naive_ms'])} naive ({fmt(w['naive_ms'])} ms)"
+            if w["naive_ms"]
+            else "naive not measured"
+        ]
         if w["runner_up"]:
             margin = w["runner_up_ms"] / w["frame_ms"]
-            versus.append(f"{fmt(margin)}x ahead of the runner-up {w['runner_up']} ({fmt(w['runner_up_ms'])} ms"
-                          + (", within the spread: a tie)" if w["tie"] else ")"))
-        sec.add(Paragraph(f"{w['dataset']} {w['dims']} ({w['backend']}): {w['winner']} wins the frame at "
-                          f"{fmt(w['frame_ms'])} ms, " + " and ".join(versus) + "."))
+            versus.append(
+                f"{fmt(margin)}x ahead of the runner-up {w['runner_up']} ({fmt(w['runner_up_ms'])} ms"
+                + (", within the spread: a tie)" if w["tie"] else ")")
+            )
+        sec.add(
+            Paragraph(
+                f"{w['dataset']} {w['dims']} ({w['backend']}): {w['winner']} wins the frame at "
+                f"{fmt(w['frame_ms'])} ms, " + " and ".join(versus) + "."
+            )
+        )
     sec.add(Paragraph(equality_line(configs)))
-    sec.add(Paragraph("Frame = build + render, sparse preset, each volume's main sampling setting, mean over views "
-                      "(Table 1 and the builder comparison have the details; Timing statistics the spread)."))
+    sec.add(
+        Paragraph(
+            "Frame = build + render, sparse preset, each volume's main sampling setting, mean over views "
+            "(Table 1 and the builder comparison have the details; Timing statistics the spread)."
+        )
+    )
 
 
 def _run_section(sec: Section, rows: pd.DataFrame, latest: pd.DataFrame, configs: pd.DataFrame) -> None:
     """Suites, runs, counts, timing policy, and failed configurations."""
-    runs = rows.groupby("run_id").agg(suite=("suite", "first"), first=("measured_at", "min"),
-                                      last=("measured_at", "max"), rows=("config_key", "size")).reset_index()
+    runs = (
+        rows.groupby("run_id")
+        .agg(
+            suite=("suite", "first"),
+            first=("measured_at", "min"),
+            last=("measured_at", "max"),
+            rows=("config_key", "size"),
+        )
+        .reset_index()
+    )
     ok = latest[latest["status"] == STATUS_OK]
     failed = latest[latest["status"] != STATUS_OK].drop_duplicates("config_key")
-    sec.add(Paragraph(f"{configs.shape[0]} configurations measured ({len(ok)} timed repeats), {len(failed)} failed, "
-                      f"from {len(runs)} run(s) of suite(s) {', '.join(sorted(rows['suite'].astype(str).unique()))}. "
-                      "Each configuration's latest run is used. A frame is one build of the accelerator plus one "
-                      "render; timings are medians over repeats, averaged over views."))
-    sec.add(Table(["run", "suite", "first row", "last row", "rows"],
-                  [[r.run_id, r.suite, r.first, r.last, r.rows] for r in runs.itertuples()], "Runs in the store"))
+    sec.add(
+        Paragraph(
+            f"{configs.shape[0]} configurations measured ({len(ok)} timed repeats), {len(failed)} failed, "
+            f"from {len(runs)} run(s) of suite(s) {', '.join(sorted(rows['suite'].astype(str).unique()))}. "
+            "Each configuration's latest run is used. A frame is one build of the accelerator plus one "
+            "render; timings are medians over repeats, averaged over views."
+        )
+    )
+    sec.add(
+        Table(
+            ["run", "suite", "first row", "last row", "rows"],
+            [[r.run_id, r.suite, r.first, r.last, r.rows] for r in runs.itertuples()],
+            "Runs in the store",
+        )
+    )
     if "timing_policy" in rows:
         policies = sorted(set(rows["timing_policy"].dropna().astype(str)))
         for policy in policies:
             p = json.loads(policy)
-            sec.add(Paragraph(
-                f"Timing method: {p['warmup']} warm-up frame(s), then repeats until IQR/median of {p['key']} is under "
-                f"{100 * p['target_spread']:g} % (at least {p['min_repeats']}, at most {p['max_repeats']} repeats, "
-                f"or until {p['time_cap_s']:g} s per configuration). Generation and upload are outside every "
-                "frame; GPU phases and renders are timed with device events by the engine."))
+            sec.add(
+                Paragraph(
+                    f"Timing method: {p['warmup']} warm-up frame(s), then repeats until IQR/median of {p['key']} is under "
+                    f"{100 * p['target_spread']:g} % (at least {p['min_repeats']}, at most {p['max_repeats']} repeats, "
+                    f"or until {p['time_cap_s']:g} s per configuration). Generation and upload are outside every "
+                    "frame; GPU phases and renders are timed with device events by the engine."
+                )
+            )
     if not configs.empty and "stop_reason" in configs:
         reasons = configs["stop_reason"].value_counts()
         sec.add(Paragraph("Repeats stopped by: " + ", ".join(f"{k} ({v})" for k, v in reasons.items()) + "."))
     shared = shared_cpu_rows(latest)
     if len(shared):
         hosts = shared.groupby("hostname")["cpu_workers_on_host"].max()
-        sec.add(Paragraph(
-            f"Shared CPU: {shared['config_key'].nunique()} cpu-backend configurations were timed while several "
-            "cluster workers of their host could time cpu configurations at once ("
-            + ", ".join(f"{h}: {int(n)} workers" for h, n in hosts.items())
-            + "; `bvhbench run --cluster` with --cpu-workers-per-host above 1). Their timings disturb each other; "
-            "the rows carry cpu_workers_on_host."))
+        sec.add(
+            Paragraph(
+                f"Shared CPU: {shared['config_key'].nunique()} cpu-backend configurations were timed while several "
+                "cluster workers of their host could time cpu configurations at once ("
+                + ", ".join(f"{h}: {int(n)} workers" for h, n in hosts.items())
+                + "; `bvhbench run --cluster` with --cpu-workers-per-host above 1). Their timings disturb each other; "
+                "the rows carry cpu_workers_on_host."
+            )
+        )
     if len(failed):
-        sec.add(Table(["dataset", "size", "tf", "builder", "mode", "backend", "rotation", "error"],
-                      [[r["dataset"], r["size"], r["tf"], r["builder"], r["mode"], r["backend"],
-                        f"({r['rot_x']:g}, {r['rot_y']:g}, {r['rot_z']:g})", r["error"]]
-                       for _, r in failed.iterrows()], "Failed configurations (no timings; the reason is recorded)"))
+        sec.add(
+            Table(
+                ["dataset", "size", "tf", "builder", "mode", "backend", "rotation", "error"],
+                [
+                    [
+                        r["dataset"],
+                        r["size"],
+                        r["tf"],
+                        r["builder"],
+                        r["mode"],
+                        r["backend"],
+                        f"({r['rot_x']:g}, {r['rot_y']:g}, {r['rot_z']:g})",
+                        r["error"],
+                    ]
+                    for _, r in failed.iterrows()
+                ],
+                "Failed configurations (no timings; the reason is recorded)",
+            )
+        )
 
 
 def shared_cpu_rows(rows: pd.DataFrame) -> pd.DataFrame:
@@ -337,7 +463,8 @@ def _grid_rows(scenes: pd.DataFrame) -> pd.Series:
 def _table1_order(scenes: pd.DataFrame) -> pd.DataFrame:
     """Table 1's rows in reading order: per dataset, size and backend, the LBVH's modes, then the grids."""
     return scenes.assign(_v=scenes["size"].astype(float), _g=_grid_rows(scenes)).sort_values(
-        ["dataset", "_v", "backend", "_g", "builder", "mode"], kind="stable")
+        ["dataset", "_v", "backend", "_g", "builder", "mode"], kind="stable"
+    )
 
 
 def _frame_vs_fastest(rows: pd.DataFrame) -> dict:
@@ -360,8 +487,9 @@ def _frame_vs_fastest(rows: pd.DataFrame) -> dict:
 def _per_ray_cell(r) -> str:
     """'fetches / leaves / samples' per ray entering the volume, n/m where not recorded."""
     per = _per_ray(r)
-    return " / ".join(NOT_MEASURED if math.isnan(per[k]) else fmt(per[k]) for k in ("fetches", "leaves_visited",
-                                                                                    "samples"))
+    return " / ".join(
+        NOT_MEASURED if math.isnan(per[k]) else fmt(per[k]) for k in ("fetches", "leaves_visited", "samples")
+    )
 
 
 def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
@@ -373,10 +501,11 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
     scenes = primary_scenes(scenes)
     sparse = scenes["tf"] == "sparse"
     lbvh = scenes[_plain_lbvh(scenes) & sparse]
-    naive = {_key(r, VIEW_SET_COLUMNS): r for _, r in scenes[(scenes["builder_name"] == "naive")
-                                                               & sparse].iterrows()}
-    dense = {_key(r, VIEW_SET_COLUMNS + ("builder", "mode")): r
-             for _, r in scenes[(_plain_lbvh(scenes) | _grid_rows(scenes)) & (scenes["tf"] == "dense")].iterrows()}
+    naive = {_key(r, VIEW_SET_COLUMNS): r for _, r in scenes[(scenes["builder_name"] == "naive") & sparse].iterrows()}
+    dense = {
+        _key(r, VIEW_SET_COLUMNS + ("builder", "mode")): r
+        for _, r in scenes[(_plain_lbvh(scenes) | _grid_rows(scenes)) & (scenes["tf"] == "dense")].iterrows()
+    }
     if lbvh.empty:
         sec.add(Paragraph("No LBVH rows with the sparse transfer function in these results.", note=True))
         return
@@ -387,29 +516,59 @@ def _table1_section(sec: Section, scenes: pd.DataFrame) -> None:
         n = naive.get(_key(r, VIEW_SET_COLUMNS))
         d = dense.get(_key(r, VIEW_SET_COLUMNS + ("builder", "mode")))
         nonempty = r["bricks_nonempty"] / r["bricks_total"] if r.get("bricks_total") else float("nan")
-        body.append([r["dataset"], r["dims"], r["backend"], _builder_mode(r), int(r["views"]),
-                     f"{100 * nonempty:.1f}%", fmt_iqr(r["build_ms"], r["build_ms_iqr"]), fmt(r["render_ms"]),
-                     fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]), versus[idx],
-                     fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
-                     fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
-                     f"{_speedup(n, 'render_ms', r['render_ms'])} / {_speedup(n, 'frame_ms', r['frame_ms'])}",
-                     _per_ray_cell(r), report_stats.flags(r)])
+        body.append(
+            [
+                r["dataset"],
+                r["dims"],
+                r["backend"],
+                _builder_mode(r),
+                int(r["views"]),
+                f"{100 * nonempty:.1f}%",
+                fmt_iqr(r["build_ms"], r["build_ms_iqr"]),
+                fmt(r["render_ms"]),
+                fmt_iqr(r["frame_ms"], r["frame_ms_iqr"]),
+                versus[idx],
+                fmt(n["frame_ms"]) if n is not None else NOT_MEASURED,
+                fmt(d["frame_ms"]) if d is not None else NOT_MEASURED,
+                f"{_speedup(n, 'render_ms', r['render_ms'])} / {_speedup(n, 'frame_ms', r['frame_ms'])}",
+                _per_ray_cell(r),
+                report_stats.flags(r),
+            ]
+        )
     images = ", ".join(dict.fromkeys(_image(r) for _, r in rows.iterrows()))
-    sec.add(Table(["dataset", "dims", "backend", "structure/mode", "views", "non-empty bricks",
-                   "construction ms", "render ms", "total frame ms", "frame vs fastest", "naive ms",
-                   "no-empty-space ms", "speed-up vs naive (render / frame)",
-                   "per ray: fetches / leaves / samples", "flags"], body,
-                  "Sparse transfer function. Structures: the LBVH (plain binary tree, every classification mode) "
-                  "and the cell grids (grid-dda: the brick grid as a macrocell grid, marched by a 3-D DDA; "
-                  "grid-distance<r>: the same with a Chebyshev distance field capped at r for multi-brick jumps). "
-                  "Construction: what a transfer-function change costs, i.e. the LBVH build or the grid rebuild "
-                  "(classification, cell bytes, distance passes). Total frame = construction + render (the paper "
-                  "rebuilds on every transfer-function change). Frame vs fastest: the row's frame over the fastest "
-                  "exact (range/vote) row of the same dataset, size and backend. No empty space: the same structure "
-                  "under the dense preset, every brick non-empty. Per ray entering the volume: node fetches (LBVH) "
-                  "or cell bytes read (grids); leaves entered or bricks marched; samples taken. "
-                  f"{SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. Images: {images}. "
-                  f"{_setting_caption(lbvh)}."))
+    sec.add(
+        Table(
+            [
+                "dataset",
+                "dims",
+                "backend",
+                "structure/mode",
+                "views",
+                "non-empty bricks",
+                "construction ms",
+                "render ms",
+                "total frame ms",
+                "frame vs fastest",
+                "naive ms",
+                "no-empty-space ms",
+                "speed-up vs naive (render / frame)",
+                "per ray: fetches / leaves / samples",
+                "flags",
+            ],
+            body,
+            "Sparse transfer function. Structures: the LBVH (plain binary tree, every classification mode) "
+            "and the cell grids (grid-dda: the brick grid as a macrocell grid, marched by a 3-D DDA; "
+            "grid-distance<r>: the same with a Chebyshev distance field capped at r for multi-brick jumps). "
+            "Construction: what a transfer-function change costs, i.e. the LBVH build or the grid rebuild "
+            "(classification, cell bytes, distance passes). Total frame = construction + render (the paper "
+            "rebuilds on every transfer-function change). Frame vs fastest: the row's frame over the fastest "
+            "exact (range/vote) row of the same dataset, size and backend. No empty space: the same structure "
+            "under the dense preset, every brick non-empty. Per ray entering the volume: node fetches (LBVH) "
+            "or cell bytes read (grids); leaves entered or bricks marched; samples taken. "
+            f"{SPREAD_LEGEND} {NOT_MEASURED}: not measured by the suite. Images: {images}. "
+            f"{_setting_caption(lbvh)}.",
+        )
+    )
 
 
 def _plain_lbvh(scenes: pd.DataFrame) -> pd.Series:
@@ -435,10 +594,24 @@ def _figure3_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     phases = [p for p in LBVH_PHASES if f"phase_{p}_ms" in lbvh]
     path = report_figures.plot_phase_breakdown(lbvh, phases, out_dir / FIGURES_DIR / "figure3_phases.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "LBVH phase times per volume size (sparse preset; median over "
-                   "repeats, mean over views); error bars on the total: half the IQR of the build time over all repeats of all views"))
-    body = [[r["dataset"], r["dims"], r["backend"], r["mode"], *[fmt(r[f"phase_{p}_ms"]) for p in phases],
-             fmt(r["build_ms"])] for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
+    sec.add(
+        Figure(
+            str(path.relative_to(out_dir)),
+            "LBVH phase times per volume size (sparse preset; median over "
+            "repeats, mean over views); error bars on the total: half the IQR of the build time over all repeats of all views",
+        )
+    )
+    body = [
+        [
+            r["dataset"],
+            r["dims"],
+            r["backend"],
+            r["mode"],
+            *[fmt(r[f"phase_{p}_ms"]) for p in phases],
+            fmt(r["build_ms"]),
+        ]
+        for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()
+    ]
     sec.add(Table(["dataset", "dims", "backend", "mode", *phases, "total"], body, "Phase medians (ms)"))
 
 
@@ -451,9 +624,18 @@ def _figure4_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures:
     path = report_figures.plot_build_render_share(lbvh, out_dir / FIGURES_DIR / "figure4_share.png")
     figures.append(path)
     sec.add(Figure(str(path.relative_to(out_dir)), "Share of construction and rendering in the LBVH frame time"))
-    body = [[r["dataset"], r["dims"], r["backend"], r["mode"], fmt(r["build_ms"]), fmt(r["render_ms"]),
-             f"{100 * r['build_ms'] / r['frame_ms']:.1f}%"]
-            for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()]
+    body = [
+        [
+            r["dataset"],
+            r["dims"],
+            r["backend"],
+            r["mode"],
+            fmt(r["build_ms"]),
+            fmt(r["render_ms"]),
+            f"{100 * r['build_ms'] / r['frame_ms']:.1f}%",
+        ]
+        for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()
+    ]
     sec.add(Table(["dataset", "dims", "backend", "mode", "construction ms", "render ms", "construction share"], body))
 
 
@@ -518,31 +700,47 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
     view = view[view["tf"] != "dense"] if (view["tf"] != "dense").any() else view
     path = report_figures.plot_builder_comparison(view, out_dir / FIGURES_DIR / "builders.png")
     figures.append(path)
-    sec.add(Figure(str(path.relative_to(out_dir)), "Build and render time per builder (log scale): median over "
-                   "repeats, mean over views; error bars: half the IQR of all repeats of all views"))
+    sec.add(
+        Figure(
+            str(path.relative_to(out_dir)),
+            "Build and render time per builder (log scale): median over "
+            "repeats, mean over views; error bars: half the IQR of all repeats of all views",
+        )
+    )
     naive = {_key(r, VIEW_SET_COLUMNS + ("tf",)): r for _, r in view[view["builder_name"] == "naive"].iterrows()}
     for (dataset, dims, backend, tf), sub in view.groupby(["dataset", "dims", "backend", "tf"], sort=True):
         ordered = sub.sort_values(["builder", "mode"])
         for part, columns in BUILDER_TABLES:
-            body = [[cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in columns]
-                    for _, r in ordered.iterrows()]
-            sec.add(Table([header for header, _ in columns], body,
-                          f"{dataset} {dims}, {tf} preset, {backend}: {part}. {_image(sub.iloc[0])}, "
-                          f"{int(sub['views'].max())} view(s), {_setting_caption(sub)}."))
+            body = [
+                [cell(r, naive.get(_key(r, VIEW_SET_COLUMNS + ("tf",)))) for _, cell in columns]
+                for _, r in ordered.iterrows()
+            ]
+            sec.add(
+                Table(
+                    [header for header, _ in columns],
+                    body,
+                    f"{dataset} {dims}, {tf} preset, {backend}: {part}. {_image(sub.iloc[0])}, "
+                    f"{int(sub['views'].max())} view(s), {_setting_caption(sub)}.",
+                )
+            )
     sec.add(Paragraph(SPREAD_LEGEND))
-    sec.add(Paragraph("Build ms is the construction proper: all LBVH phases; classify + rtcBuildBVH for embree-sah "
-                      "(Embree's own SAH tree, imported and rendered by the engine's traversal like the others); "
-                      "classify + commit for embree-recast (Embree's ray-tracing scene, enumerated by recasting rays "
-                      "from Python: it measures that loop, not a tree); classify + "
-                      "the obvhs builder call (process start, file I/O and import listed apart in the rows); "
-                      "classify + cell bytes + distance passes for the cell grids (grid-dda, grid-distance), all "
-                      "PLOC phases for ploc-r<radius>. Embree's "
-                      "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
-                      "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
-                      "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken; "
-                      "for the cell grids, cell bytes read, DDA steps (events and jumps) and bricks marched. "
-                      "Render path: the path that drew the image; 'auto' marks the engine's choice by its cost model "
-                      "from a probe of the image (naive marching or the tree), 'forced' a path the caller fixed."))
+    sec.add(
+        Paragraph(
+            "Build ms is the construction proper: all LBVH phases; classify + rtcBuildBVH for embree-sah "
+            "(Embree's own SAH tree, imported and rendered by the engine's traversal like the others); "
+            "classify + commit for embree-recast (Embree's ray-tracing scene, enumerated by recasting rays "
+            "from Python: it measures that loop, not a tree); classify + "
+            "the obvhs builder call (process start, file I/O and import listed apart in the rows); "
+            "classify + cell bytes + distance passes for the cell grids (grid-dda, grid-distance), all "
+            "PLOC phases for ploc-r<radius>. Embree's "
+            "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
+            "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
+            "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken; "
+            "for the cell grids, cell bytes read, DDA steps (events and jumps) and bricks marched. "
+            "Render path: the path that drew the image; 'auto' marks the engine's choice by its cost model "
+            "from a probe of the image (naive marching or the tree), 'forced' a path the caller fixed."
+        )
+    )
 
 
 PER_RAY_COUNTERS = ("fetches", "box_tests", "leaves_visited", "samples")
@@ -573,36 +771,114 @@ def _timing_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -
         sec.add(Paragraph("No successful rows: no repeat statistics.", note=True))
         return
     interleaved = configs["interleaved"].max() if "interleaved" in configs else float("nan")
-    sec.add(Paragraph("Repeats of the configurations of one view (every builder and mode) are interleaved, A B C A B "
-                      "C ..., so drift of the machine falls on all of them alike"
-                      + (f" (up to {int(interleaved)} per round in these results)." if interleaved == interleaved
-                         else "; these results predate interleaving (measured one configuration after another).")))
-    reasons = configs.groupby(list(SCENE_COLUMNS), sort=False, dropna=False)["stop_reason"].agg(
-        lambda v: ", ".join(f"{k} {n}" for k, n in v.value_counts().items())) if "stop_reason" in configs else None
+    sec.add(
+        Paragraph(
+            "Repeats of the configurations of one view (every builder and mode) are interleaved, A B C A B "
+            "C ..., so drift of the machine falls on all of them alike"
+            + (
+                f" (up to {int(interleaved)} per round in these results)."
+                if interleaved == interleaved
+                else "; these results predate interleaving (measured one configuration after another)."
+            )
+        )
+    )
+    reasons = (
+        configs.groupby(list(SCENE_COLUMNS), sort=False, dropna=False)["stop_reason"].agg(
+            lambda v: ", ".join(f"{k} {n}" for k, n in v.value_counts().items())
+        )
+        if "stop_reason" in configs
+        else None
+    )
     body = []
     for _, r in scenes.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step", "ert"]).iterrows():
         why = reasons.get(_key(r, SCENE_COLUMNS), "") if reasons is not None else ""
-        body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
-                     fmt_param(r["ert"]), int(r["views"]), fmt(r.get("frame_ms_n")), fmt(r["frame_ms"]),
-                     fmt(r.get("frame_ms_iqr")), fmt(r.get("frame_ms_min")),
-                     f"{fmt(r.get('frame_ms_view_lo'))} – {fmt(r.get('frame_ms_view_hi'))}", why,
-                     report_stats.flags(r)])
-    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "views", "repeats",
-                   "frame ms (mean of view medians)", "IQR (all repeats)", "min", "view medians", "stopped by",
-                   "flags"], body, f"Frame time per scene. {SPREAD_LEGEND}"))
+        body.append(
+            [
+                r["dataset"],
+                r["dims"],
+                r["tf"],
+                r["backend"],
+                r["builder"],
+                r["mode"],
+                fmt_param(r["step"]),
+                fmt_param(r["ert"]),
+                int(r["views"]),
+                fmt(r.get("frame_ms_n")),
+                fmt(r["frame_ms"]),
+                fmt(r.get("frame_ms_iqr")),
+                fmt(r.get("frame_ms_min")),
+                f"{fmt(r.get('frame_ms_view_lo'))} – {fmt(r.get('frame_ms_view_hi'))}",
+                why,
+                report_stats.flags(r),
+            ]
+        )
+    sec.add(
+        Table(
+            [
+                "dataset",
+                "dims",
+                "tf",
+                "backend",
+                "builder",
+                "mode",
+                "step",
+                "ert",
+                "views",
+                "repeats",
+                "frame ms (mean of view medians)",
+                "IQR (all repeats)",
+                "min",
+                "view medians",
+                "stopped by",
+                "flags",
+            ],
+            body,
+            f"Frame time per scene. {SPREAD_LEGEND}",
+        )
+    )
     bimodal = configs[configs["bimodal"].astype(str) != ""] if "bimodal" in configs else configs.iloc[:0]
     if bimodal.empty:
-        sec.add(Paragraph(f"No configuration has bimodal repeats (max/min over "
-                          f"{report_stats.BIMODAL_FACTOR:g}x in any timing or phase)."))
+        sec.add(
+            Paragraph(
+                f"No configuration has bimodal repeats (max/min over "
+                f"{report_stats.BIMODAL_FACTOR:g}x in any timing or phase)."
+            )
+        )
         return
-    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "rotation", "repeats", "stopped by",
-                   "bimodal timings (max/min)"],
-                  [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"],
-                    f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", int(r["repeats_measured"]), r.get("stop_reason"),
-                    r["bimodal"]] for _, r in bimodal.iterrows()],
-                  f"Configurations whose repeats are bimodal: a timing's max/min over the repeats exceeds "
-                  f"{report_stats.BIMODAL_FACTOR:g}x, so its median is not a stable number (a stall, a background "
-                  "job, a cold cache)"))
+    sec.add(
+        Table(
+            [
+                "dataset",
+                "dims",
+                "tf",
+                "backend",
+                "builder",
+                "mode",
+                "rotation",
+                "repeats",
+                "stopped by",
+                "bimodal timings (max/min)",
+            ],
+            [
+                [
+                    r["dataset"],
+                    r["dims"],
+                    r["tf"],
+                    r["backend"],
+                    r["builder"],
+                    r["mode"],
+                    f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
+                    int(r["repeats_measured"]),
+                    r.get("stop_reason"),
+                    r["bimodal"],
+                ]
+                for _, r in bimodal.iterrows()
+            ],
+            f"Configurations whose repeats are bimodal: a timing's max/min over the repeats exceeds "
+            f"{report_stats.BIMODAL_FACTOR:g}x, so its median is not a stable number (a stall, a background "
+            "job, a cold cache)",
+        )
+    )
 
 
 def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -611,32 +887,79 @@ def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame,
     if accel.empty:
         sec.add(Paragraph("No accelerated configurations in these results: nothing to compare with naive.", note=True))
         return
-    body = [[r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
-             fmt_param(r["ert"]), f"{int(r['views_equal'])}/{int(r['views'])}", f"{int(r['repeats_equal'])}/{int(r['repeats_measured'])}",
-             fmt(r["max_abs_diff"]), fmt(r["differing_pixels"])]
-            for _, r in accel.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step",
-                                           "ert"]).iterrows()]
-    sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "views equal", "repeats equal",
-                   "max abs diff", "max differing pixels"], body,
-                  "Every repeat's image against the naive image of the same view, bit for bit"))
+    body = [
+        [
+            r["dataset"],
+            r["dims"],
+            r["tf"],
+            r["backend"],
+            r["builder"],
+            r["mode"],
+            fmt_param(r["step"]),
+            fmt_param(r["ert"]),
+            f"{int(r['views_equal'])}/{int(r['views'])}",
+            f"{int(r['repeats_equal'])}/{int(r['repeats_measured'])}",
+            fmt(r["max_abs_diff"]),
+            fmt(r["differing_pixels"]),
+        ]
+        for _, r in accel.sort_values(["dataset", "size", "tf", "backend", "builder", "mode", "step", "ert"]).iterrows()
+    ]
+    sec.add(
+        Table(
+            [
+                "dataset",
+                "dims",
+                "tf",
+                "backend",
+                "builder",
+                "mode",
+                "step",
+                "ert",
+                "views equal",
+                "repeats equal",
+                "max abs diff",
+                "max differing pixels",
+            ],
+            body,
+            "Every repeat's image against the naive image of the same view, bit for bit",
+        )
+    )
     unequal = configs[(configs["builder_name"] != "naive") & (configs["repeats_equal"] < configs["repeats_measured"])]
-    diffs = [(p, r) for p, r in ((r.get("diff_png"), r) for _, r in unequal.iterrows())
-             if isinstance(p, str) and (out_dir / p).is_file()]
+    diffs = [
+        (p, r)
+        for p, r in ((r.get("diff_png"), r) for _, r in unequal.iterrows())
+        if isinstance(p, str) and (out_dir / p).is_file()
+    ]
     if unequal.empty:
         sec.add(Paragraph("Every accelerated image equals the naive image bit for bit: there is no difference image."))
         return
-    sec.add(Paragraph(f"{len(unequal)} configuration(s) differ from naive; {len(diffs)} difference image(s) stored "
-                      "(the run keeps a limited number). Panels: naive | accelerated | difference (black: equal; "
-                      "magenta: below 1/255; yellow to white: larger, scaled to the largest difference; dark red "
-                      "rings only mark where differing pixels are)."))
+    sec.add(
+        Paragraph(
+            f"{len(unequal)} configuration(s) differ from naive; {len(diffs)} difference image(s) stored "
+            "(the run keeps a limited number). Panels: naive | accelerated | difference (black: equal; "
+            "magenta: below 1/255; yellow to white: larger, scaled to the largest difference; dark red "
+            "rings only mark where differing pixels are)."
+        )
+    )
     if diffs:
-        sec.add(ImageGrid([(p, f"{r['dataset']}{r['size']} {r['tf']} {r['builder']}/{r['mode']} {r['backend']} "
-                               f"rot({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}): {fmt(r['differing_pixels'])} px, "
-                               f"max {fmt(r['max_abs_diff'])}") for p, r in diffs]))
+        sec.add(
+            ImageGrid(
+                [
+                    (
+                        p,
+                        f"{r['dataset']}{r['size']} {r['tf']} {r['builder']}/{r['mode']} {r['backend']} "
+                        f"rot({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}): {fmt(r['differing_pixels'])} px, "
+                        f"max {fmt(r['max_abs_diff'])}",
+                    )
+                    for p, r in diffs
+                ]
+            )
+        )
 
 
-def _runtime_error_section(sec: Section, configs: pd.DataFrame, scenes: pd.DataFrame, out_dir: Path, figures: list,
-                           accuracy_sweep=None) -> None:
+def _runtime_error_section(
+    sec: Section, configs: pd.DataFrame, scenes: pd.DataFrame, out_dir: Path, figures: list, accuracy_sweep=None
+) -> None:
     """Frame time against error to the float64 reference: this run's points and the accuracy sweep's figure."""
     has_points = not configs.empty and "ref_rmse" in configs and configs["ref_rmse"].notna().any()
     if has_points:
@@ -645,23 +968,64 @@ def _runtime_error_section(sec: Section, configs: pd.DataFrame, scenes: pd.DataF
         body = []
         for _, r in pts.iterrows():
             scene = all_views.get(_key(r, SCENE_COLUMNS))
-            body.append([r["dataset"], r["dims"], r["tf"], r["backend"], r["builder"], r["mode"], fmt_param(r["step"]),
-                         fmt_param(r["ert"]), f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})", fmt(r["frame_ms"]),
-                         fmt(scene["frame_ms"]) if scene is not None else NOT_MEASURED,
-                         int(scene["views"]) if scene is not None else NOT_MEASURED, fmt(r["ref_rmse"]),
-                         fmt(r["ref_max_abs"]), fmt(r["ref_psnr"]), f"{100 * r['ref_frac_off']:.2f}%",
-                         fmt(r["ref_pixels"]), fmt_param(r["ref_step"])])
-        sec.add(Table(["dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert", "rotation",
-                       "frame ms, this view", "frame ms, all views (as Table 1)", "views", "RMSE", "max abs",
-                       "PSNR dB", "pixels > 1/255", "pixels sampled", "reference step"], body,
-                      "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
-                      "sample of visible pixels of the view named in 'rotation' (the first view(s) of each scene). "
-                      "'frame ms, this view' is that view's median and is what the figure below draws; 'all views' "
-                      "is the mean over the scene's views that Table 1 and the builder comparison show."))
+            body.append(
+                [
+                    r["dataset"],
+                    r["dims"],
+                    r["tf"],
+                    r["backend"],
+                    r["builder"],
+                    r["mode"],
+                    fmt_param(r["step"]),
+                    fmt_param(r["ert"]),
+                    f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
+                    fmt(r["frame_ms"]),
+                    fmt(scene["frame_ms"]) if scene is not None else NOT_MEASURED,
+                    int(scene["views"]) if scene is not None else NOT_MEASURED,
+                    fmt(r["ref_rmse"]),
+                    fmt(r["ref_max_abs"]),
+                    fmt(r["ref_psnr"]),
+                    f"{100 * r['ref_frac_off']:.2f}%",
+                    fmt(r["ref_pixels"]),
+                    fmt_param(r["ref_step"]),
+                ]
+            )
+        sec.add(
+            Table(
+                [
+                    "dataset",
+                    "dims",
+                    "tf",
+                    "backend",
+                    "builder",
+                    "mode",
+                    "step",
+                    "ert",
+                    "rotation",
+                    "frame ms, this view",
+                    "frame ms, all views (as Table 1)",
+                    "views",
+                    "RMSE",
+                    "max abs",
+                    "PSNR dB",
+                    "pixels > 1/255",
+                    "pixels sampled",
+                    "reference step",
+                ],
+                body,
+                "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
+                "sample of visible pixels of the view named in 'rotation' (the first view(s) of each scene). "
+                "'frame ms, this view' is that view's median and is what the figure below draws; 'all views' "
+                "is the mean over the scene's views that Table 1 and the builder comparison show.",
+            )
+        )
     else:
         notes = sorted(set(configs["ref_note"].dropna())) if "ref_note" in configs else []
-        reason = ("; ".join(notes) if notes else "the suite has no [accuracy] table (no error against the float64 "
-                  "reference was measured)")
+        reason = (
+            "; ".join(notes)
+            if notes
+            else "the suite has no [accuracy] table (no error against the float64 reference was measured)"
+        )
         sec.add(Paragraph(f"No error-against-reference points in these results: {reason}.", note=True))
     _accuracy_figure(sec, configs[configs["ref_rmse"].notna()] if has_points else pd.DataFrame(), out_dir, figures)
     _accuracy_sweep(sec, accuracy_sweep, out_dir, figures)
@@ -669,13 +1033,24 @@ def _runtime_error_section(sec: Section, configs: pd.DataFrame, scenes: pd.DataF
 
 def _accuracy_rows(points: pd.DataFrame) -> list[dict]:
     """This run's error points as rows of harness.error_sweep (its figure's input), Pareto front marked."""
-    rows = [{"dataset": f"{r['dataset']} {r['dims']} {r['tf']}", "camera": f"{r['camera']} "
-             f"({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}) {r['backend']}",
-             "builder": r["builder"] if r["mode"] == "-" else f"{r['builder']}/{r['mode']}", "mode": r["mode"],
-             "step": float(r["step"]), "ert": float(r["ert"]) if r["ert"] else None, "brick_size": int(r["brick_size"]),
-             "frame_ms": float(r["frame_ms"]), "rmse": float(r["ref_rmse"]), "max_abs": float(r["ref_max_abs"]),
-             "psnr": float(r["ref_psnr"]), "frac_off": float(r["ref_frac_off"]), "pareto": False}
-            for _, r in points.iterrows()]
+    rows = [
+        {
+            "dataset": f"{r['dataset']} {r['dims']} {r['tf']}",
+            "camera": f"{r['camera']} ({r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g}) {r['backend']}",
+            "builder": r["builder"] if r["mode"] == "-" else f"{r['builder']}/{r['mode']}",
+            "mode": r["mode"],
+            "step": float(r["step"]),
+            "ert": float(r["ert"]) if r["ert"] else None,
+            "brick_size": int(r["brick_size"]),
+            "frame_ms": float(r["frame_ms"]),
+            "rmse": float(r["ref_rmse"]),
+            "max_abs": float(r["ref_max_abs"]),
+            "psnr": float(r["ref_psnr"]),
+            "frac_off": float(r["ref_frac_off"]),
+            "pareto": False,
+        }
+        for _, r in points.iterrows()
+    ]
     from harness.error_sweep import pareto_front
 
     return pareto_front(rows)
@@ -685,41 +1060,70 @@ def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures:
     """The run-time-vs-error figure of the accuracy work (harness.accuracy_figures) drawn from this run's points."""
     try:
         from harness.accuracy_figures import plot_runtime_vs_error
+
         rows = _accuracy_rows(points) if not points.empty else []
     except ImportError as err:
-        sec.add(Paragraph("The run-time-against-error figure comes from harness.accuracy_figures."
-                          f"plot_runtime_vs_error and harness.error_sweep, which are not available here ({err}); "
-                          "the numbers above are this run's measurements.", note=True))
+        sec.add(
+            Paragraph(
+                "The run-time-against-error figure comes from harness.accuracy_figures."
+                f"plot_runtime_vs_error and harness.error_sweep, which are not available here ({err}); "
+                "the numbers above are this run's measurements.",
+                note=True,
+            )
+        )
         return
     rows = [r for r in rows if not r["dataset"].endswith(" dense")]
     if not rows:
-        sec.add(Paragraph("No error points of a sparse scene in this run to draw the run-time-against-error figure "
-                          "from.", note=True))
+        sec.add(
+            Paragraph(
+                "No error points of a sparse scene in this run to draw the run-time-against-error figure from.",
+                note=True,
+            )
+        )
         return
     path = out_dir / FIGURES_DIR / "runtime_vs_error.png"
     try:
-        plot_runtime_vs_error(rows, path, title="This run: frame time against error to the float64 reference "
-                                                 "(labels on the front: step, brick size)")
+        plot_runtime_vs_error(
+            rows,
+            path,
+            title="This run: frame time against error to the float64 reference (labels on the front: step, brick size)",
+        )
     except Exception as err:  # the figure belongs to another module: report its failure, do not hide it
-        sec.add(Paragraph(f"harness.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
-                          f"{type(err).__name__}: {err}", note=True))
+        sec.add(
+            Paragraph(
+                f"harness.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
+                f"{type(err).__name__}: {err}",
+                note=True,
+            )
+        )
         return
     figures.append(Path(path))
-    sec.add(Figure(str(Path(path).relative_to(out_dir)), "This run's points (sparse scenes): frame time against "
-                   "RMSE to the float64 reference; black staircase: the Pareto front per scene"))
+    sec.add(
+        Figure(
+            str(Path(path).relative_to(out_dir)),
+            "This run's points (sparse scenes): frame time against "
+            "RMSE to the float64 reference; black staircase: the Pareto front per scene",
+        )
+    )
 
 
 def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> None:
     """The accuracy study's sweep (rows of harness.error_sweep.write_rows, JSON): its figure and Pareto front."""
     if sweep_path is None:
-        sec.add(Paragraph("No accuracy-sweep results were given (the full step x early termination x brick size x "
-                          "mode sweep of harness.error_sweep, JSON from write_rows): set accuracy_sweep in the "
-                          "suite's [report] table or pass --accuracy-sweep to bvhbench report.", note=True))
+        sec.add(
+            Paragraph(
+                "No accuracy-sweep results were given (the full step x early termination x brick size x "
+                "mode sweep of harness.error_sweep, JSON from write_rows): set accuracy_sweep in the "
+                "suite's [report] table or pass --accuracy-sweep to bvhbench report.",
+                note=True,
+            )
+        )
         return
     sweep_path = Path(sweep_path)
     if not sweep_path.is_file():
-        sec.add(Paragraph(f"The accuracy-sweep file {sweep_path} does not exist, so the sweep is not shown.",
-                          note=True))
+        sec.add(
+            Paragraph(f"The accuracy-sweep file {sweep_path} does not exist, so the sweep is not shown.", note=True)
+        )
         return
     try:
         from harness.accuracy_figures import plot_runtime_vs_error
@@ -729,18 +1133,41 @@ def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> N
         path = out_dir / FIGURES_DIR / "accuracy_sweep.png"
         plot_runtime_vs_error(rows, path)
     except Exception as err:  # another module's data and figure: say what failed
-        sec.add(Paragraph(f"The accuracy sweep {sweep_path} could not be drawn: {type(err).__name__}: {err}",
-                          note=True))
+        sec.add(
+            Paragraph(f"The accuracy sweep {sweep_path} could not be drawn: {type(err).__name__}: {err}", note=True)
+        )
         return
     figures.append(Path(path))
     sec.add(Paragraph(f"The accuracy study ({sweep_path}, {len(rows)} points): {_origin_of(sweep_path)}"))
-    sec.add(Figure(str(Path(path).relative_to(out_dir)), f"Accuracy sweep ({sweep_path.name}, {len(rows)} points): "
-                   "frame time against RMSE to the float64 reference, Pareto front per dataset and camera"))
+    sec.add(
+        Figure(
+            str(Path(path).relative_to(out_dir)),
+            f"Accuracy sweep ({sweep_path.name}, {len(rows)} points): "
+            "frame time against RMSE to the float64 reference, Pareto front per dataset and camera",
+        )
+    )
     front = pareto_rows(rows)
-    sec.add(Table(["dataset", "camera", "builder", "mode", "brick size", "step", "ert", "frame ms", "RMSE", "PSNR dB"],
-                  [[r["dataset"], r["camera"], r["builder"], r.get("mode") or "-", fmt(r.get("brick_size")),
-                    fmt_param(r["step"]), fmt_param(r["ert"]), fmt(r["frame_ms"]), fmt(r["rmse"]), fmt(r.get("psnr"))]
-                   for r in front], "Pareto-optimal points of the accuracy sweep"))
+    sec.add(
+        Table(
+            ["dataset", "camera", "builder", "mode", "brick size", "step", "ert", "frame ms", "RMSE", "PSNR dB"],
+            [
+                [
+                    r["dataset"],
+                    r["camera"],
+                    r["builder"],
+                    r.get("mode") or "-",
+                    fmt(r.get("brick_size")),
+                    fmt_param(r["step"]),
+                    fmt_param(r["ert"]),
+                    fmt(r["frame_ms"]),
+                    fmt(r["rmse"]),
+                    fmt(r.get("psnr")),
+                ]
+                for r in front
+            ],
+            "Pareto-optimal points of the accuracy sweep",
+        )
+    )
 
 
 def _origin_of(data_path: Path) -> str:
@@ -753,17 +1180,23 @@ def _origin_of(data_path: Path) -> str:
     commit = str(meta.get("commit", "unknown"))[:10] + (" (dirty)" if meta.get("dirty") else "")
     machine = meta.get("machine", {})
     device = machine.get("cpu", {}).get("device") if isinstance(machine.get("cpu"), dict) else machine.get("cpu")
-    return (f"commit {commit}, {machine.get('platform', 'unknown platform')}, {device or 'unknown device'}; "
-            f"volumes {meta.get('datasets', '?')} at {meta.get('size', '?')}^3, images {meta.get('image', '?')} px, "
-            f"{fmt(meta.get('seconds'))} s.")
+    return (
+        f"commit {commit}, {machine.get('platform', 'unknown platform')}, {device or 'unknown device'}; "
+        f"volumes {meta.get('datasets', '?')} at {meta.get('size', '?')}^3, images {meta.get('image', '?')} px, "
+        f"{fmt(meta.get('seconds'))} s."
+    )
 
 
 def _stability_section(sec: Section, stability_path) -> None:
     """The stress suite's stability table (harness.stress_suite.write_stability_table JSON)."""
     if stability_path is None:
-        sec.add(Paragraph("No stability table was given (harness.stress_suite.write_stability_table JSON): set "
-                          "stability in the suite's [report] table or pass --stability to bvhbench report.",
-                          note=True))
+        sec.add(
+            Paragraph(
+                "No stability table was given (harness.stress_suite.write_stability_table JSON): set "
+                "stability in the suite's [report] table or pass --stability to bvhbench report.",
+                note=True,
+            )
+        )
         return
     stability_path = Path(stability_path)
     try:
@@ -772,15 +1205,24 @@ def _stability_section(sec: Section, stability_path) -> None:
         sec.add(Paragraph(f"The stability table {stability_path} does not exist, so it is not shown.", note=True))
         return
     except (OSError, ValueError, KeyError, TypeError) as err:
-        sec.add(Paragraph(f"The stability table {stability_path} could not be read: {type(err).__name__}: {err}",
-                          note=True))
+        sec.add(
+            Paragraph(f"The stability table {stability_path} could not be read: {type(err).__name__}: {err}", note=True)
+        )
         return
     passed = sum(1 for r in table if r.get("passed"))
-    sec.add(Paragraph(f"Adversarial stress cases of the accuracy study ({stability_path}): {passed} of {len(table)} "
-                      f"passed; {_origin_of(stability_path)}"))
-    sec.add(Table(["case", "expectation", "result", "passed"],
-                  [[r.get("case"), r.get("expectation"), r.get("result"), fmt(bool(r.get("passed")))] for r in table],
-                  "Case, expectation and result"))
+    sec.add(
+        Paragraph(
+            f"Adversarial stress cases of the accuracy study ({stability_path}): {passed} of {len(table)} "
+            f"passed; {_origin_of(stability_path)}"
+        )
+    )
+    sec.add(
+        Table(
+            ["case", "expectation", "result", "passed"],
+            [[r.get("case"), r.get("expectation"), r.get("result"), fmt(bool(r.get("passed")))] for r in table],
+            "Case, expectation and result",
+        )
+    )
 
 
 def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None:
@@ -799,16 +1241,31 @@ def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None
             continue
         seen.add(p)
         if (out_dir / p).is_file():
-            items.append((p, f"{r['dataset']} {r['dims']} {r['tf']} ({r['backend']}, "
-                             f"rot {r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})"))
+            items.append(
+                (
+                    p,
+                    f"{r['dataset']} {r['dims']} {r['tf']} ({r['backend']}, "
+                    f"rot {r['rot_x']:g},{r['rot_y']:g},{r['rot_z']:g})",
+                )
+            )
         else:
             missing += 1
     if items:
-        sec.add(ImageGrid(items, "Naive renders (the equality reference) of the first views of each scene, "
-                                 f"{_setting_caption(configs)}"))
+        sec.add(
+            ImageGrid(
+                items,
+                f"Naive renders (the equality reference) of the first views of each scene, {_setting_caption(configs)}",
+            )
+        )
     if missing or not items:
-        sec.add(Paragraph(f"{missing} render image(s) named by the rows are not on disk next to the results."
-                          if missing else "No renders stored with these results.", note=True))
+        sec.add(
+            Paragraph(
+                f"{missing} render image(s) named by the rows are not on disk next to the results."
+                if missing
+                else "No renders stored with these results.",
+                note=True,
+            )
+        )
 
 
 def _leaves_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list) -> None:
@@ -839,21 +1296,38 @@ def _leaves_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures:
             return
         figures.append(png)
         items.append((str(png.relative_to(out_dir)), title))
-    sec.add(ImageGrid(items, "Non-empty bricks coloured by their order in the tree's leaves (Morton order for the "
-                             f"LBVH); black wire boxes: the tree's nodes at depth {NODE_DEPTH_SHOWN}. Rendered "
-                             "off-screen with pyvista (VTK EGL window).", wide=True))
+    sec.add(
+        ImageGrid(
+            items,
+            "Non-empty bricks coloured by their order in the tree's leaves (Morton order for the "
+            f"LBVH); black wire boxes: the tree's nodes at depth {NODE_DEPTH_SHOWN}. Rendered "
+            "off-screen with pyvista (VTK EGL window).",
+            wide=True,
+        )
+    )
 
 
 def _machine_section(sec: Section, latest: pd.DataFrame) -> None:
     """The machines and commits the rows came from."""
     cols = [c for c in MACHINE_COLUMNS if c in latest]
     machines = latest.groupby(cols, dropna=False).size().reset_index(name="rows")
-    sec.add(Table([*cols, "rows"], [[*(str(v) for v in r[:-1]), r[-1]] for r in machines.itertuples(index=False)],
-                  "Machines"))
-    commits = latest.groupby(["commit", "dirty"], dropna=False).agg(
-        rows=("config_key", "size"), first=("measured_at", "min"), last=("measured_at", "max")).reset_index()
-    sec.add(Table(["commit", "dirty (uncommitted changes)", "rows", "first row", "last row"],
-                  [[r.commit, fmt(bool(r.dirty)), r.rows, r.first, r.last] for r in commits.itertuples()], "Commits"))
+    sec.add(
+        Table(
+            [*cols, "rows"], [[*(str(v) for v in r[:-1]), r[-1]] for r in machines.itertuples(index=False)], "Machines"
+        )
+    )
+    commits = (
+        latest.groupby(["commit", "dirty"], dropna=False)
+        .agg(rows=("config_key", "size"), first=("measured_at", "min"), last=("measured_at", "max"))
+        .reset_index()
+    )
+    sec.add(
+        Table(
+            ["commit", "dirty (uncommitted changes)", "rows", "first row", "last row"],
+            [[r.commit, fmt(bool(r.dirty)), r.rows, r.first, r.last] for r in commits.itertuples()],
+            "Commits",
+        )
+    )
 
 
 def _copy_artefacts(configs: pd.DataFrame, source: Path, out_dir: Path) -> None:
@@ -870,8 +1344,9 @@ def _copy_artefacts(configs: pd.DataFrame, source: Path, out_dir: Path) -> None:
                 shutil.copy2(src, dst)
 
 
-def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, accuracy_sweep=None,
-                   stability=None) -> tuple[Document, list]:
+def build_document(
+    rows: pd.DataFrame, out_dir: Path, title: str | None = None, accuracy_sweep=None, stability=None
+) -> tuple[Document, list]:
     """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures).
 
     accuracy_sweep: a JSON file of harness.error_sweep rows for the run-time-vs-error section; stability: the
@@ -882,8 +1357,10 @@ def build_document(rows: pd.DataFrame, out_dir: Path, title: str | None = None, 
     configs = config_summary(latest)
     scenes = scene_summary(configs, latest[latest["status"] == STATUS_OK])
     suites = ", ".join(sorted(rows["suite"].astype(str).unique()))
-    doc = Document(title or f"bvhbench report: {suites}",
-                   f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.")
+    doc = Document(
+        title or f"bvhbench report: {suites}",
+        f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} from {len(rows)} stored rows.",
+    )
     figures: list = []
     builders = {
         "headline": lambda s: _headline_section(s, scenes, configs),
@@ -918,8 +1395,10 @@ def _report_inputs(out_dir: Path, accuracy_sweep, stability) -> tuple:
         previous = {}
     accuracy_sweep = accuracy_sweep or previous.get("accuracy_sweep")
     stability = stability or previous.get("stability")
-    used = {"accuracy_sweep": str(Path(accuracy_sweep).resolve()) if accuracy_sweep else None,
-            "stability": str(Path(stability).resolve()) if stability else None}
+    used = {
+        "accuracy_sweep": str(Path(accuracy_sweep).resolve()) if accuracy_sweep else None,
+        "stability": str(Path(stability).resolve()) if stability else None,
+    }
     record.write_text(json.dumps(used, indent=1) + "\n")
     return (Path(accuracy_sweep) if accuracy_sweep else None), (Path(stability) if stability else None)
 

@@ -3,6 +3,7 @@
 Both writers (Markdown here, HTML in ``harness.report_html``) walk the same document, so the
 two files always hold the same content. Image paths are relative to the report directory.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -90,8 +91,14 @@ def _md_table(table: Table) -> list[str]:
 
 def to_markdown(doc: Document) -> str:
     """The Markdown text of a document."""
-    lines = [f"# {doc.title}", "", doc.subtitle, "", "Contents: " + " · ".join(
-        f"[{s.title}](#{s.anchor})" for s in doc.sections), ""]
+    lines = [
+        f"# {doc.title}",
+        "",
+        doc.subtitle,
+        "",
+        "Contents: " + " · ".join(f"[{s.title}](#{s.anchor})" for s in doc.sections),
+        "",
+    ]
     for sec in doc.sections:
         lines += [f'<a id="{sec.anchor}"></a>', "", f"## {sec.title}", ""]
         for block in sec.blocks:

@@ -4,6 +4,7 @@
 Each function takes the per-scene summary frame of ``harness.report`` (timings already averaged
 over views) and writes one PNG; it returns the path, or None when the frame has nothing to draw.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,8 +13,15 @@ import numpy as np
 import pandas as pd
 
 # Okabe-Ito colours (distinguishable with the common colour-vision deficiencies), neighbours far apart.
-PHASE_COLOURS = {"classify": "#0072B2", "compact": "#E69F00", "morton": "#009E73", "sort": "#D55E00",
-                 "split": "#CC79A7", "refit": "#56B4E9", "world": "#999999"}
+PHASE_COLOURS = {
+    "classify": "#0072B2",
+    "compact": "#E69F00",
+    "morton": "#009E73",
+    "sort": "#D55E00",
+    "split": "#CC79A7",
+    "refit": "#56B4E9",
+    "world": "#999999",
+}
 BUILD_COLOUR, RENDER_COLOUR = "#D55E00", "#0072B2"
 ERROR_BAR = {"ecolor": "#222222", "elinewidth": 0.8, "capsize": 2}
 DPI = 110
@@ -63,8 +71,7 @@ def _panels(frame: pd.DataFrame, by: list[str]):
     out = []
     for key, sub in frame.groupby(by, sort=True):
         key = key if isinstance(key, tuple) else (key,)
-        out.append((", ".join(f"{PANEL_WORDS[k]} {v}" if k in PANEL_WORDS else str(v) for k, v in zip(by, key)),
-                    sub))
+        out.append((", ".join(f"{PANEL_WORDS[k]} {v}" if k in PANEL_WORDS else str(v) for k, v in zip(by, key)), sub))
     return out
 
 
@@ -148,15 +155,29 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
         x = np.arange(len(sub))
         build = sub["build_ms"].to_numpy(dtype=float)
         render = (sub["render_ms"] + sub["enumerate_ms"].fillna(0)).to_numpy(dtype=float)
-        ax.bar(x - 0.2, np.where(build > 0, build, np.nan), 0.4, label="build", color=BUILD_COLOUR,
-               yerr=np.where(build > 0, half_iqr(sub, "build_ms"), 0), error_kw=ERROR_BAR)
-        ax.bar(x + 0.2, render, 0.4, label="render (+ Embree enumeration)", color=RENDER_COLOUR,
-               yerr=half_iqr(sub, "render_ms"), error_kw=ERROR_BAR)
+        ax.bar(
+            x - 0.2,
+            np.where(build > 0, build, np.nan),
+            0.4,
+            label="build",
+            color=BUILD_COLOUR,
+            yerr=np.where(build > 0, half_iqr(sub, "build_ms"), 0),
+            error_kw=ERROR_BAR,
+        )
+        ax.bar(
+            x + 0.2,
+            render,
+            0.4,
+            label="render (+ Embree enumeration)",
+            color=RENDER_COLOUR,
+            yerr=half_iqr(sub, "render_ms"),
+            error_kw=ERROR_BAR,
+        )
         readable_log_axis(ax.yaxis, np.concatenate([build, render]))
         ax.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
         ax.set_ylabel("time (ms, log scale)")
         ax.set_title(title, fontsize=9)
-    for ax in axes.ravel()[len(panels):]:
+    for ax in axes.ravel()[len(panels) :]:
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper right", fontsize=8, ncol=2, frameon=False)  # clear of the bars

@@ -1,4 +1,5 @@
 """HTML writer of the report document: one self-contained page (inline CSS, no scripts) with relative image links."""
+
 from __future__ import annotations
 
 import re
@@ -32,9 +33,11 @@ figcaption { font-style: italic; font-size: 0.9em; }
 """
 
 
-NUMERIC = re.compile(r"^[-+]?(\d[\d,]*(\.\d+)?|\.\d+)(e[-+]?\d+)?\s*(%|x|ms|s|px)?"
-                     r"(\s*±\s*[\d,.]+(e[-+]?\d+)?)?$|^(n/m|inf|-|yes|no|off)$|^\d+/\d+$|^[\d.,]+ – [\d.,]+$",
-                     re.IGNORECASE)
+NUMERIC = re.compile(
+    r"^[-+]?(\d[\d,]*(\.\d+)?|\.\d+)(e[-+]?\d+)?\s*(%|x|ms|s|px)?"
+    r"(\s*±\s*[\d,.]+(e[-+]?\d+)?)?$|^(n/m|inf|-|yes|no|off)$|^\d+/\d+$|^[\d.,]+ – [\d.,]+$",
+    re.IGNORECASE,
+)
 SHORT_TEXT = 16  # text cells shorter than this (a name, a size) stay on one line
 LONG_TEXT = 60  # from this length a text cell gets a wider column to wrap in
 
@@ -61,8 +64,12 @@ def _cell_html(value, cls: str) -> str:
 def _table(table: Table) -> str:
     """HTML of a table block: text cells left-aligned and wrapping, numbers right-aligned."""
     head = "".join(f"<th>{escape(str(c))}</th>" for c in table.columns)
-    body = "".join("<tr>" + "".join(f'<td class="{c}">{_cell_html(v, c)}</td>' for v, c in
-                                    ((v, cell_class(v)) for v in row)) + "</tr>" for row in table.rows)
+    body = "".join(
+        "<tr>"
+        + "".join(f'<td class="{c}">{_cell_html(v, c)}</td>' for v, c in ((v, cell_class(v)) for v in row))
+        + "</tr>"
+        for row in table.rows
+    )
     caption = f"<caption>{escape(table.caption)}</caption>" if table.caption else ""
     return f'<div class="scroll"><table>{caption}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
@@ -75,11 +82,15 @@ def _block(block) -> str:
     if isinstance(block, Table):
         return _table(block)
     if isinstance(block, Figure):
-        return (f'<figure><img src="{escape(block.path)}" alt="{escape(block.caption)}">'
-                f"<figcaption>{escape(block.caption)}</figcaption></figure>")
+        return (
+            f'<figure><img src="{escape(block.path)}" alt="{escape(block.caption)}">'
+            f"<figcaption>{escape(block.caption)}</figcaption></figure>"
+        )
     if isinstance(block, ImageGrid):
-        items = "".join(f'<figure><img src="{escape(p)}" alt="{escape(c)}"><figcaption>{escape(c)}</figcaption>'
-                        f"</figure>" for p, c in block.items)
+        items = "".join(
+            f'<figure><img src="{escape(p)}" alt="{escape(c)}"><figcaption>{escape(c)}</figcaption></figure>'
+            for p, c in block.items
+        )
         caption = f"<p><em>{escape(block.caption)}</em></p>" if block.caption else ""
         cls = "grid wide" if block.wide else "grid"
         return f'{caption}<div class="{cls}">{items}</div>'
@@ -89,8 +100,14 @@ def _block(block) -> str:
 def to_html(doc: Document) -> str:
     """The HTML page of a document."""
     nav = "".join(f'<a href="#{escape(s.anchor)}">{escape(s.title)}</a>' for s in doc.sections)
-    parts = [f'<section id="{escape(s.anchor)}"><h2>{escape(s.title)}</h2>' + "".join(_block(b) for b in s.blocks)
-             + "</section>" for s in doc.sections]
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{escape(doc.title)}</title>'
-            f"<style>{STYLE}</style></head><body><h1>{escape(doc.title)}</h1>"
-            f'<p class="subtitle">{escape(doc.subtitle)}</p><nav>{nav}</nav>' + "".join(parts) + "</body></html>\n")
+    parts = [
+        f'<section id="{escape(s.anchor)}"><h2>{escape(s.title)}</h2>'
+        + "".join(_block(b) for b in s.blocks)
+        + "</section>"
+        for s in doc.sections
+    ]
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{escape(doc.title)}</title>'
+        f"<style>{STYLE}</style></head><body><h1>{escape(doc.title)}</h1>"
+        f'<p class="subtitle">{escape(doc.subtitle)}</p><nav>{nav}</nav>' + "".join(parts) + "</body></html>\n"
+    )

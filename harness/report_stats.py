@@ -5,6 +5,7 @@ all repeats of all its views (so error bars include the spread between views); a
 A configuration's repeats are bimodal when max/min of a timing over them exceeds BIMODAL_FACTOR: a thread-pool
 stall or a background job shows up like that, and its median then says little.
 """
+
 from __future__ import annotations
 
 import math

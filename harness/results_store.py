@@ -15,6 +15,7 @@ skips (they are named as folded) and the next compaction deletes. Reading also d
 ``row_id``s, so no sequence of crashes duplicates a row. Compaction never folds or deletes a
 corrupt file; ``read(skip_corrupt=True)`` returns the rows of the good files.
 """
+
 from __future__ import annotations
 
 import fcntl

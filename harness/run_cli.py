@@ -1,5 +1,6 @@
 """`bvhbench run`, `bvhbench report` and `bvhbench compare`: measure a suite and write its report, re-write a
 report from stored results, and label the configurations of two result sets SAME/FASTER/SLOWER."""
+
 from __future__ import annotations
 
 import sys
@@ -16,50 +17,97 @@ def register(subparsers) -> None:
     """Adds the `run`, `report` and `compare` subcommands."""
     p = subparsers.add_parser("run", help="measure a benchmark suite and write its report (HTML + Markdown)")
     p.add_argument("--suite", default="quick", help="suite name (quick, paper, tiny) or a TOML file (default quick)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                   help=f"report and results directory (default {DEFAULT_OUT}); runs into one directory append")
-    p.add_argument("--stride", type=int_at_least(1), default=1,
-                   help="keep every N-th rotation of each group (default 1: all)")
-    p.add_argument("--force", action="store_true",
-                   help="measure again configurations already measured for this commit on this machine")
-    p.add_argument("--backend", action="append", dest="backends", choices=("cpu", "cuda"),
-                   help="restrict to these backends (repeatable; default: every available backend)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help=f"report and results directory (default {DEFAULT_OUT}); runs into one directory append",
+    )
+    p.add_argument(
+        "--stride", type=int_at_least(1), default=1, help="keep every N-th rotation of each group (default 1: all)"
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="measure again configurations already measured for this commit on this machine",
+    )
+    p.add_argument(
+        "--backend",
+        action="append",
+        dest="backends",
+        choices=("cpu", "cuda"),
+        help="restrict to these backends (repeatable; default: every available backend)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--cluster", metavar="local:N|ADDRESS",
-                   help="measure on a Dask distributed cluster: local:N starts N worker processes here (one per "
-                        "GPU), an address (tcp://host:8786) joins a running scheduler; see README")
-    p.add_argument("--cpu-workers-per-host", type=int, default=1, metavar="K",
-                   help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
-                        "rows measured with more are marked)")
-    p.add_argument("--cluster-timeout", type=float, default=10.0, metavar="S",
-                   help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker (default 10)")
+    p.add_argument(
+        "--cluster",
+        metavar="local:N|ADDRESS",
+        help="measure on a Dask distributed cluster: local:N starts N worker processes here (one per "
+        "GPU), an address (tcp://host:8786) joins a running scheduler; see README",
+    )
+    p.add_argument(
+        "--cpu-workers-per-host",
+        type=int,
+        default=1,
+        metavar="K",
+        help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
+        "rows measured with more are marked)",
+    )
+    p.add_argument(
+        "--cluster-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker (default 10)",
+    )
     p.set_defaults(func=run_command)
 
     p = subparsers.add_parser("report", help="write the report of stored results")
     p.add_argument("results", type=Path, help="results directory (with results.parquet) or a .parquet file")
     p.add_argument("--out", type=Path, help="report directory (default: the results directory)")
-    p.add_argument("--accuracy-sweep", type=Path,
-                   help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
-                        "(default: the file the previous report in --out used)")
-    p.add_argument("--stability", type=Path, help="the stress suite's stability-table JSON to include (default: the "
-                   "file the previous report in --out used)")
+    p.add_argument(
+        "--accuracy-sweep",
+        type=Path,
+        help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
+        "(default: the file the previous report in --out used)",
+    )
+    p.add_argument(
+        "--stability",
+        type=Path,
+        help="the stress suite's stability-table JSON to include (default: the file the previous report in --out used)",
+    )
     p.set_defaults(func=report_command)
 
     p = subparsers.add_parser(
-        "compare", help="label each configuration of B against A: SAME, FASTER or SLOWER",
+        "compare",
+        help="label each configuration of B against A: SAME, FASTER or SLOWER",
         description="Label each configuration measured in both A and B. FASTER/SLOWER need both a ratio of "
-                    "medians past --factor and a significant two-sided Mann-Whitney U test on the repeats "
-                    "(p < --alpha); anything else is SAME. Rows are sorted by the ratio B/A, largest first.")
+        "medians past --factor and a significant two-sided Mann-Whitney U test on the repeats "
+        "(p < --alpha); anything else is SAME. Rows are sorted by the ratio B/A, largest first.",
+    )
     p.add_argument("a", help="baseline results (directory or .parquet)")
     p.add_argument("b", help="results to compare (directory or .parquet)")
-    p.add_argument("--metric", default="frame_ms", choices=("frame_ms", "build_ms", "render_ms"),
-                   help="timing to compare (default frame_ms: build + render)")
-    p.add_argument("--factor", type=float_between(1.0, float("inf")), default=DEFAULT_FACTOR,
-                   help=f"smallest ratio of medians that counts as a change (default {DEFAULT_FACTOR:g}, as asv -f)")
-    p.add_argument("--alpha", type=float_between(0.0, 1.0), default=DEFAULT_ALPHA,
-                   help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})")
-    p.add_argument("--fail-on-regression", action="store_true",
-                   help="exit with status 1 when any configuration is SLOWER (for CI)")
+    p.add_argument(
+        "--metric",
+        default="frame_ms",
+        choices=("frame_ms", "build_ms", "render_ms"),
+        help="timing to compare (default frame_ms: build + render)",
+    )
+    p.add_argument(
+        "--factor",
+        type=float_between(1.0, float("inf")),
+        default=DEFAULT_FACTOR,
+        help=f"smallest ratio of medians that counts as a change (default {DEFAULT_FACTOR:g}, as asv -f)",
+    )
+    p.add_argument(
+        "--alpha",
+        type=float_between(0.0, 1.0),
+        default=DEFAULT_ALPHA,
+        help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})",
+    )
+    p.add_argument(
+        "--fail-on-regression", action="store_true", help="exit with status 1 when any configuration is SLOWER (for CI)"
+    )
     p.add_argument("--csv", type=Path, help="also write the comparison table as CSV")
     p.set_defaults(func=compare_command)
 
@@ -94,15 +142,31 @@ def run_command(args) -> int:
             from harness.cluster import ClusterError, run_suite_on_cluster
 
             try:
-                summary = run_suite_on_cluster(suite, args.out, args.cluster, args.cpu_workers_per_host,
-                                               timeout=args.cluster_timeout, stride=args.stride, force=args.force,
-                                               progress=not args.no_progress, log=log, backends=args.backends)
+                summary = run_suite_on_cluster(
+                    suite,
+                    args.out,
+                    args.cluster,
+                    args.cpu_workers_per_host,
+                    timeout=args.cluster_timeout,
+                    stride=args.stride,
+                    force=args.force,
+                    progress=not args.no_progress,
+                    log=log,
+                    backends=args.backends,
+                )
             except ClusterError as err:
                 print(f"bvhbench run: {err}", file=sys.stderr)
                 return 2
         else:
-            summary = run_suite(suite, args.out, stride=args.stride, force=args.force, progress=not args.no_progress,
-                                log=log, backends=args.backends)
+            summary = run_suite(
+                suite,
+                args.out,
+                stride=args.stride,
+                force=args.force,
+                progress=not args.no_progress,
+                log=log,
+                backends=args.backends,
+            )
     except (FileNotFoundError, ValueError) as err:  # e.g. a corrupt results store under --out
         print(f"bvhbench run: {err}", file=sys.stderr)
         return 2
@@ -110,17 +174,22 @@ def run_command(args) -> int:
     if summary.planned == 0:
         import engine
 
-        print(f"bvhbench run: suite {suite.name} has no configuration for the backends available here "
-              f"({', '.join(args.backends or engine.available_backends())}); its backend axis names others",
-              file=sys.stderr)
+        print(
+            f"bvhbench run: suite {suite.name} has no configuration for the backends available here "
+            f"({', '.join(args.backends or engine.available_backends())}); its backend axis names others",
+            file=sys.stderr,
+        )
         return 2
-    print(f"run {summary.run_id}: {summary.measured} measured, {summary.skipped} skipped (already measured), "
-          f"{summary.failed} failed, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}")
+    print(
+        f"run {summary.run_id}: {summary.measured} measured, {summary.skipped} skipped (already measured), "
+        f"{summary.failed} failed, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}"
+    )
     for label, message in summary.errors[:20]:
         print(f"  failed: {label}: {message}", file=sys.stderr)
     if summary.interrupted:
-        print("interrupted: the finished configurations are stored; run the same command again to resume",
-              file=sys.stderr)
+        print(
+            "interrupted: the finished configurations are stored; run the same command again to resume", file=sys.stderr
+        )
         return 130
     from harness.results_store import ResultsStore
 
@@ -128,8 +197,12 @@ def run_command(args) -> int:
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
     sweep, stability = suite.report.get("accuracy_sweep"), suite.report.get("stability")
-    paths = write_report(args.out, args.out, accuracy_sweep=Path(sweep) if sweep else None,
-                         stability=Path(stability) if stability else None)
+    paths = write_report(
+        args.out,
+        args.out,
+        accuracy_sweep=Path(sweep) if sweep else None,
+        stability=Path(stability) if stability else None,
+    )
     print(f"report: {paths.html} and {paths.markdown}")
     return 1 if summary.failed else 0
 

@@ -15,6 +15,7 @@ Rows are flushed to the results store at least every ``FLUSH_SECONDS`` and when 
 or is interrupted, so an interrupted run resumes where it stopped; configurations measured
 before for the same commit and machine are skipped unless ``force``.
 """
+
 from __future__ import annotations
 
 import json
@@ -34,9 +35,23 @@ from harness.suite import Configuration, Suite
 from harness.timing import measure_interleaved
 
 FLUSH_SECONDS = 10.0
-TREE_STAT_COLUMNS = ("nodes", "leaves", "max_depth", "sah_cost", "separable", "overlapping_fraction",
-                     "disjoint_leaves", "tree_shape", "width", "wide_nodes", "wide_leaves", "mean_children",
-                     "merged_leaves", "max_radius", "mean_empty_radius")
+TREE_STAT_COLUMNS = (
+    "nodes",
+    "leaves",
+    "max_depth",
+    "sah_cost",
+    "separable",
+    "overlapping_fraction",
+    "disjoint_leaves",
+    "tree_shape",
+    "width",
+    "wide_nodes",
+    "wide_leaves",
+    "mean_children",
+    "merged_leaves",
+    "max_radius",
+    "mean_empty_radius",
+)
 RENDERS_DIR, DIFFS_DIR, TREES_DIR = "renders", "diffs", "trees"
 MAX_SAVED_TREE_BRICKS = 500_000  # larger builds are not saved for the 3-D view (file size, pyvista time)
 
@@ -123,7 +138,9 @@ def _save_tree(result, path: Path) -> Path | None:
         offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         leaf_order = np.zeros(result.bricks.count, dtype=np.int32)
         leaf_order[a["prims"][starts + offsets]] = np.repeat(np.arange(leaves.size, dtype=np.int32), counts)
-        arrays.update(node_lo=a["lo"], node_hi=a["hi"], node_depth=result.accelerator.stats.node_depths, leaf_order=leaf_order)
+        arrays.update(
+            node_lo=a["lo"], node_hi=a["hi"], node_depth=result.accelerator.stats.node_depths, leaf_order=leaf_order
+        )
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **arrays)
     return path
@@ -148,8 +165,16 @@ class _ErrorReference:
 class Runner:
     """Measures a suite's configurations into a results store under `out_dir`."""
 
-    def __init__(self, suite: Suite, out_dir: str | Path, stride: int = 1, force: bool = False,
-                 progress: bool = True, log=print, backends: list[str] | None = None):
+    def __init__(
+        self,
+        suite: Suite,
+        out_dir: str | Path,
+        stride: int = 1,
+        force: bool = False,
+        progress: bool = True,
+        log=print,
+        backends: list[str] | None = None,
+    ):
         self.suite, self.out_dir, self.stride, self.force = suite, Path(out_dir), stride, force
         self.progress, self.log, self.backends = progress, log, backends
         self.store = ResultsStore(self.out_dir)
@@ -175,8 +200,10 @@ class Runner:
         todo = [c for c in configs if c.key not in done]
         summary.skipped = len(configs) - len(todo)
         if summary.skipped:
-            self.log(f"skipping {summary.skipped} configurations already measured at commit "
-                     f"{self.commit['commit'][:10]} on this machine (use --force to measure again)")
+            self.log(
+                f"skipping {summary.skipped} configurations already measured at commit "
+                f"{self.commit['commit'][:10]} on this machine (use --force to measure again)"
+            )
         flusher = _Flusher(self.store)
         bar = self._bar(len(todo))
         try:
@@ -210,8 +237,9 @@ class Runner:
                 embree_sah.ensure_library()
             except Exception as err:
                 failed = [c for c in configs if c.builder.name == "embree-sah"]
-                self._fail_all(failed, f"Embree builder helper unavailable: {type(err).__name__}: {err}", flusher,
-                               bar, summary)
+                self._fail_all(
+                    failed, f"Embree builder helper unavailable: {type(err).__name__}: {err}", flusher, bar, summary
+                )
                 configs = [c for c in configs if c.builder.name != "embree-sah"]
         if not any(c.builder.name.startswith("obvhs") for c in configs):
             return configs
@@ -239,9 +267,16 @@ class Runner:
 
     def _base_row(self, summary: RunSummary, config: Configuration) -> dict:
         """Identity, machine and commit fields shared by a configuration's rows."""
-        return {"run_id": summary.run_id, "suite": self.suite.name, "config_key": config.key, **config.fields(),
-                **self.machine, "commit": self.commit["commit"], "dirty": self.commit["dirty"],
-                "timing_policy": json.dumps(asdict(self.suite.timing), sort_keys=True)}
+        return {
+            "run_id": summary.run_id,
+            "suite": self.suite.name,
+            "config_key": config.key,
+            **config.fields(),
+            **self.machine,
+            "commit": self.commit["commit"],
+            "dirty": self.commit["dirty"],
+            "timing_policy": json.dumps(asdict(self.suite.timing), sort_keys=True),
+        }
 
     def _run_volume(self, volume_key, configs, flusher, bar, summary) -> None:
         """Generates or loads one volume, then runs its configurations backend by backend."""
@@ -262,19 +297,24 @@ class Runner:
             import engine
 
             try:
-                volume = engine.Volume(data.array, data.spacing, data.origin,
-                                       brick_size=brick_size, backend=backend)
+                volume = engine.Volume(data.array, data.spacing, data.origin, brick_size=brick_size, backend=backend)
             except Exception as err:
                 self._fail_all(group, f"upload to {backend}: {type(err).__name__}: {err}", flusher, bar, summary)
                 continue
-            setup = {"dims": "x".join(str(d) for d in volume.dims), "generate_s": generate_s,
-                     "upload_ms": volume.upload_ms, "ranges_ms": volume.ranges_ms, "bricks_total": volume.brick_count}
+            setup = {
+                "dims": "x".join(str(d) for d in volume.dims),
+                "generate_s": generate_s,
+                "upload_ms": volume.upload_ms,
+                "ranges_ms": volume.ranges_ms,
+                "bricks_total": volume.brick_count,
+            }
             for tf_name, by_tf in _group(group, lambda c: c.tf).items():
                 try:
                     tf = self._transfer_function(dataset, tf_name, dtype)
                 except Exception as err:
-                    self._fail_all(by_tf, f"transfer function {tf_name!r}: {type(err).__name__}: {err}", flusher,
-                                   bar, summary)
+                    self._fail_all(
+                        by_tf, f"transfer function {tf_name!r}: {type(err).__name__}: {err}", flusher, bar, summary
+                    )
                     continue
                 for view in _group(by_tf, lambda c: c.view_key).values():
                     self._run_view(view, data, volume, tf, setup, flusher, bar, summary)
@@ -299,8 +339,7 @@ class Runner:
             try:
                 ref.image = self._naive_image(first, volume, tf, camera)
             except Exception as err:
-                self._fail_all(configs, f"naive reference render: {type(err).__name__}: {err}", flusher, bar,
-                               summary)
+                self._fail_all(configs, f"naive reference render: {type(err).__name__}: {err}", flusher, bar, summary)
                 return
         if bar is not None:
             bar.set_postfix_str(f"{first.label} and {len(configs) - 1} more, interleaved", refresh=False)
@@ -330,8 +369,9 @@ class Runner:
 
         def frame() -> dict:
             """One measured frame: build, render, compare with the reference; returns the repeat's fields."""
-            result = registry.build(config.builder.name, volume, tf, mode=config.mode or "range",
-                                    **config.builder.options_dict())
+            result = registry.build(
+                config.builder.name, volume, tf, mode=config.mode or "range", **config.builder.options_dict()
+            )
             image, info = render_build(result, volume, tf, camera, step=config.step, ert=config.ert or None)
             if ref.image is None:
                 ref.image = image
@@ -340,14 +380,27 @@ class Runner:
                 state["image"], state["result"] = image, result
             if not comparison.bitwise_equal and state["diff_saved"] is None:
                 state["diff_saved"] = self._save_difference(config, image, ref.image)
-            return {"build_ms": result.build_ms, "render_ms": info["render_ms"], "enumerate_ms": info["enumerate_ms"],
-                    "frame_ms": result.build_ms + info["frame_ms"],
-                    **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
-                    **_tree_rows(result), "render_path": info["path"], "samples": info["samples"],
-                    "nodes_visited": info["nodes"], "leaves_visited": info["leaves"], "rays": info["rays"],
-                    "rays_hit": info["rays_hit"], "fetches": info["fetches"], "box_tests": info["nodes"],
-                    "rays_in_volume": info["rays_in_volume"], "render_choice": info["choice"],
-                    "cost_naive": info["cost_naive"], "cost_bvh": info["cost_bvh"], **comparison.as_row()}
+            return {
+                "build_ms": result.build_ms,
+                "render_ms": info["render_ms"],
+                "enumerate_ms": info["enumerate_ms"],
+                "frame_ms": result.build_ms + info["frame_ms"],
+                **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
+                **_tree_rows(result),
+                "render_path": info["path"],
+                "samples": info["samples"],
+                "nodes_visited": info["nodes"],
+                "leaves_visited": info["leaves"],
+                "rays": info["rays"],
+                "rays_hit": info["rays_hit"],
+                "fetches": info["fetches"],
+                "box_tests": info["nodes"],
+                "rays_in_volume": info["rays_in_volume"],
+                "render_choice": info["choice"],
+                "cost_naive": info["cost_naive"],
+                "cost_bvh": info["cost_bvh"],
+                **comparison.as_row(),
+            }
 
         return frame, state, {**self._base_row(summary, config), **setup}
 
@@ -358,24 +411,53 @@ class Runner:
             summary.failed += 1
             message = f"{type(err).__name__}: {err}"
             summary.errors.append((config.label, message))
-            return [{**base, "repeat": 0, "status": STATUS_ERROR, "error": message,
-                     "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S")}]
+            return [
+                {
+                    **base,
+                    "repeat": 0,
+                    "status": STATUS_ERROR,
+                    "error": message,
+                    "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                }
+            ]
         summary.measured += 1
-        extras = {"render_png": self._save_gallery(config, ref.image), "diff_png": state["diff_saved"],
-                  "tree_npz": self._save_tree_once(config, state["result"]),
-                  **self._reference_error(config, data, tf, camera, ref, state["image"])}
+        extras = {
+            "render_png": self._save_gallery(config, ref.image),
+            "diff_png": state["diff_saved"],
+            "tree_npz": self._save_tree_once(config, state["result"]),
+            **self._reference_error(config, data, tf, camera, ref, state["image"]),
+        }
         stamp = time.strftime("%Y-%m-%dT%H:%M:%S")
-        return [{**base, **extras, **values, "repeat": i, "repeats": len(measurement.repeats),
-                 "warmup": measurement.warmup, "stop_reason": measurement.stop_reason,
-                 "wall_s": measurement.wall_s, "status": STATUS_OK, "error": None, "measured_at": stamp}
-                for i, values in enumerate(measurement.repeats)]
+        return [
+            {
+                **base,
+                **extras,
+                **values,
+                "repeat": i,
+                "repeats": len(measurement.repeats),
+                "warmup": measurement.warmup,
+                "stop_reason": measurement.stop_reason,
+                "wall_s": measurement.wall_s,
+                "status": STATUS_OK,
+                "error": None,
+                "measured_at": stamp,
+            }
+            for i, values in enumerate(measurement.repeats)
+        ]
 
     def _fail_all(self, configs, message, flusher, bar, summary) -> None:
         """Records one error row per configuration with the shared reason."""
         rows = []
         for config in configs:
-            rows.append({**self._base_row(summary, config), "repeat": 0, "status": STATUS_ERROR, "error": message,
-                         "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S")})
+            rows.append(
+                {
+                    **self._base_row(summary, config),
+                    "repeat": 0,
+                    "status": STATUS_ERROR,
+                    "error": message,
+                    "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                }
+            )
             summary.failed += 1
             summary.errors.append((config.label, message))
             if bar is not None:
@@ -385,8 +467,10 @@ class Runner:
     def _save_gallery(self, config, image) -> str | None:
         """Saves the view's reference render for the gallery (first gallery_views views per scene); rel. path."""
         rx, ry, rz = config.rotation
-        view_id = _slug(f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
-                        f"s{config.step:g}-{config.width}x{config.height}-{config.camera}-r{rx:g}_{ry:g}_{rz:g}")
+        view_id = _slug(
+            f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
+            f"s{config.step:g}-{config.width}x{config.height}-{config.camera}-r{rx:g}_{ry:g}_{rz:g}"
+        )
         path = self.out_dir / RENDERS_DIR / f"{view_id}.png"
         if path.exists():
             return str(path.relative_to(self.out_dir))
@@ -411,8 +495,13 @@ class Runner:
         if result is None or result.bricks is None or result.bricks.count > MAX_SAVED_TREE_BRICKS:
             return None
         build_id = (config.volume_key, config.tf, config.backend, config.brick_size, config.builder, config.mode)
-        name = _slug(f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
-                     f"{config.builder.label}-{config.mode}") + ".npz"
+        name = (
+            _slug(
+                f"{config.dataset}{config.size}-{config.tf}-{config.backend}-b{config.brick_size}-"
+                f"{config.builder.label}-{config.mode}"
+            )
+            + ".npz"
+        )
         path = self.out_dir / TREES_DIR / name
         if build_id not in self.saved_trees:
             self.saved_trees.add(build_id)
@@ -443,8 +532,14 @@ class Runner:
         from harness.image_metrics import image_error
 
         error = image_error(image.reshape(-1, 4)[reference.pixels], reference.colours)
-        return {"ref_rmse": error.rmse, "ref_max_abs": error.max_abs, "ref_psnr": error.psnr,
-                "ref_frac_off": error.frac_off, "ref_pixels": error.pixels, "ref_step": reference.step}
+        return {
+            "ref_rmse": error.rmse,
+            "ref_max_abs": error.max_abs,
+            "ref_psnr": error.psnr,
+            "ref_frac_off": error.frac_off,
+            "ref_pixels": error.pixels,
+            "ref_step": reference.step,
+        }
 
     def _error_reference(self, data, tf, camera, naive_image, pixels: int) -> _ErrorReference:
         """Renders the float64 reference on `pixels` visible pixels (alpha > 0 in the naive image), fixed seed."""
@@ -454,8 +549,11 @@ class Runner:
         visible = np.flatnonzero(naive_image[..., 3].ravel() > 0)
         rng = np.random.default_rng(int(self.accuracy.get("seed", 0)))
         chosen = np.sort(rng.choice(visible, size=min(pixels, visible.size), replace=False))
-        colours = (render_reference(data.array, tf, camera, data.spacing, data.origin, step=step, pixels=chosen)
-                   if chosen.size else np.zeros((0, 4)))
+        colours = (
+            render_reference(data.array, tf, camera, data.spacing, data.origin, step=step, pixels=chosen)
+            if chosen.size
+            else np.zeros((0, 4))
+        )
         return _ErrorReference(chosen, colours, step)
 
 
@@ -469,13 +567,25 @@ def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print
     from datasets_gen import cache
 
     log(f"generating {dataset} {size}^3 {dtype} (seed {seed}) in a child process")
-    command = [sys.executable, "-m", "harness.cli", "generate", dataset, "--size", str(size), "--dtype", dtype,
-               "--seed", str(seed)]
+    command = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "generate",
+        dataset,
+        "--size",
+        str(size),
+        "--dtype",
+        dtype,
+        "--seed",
+        str(seed),
+    ]
     done = subprocess.run(command, stdout=subprocess.PIPE, stderr=None if progress else subprocess.PIPE, text=True)
     if done.returncode != 0:
         tail = (done.stderr or "").strip().splitlines()[-1:] if not progress else []
-        raise RuntimeError(f"`{' '.join(command[2:])}` exited with status {done.returncode}"
-                           + (f": {tail[0]}" if tail else ""))
+        raise RuntimeError(
+            f"`{' '.join(command[2:])}` exited with status {done.returncode}" + (f": {tail[0]}" if tail else "")
+        )
     data = cache.lookup(dataset, size, dtype, seed)
     if data is None:
         raise RuntimeError(f"`{' '.join(command[2:])}` finished but the cache holds no entry")
@@ -484,14 +594,31 @@ def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print
 
 def gallery_scene(config: Configuration) -> tuple:
     """The scene whose first `gallery_views` rotations get a gallery render (Runner.gallery_counts key)."""
-    return (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.width,
-            config.height, config.camera)
+    return (
+        config.volume_key,
+        config.tf,
+        config.backend,
+        config.brick_size,
+        config.step,
+        config.width,
+        config.height,
+        config.camera,
+    )
 
 
 def error_scene(config: Configuration) -> tuple:
     """The scene whose first [accuracy] `views` rotations get the float64 reference error (Runner.error_views key)."""
-    return (config.volume_key, config.tf, config.backend, config.brick_size, config.step, config.ert,
-            config.width, config.height, config.camera)
+    return (
+        config.volume_key,
+        config.tf,
+        config.backend,
+        config.brick_size,
+        config.step,
+        config.ert,
+        config.width,
+        config.height,
+        config.camera,
+    )
 
 
 def _group(items, key) -> OrderedDict:
@@ -502,7 +629,14 @@ def _group(items, key) -> OrderedDict:
     return out
 
 
-def run_suite(suite: Suite, out_dir, stride: int = 1, force: bool = False, progress: bool = True, log=print,
-              backends: list[str] | None = None) -> RunSummary:
+def run_suite(
+    suite: Suite,
+    out_dir,
+    stride: int = 1,
+    force: bool = False,
+    progress: bool = True,
+    log=print,
+    backends: list[str] | None = None,
+) -> RunSummary:
     """Measures `suite` into the results store at `out_dir`; returns the run summary."""
     return Runner(suite, out_dir, stride, force, progress, log, backends).run()

@@ -25,6 +25,7 @@ The sample-position cases mirror the engine's formula (engine/include/bvh/ray.h
 double(dt)), p = e + s_k * d, each product and sum rounded to float32 (the engine is built
 with floating-point contraction off, so there is no FMA).
 """
+
 from __future__ import annotations
 
 import json
@@ -45,8 +46,8 @@ from harness.image_metrics import image_error
 from harness.reference_renderer import render_reference, voxel_segments
 
 TOL_GRID = 1e-4
-TOL_REF = 0.02          # naive at CONVERGED_STEP against the fine reference, smooth scenes
-TOL_REF_HARD = 0.06     # hard edges (volume faces, one-entry tables): first order, about dt * tau_max
+TOL_REF = 0.02  # naive at CONVERGED_STEP against the fine reference, smooth scenes
+TOL_REF_HARD = 0.06  # hard edges (volume faces, one-entry tables): first order, about dt * tau_max
 CONVERGED_STEP = 1.0 / 16.0
 STRESS_REF_STEP = 1.0 / 32.0  # midpoint rule: its own error is far below TOL_REF
 LENGTH_BRACKET = 2.0**-21  # relative: 8 float32 ulps of a ray length
@@ -56,6 +57,7 @@ POSITION_TARGET = 1e-4  # voxels: wanted accuracy of a sample position after 10^
 @dataclass
 class StressResult:
     """Outcome of one stress case: what was expected, what happened, and the measurements."""
+
     case: str
     expectation: str
     result: str
@@ -70,6 +72,7 @@ class StressResult:
 @dataclass(frozen=True)
 class Case:
     """A registered stress case; ``slow`` ones are left out of the default run."""
+
     name: str
     run: Callable[[], StressResult]
     slow: bool = False
@@ -80,11 +83,13 @@ CASES: dict[str, Case] = {}
 
 def case(name: str, slow: bool = False):
     """Decorator: registers a zero-argument function returning a StressResult under ``name``."""
+
     def wrap(fn):
         if name in CASES:
             raise ValueError(f"stress case {name!r} is registered twice")
         CASES[name] = Case(name, fn, slow)
         return fn
+
     return wrap
 
 
@@ -100,8 +105,13 @@ def run_case(name: str) -> StressResult:
     try:
         return CASES[name].run()
     except Exception as err:  # a crash is a result of the suite, recorded, not raised
-        return StressResult(name, "defined result or clear error", f"crashed: {type(err).__name__}: {err}", False,
-                            {"exception": repr(err)})
+        return StressResult(
+            name,
+            "defined result or clear error",
+            f"crashed: {type(err).__name__}: {err}",
+            False,
+            {"exception": repr(err)},
+        )
 
 
 def run_suite(include_slow: bool = False, names=None) -> list[StressResult]:
@@ -154,22 +164,52 @@ def _jsonable(value):
 # Scenes and the common check
 # ---------------------------------------------------------------------------------------------
 
+
 def grid_error(image, array, tf, camera, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), step=0.5, pixels=None):
     """Max abs (over pixels and channels) of an engine image against the float64 same-grid
     reference, each pixel compared with the closer of two references whose ray lengths are
     scaled by 1 -+ LENGTH_BRACKET (the engine stores the length in float32, so a sample within
     rounding of the exit point may be counted or not); returns (max abs, ambiguous pixels)."""
-    refs = [render_reference(array, tf, camera, spacing, origin, step=step, rule="engine", pixels=pixels,
-                             length_scale=1.0 + sign * LENGTH_BRACKET) for sign in (-1.0, 1.0)]
+    refs = [
+        render_reference(
+            array,
+            tf,
+            camera,
+            spacing,
+            origin,
+            step=step,
+            rule="engine",
+            pixels=pixels,
+            length_scale=1.0 + sign * LENGTH_BRACKET,
+        )
+        for sign in (-1.0, 1.0)
+    ]
     img = np.asarray(image, dtype=np.float64).reshape(-1, 4)
     errs = [np.abs(img - r.reshape(-1, 4)).max(axis=1) for r in refs]
     ambiguous = int(np.count_nonzero(np.any(refs[0] != refs[1], axis=-1)))
     return float(np.minimum(errs[0], errs[1]).max()) if img.size else 0.0, ambiguous
 
 
-def check_scene(name, expectation, array, tf, cameras, *, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0),
-                brick_sizes=(8,), modes=("vote", "range"), step=0.5, erts=(None,), tol_grid=TOL_GRID,
-                tol_ref=TOL_REF, ref_step=STRESS_REF_STEP, force_bvh=False, expect_hit=True, extra=None) -> StressResult:
+def check_scene(
+    name,
+    expectation,
+    array,
+    tf,
+    cameras,
+    *,
+    spacing=(1.0, 1.0, 1.0),
+    origin=(0.0, 0.0, 0.0),
+    brick_sizes=(8,),
+    modes=("vote", "range"),
+    step=0.5,
+    erts=(None,),
+    tol_grid=TOL_GRID,
+    tol_ref=TOL_REF,
+    ref_step=STRESS_REF_STEP,
+    force_bvh=False,
+    expect_hit=True,
+    extra=None,
+) -> StressResult:
     """Renders ``array`` from each named camera naive and with the LBVH and checks the three rules.
 
     ``erts``: early-termination thresholds at which BVH == naive is checked (None: off).
@@ -179,9 +219,17 @@ def check_scene(name, expectation, array, tf, cameras, *, spacing=(1.0, 1.0, 1.0
     reference (step ``ref_step``, midpoint); ``expect_hit``: True if every view must see non-zero
     alpha, False if every view must render empty, None for no check.
     """
-    details = {"step": step, "spacing": list(spacing), "origin": list(origin), "dims": list(array.shape[::-1]),
-               "tol_grid": tol_grid, "tol_ref": tol_ref, "ref_step": ref_step, "converged_step": CONVERGED_STEP,
-               "cameras": {}}
+    details = {
+        "step": step,
+        "spacing": list(spacing),
+        "origin": list(origin),
+        "dims": list(array.shape[::-1]),
+        "tol_grid": tol_grid,
+        "tol_ref": tol_ref,
+        "ref_step": ref_step,
+        "converged_step": CONVERGED_STEP,
+        "cameras": {},
+    }
     failures = []
     grid_worst, ref_worst = 0.0, 0.0
     for bs in brick_sizes:
@@ -212,15 +260,21 @@ def check_scene(name, expectation, array, tf, cameras, *, spacing=(1.0, 1.0, 1.0
                 fine = render_reference(array, tf, cam, spacing, origin, step=ref_step, rule="midpoint")
                 converged, _ = engine.render(vol, tf, cam, None, step=CONVERGED_STEP, ert=None)
                 ef = image_error(converged, fine)
-                info_cam.update(grid_max_abs=eg, grid_ambiguous_pixels=ambiguous,
-                                reference_at_step=image_error(naive_off, fine).as_dict(),
-                                reference_converged=ef.as_dict(), max_alpha=float(naive_off[..., 3].max()))
+                info_cam.update(
+                    grid_max_abs=eg,
+                    grid_ambiguous_pixels=ambiguous,
+                    reference_at_step=image_error(naive_off, fine).as_dict(),
+                    reference_converged=ef.as_dict(),
+                    max_alpha=float(naive_off[..., 3].max()),
+                )
                 grid_worst, ref_worst = max(grid_worst, eg), max(ref_worst, ef.max_abs)
                 if eg > tol_grid:
                     failures.append(f"{key}: naive vs float64 same-grid max abs {eg:.3g} > {tol_grid:g}")
                 if ef.max_abs > tol_ref:
-                    failures.append(f"{key}: naive (step {CONVERGED_STEP:g}) vs fine reference max abs "
-                                    f"{ef.max_abs:.3g} > {tol_ref:g}")
+                    failures.append(
+                        f"{key}: naive (step {CONVERGED_STEP:g}) vs fine reference max abs "
+                        f"{ef.max_abs:.3g} > {tol_ref:g}"
+                    )
                 if expect_hit is True and not naive_off[..., 3].max() > 0:
                     failures.append(f"{key}: the view sees nothing")
                 if expect_hit is False and np.any(naive_off):
@@ -232,13 +286,17 @@ def check_scene(name, expectation, array, tf, cameras, *, spacing=(1.0, 1.0, 1.0
     if failures:
         result = f"{len(failures)} failure(s): " + "; ".join(failures[:3])
     else:
-        result = (f"equal to naive on {len(cameras)} view(s) x {len(brick_sizes)} brick size(s) x {len(modes)} mode(s); "
-                  f"vs float64 same grid {grid_worst:.2g}, vs fine reference {ref_worst:.2g} (max abs)")
+        result = (
+            f"equal to naive on {len(cameras)} view(s) x {len(brick_sizes)} brick size(s) x {len(modes)} mode(s); "
+            f"vs float64 same grid {grid_worst:.2g}, vs fine reference {ref_worst:.2g} (max abs)"
+        )
     return StressResult(name, expectation, result, not failures, details)
 
 
-EQUAL = ("BVH == naive bit for bit; naive within {tg:g} of float64 on the same grid, and at step 1/16 within {tr:g} "
-         "of the fine reference (max abs)")
+EQUAL = (
+    "BVH == naive bit for bit; naive within {tg:g} of float64 on the same grid, and at step 1/16 within {tr:g} "
+    "of the fine reference (max abs)"
+)
 
 
 def _expect(extra="", tg=TOL_GRID, tr=TOL_REF):
@@ -250,6 +308,7 @@ def _expect(extra="", tg=TOL_GRID, tr=TOL_REF):
 # Ray geometry cases
 # ---------------------------------------------------------------------------------------------
 
+
 @case("axis-aligned rays (+0.0 and -0.0 components)")
 def axis_aligned_signed_zero() -> StressResult:
     """Ortho views along +-x, +-y, +-z whose zero direction components are +0.0 (x+, y-, z+) or
@@ -260,8 +319,9 @@ def axis_aligned_signed_zero() -> StressResult:
     for axis in range(3):
         for sign in (1.0, -1.0):
             zs = sign * (-1.0) ** axis
-            cams[f"{'xyz'[axis]}{'+' if sign > 0 else '-'}/zero{'+' if zs > 0 else '-'}"] = \
-                face_plane_camera(arr.shape[::-1], axis, sign, zero_sign=zs)
+            cams[f"{'xyz'[axis]}{'+' if sign > 0 else '-'}/zero{'+' if zs > 0 else '-'}"] = face_plane_camera(
+                arr.shape[::-1], axis, sign, zero_sign=zs
+            )
 
     def zeros(details):
         vol = engine.Volume(arr)
@@ -275,9 +335,15 @@ def axis_aligned_signed_zero() -> StressResult:
                 out.append(f"{n}: zero direction components not exactly 0 in voxel space")
         return out
 
-    return check_scene("axis-aligned rays (+0.0 and -0.0 components)",
-                       _expect("rays exactly along an axis with both signs of zero"), arr, tf, cams, extra=zeros,
-                       erts=(None, 0.99))
+    return check_scene(
+        "axis-aligned rays (+0.0 and -0.0 components)",
+        _expect("rays exactly along an axis with both signs of zero"),
+        arr,
+        tf,
+        cams,
+        extra=zeros,
+        erts=(None, 0.99),
+    )
 
 
 @case("rays inside brick face planes")
@@ -286,10 +352,20 @@ def brick_face_planes() -> StressResult:
     face planes, and at crossings of two of them along brick edges; brick sizes 4, 8, 16, 32."""
     arr = blob_volume((34, 33, 35), seed=2, count=6, radius=3.0)
     tf = ramp_tf(30)
-    cams = {"z+": face_plane_camera(arr.shape[::-1], 2, 1.0), "x-": face_plane_camera(arr.shape[::-1], 0, -1.0),
-            "y+half": face_plane_camera(arr.shape[::-1], 1, 1.0, pixel=0.5)}
-    return check_scene("rays inside brick face planes", _expect("rays in brick face planes and along brick edges"),
-                       arr, tf, cams, brick_sizes=engine.BRICK_SIZES, erts=(None, 0.99))
+    cams = {
+        "z+": face_plane_camera(arr.shape[::-1], 2, 1.0),
+        "x-": face_plane_camera(arr.shape[::-1], 0, -1.0),
+        "y+half": face_plane_camera(arr.shape[::-1], 1, 1.0, pixel=0.5),
+    }
+    return check_scene(
+        "rays inside brick face planes",
+        _expect("rays in brick face planes and along brick edges"),
+        arr,
+        tf,
+        cams,
+        brick_sizes=engine.BRICK_SIZES,
+        erts=(None, 0.99),
+    )
 
 
 def _diagonal_camera(centre, direction, up, pixel, size):
@@ -313,8 +389,14 @@ def brick_edges_corners() -> StressResult:
         "eye-on-edge": engine.PerspectiveCamera((16, 8, 11.5), (-0.3, 1, 0.2), (0, 0, 1), 31, 31, fovy=100),
         "eye-on-face": engine.PerspectiveCamera((16, 13.25, 17.5), (1, 0, 0), (0, 0, 1), 31, 31, fovy=90),
     }
-    return check_scene("rays through brick edges and corners", _expect("rays through brick corners and along edges"),
-                       arr, tf, cams, brick_sizes=(4, 8))
+    return check_scene(
+        "rays through brick edges and corners",
+        _expect("rays through brick corners and along edges"),
+        arr,
+        tf,
+        cams,
+        brick_sizes=(4, 8),
+    )
 
 
 @case("grazing rays")
@@ -357,8 +439,15 @@ def camera_inside() -> StressResult:
         details["eye_brick"] = [int(bx), int(by), int(bz)]
         return []
 
-    return check_scene("camera inside the volume", _expect("eye inside an empty brick; ortho plane inside"), arr, tf,
-                       cams, extra=eye_empty, erts=(None, 0.99))
+    return check_scene(
+        "camera inside the volume",
+        _expect("eye inside an empty brick; ortho plane inside"),
+        arr,
+        tf,
+        cams,
+        extra=eye_empty,
+        erts=(None, 0.99),
+    )
 
 
 @case("camera inside a non-empty brick")
@@ -368,8 +457,10 @@ def camera_inside_nonempty() -> StressResult:
     tf = ramp_tf(30)
     k, j, i = np.unravel_index(np.argmax(arr), arr.shape)
     eye = (i + 0.3, j + 0.6, k + 0.2)
-    cams = {f"dir{n}": engine.PerspectiveCamera(eye, d, (0, 1, 0) if abs(d[1]) < 0.9 else (1, 0, 0), 30, 30, fovy=100)
-            for n, d in enumerate([(0.3, -0.5, 0.8), (-1, 0, 0), (0, 1, 0), (0.5, 0.5, -0.7)])}
+    cams = {
+        f"dir{n}": engine.PerspectiveCamera(eye, d, (0, 1, 0) if abs(d[1]) < 0.9 else (1, 0, 0), 30, 30, fovy=100)
+        for n, d in enumerate([(0.3, -0.5, 0.8), (-1, 0, 0), (0, 1, 0), (0.5, 0.5, -0.7)])
+    }
     vol = engine.Volume(arr)
     brick = (i // 8, j // 8, k // 8)
     nonempty = bool(vol.classify(tf, "range").mask()[brick[2], brick[1], brick[0]])
@@ -378,8 +469,9 @@ def camera_inside_nonempty() -> StressResult:
         details["eye_brick_nonempty"] = nonempty
         return [] if nonempty else ["eye brick is empty: the case does not test what it says"]
 
-    return check_scene("camera inside a non-empty brick", _expect("eye inside a non-empty brick"), arr, tf, cams,
-                       extra=check)
+    return check_scene(
+        "camera inside a non-empty brick", _expect("eye inside a non-empty brick"), arr, tf, cams, extra=check
+    )
 
 
 @case("rays that miss")
@@ -418,8 +510,15 @@ def rays_that_miss() -> StressResult:
         details["miss_views"] = list(misses)
         return out
 
-    res = check_scene("rays that miss", _expect("no samples and a zero image for misses; face rays hit"),
-                      arr, tf, misses, expect_hit=False, extra=counts)
+    res = check_scene(
+        "rays that miss",
+        _expect("no samples and a zero image for misses; face rays hit"),
+        arr,
+        tf,
+        misses,
+        expect_hit=False,
+        extra=counts,
+    )
     face = check_scene("rays on the outer faces", "", arr, tf, on_face)
     res.details["on_face"] = face.details
     if not face.passed:
@@ -431,6 +530,7 @@ def rays_that_miss() -> StressResult:
 # ---------------------------------------------------------------------------------------------
 # Placement and spacing cases
 # ---------------------------------------------------------------------------------------------
+
 
 @case("origin at 1e6, camera 1e6 voxels away")
 def far_origin() -> StressResult:
@@ -448,8 +548,9 @@ def far_origin() -> StressResult:
         "persp-far": engine.PerspectiveCamera(centre - 1e6 * fwd, fwd, (0, 1, 0), 32, 32, fovy=fovy),
         "ortho-axis-far": engine.OrthoCamera(centre - (0, 0, 1e6), (0, 0, 1), (0, 1, 0), 32, 32, 1.0),
     }
-    return check_scene("origin at 1e6, camera 1e6 voxels away", _expect("large world coordinates"), arr, tf, cams,
-                       origin=origin)
+    return check_scene(
+        "origin at 1e6, camera 1e6 voxels away", _expect("large world coordinates"), arr, tf, cams, origin=origin
+    )
 
 
 @case("anisotropic spacing 1:100")
@@ -460,9 +561,11 @@ def anisotropic() -> StressResult:
     results = []
     for spacing in ((0.1, 1.0, 10.0), (10.0, 1.0, 0.1)):
         vol = engine.Volume(arr, spacing=spacing)
-        cams = {"ortho": engine.OrthoCamera.fit(vol, 32, 32, (25, 35, 5)),
-                "persp": engine.PerspectiveCamera.fit(vol, 32, 32, (-20, 120, 40)),
-                "axis-z": engine.OrthoCamera.fit(vol, 25, 25, (0, 0, 0))}
+        cams = {
+            "ortho": engine.OrthoCamera.fit(vol, 32, 32, (25, 35, 5)),
+            "persp": engine.PerspectiveCamera.fit(vol, 32, 32, (-20, 120, 40)),
+            "axis-z": engine.OrthoCamera.fit(vol, 25, 25, (0, 0, 0)),
+        }
         results.append(check_scene("anisotropic", "", arr, tf, cams, spacing=spacing))
     return _merge("anisotropic spacing 1:100", _expect("spacing (0.1,1,10) and (10,1,0.1)"), results)
 
@@ -476,12 +579,17 @@ def extreme_spacing() -> StressResult:
     results, images = [], {}
     for s in (1e-3, 1.0, 1e3):
         vol = engine.Volume(arr, spacing=(s, s, s), origin=(-7 * s, 3 * s, 11 * s))
-        cams = {"ortho": engine.OrthoCamera.fit(vol, 28, 28, (15, 25, 35)),
-                "persp": engine.PerspectiveCamera.fit(vol, 28, 28, (40, -30, 10))}
-        results.append(check_scene(f"spacing {s:g}", "", arr, tf, cams, spacing=(s, s, s), origin=(-7 * s, 3 * s, 11 * s)))
+        cams = {
+            "ortho": engine.OrthoCamera.fit(vol, 28, 28, (15, 25, 35)),
+            "persp": engine.PerspectiveCamera.fit(vol, 28, 28, (40, -30, 10)),
+        }
+        results.append(
+            check_scene(f"spacing {s:g}", "", arr, tf, cams, spacing=(s, s, s), origin=(-7 * s, 3 * s, 11 * s))
+        )
         images[s] = engine.render(vol, tf, cams["ortho"], step=0.5, ert=None)[0]
-    out = _merge("spacing 1e-3 and 1e3", _expect("spacing 1e-3 and 1e3; images agree with spacing 1 within 1e-4"),
-                 results)
+    out = _merge(
+        "spacing 1e-3 and 1e3", _expect("spacing 1e-3 and 1e3; images agree with spacing 1 within 1e-4"), results
+    )
     diffs = {f"{s:g}": float(np.abs(images[s] - images[1.0]).max()) for s in (1e-3, 1e3)}
     out.details["max_abs_vs_spacing_1"] = diffs
     if max(diffs.values()) > 1e-4:
@@ -506,20 +614,30 @@ def _merge(name, expectation, results) -> StressResult:
 # Dimensions and contents
 # ---------------------------------------------------------------------------------------------
 
+
 def _views(shape, size=25):
     """Three views framing a volume of ``shape``: rotated ortho, rotated perspective, ortho along x."""
     vol = engine.Volume(np.zeros(shape, np.uint8))
-    return {"ortho": engine.OrthoCamera.fit(vol, size, size, (20, 30, 10)),
-            "persp": engine.PerspectiveCamera.fit(vol, size, size, (-35, 60, 0)),
-            "axis": engine.OrthoCamera.fit(vol, size, size, (0, 90, 0))}
+    return {
+        "ortho": engine.OrthoCamera.fit(vol, size, size, (20, 30, 10)),
+        "persp": engine.PerspectiveCamera.fit(vol, size, size, (-35, 60, 0)),
+        "axis": engine.OrthoCamera.fit(vol, size, size, (0, 90, 0)),
+    }
 
 
 @case("dims 1x1x1")
 def dims_1() -> StressResult:
     """A single voxel (one partial brick), every brick size."""
     arr = np.full((1, 1, 1), 200, np.uint8)
-    return check_scene("dims 1x1x1", _expect("one voxel, one partial brick", tr=TOL_REF_HARD), arr, ramp_tf(30),
-                       _views(arr.shape), brick_sizes=engine.BRICK_SIZES, tol_ref=TOL_REF_HARD)
+    return check_scene(
+        "dims 1x1x1",
+        _expect("one voxel, one partial brick", tr=TOL_REF_HARD),
+        arr,
+        ramp_tf(30),
+        _views(arr.shape),
+        brick_sizes=engine.BRICK_SIZES,
+        tol_ref=TOL_REF_HARD,
+    )
 
 
 @case("dims 1x1xN")
@@ -528,8 +646,15 @@ def dims_1_1_n() -> StressResult:
     arr = (np.abs(np.sin(np.arange(37) / 4.0)) * 230).astype(np.uint8).reshape(37, 1, 1)
     cams = _views(arr.shape)
     cams["along-z"] = engine.OrthoCamera((0.5, 0.5, -3), (0, 0, 1), (0, 1, 0), 3, 3, 0.5)
-    return check_scene("dims 1x1xN", _expect("a 1x1x37 column", tr=TOL_REF_HARD), arr, ramp_tf(30), cams,
-                       brick_sizes=(4, 8, 32), tol_ref=TOL_REF_HARD)
+    return check_scene(
+        "dims 1x1xN",
+        _expect("a 1x1x37 column", tr=TOL_REF_HARD),
+        arr,
+        ramp_tf(30),
+        cams,
+        brick_sizes=(4, 8, 32),
+        tol_ref=TOL_REF_HARD,
+    )
 
 
 @case("dims 7x9x13")
@@ -540,8 +665,17 @@ def dims_7_9_13() -> StressResult:
         arr = blob_volume((13, 9, 7), seed=11, count=3, radius=2.0, dtype=dtype)
         domain = (0.0, 65535.0) if dtype == np.uint16 else (0.0, 255.0)
         tf = ramp_tf(30 * (257 if dtype == np.uint16 else 1), domain=domain)
-        results.append(check_scene(f"7x9x13 {np.dtype(dtype).name}", "", arr, tf, _views(arr.shape),
-                                   brick_sizes=(4, 8), tol_ref=TOL_REF_HARD))
+        results.append(
+            check_scene(
+                f"7x9x13 {np.dtype(dtype).name}",
+                "",
+                arr,
+                tf,
+                _views(arr.shape),
+                brick_sizes=(4, 8),
+                tol_ref=TOL_REF_HARD,
+            )
+        )
     return _merge("dims 7x9x13", _expect("7x9x13 in uint8, uint16, float32", tr=TOL_REF_HARD), results)
 
 
@@ -551,8 +685,14 @@ def dims_8k1() -> StressResult:
     arr = blob_volume((33, 25, 17), seed=12, count=5, radius=3.0)
     arr[-1, :, :] = 180
     arr[:, -1, :] = np.maximum(arr[:, -1, :], 150)
-    return check_scene("dims 8k+1", _expect("one-voxel bricks at the far faces"), arr, ramp_tf(30), _views(arr.shape),
-                       brick_sizes=engine.BRICK_SIZES)
+    return check_scene(
+        "dims 8k+1",
+        _expect("one-voxel bricks at the far faces"),
+        arr,
+        ramp_tf(30),
+        _views(arr.shape),
+        brick_sizes=engine.BRICK_SIZES,
+    )
 
 
 @case("one non-empty voxel at each corner")
@@ -566,12 +706,26 @@ def corner_voxels() -> StressResult:
         arr[idx] = 255
         point = np.array([shape[2 - a] if (corner >> a) & 1 else 0 for a in range(3)], dtype=np.float64)
         cams = {"ortho": _views(shape, 21)["ortho"]}
-        cams["at-corner"] = _diagonal_camera(point, np.array(shape[::-1]) / 2 - point, (0, 1, 0) if corner % 3 else (1, 0, 0),
-                                             0.25, 9)
-        results.append(check_scene(f"corner {corner}", "", arr, ramp_tf(10), cams, brick_sizes=(8, 16), expect_hit=None,
-                                   tol_ref=TOL_REF_HARD))
-    out = _merge("one non-empty voxel at each corner", _expect("eight volumes, one bright corner voxel each", tr=TOL_REF_HARD),
-                 results)
+        cams["at-corner"] = _diagonal_camera(
+            point, np.array(shape[::-1]) / 2 - point, (0, 1, 0) if corner % 3 else (1, 0, 0), 0.25, 9
+        )
+        results.append(
+            check_scene(
+                f"corner {corner}",
+                "",
+                arr,
+                ramp_tf(10),
+                cams,
+                brick_sizes=(8, 16),
+                expect_hit=None,
+                tol_ref=TOL_REF_HARD,
+            )
+        )
+    out = _merge(
+        "one non-empty voxel at each corner",
+        _expect("eight volumes, one bright corner voxel each", tr=TOL_REF_HARD),
+        results,
+    )
     seen = [r.details["cameras"]["at-corner/b8"]["max_alpha"] for r in results]
     out.details["max_alpha_per_corner"] = seen
     if not all(a > 0 for a in seen):
@@ -592,8 +746,15 @@ def all_empty() -> StressResult:
         details["bricks_nonempty"] = info.bricks_nonempty
         return [] if info.bricks_nonempty == 0 and tree.node_count == 0 else ["empty volume gave a non-empty tree"]
 
-    return check_scene("all empty", _expect("no brick, empty tree, zero image"), arr, tf, _views(arr.shape),
-                       expect_hit=False, extra=tree_empty)
+    return check_scene(
+        "all empty",
+        _expect("no brick, empty tree, zero image"),
+        arr,
+        tf,
+        _views(arr.shape),
+        expect_hit=False,
+        extra=tree_empty,
+    )
 
 
 @case("all full")
@@ -605,8 +766,9 @@ def all_full() -> StressResult:
     default = check_scene("all full", "", arr, tf, _views(arr.shape))
     forced = check_scene("all full forced", "", arr, tf, _views(arr.shape), force_bvh=True, brick_sizes=(4, 8))
     paths = {c.get("range_path") for c in forced.details["cameras"].values()}
-    out = _merge("all full", _expect("every brick non-empty; naive path by default, BVH when forced"),
-                 [default, forced])
+    out = _merge(
+        "all full", _expect("every brick non-empty; naive path by default, BVH when forced"), [default, forced]
+    )
     out.details["forced_paths"] = sorted(p for p in paths if p)
     if paths != {"bvh"}:
         out.passed = False
@@ -624,8 +786,11 @@ def single_entry_tf() -> StressResult:
         table[j] = (1.0, 0.6, 0.2, 0.7)
         tf = engine.TransferFunction(table, (0.0, 255.0))
         results.append(check_scene(f"entry {j}", "", arr, tf, _views(arr.shape), tol_ref=TOL_REF_HARD))
-    return _merge("TF non-zero in a single table entry",
-                  _expect("16-entry tables, alpha in entry 0, 7 or 15 only", tr=TOL_REF_HARD), results)
+    return _merge(
+        "TF non-zero in a single table entry",
+        _expect("16-entry tables, alpha in entry 0, 7 or 15 only", tr=TOL_REF_HARD),
+        results,
+    )
 
 
 @case("values exactly at the domain bounds")
@@ -642,14 +807,20 @@ def domain_bounds() -> StressResult:
     table[0] = (0.1, 0.9, 0.3, 0.4)
     table[-1] = (0.9, 0.2, 0.1, 0.6)
     tf = engine.TransferFunction(table, (lo, hi))
-    return check_scene("values exactly at the domain bounds", _expect("voxels at lo, hi and outside the domain",
-                                                                   tr=TOL_REF_HARD),
-                       arr, tf, _views(arr.shape), tol_ref=TOL_REF_HARD)
+    return check_scene(
+        "values exactly at the domain bounds",
+        _expect("voxels at lo, hi and outside the domain", tr=TOL_REF_HARD),
+        arr,
+        tf,
+        _views(arr.shape),
+        tol_ref=TOL_REF_HARD,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
 # Precision: tiny steps and sample positions
 # ---------------------------------------------------------------------------------------------
+
 
 def engine_sample_offsets(k, dt):
     """The engine's s_k = float(double(k) * double(dt)) (ray.h sample_offset), in numpy."""
@@ -668,7 +839,10 @@ def engine_sample_positions(entry, direction, k, dt):
     k = np.asarray(k, dtype=np.int64)
     dt32 = np.float32(dt)
     ka = k & ~np.int64(ANCHOR_SAMPLES - 1)
-    p_a = e.astype(np.float64)[None, :] + (ka.astype(np.float64) * np.float64(dt32))[:, None] * d.astype(np.float64)[None, :]
+    p_a = (
+        e.astype(np.float64)[None, :]
+        + (ka.astype(np.float64) * np.float64(dt32))[:, None] * d.astype(np.float64)[None, :]
+    )
     base = np.floor(p_a)
     frac = (p_a - base).astype(np.float32)
     ds = (k - ka).astype(np.float32) * dt32
@@ -727,7 +901,14 @@ def sample_position_study(n, dt, rays=64, max_samples=10**6, seed=0):
         k = np.arange(K, dtype=np.int64)
         a, b = position_errors(e32[0], d32[0], e64[0], d64[0], dt, k)
         worst_in, worst_ray, kmax = max(worst_in, a), max(worst_ray, b), max(kmax, K)
-    return {"n": n, "dt": dt, "rays": rays, "max_k": kmax, "err_vs_float32_inputs": worst_in, "err_vs_float64_ray": worst_ray}
+    return {
+        "n": n,
+        "dt": dt,
+        "rays": rays,
+        "max_k": kmax,
+        "err_vs_float32_inputs": worst_in,
+        "err_vs_float64_ray": worst_ray,
+    }
 
 
 @case("sample positions after 10^6 samples")
@@ -740,14 +921,20 @@ def sample_positions_1e6() -> StressResult:
         rows.append(sample_position_study(n, dt, rays=8, seed=n))
     ok = [r["n"] for r in rows if r["err_vs_float32_inputs"] <= POSITION_TARGET]
     bad = [r for r in rows if r["err_vs_float32_inputs"] > POSITION_TARGET]
-    text = "; ".join(f"n={r['n']}: {r['err_vs_float32_inputs']:.2g} ({r['err_vs_float64_ray']:.2g} incl. input rounding)"
-                     for r in rows)
+    text = "; ".join(
+        f"n={r['n']}: {r['err_vs_float32_inputs']:.2g} ({r['err_vs_float64_ray']:.2g} incl. input rounding)"
+        for r in rows
+    )
     result = f"within 1e-4 for n <= {max(ok) if ok else 0}; " + text
     if bad:
         result += " -- float32 positions cannot hold 1e-4 past |p| = 2048 (half an ulp is 1.2e-4)"
-    return StressResult("sample positions after 10^6 samples",
-                        "sample k's float32 position within 1e-4 voxel of exact after 10^6 samples (k-independent error)",
-                        result, not bad, {"rows": rows, "target": POSITION_TARGET})
+    return StressResult(
+        "sample positions after 10^6 samples",
+        "sample k's float32 position within 1e-4 voxel of exact after 10^6 samples (k-independent error)",
+        result,
+        not bad,
+        {"rows": rows, "target": POSITION_TARGET},
+    )
 
 
 def _tiny_step_case(name, nz):
@@ -773,14 +960,27 @@ def _tiny_step_case(name, nz):
     repeats = int(np.count_nonzero(np.diff(p) == 0))
     half_ulp = float(np.spacing(np.float32(nz))) / 2
     eg, ef = image_error(naive, grid), image_error(naive, fine)
-    details = {"nz": nz, "step": step, "K_engine": K_engine, "K_exact": K_exact, "samples_taken": ni.samples,
-               "pixel_samples": int(ni.pixel_stats["samples"][0, 0]), "past_2^24": K_engine > 2**24,
-               "grid": eg.as_dict(), "reference": ef.as_dict(), "alpha": float(naive[0, 0, 3]),
-               "position_err_max": pos_err, "position_half_ulp_bound": half_ulp, "coincident_samples": repeats}
+    details = {
+        "nz": nz,
+        "step": step,
+        "K_engine": K_engine,
+        "K_exact": K_exact,
+        "samples_taken": ni.samples,
+        "pixel_samples": int(ni.pixel_stats["samples"][0, 0]),
+        "past_2^24": K_engine > 2**24,
+        "grid": eg.as_dict(),
+        "reference": ef.as_dict(),
+        "alpha": float(naive[0, 0, 3]),
+        "position_err_max": pos_err,
+        "position_half_ulp_bound": half_ulp,
+        "coincident_samples": repeats,
+    }
     failures = []
     if not (K_engine == K_exact == ni.samples == details["pixel_samples"] == bi.samples):
-        failures.append(f"sample counts disagree: K={K_engine}, exact {K_exact}, taken {ni.samples}, "
-                        f"per pixel {details['pixel_samples']}, bvh {bi.samples}")
+        failures.append(
+            f"sample counts disagree: K={K_engine}, exact {K_exact}, taken {ni.samples}, "
+            f"per pixel {details['pixel_samples']}, bvh {bi.samples}"
+        )
     if not np.array_equal(naive, bvh):
         failures.append("BVH image differs from naive")
     if eg.max_abs > 1e-3:
@@ -788,13 +988,21 @@ def _tiny_step_case(name, nz):
     if pos_err > half_ulp:
         failures.append(f"sample offsets off by {pos_err:.3g} > half an ulp {half_ulp:.3g}")
     counts = "counted and taken exactly" if K_engine == K_exact == ni.samples == bi.samples else "MISCOUNTED"
-    result = (f"K={K_engine} samples {counts}; alpha {float(naive[0, 0, 3]):.5f} vs float64 same grid "
-              f"{float(grid[0, 0, 3]):.5f} (max abs {eg.max_abs:.2g}); s_k off by <= {pos_err:.2g} voxel (half-ulp "
-              f"bound {half_ulp:.2g}), {repeats} coincident s_k")
+    result = (
+        f"K={K_engine} samples {counts}; alpha {float(naive[0, 0, 3]):.5f} vs float64 same grid "
+        f"{float(grid[0, 0, 3]):.5f} (max abs {eg.max_abs:.2g}); s_k off by <= {pos_err:.2g} voxel (half-ulp "
+        f"bound {half_ulp:.2g}), {repeats} coincident s_k"
+    )
     if failures:
         result = "; ".join(failures) + " -- " + result
-    return StressResult(name, "exact sample count (no int32/float overflow), BVH == naive, naive within 1e-3 of float64 "
-                        "same grid, s_k within half a float32 ulp (no drift)", result, not failures, details)
+    return StressResult(
+        name,
+        "exact sample count (no int32/float overflow), BVH == naive, naive within 1e-3 of float64 "
+        "same grid, s_k within half a float32 ulp (no drift)",
+        result,
+        not failures,
+        details,
+    )
 
 
 @case("step 1e-3 voxel (2e6 samples)")
@@ -812,6 +1020,7 @@ def tiny_step_slow() -> StressResult:
 # ---------------------------------------------------------------------------------------------
 # Errors and memory
 # ---------------------------------------------------------------------------------------------
+
 
 @case("NaN/Inf voxels")
 def nonfinite_voxels() -> StressResult:
@@ -845,10 +1054,18 @@ def nonfinite_voxels() -> StressResult:
     b, _ = engine.render(engine.Volume(replaced), tf, cam)
     if not np.array_equal(a, b):
         failures.append("nonfinite=0 renders unlike the replaced array")
-    result = "ValueError naming count and first position; nonfinite=0 renders as replaced" if not failures else \
-        "; ".join(failures)
-    return StressResult("NaN/Inf voxels", "clear ValueError (count, first position); documented replacement", result,
-                        not failures, {"messages": messages})
+    result = (
+        "ValueError naming count and first position; nonfinite=0 renders as replaced"
+        if not failures
+        else "; ".join(failures)
+    )
+    return StressResult(
+        "NaN/Inf voxels",
+        "clear ValueError (count, first position); documented replacement",
+        result,
+        not failures,
+        {"messages": messages},
+    )
 
 
 _MEMORY_SCRIPT = textwrap.dedent("""
@@ -911,8 +1128,13 @@ def _large_image_case(name, size) -> StressResult:
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
     with tempfile.TemporaryDirectory() as tmp:
         out_path = os.path.join(tmp, "pick.npy")
-        proc = subprocess.run([sys.executable, "-c", _MEMORY_SCRIPT, str(size), out_path], capture_output=True,
-                              text=True, env=env, timeout=1800)
+        proc = subprocess.run(
+            [sys.executable, "-c", _MEMORY_SCRIPT, str(size), out_path],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=1800,
+        )
         if proc.returncode != 0:
             return StressResult(name, "memory bounded", f"subprocess failed: {proc.stderr.strip()[-400:]}", False, {})
         info = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -926,8 +1148,15 @@ def _large_image_case(name, size) -> StressResult:
     pick = np.asarray(info.pop("pick"))
     grid = render_reference(arr, ramp_tf(30), cam, step=0.5, rule="engine", pixels=pick)
     eg = image_error(naive_pick, grid)
-    details = {**info, "pixels": pixels, "peak_growth_bytes": growth, "bound_bytes": bound,
-               "bytes_per_pixel": growth / pixels, "grid_subset": eg.as_dict(), "subset_pixels": int(pick.size)}
+    details = {
+        **info,
+        "pixels": pixels,
+        "peak_growth_bytes": growth,
+        "bound_bytes": bound,
+        "bytes_per_pixel": growth / pixels,
+        "grid_subset": eg.as_dict(),
+        "subset_pixels": int(pick.size),
+    }
     failures = []
     if growth > bound:
         failures.append(f"peak RSS grew by {growth / 2**20:.0f} MiB > bound {bound / 2**20:.0f} MiB")
@@ -937,13 +1166,21 @@ def _large_image_case(name, size) -> StressResult:
         failures.append(f"naive vs float64 same grid on {pick.size} pixels: {eg.max_abs:.3g}")
     if not info["max_alpha"] > 0:
         failures.append("the view sees nothing")
-    result = (f"{size}x{size}: peak RSS +{growth / 2**20:.0f} MiB ({growth / pixels:.0f} B/pixel, bound "
-              f"{BYTES_PER_PIXEL_BOUND} B/pixel + 64 MiB); naive {info['naive_ms']:.0f} ms, bvh {info['bvh_ms']:.0f} ms; "
-              f"equal to naive and within {eg.max_abs:.1g} of float64 on {pick.size} pixels")
+    result = (
+        f"{size}x{size}: peak RSS +{growth / 2**20:.0f} MiB ({growth / pixels:.0f} B/pixel, bound "
+        f"{BYTES_PER_PIXEL_BOUND} B/pixel + 64 MiB); naive {info['naive_ms']:.0f} ms, bvh {info['bvh_ms']:.0f} ms; "
+        f"equal to naive and within {eg.max_abs:.1g} of float64 on {pick.size} pixels"
+    )
     if failures:
         result = "; ".join(failures)
-    return StressResult(name, f"memory O(pixels) (<= {BYTES_PER_PIXEL_BOUND} B/pixel + 64 MiB), BVH == naive, naive "
-                        f"within {TOL_GRID:g} of float64 same grid (pixel subset)", result, not failures, details)
+    return StressResult(
+        name,
+        f"memory O(pixels) (<= {BYTES_PER_PIXEL_BOUND} B/pixel + 64 MiB), BVH == naive, naive "
+        f"within {TOL_GRID:g} of float64 same grid (pixel subset)",
+        result,
+        not failures,
+        details,
+    )
 
 
 @case("1024x1024 image (memory)")

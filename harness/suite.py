@@ -21,6 +21,7 @@ kept). Axes (every value is a list):
 
 ``--stride N`` keeps every N-th rotation of each group.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -36,10 +37,35 @@ import engine
 from harness.timing import TimingPolicy
 
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
-AXES = ("dataset", "size", "dtype", "seed", "tf", "builder", "backend", "mode", "brick_size", "step", "ert",
-        "image", "camera", "rotations", "rotation_sweep")
-AXIS_DEFAULTS = {"dtype": ["uint8"], "seed": [0], "tf": ["sparse"], "backend": ["auto"], "mode": ["range"],
-                 "brick_size": [8], "step": [0.5], "ert": [0.99], "image": [[256, 256]], "camera": ["ortho"]}
+AXES = (
+    "dataset",
+    "size",
+    "dtype",
+    "seed",
+    "tf",
+    "builder",
+    "backend",
+    "mode",
+    "brick_size",
+    "step",
+    "ert",
+    "image",
+    "camera",
+    "rotations",
+    "rotation_sweep",
+)
+AXIS_DEFAULTS = {
+    "dtype": ["uint8"],
+    "seed": [0],
+    "tf": ["sparse"],
+    "backend": ["auto"],
+    "mode": ["range"],
+    "brick_size": [8],
+    "step": [0.5],
+    "ert": [0.99],
+    "image": [[256, 256]],
+    "camera": ["ortho"],
+}
 REQUIRED_AXES = ("dataset", "size", "builder")
 CAMERAS = ("ortho", "perspective")
 DTYPES = ("uint8", "uint16", "float32")
@@ -89,12 +115,25 @@ class Configuration:
         """Flat dict of the configuration's axis values, as stored in result rows."""
         rx, ry, rz = self.rotation
         return {
-            "dataset": self.dataset, "size": self.size, "dtype": self.dtype, "seed": self.seed, "tf": self.tf,
-            "builder": self.builder.label, "builder_name": self.builder.name,
+            "dataset": self.dataset,
+            "size": self.size,
+            "dtype": self.dtype,
+            "seed": self.seed,
+            "tf": self.tf,
+            "builder": self.builder.label,
+            "builder_name": self.builder.name,
             "builder_options": json.dumps(self.builder.options_dict(), sort_keys=True),
-            "backend": self.backend, "mode": self.mode or "-", "brick_size": self.brick_size, "step": self.step,
-            "ert": self.ert, "image_w": self.width, "image_h": self.height, "camera": self.camera,
-            "rot_x": float(rx), "rot_y": float(ry), "rot_z": float(rz),
+            "backend": self.backend,
+            "mode": self.mode or "-",
+            "brick_size": self.brick_size,
+            "step": self.step,
+            "ert": self.ert,
+            "image_w": self.width,
+            "image_h": self.height,
+            "camera": self.camera,
+            "rot_x": float(rx),
+            "rot_y": float(ry),
+            "rot_z": float(rz),
         }
 
     @property
@@ -110,16 +149,28 @@ class Configuration:
     @property
     def view_key(self) -> tuple:
         """Everything but builder and mode: configurations with one view_key share a naive reference image."""
-        return (self.volume_key, self.backend, self.brick_size, self.tf, self.step, self.ert, self.width,
-                self.height, self.camera, tuple(self.rotation))
+        return (
+            self.volume_key,
+            self.backend,
+            self.brick_size,
+            self.tf,
+            self.step,
+            self.ert,
+            self.width,
+            self.height,
+            self.camera,
+            tuple(self.rotation),
+        )
 
     @property
     def label(self) -> str:
         """Short human-readable description for progress bars and logs."""
         rx, ry, rz = self.rotation
         mode = f"/{self.mode}" if self.mode else ""
-        return (f"{self.dataset}{self.size} {self.tf} {self.builder.label}{mode} {self.backend} "
-                f"{self.width}x{self.height} step {self.step:g} ert {self.ert:g} rot({rx:g},{ry:g},{rz:g})")
+        return (
+            f"{self.dataset}{self.size} {self.tf} {self.builder.label}{mode} {self.backend} "
+            f"{self.width}x{self.height} step {self.step:g} ert {self.ert:g} rot({rx:g},{ry:g},{rz:g})"
+        )
 
 
 @dataclass
@@ -226,15 +277,41 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
             raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
     rotations = _rotations(axes, stride)
     out = []
-    for (dataset, size, dtype, seed, tf, backend, brick_size, step, ert, image, camera, builder) in itertools.product(
-            axes["dataset"], axes["size"], axes["dtype"], axes["seed"], axes["tf"],
-            _backends(axes["backend"], available_backends), axes["brick_size"], axes["step"], axes["ert"], images,
-            axes["camera"], builders):
+    for dataset, size, dtype, seed, tf, backend, brick_size, step, ert, image, camera, builder in itertools.product(
+        axes["dataset"],
+        axes["size"],
+        axes["dtype"],
+        axes["seed"],
+        axes["tf"],
+        _backends(axes["backend"], available_backends),
+        axes["brick_size"],
+        axes["step"],
+        axes["ert"],
+        images,
+        axes["camera"],
+        builders,
+    ):
         modes = [None] if builder.name == "naive" else axes["mode"]
         for mode, rotation in itertools.product(modes, rotations):
-            out.append(Configuration(str(dataset), int(size), str(dtype), int(seed), str(tf), builder, backend,
-                                     mode, int(brick_size), float(step), float(ert), image[0], image[1], camera,
-                                     rotation))
+            out.append(
+                Configuration(
+                    str(dataset),
+                    int(size),
+                    str(dtype),
+                    int(seed),
+                    str(tf),
+                    builder,
+                    backend,
+                    mode,
+                    int(brick_size),
+                    float(step),
+                    float(ert),
+                    image[0],
+                    image[1],
+                    camera,
+                    rotation,
+                )
+            )
     return out
 
 
@@ -259,8 +336,9 @@ def _rotation(v) -> bool:
 
 
 def _builder(v) -> bool:
-    return isinstance(v, str) or (isinstance(v, dict) and isinstance(v.get("name"), str)
-                                  and isinstance(v.get("label", ""), str))
+    return isinstance(v, str) or (
+        isinstance(v, dict) and isinstance(v.get("name"), str) and isinstance(v.get("label", ""), str)
+    )
 
 
 # Per axis: (test of one list entry, what the entry must be).
@@ -280,8 +358,12 @@ AXIS_CHECKS = {
     "camera": (lambda v: v in CAMERAS, f"one of {', '.join(CAMERAS)}"),
     "rotations": (_rotation, "an [rx, ry, rz] triple of finite numbers (degrees)"),
 }
-SWEEP_KEYS = {"axes": lambda v: isinstance(v, list) and all(a in SWEEP_AXES for a in v) and v != [],
-              "start": _number, "stop": _number, "step": lambda v: _number(v) and v > 0}
+SWEEP_KEYS = {
+    "axes": lambda v: isinstance(v, list) and all(a in SWEEP_AXES for a in v) and v != [],
+    "start": _number,
+    "stop": _number,
+    "step": lambda v: _number(v) and v > 0,
+}
 
 
 def _check_axes(axes: dict, where: str) -> None:
@@ -294,8 +376,10 @@ def _check_axes(axes: dict, where: str) -> None:
                 raise SuiteError(f"{where}: axis 'rotation_sweep' must be a table, got {value!r}")
             for key, entry in value.items():
                 if key not in SWEEP_KEYS or not SWEEP_KEYS[key](entry):
-                    raise SuiteError(f"{where}: rotation_sweep key {key!r} has bad value {entry!r} "
-                                     "(keys: axes = subset of [x, y, z], start, stop, step > 0)")
+                    raise SuiteError(
+                        f"{where}: rotation_sweep key {key!r} has bad value {entry!r} "
+                        "(keys: axes = subset of [x, y, z], start, stop, step > 0)"
+                    )
             continue
         if not isinstance(value, list):
             raise SuiteError(f"{where}: axis {name!r} must be a list, got {value!r}")
@@ -366,8 +450,15 @@ def parse_suite(text: str, source: str = "<string>") -> Suite:
     for key, value in accuracy.items():
         if not (_number(value) and value >= 0):
             raise SuiteError(f"{source} [accuracy]: key {key!r} value {value!r} must be a non-negative number")
-    return Suite(str(data.get("name", Path(source).stem)), str(data.get("description", "")), groups, timing,
-                 dict(_table(data, "report", source)), accuracy, source)
+    return Suite(
+        str(data.get("name", Path(source).stem)),
+        str(data.get("description", "")),
+        groups,
+        timing,
+        dict(_table(data, "report", source)),
+        accuracy,
+        source,
+    )
 
 
 def suite_path(name_or_path: str) -> Path:

@@ -6,6 +6,7 @@ to take and summarises them. The spread is the interquartile range over the medi
 median) of the policy's `key` (frame ms by default). Set-up work (generation, upload) is
 never inside a measured frame.
 """
+
 from __future__ import annotations
 
 import math
@@ -104,8 +105,7 @@ class _Series:
     error: Exception | None = None
 
 
-def measure_interleaved(frames: list, policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter
-                        ) -> list:
+def measure_interleaved(frames: list, policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter) -> list:
     """Measures several frame functions in rounds (A B C A B C ..., as asv and pyperf interleave), so drift of a
     shared machine falls on all of them alike: policy.warmup rounds (discarded), then rounds in which every frame
     still going runs once, until each stops by the rules of `measure` applied to its own repeats and its own time
@@ -139,12 +139,14 @@ def measure_interleaved(frames: list, policy: TimingPolicy, clock: Callable[[], 
             if result is not None:
                 s.repeats.append(result)
                 s.reason = _stop_reason(s.repeats, s.spent_s, policy)
-    return [s.error if s.error is not None else Measurement(s.repeats, policy.warmup, s.reason, s.spent_s)
-            for s in series]
+    return [
+        s.error if s.error is not None else Measurement(s.repeats, policy.warmup, s.reason, s.spent_s) for s in series
+    ]
 
 
-def measure(frame: Callable[[], dict], policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter
-            ) -> Measurement:
+def measure(
+    frame: Callable[[], dict], policy: TimingPolicy, clock: Callable[[], float] = time.perf_counter
+) -> Measurement:
     """Runs `frame` policy.warmup times (discarded), then repeats it until the spread of `policy.key` is under
     the target (after min_repeats), the wall-time cap is reached, or max_repeats; returns the repeats.
 

@@ -1,5 +1,6 @@
 """Shared fixtures: backends (cpu always, cuda under the `gpu` marker), the slow-test switch,
 and image comparison that writes image, reference and difference PNGs on a mismatch."""
+
 from __future__ import annotations
 
 import os
@@ -57,7 +58,7 @@ def save_mismatch(name: str, img: np.ndarray, ref: np.ndarray) -> Path:
     diff = np.abs(img.astype(np.float64) - ref)
     scale = diff.max() or 1.0
     d = np.zeros_like(img)
-    d[..., :3] = (diff[..., :3].max(axis=-1, keepdims=True) / scale)
+    d[..., :3] = diff[..., :3].max(axis=-1, keepdims=True) / scale
     d[..., 3] = 1.0
     _to_png(d, ARTIFACTS / f"{safe}_diff.png")
     return ARTIFACTS
@@ -70,8 +71,10 @@ def assert_images_equal(img: np.ndarray, ref: np.ndarray, name: str) -> None:
         return
     where = save_mismatch(name, img, ref)
     bad = np.any(img != ref, axis=-1)
-    raise AssertionError(f"{name}: {int(bad.sum())} pixels differ, max abs diff "
-                         f"{float(np.abs(img - ref).max()):.3g}; images written to {where}")
+    raise AssertionError(
+        f"{name}: {int(bad.sum())} pixels differ, max abs diff "
+        f"{float(np.abs(img - ref).max()):.3g}; images written to {where}"
+    )
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
 """Synthetic result rows in the results store's schema, for report and compare tests (fixed values, no timing)."""
+
 from __future__ import annotations
 
 import pandas as pd
@@ -6,29 +7,68 @@ import pandas as pd
 from harness.suite import BuilderSpec, Configuration
 
 
-def config(builder: str = "lbvh", mode: str | None = "range", rotation=(0.0, 0.0, 0.0), dataset: str = "nbody",
-           size: int = 64) -> Configuration:
+def config(
+    builder: str = "lbvh", mode: str | None = "range", rotation=(0.0, 0.0, 0.0), dataset: str = "nbody", size: int = 64
+) -> Configuration:
     """A CPU configuration of the given builder, mode and view."""
-    return Configuration(dataset=dataset, size=size, dtype="uint8", seed=0, tf="sparse",
-                         builder=BuilderSpec(builder, builder), backend="cpu", mode=mode, brick_size=8, step=0.5, ert=0.99,
-                         width=64, height=64, camera="ortho", rotation=tuple(rotation))
+    return Configuration(
+        dataset=dataset,
+        size=size,
+        dtype="uint8",
+        seed=0,
+        tf="sparse",
+        builder=BuilderSpec(builder, builder),
+        backend="cpu",
+        mode=mode,
+        brick_size=8,
+        step=0.5,
+        ert=0.99,
+        width=64,
+        height=64,
+        camera="ortho",
+        rotation=tuple(rotation),
+    )
 
 
-def rows_of(cfg: Configuration, frame_ms: list[float], run_id: str = "run-a", stop_reason: str = "spread",
-            **per_repeat) -> list[dict]:
+def rows_of(
+    cfg: Configuration, frame_ms: list[float], run_id: str = "run-a", stop_reason: str = "spread", **per_repeat
+) -> list[dict]:
     """One ok row per repeat of cfg with these frame times (build = 10 % of the frame) and extra columns
     (a list per column, one value per repeat)."""
     out = []
     for i, ms in enumerate(frame_ms):
         extra = {k: v[i] for k, v in per_repeat.items()}
-        out.append({"run_id": run_id, "suite": "synthetic", "config_key": cfg.key, **cfg.fields(),
-                    "dims": f"{cfg.size}x{cfg.size}x{cfg.size}", "commit": "c0ffee", "dirty": False,
-                    "hostname": "host", "gpu": "none", "machine_id": "m", "repeat": i, "repeats": len(frame_ms),
-                    "status": "ok", "error": None, "measured_at": f"2026-01-01T00:00:{i:02d}",
-                    "stop_reason": stop_reason, "build_ms": 0.1 * ms, "render_ms": 0.9 * ms,
-                    "enumerate_ms": float("nan"), "frame_ms": ms, "image_equal": True, "max_abs_diff": 0.0,
-                    "differing_pixels": 0, "bricks_nonempty": 10, "bricks_total": 100, "render_path": "bvh",
-                    **extra})
+        out.append(
+            {
+                "run_id": run_id,
+                "suite": "synthetic",
+                "config_key": cfg.key,
+                **cfg.fields(),
+                "dims": f"{cfg.size}x{cfg.size}x{cfg.size}",
+                "commit": "c0ffee",
+                "dirty": False,
+                "hostname": "host",
+                "gpu": "none",
+                "machine_id": "m",
+                "repeat": i,
+                "repeats": len(frame_ms),
+                "status": "ok",
+                "error": None,
+                "measured_at": f"2026-01-01T00:00:{i:02d}",
+                "stop_reason": stop_reason,
+                "build_ms": 0.1 * ms,
+                "render_ms": 0.9 * ms,
+                "enumerate_ms": float("nan"),
+                "frame_ms": ms,
+                "image_equal": True,
+                "max_abs_diff": 0.0,
+                "differing_pixels": 0,
+                "bricks_nonempty": 10,
+                "bricks_total": 100,
+                "render_path": "bvh",
+                **extra,
+            }
+        )
     return out
 
 

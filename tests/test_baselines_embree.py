@@ -1,4 +1,5 @@
 """Embree baseline: brick meshes, parity classes, and front-to-back brick lists equal to the brute-force rule."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -91,7 +92,9 @@ def face_plane_rays(seed: int):
 def assert_same_sequences(got: engine.BrickSequence, want: engine.BrickSequence):
     assert got.rays == want.rays
     bad = np.nonzero(got.counts() != want.counts())[0]
-    assert bad.size == 0, f"{bad.size} rays differ in brick count, first ray {bad[0]}: {got.of_ray(bad[0])} vs {want.of_ray(bad[0])}"
+    assert bad.size == 0, (
+        f"{bad.size} rays differ in brick count, first ray {bad[0]}: {got.of_ray(bad[0])} vs {want.of_ray(bad[0])}"
+    )
     assert np.array_equal(got.offsets, want.offsets)
     assert np.array_equal(got.brick_indices, want.brick_indices)
 
@@ -132,7 +135,9 @@ def test_sequences_equal_brute_force_on_random_rays(count):
     bricks = brick_set(count, seed=count)
     scene = EmbreeBrickScene.from_brick_set(bricks, DIMS)
     entry, direction, length = random_rays(3000, seed=100 + count)
-    assert_same_sequences(scene.sequences(entry, direction, length), brute_force_sequences(entry, direction, length, bricks))
+    assert_same_sequences(
+        scene.sequences(entry, direction, length), brute_force_sequences(entry, direction, length, bricks)
+    )
 
 
 @pytest.mark.parametrize("count", [1, 2, 33, 65])
@@ -189,7 +194,10 @@ def test_engine_rays_give_brute_force_lists():
     assert 0 < bricks.count < bricks.total
     scene = EmbreeBrickScene.from_brick_set(bricks, volume.dims)
     for rotation in [(0, 0, 0), (0, 90, 0), (90, 0, 0), (17, 33, 5)]:
-        for camera in (engine.OrthoCamera.fit(volume, 40, 30, rotation=rotation), engine.PerspectiveCamera.fit(volume, 40, 30, rotation=rotation)):
+        for camera in (
+            engine.OrthoCamera.fit(volume, 40, 30, rotation=rotation),
+            engine.PerspectiveCamera.fit(volume, 40, 30, rotation=rotation),
+        ):
             rays = engine.ray_setup(volume, camera)
             got = scene.sequences(rays["entry"], rays["dir"], rays["length"])
             assert_same_sequences(got, brute_force_sequences(rays["entry"], rays["dir"], rays["length"], bricks))

@@ -1,5 +1,6 @@
 """Embree's own SAH BVH through rtcBuildBVH (baselines.embree_sah): a valid tree in the common layout over every
 brick set size, imported into the engine, rendering the same image as naive marching; timings from C++."""
+
 from __future__ import annotations
 
 import numpy as np

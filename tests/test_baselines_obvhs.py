@@ -1,4 +1,5 @@
 """obvhs baseline: the Rust binary's formats and presets, the import into the engine's Tree, and its checks."""
+
 from __future__ import annotations
 
 import struct
@@ -136,7 +137,11 @@ def test_malformed_trees_are_rejected_before_render(binary):
         ("child out of range", corrupt(good, "left", 0, left.size + 5), "out of range"),
         ("box does not contain its child", corrupt(good, "lo", 0, lo[0] + 1), "does not contain"),
         ("leaf box does not contain its brick", corrupt(good, "hi", int(leaves[0]), lo[leaves[0]]), "does not contain"),
-        ("brick listed twice, another missing", corrupt(good, "prims", int(left[leaves[1]]), prims[left[leaves[0]]]), "missing|more than once"),
+        (
+            "brick listed twice, another missing",
+            corrupt(good, "prims", int(left[leaves[1]]), prims[left[leaves[0]]]),
+            "missing|more than once",
+        ),
         ("brick index outside the set", corrupt(good, "prims", 0, bricks.count), "outside"),
         ("shared child", corrupt(good, "right", deepest_inner, int(left[deepest_inner])), "more than once"),
         ("cycle back to the root's child", corrupt(good, "left", deepest_inner, child), "more than once|cycle"),
@@ -145,7 +150,9 @@ def test_malformed_trees_are_rejected_before_render(binary):
         with pytest.raises(ValueError, match=message):
             engine.Tree.from_arrays(**arrays, bricks=bricks)
     with pytest.raises(ValueError, match="empty tree"):
-        engine.Tree.from_arrays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0), bricks=bricks)
+        engine.Tree.from_arrays(
+            np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0), bricks=bricks
+        )
 
 
 def test_sibling_overlap_measure():

@@ -1,4 +1,5 @@
 """Builder registry: every builder's result type, and images bit-identical to naive on the same backend."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,8 +13,20 @@ from baselines import registry  # noqa: E402
 from baselines.embree import EmbreeBrickScene  # noqa: E402
 from baselines.render_build import render_build  # noqa: E402
 
-BUILDERS = ["naive", "lbvh", "embree", "embree-sah", "grid-dda", "grid-distance", "ploc-r8", "ploc-r16",
-            "obvhs-fastest", "obvhs-fast", "obvhs-medium", "obvhs-slow"]
+BUILDERS = [
+    "naive",
+    "lbvh",
+    "embree",
+    "embree-sah",
+    "grid-dda",
+    "grid-distance",
+    "ploc-r8",
+    "ploc-r16",
+    "obvhs-fastest",
+    "obvhs-fast",
+    "obvhs-medium",
+    "obvhs-slow",
+]
 MODES = ["vote", "range"]
 
 
@@ -59,7 +72,8 @@ def sparse_tf(domain):
     lo, hi = domain
     cut = lo + 0.35 * (hi - lo)
     return engine.TransferFunction.from_points(
-        [(lo, 0, 0, 0, 0), (cut, 0.1, 0.2, 0.9, 0.0), (cut + 0.2 * (hi - lo), 0.9, 0.6, 0.1, 0.3), (hi, 1, 1, 1, 0.9)], domain
+        [(lo, 0, 0, 0, 0), (cut, 0.1, 0.2, 0.9, 0.0), (cut + 0.2 * (hi - lo), 0.9, 0.6, 0.1, 0.3), (hi, 1, 1, 1, 0.9)],
+        domain,
     )
 
 
@@ -161,7 +175,9 @@ def test_result_types_and_timings(volumes):
     for preset in registry.OBVHS_PRESETS:
         result = registry.build(f"obvhs-{preset}", volume, tf)
         assert isinstance(result.accelerator, engine.Tree)
-        assert {"classify", "builder", "write_boxes", "process", "read_tree", "convert", "import"} == set(result.timings_ms)
+        assert {"classify", "builder", "write_boxes", "process", "read_tree", "convert", "import"} == set(
+            result.timings_ms
+        )
         assert result.build_ms == pytest.approx(result.timings_ms["classify"] + result.timings_ms["builder"])
         assert result.stats["nodes"] == result.accelerator.node_count
         assert result.stats["leaves"] == result.bricks.count and result.stats["max_prims_per_leaf"] == 1

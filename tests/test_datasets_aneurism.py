@@ -1,4 +1,5 @@
 """Aneurism-like generator: determinism, geometry requirements, contrast look, sparsity of the presets."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,8 +54,9 @@ def test_contrast_enhanced_look(volume):
 
 
 def test_sparsity(volume):
-    fractions = {p: sparsity.nonempty_brick_fraction(volume.array, presets.get("aneurism", p)) for p in
-                 presets.PRESET_NAMES}
+    fractions = {
+        p: sparsity.nonempty_brick_fraction(volume.array, presets.get("aneurism", p)) for p in presets.PRESET_NAMES
+    }
     assert 0.01 <= fractions["sparse"] <= 0.10
     assert fractions["dense"] == 1.0
     assert 0.0 < fractions["narrow"] <= fractions["sparse"] + 1e-9

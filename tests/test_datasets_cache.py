@@ -1,4 +1,5 @@
 """Volume cache: hits, keys, atomic writes that survive interruption, stale temporaries, and the CLI."""
+
 from __future__ import annotations
 
 import argparse
@@ -39,8 +40,13 @@ def test_generate_then_hit(tmp_path, monkeypatch):
         raise AssertionError("a cached volume was generated again")
 
     original = GENERATORS["aneurism"]
-    monkeypatch.setitem(GENERATORS, "aneurism", Generator(original.name, original.version, original.dtypes,
-                                                          original.default_size, refuse, original.description))
+    monkeypatch.setitem(
+        GENERATORS,
+        "aneurism",
+        Generator(
+            original.name, original.version, original.dtypes, original.default_size, refuse, original.description
+        ),
+    )
     second = cache.get_or_generate("aneurism", SIZE, "uint8", seed=3, directory=tmp_path)
     assert second.array.tobytes() == first.array.tobytes()
 
@@ -48,11 +54,31 @@ def test_generate_then_hit(tmp_path, monkeypatch):
 def test_key_covers_parameters_and_version(monkeypatch):
     base, _ = cache.cache_key("aneurism", 48, "uint8", 0)
     assert base == cache.cache_key("aneurism", 48, "uint8", 0)[0]
-    assert len({base, cache.cache_key("aneurism", 64, "uint8", 0)[0], cache.cache_key("aneurism", 48, "float32", 0)[0],
-                cache.cache_key("aneurism", 48, "uint8", 1)[0], cache.cache_key("nbody", 48, "uint8", 0)[0]}) == 5
+    assert (
+        len(
+            {
+                base,
+                cache.cache_key("aneurism", 64, "uint8", 0)[0],
+                cache.cache_key("aneurism", 48, "float32", 0)[0],
+                cache.cache_key("aneurism", 48, "uint8", 1)[0],
+                cache.cache_key("nbody", 48, "uint8", 0)[0],
+            }
+        )
+        == 5
+    )
     original = GENERATORS["aneurism"]
-    monkeypatch.setitem(GENERATORS, "aneurism", Generator(original.name, original.version + 1, original.dtypes,
-                                                          original.default_size, original.run, original.description))
+    monkeypatch.setitem(
+        GENERATORS,
+        "aneurism",
+        Generator(
+            original.name,
+            original.version + 1,
+            original.dtypes,
+            original.default_size,
+            original.run,
+            original.description,
+        ),
+    )
     assert cache.cache_key("aneurism", 48, "uint8", 0)[0] != base
 
 
@@ -149,13 +175,16 @@ def run_cli(argv: list[str]) -> int:
 
 
 def test_cli_generate_preview_and_list(tmp_path, capsys):
-    assert run_cli(["generate", "aneurism", "--size", str(SIZE), "--seed", "2", "--preview",
-                    "--cache-dir", str(tmp_path)]) == 0
+    assert (
+        run_cli(["generate", "aneurism", "--size", str(SIZE), "--seed", "2", "--preview", "--cache-dir", str(tmp_path)])
+        == 0
+    )
     out = capsys.readouterr().out
     assert "non-empty 8^3 bricks under the 'sparse' preset" in out
     pngs = list(tmp_path.glob("*.mip.png"))
     assert len(pngs) == 1
     from PIL import Image
+
     assert Image.open(pngs[0]).size == (SIZE, SIZE)
     assert run_cli(["datasets", "--cache-dir", str(tmp_path)]) == 0
     listing = capsys.readouterr().out

@@ -4,6 +4,7 @@ The tests marked gpu need CuPy and a CUDA device and are skipped elsewhere; the 
 on any machine, that asking for the GPU without one fails clearly and that CPU cache keys
 did not change.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,8 +54,9 @@ def gpu_deposit(disp: np.ndarray, size: int, dtype: str, **kwargs) -> np.ndarray
     return deposit_lattice_gpu(disp, RANGE, size, dtype, **kwargs).get()
 
 
-def assert_close_to_cpu(gpu_density: np.ndarray, cpu_density: np.ndarray, gpu_log: np.ndarray,
-                        cpu_log: np.ndarray, rtol: float = 1e-4) -> None:
+def assert_close_to_cpu(
+    gpu_density: np.ndarray, cpu_density: np.ndarray, gpu_log: np.ndarray, cpu_log: np.ndarray, rtol: float = 1e-4
+) -> None:
     """Float32 densities within rtol relative where the density exceeds 1e-3; uint8 within 1 in < 0.1 % of voxels."""
     assert gpu_density.dtype == np.float32 and gpu_log.dtype == np.uint8
     dense = cpu_density > 1e-3
@@ -75,8 +77,9 @@ def test_gpu_deposit_matches_cpu(gpu, size, seed):
     info = {}
     density = gpu_deposit(disp, size, "float32", info=info)
     assert density.shape == (size, size, size) and info["accumulator_bits"] == 64 and info["attempts"] == 1
-    assert_close_to_cpu(density, cpu_deposit(disp, size, "float32"), gpu_deposit(disp, size, "uint8"),
-                        cpu_deposit(disp, size, "uint8"))
+    assert_close_to_cpu(
+        density, cpu_deposit(disp, size, "float32"), gpu_deposit(disp, size, "uint8"), cpu_deposit(disp, size, "uint8")
+    )
 
 
 @pytest.mark.gpu
@@ -90,8 +93,9 @@ def test_gpu_deposit_with_32_bit_words_is_close_to_cpu(gpu):
     # 2^-18 units: rounding of up to half a unit per contribution, so only a looser relative bound.
     dense = cpu_density > 0.1
     assert (np.abs(density.astype(np.float64) - cpu_density)[dense] / cpu_density[dense]).max() < 2e-3
-    diff = np.abs(gpu_deposit(disp, size, "uint8", accumulator_bits=32).astype(np.int16)
-                  - cpu_deposit(disp, size, "uint8"))
+    diff = np.abs(
+        gpu_deposit(disp, size, "uint8", accumulator_bits=32).astype(np.int16) - cpu_deposit(disp, size, "uint8")
+    )
     assert diff.max() <= 1 and np.mean(diff > 0) < 5e-3
 
 
@@ -132,8 +136,16 @@ def test_overflow_falls_back_to_the_coarser_unit(gpu, bits, fine, coarse):
     for planes in (None, 5):
         info = {}
         seen = []
-        result = gpu_deposit(disp, size, "float32", progress=seen.append, accumulator_bits=bits,
-                             unit_exponents=(fine, coarse), max_slab_planes=planes, info=info)
+        result = gpu_deposit(
+            disp,
+            size,
+            "float32",
+            progress=seen.append,
+            accumulator_bits=bits,
+            unit_exponents=(fine, coarse),
+            max_slab_planes=planes,
+            info=info,
+        )
         assert info["attempts"] == 2 and info["unit_exponent"] == coarse
         assert result.tobytes() == expected.tobytes()
         assert seen == sorted(seen) and seen[-1] == 1.0
@@ -148,8 +160,13 @@ def test_smallest_size_and_argument_errors(gpu):
     assert gpu_volume.meta["device"] == "gpu"
     # At 8^3 every voxel sums ~30000 small float32 contributions on the CPU, whose rounding
     # reaches ~1e-4 relative: a looser bound than at 32^3 and up.
-    assert_close_to_cpu(gpu_volume.array, cpu_density, nbody.generate(8, "uint8", seed=3, device="gpu").array,
-                        nbody.generate(8, "uint8", seed=3).array, rtol=1e-3)
+    assert_close_to_cpu(
+        gpu_volume.array,
+        cpu_density,
+        nbody.generate(8, "uint8", seed=3, device="gpu").array,
+        nbody.generate(8, "uint8", seed=3).array,
+        rtol=1e-3,
+    )
     with pytest.raises(ValueError, match="at least 8"):
         nbody.generate(7, "uint8", seed=0, device="gpu")
     with pytest.raises(ValueError, match="dtype"):

@@ -1,4 +1,5 @@
 """Loaders: every format round-trips (odd dims, anisotropic spacing, origin), dtype conversion rule, malformed input."""
+
 from __future__ import annotations
 
 import gzip
@@ -86,9 +87,22 @@ def _nrrd_bytes(header_lines: list[str], data: bytes) -> bytes:
 def test_nrrd_reads_common_variants(tmp_path):
     array = (np.arange(3 * 4 * 5, dtype=np.int16) - 30).reshape(5, 4, 3)
     path = tmp_path / "big.nrrd"
-    path.write_bytes(_nrrd_bytes(["NRRD0005", "# comment", "type: short", "dimension: 3", "sizes: 3 4 5",
-                                  "spacings: 0.5 1 2", "endian: big", "encoding: gz", "key:=value"],
-                                 gzip.compress(array.astype(">i2").tobytes())))
+    path.write_bytes(
+        _nrrd_bytes(
+            [
+                "NRRD0005",
+                "# comment",
+                "type: short",
+                "dimension: 3",
+                "sizes: 3 4 5",
+                "spacings: 0.5 1 2",
+                "endian: big",
+                "encoding: gz",
+                "key:=value",
+            ],
+            gzip.compress(array.astype(">i2").tobytes()),
+        )
+    )
     loaded = load(path)
     assert loaded.array.dtype == np.uint16
     assert loaded.meta["conversion"]["value_offset"] == -30
@@ -98,17 +112,20 @@ def test_nrrd_reads_common_variants(tmp_path):
 
     detached = tmp_path / "v.nhdr"
     (tmp_path / "v.raw").write_bytes(np.arange(60, dtype="<f4").tobytes())
-    detached.write_text("NRRD0004\ntype: float\ndimension: 3\nsizes: 3 4 5\nendian: little\nencoding: raw\n"
-                        "space dimension: 3\nspace directions: (2,0,0) (0,3,0) (0,0,4)\nspace origin: (1,1,1)\n"
-                        "data file: v.raw\n")
+    detached.write_text(
+        "NRRD0004\ntype: float\ndimension: 3\nsizes: 3 4 5\nendian: little\nencoding: raw\n"
+        "space dimension: 3\nspace directions: (2,0,0) (0,3,0) (0,0,4)\nspace origin: (1,1,1)\n"
+        "data file: v.raw\n"
+    )
     loaded = load(detached)
     np.testing.assert_array_equal(loaded.array.ravel(), np.arange(60, dtype=np.float32))
     assert loaded.spacing == (2.0, 3.0, 4.0)
     np.testing.assert_allclose(loaded.origin, (0.0, -0.5, -1.0))
 
     ascii_path = tmp_path / "a.nrrd"
-    ascii_path.write_bytes(_nrrd_bytes(["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 1 2",
-                                        "encoding: ascii"], b"1 2\n3 4\n"))
+    ascii_path.write_bytes(
+        _nrrd_bytes(["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 1 2", "encoding: ascii"], b"1 2\n3 4\n")
+    )
     np.testing.assert_array_equal(load(ascii_path).array.ravel(), [1, 2, 3, 4])
 
 
@@ -142,18 +159,21 @@ def test_vti_garbage_file(tmp_path):
         load(path)
 
 
-@pytest.mark.parametrize("source, values, expected_dtype, offset", [
-    ("int8", [-5, 0, 100], "uint8", -5),
-    ("int8", [0, 1, 127], "uint8", None),
-    ("int16", [-1024, 0, 3071], "uint16", -1024),
-    ("int16", [0, 10, 4095], "uint16", None),
-    ("uint32", [0, 5, 65535], "uint16", None),
-    ("int32", [-70000, 0, 70000], "float32", None),
-    ("int64", [100000, 100001, 165535], "uint16", 100000),
-    ("uint64", [0, 1, 2 ** 40], "float32", None),
-    ("float64", [-1.5, 0.0, 1e30], "float32", None),
-    ("bool", [True, False, True], "uint8", None),
-])
+@pytest.mark.parametrize(
+    "source, values, expected_dtype, offset",
+    [
+        ("int8", [-5, 0, 100], "uint8", -5),
+        ("int8", [0, 1, 127], "uint8", None),
+        ("int16", [-1024, 0, 3071], "uint16", -1024),
+        ("int16", [0, 10, 4095], "uint16", None),
+        ("uint32", [0, 5, 65535], "uint16", None),
+        ("int32", [-70000, 0, 70000], "float32", None),
+        ("int64", [100000, 100001, 165535], "uint16", 100000),
+        ("uint64", [0, 1, 2**40], "float32", None),
+        ("float64", [-1.5, 0.0, 1e30], "float32", None),
+        ("bool", [True, False, True], "uint8", None),
+    ],
+)
 def test_dtype_conversion_rule(tmp_path, source, values, expected_dtype, offset):
     array = np.resize(np.array(values, dtype=source), 7 * 9 * 13).reshape(13, 9, 7)
     np.save(tmp_path / "c.npy", array)
@@ -180,6 +200,7 @@ def test_float_nan_passes_through(tmp_path):
 
 
 # --- malformed input -------------------------------------------------------------------------
+
 
 def _raw_with_sidecar(tmp_path, data: bytes, **fields) -> object:
     path = tmp_path / "m.raw"
@@ -216,14 +237,17 @@ def test_raw_missing_sidecar_field(tmp_path, missing):
         load(path)
 
 
-@pytest.mark.parametrize("fields, message", [
-    ({"dims": [2, 3]}, "field 'dims'"),
-    ({"dims": [2, 3, 0]}, "field 'dims' must be positive"),
-    ({"dtype": "complex64"}, "field 'dtype'"),
-    ({"spacing": [1, -1, 1]}, "field 'spacing' must be positive"),
-    ({"origin": [0, "a", 0]}, "field 'origin'"),
-    ({"byte_order": "middle"}, "field 'byte_order'"),
-])
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"dims": [2, 3]}, "field 'dims'"),
+        ({"dims": [2, 3, 0]}, "field 'dims' must be positive"),
+        ({"dtype": "complex64"}, "field 'dtype'"),
+        ({"spacing": [1, -1, 1]}, "field 'spacing' must be positive"),
+        ({"origin": [0, "a", 0]}, "field 'origin'"),
+        ({"byte_order": "middle"}, "field 'byte_order'"),
+    ],
+)
 def test_raw_bad_sidecar_fields(tmp_path, fields, message):
     path = _raw_with_sidecar(tmp_path, bytes(48), **fields)
     with pytest.raises(ValueError, match=rf"m\.raw\.json: {message}"):
@@ -281,19 +305,33 @@ def test_npy_sidecar_dims_mismatch(tmp_path):
         load(tmp_path / "s.npy")
 
 
-@pytest.mark.parametrize("header, data, message", [
-    (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(7), "truncated"),
-    (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(9), "size mismatch"),
-    (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: gzip"], b"notgzip", "gzip data"),
-    (["NRRD0004", "type: uchar", "dimension: 2", "sizes: 2 2", "encoding: raw"], bytes(4), "no 3-D scalar array"),
-    (["NRRD0004", "type: uchar", "dimension: 3", "encoding: raw"], bytes(8), "missing required field 'sizes'"),
-    (["NRRD0004", "type: short", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(16), "endian"),
-    (["NRRD0004", "type: quaternion", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(8), "unsupported NRRD type"),
-    (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: hex"], bytes(8), "unsupported NRRD encoding"),
-    (["NOTNRRD", "type: uchar"], bytes(8), "not an NRRD file"),
-    (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw", "spacings: 1 x 1"], bytes(8),
-     "malformed 'spacings'"),
-])
+@pytest.mark.parametrize(
+    "header, data, message",
+    [
+        (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(7), "truncated"),
+        (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(9), "size mismatch"),
+        (["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: gzip"], b"notgzip", "gzip data"),
+        (["NRRD0004", "type: uchar", "dimension: 2", "sizes: 2 2", "encoding: raw"], bytes(4), "no 3-D scalar array"),
+        (["NRRD0004", "type: uchar", "dimension: 3", "encoding: raw"], bytes(8), "missing required field 'sizes'"),
+        (["NRRD0004", "type: short", "dimension: 3", "sizes: 2 2 2", "encoding: raw"], bytes(16), "endian"),
+        (
+            ["NRRD0004", "type: quaternion", "dimension: 3", "sizes: 2 2 2", "encoding: raw"],
+            bytes(8),
+            "unsupported NRRD type",
+        ),
+        (
+            ["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: hex"],
+            bytes(8),
+            "unsupported NRRD encoding",
+        ),
+        (["NOTNRRD", "type: uchar"], bytes(8), "not an NRRD file"),
+        (
+            ["NRRD0004", "type: uchar", "dimension: 3", "sizes: 2 2 2", "encoding: raw", "spacings: 1 x 1"],
+            bytes(8),
+            "malformed 'spacings'",
+        ),
+    ],
+)
 def test_nrrd_malformed(tmp_path, header, data, message):
     path = tmp_path / "bad.nrrd"
     path.write_bytes(_nrrd_bytes(header, data))

@@ -1,4 +1,5 @@
 """n-body generator: determinism, shapes and dtypes, physics sanity of the PM solver, sparsity of the presets."""
+
 from __future__ import annotations
 
 import numba
@@ -77,7 +78,7 @@ def test_deposit_progress_advances_in_steps():
 def test_poisson_solver_attracts_towards_mass():
     n = 32
     density = np.zeros((n, n, n))
-    density[16, 16, 16] = n ** 3
+    density[16, 16, 16] = n**3
     acc = PoissonSolver(n).acceleration(density)
     assert acc[16, 16, 20, 0] < 0 < acc[16, 16, 12, 0]
     assert acc[16, 20, 16, 1] < 0 < acc[16, 12, 16, 1]
@@ -99,7 +100,7 @@ def test_linear_growth_matches_zeldovich():
     psi = psi.reshape(3, -1).T
     a0, a1 = 0.1, 1.0
     positions = lattice + a0 * psi
-    momenta = a0 ** 1.5 * psi
+    momenta = a0**1.5 * psi
     run_particle_mesh(positions, momenta, n, a0, a1, 10)
     grown = positions - lattice
     gain = np.sum(grown * psi) / np.sum(psi * psi)
@@ -115,8 +116,10 @@ def test_structure_is_clustered(volume_256):
 
 
 def test_sparsity_at_256(volume_256):
-    fractions = {p: sparsity.nonempty_brick_fraction(volume_256.array, presets.get("nbody", p, "uint8"))
-                 for p in presets.PRESET_NAMES}
+    fractions = {
+        p: sparsity.nonempty_brick_fraction(volume_256.array, presets.get("nbody", p, "uint8"))
+        for p in presets.PRESET_NAMES
+    }
     assert 0.05 <= fractions["sparse"] <= 0.30
     assert fractions["dense"] == 1.0
     assert 0.0 < fractions["narrow"] < fractions["sparse"]

@@ -1,4 +1,5 @@
 """Transfer-function presets and the brick-emptiness rule (engine `range` mode) used for sparsity."""
+
 from __future__ import annotations
 
 import itertools
@@ -65,14 +66,16 @@ def reference_nonempty(array: np.ndarray, preset: TransferFunctionPreset, brick:
     shape = (-(-nz // brick), -(-ny // brick), -(-nx // brick))
     out = np.zeros(shape, dtype=bool)
     for bz, by, bx in itertools.product(*(range(s) for s in shape)):
-        block = array[max(0, bz * brick - 1):min(nz, bz * brick + brick + 1),
-                      max(0, by * brick - 1):min(ny, by * brick + brick + 1),
-                      max(0, bx * brick - 1):min(nx, bx * brick + brick + 1)]
+        block = array[
+            max(0, bz * brick - 1) : min(nz, bz * brick + brick + 1),
+            max(0, by * brick - 1) : min(ny, by * brick + brick + 1),
+            max(0, bx * brick - 1) : min(nx, bx * brick + brick + 1),
+        ]
         xmin = (float(block.min()) - lo) / (hi - lo) * (entries - 1)
         xmax = (float(block.max()) - lo) / (hi - lo) * (entries - 1)
         first = int(np.clip(np.floor(xmin) - 1, 0, entries - 1))
         last = int(np.clip(np.floor(xmax) + 2, 0, entries - 1))
-        out[bz, by, bx] = bool(np.any(alpha[first:last + 1] > 0))
+        out[bz, by, bx] = bool(np.any(alpha[first : last + 1] > 0))
     return out
 
 
@@ -90,8 +93,9 @@ def test_rule_matches_brute_force(dims, brick):
     for threshold in (3, 9, 14):
         preset = step_preset(threshold)
         bmin, bmax = sparsity.brick_value_ranges(array, brick)
-        np.testing.assert_array_equal(sparsity.nonempty_bricks(bmin, bmax, preset),
-                                      reference_nonempty(array, preset, brick))
+        np.testing.assert_array_equal(
+            sparsity.nonempty_bricks(bmin, bmax, preset), reference_nonempty(array, preset, brick)
+        )
 
 
 def test_apron_reaches_into_neighbouring_brick():

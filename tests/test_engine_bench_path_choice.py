@@ -1,5 +1,6 @@
 """The path-choice benchmark's model fit and held-out choice (engine.bench_path_choice), on
 synthetic rows whose times follow known weights: no renders, nothing timed."""
+
 import numpy as np
 import pytest
 
@@ -24,12 +25,30 @@ def synthetic_rows(seed=3):
                 naive_ms = naive_samples * 1e-6
                 tree_units = w[0] * samples + w[1] * fetches + w[2] * tests + w[3] * leaves
                 tree_ms = tree_units * naive_ms / naive_samples
-                probe = {"naive_samples": naive_samples // 256, "samples": samples // 256, "fetches": fetches // 256,
-                         "tests": tests // 256, "leaves": leaves // 256, "rays": 4096}
-                rows.append({"dataset": dataset, "width": width, "naive_samples": naive_samples, "samples": samples,
-                             "fetches": fetches, "tests": tests, "leaves": leaves, "naive_ms": naive_ms,
-                             "tree_ms": tree_ms, "auto_ms": min(naive_ms, tree_ms) * 1.01,
-                             "probe_ms": min(naive_ms, tree_ms) * 0.01, "probe": probe})
+                probe = {
+                    "naive_samples": naive_samples // 256,
+                    "samples": samples // 256,
+                    "fetches": fetches // 256,
+                    "tests": tests // 256,
+                    "leaves": leaves // 256,
+                    "rays": 4096,
+                }
+                rows.append(
+                    {
+                        "dataset": dataset,
+                        "width": width,
+                        "naive_samples": naive_samples,
+                        "samples": samples,
+                        "fetches": fetches,
+                        "tests": tests,
+                        "leaves": leaves,
+                        "naive_ms": naive_ms,
+                        "tree_ms": tree_ms,
+                        "auto_ms": min(naive_ms, tree_ms) * 1.01,
+                        "probe_ms": min(naive_ms, tree_ms) * 0.01,
+                        "probe": probe,
+                    }
+                )
     return rows
 
 
@@ -49,8 +68,10 @@ def test_held_out_choice_takes_the_cheaper_path():
     table = bpc.refit_choice(rows, fit)
     assert len(table) == len(rows)
     for r, t in zip(rows, table):
-        assert t["path"] == ("naive" if r["tree_ms"] > r["naive_ms"] * 1.0001 else "tree") or \
-            abs(r["tree_ms"] - r["naive_ms"]) < 0.02 * r["naive_ms"]
+        assert (
+            t["path"] == ("naive" if r["tree_ms"] > r["naive_ms"] * 1.0001 else "tree")
+            or abs(r["tree_ms"] - r["naive_ms"]) < 0.02 * r["naive_ms"]
+        )
         assert t["auto_over_best"] == pytest.approx(1.01, rel=0.03)
 
 

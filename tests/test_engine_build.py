@@ -1,4 +1,5 @@
 """build_lbvh: phases, rebuild cache, refit variants, edge cases, thread-count determinism."""
+
 import json
 import os
 import subprocess
@@ -101,8 +102,13 @@ def test_identical_with_one_and_two_threads():
     results = []
     for threads in ("1", "2"):
         env = dict(os.environ, OMP_NUM_THREADS=threads)
-        proc = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent)], env=env,
-                              capture_output=True, text=True, check=True)
+        proc = subprocess.run(
+            [sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         results.append(json.loads(proc.stdout))
     assert results[0] == results[1]
 
@@ -113,8 +119,12 @@ def test_oversubscribed_threads_build_and_render():
     results = []
     for threads in ("1", "16"):
         env = dict(os.environ, OMP_NUM_THREADS=threads)
-        proc = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent), "8"], env=env,
-                              capture_output=True, text=True)
+        proc = subprocess.run(
+            [sys.executable, "-c", DIGEST_SCRIPT, str(Path(__file__).parent), "8"],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
         assert proc.returncode == 0, proc.stderr[-2000:]
         results.append(json.loads(proc.stdout))
     assert results[0] == results[1]
@@ -128,7 +138,11 @@ def test_links_equal_karras_split(backend, seed):
 
     rng = np.random.default_rng(seed)
     shape = tuple(int(s) for s in rng.integers(9, 70, 3))
-    arr = blobs(shape, count=int(rng.integers(1, 12)), seed=seed) if seed % 2 else rng.integers(0, 256, shape, dtype=np.uint8)
+    arr = (
+        blobs(shape, count=int(rng.integers(1, 12)), seed=seed)
+        if seed % 2
+        else rng.integers(0, 256, shape, dtype=np.uint8)
+    )
     tf = threshold_tf(50) if seed % 2 else threshold_tf(250)
     for b in (4, 8):
         tree, info = build_brick_lbvh(engine.Volume(arr, brick_size=b, backend=backend), tf, cache=False)

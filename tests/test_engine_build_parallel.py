@@ -1,6 +1,7 @@
 """The cpu backend's chunked build (compaction, radix sort, Karras split, refit on several OpenMP
 threads, build_cpu.h) against its one-thread run: identical trees, node for node and box for box,
 for 0, 1, 2 and 2^k +- 1 bricks, degenerate volumes, both refit variants and shaped trees."""
+
 from contextlib import contextmanager
 
 import numpy as np
@@ -13,8 +14,12 @@ from engine.scenes import threshold_tf
 
 GRID = 16  # bricks per axis of the test volume (brick size 4: 64^3 voxels, 4096 bricks)
 COUNTS = [0, 1, 2, 3, 5, 7, 9, 15, 17, 31, 33, 63, 65, 127, 129, 255, 257, 1023, 1025, 2047, 2049, 4095, 4096]
-SHAPES = [{"leaves": "brick"}, {"leaves": "brick", "refit": "walk_to_root"}, {"leaves": "merged"},
-          {"leaves": "merged", "width": 8}]
+SHAPES = [
+    {"leaves": "brick"},
+    {"leaves": "brick", "refit": "walk_to_root"},
+    {"leaves": "merged"},
+    {"leaves": "merged", "width": 8},
+]
 
 
 @contextmanager
@@ -37,7 +42,9 @@ def volume_with_bricks(count: int, seed: int) -> np.ndarray:
     arr = np.zeros((4 * GRID,) * 3, np.uint8)
     for b in rng.choice(GRID**3, size=count, replace=False):
         z, y, x = np.unravel_index(b, (GRID,) * 3)
-        arr[4 * z + rng.integers(1, 3), 4 * y + rng.integers(1, 3), 4 * x + rng.integers(1, 3)] = 255  # inside one brick
+        arr[4 * z + rng.integers(1, 3), 4 * y + rng.integers(1, 3), 4 * x + rng.integers(1, 3)] = (
+            255  # inside one brick
+        )
     return arr
 
 
@@ -75,9 +82,9 @@ def test_chunked_equals_sequential_shapes(count, shape):
 
 
 DEGENERATE = {
-    "row": (4, 4, 4 * 300),         # one row of 300 bricks: consecutive Morton codes along x
-    "column": (4 * 257, 4, 4),      # 257 bricks along z, the codes' highest bits only
-    "plane": (4, 4 * 40, 4 * 33),   # one brick thick
+    "row": (4, 4, 4 * 300),  # one row of 300 bricks: consecutive Morton codes along x
+    "column": (4 * 257, 4, 4),  # 257 bricks along z, the codes' highest bits only
+    "plane": (4, 4 * 40, 4 * 33),  # one brick thick
 }
 
 

@@ -1,4 +1,5 @@
 """Reference-speed probes (copy bandwidth, bare radix sort) run and return plausible numbers."""
+
 import math
 
 from engine import ceilings

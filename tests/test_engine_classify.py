@@ -1,6 +1,7 @@
 """Classification on CUDA (tuned per-cell/per-voxel kernels) equals the shared per-brick path on
 the CPU, for every mode, odd dims and every brick size. Shapes whose x extent is a multiple of
 16 take the uint8 byte kernels (16-voxel runs, 8-plane chunks), the others the generic ones."""
+
 import numpy as np
 import pytest
 
@@ -10,8 +11,16 @@ from engine.scenes import band_tf, blobs, shell, threshold_tf
 GENERIC_SHAPES = [((1, 1, 1), 8), ((7, 9, 13), 4), ((33, 17, 40), 8), ((41, 64, 23), 16), ((65, 33, 31), 32)]
 # (nz, ny, nx): x runs of 1, 3, 4 and 34 (two blocks, a partial one), z chunks ending mid-chunk,
 # single planes and rows.
-BYTE_SHAPES = [((1, 1, 16), 8), ((16, 16, 16), 4), ((9, 20, 48), 4), ((37, 29, 64), 8), ((17, 70, 32), 16),
-               ((40, 33, 96), 32), ((3, 5, 544), 8), ((1, 40, 64), 16)]
+BYTE_SHAPES = [
+    ((1, 1, 16), 8),
+    ((16, 16, 16), 4),
+    ((9, 20, 48), 4),
+    ((37, 29, 64), 8),
+    ((17, 70, 32), 16),
+    ((40, 33, 96), 32),
+    ((3, 5, 544), 8),
+    ((1, 40, 64), 16),
+]
 
 
 def noise_band(shape, seed):
@@ -26,9 +35,14 @@ def noise_band(shape, seed):
 def test_cuda_flags_equal_cpu(shape, b, mode):
     if "cuda" not in engine.available_backends():
         pytest.skip("no CUDA backend/GPU here")
-    cases = [(blobs(shape, seed=4), band_tf(120, 10, (0, 255))), (blobs(shape, seed=5), threshold_tf(50)),
-             (shell(shape), band_tf(150 * 257, 20 * 257, (0, 65535))), noise_band(shape, 6),
-             (np.zeros(shape, np.uint8), threshold_tf(50)), (np.full(shape, 255, np.uint8), threshold_tf(50))]
+    cases = [
+        (blobs(shape, seed=4), band_tf(120, 10, (0, 255))),
+        (blobs(shape, seed=5), threshold_tf(50)),
+        (shell(shape), band_tf(150 * 257, 20 * 257, (0, 65535))),
+        noise_band(shape, 6),
+        (np.zeros(shape, np.uint8), threshold_tf(50)),
+        (np.full(shape, 255, np.uint8), threshold_tf(50)),
+    ]
     for arr, tf in cases:
         got = {be: engine.Volume(arr, brick_size=b, backend=be).classify(tf, mode).ids for be in ("cpu", "cuda")}
         assert np.array_equal(got["cpu"], got["cuda"]), (shape, b, mode, arr.dtype)
@@ -39,9 +53,15 @@ def test_cuda_flags_equal_cpu(shape, b, mode):
 def test_run_path_equals_per_brick(backend, shape, b, mode):
     """The uint8 run path (byte_runs.h; the default for uint8 volumes whose nx is a multiple of
     16) marks exactly the bricks the per-brick reference functors mark."""
-    cases = [(blobs(shape, seed=4), band_tf(120, 10, (0, 255))), (blobs(shape, seed=5), threshold_tf(50)),
-             noise_band(shape, 6), noise_band(shape, 7), (np.zeros(shape, np.uint8), threshold_tf(50)),
-             (np.full(shape, 255, np.uint8), threshold_tf(50)), (np.full(shape, 200, np.uint8), band_tf(200, 2, (0, 255)))]
+    cases = [
+        (blobs(shape, seed=4), band_tf(120, 10, (0, 255))),
+        (blobs(shape, seed=5), threshold_tf(50)),
+        noise_band(shape, 6),
+        noise_band(shape, 7),
+        (np.zeros(shape, np.uint8), threshold_tf(50)),
+        (np.full(shape, 255, np.uint8), threshold_tf(50)),
+        (np.full(shape, 200, np.uint8), band_tf(200, 2, (0, 255))),
+    ]
     for arr, tf in cases:
         vol = engine.Volume(arr, brick_size=b, backend=backend)
         runs, per_brick = vol.classify(tf, mode).ids, vol.classify(tf, mode, per_brick=True).ids
@@ -62,15 +82,20 @@ def _scaled_cases(shape, dtype):
     3 bands, 12 bands (more runs than the slab path takes: its fallback), empty and full."""
     s = 257 if dtype == np.uint16 else 1
     dom = (0, 255 * s)
-    cases = [(blobs(shape, seed=4, dtype=dtype), band_tf(120 * s, 10 * s, dom)),
-             (blobs(shape, seed=5, dtype=dtype), threshold_tf(50 * s, dom)),
-             (shell(shape, dtype=dtype), band_tf(150 * s, 20 * s, dom)),
-             (shell(shape, dtype=dtype), multi_band_tf([60 * s, 120 * s, 200 * s], 4 * s, dom)),
-             (blobs(shape, seed=6, dtype=dtype), multi_band_tf([(20 + 18 * q) * s for q in range(12)], 2 * s, dom))]
+    cases = [
+        (blobs(shape, seed=4, dtype=dtype), band_tf(120 * s, 10 * s, dom)),
+        (blobs(shape, seed=5, dtype=dtype), threshold_tf(50 * s, dom)),
+        (shell(shape, dtype=dtype), band_tf(150 * s, 20 * s, dom)),
+        (shell(shape, dtype=dtype), multi_band_tf([60 * s, 120 * s, 200 * s], 4 * s, dom)),
+        (blobs(shape, seed=6, dtype=dtype), multi_band_tf([(20 + 18 * q) * s for q in range(12)], 2 * s, dom)),
+    ]
     rng = np.random.default_rng(7)
     noise = (rng.integers(0, 256, shape) * s).astype(dtype)
-    cases += [(noise, band_tf(200 * s, 2 * s, dom)), (np.zeros(shape, dtype), threshold_tf(50 * s, dom)),
-              (np.full(shape, 255 * s, dtype), threshold_tf(50 * s, dom))]
+    cases += [
+        (noise, band_tf(200 * s, 2 * s, dom)),
+        (np.zeros(shape, dtype), threshold_tf(50 * s, dom)),
+        (np.full(shape, 255 * s, dtype), threshold_tf(50 * s, dom)),
+    ]
     if dtype == np.float32:  # values off the integers, and off the table's domain
         cases.append(((noise.astype(np.float32) * 1.37 - 40.0).astype(np.float32), band_tf(120.5, 3.25, dom, n=97)))
     return cases

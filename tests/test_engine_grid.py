@@ -4,6 +4,7 @@ brick face planes included), modes vote and range, early termination on and off;
 the DDA marches exactly the bricks (and takes exactly the samples) of the one-brick-per-leaf
 LBVH; the distance field equals a brute-force one; degenerate grids (0, 1, 2 bricks and
 2^k +- 1 bricks per axis, nothing or everything non-empty) render like naive."""
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -123,14 +124,17 @@ def degenerate_volume(shape, kind, seed=7):
     if kind == "sparse":
         for _ in range(4):
             z, y, x = (int(rng.integers(0, s)) for s in shape)
-            data[z:z + 3, y:y + 2, x:x + 4] = 230
+            data[z : z + 3, y : y + 2, x : x + 4] = 230
     return data
 
 
 # Bricks per axis (size 8): 1; 1 (partial); 2 in x; 2 in z and y; 7, 3, 9 = 2^k -+ 1 (partial
 # last bricks); a one-voxel-thin slab of 5 x 7 bricks.
-@pytest.mark.parametrize("shape", [(8, 8, 8), (5, 3, 7), (8, 8, 16), (16, 9, 8), (8 * 7 - 1, 8 * 3, 8 * 9 - 3),
-                                   (1, 8 * 4 + 1, 8 * 7 - 1)], ids=lambda s: "x".join(map(str, s)))
+@pytest.mark.parametrize(
+    "shape",
+    [(8, 8, 8), (5, 3, 7), (8, 8, 16), (16, 9, 8), (8 * 7 - 1, 8 * 3, 8 * 9 - 3), (1, 8 * 4 + 1, 8 * 7 - 1)],
+    ids=lambda s: "x".join(map(str, s)),
+)
 @pytest.mark.parametrize("kind", ["empty", "sparse", "dense"])
 @pytest.mark.parametrize("mode", ["vote", "range"])
 def test_degenerate_grids(backend, shape, kind, mode):

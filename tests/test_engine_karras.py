@@ -1,4 +1,5 @@
 """Karras 2012 radix trees against a brute-force recursive split on random sorted codes."""
+
 import numpy as np
 import pytest
 

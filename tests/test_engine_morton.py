@@ -1,4 +1,5 @@
 """Morton codes of the engine against a bit-by-bit Python reference."""
+
 import numpy as np
 import pytest
 

@@ -2,6 +2,7 @@
 with a SAH cost no higher than the LBVH's here, rendered by the ordered traversal with images
 equal to naive marching bit for bit (every camera of the render tests, modes vote and range,
 early termination on and off), and on degenerate brick sets."""
+
 import hashlib
 
 import numpy as np
@@ -51,8 +52,9 @@ def test_ploc_is_deterministic_and_backend_independent(backend):
         assert np.array_equal(a.arrays[key], b.arrays[key]) and np.array_equal(a.arrays[key], cpu.arrays[key]), key
 
 
-@pytest.mark.parametrize("shape", [(8, 8, 8), (8, 8, 16), (8 * 7 - 1, 8 * 3, 8 * 9 - 3)],
-                         ids=lambda s: "x".join(map(str, s)))
+@pytest.mark.parametrize(
+    "shape", [(8, 8, 8), (8, 8, 16), (8 * 7 - 1, 8 * 3, 8 * 9 - 3)], ids=lambda s: "x".join(map(str, s))
+)
 @pytest.mark.parametrize("kind", ["empty", "sparse", "dense"])
 def test_ploc_degenerate_brick_sets(backend, shape, kind):
     volume = engine.Volume(degenerate_volume(shape, kind), backend=backend)

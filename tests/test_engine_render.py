@@ -1,6 +1,7 @@
 """Renderers: BVH (every tree shape) and brick-sequence images equal naive marching bit for bit
 (modes vote and range, early termination on and off), on axis-aligned views whose rays run
 inside brick face planes and on rotated views."""
+
 import numpy as np
 import pytest
 
@@ -197,7 +198,10 @@ def test_edge_volumes(backend, case):
     volume = engine.Volume(arr, backend=backend)
     tf = threshold_tf(10)
     tree, info = engine.build_lbvh(volume, tf)
-    for cam in (engine.OrthoCamera.fit(volume, 24, 24, (0, 0, 0)), engine.PerspectiveCamera.fit(volume, 24, 24, (30, 60, 0))):
+    for cam in (
+        engine.OrthoCamera.fit(volume, 24, 24, (0, 0, 0)),
+        engine.PerspectiveCamera.fit(volume, 24, 24, (30, 60, 0)),
+    ):
         naive, _ = engine.render(volume, tf, cam)
         img, _ = engine.render(volume, tf, cam, tree)
         assert_images_equal(img, naive, f"{backend}-edge-{case}")
@@ -250,7 +254,8 @@ def test_cuda_images_match_cpu():
                 diff = float(np.abs(imgs["cpu"] - imgs["cuda"]).max())
                 rows.append((name, shape, cam_name, diff, bool(np.array_equal(imgs["cpu"], imgs["cuda"]))))
                 assert diff <= 1e-5, (name, shape, cam_name, diff)
-                counts = {b: (i.samples, i.fetches, i.box_tests, i.leaves, i.rays_in_volume)
-                          for b, (_, i) in out.items()}
+                counts = {
+                    b: (i.samples, i.fetches, i.box_tests, i.leaves, i.rays_in_volume) for b, (_, i) in out.items()
+                }
                 assert counts["cpu"] == counts["cuda"], (name, shape, cam_name, counts)
     print("\ncpu vs cuda (volume, shape, camera, max abs diff, bit-identical):", rows)

@@ -1,6 +1,7 @@
 """Tree shapes (engine/include/bvh/shape.h): merged leaves, depth-first order and wide nodes validate,
 render bit-identically to naive marching at degenerate and 2^k+-1 brick counts, need fewer node
 fetches than the binary tree, and `validate()` rejects broken wide trees."""
+
 import numpy as np
 import pytest
 
@@ -8,10 +9,17 @@ import engine
 from conftest import assert_images_equal
 from engine.scenes import blobs, threshold_tf
 
-SHAPE_OPTIONS = [dict(leaves="brick"), dict(leaves="merged"), dict(leaves="brick", width=4), dict(leaves="brick", width=8),
-                 dict(leaves="merged", width=4),
-                 dict(leaves="merged", width=8), dict(leaves="merged", width=8, min_fill=0.5),
-                 dict(leaves="cost", width=8), dict(leaves="cost", step=0.01)]
+SHAPE_OPTIONS = [
+    dict(leaves="brick"),
+    dict(leaves="merged"),
+    dict(leaves="brick", width=4),
+    dict(leaves="brick", width=8),
+    dict(leaves="merged", width=4),
+    dict(leaves="merged", width=8),
+    dict(leaves="merged", width=8, min_fill=0.5),
+    dict(leaves="cost", width=8),
+    dict(leaves="cost", step=0.01),
+]
 TF = threshold_tf(60)
 
 
@@ -21,13 +29,16 @@ def brick_row(count: int, gap: int = 0) -> np.ndarray:
     arr = np.zeros((8, 8, nx), np.uint8)
     for b in range(count):
         x0 = 8 * b * (gap + 1)
-        arr[:, :, x0:x0 + 8] = 200
+        arr[:, :, x0 : x0 + 8] = 200
     return arr
 
 
 def views(volume):
-    return [engine.OrthoCamera.fit(volume, 40, 24, (0, 0, 0)), engine.OrthoCamera.fit(volume, 40, 40, (35, 20, 10)),
-            engine.PerspectiveCamera.fit(volume, 32, 32, (-30, 140, 60))]
+    return [
+        engine.OrthoCamera.fit(volume, 40, 24, (0, 0, 0)),
+        engine.OrthoCamera.fit(volume, 40, 40, (35, 20, 10)),
+        engine.PerspectiveCamera.fit(volume, 32, 32, (-30, 140, 60)),
+    ]
 
 
 @pytest.mark.parametrize("count", [0, 1, 2, 7, 9, 15, 17])
@@ -69,11 +80,15 @@ def test_merged_leaves_follow_fill(backend):
     for t in (exact, loose):
         img, info = engine.render(row, TF, cam, t, path="bvh")
         assert_images_equal(img, naive, f"{backend}-row-{t.builder}")
-    assert engine.render(row, TF, cam, loose, path="bvh")[1].samples > engine.render(row, TF, cam, exact, path="bvh")[1].samples
+    assert (
+        engine.render(row, TF, cam, loose, path="bvh")[1].samples
+        > engine.render(row, TF, cam, exact, path="bvh")[1].samples
+    )
 
 
-@pytest.mark.parametrize("opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5),
-                                  dict(leaves="cost", step=0.01)])
+@pytest.mark.parametrize(
+    "opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5), dict(leaves="cost", step=0.01)]
+)
 def test_binary_shapes_are_in_depth_first_order(backend, opts):
     """A shaped binary tree lists its nodes in pre-order: a stack walk from the root (left child
     first) meets node 0, 1, 2, ... in turn, and every node is met once; the leaves' prim ranges
@@ -108,7 +123,9 @@ def test_cost_leaves_merge_by_step(backend):
     cam = engine.OrthoCamera.fit(row, 48, 24, (30, 45, 0))
     naive, _ = engine.render(row, TF, cam)
     for t in (coarse, fine):
-        assert_images_equal(engine.render(row, TF, cam, t, path="bvh")[0], naive, f"{backend}-cost-{t.validate().leaves}")
+        assert_images_equal(
+            engine.render(row, TF, cam, t, path="bvh")[0], naive, f"{backend}-cost-{t.validate().leaves}"
+        )
     with pytest.raises(ValueError, match="step"):
         engine.build_lbvh(row, TF, leaves="cost", step=0)
 
@@ -205,7 +222,11 @@ def test_validate_rejects_broken_wide_trees():
         s = int(np.nonzero([(records["internal_mask"][i] >> k) & 1 for k in range(8)])[0][0])
         records["hi"][i, 0, s] = records["lo"][i, 0, s]
 
-    for edit, match in ((reverse_order, "separating plane|permutation"), (drop_brick, "prim range|exactly once"),
-                        (zero_count, "child count"), (shrink_box, "empty|contain")):
+    for edit, match in (
+        (reverse_order, "separating plane|permutation"),
+        (drop_brick, "prim range|exactly once"),
+        (zero_count, "child count"),
+        (shrink_box, "empty|contain"),
+    ):
         with pytest.raises(ValueError, match=match):
             broken_copy(tree, edit).validate()

@@ -1,4 +1,5 @@
 """Transfer-function checks, opacity correction and the conservative classification rule."""
+
 import numpy as np
 import pytest
 
@@ -6,14 +7,17 @@ import engine
 from engine.scenes import band_tf, blobs, shell, threshold_tf
 
 
-@pytest.mark.parametrize("table,domain,message", [
-    (np.zeros((4, 3)), (0, 1), r"shape \(N, 4\)"),
-    (np.zeros((1, 4)), (0, 1), "at least 2"),
-    (np.full((4, 4), np.nan), (0, 1), "NaN"),
-    (np.full((4, 4), 2.0), (0, 1), r"\[0, 1\]"),
-    (np.zeros((4, 4)), (1, 1), "lo < hi"),
-    (np.zeros((4, 4)), (0, np.inf), "finite"),
-])
+@pytest.mark.parametrize(
+    "table,domain,message",
+    [
+        (np.zeros((4, 3)), (0, 1), r"shape \(N, 4\)"),
+        (np.zeros((1, 4)), (0, 1), "at least 2"),
+        (np.full((4, 4), np.nan), (0, 1), "NaN"),
+        (np.full((4, 4), 2.0), (0, 1), r"\[0, 1\]"),
+        (np.zeros((4, 4)), (1, 1), "lo < hi"),
+        (np.zeros((4, 4)), (0, np.inf), "finite"),
+    ],
+)
 def test_bad_tables(table, domain, message):
     with pytest.raises(ValueError, match=message):
         engine.TransferFunction(table, domain)
@@ -42,8 +46,13 @@ def reference_flags(arr, tf, b):
     return (prefix[i1 + 1] - prefix[i0]) > 0
 
 
-@pytest.mark.parametrize("make,tf", [(lambda: blobs((30, 20, 41)), threshold_tf()),
-                                     (lambda: shell((26, 33, 19)), band_tf(180 * 257, 8 * 257, (0, 65535)))])
+@pytest.mark.parametrize(
+    "make,tf",
+    [
+        (lambda: blobs((30, 20, 41)), threshold_tf()),
+        (lambda: shell((26, 33, 19)), band_tf(180 * 257, 8 * 257, (0, 65535))),
+    ],
+)
 def test_range_mode_matches_reference(backend, make, tf):
     arr = make()
     v = engine.Volume(arr, backend=backend)

@@ -1,4 +1,5 @@
 """Common Tree: validate() on built trees, import of host arrays, rejection of malformed trees."""
+
 import numpy as np
 import pytest
 

@@ -1,6 +1,7 @@
 """The engine's vocabulary (engine.vocabulary) is the compiled module's: Python's names are the
 extension's values, every built backend exports the same ones, and the limits are the ones C++
 enforces."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,19 @@ def test_python_names_are_the_extensions():
 
 
 def test_every_backend_exports_the_same_vocabulary(backend):
-    names = ("LBVH_PHASES", "PLOC_PHASES", "GRID_PHASES", "BRICK_SIZES", "TREE_WIDTHS", "TRAVERSAL_STACK_SIZE",
-             "ANCHOR_SAMPLES", "MAX_GRID_RADIUS", "CAMERA_ORTHOGRAPHIC", "CAMERA_PERSPECTIVE", "MAX_IMAGE_SIDE")
+    names = (
+        "LBVH_PHASES",
+        "PLOC_PHASES",
+        "GRID_PHASES",
+        "BRICK_SIZES",
+        "TREE_WIDTHS",
+        "TRAVERSAL_STACK_SIZE",
+        "ANCHOR_SAMPLES",
+        "MAX_GRID_RADIUS",
+        "CAMERA_ORTHOGRAPHIC",
+        "CAMERA_PERSPECTIVE",
+        "MAX_IMAGE_SIDE",
+    )
     cpu, other = _backend.core("cpu"), _backend.core(backend)
     assert all(getattr(cpu, n) == getattr(other, n) for n in names)
     for enum in ("VoxelType", "ClassifyMode", "ClassifyPath", "RefitMode", "LeafShape", "RenderPath"):

@@ -1,4 +1,5 @@
 """Volume input checks, bricking and per-brick value ranges (brick + one-voxel apron)."""
+
 import numpy as np
 import pytest
 
@@ -15,13 +16,18 @@ def reference_ranges(arr, b):
     for k in range(bz):
         for j in range(by):
             for i in range(bx):
-                blk = arr[max(k * b - 1, 0): min(k * b + b + 1, nz), max(j * b - 1, 0): min(j * b + b + 1, ny),
-                          max(i * b - 1, 0): min(i * b + b + 1, nx)]
+                blk = arr[
+                    max(k * b - 1, 0) : min(k * b + b + 1, nz),
+                    max(j * b - 1, 0) : min(j * b + b + 1, ny),
+                    max(i * b - 1, 0) : min(i * b + b + 1, nx),
+                ]
                 out[k, j, i] = blk.min(), blk.max()
     return out
 
 
-@pytest.mark.parametrize("shape,b", [((1, 1, 1), 8), ((7, 9, 13), 4), ((17, 8, 9), 8), ((33, 31, 5), 16), ((40, 3, 64), 32)])
+@pytest.mark.parametrize(
+    "shape,b", [((1, 1, 1), 8), ((7, 9, 13), 4), ((17, 8, 9), 8), ((33, 31, 5), 16), ((40, 3, 64), 32)]
+)
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
 def test_brick_value_ranges(backend, shape, b, dtype):
     rng = np.random.default_rng(11)
@@ -48,14 +54,17 @@ def test_big_endian_input_is_converted():
     assert np.array_equal(v.brick_value_ranges(), reference_ranges(arr.astype(np.float32), 8))
 
 
-@pytest.mark.parametrize("array,message", [
-    (np.zeros((4, 4), np.uint8), "3-D"),
-    (np.zeros((4, 4, 4, 1), np.uint8), "3-D"),
-    (np.zeros((4, 0, 4), np.uint8), "zero-size"),
-    (np.zeros((4, 4, 4), np.int32), "unsupported voxel dtype"),
-    (np.zeros((4, 4, 4), np.float64), "unsupported voxel dtype"),
-    (np.zeros((4, 4, 4), bool), "unsupported voxel dtype"),
-])
+@pytest.mark.parametrize(
+    "array,message",
+    [
+        (np.zeros((4, 4), np.uint8), "3-D"),
+        (np.zeros((4, 4, 4, 1), np.uint8), "3-D"),
+        (np.zeros((4, 0, 4), np.uint8), "zero-size"),
+        (np.zeros((4, 4, 4), np.int32), "unsupported voxel dtype"),
+        (np.zeros((4, 4, 4), np.float64), "unsupported voxel dtype"),
+        (np.zeros((4, 4, 4), bool), "unsupported voxel dtype"),
+    ],
+)
 def test_bad_arrays(array, message):
     with pytest.raises(ValueError, match=message):
         engine.Volume(array)

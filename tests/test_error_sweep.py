@@ -1,5 +1,6 @@
 """Run time against error: a tiny sweep (rows, equality with naive, error falling with the step),
 the Pareto front, row files and the figure."""
+
 import csv
 import json
 import math
@@ -9,8 +10,17 @@ import pytest
 
 import engine
 from harness.accuracy_figures import plot_runtime_vs_error
-from harness.error_sweep import (ROW_FIELDS, SweepConfig, SweepScene, available_builders, pareto_front, pareto_rows,
-                                 read_rows, run_sweep, write_rows)
+from harness.error_sweep import (
+    ROW_FIELDS,
+    SweepConfig,
+    SweepScene,
+    available_builders,
+    pareto_front,
+    pareto_rows,
+    read_rows,
+    run_sweep,
+    write_rows,
+)
 from engine.scenes import blob_volume, ramp_tf
 
 
@@ -20,8 +30,15 @@ def sweep_rows():
     arr = blob_volume((22, 20, 24), seed=3, count=5, radius=3.0)
     scene = SweepScene("blobs", arr, ramp_tf(30), {"rot": lambda v: engine.OrthoCamera.fit(v, 12, 12, (20, 30, 0))})
     builders = tuple(b for b in available_builders(include_obvhs=False) if b in ("naive", "lbvh", "embree"))
-    config = SweepConfig(steps=(1.0, 0.5, 0.25), erts=(None, 0.95), brick_sizes=(4, 8), modes=("paper", "vote", "range"),
-                         builders=builders, repeats=1, reference_step=1 / 16)
+    config = SweepConfig(
+        steps=(1.0, 0.5, 0.25),
+        erts=(None, 0.95),
+        brick_sizes=(4, 8),
+        modes=("paper", "vote", "range"),
+        builders=builders,
+        repeats=1,
+        reference_step=1 / 16,
+    )
     return run_sweep([scene], config), builders
 
 
@@ -58,8 +75,12 @@ def test_pareto_front_of_the_sweep(sweep_rows):
     front = [r for r in rows if r["pareto"]]
     assert front
     for r in front:
-        assert not any(o["frame_ms"] <= r["frame_ms"] and o["rmse"] <= r["rmse"]
-                       and (o["frame_ms"] < r["frame_ms"] or o["rmse"] < r["rmse"]) for o in rows)
+        assert not any(
+            o["frame_ms"] <= r["frame_ms"]
+            and o["rmse"] <= r["rmse"]
+            and (o["frame_ms"] < r["frame_ms"] or o["rmse"] < r["rmse"])
+            for o in rows
+        )
     assert pareto_rows(rows) == sorted(front, key=lambda r: r["frame_ms"])
 
 
@@ -109,10 +130,36 @@ def test_bench_script_quick(tmp_path, monkeypatch):
 
     monkeypatch.setenv("BVHBENCH_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "accuracy"
-    assert bench_error_sweep.main(["--quick", "--size", "32", "--image", "16", "--repeats", "1", "--no-stress",
-                                   "--datasets", "aneurism", "--builders", "naive,lbvh", "--out", str(out)]) == 0
-    for name in ("error_sweep.json", "error_sweep.csv", "runtime_vs_error.png", "pareto.md", "errors_per_step.json",
-                 "errors_per_step.md", "meta.json"):
+    assert (
+        bench_error_sweep.main(
+            [
+                "--quick",
+                "--size",
+                "32",
+                "--image",
+                "16",
+                "--repeats",
+                "1",
+                "--no-stress",
+                "--datasets",
+                "aneurism",
+                "--builders",
+                "naive,lbvh",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    for name in (
+        "error_sweep.json",
+        "error_sweep.csv",
+        "runtime_vs_error.png",
+        "pareto.md",
+        "errors_per_step.json",
+        "errors_per_step.md",
+        "meta.json",
+    ):
         assert (out / name).is_file(), name
     rows = read_rows(out / "error_sweep.json")
     assert {r["builder"] for r in rows} == {"naive", "lbvh"} and any(r["pareto"] for r in rows)

@@ -1,6 +1,7 @@
 """`bvhbench bench-gpu` end to end on the CPU backend at tiny sizes: every section is written,
 the exactness checks hold, and every target of the GPU issue is evaluated (none is asserted:
 timings are not tested)."""
+
 import json
 
 import pytest
@@ -11,8 +12,24 @@ from harness import cli
 @pytest.fixture(scope="module")
 def bench_result(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench_gpu") / "bench.json"
-    rc = cli.main(["bench-gpu", "--backend", "cpu", "--sizes", "16", "24", "--image", "24", "--repeats", "1",
-                   "--generate-on", "cpu", "--out", str(out)])
+    rc = cli.main(
+        [
+            "bench-gpu",
+            "--backend",
+            "cpu",
+            "--sizes",
+            "16",
+            "24",
+            "--image",
+            "24",
+            "--repeats",
+            "1",
+            "--generate-on",
+            "cpu",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     return json.loads(out.read_text())
 
@@ -82,9 +99,19 @@ def test_exactness_checks_hold(bench_result):
 
 def test_targets_are_evaluated(bench_result):
     names = [t["target"] for t in bench_result["targets"]]
-    for prefix in ("vote classify 16^3", "paper classify 24^3", "range rebuild 24^3", "BVH over naive 16^3",
-                   "frame 24^3", "identical trees", "dense default frame / naive 16^3", "sort / bare sort 16^3",
-                   "best shape", "extra build of", "every shape's image == naive 24^3"):
+    for prefix in (
+        "vote classify 16^3",
+        "paper classify 24^3",
+        "range rebuild 24^3",
+        "BVH over naive 16^3",
+        "frame 24^3",
+        "identical trees",
+        "dense default frame / naive 16^3",
+        "sort / bare sort 16^3",
+        "best shape",
+        "extra build of",
+        "every shape's image == naive 24^3",
+    ):
         assert any(n.startswith(prefix) for n in names), prefix
     for t in bench_result["targets"]:
         assert t["pass"] == (t["value"] >= t["bound"] if t["kind"] == ">=" else t["value"] <= t["bound"])
@@ -101,8 +128,28 @@ def test_missing_backend_is_a_clear_error(capsys, monkeypatch):
 
 def test_skipped_sections_leave_no_rows_or_targets(tmp_path):
     out = tmp_path / "bench.json"
-    rc = cli.main(["bench-gpu", "--backend", "cpu", "--sizes", "16", "--image", "16", "--repeats", "1",
-                   "--generate-on", "cpu", "--compare-image", "0", "--skip", "ploc", "grids", "--out", str(out)])
+    rc = cli.main(
+        [
+            "bench-gpu",
+            "--backend",
+            "cpu",
+            "--sizes",
+            "16",
+            "--image",
+            "16",
+            "--repeats",
+            "1",
+            "--generate-on",
+            "cpu",
+            "--compare-image",
+            "0",
+            "--skip",
+            "ploc",
+            "grids",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     result = json.loads(out.read_text())
     assert result["settings"]["skipped"] == ["ploc", "grids"]

@@ -1,6 +1,7 @@
 """The bvhbench command line: bad arguments are usage errors before any work, an unavailable backend is one clear
 line and a non-zero exit, --version, a help text on every option, `datasets` sorted by size, a progress bar that
 counts whole percent up to 100."""
+
 from __future__ import annotations
 
 import argparse
@@ -23,15 +24,18 @@ def _usage_error(argv, capsys) -> str:
     return capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["generate", "nbody", "--size", "0"], "must be at least 1, got 0"),
-    (["generate", "nbody", "--size", "-5"], "must be at least 1, got -5"),
-    (["generate", "aneurism", "--size", "16"], "aneurism volumes are at least 32^3"),
-    (["generate", "nbody", "--size", "ten"], "expected an integer"),
-    (["run", "--stride", "0"], "--stride: must be at least 1"),
-    (["compare", "a", "b", "--alpha", "1.5"], "--alpha: must be in (0, 1)"),
-    (["demo", "--size", "2"], "--size: must be at least 16"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["generate", "nbody", "--size", "0"], "must be at least 1, got 0"),
+        (["generate", "nbody", "--size", "-5"], "must be at least 1, got -5"),
+        (["generate", "aneurism", "--size", "16"], "aneurism volumes are at least 32^3"),
+        (["generate", "nbody", "--size", "ten"], "expected an integer"),
+        (["run", "--stride", "0"], "--stride: must be at least 1"),
+        (["compare", "a", "b", "--alpha", "1.5"], "--alpha: must be in (0, 1)"),
+        (["demo", "--size", "2"], "--size: must be at least 16"),
+    ],
+)
 def test_bad_arguments_are_usage_errors_before_any_work(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.setenv("BVHBENCH_CACHE", str(tmp_path))
     err = _usage_error(argv, capsys)
@@ -61,8 +65,12 @@ def test_every_option_of_every_command_has_a_help_text():
     assert "developer" not in parser.description.lower() and "Benchmark" in parser.description
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert all(choice.help for choice in sub._choices_actions)
-    missing = [f"{name} {action.dest}" for name, command in sub.choices.items() for action in command._actions
-               if not action.help and not isinstance(action, argparse._HelpAction)]
+    missing = [
+        f"{name} {action.dest}"
+        for name, command in sub.choices.items()
+        for action in command._actions
+        if not action.help and not isinstance(action, argparse._HelpAction)
+    ]
     assert missing == []
 
 

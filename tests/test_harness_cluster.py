@@ -1,6 +1,7 @@
 """`bvhbench run --cluster` on a real local Dask cluster (two worker processes, cpu backend, tiny suites): the
 cluster measures the serial run's configurations with no duplicate, skips what is stored, survives a worker
 killed mid-task and resumes; a bad address fails with one line; and the planning and worker checks."""
+
 from __future__ import annotations
 
 import os
@@ -82,8 +83,18 @@ def test_cluster_run_measures_the_serial_set_and_skips_it_next_time(serial, suit
     try:
         address = handle.client.scheduler.address
         out = tmp_path / "cluster"
-        args = ["run", "--suite", str(suite_file), "--out", str(out), "--no-progress", "--backend", "cpu",
-                "--cluster", address]
+        args = [
+            "run",
+            "--suite",
+            str(suite_file),
+            "--out",
+            str(out),
+            "--no-progress",
+            "--backend",
+            "cpu",
+            "--cluster",
+            address,
+        ]
         assert cli_main(args) == 0
         rows = read_results(out)
         assert_measured_once(rows, serial["config_key"].unique())
@@ -95,6 +106,7 @@ def test_cluster_run_measures_the_serial_set_and_skips_it_next_time(serial, suit
         report = (out / "index.html").read_text()
         assert f"Shared CPU: {rows['config_key'].nunique()} cpu-backend configurations" in report
         for column in ("ref_rmse", "render_png", "tree_npz"):  # the serial run's choice of views and builds
+
             def chosen(f, column=column):
                 return set(f.loc[f[column].notna(), "config_key"])
 
@@ -150,8 +162,21 @@ def _exited(pid: int) -> bool:
 
 
 def test_bad_cluster_address_fails_with_one_line(suite_file, tmp_path):
-    cmd = [sys.executable, "-m", "harness.cli", "run", "--suite", str(suite_file), "--out", str(tmp_path / "out"),
-           "--no-progress", "--cluster", "tcp://127.0.0.1:9", "--cluster-timeout", "2"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "run",
+        "--suite",
+        str(suite_file),
+        "--out",
+        str(tmp_path / "out"),
+        "--no-progress",
+        "--cluster",
+        "tcp://127.0.0.1:9",
+        "--cluster-timeout",
+        "2",
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
@@ -174,14 +199,27 @@ def test_local_workers_are_pinned_one_per_gpu_with_one_cpu_worker():
 
 def worker(name, host="h", commit="c", backends=("cpu", "cuda"), resources=None, gpu="0"):
     """A WorkerInfo as a worker would report it."""
-    return cluster.WorkerInfo(address=f"tcp://{name}", name=name, pid=1, hostname=host, machine_id="m",
-                              commit=commit, engine_threads=8, cpu_count=8, backends=backends,
-                              resources=resources if resources is not None else {"GPU": 1}, gpu_device=gpu)
+    return cluster.WorkerInfo(
+        address=f"tcp://{name}",
+        name=name,
+        pid=1,
+        hostname=host,
+        machine_id="m",
+        commit=commit,
+        engine_threads=8,
+        cpu_count=8,
+        backends=backends,
+        resources=resources if resources is not None else {"GPU": 1},
+        gpu_device=gpu,
+    )
 
 
 def test_worker_checks_refuse_other_commits_shared_cards_and_missing_resources():
-    good = [worker("a", resources={"GPU": 1, "CPU": 1}, gpu="0"), worker("b", gpu="1"),
-            worker("c", host="g", resources={"CPU": 1}, gpu="")]
+    good = [
+        worker("a", resources={"GPU": 1, "CPU": 1}, gpu="0"),
+        worker("b", gpu="1"),
+        worker("c", host="g", resources={"CPU": 1}, gpu=""),
+    ]
     assert cluster.check_workers(good, "c", ["cpu", "cuda"]) == {"h": 1, "g": 1}
     refusals = {
         "runs commit": ([worker("a", commit="d")], ["cuda"]),
@@ -203,10 +241,14 @@ def test_plan_cuts_whole_views_per_worker_and_keeps_the_serial_choice_of_views()
     assert sorted(c.key for t in work.tasks for c in t) == sorted(c.key for c in todo)
     assert all(len({c.view_key for c in t}) == 1 for t in work.tasks)  # two tasks per worker and volume
     first_rotation = {"gallery": [todo[0].rotation], "error": [todo[0].rotation]}
-    assert work.gallery_views == {gallery_scene(todo[0]): first_rotation["gallery"],
-                                  gallery_scene(todo[-1]): first_rotation["gallery"]}
-    assert work.error_views == {error_scene(todo[0]): first_rotation["error"],
-                                error_scene(todo[-1]): first_rotation["error"]}
+    assert work.gallery_views == {
+        gallery_scene(todo[0]): first_rotation["gallery"],
+        gallery_scene(todo[-1]): first_rotation["gallery"],
+    }
+    assert work.error_views == {
+        error_scene(todo[0]): first_rotation["error"],
+        error_scene(todo[-1]): first_rotation["error"],
+    }
     two = cluster.plan(todo, {"cpu": 2}, gallery_limit=2, error_limit=3)
     assert two.gallery_views[gallery_scene(todo[0])] == [todo[0].rotation, todo[1].rotation]
     assert len(two.error_views[error_scene(todo[0])]) == 3

@@ -1,19 +1,27 @@
 """`bvhbench compare`: FASTER/SLOWER only when the ratio passes the factor and a Mann-Whitney U test is
 significant; identical runs give SAME everywhere, an injected 1.5x slowdown is caught (synthetic repeats drawn
 with fixed seeds from a noise model of this machine: log-normal jitter plus occasional stalls)."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from harness.cli import main as cli_main
-from harness.compare import (FASTER, SAME, SLOWER, compare_results, format_comparison, smallest_p, summary_line,
-                             verdict)
+from harness.compare import FASTER, SAME, SLOWER, compare_results, format_comparison, smallest_p, summary_line, verdict
 from harness.results_store import ResultsStore
 from tests.result_rows import config, frame, rows_of
 
-BUILDERS = [("naive", None), ("lbvh", "range"), ("lbvh", "vote"), ("lbvh", "paper"), ("embree", "range"),
-            ("obvhs-fastest", "range"), ("obvhs-fastest", "vote"), ("embree", "vote")]
+BUILDERS = [
+    ("naive", None),
+    ("lbvh", "range"),
+    ("lbvh", "vote"),
+    ("lbvh", "paper"),
+    ("embree", "range"),
+    ("obvhs-fastest", "range"),
+    ("obvhs-fastest", "vote"),
+    ("embree", "vote"),
+]
 ROTATIONS = [(0, 0, 0), (30, 45, 0), (60, 90, 0), (90, 135, 0)]
 
 
@@ -44,8 +52,10 @@ def test_identical_runs_give_no_faster_or_slower():
 def test_false_labels_between_identical_runs_are_rare_under_drift():
     """Over 40 pairs of identical runs (1,280 comparisons) with drift, at most 0.5 % get a label: the price of
     alpha 0.01 on a drifting machine, against 20 of 32 under the old overlapping-IQR rule."""
-    labelled = sum(int((compare_results(noisy_run(100 + s, "a"), noisy_run(500 + s, "b"))["label"] != SAME).sum())
-                   for s in range(40))
+    labelled = sum(
+        int((compare_results(noisy_run(100 + s, "a"), noisy_run(500 + s, "b"))["label"] != SAME).sum())
+        for s in range(40)
+    )
     assert labelled <= 6
 
 
@@ -82,8 +92,9 @@ def test_rows_sorted_by_ratio_and_summary_line_first():
     first = text.splitlines()[0]
     counts = table["label"].value_counts()
     assert first == summary_line(table)
-    assert first.startswith(f"SLOWER: {counts[SLOWER]}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts[SAME]} of 32 "
-                            "configurations")
+    assert first.startswith(
+        f"SLOWER: {counts[SLOWER]}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts[SAME]} of 32 configurations"
+    )
     few = compare_results(noisy_run(1, "a", repeats=3), noisy_run(2, "b", repeats=3, slow={3: 2.0}))
     assert set(few["label"]) == {SAME} and "32 with too few repeats" in summary_line(few)
 

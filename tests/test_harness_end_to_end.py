@@ -1,6 +1,7 @@
 """End to end: `bvhbench run --suite tiny` writes results and a report with every section; a report renders
 from a results file with no GPU rows; runs resume and skip measured configurations; the HTML report opens in
 headless Chromium with every image loaded."""
+
 from __future__ import annotations
 
 import json
@@ -22,23 +23,42 @@ from harness.runner import run_suite
 from harness.suite import parse_suite
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 ANCHORS = [anchor for _, anchor in SECTIONS]
-IMAGE_CHECK = ('<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
-               'document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})'
-               '.map(function(i){return i.getAttribute("src");});'
-               'var page=document.body.clientWidth;var tables=Array.prototype.slice.call('
-               'document.querySelectorAll("table"));var wide=tables.filter(function(t){'
-               'return t.getBoundingClientRect().width>t.parentElement.clientWidth+1||'
-               't.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.querySelector("caption");'
-               'return (c?c.textContent:"").slice(0,80)+" ("+Math.round(t.getBoundingClientRect().width)+" px)";});'
-               'var pre=document.createElement("pre");pre.id="imgcheck";pre.textContent=JSON.stringify('
-               '{total:imgs.length,broken:bad,tables:tables.length,too_wide:wide,page:page});'
-               'document.body.appendChild(pre);});</script>')
+IMAGE_CHECK = (
+    '<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
+    "document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})"
+    '.map(function(i){return i.getAttribute("src");});'
+    "var page=document.body.clientWidth;var tables=Array.prototype.slice.call("
+    'document.querySelectorAll("table"));var wide=tables.filter(function(t){'
+    "return t.getBoundingClientRect().width>t.parentElement.clientWidth+1||"
+    't.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.querySelector("caption");'
+    'return (c?c.textContent:"").slice(0,80)+" ("+Math.round(t.getBoundingClientRect().width)+" px)";});'
+    'var pre=document.createElement("pre");pre.id="imgcheck";pre.textContent=JSON.stringify('
+    "{total:imgs.length,broken:bad,tables:tables.length,too_wide:wide,page:page});"
+    "document.body.appendChild(pre);});</script>"
+)
 WINDOW = "--window-size=1280,1000"
-MACHINE_FIELDS = ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver", "machine_id", "commit",
-                  "dirty")
+MACHINE_FIELDS = (
+    "hostname",
+    "cpu",
+    "cpu_count",
+    "engine_threads",
+    "gpu",
+    "gpu_driver",
+    "machine_id",
+    "commit",
+    "dirty",
+)
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +134,10 @@ def test_tiny_report_has_every_section(tiny_report):
     found = assert_report_complete(tiny_report)
     assert "aneurism" in found["table1"] and "nbody" in found["table1"]
     assert all(b in found["table1"] for b in ("grid-dda", "grid-distance", "fastest"))
-    assert all(b in found["builders"] for b in ("obvhs-fastest", "embree-sah", "embree-recast", "ploc-r8", "grid-dda",
-                                                "grid-distance"))
+    assert all(
+        b in found["builders"]
+        for b in ("obvhs-fastest", "embree-sah", "embree-recast", "ploc-r8", "grid-dda", "grid-distance")
+    )
     rows = read_results(tiny_report)
     unequal = rows[~rows["image_equal"].astype(bool)]
     assert set(unequal["mode"]) <= {"paper"}  # only the paper's voting (no apron) may differ from naive
@@ -195,8 +217,11 @@ def test_report_without_renders_or_accuracy_says_what_is_missing(tiny_report, tm
 
 
 def test_interrupted_run_keeps_finished_configurations_and_resumes(tmp_path, dataset_cache, monkeypatch):
-    suite = small_suite("resume", builders='["naive", "lbvh"]', extra='mode = ["range", "vote", "paper"]\n'
-                        'rotations = [[0, 0, 0], [30, 45, 0]]')
+    suite = small_suite(
+        "resume",
+        builders='["naive", "lbvh"]',
+        extra='mode = ["range", "vote", "paper"]\nrotations = [[0, 0, 0], [30, 45, 0]]',
+    )
     real_measure = runner_module.measure_interleaved
     calls = {"n": 0}
 
@@ -245,8 +270,15 @@ def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
     probe = html_path.with_name("_imgcheck.html")
     probe.write_text(html_path.read_text().replace("</body>", IMAGE_CHECK + "</body>"))
     profile = tmp_path / "chromium-profile"
-    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, WINDOW, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
-           "--dump-dom", probe.as_uri()]
+    cmd = [
+        str(CHROMIUM),
+        *CHROMIUM_FLAGS,
+        WINDOW,
+        f"--user-data-dir={profile}",
+        "--virtual-time-budget=15000",
+        "--dump-dom",
+        probe.as_uri(),
+    ]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     finally:
@@ -257,10 +289,11 @@ def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
     return json.loads(match.group(1).replace("&quot;", '"'))
 
 
-@pytest.mark.skipif(not CHROMIUM.is_file(), reason="Debian's chromium is not installed at /usr/bin/chromium "
-                    "(apt-get update && apt-get install -y chromium)")
-def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_every_table_fitting(tiny_report,
-                                                                                                 tmp_path):
+@pytest.mark.skipif(
+    not CHROMIUM.is_file(),
+    reason="Debian's chromium is not installed at /usr/bin/chromium (apt-get update && apt-get install -y chromium)",
+)
+def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_every_table_fitting(tiny_report, tmp_path):
     stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
     out = tmp_path / "with-stability"
     shutil.copytree(tiny_report, out)
@@ -275,8 +308,11 @@ def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_ever
     assert result["too_wide"] == [], result
     broken_page = tmp_path / "broken" / "index.html"
     broken_page.parent.mkdir()
-    broken_page.write_text('<html><body><img src="missing.png"><div style="width:300px"><table><tr><td>'
-                           + "x" * 400 + '</td></tr></table></div></body></html>')
+    broken_page.write_text(
+        '<html><body><img src="missing.png"><div style="width:300px"><table><tr><td>'
+        + "x" * 400
+        + "</td></tr></table></div></body></html>"
+    )
     check = _chromium_image_check(broken_page, tmp_path)
     assert check["broken"] == ["missing.png"] and len(check["too_wide"]) == 1  # the checks can fail
 

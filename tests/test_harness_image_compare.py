@@ -1,4 +1,5 @@
 """Image comparison with the naive reference and the report's render and difference PNGs."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,7 +37,7 @@ def test_difference_map_marks_every_differing_pixel_even_when_downscaled(tmp_pat
     assert (ringed[123, 45] == d[123, 45]).all() and ringed.sum(axis=-1).astype(bool).sum() == 25
     path = save_difference_png(other, ref, tmp_path / "d.png", max_edge=64)
     png = np.asarray(Image.open(path))
-    third = png[:, -png.shape[1] // 3 + 2:]
+    third = png[:, -png.shape[1] // 3 + 2 :]
     assert png.shape[0] <= 64 and third.any()  # the one-pixel difference survives the max-pooling
 
 

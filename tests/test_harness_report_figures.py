@@ -1,5 +1,6 @@
 """Report figures: log axes keep readable tick labels over a narrow range, bars carry error bars, axis labels
 are words, and the HTML classifies cells so text is left-aligned and wraps while numbers stay right-aligned."""
+
 from __future__ import annotations
 
 import matplotlib

@@ -1,5 +1,6 @@
 """Report statistics: error bars include the spread between views; median, IQR, min and repeats per scene;
 configurations stopped on a cap and bimodal repeats are flagged (synthetic rows, fixed values)."""
+
 from __future__ import annotations
 
 import pytest
@@ -17,7 +18,9 @@ def _scenes(rows):
 
 def test_error_bar_includes_the_spread_between_views():
     """Three views with steady repeats but medians 176, 476 and 343 ms: the pooled IQR is large, not ~0."""
-    views = [rows_of(config(rotation=(0, r, 0)), [m, m * 1.001, m * 0.999]) for r, m in ((0, 176), (30, 476), (60, 343))]
+    views = [
+        rows_of(config(rotation=(0, r, 0)), [m, m * 1.001, m * 0.999]) for r, m in ((0, 176), (30, 476), (60, 343))
+    ]
     configs, scenes = _scenes(frame(*views))
     (scene,) = scenes.itertuples()
     assert configs["frame_ms_iqr"].max() < 1.0  # within one view the repeats agree
@@ -29,10 +32,16 @@ def test_error_bar_includes_the_spread_between_views():
 
 
 def test_capped_views_and_bimodal_repeats_are_flagged():
-    stalled = rows_of(config(rotation=(0, 0, 0)), [1.0, 1.0, 1.0], stop_reason="time_cap",
-                      phase_sort_ms=[0.2, 0.21, 9.0], phase_split_ms=[0.01, 0.01, 0.001])
-    fine = rows_of(config(rotation=(0, 30, 0)), [1.0, 1.0, 1.0], phase_sort_ms=[0.2, 0.2, 0.21],
-                   phase_split_ms=[0.01, 0.01, 0.01])
+    stalled = rows_of(
+        config(rotation=(0, 0, 0)),
+        [1.0, 1.0, 1.0],
+        stop_reason="time_cap",
+        phase_sort_ms=[0.2, 0.21, 9.0],
+        phase_split_ms=[0.01, 0.01, 0.001],
+    )
+    fine = rows_of(
+        config(rotation=(0, 30, 0)), [1.0, 1.0, 1.0], phase_sort_ms=[0.2, 0.2, 0.21], phase_split_ms=[0.01, 0.01, 0.01]
+    )
     configs, scenes = _scenes(frame(stalled, fine))
     by_rotation = configs.set_index("rot_y")["bimodal"]
     assert by_rotation[0.0] == "sort 45x" and by_rotation[30.0] == ""  # split's microseconds are not judged
@@ -57,10 +66,18 @@ def test_timing_section_lists_median_iqr_min_repeats_and_the_bimodal_configurati
     timing = next(s for s in doc.sections if s.anchor == "timing")
     tables = [b for b in timing.blocks if isinstance(b, Table)]
     per_scene, bimodal = tables
-    assert per_scene.columns[9:14] == ["repeats", "frame ms (mean of view medians)", "IQR (all repeats)", "min",
-                                       "view medians"]
+    assert per_scene.columns[9:14] == [
+        "repeats",
+        "frame ms (mean of view medians)",
+        "IQR (all repeats)",
+        "min",
+        "view medians",
+    ]
     lbvh = next(r for r in per_scene.rows if r[4] == "lbvh")
-    assert lbvh[9:13] == ["3", "1.20", "3.50", "1"] and lbvh[-1] == "cap 1/1; bimodal: build_ms 8x, frame_ms 8x, render_ms 8x"
+    assert (
+        lbvh[9:13] == ["3", "1.20", "3.50", "1"]
+        and lbvh[-1] == "cap 1/1; bimodal: build_ms 8x, frame_ms 8x, render_ms 8x"
+    )
     assert [r[4] for r in bimodal.rows] == ["lbvh"]
     assert "bimodal" in to_markdown(doc)
 
@@ -71,19 +88,28 @@ def test_headline_names_the_winner_its_margins_and_the_equality_line(tmp_path):
     naive = rows_of(config("naive", None), [30.0, 30.0, 30.0])
     lbvh = rows_of(config("lbvh", "range"), [10.0, 10.0, 10.0])
     embree = rows_of(config("embree", "range"), [12.5, 12.5, 12.5])
-    paper = rows_of(config("lbvh", "paper"), [9.0, 9.0, 9.0], image_equal=[False] * 3,
-                    differing_pixels=[3, 4, 4], max_abs_diff=[0.01, 0.02, 0.02])
+    paper = rows_of(
+        config("lbvh", "paper"),
+        [9.0, 9.0, 9.0],
+        image_equal=[False] * 3,
+        differing_pixels=[3, 4, 4],
+        max_abs_diff=[0.01, 0.02, 0.02],
+    )
     rows = frame(naive, lbvh, embree, paper)
     configs, scenes = _scenes(rows)
     (w,) = headline_winners(scenes)
     assert (w["winner"], w["frame_ms"], w["naive_ms"]) == ("lbvh/range", 10.0, 30.0)
     # paper mode is faster here but not exact: it can neither win nor be the runner-up
     assert (w["runner_up"], w["runner_up_ms"], w["tie"]) == ("embree/range", 12.5, False)
-    assert equality_line(configs) == ("All 2 range/vote configurations (every view) of embree, lbvh give images "
-                                      "bit-identical to naive marching; 1 of 1 paper-mode configurations differ "
-                                      "(4 px at most, max abs 0.0200).")
+    assert equality_line(configs) == (
+        "All 2 range/vote configurations (every view) of embree, lbvh give images "
+        "bit-identical to naive marching; 1 of 1 paper-mode configurations differ "
+        "(4 px at most, max abs 0.0200)."
+    )
     doc, _ = build_document(rows, tmp_path)
     assert doc.sections[0].anchor == "headline"
     text = to_markdown(doc)
-    assert "nbody 64x64x64 (cpu): lbvh/range wins the frame at 10 ms, 3x faster than naive (30 ms) and 1.25x ahead " \
-           "of the runner-up embree/range (12.5 ms)." in text
+    assert (
+        "nbody 64x64x64 (cpu): lbvh/range wins the frame at 10 ms, 3x faster than naive (30 ms) and 1.25x ahead "
+        "of the runner-up embree/range (12.5 ms)." in text
+    )

@@ -1,5 +1,6 @@
 """Report Table 1 and the builder comparison with cell grids beside the LBVH: their rebuild, render, frame,
 per-ray counters and each row's frame against the fastest exact structure (synthetic rows, fixed values)."""
+
 from __future__ import annotations
 
 from harness.report import build_document
@@ -11,20 +12,36 @@ RAYS = 100
 
 def _counted(builder, mode, frame_ms, fetches, leaves, samples, **extra):
     """Three repeats of a configuration with these per-ray counters (over RAYS rays in the volume)."""
-    per = {"fetches": [fetches * RAYS] * 3, "box_tests": [fetches * RAYS] * 3, "leaves_visited": [leaves * RAYS] * 3,
-           "samples": [samples * RAYS] * 3, "rays_in_volume": [RAYS] * 3}
+    per = {
+        "fetches": [fetches * RAYS] * 3,
+        "box_tests": [fetches * RAYS] * 3,
+        "leaves_visited": [leaves * RAYS] * 3,
+        "samples": [samples * RAYS] * 3,
+        "rays_in_volume": [RAYS] * 3,
+    }
     per.update({k: [v] * 3 for k, v in extra.items()})
     return rows_of(config(builder, mode), [frame_ms] * 3, **per)
 
 
 def _document(tmp_path):
-    rows = frame(rows_of(config("naive", None), [30.0] * 3),
-                 _counted("lbvh", "range", 10.0, 180.0, 11.5, 124.0),
-                 _counted("lbvh", "paper", 9.6, 170.0, 11.0, 120.0, image_equal=[False] * 3, differing_pixels=[2] * 3,
-                          max_abs_diff=[0.01] * 3),
-                 _counted("grid-dda", "range", 8.0, 250.0, 11.7, 124.0, max_radius=1, mean_empty_radius=1.0),
-                 _counted("grid-distance", "range", 12.0, 88.0, 11.7, 124.0, max_radius=8, mean_empty_radius=3.94),
-                 _counted("ploc-r8", "range", 11.0, 179.0, 11.5, 124.0))
+    rows = frame(
+        rows_of(config("naive", None), [30.0] * 3),
+        _counted("lbvh", "range", 10.0, 180.0, 11.5, 124.0),
+        _counted(
+            "lbvh",
+            "paper",
+            9.6,
+            170.0,
+            11.0,
+            120.0,
+            image_equal=[False] * 3,
+            differing_pixels=[2] * 3,
+            max_abs_diff=[0.01] * 3,
+        ),
+        _counted("grid-dda", "range", 8.0, 250.0, 11.7, 124.0, max_radius=1, mean_empty_radius=1.0),
+        _counted("grid-distance", "range", 12.0, 88.0, 11.7, 124.0, max_radius=8, mean_empty_radius=3.94),
+        _counted("ploc-r8", "range", 11.0, 179.0, 11.5, 124.0),
+    )
     doc, _ = build_document(rows, tmp_path)
     return doc
 

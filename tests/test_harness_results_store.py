@@ -1,4 +1,5 @@
 """Results store (Parquet parts, compaction, skip keys, latest rows)."""
+
 from __future__ import annotations
 
 import pandas as pd
@@ -9,11 +10,34 @@ from harness.results_store import ResultsStore, latest_rows, read_results
 
 def row(key, run, repeat, frame_ms, commit="c1", machine="m1", status="ok", at="2026-01-01T00:00:00"):
     """A minimal result row."""
-    return {"config_key": key, "run_id": run, "repeat": repeat, "frame_ms": frame_ms, "build_ms": 0.0,
-            "render_ms": frame_ms, "commit": commit, "dirty": False, "machine_id": machine, "status": status,
-            "measured_at": at, "dataset": "nbody", "size": 32, "tf": "sparse", "builder": "lbvh", "mode": "range",
-            "backend": "cpu", "image_w": 8, "image_h": 8, "step": 0.5, "ert": 0.99, "rot_x": 0.0, "rot_y": 0.0, "rot_z": 0.0,
-            "hostname": "h", "gpu": "none"}
+    return {
+        "config_key": key,
+        "run_id": run,
+        "repeat": repeat,
+        "frame_ms": frame_ms,
+        "build_ms": 0.0,
+        "render_ms": frame_ms,
+        "commit": commit,
+        "dirty": False,
+        "machine_id": machine,
+        "status": status,
+        "measured_at": at,
+        "dataset": "nbody",
+        "size": 32,
+        "tf": "sparse",
+        "builder": "lbvh",
+        "mode": "range",
+        "backend": "cpu",
+        "image_w": 8,
+        "image_h": 8,
+        "step": 0.5,
+        "ert": 0.99,
+        "rot_x": 0.0,
+        "rot_y": 0.0,
+        "rot_z": 0.0,
+        "hostname": "h",
+        "gpu": "none",
+    }
 
 
 def test_append_read_compact_and_runs_append(tmp_path):
@@ -34,13 +58,25 @@ def test_append_read_compact_and_runs_append(tmp_path):
 
 def test_measured_keys_need_same_commit_machine_and_success(tmp_path):
     store = ResultsStore(tmp_path)
-    store.append([row("a", "r1", 0, 1.0), row("b", "r1", 0, 1.0, commit="c0"), row("c", "r1", 0, 1.0, machine="m2"),
-                  row("d", "r1", 0, float("nan"), status="error")])
+    store.append(
+        [
+            row("a", "r1", 0, 1.0),
+            row("b", "r1", 0, 1.0, commit="c0"),
+            row("c", "r1", 0, 1.0, machine="m2"),
+            row("d", "r1", 0, float("nan"), status="error"),
+        ]
+    )
     assert store.measured_keys("c1", "m1") == {"a"}
 
 
 def test_latest_rows_keep_only_the_last_run_of_each_configuration():
-    frame = pd.DataFrame([row("a", "r1", 0, 1.0), row("a", "r1", 1, 1.0), row("a", "r2", 0, 3.0, at="2026-02-01"),
-                          row("b", "r1", 0, 7.0)])
+    frame = pd.DataFrame(
+        [
+            row("a", "r1", 0, 1.0),
+            row("a", "r1", 1, 1.0),
+            row("a", "r2", 0, 3.0, at="2026-02-01"),
+            row("b", "r1", 0, 7.0),
+        ]
+    )
     latest = latest_rows(frame)
     assert sorted(zip(latest["config_key"], latest["run_id"])) == [("a", "r2"), ("b", "r1")]

@@ -1,4 +1,5 @@
 """Suites: TOML parsing, expansion of named axes into configurations, rotation sweeps and --stride."""
+
 from __future__ import annotations
 
 import pytest
@@ -20,7 +21,7 @@ mode = ["range", "vote"]
 
 
 def test_cross_product_and_naive_has_no_mode():
-    suite = parse_suite(BASE + 'rotations = [[0, 0, 0], [10, 0, 0]]\n')
+    suite = parse_suite(BASE + "rotations = [[0, 0, 0], [10, 0, 0]]\n")
     configs = suite.configurations(backends=["cpu"])
     # naive: 1 (no mode) x 2 rotations; lbvh: 2 modes x 2 rotations
     assert len(configs) == 6
@@ -30,13 +31,16 @@ def test_cross_product_and_naive_has_no_mode():
 
 
 def test_groups_override_axes_and_duplicates_are_dropped():
-    text = BASE + """
+    text = (
+        BASE
+        + """
 [[group]]
 name = "a"
 [[group]]
 name = "b"
 size = [32, 48]
 """
+    )
     configs = parse_suite(text).configurations(backends=["cpu"])
     assert sorted({c.size for c in configs}) == [32, 48]
     assert len(configs) == 6  # group b repeats group a's 32^3 configurations
@@ -51,31 +55,39 @@ def test_auto_backend_uses_available_backends_and_drops_missing_ones():
 
 def test_rotation_sweep_and_stride():
     assert sweep_rotations({"axes": ["y"], "start": 0, "stop": 10, "step": 2}) == [
-        (0.0, a, 0.0) for a in (0.0, 2.0, 4.0, 6.0, 8.0)]
-    suite = parse_suite(BASE.replace('builder = ["naive", "lbvh"]', 'builder = ["naive"]')
-                        + 'rotation_sweep = { axes = ["x", "y", "z"], start = 0, stop = 360, step = 2 }\n')
+        (0.0, a, 0.0) for a in (0.0, 2.0, 4.0, 6.0, 8.0)
+    ]
+    suite = parse_suite(
+        BASE.replace('builder = ["naive", "lbvh"]', 'builder = ["naive"]')
+        + 'rotation_sweep = { axes = ["x", "y", "z"], start = 0, stop = 360, step = 2 }\n'
+    )
     assert len(suite.configurations(backends=["cpu"])) == 3 * 180 - 2  # (0,0,0) appears once
     thinned = suite.configurations(stride=10, backends=["cpu"])
     assert len(thinned) == len(range(0, 538, 10))
 
 
 def test_builder_inline_table_with_options_and_label():
-    text = BASE.replace('builder = ["naive", "lbvh"]',
-                        'builder = [{ name = "obvhs-fast", label = "obvhs-fast-leaf4", max_prims_per_leaf = 4 }]')
+    text = BASE.replace(
+        'builder = ["naive", "lbvh"]',
+        'builder = [{ name = "obvhs-fast", label = "obvhs-fast-leaf4", max_prims_per_leaf = 4 }]',
+    )
     (config, *_) = parse_suite(text).configurations(backends=["cpu"])
     assert config.builder.name == "obvhs-fast" and config.builder.label == "obvhs-fast-leaf4"
     assert config.builder.options_dict() == {"max_prims_per_leaf": 4}
     assert config.fields()["builder_options"] == '{"max_prims_per_leaf": 4}'
 
 
-@pytest.mark.parametrize("bad, message", [
-    ('colour = ["red"]\n', "unknown axis"),
-    ('size = 32\n', "must be a list"),
-    ('camera = ["fisheye"]\n', "axis 'camera' value 'fisheye'"),
-    ('image = [[0, 10]]\n', r"axis 'image' value \[0, 10\]"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ('colour = ["red"]\n', "unknown axis"),
+        ("size = 32\n", "must be a list"),
+        ('camera = ["fisheye"]\n', "axis 'camera' value 'fisheye'"),
+        ("image = [[0, 10]]\n", r"axis 'image' value \[0, 10\]"),
+    ],
+)
 def test_invalid_axes_are_rejected(bad, message):
-    text = BASE.replace('size = [32]\n', "") if bad.startswith("size") else BASE
+    text = BASE.replace("size = [32]\n", "") if bad.startswith("size") else BASE
     with pytest.raises(ValueError, match=message):
         parse_suite(text + bad).configurations(backends=["cpu"])
 

@@ -6,6 +6,7 @@ build (4-100x slower sort phase on two cores). These checks are deterministic: t
 OpenMP teams libgomp reports (OMP_DISPLAY_AFFINITY prints one line per thread and team level)
 instead of timing anything, in a child process so the state of this one does not matter.
 """
+
 from __future__ import annotations
 
 import os
@@ -32,8 +33,13 @@ CHILD_PRELUDE = textwrap.dedent("""
 def _run_child(body: str) -> str:
     """Runs CHILD_PRELUDE + body in a fresh interpreter with libgomp's affinity display on; stdout + stderr."""
     env = {**os.environ, "OMP_DISPLAY_AFFINITY": "TRUE", "OMP_AFFINITY_FORMAT": "omp-team-level=%L"}
-    done = subprocess.run([sys.executable, "-c", CHILD_PRELUDE + textwrap.dedent(body)], env=env,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD_PRELUDE + textwrap.dedent(body)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     return done.stdout + done.stderr
 

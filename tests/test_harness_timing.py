@@ -1,12 +1,20 @@
 """The timing method: warm-up, repeats until IQR/median < target or a time cap, median and IQR."""
+
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from harness.timing import (STOP_MAX_REPEATS, STOP_SPREAD, STOP_TIME_CAP, TimingPolicy, measure, measure_interleaved,
-                            spread_stats)
+from harness.timing import (
+    STOP_MAX_REPEATS,
+    STOP_SPREAD,
+    STOP_TIME_CAP,
+    TimingPolicy,
+    measure,
+    measure_interleaved,
+    spread_stats,
+)
 
 
 class FakeClock:
@@ -45,8 +53,9 @@ def test_spread_stats_median_quartiles_and_relative_spread():
 def test_stops_when_spread_is_under_target_and_discards_warmup():
     clock = FakeClock()
     frame, calls = frames([500.0, 10.0, 10.01, 10.02, 10.0], clock)
-    m = measure(frame, TimingPolicy(warmup=1, min_repeats=3, max_repeats=10, target_spread=0.02, time_cap_s=60),
-                clock=clock)
+    m = measure(
+        frame, TimingPolicy(warmup=1, min_repeats=3, max_repeats=10, target_spread=0.02, time_cap_s=60), clock=clock
+    )
     assert m.stop_reason == STOP_SPREAD
     assert [r["frame_ms"] for r in m.repeats] == [10.0, 10.01, 10.02]  # the 500 ms warm-up is not a repeat
     assert calls["n"] == 4 and m.warmup == 1
@@ -55,8 +64,9 @@ def test_stops_when_spread_is_under_target_and_discards_warmup():
 def test_noisy_frames_stop_at_the_time_cap_after_min_repeats():
     clock = FakeClock()
     frame, _ = frames([1.0, 5.0, 1.0, 9.0, 1.0, 7.0, 2.0, 8.0], clock, seconds_per_frame=1.0)
-    m = measure(frame, TimingPolicy(warmup=0, min_repeats=3, max_repeats=50, target_spread=0.02, time_cap_s=4.5),
-                clock=clock)
+    m = measure(
+        frame, TimingPolicy(warmup=0, min_repeats=3, max_repeats=50, target_spread=0.02, time_cap_s=4.5), clock=clock
+    )
     assert m.stop_reason == STOP_TIME_CAP
     assert len(m.repeats) == 5  # the cap is checked after each repeat once min_repeats are in
 
@@ -64,19 +74,29 @@ def test_noisy_frames_stop_at_the_time_cap_after_min_repeats():
 def test_min_repeats_are_taken_even_past_the_cap_and_max_repeats_bounds():
     clock = FakeClock()
     frame, _ = frames([1.0, 3.0, 2.0, 4.0], clock, seconds_per_frame=10.0)
-    m = measure(frame, TimingPolicy(warmup=0, min_repeats=3, max_repeats=10, target_spread=0.02, time_cap_s=1),
-                clock=clock)
+    m = measure(
+        frame, TimingPolicy(warmup=0, min_repeats=3, max_repeats=10, target_spread=0.02, time_cap_s=1), clock=clock
+    )
     assert len(m.repeats) == 3 and m.stop_reason == STOP_TIME_CAP
     assert m.stats("frame_ms").median == 2.0
     clock = FakeClock()
     frame, _ = frames([1.0, 3.0, 2.0, 4.0], clock, seconds_per_frame=0.01)
-    m = measure(frame, TimingPolicy(warmup=0, min_repeats=2, max_repeats=4, target_spread=0.02, time_cap_s=100),
-                clock=clock)
+    m = measure(
+        frame, TimingPolicy(warmup=0, min_repeats=2, max_repeats=4, target_spread=0.02, time_cap_s=100), clock=clock
+    )
     assert len(m.repeats) == 4 and m.stop_reason == STOP_MAX_REPEATS
 
 
-@pytest.mark.parametrize("kwargs", [dict(min_repeats=0), dict(min_repeats=5, max_repeats=4), dict(warmup=-1),
-                                    dict(target_spread=0), dict(time_cap_s=0)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(min_repeats=0),
+        dict(min_repeats=5, max_repeats=4),
+        dict(warmup=-1),
+        dict(target_spread=0),
+        dict(time_cap_s=0),
+    ],
+)
 def test_invalid_policies_are_rejected(kwargs):
     with pytest.raises(ValueError):
         TimingPolicy(**kwargs)
@@ -97,9 +117,10 @@ def test_interleaved_frames_run_in_rounds_and_stop_on_their_own_rules():
         def wrapped():
             order.append(name)
             return frame()
+
         return wrapped
 
-    steady = named("A", [5.0, 5.0, 5.0, 5.0], 0.1)           # spread 0 after min_repeats
+    steady = named("A", [5.0, 5.0, 5.0, 5.0], 0.1)  # spread 0 after min_repeats
     noisy = named("B", [1.0, 9.0, 1.0, 9.0, 1.0, 9.0], 1.0)  # never settles: stops on its own time cap
     policy = TimingPolicy(warmup=1, min_repeats=2, max_repeats=50, target_spread=0.02, time_cap_s=4.5)
     a, b = measure_interleaved([steady, noisy], policy, clock=clock)

@@ -1,4 +1,5 @@
 """Image error metrics: RMSE, max abs, PSNR and the share of pixels off by more than 1/255."""
+
 import math
 
 import numpy as np
@@ -16,8 +17,8 @@ def test_identical_images():
 def test_known_values():
     ref = np.zeros((2, 2, 4))
     img = ref.copy()
-    img[0, 0, 0] = 0.5          # one channel of one pixel
-    img[1, 1, :] = 0.1          # all channels of another
+    img[0, 0, 0] = 0.5  # one channel of one pixel
+    img[1, 1, :] = 0.1  # all channels of another
     e = image_error(img, ref)
     assert e.max_abs == 0.5
     assert math.isclose(e.rmse, math.sqrt((0.25 + 4 * 0.01) / 16))
@@ -28,7 +29,7 @@ def test_known_values():
 def test_off_threshold_is_strict_and_per_channel_max():
     ref = np.zeros((1, 3, 4))
     img = ref.copy()
-    img[0, 0, 2] = OFF_THRESHOLD            # exactly 1/255: not off
+    img[0, 0, 2] = OFF_THRESHOLD  # exactly 1/255: not off
     img[0, 1, 3] = np.nextafter(OFF_THRESHOLD, 1)  # just above, in alpha only
     img[0, 2, :] = OFF_THRESHOLD * 0.9
     assert image_error(img, ref).frac_off == pytest.approx(1 / 3)

@@ -7,6 +7,7 @@ from a brute-force slab ordering, all bit for bit equal to naive marching.
 Examples are derandomized (a fixed sequence) and few enough for a 2-core default run; only scenes
 whose naive image shows something count (empty views are the stress suite's business).
 """
+
 import math
 
 import numpy as np
@@ -16,8 +17,13 @@ from hypothesis import strategies as st
 import engine
 from conftest import assert_images_equal
 
-SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, print_blob=True,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 DTYPES = (np.uint8, np.uint16, np.float32)
 RIGHT_ANGLES = (0.0, 90.0, -90.0, 180.0, 270.0)
 
@@ -77,12 +83,12 @@ def transfer_functions(draw, arr):
     else:
         j0 = int(rng.integers(0, n))
     j1 = min(n - 1, j0 + width)
-    table[j0:j1 + 1, 3] = rng.uniform(0.05, 1.0, j1 - j0 + 1)
+    table[j0 : j1 + 1, 3] = rng.uniform(0.05, 1.0, j1 - j0 + 1)
     if rng.random() < 0.3:
         table[j0, 3] = 1.0
     if rng.random() < 0.8:  # the zero background transparent, so that bricks can be empty
         x0 = math.floor(np.clip((0.0 - lo) * (n - 1) / (hi - lo), 0, n - 1))
-        table[max(0, x0 - 1):x0 + 2, 3] = 0.0
+        table[max(0, x0 - 1) : x0 + 2, 3] = 0.0
     return engine.TransferFunction(table, (lo, hi))
 
 
@@ -163,8 +169,15 @@ def random_pairing_tree(bricks, seed):
     new = {old: i for i, old in enumerate(order)}
     L = [new[left[i]] if right[i] >= 0 else left[i] for i in order]
     R = [new[right[i]] if right[i] >= 0 else right[i] for i in order]
-    return engine.Tree.from_arrays(np.array([lo[i] for i in order]), np.array([hi[i] for i in order]), np.array(L),
-                                   np.array(R), np.arange(bricks.count), bricks=bricks, builder="random-pairing")
+    return engine.Tree.from_arrays(
+        np.array([lo[i] for i in order]),
+        np.array([hi[i] for i in order]),
+        np.array(L),
+        np.array(R),
+        np.arange(bricks.count),
+        bricks=bricks,
+        builder="random-pairing",
+    )
 
 
 def brute_force_sequence(volume, bricks, camera, step, pad=1e-4):

@@ -1,5 +1,6 @@
 """Float64 reference renderer: closed-form scenes, agreement with the engine on its own sample grid,
 convergence of the engine towards the reference as the step shrinks, chunking and pixel subsets."""
+
 import math
 
 import numpy as np
@@ -72,8 +73,10 @@ def test_ray_setup_matches_engine_bit_for_bit():
     arr = blob_volume((20, 17, 23))
     for spacing, origin in (((1, 1, 1), (0, 0, 0)), ((0.7, 1.3, 2.0), (-3, 5, 1e3))):
         vol = engine.Volume(arr, spacing=spacing, origin=origin)
-        for cam in (engine.OrthoCamera.fit(vol, 21, 19, (20, 30, 40)),
-                    engine.PerspectiveCamera.fit(vol, 21, 19, (-20, 130, 40))):
+        for cam in (
+            engine.OrthoCamera.fit(vol, 21, 19, (20, 30, 40)),
+            engine.PerspectiveCamera.fit(vol, 21, 19, (-20, 130, 40)),
+        ):
             rays = engine.ray_setup(vol, cam, 0.5)
             o, d = camera_rays(cam)
             e, dv, length = voxel_segments(o, d, vol.dims, spacing, origin)
@@ -100,8 +103,11 @@ def test_engine_grid_rule_matches_engine(name):
     for spacing in ((1, 1, 1), (0.5, 1.0, 2.5)):
         vol = engine.Volume(arr, spacing=spacing)
         inside = np.array(vol.dims) * np.array(spacing) * 0.45
-        cams = [engine.OrthoCamera.fit(vol, 20, 18, (25, 35, 5)), engine.PerspectiveCamera.fit(vol, 18, 20, (-30, 60, 10)),
-                engine.PerspectiveCamera(inside, (0.3, 0.2, 1), (0, 1, 0), 16, 16, fovy=100)]
+        cams = [
+            engine.OrthoCamera.fit(vol, 20, 18, (25, 35, 5)),
+            engine.PerspectiveCamera.fit(vol, 18, 20, (-30, 60, 10)),
+            engine.PerspectiveCamera(inside, (0.3, 0.2, 1), (0, 1, 0), 16, 16, fovy=100),
+        ]
         for cam in cams:
             for step in (0.5, 0.3):
                 img, _ = engine.render(vol, tf, cam, step=step, ert=None)

@@ -1,6 +1,7 @@
 """Dataset-cache integrity and failure handling (issue 16, class 5): a damaged entry is detected and
 regenerated, a full disk is a clear error with no temporary left (never SIGBUS), and an unusable
 cache directory is one line."""
+
 from __future__ import annotations
 
 import os
@@ -78,8 +79,14 @@ def test_cache_env_naming_a_file_is_one_line(tmp_path):
     with pytest.raises(cache.CacheError, match="not a directory|cannot be created"):
         cache.cache_dir(target)
     env = {**os.environ, "BVHBENCH_CACHE": str(target)}
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "generate", "aneurism", "--size", "32"], cwd=ROOT,
-                         env=env, capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "generate", "aneurism", "--size", "32"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     assert out.stderr.count("bvhbench generate:") == 1 and f"cache directory {target}" in out.stderr
 
@@ -98,6 +105,7 @@ def test_read_only_cache_directory_is_a_clear_error(tmp_path):
 
 def test_unwritable_directory_check(tmp_path, monkeypatch):
     """The writability probe itself (also under root, where chmod does not bite)."""
+
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 

@@ -2,6 +2,7 @@
 before C++ sees them, accelerators are bound to their scene, their arrays are read-only, and a
 shared Volume survives many threads. Inputs that used to crash run in a subprocess, so a
 regression fails the test instead of killing pytest."""
+
 from __future__ import annotations
 
 import signal
@@ -25,8 +26,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def run_python(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
     """Runs code in a fresh interpreter at the repository root (a crash shows as a negative return code)."""
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +39,21 @@ def scene():
 
 # --- class 2: degenerate numbers ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("domain", [(1e8, 1e8 + 1), (1.0, 1.0 + 1e-12), (0.0, 1e-40), (0.0, 1e39), (-1e39, 0.0),
-                                    (5.0, 5.0), (2.0, 1.0), (0.0, float("nan")), (0.0, float("inf"))])
+
+@pytest.mark.parametrize(
+    "domain",
+    [
+        (1e8, 1e8 + 1),
+        (1.0, 1.0 + 1e-12),
+        (0.0, 1e-40),
+        (0.0, 1e39),
+        (-1e39, 0.0),
+        (5.0, 5.0),
+        (2.0, 1.0),
+        (0.0, float("nan")),
+        (0.0, float("inf")),
+    ],
+)
 def test_transfer_function_domain_must_survive_float32(domain):
     with pytest.raises(ValueError, match="domain"):
         engine.TransferFunction(np.full((8, 4), 0.5), domain)
@@ -69,11 +84,24 @@ def test_binding_refuses_degenerate_domain(scene, lo, hi):
         core.render(volume._core, tf.table, lo, hi, cam.params(), None, None, None, 0, 0.5, 2.0, False)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("eye", [float("nan"), 0, 0]), ("eye", [0, float("inf"), 0]), ("eye", [0, 0]), ("forward", [0, 0, -1, 0]),
-    ("up", [0, float("nan"), 0]), ("right", [1, 0]), ("width", 2**31), ("height", -1), ("width", 1.5),
-    ("pixel_size", float("nan")), ("pixel_size", 0.0), ("kind", 7), ("eye", [1e30, 0, 0]),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("eye", [float("nan"), 0, 0]),
+        ("eye", [0, float("inf"), 0]),
+        ("eye", [0, 0]),
+        ("forward", [0, 0, -1, 0]),
+        ("up", [0, float("nan"), 0]),
+        ("right", [1, 0]),
+        ("width", 2**31),
+        ("height", -1),
+        ("width", 1.5),
+        ("pixel_size", float("nan")),
+        ("pixel_size", 0.0),
+        ("kind", 7),
+        ("eye", [1e30, 0, 0]),
+    ],
+)
 def test_render_refuses_bad_camera_params(scene, field, value):
     volume, tf, _ = scene
 
@@ -89,8 +117,17 @@ def test_render_refuses_bad_camera_params(scene, field, value):
         engine.ray_setup(volume, Tampered())
 
 
-@pytest.mark.parametrize("field, value", [("eye", [0, 0]), ("width", 2**31), ("height", 2**40), ("up", [0, 1]),
-                                          ("tan_half_fovy", float("inf")), ("kind", 3)])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("eye", [0, 0]),
+        ("width", 2**31),
+        ("height", 2**40),
+        ("up", [0, 1]),
+        ("tan_half_fovy", float("inf")),
+        ("kind", 3),
+    ],
+)
 def test_binding_refuses_bad_camera_dict(scene, field, value):
     volume, tf, _ = scene
     params = engine.PerspectiveCamera.fit(volume, 8, 8).params()
@@ -124,8 +161,10 @@ def test_camera_mutated_after_construction_is_refused(scene):
         engine.render(volume, tf, cam)
 
 
-@pytest.mark.parametrize("spacing, origin", [((1e-40, 1, 1), (0, 0, 0)), ((1, 1, 1), (1e300, 0, 0)),
-                                             ((1, 1), (0, 0, 0)), ((1, 1, 1), (0, float("nan"), 0))])
+@pytest.mark.parametrize(
+    "spacing, origin",
+    [((1e-40, 1, 1), (0, 0, 0)), ((1, 1, 1), (1e300, 0, 0)), ((1, 1), (0, 0, 0)), ((1, 1, 1), (0, float("nan"), 0))],
+)
 def test_volume_geometry_bounds(spacing, origin):
     with pytest.raises(ValueError):
         engine.Volume(np.zeros((4, 4, 4), np.uint8), spacing=spacing, origin=origin)
@@ -133,7 +172,8 @@ def test_volume_geometry_bounds(spacing, origin):
 
 def test_inputs_that_used_to_crash_raise_in_a_subprocess():
     """The crash and hang cases of issue 16 each raise ValueError; a SIGSEGV or hang fails here."""
-    out = run_python("""
+    out = run_python(
+        """
         import numpy as np, engine
         from engine.scenes import blobs, threshold_tf
         vol = engine.Volume(blobs((20, 18, 22)))
@@ -153,12 +193,15 @@ def test_inputs_that_used_to_crash_raise_in_a_subprocess():
                 print("refused", name, flush=True)
             else:
                 print("ACCEPTED", name, flush=True)
-    """, timeout=60)
+    """,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.count("refused") == 5, out.stdout
 
 
 # --- class 1: accelerators bound to their scene ------------------------------------------------------------
+
 
 def test_tree_from_another_volume_of_the_same_grid_is_refused(scene):
     volume, tf, cam = scene
@@ -259,10 +302,12 @@ def test_mutating_a_brick_sequence_cannot_crash():
 
 # --- class 3: threads sharing a Volume ---------------------------------------------------------------------
 
+
 def test_sixteen_threads_share_one_volume():
     """16 threads build and render with their own transfer functions on one Volume: each result equals
     the serial one (run in a subprocess so an abort or SIGSEGV fails the test)."""
-    out = run_python("""
+    out = run_python(
+        """
         import threading, numpy as np, engine
         from engine.scenes import blobs, threshold_tf
         vol = engine.Volume(blobs((40, 36, 44), count=8), brick_size=8)
@@ -291,7 +336,9 @@ def test_sixteen_threads_share_one_volume():
         for t in threads: t.start()
         for t in threads: t.join()
         print("errors:", errors)
-    """, timeout=300)
+    """,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     assert "errors: []" in out.stdout, out.stdout
 
@@ -315,6 +362,7 @@ def test_threads_on_separate_volumes_run_concurrently():
 
 
 # --- interruptible renders ---------------------------------------------------------------------------------
+
 
 def test_banded_render_covers_every_pixel(scene):
     """A small step makes the cpu render run in several bands; every pixel is still marched exactly
@@ -345,8 +393,9 @@ def test_long_render_answers_ctrl_c():
             print("interrupted", img.shape, flush=True)
             sys.exit(5)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         assert proc.stdout.readline().strip() == "start"
         time.sleep(1.0)

@@ -2,6 +2,7 @@
 allocated or handed to VTK, and every malformed file raises VolumeFileError naming it. Files that used
 to kill the process are read in a subprocess. Ends with a bounded hypothesis fuzz over header fields
 and truncations of every format."""
+
 from __future__ import annotations
 
 import gzip
@@ -60,13 +61,16 @@ def load_in_subprocess(path: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({}, "exceeds the loader limit"),                       # 2048^3 declared, three values (SIGABRT before)
-    ({"type": "UInt8", "extent": "0 1023 0 1023 0 1023"}, "more than a"),
-    ({"extent": "0 1 0 1 0 1", "type": "String", "values": "a b c d e f g h"}, "type 'String'"),  # SIGSEGV before
-    ({"extent": "0 1 0 1"}, "WholeExtent"),
-    ({"extent": "0 1 0 1 0 1", "values": "1 2 3 4 5 6 7 8", "spacing": "0 1 1"}, "spacing"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({}, "exceeds the loader limit"),  # 2048^3 declared, three values (SIGABRT before)
+        ({"type": "UInt8", "extent": "0 1023 0 1023 0 1023"}, "more than a"),
+        ({"extent": "0 1 0 1 0 1", "type": "String", "values": "a b c d e f g h"}, "type 'String'"),  # SIGSEGV before
+        ({"extent": "0 1 0 1"}, "WholeExtent"),
+        ({"extent": "0 1 0 1 0 1", "values": "1 2 3 4 5 6 7 8", "spacing": "0 1 1"}, "spacing"),
+    ],
+)
 def test_crafted_vti_is_refused_before_vtk(tmp_path, kwargs, message):
     pytest.importorskip("pyvista")
     path = crafted_vti(tmp_path / "c.vti", **kwargs)
@@ -118,10 +122,15 @@ def test_line_skip_is_linear(tmp_path):
     assert load(path).array.ravel().tolist() == list(range(64))
 
 
-@pytest.mark.parametrize("extra, message", [("space origin: (nan,0,0)\n", "origin"),
-                                            ("space directions: (nan,0,0) (0,1,0) (0,0,1)\n", "spacing"),
-                                            ("byte skip: -5\n", "byte skip"),
-                                            ("sizes: 0 4 4\n", "sizes")])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ("space origin: (nan,0,0)\n", "origin"),
+        ("space directions: (nan,0,0) (0,1,0) (0,0,1)\n", "spacing"),
+        ("byte skip: -5\n", "byte skip"),
+        ("sizes: 0 4 4\n", "sizes"),
+    ],
+)
 def test_nrrd_bad_values_are_refused(tmp_path, extra, message):
     lines = ["NRRD0004", "type: uint8", "dimension: 3", "encoding: raw"]
     if not extra.startswith("sizes"):
@@ -160,9 +169,13 @@ def written(tmp_path: Path, suffix: str) -> list[Path]:
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(suffix=st.sampled_from(FORMATS), which=st.integers(0, 1), cut=st.floats(0, 1),
-       flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=4),
-       junk=st.binary(max_size=24))
+@given(
+    suffix=st.sampled_from(FORMATS),
+    which=st.integers(0, 1),
+    cut=st.floats(0, 1),
+    flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=4),
+    junk=st.binary(max_size=24),
+)
 def test_fuzz_loaders_raise_only_volume_file_errors(tmp_path_factory, suffix, which, cut, flips, junk):
     """Truncations, byte changes and inserted junk in data or header files: a load either succeeds with a
     valid VolumeData or raises VolumeFileError; nothing else escapes (bounded to 150 examples)."""
@@ -176,7 +189,7 @@ def test_fuzz_loaders_raise_only_volume_file_errors(tmp_path_factory, suffix, wh
         if data:
             data[int(pos * (len(data) - 1))] = value
     at = int(cut * len(data))
-    data = data[:at] + junk + data[at:] if junk else data[:max(at, 1)]
+    data = data[:at] + junk + data[at:] if junk else data[: max(at, 1)]
     target.write_bytes(bytes(data))
     try:
         volume = load(files[0])
@@ -187,13 +200,47 @@ def test_fuzz_loaders_raise_only_volume_file_errors(tmp_path_factory, suffix, wh
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(fields=st.dictionaries(st.sampled_from(["type", "dimension", "sizes", "encoding", "endian", "byte skip",
-                                               "line skip", "space origin", "spacings", "data file"]),
-                              st.one_of(st.sampled_from(["uint8", "float", "3", "4 4 4", "raw", "gzip", "little",
-                                                         "-1", "0", "(1,2,3)", "(nan,0,0)", "1e308 1 1",
-                                                         "999999 999999 999999", "/dev/zero", "."]),
-                                        st.text(max_size=12))),
-       payload=st.binary(max_size=128))
+@given(
+    fields=st.dictionaries(
+        st.sampled_from(
+            [
+                "type",
+                "dimension",
+                "sizes",
+                "encoding",
+                "endian",
+                "byte skip",
+                "line skip",
+                "space origin",
+                "spacings",
+                "data file",
+            ]
+        ),
+        st.one_of(
+            st.sampled_from(
+                [
+                    "uint8",
+                    "float",
+                    "3",
+                    "4 4 4",
+                    "raw",
+                    "gzip",
+                    "little",
+                    "-1",
+                    "0",
+                    "(1,2,3)",
+                    "(nan,0,0)",
+                    "1e308 1 1",
+                    "999999 999999 999999",
+                    "/dev/zero",
+                    ".",
+                ]
+            ),
+            st.text(max_size=12),
+        ),
+    ),
+    payload=st.binary(max_size=128),
+)
 def test_fuzz_nrrd_header_fields(tmp_path_factory, fields, payload):
     """Arbitrary NRRD header field values: VolumeFileError or a valid volume, never another exception."""
     tmp = tmp_path_factory.mktemp("nrrd")
@@ -213,18 +260,25 @@ def assert_valid(volume: VolumeData) -> None:
     assert all(np.isfinite(s) and s > 0 for s in volume.spacing) and all(np.isfinite(volume.origin))
 
 
-JSON_VALUES = st.recursive(st.none() | st.booleans() | st.integers(-2**70, 2**70) | st.floats() | st.text(max_size=6),
-                           lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner,
-                                                                                       max_size=3), max_leaves=8)
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**70), 2**70) | st.floats() | st.text(max_size=6),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    max_leaves=8,
+)
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(suffix=st.sampled_from([".raw", ".npy"]),
-       changes=st.dictionaries(st.sampled_from(["dims", "dtype", "spacing", "origin", "byte_order", "header_bytes",
-                                                "name"]),
-                               st.one_of(JSON_VALUES, st.sampled_from([[6, 4, 5], [6, 4, 0], [1e9, 1, 1], "uint16",
-                                                                       "float64", [1, 1, float("nan")], -3])),
-                               max_size=3))
+@given(
+    suffix=st.sampled_from([".raw", ".npy"]),
+    changes=st.dictionaries(
+        st.sampled_from(["dims", "dtype", "spacing", "origin", "byte_order", "header_bytes", "name"]),
+        st.one_of(
+            JSON_VALUES,
+            st.sampled_from([[6, 4, 5], [6, 4, 0], [1e9, 1, 1], "uint16", "float64", [1, 1, float("nan")], -3]),
+        ),
+        max_size=3,
+    ),
+)
 def test_fuzz_sidecar_fields(tmp_path_factory, suffix, changes):
     """Arbitrary JSON in the sidecar of a raw or .npy file: VolumeFileError or a valid volume."""
     tmp = tmp_path_factory.mktemp("side")

@@ -1,5 +1,6 @@
 """Soak (issue 16): 200 build + render cycles in one process keep the resident set flat within 5 %.
 Slow: run with --runslow. Runs in a fresh interpreter so that pytest's own allocations do not count."""
+
 from __future__ import annotations
 
 import subprocess
@@ -45,8 +46,9 @@ print(f"rss before {before} after {after} ratio {after / before:.4f}")
 
 @pytest.mark.slow
 def test_200_build_render_cycles_keep_rss_flat():
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(SOAK)], cwd=ROOT, capture_output=True, text=True,
-                         timeout=1200)
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(SOAK)], cwd=ROOT, capture_output=True, text=True, timeout=1200
+    )
     assert out.returncode == 0, out.stderr
     ratio = float(out.stdout.split("ratio")[1])
     print(out.stdout.strip())

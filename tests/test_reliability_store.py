@@ -1,6 +1,7 @@
 """Results-store crash safety (issue 16, class 4): compaction killed at each step never duplicates
 or loses a row, a flipped bit is caught by the checksum, a corrupt file names itself and the
 good files stay readable."""
+
 from __future__ import annotations
 
 import subprocess
@@ -52,8 +53,13 @@ def test_compaction_killed_midway_keeps_every_row_once(tmp_path, target, when):
     store = filled_store(tmp_path / "s")
     before = store.read().sort_values("row_id").reset_index(drop=True)
     assert len(before) == 12
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(CRASH), target, str(when), str(store.directory)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(CRASH), target, str(when), str(store.directory)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 17, out.stderr
     after = store.read().sort_values("row_id").reset_index(drop=True)
     pd.testing.assert_frame_equal(after, before)
@@ -115,8 +121,13 @@ def test_report_cli_on_a_corrupt_store_is_one_line_and_exit_2(tmp_path):
     store = filled_store(tmp_path / "s")
     store.compact()
     store.results_path.write_bytes(b"garbage")
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "report", str(store.directory)], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "report", str(store.directory)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr and str(store.results_path) in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
@@ -128,8 +139,23 @@ def test_run_cli_on_a_corrupt_store_is_one_line_and_exit_2(tmp_path):
     bad.write_bytes(b"PAR1 damaged")
     suite = tmp_path / "s.toml"
     suite.write_text('name = "s"\n[axes]\ndataset = ["aneurism"]\nsize = [16]\nbuilder = ["naive"]\n')
-    out = subprocess.run([sys.executable, "-m", "harness.cli", "run", "--suite", str(suite), "--out",
-                          str(store.directory), "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "run",
+            "--suite",
+            str(suite),
+            "--out",
+            str(store.directory),
+            "--no-progress",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr and str(bad) in out.stderr
     assert bad.exists() and len(store.part_paths()) == 3  # nothing was folded or deleted

@@ -1,5 +1,6 @@
 """Suite files and CLI arguments (issue 16, class 7): every bad value is one line on stderr naming the
 file, the key and the value, with exit status 2; no traceback, and no silent default."""
+
 from __future__ import annotations
 
 import subprocess
@@ -21,26 +22,27 @@ builder = ["naive"]
 
 
 def bvhbench(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=120
+    )
 
 
 BAD = [
-    ('size = [0]', "size", "0"),
-    ('size = [-8]', "size", "-8"),
+    ("size = [0]", "size", "0"),
+    ("size = [-8]", "size", "-8"),
     ('size = ["big"]', "size", "'big'"),
-    ('size = [true]', "size", "True"),
-    ('step = [0]', "step", "0"),
-    ('ert = [2.0]', "ert", "2.0"),
-    ('image = [[64]]', "image", "[64]"),
+    ("size = [true]", "size", "True"),
+    ("step = [0]", "step", "0"),
+    ("ert = [2.0]", "ert", "2.0"),
+    ("image = [[64]]", "image", "[64]"),
     ('image = [[64, "x"]]', "image", "[64, 'x']"),
-    ('rotations = [[0, 0]]', "rotations", "[0, 0]"),
+    ("rotations = [[0, 0]]", "rotations", "[0, 0]"),
     ('rotations = [["a", 0, 0]]', "rotations", "['a', 0, 0]"),
-    ('brick_size = [7]', "brick_size", "7"),
+    ("brick_size = [7]", "brick_size", "7"),
     ('mode = ["fast"]', "mode", "'fast'"),
     ('dtype = ["int8"]', "dtype", "'int8'"),
-    ('builder = [3]', "builder", "3"),
-    ('rotation_sweep = { step = 0 }', "step", "0"),
+    ("builder = [3]", "builder", "3"),
+    ("rotation_sweep = { step = 0 }", "step", "0"),
     ('rotation_sweep = { axes = ["w"] }', "axes", "['w']"),
     ('colour = ["red"]', "colour", "colour"),
 ]
@@ -56,11 +58,18 @@ def test_bad_axis_values_name_key_and_value(line, key, value):
     assert "bad.toml" in message and key in message and value in message and "\n" not in message
 
 
-@pytest.mark.parametrize("top, tail, key", [
-    ("", "[timing]\nwarmup = \"one\"\n", "warmup"), ("", "[timing]\nrepeats = 3\n", "repeats"),
-    ("", "[timing]\nmin_repeats = 0\n", "min_repeats"), ("", "[accuracy]\npixels = \"many\"\n", "pixels"),
-    ("timing = 3\n", "", "timing"), ("description = 5\n", "", "description"), ("", "[axes\n", "TOML"),
-])
+@pytest.mark.parametrize(
+    "top, tail, key",
+    [
+        ("", '[timing]\nwarmup = "one"\n', "warmup"),
+        ("", "[timing]\nrepeats = 3\n", "repeats"),
+        ("", "[timing]\nmin_repeats = 0\n", "min_repeats"),
+        ("", '[accuracy]\npixels = "many"\n', "pixels"),
+        ("timing = 3\n", "", "timing"),
+        ("description = 5\n", "", "description"),
+        ("", "[axes\n", "TOML"),
+    ],
+)
 def test_bad_tables_and_syntax(top, tail, key):
     with pytest.raises(SuiteError, match=key):
         parse_suite(top + GOOD + tail, "bad.toml")
@@ -71,7 +80,7 @@ def test_good_suite_still_parses():
     assert len(configs) == 1 and configs[0].size == 16
 
 
-@pytest.mark.parametrize("line", ['size = [0]', 'image = [[64]]', 'rotations = [[1, 2]]', 'size = ["x"]'])
+@pytest.mark.parametrize("line", ["size = [0]", "image = [[64]]", "rotations = [[1, 2]]", 'size = ["x"]'])
 def test_cli_bad_suite_is_one_line_exit_2(tmp_path, line):
     name = line.split(" =")[0]
     path = tmp_path / "bad.toml"

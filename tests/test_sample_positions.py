@@ -14,14 +14,22 @@ mirror those float32 operations in numpy (``harness.stress_suite.engine_sample_p
 mirror's inputs are checked bit for bit against ``engine.ray_setup``) and measure the error
 against exact positions over the first 10^6 samples.
 """
+
 import numpy as np
 import pytest
 
 import engine
 from harness.reference_renderer import camera_rays
 from engine.scenes import blob_volume
-from harness.stress_suite import (POSITION_TARGET, engine_sample_count, engine_sample_offsets, engine_sample_positions,
-                                  float32_segments, position_errors, sample_position_study)
+from harness.stress_suite import (
+    POSITION_TARGET,
+    engine_sample_count,
+    engine_sample_offsets,
+    engine_sample_positions,
+    float32_segments,
+    position_errors,
+    sample_position_study,
+)
 
 
 def test_mirror_inputs_equal_the_engine():
@@ -29,8 +37,11 @@ def test_mirror_inputs_equal_the_engine():
     arr = blob_volume((19, 23, 17), seed=1)
     for spacing, origin in (((1, 1, 1), (0, 0, 0)), ((0.3, 1.0, 2.5), (1e6, -5.0, 3.0))):
         vol = engine.Volume(arr, spacing=spacing, origin=origin)
-        cams = [engine.OrthoCamera.fit(vol, 17, 15, (10, 80, 33)), engine.PerspectiveCamera.fit(vol, 15, 17, (70, 0, -20)),
-                engine.OrthoCamera.fit(vol, 9, 9, (0, 0, 0))]
+        cams = [
+            engine.OrthoCamera.fit(vol, 17, 15, (10, 80, 33)),
+            engine.PerspectiveCamera.fit(vol, 15, 17, (70, 0, -20)),
+            engine.OrthoCamera.fit(vol, 9, 9, (0, 0, 0)),
+        ]
         for cam in cams:
             for step in (0.5, 0.3, 1e-3):
                 rays = engine.ray_setup(vol, cam, step)

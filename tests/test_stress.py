@@ -6,6 +6,7 @@ the engine then fails its tests instead of the test session, and the process's p
 own. OMP_WAIT_POLICY=passive is set there unless the caller chose one: on a loaded machine the
 OpenMP spin-wait otherwise costs about 0.2 s per render call (images do not depend on it).
 """
+
 import json
 import os
 import subprocess
@@ -51,7 +52,9 @@ def _param(name):
 @pytest.mark.parametrize("name", [_param(n) for n in case_names()])
 def test_stress_case(default_results, name):
     row, details = default_results[name]
-    assert row["passed"], f"{name}: {row['result']}\nexpected: {row['expectation']}\nfailures: {details.get('failures')}"
+    assert row["passed"], (
+        f"{name}: {row['result']}\nexpected: {row['expectation']}\nfailures: {details.get('failures')}"
+    )
 
 
 SLOW = [n for n in case_names(include_slow=True) if n not in case_names()]
@@ -67,10 +70,31 @@ def test_slow_stress_case(tmp_path, name):
 def test_every_case_is_registered_with_a_fast_variant():
     """The issue's list is covered; each slow case has a fast sibling in the default run."""
     fast = case_names()
-    wanted = ["axis-aligned", "brick face planes", "edges and corners", "grazing", "camera inside the volume",
-              "non-empty brick", "miss", "1e6", "1:100", "1e-3 and 1e3", "1x1x1", "1x1xN", "7x9x13", "8k+1",
-              "each corner", "all empty", "all full", "single table entry", "domain bounds", "step 1e-3", "NaN/Inf",
-              "image (memory)", "10^6 samples"]
+    wanted = [
+        "axis-aligned",
+        "brick face planes",
+        "edges and corners",
+        "grazing",
+        "camera inside the volume",
+        "non-empty brick",
+        "miss",
+        "1e6",
+        "1:100",
+        "1e-3 and 1e3",
+        "1x1x1",
+        "1x1xN",
+        "7x9x13",
+        "8k+1",
+        "each corner",
+        "all empty",
+        "all full",
+        "single table entry",
+        "domain bounds",
+        "step 1e-3",
+        "NaN/Inf",
+        "image (memory)",
+        "10^6 samples",
+    ]
     for w in wanted:
         assert any(w in n for n in fast), w
     assert len(SLOW) == 2 and any("4096" in n for n in SLOW) and any("2^24" in n for n in SLOW)
@@ -92,8 +116,10 @@ def test_crash_becomes_a_failed_row(monkeypatch):
 
 
 def test_stability_table_files(tmp_path):
-    results = [StressResult("a | b", "defined", "ok", True, {"x": float("inf"), "n": 3}),
-               StressResult("c", "error", "crashed", False, {})]
+    results = [
+        StressResult("a | b", "defined", "ok", True, {"x": float("inf"), "n": 3}),
+        StressResult("c", "error", "crashed", False, {}),
+    ]
     write_stability_table(results, tmp_path / "t.json", tmp_path / "t.md")
     data = json.loads((tmp_path / "t.json").read_text())
     assert data["rows"] == stability_table(results)

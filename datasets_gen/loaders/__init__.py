@@ -4,6 +4,7 @@
 uint8, uint16 or float32 (other dtypes are converted by the rule in loaders.convert).
 Malformed input raises VolumeFileError, a ValueError naming the file and the problem.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,8 +17,19 @@ from datasets_gen.loaders.raw import read_raw, write_raw
 from datasets_gen.loaders.vti import read_vti, write_vti
 from datasets_gen.volume import VolumeData
 
-__all__ = ["VolumeFileError", "load", "save", "read_raw", "write_raw", "read_npy", "write_npy",
-           "read_nrrd", "write_nrrd", "read_vti", "write_vti"]
+__all__ = [
+    "VolumeFileError",
+    "load",
+    "save",
+    "read_raw",
+    "write_raw",
+    "read_npy",
+    "write_npy",
+    "read_nrrd",
+    "write_nrrd",
+    "read_vti",
+    "write_vti",
+]
 
 
 def load(path: str | os.PathLike, *, mmap: bool = False, array_name: str | None = None) -> VolumeData:
@@ -36,8 +48,10 @@ def load(path: str | os.PathLike, *, mmap: bool = False, array_name: str | None 
         return read_npy(path, mmap=mmap)
     if suffix in (".raw", ".bin", ".dat", ".vol", ""):
         return read_raw(path, mmap=mmap)
-    raise VolumeFileError(path, f"unknown volume file extension {suffix!r} "
-                                "(expected .raw with a .json sidecar, .npy, .nrrd, .nhdr or .vti)")
+    raise VolumeFileError(
+        path,
+        f"unknown volume file extension {suffix!r} (expected .raw with a .json sidecar, .npy, .nrrd, .nhdr or .vti)",
+    )
 
 
 def save(path: str | os.PathLike, volume: VolumeData, **options) -> Path:

@@ -13,6 +13,7 @@ Rule (recorded in VolumeData.meta["conversion"] whenever it changes anything):
   the engine's job.
 - anything else (complex, object, strings): an error.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -59,6 +60,6 @@ def _convert_integers(array: np.ndarray, source: str) -> tuple[np.ndarray, dict[
         shifted = (array.astype(np.int64) - lo).astype(target)
         return np.ascontiguousarray(shifted), record
     record["to"] = "float32"
-    if max(abs(lo), abs(hi)) > 2 ** 24:
+    if max(abs(lo), abs(hi)) > 2**24:
         record["precision_loss"] = "integers beyond 2^24 are rounded to the nearest float32"
     return np.ascontiguousarray(array, dtype=np.float32), record

@@ -1,4 +1,5 @@
 """The error every loader raises for malformed input: a ValueError that names the file and the problem."""
+
 from __future__ import annotations
 
 import os

@@ -1,5 +1,6 @@
 """NumPy .npy volumes: a 3-D array (nz, ny, nx), x fastest; spacing and origin from an optional `<file>.json`
 sidecar with fields spacing and origin (as for raw files), defaulting to 1 and 0."""
+
 from __future__ import annotations
 
 import json
@@ -48,8 +49,11 @@ def _check_header(path: Path) -> None:
     expected = offset + volume_bytes(path, shape, dtype.itemsize)
     actual = path.stat().st_size
     if actual != expected:
-        raise VolumeFileError(path, f"{'truncated' if actual < expected else 'size mismatch'}: header shape "
-                                    f"{tuple(shape)} {dtype} needs {expected} bytes, file holds {actual}")
+        raise VolumeFileError(
+            path,
+            f"{'truncated' if actual < expected else 'size mismatch'}: header shape "
+            f"{tuple(shape)} {dtype} needs {expected} bytes, file holds {actual}",
+        )
 
 
 @loader_errors
@@ -85,8 +89,9 @@ def read_npy(path: str | os.PathLike, mmap: bool = False) -> VolumeData:
         if not isinstance(fields, dict):
             raise VolumeFileError(side, "sidecar must be a JSON object")
         if "dims" in fields and list(dims3(fields["dims"], side)) != [array.shape[2], array.shape[1], array.shape[0]]:
-            raise VolumeFileError(side, f"sidecar dims {fields['dims']} do not match the array "
-                                        f"(nx, ny, nz) = {array.shape[::-1]}")
+            raise VolumeFileError(
+                side, f"sidecar dims {fields['dims']} do not match the array (nx, ny, nz) = {array.shape[::-1]}"
+            )
         spacing = vector3(fields.get("spacing", spacing), side, "spacing", positive=True)
         origin = vector3(fields.get("origin", origin), side, "origin")
         name = str(fields.get("name", name))
@@ -103,6 +108,10 @@ def write_npy(path: str | os.PathLike, volume: VolumeData) -> Path:
     np.save(path, volume.array, allow_pickle=False)
     nx, ny, nz = volume.dims
     sidecar = path.with_name(path.name + ".json")
-    sidecar.write_text(json.dumps({"dims": [nx, ny, nz], "spacing": list(volume.spacing),
-                                   "origin": list(volume.origin), "name": volume.name}, indent=2))
+    sidecar.write_text(
+        json.dumps(
+            {"dims": [nx, ny, nz], "spacing": list(volume.spacing), "origin": list(volume.origin), "name": volume.name},
+            indent=2,
+        )
+    )
     return sidecar

@@ -10,6 +10,7 @@ sample's centre; VolumeData.origin is the box corner, so origin = space origin -
 Write: NRRD0004 with attached raw or gzip data, little endian, space directions and
 space origin.
 """
+
 from __future__ import annotations
 
 import bz2
@@ -41,10 +42,28 @@ TYPE_NAMES = {
     "f8": ("double",),
 }
 NUMPY_OF_TYPE = {name: code for code, names in TYPE_NAMES.items() for name in names}
-TYPE_OF_NUMPY = {"u1": "uint8", "i1": "int8", "u2": "uint16", "i2": "int16", "u4": "uint32", "i4": "int32",
-                 "u8": "uint64", "i8": "int64", "f4": "float", "f8": "double"}
-ENCODINGS = {"raw": "raw", "gzip": "gzip", "gz": "gzip", "bzip2": "bzip2", "bz2": "bzip2",
-             "ascii": "ascii", "text": "ascii", "txt": "ascii"}
+TYPE_OF_NUMPY = {
+    "u1": "uint8",
+    "i1": "int8",
+    "u2": "uint16",
+    "i2": "int16",
+    "u4": "uint32",
+    "i4": "int32",
+    "u8": "uint64",
+    "i8": "int64",
+    "f4": "float",
+    "f8": "double",
+}
+ENCODINGS = {
+    "raw": "raw",
+    "gzip": "gzip",
+    "gz": "gzip",
+    "bzip2": "bzip2",
+    "bz2": "bzip2",
+    "ascii": "ascii",
+    "text": "ascii",
+    "txt": "ascii",
+}
 
 
 def read_header(f, path) -> dict[str, str]:
@@ -94,8 +113,11 @@ def _inflate(payload: bytes, encoding: str, limit: int, source) -> bytes:
     total = 0
     try:
         while total <= limit:
-            chunk = decoder.decompress(data, limit + 1 - total) if encoding == "gzip" else \
-                decoder.decompress(data, max_length=limit + 1 - total)
+            chunk = (
+                decoder.decompress(data, limit + 1 - total)
+                if encoding == "gzip"
+                else decoder.decompress(data, max_length=limit + 1 - total)
+            )
             total += len(chunk)
             out.append(chunk)
             data = decoder.unconsumed_tail if encoding == "gzip" else b""
@@ -105,8 +127,9 @@ def _inflate(payload: bytes, encoding: str, limit: int, source) -> bytes:
         raise VolumeFileError(source, f"{encoding} data is corrupt or truncated ({err})") from None
     result = b"".join(out)
     if len(result) > limit:
-        raise VolumeFileError(source, f"size mismatch: {encoding} data inflates to more than the {limit} bytes "
-                                      "the header declares")
+        raise VolumeFileError(
+            source, f"size mismatch: {encoding} data inflates to more than the {limit} bytes the header declares"
+        )
     if not decoder.eof:
         raise VolumeFileError(source, f"{encoding} data is truncated (stream ends before its end marker)")
     return result
@@ -131,8 +154,10 @@ def _geometry(fields: dict[str, str], ndim: int, path) -> tuple[list[float], lis
     spacing = [1.0] * ndim
     origin = None
     if "space directions" in fields:
-        vectors = [_vector(v, path, "space directions")
-                   for v in re.findall(r"\([^)]*\)|none", fields["space directions"], flags=re.I)]
+        vectors = [
+            _vector(v, path, "space directions")
+            for v in re.findall(r"\([^)]*\)|none", fields["space directions"], flags=re.I)
+        ]
         if len(vectors) != ndim:
             raise VolumeFileError(path, f"'space directions' has {len(vectors)} entries for dimension {ndim}")
         for axis, vector in enumerate(vectors):
@@ -241,15 +266,17 @@ def read_nrrd(path: str | os.PathLike) -> VolumeData:
                 raise VolumeFileError(path, "'byte skip: -1' needs raw encoding")
             payload = _inflate(payload, encoding, expected + byte_skip, data_source)
         if byte_skip == -1:
-            payload = payload[len(payload) - expected:] if len(payload) >= expected else payload
+            payload = payload[len(payload) - expected :] if len(payload) >= expected else payload
         elif byte_skip > 0:
             payload = payload[byte_skip:]
         if len(payload) < expected:
-            raise VolumeFileError(data_source, f"truncated: sizes {sizes} {dtype.name} need {expected} bytes, "
-                                               f"found {len(payload)}")
+            raise VolumeFileError(
+                data_source, f"truncated: sizes {sizes} {dtype.name} need {expected} bytes, found {len(payload)}"
+            )
         if len(payload) > expected:
-            raise VolumeFileError(data_source, f"size mismatch: sizes {sizes} {dtype.name} need {expected} bytes, "
-                                               f"found {len(payload)}")
+            raise VolumeFileError(
+                data_source, f"size mismatch: sizes {sizes} {dtype.name} need {expected} bytes, found {len(payload)}"
+            )
         raw = payload
     spacing, first_sample, meta = _geometry(fields, ndim, path)
     sizes3, spacing3 = sizes[-3:], spacing[-3:]

@@ -13,6 +13,7 @@ that, `<file without extension>.json` (e.g. `head.json`). Fields:
 - name: optional dataset name.
 The file must hold exactly header_bytes + nx*ny*nz*itemsize bytes.
 """
+
 from __future__ import annotations
 
 import json
@@ -81,11 +82,17 @@ def read_raw(path: str | os.PathLike, mmap: bool = False) -> VolumeData:
     except OSError as err:
         raise VolumeFileError(path, f"cannot read raw file: {err.strerror}") from None
     if actual < expected:
-        raise VolumeFileError(path, f"truncated: dims {nx}x{ny}x{nz} {dtype.name} need {expected} bytes, "
-                                    f"file holds {max(actual, 0)} after the header")
+        raise VolumeFileError(
+            path,
+            f"truncated: dims {nx}x{ny}x{nz} {dtype.name} need {expected} bytes, "
+            f"file holds {max(actual, 0)} after the header",
+        )
     if actual > expected:
-        raise VolumeFileError(path, f"size mismatch: dims {nx}x{ny}x{nz} {dtype.name} need {expected} bytes, "
-                                    f"file holds {actual} (wrong dims or dtype?)")
+        raise VolumeFileError(
+            path,
+            f"size mismatch: dims {nx}x{ny}x{nz} {dtype.name} need {expected} bytes, "
+            f"file holds {actual} (wrong dims or dtype?)",
+        )
     if mmap and dtype.isnative and dtype in (np.uint8, np.uint16, np.float32):
         array = np.memmap(path, dtype=dtype, mode="r", offset=fields["header_bytes"], shape=(nz, ny, nx))
         array, conversion = np.asarray(array), {}
@@ -107,12 +114,17 @@ def write_raw(path: str | os.PathLike, volume: VolumeData, byte_order: str = "li
     volume.array.astype(dtype, copy=False).tofile(path)
     nx, ny, nz = volume.dims
     sidecar = path.with_name(path.name + ".json")
-    sidecar.write_text(json.dumps({
-        "dims": [nx, ny, nz],
-        "dtype": volume.array.dtype.name,
-        "spacing": list(volume.spacing),
-        "origin": list(volume.origin),
-        "byte_order": byte_order,
-        "name": volume.name,
-    }, indent=2))
+    sidecar.write_text(
+        json.dumps(
+            {
+                "dims": [nx, ny, nz],
+                "dtype": volume.array.dtype.name,
+                "spacing": list(volume.spacing),
+                "origin": list(volume.origin),
+                "byte_order": byte_order,
+                "name": volume.name,
+            },
+            indent=2,
+        )
+    )
     return sidecar

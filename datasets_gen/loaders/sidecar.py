@@ -1,5 +1,6 @@
 """Validation helpers shared by the loaders: three-component vectors, dims, dtype names, size limits,
 geometry, regular files, and the guard that turns any stray exception into a VolumeFileError."""
+
 from __future__ import annotations
 
 import functools
@@ -12,7 +13,7 @@ import numpy as np
 from datasets_gen.loaders.errors import VolumeFileError
 
 # Largest voxel array a loader allocates (bytes): 16 GiB, beyond any volume the engine takes.
-MAX_VOLUME_BYTES = 2 ** 34
+MAX_VOLUME_BYTES = 2**34
 RAW_DTYPES = ("uint8", "int8", "uint16", "int16", "uint32", "int32", "uint64", "int64", "float32", "float64")
 
 
@@ -33,8 +34,11 @@ def vector3(value: Any, path, field: str, positive: bool = False) -> tuple[float
 
 def dims3(value: Any, path, field: str = "dims") -> tuple[int, int, int]:
     """Positive integer (nx, ny, nz) from a JSON-like value, or a VolumeFileError naming the field."""
-    if (not isinstance(value, (list, tuple)) or len(value) != 3
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+    if (
+        not isinstance(value, (list, tuple))
+        or len(value) != 3
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
         raise VolumeFileError(path, f"field {field!r} must be 3 integers [nx, ny, nz], got {value!r}")
     if not all(v > 0 for v in value):
         raise VolumeFileError(path, f"field {field!r} must be positive, got {value!r}")
@@ -57,8 +61,9 @@ def volume_bytes(path, shape, itemsize: int) -> int:
         total *= int(n)
     if total > MAX_VOLUME_BYTES:
         dims = "x".join(str(int(n)) for n in shape)
-        raise VolumeFileError(path, f"declared size {dims} ({total} bytes) exceeds the loader limit "
-                                    f"of {MAX_VOLUME_BYTES} bytes")
+        raise VolumeFileError(
+            path, f"declared size {dims} ({total} bytes) exceeds the loader limit of {MAX_VOLUME_BYTES} bytes"
+        )
     return total
 
 
@@ -85,6 +90,7 @@ def regular_file(path, what: str = "file") -> Path:
 
 def loader_errors(reader):
     """Decorator: any non-VolumeFileError failure while reading becomes a VolumeFileError naming the file."""
+
     @functools.wraps(reader)
     def guarded(path, *args, **kwargs):
         try:
@@ -93,7 +99,17 @@ def loader_errors(reader):
             raise
         except MemoryError:
             raise VolumeFileError(path, "not enough memory for the declared size") from None
-        except (ValueError, TypeError, OverflowError, KeyError, IndexError, EOFError, OSError, UnicodeError,
-                RecursionError) as err:
+        except (
+            ValueError,
+            TypeError,
+            OverflowError,
+            KeyError,
+            IndexError,
+            EOFError,
+            OSError,
+            UnicodeError,
+            RecursionError,
+        ) as err:
             raise VolumeFileError(path, f"malformed file ({type(err).__name__}: {err})") from None
+
     return guarded

@@ -6,6 +6,7 @@ Cell data: one sample per cell; dims = point dims - 1 and VolumeData.origin = vt
 The scalar array is the one named by array_name, else the active scalars, else the first
 single-component point array, else the first single-component cell array.
 """
+
 from __future__ import annotations
 
 import os
@@ -20,8 +21,18 @@ from datasets_gen.loaders.errors import VolumeFileError
 from datasets_gen.loaders.sidecar import check_geometry, loader_errors, regular_file, volume_bytes
 from datasets_gen.volume import VolumeData
 
-VTK_TYPES = {"Int8": 1, "UInt8": 1, "Int16": 2, "UInt16": 2, "Int32": 4, "UInt32": 4, "Int64": 8, "UInt64": 8,
-             "Float32": 4, "Float64": 8}
+VTK_TYPES = {
+    "Int8": 1,
+    "UInt8": 1,
+    "Int16": 2,
+    "UInt16": 2,
+    "Int32": 4,
+    "UInt32": 4,
+    "Int64": 8,
+    "UInt64": 8,
+    "Float32": 4,
+    "Float64": 8,
+}
 # Largest ratio of declared bytes to file bytes accepted for compressed data (zlib tops out near 1032:1).
 MAX_COMPRESSION_RATIO = 1100
 SCAN_CHUNK = 1 << 20
@@ -46,8 +57,10 @@ def _xml_tags(path: Path) -> list[tuple[str, dict]]:
                 seen.add(start + match.start())
                 if match.group(1) == "AppendedData":
                     return tags
-                attrs = {m.group(1): m.group(2) if m.group(2) is not None else m.group(3)
-                         for m in ATTR.finditer(match.group(2))}
+                attrs = {
+                    m.group(1): m.group(2) if m.group(2) is not None else m.group(3)
+                    for m in ATTR.finditer(match.group(2))
+                }
                 tags.append((match.group(1), attrs))
             base += len(chunk)
             carry = text[-4096:]
@@ -59,7 +72,7 @@ def check_vti_header(path: Path) -> None:
     tags = _xml_tags(path)
     files = [a for t, a in tags if t == "VTKFile"]
     if not files or files[0].get("type") != "ImageData":
-        raise VolumeFileError(path, "not a VTK XML ImageData file (no <VTKFile type=\"ImageData\">)")
+        raise VolumeFileError(path, 'not a VTK XML ImageData file (no <VTKFile type="ImageData">)')
     images = [a for t, a in tags if t == "ImageData"]
     if not images:
         raise VolumeFileError(path, "no <ImageData> element")
@@ -68,8 +81,11 @@ def check_vti_header(path: Path) -> None:
     except ValueError:
         extent = []
     if len(extent) != 6 or any(extent[2 * a + 1] < extent[2 * a] for a in range(3)):
-        raise VolumeFileError(path, f"field 'WholeExtent' must be 6 integers x0 x1 y0 y1 z0 z1 with x0 <= x1, "
-                                    f"got {images[0].get('WholeExtent')!r}")
+        raise VolumeFileError(
+            path,
+            f"field 'WholeExtent' must be 6 integers x0 x1 y0 y1 z0 z1 with x0 <= x1, "
+            f"got {images[0].get('WholeExtent')!r}",
+        )
     points = [extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3)]
     for name in ("Spacing", "Origin"):
         if name in images[0]:
@@ -93,13 +109,18 @@ def check_vti_header(path: Path) -> None:
         except ValueError:
             components = 0
         if not 1 <= components <= 16:
-            raise VolumeFileError(path, f"array {label!r}: field 'NumberOfComponents' must be 1..16, "
-                                        f"got {attrs.get('NumberOfComponents')!r}")
+            raise VolumeFileError(
+                path,
+                f"array {label!r}: field 'NumberOfComponents' must be 1..16, got {attrs.get('NumberOfComponents')!r}",
+            )
         declared = volume_bytes(path, points + [components], VTK_TYPES[kind])
         allowed = file_bytes * (MAX_COMPRESSION_RATIO if compressed else 1)
         if declared > allowed:
-            raise VolumeFileError(path, f"array {label!r}: extent {'x'.join(map(str, points))} declares {declared} "
-                                        f"bytes, more than a {file_bytes}-byte file can hold")
+            raise VolumeFileError(
+                path,
+                f"array {label!r}: extent {'x'.join(map(str, points))} declares {declared} "
+                f"bytes, more than a {file_bytes}-byte file can hold",
+            )
 
 
 def _pyvista():
@@ -118,8 +139,9 @@ def _pick_array(image, array_name: str | None, path) -> tuple[np.ndarray, str, s
             if array_name in data.keys():
                 values = np.asarray(data[array_name])
                 if values.ndim != 1:
-                    raise VolumeFileError(path, f"array {array_name!r} has {values.shape[1]} components, "
-                                                "need a scalar array")
+                    raise VolumeFileError(
+                        path, f"array {array_name!r} has {values.shape[1]} components, need a scalar array"
+                    )
                 return values, association, array_name
         raise VolumeFileError(path, f"no array named {array_name!r}")
     active = image.active_scalars_name
@@ -161,8 +183,9 @@ def read_vti(path: str | os.PathLike, array_name: str | None = None) -> VolumeDa
     spacing, origin = check_geometry(path, spacing, origin)
     nx, ny, nz = (int(d) for d in dims)
     if values.size != nx * ny * nz:
-        raise VolumeFileError(path, f"array {name!r} has {values.size} values, {association} dims "
-                                    f"{nx}x{ny}x{nz} need {nx * ny * nz}")
+        raise VolumeFileError(
+            path, f"array {name!r} has {values.size} values, {association} dims {nx}x{ny}x{nz} need {nx * ny * nz}"
+        )
     array, conversion = to_engine_dtype(values.reshape(nz, ny, nx), path)
     meta = {"source": str(path), "format": "vti", "association": association, "array": name}
     direction = getattr(image, "direction_matrix", None)
@@ -173,8 +196,9 @@ def read_vti(path: str | os.PathLike, array_name: str | None = None) -> VolumeDa
     return VolumeData(np.ascontiguousarray(array), spacing, origin, path.stem, meta)
 
 
-def write_vti(path: str | os.PathLike, volume: VolumeData, cell_data: bool = False,
-              array_name: str = "scalars") -> Path:
+def write_vti(
+    path: str | os.PathLike, volume: VolumeData, cell_data: bool = False, array_name: str = "scalars"
+) -> Path:
     """Write volume to .vti as point data (default) or cell data; return the path."""
     pv = _pyvista()
     path = Path(path)
