@@ -24,8 +24,7 @@
 // Periodic CIC indices (lower, upper) and upper weight of a coordinate shifted by +size
 // (so it is positive): deposit.py's _wrap_index.
 __device__ __forceinline__ void wrap_index(double shifted, long long size, long long& lower, long long& upper,
-                                           double& frac)
-{
+                                           double& frac) {
     long long cell = (long long)shifted;
     frac = shifted - (double)cell;
     cell -= size;
@@ -40,8 +39,7 @@ __device__ __forceinline__ void wrap_index(double shifted, long long size, long 
 
 // Add one contribution, already scaled to units, to a 64-bit fixed-point voxel.
 __device__ __forceinline__ void add_fixed(unsigned long long* grid, unsigned long long index, double scaled,
-                                          unsigned int* overflow)
-{
+                                          unsigned int* overflow) {
     if (!(scaled < 18446744073709551616.0)) {
         *overflow = 1u;
         return;
@@ -58,8 +56,7 @@ __device__ __forceinline__ void add_fixed(unsigned long long* grid, unsigned lon
 
 // Add one contribution, already scaled to units, to a 32-bit fixed-point voxel.
 __device__ __forceinline__ void add_fixed(unsigned int* grid, unsigned long long index, double scaled,
-                                          unsigned int* overflow)
-{
+                                          unsigned int* overflow) {
     if (!(scaled < 4294967295.5)) {
         *overflow = 1u;
         return;
@@ -75,8 +72,7 @@ __device__ __forceinline__ void add_fixed(unsigned int* grid, unsigned long long
 }
 
 // Flat index of lattice particle (k, j, i) in one (nq, nq, nq) component of the displacement.
-__device__ __forceinline__ long long lattice_index(int nq, int k, int j, int i)
-{
+__device__ __forceinline__ long long lattice_index(int nq, int k, int j, int i) {
     return ((long long)k * nq + j) * nq + i;
 }
 
@@ -86,11 +82,9 @@ __device__ __forceinline__ long long lattice_index(int nq, int k, int j, int i)
 // deposit.py; layers c >= the cell's refine do nothing.
 template <typename Word>
 __device__ void deposit_tracers(const double* __restrict__ displacement, const int* __restrict__ cell_refine,
-                                const long long* __restrict__ plane_lo, const long long* __restrict__ plane_hi,
-                                int nq, double scale, int max_refine, long long size, long long z0,
-                                long long thickness, double cell_mass, double inv_unit, Word* __restrict__ slab,
-                                unsigned int* overflow)
-{
+                                const long long* __restrict__ plane_lo, const long long* __restrict__ plane_hi, int nq,
+                                double scale, int max_refine, long long size, long long z0, long long thickness,
+                                double cell_mass, double inv_unit, Word* __restrict__ slab, unsigned int* overflow) {
     const long long cells = (long long)nq * nq * nq;
     const long long total = cells * max_refine;
     const long long z_last = z0 + thickness - 1;
@@ -212,8 +206,7 @@ __device__ void deposit_tracers(const double* __restrict__ displacement, const i
 
 // Density in units of the mean, as float32: count * unit.
 template <typename Word>
-__device__ void counts_to_float32(const Word* __restrict__ counts, float* __restrict__ out, long long n, double unit)
-{
+__device__ void counts_to_float32(const Word* __restrict__ counts, float* __restrict__ out, long long n, double unit) {
     const long long stride = (long long)gridDim.x * blockDim.x;
     for (long long t = (long long)blockIdx.x * blockDim.x + threadIdx.x; t < n; t += stride) {
         out[t] = (float)((double)counts[t] * unit);
@@ -224,8 +217,7 @@ __device__ void counts_to_float32(const Word* __restrict__ counts, float* __rest
 // + 0.5, 0, 255)), 0 where rho == 0; log10 in float32 as numba evaluates it for a float32 rho.
 template <typename Word>
 __device__ void counts_to_uint8(const Word* __restrict__ counts, unsigned char* __restrict__ out, long long n,
-                                double unit, double log_lo, double gain)
-{
+                                double unit, double log_lo, double gain) {
     const long long stride = (long long)gridDim.x * blockDim.x;
     for (long long t = (long long)blockIdx.x * blockDim.x + threadIdx.x; t < n; t += stride) {
         const float rho = (float)((double)counts[t] * unit);
@@ -243,8 +235,7 @@ extern "C" __global__ void deposit_tracers_u64(const double* displacement, const
                                                const long long* plane_lo, const long long* plane_hi, int nq,
                                                double scale, int max_refine, long long size, long long z0,
                                                long long thickness, double cell_mass, double inv_unit,
-                                               unsigned long long* slab, unsigned int* overflow)
-{
+                                               unsigned long long* slab, unsigned int* overflow) {
     deposit_tracers(displacement, cell_refine, plane_lo, plane_hi, nq, scale, max_refine, size, z0, thickness,
                     cell_mass, inv_unit, slab, overflow);
 }
@@ -254,35 +245,30 @@ extern "C" __global__ void deposit_tracers_u32(const double* displacement, const
                                                const long long* plane_lo, const long long* plane_hi, int nq,
                                                double scale, int max_refine, long long size, long long z0,
                                                long long thickness, double cell_mass, double inv_unit,
-                                               unsigned int* slab, unsigned int* overflow)
-{
+                                               unsigned int* slab, unsigned int* overflow) {
     deposit_tracers(displacement, cell_refine, plane_lo, plane_hi, nq, scale, max_refine, size, z0, thickness,
                     cell_mass, inv_unit, slab, overflow);
 }
 
 // 64-bit counts to float32 density.
 extern "C" __global__ void counts_u64_to_float32(const unsigned long long* counts, float* out, long long n,
-                                                 double unit)
-{
+                                                 double unit) {
     counts_to_float32(counts, out, n, unit);
 }
 
 // 32-bit counts to float32 density.
-extern "C" __global__ void counts_u32_to_float32(const unsigned int* counts, float* out, long long n, double unit)
-{
+extern "C" __global__ void counts_u32_to_float32(const unsigned int* counts, float* out, long long n, double unit) {
     counts_to_float32(counts, out, n, unit);
 }
 
 // 64-bit counts to log-scaled uint8.
 extern "C" __global__ void counts_u64_to_uint8(const unsigned long long* counts, unsigned char* out, long long n,
-                                               double unit, double log_lo, double gain)
-{
+                                               double unit, double log_lo, double gain) {
     counts_to_uint8(counts, out, n, unit, log_lo, gain);
 }
 
 // 32-bit counts to log-scaled uint8.
-extern "C" __global__ void counts_u32_to_uint8(const unsigned int* counts, unsigned char* out, long long n,
-                                               double unit, double log_lo, double gain)
-{
+extern "C" __global__ void counts_u32_to_uint8(const unsigned int* counts, unsigned char* out, long long n, double unit,
+                                               double log_lo, double gain) {
     counts_to_uint8(counts, out, n, unit, log_lo, gain);
 }

@@ -25,7 +25,8 @@ void bind_build(nb::module_& m) {
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int refit, bool use_cache, int leaves,
            double min_fill, int width, double step) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            if (leaves < 0 || leaves > 2) throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
+            if (leaves < 0 || leaves > 2)
+                throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
             if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
             if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
             if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
@@ -34,15 +35,14 @@ void bind_build(nb::module_& m) {
             BuildOutput out;
             {
                 nb::gil_scoped_release release;
-                out = v.build_lbvh(tf, static_cast<ClassifyMode>(mode), static_cast<RefitMode>(refit), use_cache,
-                                   shape);
+                out =
+                    v.build_lbvh(tf, static_cast<ClassifyMode>(mode), static_cast<RefitMode>(refit), use_cache, shape);
             }
             return build_dict(out);
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
-        nb::arg("step") = 0.5,
-        "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
+        nb::arg("step") = 0.5, "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
     m.def(
         "build_ploc",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int radius) {

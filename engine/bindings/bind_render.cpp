@@ -66,7 +66,8 @@ void bind_render(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
         nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
-        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(), "Render one image; returns image, time and traversal statistics.");
+        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(),
+        "Render one image; returns image, time and traversal statistics.");
     m.def(
         "ray_setup",
         [](VolumeCore& v, nb::dict cam_d, float step) {

@@ -29,82 +29,86 @@ void bind_tree(nb::module_& m) {
         .def_prop_ro("prim_count", &TreeCore::prim_count)
         .def_prop_ro("brick_count", &TreeCore::brick_count)
         .def_prop_ro("width", &TreeCore::width, "Children per traversed node: 2, 4 or 8.")
-        .def("wide_to_host",
-             [](const TreeCore& t) {
-                 int w = t.width();
-                 size_t n = t.wide_count();
-                 size_t bytes = w == 4 ? sizeof(WideNode<4>) : sizeof(WideNode<8>);
-                 std::vector<uint8_t> raw_nodes(n * bytes);
-                 std::vector<WideLeaf> leaves(n * w);
-                 if (n) {
-                     t.copy_wide(raw_nodes.data());
-                     t.copy_wide_leaves(leaves.data());
-                 }
-                 std::vector<int32_t> flat(2 * leaves.size());
-                 for (size_t i = 0; i < leaves.size(); ++i) {
-                     flat[2 * i] = leaves[i].first;
-                     flat[2 * i + 1] = leaves[i].count;
-                 }
-                 nb::dict d;
-                 d["records"] = to_numpy(std::move(raw_nodes), {n, bytes});
-                 d["leaves"] = to_numpy(std::move(flat), {n, static_cast<size_t>(w), 2});
-                 return d;
-             },
-             "Wide records (raw bytes, one row per WideNode) and leaf slots (first, count) of a wide tree.")
-        .def("set_wide",
-             [](TreeCore& t, int width, nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> records,
-                nb::ndarray<const int32_t, nb::ndim<3>, nb::c_contig, nb::device::cpu> leaves) {
-                 size_t bytes = width == 4 ? sizeof(WideNode<4>) : sizeof(WideNode<8>);
-                 size_t n = records.shape(0);
-                 if ((width != 4 && width != 8) || records.shape(1) != bytes || leaves.shape(0) != n ||
-                     leaves.shape(1) != static_cast<size_t>(width) || leaves.shape(2) != 2)
-                     throw std::invalid_argument("wide records or leaves have the wrong shape for this width");
-                 std::vector<WideLeaf> l(n * width);
-                 for (size_t i = 0; i < l.size(); ++i) l[i] = {leaves.data()[2 * i], leaves.data()[2 * i + 1]};
-                 t.set_wide(width, records.data(), l.data(), static_cast<int64_t>(n));
-             },
-             nb::arg("width"), nb::arg("records"), nb::arg("leaves"), "Uploads wide records (backend transfers).")
-        .def("brick_ids",
-             [](const TreeCore& t) {
-                 std::vector<int32_t> ids(t.brick_count());
-                 t.copy_brick_ids(ids.data());
-                 size_t n = ids.size();
-                 return to_numpy(std::move(ids), {n});
-             },
-             "Linear ids of the bricks the tree indexes (its BrickSet order).")
-        .def("to_host",
-             [](const TreeCore& t) {
-                 size_t n = t.node_count();
-                 std::vector<Node> nodes(n);
-                 t.copy_nodes(nodes.data());
-                 std::vector<float> lo(3 * n), hi(3 * n);
-                 std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
-                 for (size_t i = 0; i < n; ++i) {
-                     for (int a = 0; a < 3; ++a) {
-                         lo[3 * i + a] = nodes[i].lo[a];
-                         hi[3 * i + a] = nodes[i].hi[a];
-                     }
-                     left[i] = nodes[i].left;
-                     right[i] = nodes[i].right;
-                 }
-                 t.copy_prims(prims.data());
-                 t.copy_brick_ids(ids.data());
-                 nb::dict d;
-                 size_t np = prims.size(), nbk = ids.size();
-                 d["lo"] = to_numpy(std::move(lo), {n, 3});
-                 d["hi"] = to_numpy(std::move(hi), {n, 3});
-                 d["left"] = to_numpy(std::move(left), {n});
-                 d["right"] = to_numpy(std::move(right), {n});
-                 d["prims"] = to_numpy(std::move(prims), {np});
-                 d["brick_ids"] = to_numpy(std::move(ids), {nbk});
-                 if (t.has_world_boxes()) {
-                     std::vector<float> w(6 * n);
-                     t.copy_world_boxes(w.data());
-                     d["world"] = to_numpy(std::move(w), {n, 6});
-                 }
-                 return d;
-             },
-             "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
+        .def(
+            "wide_to_host",
+            [](const TreeCore& t) {
+                int w = t.width();
+                size_t n = t.wide_count();
+                size_t bytes = w == 4 ? sizeof(WideNode<4>) : sizeof(WideNode<8>);
+                std::vector<uint8_t> raw_nodes(n * bytes);
+                std::vector<WideLeaf> leaves(n * w);
+                if (n) {
+                    t.copy_wide(raw_nodes.data());
+                    t.copy_wide_leaves(leaves.data());
+                }
+                std::vector<int32_t> flat(2 * leaves.size());
+                for (size_t i = 0; i < leaves.size(); ++i) {
+                    flat[2 * i] = leaves[i].first;
+                    flat[2 * i + 1] = leaves[i].count;
+                }
+                nb::dict d;
+                d["records"] = to_numpy(std::move(raw_nodes), {n, bytes});
+                d["leaves"] = to_numpy(std::move(flat), {n, static_cast<size_t>(w), 2});
+                return d;
+            },
+            "Wide records (raw bytes, one row per WideNode) and leaf slots (first, count) of a wide tree.")
+        .def(
+            "set_wide",
+            [](TreeCore& t, int width, nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> records,
+               nb::ndarray<const int32_t, nb::ndim<3>, nb::c_contig, nb::device::cpu> leaves) {
+                size_t bytes = width == 4 ? sizeof(WideNode<4>) : sizeof(WideNode<8>);
+                size_t n = records.shape(0);
+                if ((width != 4 && width != 8) || records.shape(1) != bytes || leaves.shape(0) != n ||
+                    leaves.shape(1) != static_cast<size_t>(width) || leaves.shape(2) != 2)
+                    throw std::invalid_argument("wide records or leaves have the wrong shape for this width");
+                std::vector<WideLeaf> l(n * width);
+                for (size_t i = 0; i < l.size(); ++i) l[i] = {leaves.data()[2 * i], leaves.data()[2 * i + 1]};
+                t.set_wide(width, records.data(), l.data(), static_cast<int64_t>(n));
+            },
+            nb::arg("width"), nb::arg("records"), nb::arg("leaves"), "Uploads wide records (backend transfers).")
+        .def(
+            "brick_ids",
+            [](const TreeCore& t) {
+                std::vector<int32_t> ids(t.brick_count());
+                t.copy_brick_ids(ids.data());
+                size_t n = ids.size();
+                return to_numpy(std::move(ids), {n});
+            },
+            "Linear ids of the bricks the tree indexes (its BrickSet order).")
+        .def(
+            "to_host",
+            [](const TreeCore& t) {
+                size_t n = t.node_count();
+                std::vector<Node> nodes(n);
+                t.copy_nodes(nodes.data());
+                std::vector<float> lo(3 * n), hi(3 * n);
+                std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
+                for (size_t i = 0; i < n; ++i) {
+                    for (int a = 0; a < 3; ++a) {
+                        lo[3 * i + a] = nodes[i].lo[a];
+                        hi[3 * i + a] = nodes[i].hi[a];
+                    }
+                    left[i] = nodes[i].left;
+                    right[i] = nodes[i].right;
+                }
+                t.copy_prims(prims.data());
+                t.copy_brick_ids(ids.data());
+                nb::dict d;
+                size_t np = prims.size(), nbk = ids.size();
+                d["lo"] = to_numpy(std::move(lo), {n, 3});
+                d["hi"] = to_numpy(std::move(hi), {n, 3});
+                d["left"] = to_numpy(std::move(left), {n});
+                d["right"] = to_numpy(std::move(right), {n});
+                d["prims"] = to_numpy(std::move(prims), {np});
+                d["brick_ids"] = to_numpy(std::move(ids), {nbk});
+                if (t.has_world_boxes()) {
+                    std::vector<float> w(6 * n);
+                    t.copy_world_boxes(w.data());
+                    d["world"] = to_numpy(std::move(w), {n, 6});
+                }
+                return d;
+            },
+            "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
 }
 
 }  // namespace BVH_NS

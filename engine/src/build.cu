@@ -10,8 +10,8 @@
 #include <thrust/equal.h>
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
-#include <thrust/scan.h>
 #include <thrust/iterator/counting_iterator.h>
+#include <thrust/scan.h>
 #include <thrust/sequence.h>
 #include <thrust/sort.h>
 
@@ -67,9 +67,13 @@ struct FlagIsSet {
 template <class Key>
 thrust::device_vector<Key>& key_buffer(VolumeCore::Impl& s);
 template <>
-thrust::device_vector<uint32_t>& key_buffer<uint32_t>(VolumeCore::Impl& s) { return s.keys32; }
+thrust::device_vector<uint32_t>& key_buffer<uint32_t>(VolumeCore::Impl& s) {
+    return s.keys32;
+}
 template <>
-thrust::device_vector<uint64_t>& key_buffer<uint64_t>(VolumeCore::Impl& s) { return s.keys64; }
+thrust::device_vector<uint64_t>& key_buffer<uint64_t>(VolumeCore::Impl& s) {
+    return s.keys64;
+}
 
 template <class T>
 static void grow(thrust::device_vector<T>& v, size_t n) {
@@ -172,7 +176,8 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     times.emplace_back("split", timer.stop());
 
     timer.start();
-    for_each_index(s, n, LeafBoxesOn<BuildGrid>{BuildGrid(bg), raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
+    for_each_index(s, n,
+                   LeafBoxesOn<BuildGrid>{BuildGrid(bg), raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
     if (n > 1) {
         if (refit == RefitMode::bottom_up) {
 #if defined(__CUDACC__)
@@ -266,8 +271,8 @@ static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int r
             ploc_flags_kernel<<<blocks, kPlocTile>>>(raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn),
                                                      raw(s.ploc_flags), raw(s.ploc_sums), count + parity, radius);
             ploc_emit_kernel<<<blocks, kPlocTile>>>(raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_next),
-                                                    raw(s.ploc_nn), raw(s.ploc_flags), raw(s.ploc_sums),
-                                                    count + parity, count + (parity ^ 1));
+                                                    raw(s.ploc_nn), raw(s.ploc_flags), raw(s.ploc_sums), count + parity,
+                                                    count + (parity ^ 1));
             s.ploc_clusters.swap(s.ploc_next);
             parity ^= 1;
         }
@@ -363,8 +368,8 @@ BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode
     return out;
 }
 
-BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit,
-                                   bool use_cache, const ShapeOptions& shape) {
+BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit, bool use_cache,
+                                   const ShapeOptions& shape) {
     Impl& s = *impl;
     BuildOutput out = classify_for_build(s, tfd, mode);
     PhaseTimer timer;
@@ -440,8 +445,8 @@ std::vector<uint64_t> morton_codes(const int32_t* xyz, int64_t n, int bits) {
 }
 
 template <class Key>
-static void karras_links_typed(const uint64_t* keys, int64_t n, std::vector<int32_t>& left,
-                               std::vector<int32_t>& right, std::vector<int32_t>& parent) {
+static void karras_links_typed(const uint64_t* keys, int64_t n, std::vector<int32_t>& left, std::vector<int32_t>& right,
+                               std::vector<int32_t>& parent) {
     thrust::host_vector<Key> hk(n);
     for (int64_t i = 0; i < n; ++i) hk[i] = static_cast<Key>(keys[i]);
     thrust::device_vector<Key> dk = hk;

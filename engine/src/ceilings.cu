@@ -52,7 +52,8 @@ double copy_bandwidth_gbs(int64_t bytes, int repeats) {
         uint8_t* d = raw(dst);
         int64_t chunk = 1 << 22, chunks = (bytes + chunk - 1) / chunk;
 #pragma omp parallel for schedule(static)
-        for (int64_t c = 0; c < chunks; ++c) std::copy(s + c * chunk, s + std::min(bytes, (c + 1) * chunk), d + c * chunk);
+        for (int64_t c = 0; c < chunks; ++c)
+            std::copy(s + c * chunk, s + std::min(bytes, (c + 1) * chunk), d + c * chunk);
 #endif
         double t = timer.stop();
         if (r > 0) ms.push_back(t);

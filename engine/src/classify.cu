@@ -185,8 +185,8 @@ __global__ void byte_tables_kernel(TFTable tf, ByteTables* out) {
 }
 
 template <ClassifyMode Mode>
-__global__ void __launch_bounds__(32 * kRunRowsY) byte_runs_kernel(ByteRun geometry, const ByteTables* tables,
-                                                                  uint8_t* flags) {
+__global__ void __launch_bounds__(32 * kRunRowsY)
+    byte_runs_kernel(ByteRun geometry, const ByteTables* tables, uint8_t* flags) {
     __shared__ ByteTables t;
     const int32_t* src = reinterpret_cast<const int32_t*>(tables);
     int32_t* dst = reinterpret_cast<int32_t*>(&t);
@@ -212,8 +212,17 @@ static bool runs_apply(VoxelType type, int nx) { return type == VoxelType::u8 &&
 static ByteRun run_geometry(const VolumeCore::Impl& s) {
     int log2b = 0;
     while ((1 << log2b) < s.grid.B) ++log2b;
-    return {reinterpret_cast<const uint8_t*>(raw(s.voxels)), s.nx, s.ny, s.nz, log2b, s.grid.bnx, s.grid.bny,
-            s.grid.bnz, 0, 0, 0};
+    return {reinterpret_cast<const uint8_t*>(raw(s.voxels)),
+            s.nx,
+            s.ny,
+            s.nz,
+            log2b,
+            s.grid.bnx,
+            s.grid.bny,
+            s.grid.bnz,
+            0,
+            0,
+            0};
 }
 
 // Classifies by runs into s.flags (vote or paper mode; runs_apply must hold).
@@ -251,8 +260,9 @@ static bool classify_slabs_into_flags(VolumeCore::Impl& s, const TFTable& tf, Cl
     if (s.grid.B % 4 != 0) return false;
     if (s.type == VoxelType::f32) {
         if (s.nan_state < 0)
-            s.nan_state = has_nan(reinterpret_cast<const float*>(raw(s.voxels)),
-                                  static_cast<int64_t>(s.nx) * s.ny * s.nz) ? 1 : 0;
+            s.nan_state =
+                has_nan(reinterpret_cast<const float*>(raw(s.voxels)), static_cast<int64_t>(s.nx) * s.ny * s.nz) ? 1
+                                                                                                                 : 0;
         if (s.nan_state) return false;
     }
     CpuThresholdCache& cache = s.cpu_thresholds[vote ? 1 : 0];

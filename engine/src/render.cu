@@ -112,8 +112,12 @@ struct ProbeCounts {
 
 struct ProbeSum {
     BVH_HD ProbeCounts operator()(const ProbeCounts& a, const ProbeCounts& b) const {
-        return {a.naive_samples + b.naive_samples, a.samples + b.samples, a.fetches + b.fetches, a.tests + b.tests,
-                a.leaves + b.leaves, a.rays + b.rays};
+        return {a.naive_samples + b.naive_samples,
+                a.samples + b.samples,
+                a.fetches + b.fetches,
+                a.tests + b.tests,
+                a.leaves + b.leaves,
+                a.rays + b.rays};
     }
 };
 
@@ -268,7 +272,6 @@ struct PositiveCount {
     BVH_HD int64_t operator()(int32_t v) const { return v > 0 ? 1 : 0; }
 };
 
-
 struct NegativeCount {
     BVH_HD int64_t operator()(int32_t v) const { return v < 0 ? 1 : 0; }
 };
@@ -313,9 +316,18 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         using T = decltype(type_tag);
         constexpr RenderPath P = decltype(path_tag)::value;
         constexpr int W = decltype(width_tag)::value;
-        return PixelTracer<T, P, W>{s.voxel_grid<T>(), tf.view, cam, s.frame, params.step, 1.0f - params.ert,
-                                    tree ? raw(tree->impl->nodes) : nullptr, wide, n_nodes, s.grid,
-                                    raw(seq_offsets), raw(seq_bricks),
+        return PixelTracer<T, P, W>{s.voxel_grid<T>(),
+                                    tf.view,
+                                    cam,
+                                    s.frame,
+                                    params.step,
+                                    1.0f - params.ert,
+                                    tree ? raw(tree->impl->nodes) : nullptr,
+                                    wide,
+                                    n_nodes,
+                                    s.grid,
+                                    raw(seq_offsets),
+                                    raw(seq_bricks),
                                     params.grid ? raw(params.grid->impl->cells) : nullptr};
     };
     // Renders every pixel with `tr`.
@@ -339,7 +351,9 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
 #else
         double ray_samples = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz) / params.step;
         int64_t band = static_cast<int64_t>(kRenderBandSamples / (ray_samples > 1.0 ? ray_samples : 1.0));
-        band = band < kRenderBandMinPixels ? kRenderBandMinPixels : band > kRenderBandMaxPixels ? kRenderBandMaxPixels : band;
+        band = band < kRenderBandMinPixels   ? kRenderBandMinPixels
+               : band > kRenderBandMaxPixels ? kRenderBandMaxPixels
+                                             : band;
         for (int64_t begin = 0; begin < n_pix; begin += band) {
             int64_t end = begin + band < n_pix ? begin + band : n_pix;
             thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
@@ -367,8 +381,12 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     s.with_voxel_type([&](auto tag) {
         using W2 = std::integral_constant<int, 2>;
         switch (params.path) {
-            case RenderPath::naive: draw(tracer(tag, NaiveTag{}, W2{})); break;
-            case RenderPath::bvh: with_width([&](auto w) { draw(tracer(tag, BvhTag{}, w)); }); break;
+            case RenderPath::naive:
+                draw(tracer(tag, NaiveTag{}, W2{}));
+                break;
+            case RenderPath::bvh:
+                with_width([&](auto w) { draw(tracer(tag, BvhTag{}, w)); });
+                break;
             case RenderPath::sequence:
                 draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}, W2{}));
                 break;
@@ -384,10 +402,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                     ProbeLayout layout = ProbeLayout::of(cam.width, cam.height);
                     int64_t n_probe = layout.items();
                     thrust::device_vector<ProbeCounts> probe(n_probe);
-                    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0),
-                                     thrust::counting_iterator<int64_t>(n_probe),
-                                     ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height,
-                                                                         raw(probe)});
+                    thrust::for_each(
+                        s.async_policy(), thrust::counting_iterator<int64_t>(0),
+                        thrust::counting_iterator<int64_t>(n_probe),
+                        ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height, raw(probe)});
                     ProbeCounts sum = thrust::reduce(s.policy(), probe.begin(), probe.end(),
                                                      ProbeCounts{0, 0, 0, 0, 0, 0}, ProbeSum{});
                     PathCost cost = path_cost(decltype(w)::value);
@@ -418,8 +436,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.queue_overflows = thrust::transform_reduce(s.policy(), leaves.begin(), leaves.end(), NegativeCount{},
                                                    int64_t(0), thrust::plus<int64_t>());
     out.total_leaves = thrust::reduce(s.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
-    out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{},
-                                            int64_t(0), thrust::plus<int64_t>());
+    out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{}, int64_t(0),
+                                            thrust::plus<int64_t>());
     out.rays_in_volume = thrust::reduce(s.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
     if (params.pixel_stats) {
         std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {

@@ -66,15 +66,23 @@ static int64_t shape_levels(VolumeCore::Impl& s, Select select, Link link) {
 template <int W>
 static thrust::device_vector<WideNode<W>>& wide_nodes(TreeCore::Impl& t);
 template <>
-thrust::device_vector<WideNode<4>>& wide_nodes<4>(TreeCore::Impl& t) { return t.wide4; }
+thrust::device_vector<WideNode<4>>& wide_nodes<4>(TreeCore::Impl& t) {
+    return t.wide4;
+}
 template <>
-thrust::device_vector<WideNode<8>>& wide_nodes<8>(TreeCore::Impl& t) { return t.wide8; }
+thrust::device_vector<WideNode<8>>& wide_nodes<8>(TreeCore::Impl& t) {
+    return t.wide8;
+}
 template <int W>
 static thrust::device_vector<WideNode<W>>& wide_scratch(VolumeCore::Impl& s);
 template <>
-thrust::device_vector<WideNode<4>>& wide_scratch<4>(VolumeCore::Impl& s) { return s.shape_wide4; }
+thrust::device_vector<WideNode<4>>& wide_scratch<4>(VolumeCore::Impl& s) {
+    return s.shape_wide4;
+}
 template <>
-thrust::device_vector<WideNode<8>>& wide_scratch<8>(VolumeCore::Impl& s) { return s.shape_wide8; }
+thrust::device_vector<WideNode<8>>& wide_scratch<8>(VolumeCore::Impl& s) {
+    return s.shape_wide8;
+}
 
 template <int W>
 static void shape_wide(VolumeCore::Impl& s, TreeCore::Impl& t, const ShapeInput& in) {
@@ -83,10 +91,16 @@ static void shape_wide(VolumeCore::Impl& s, TreeCore::Impl& t, const ShapeInput&
     grow_to(wide, cap);
     grow_to(s.shape_wide_leaves, cap * W);
     grow_to(s.shape_members, cap * W);
-    WideShapeSelect<W> select{in, raw(s.shape_leafy), raw(s.shape_src), raw(wide), raw(s.shape_wide_leaves),
-                              raw(s.shape_members), raw(s.shape_counts), 0};
-    WideShapeLink<W> link{raw(s.shape_src), raw(wide), raw(s.shape_members), raw(s.shape_counts),
-                          raw(s.shape_scan), 0, 0};
+    WideShapeSelect<W> select{in,
+                              raw(s.shape_leafy),
+                              raw(s.shape_src),
+                              raw(wide),
+                              raw(s.shape_wide_leaves),
+                              raw(s.shape_members),
+                              raw(s.shape_counts),
+                              0};
+    WideShapeLink<W> link{
+        raw(s.shape_src), raw(wide), raw(s.shape_members), raw(s.shape_counts), raw(s.shape_scan), 0, 0};
     int64_t count = shape_levels(s, select, link);
     wide_nodes<W>(t).assign(wide.begin(), wide.begin() + count);
     t.wide_leaves.assign(s.shape_wide_leaves.begin(), s.shape_wide_leaves.begin() + count * W);
@@ -141,8 +155,9 @@ void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& 
         grow_to(shape_cost, n_nodes);
         grow_to(shape_arrivals, static_cast<size_t>(n - 1));
         thrust::fill_n(async_policy(), shape_arrivals.begin(), n - 1, 0);
-        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
-                         CostLeavesBottomUp{in, raw(parent), raw(shape_arrivals), raw(shape_cost), raw(shape_leafy), w});
+        thrust::for_each(
+            async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+            CostLeavesBottomUp{in, raw(parent), raw(shape_arrivals), raw(shape_cost), raw(shape_leafy), w});
     } else {
         thrust::for_each(async_policy(), thrust::counting_iterator<int>(0),
                          thrust::counting_iterator<int>(static_cast<int>(n_nodes)),

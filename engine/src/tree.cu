@@ -9,8 +9,8 @@ namespace BVH_NS {
 TreeCore::TreeCore() : impl(new Impl) {}
 TreeCore::~TreeCore() = default;
 
-std::shared_ptr<TreeCore> TreeCore::from_host(const Node* nodes, int64_t n_nodes, const int32_t* prims,
-                                              int64_t n_prims, const int32_t* brick_ids, int64_t n_bricks) {
+std::shared_ptr<TreeCore> TreeCore::from_host(const Node* nodes, int64_t n_nodes, const int32_t* prims, int64_t n_prims,
+                                              const int32_t* brick_ids, int64_t n_bricks) {
     auto t = std::make_shared<TreeCore>();
     t->impl->nodes.assign(nodes, nodes + n_nodes);
     t->impl->prims.assign(prims, prims + n_prims);
@@ -23,9 +23,7 @@ int64_t TreeCore::prim_count() const { return static_cast<int64_t>(impl->prims.s
 int64_t TreeCore::brick_count() const { return static_cast<int64_t>(impl->brick_ids.size()); }
 void TreeCore::copy_nodes(Node* out) const { thrust::copy(impl->nodes.begin(), impl->nodes.end(), out); }
 void TreeCore::copy_prims(int32_t* out) const { thrust::copy(impl->prims.begin(), impl->prims.end(), out); }
-void TreeCore::copy_brick_ids(int32_t* out) const {
-    thrust::copy(impl->brick_ids.begin(), impl->brick_ids.end(), out);
-}
+void TreeCore::copy_brick_ids(int32_t* out) const { thrust::copy(impl->brick_ids.begin(), impl->brick_ids.end(), out); }
 bool TreeCore::has_world_boxes() const { return !impl->world.empty(); }
 void TreeCore::copy_world_boxes(float* out) const { thrust::copy(impl->world.begin(), impl->world.end(), out); }
 

@@ -40,8 +40,8 @@ struct BrickValueRanges {
 
 static size_t voxel_bytes(VoxelType t) { return t == VoxelType::u8 ? 1 : (t == VoxelType::u16 ? 2 : 4); }
 
-VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size,
-                       const double origin[3], const double spacing[3])
+VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],
+                       const double spacing[3])
     : impl(new Impl) {
     Impl& s = *impl;
     s.type = type;

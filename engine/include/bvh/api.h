@@ -52,7 +52,8 @@ using PhaseTimes = std::vector<std::pair<std::string, double>>;
 
 // The phases each builder reports, in pipeline order (bindings export them; Python reads them
 // from there). A build_lbvh that checks the rebuild cache appends "cache_check".
-inline constexpr const char* kLbvhPhases[] = {"classify", "compact", "morton", "sort", "split", "refit", "shape", "world"};
+inline constexpr const char* kLbvhPhases[] = {"classify", "compact", "morton", "sort",
+                                              "split",    "refit",   "shape",  "world"};
 inline constexpr const char* kPlocPhases[] = {"classify", "compact", "morton", "sort", "cluster"};
 inline constexpr const char* kGridPhases[] = {"classify", "cells", "distance"};
 
@@ -101,10 +102,10 @@ public:
 struct BuildOutput {
     std::shared_ptr<TreeCore> tree;
     PhaseTimes times;
-    bool cached = false;     // the classification equalled the previous one (same shape): tree reused
+    bool cached = false;  // the classification equalled the previous one (same shape): tree reused
     int64_t bricks_total = 0;
     int64_t bricks_nonempty = 0;
-    int key_bits = 30;       // Morton code width used
+    int key_bits = 30;  // Morton code width used
 };
 
 // A cell grid held by one backend (grid_dda.h): one byte per brick, 0 for a non-empty brick,
@@ -139,8 +140,8 @@ struct BrickSequenceData {
 // Render options.
 struct RenderParams {
     RenderPath path = RenderPath::naive;
-    float step = 0.5f;       // sample spacing in voxels
-    float ert = 2.0f;        // early termination threshold (> 1: off)
+    float step = 0.5f;  // sample spacing in voxels
+    float ert = 2.0f;   // early termination threshold (> 1: off)
     bool pixel_stats = false;
     // Polled between bands of pixels on the cpu backend; returning true stops the render
     // (RenderOutput::interrupted). The bindings pass one that checks for Python signals.
@@ -158,12 +159,12 @@ constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
 
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
-    std::vector<float> image;  // H*W*4 RGBA
+    std::vector<float> image;                              // H*W*4 RGBA
     std::vector<int32_t> samples, fetches, tests, leaves;  // per pixel, when asked for
     int64_t total_samples = 0, total_fetches = 0, total_tests = 0, total_leaves = 0;
-    int64_t rays_hit = 0;        // rays that took at least one sample
-    int64_t rays_in_volume = 0;  // rays whose segment enters the volume box
-    int64_t queue_overflows = 0; // rays whose ordered traversal ran out of queue
+    int64_t rays_hit = 0;                 // rays that took at least one sample
+    int64_t rays_in_volume = 0;           // rays whose segment enters the volume box
+    int64_t queue_overflows = 0;          // rays whose ordered traversal ran out of queue
     RenderPath path = RenderPath::naive;  // the path that rendered the image
     // `automatic` only: probe rays, the predicted cost of each path (cost units per probe
     // ray, path_cost.h) and the probe's share of the render time.
@@ -173,7 +174,7 @@ struct RenderOutput {
     // tests, leaves, rays entering the volume), from which any cost weights can be judged.
     int64_t probe_counts[6] = {0, 0, 0, 0, 0, 0};
     double ms = 0.0;
-    bool interrupted = false;     // stopped early by RenderParams::interrupted (image incomplete)
+    bool interrupted = false;  // stopped early by RenderParams::interrupted (image incomplete)
 };
 
 // Voxel-space ray segments of every pixel.

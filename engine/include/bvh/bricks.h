@@ -14,9 +14,9 @@ struct BrickCoord {
 
 // Brick grid geometry of one volume.
 struct BrickGrid {
-    int nx, ny, nz;    // voxels per axis
-    int B;             // brick edge in voxels
-    int bnx, bny, bnz; // bricks per axis
+    int nx, ny, nz;     // voxels per axis
+    int B;              // brick edge in voxels
+    int bnx, bny, bnz;  // bricks per axis
 
     static BVH_HDI BrickGrid make(int nx, int ny, int nz, int B) {
         return {nx, ny, nz, B, (nx + B - 1) / B, (ny + B - 1) / B, (nz + B - 1) / B};
@@ -31,9 +31,7 @@ struct BrickGrid {
         return {x, static_cast<int>(r % bny), static_cast<int>(r / bny)};
     }
 
-    BVH_HDI int64_t linear(BrickCoord c) const {
-        return (static_cast<int64_t>(c.z) * bny + c.y) * bnx + c.x;
-    }
+    BVH_HDI int64_t linear(BrickCoord c) const { return (static_cast<int64_t>(c.z) * bny + c.y) * bnx + c.x; }
 
     // Voxel-space box of a brick (exact integers).
     BVH_HDI void box(BrickCoord c, float lo[3], float hi[3]) const {

@@ -102,7 +102,7 @@ std::pair<Key*, int32_t*> radix_sort_pairs_cpu(Key* keys, int32_t* values, Key* 
 // Bit b set where byte b of w is non-zero.
 inline unsigned nonzero_byte_mask(uint64_t w) {
     constexpr uint64_t low7 = 0x7F7F7F7F7F7F7F7Full;
-    const uint64_t high = ((((w & low7) + low7) | w) & ~low7) >> 7;  // bit 8b: byte b non-zero
+    const uint64_t high = ((((w & low7) + low7) | w) & ~low7) >> 7;      // bit 8b: byte b non-zero
     return static_cast<unsigned>((high * 0x0102040810204080ull) >> 56);  // gathers bit 8b at bit b, no carries
 }
 
@@ -229,15 +229,15 @@ struct OpenSplit {
 // walks: the splits 0..n-2 cut into `count` chunks, one per thread. One per calling thread,
 // grow-only (no allocation per build).
 struct SplitChunks {
-    int count = 0;                    // chunks: the OpenMP threads, 1 below parallel_min_items() splits
-    std::vector<int32_t> bounds;      // count+1 split indices
-    std::vector<int32_t> popped;      // per chunk: nodes completed inside it, in post order at post + bounds[c]
-    std::vector<int32_t> minima;      // per chunk: its prefix minima (at work + bounds[c])
-    std::vector<int32_t> stacked;     // per chunk: its final stack (at work + 2m + bounds[c])
-    std::vector<OpenSplit> open;      // the splits of all prefix minima and final stacks
-    std::vector<int32_t> global;      // the stack across chunks, as indices into open
-    std::vector<int32_t> deferred;    // node indices of the open splits (their subtrees cross a chunk
-                                      // edge), smaller leaf ranges first
+    int count = 0;                  // chunks: the OpenMP threads, 1 below parallel_min_items() splits
+    std::vector<int32_t> bounds;    // count+1 split indices
+    std::vector<int32_t> popped;    // per chunk: nodes completed inside it, in post order at post + bounds[c]
+    std::vector<int32_t> minima;    // per chunk: its prefix minima (at work + bounds[c])
+    std::vector<int32_t> stacked;   // per chunk: its final stack (at work + 2m + bounds[c])
+    std::vector<OpenSplit> open;    // the splits of all prefix minima and final stacks
+    std::vector<int32_t> global;    // the stack across chunks, as indices into open
+    std::vector<int32_t> deferred;  // node indices of the open splits (their subtrees cross a chunk
+                                    // edge), smaller leaf ranges first
 
     // The calling thread's instance.
     static SplitChunks& mine() {
@@ -277,9 +277,9 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
     for (auto* v : {&chunks.bounds, &chunks.popped, &chunks.minima, &chunks.stacked})
         if (v->size() < static_cast<size_t>(count) + 1) v->resize(count + 1);
     for (int c = 0; c <= count; ++c) chunks.bounds[c] = static_cast<int32_t>(int64_t{m} * c / count);
-    int32_t* minima = work;                   // prefix minima of each chunk ...
-    int32_t* minima_right = work + m;         // ... and the split that popped each (-1: none in the chunk)
-    int32_t* stack = work + 2 * int64_t{m};   // the stack pass's splits ...
+    int32_t* minima = work;                        // prefix minima of each chunk ...
+    int32_t* minima_right = work + m;              // ... and the split that popped each (-1: none in the chunk)
+    int32_t* stack = work + 2 * int64_t{m};        // the stack pass's splits ...
     int32_t* stack_delta = work + 3 * int64_t{m};  // ... and their delta
 #pragma omp parallel for schedule(static, 1) num_threads(count) if (count > 1)
     for (int c = 0; c < count; ++c) {
@@ -326,7 +326,8 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
                 open[global.back()].right = p;
                 global.pop_back();
             }
-            open.push_back({p, global.empty() ? -1 : open[global.back()].g, minima_right[a + q] < 0 ? m : minima_right[a + q]});
+            open.push_back(
+                {p, global.empty() ? -1 : open[global.back()].g, minima_right[a + q] < 0 ? m : minima_right[a + q]});
         }
         for (int q = 0; q < chunks.stacked[c]; ++q) {
             // The bottom is the chunk's last prefix minimum, already open; the one below each other is its left.
@@ -341,7 +342,8 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
     });
     for (const OpenSplit& o : open) {
         int i = 0;
-        if (o.left >= 0 || o.right < m) i = (o.right < m && (o.left < 0 || delta(o.left) <= delta(o.right))) ? o.right : o.left + 1;
+        if (o.left >= 0 || o.right < m)
+            i = (o.right < m && (o.left < 0 || delta(o.left) <= delta(o.right))) ? o.right : o.left + 1;
         write_split_cpu(nodes, parent, ranges, m, o.g, o.left, o.right, i);
         deferred.push_back(i);
     }

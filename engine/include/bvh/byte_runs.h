@@ -26,8 +26,8 @@
 
 namespace bvh {
 
-constexpr int kByteRun = 16;    // voxels (cells) per run along x; the volume's nx must be a multiple
-constexpr int kByteChunk = 8;   // planes (cells) per run along z
+constexpr int kByteRun = 16;   // voxels (cells) per run along x; the volume's nx must be a multiple
+constexpr int kByteChunk = 8;  // planes (cells) per run along z
 
 // Per-value answers of the shared TFTable code for byte values 0..255:
 // any_alpha(a, b) == through[b] > below[a]; paper's vote of value v is bit v of vote_bits.

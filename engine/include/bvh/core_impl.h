@@ -3,8 +3,8 @@
 #pragma once
 
 #include <thrust/device_vector.h>
-#include <thrust/host_vector.h>
 #include <thrust/execution_policy.h>
+#include <thrust/host_vector.h>
 
 #include <chrono>
 #include <memory>
@@ -13,8 +13,8 @@
 
 #include "api.h"
 #include "bricks.h"
-#include "karras.h"
 #include "grid.h"
+#include "karras.h"
 #include "ray.h"
 #include "scratch_allocator.h"
 #include "transfer_function.h"
@@ -155,7 +155,7 @@ struct VolumeCore::Impl {
     thrust::device_vector<uint64_t> keys64;
     thrust::device_vector<int32_t> order, parent, arrivals;
     thrust::device_vector<int32_t> split_work;  // CPU: karras_split_cpu's stack and tables (build_cpu.h)
-    thrust::device_vector<int32_t> compacted;  // CUDA compaction output, one slot per brick
+    thrust::device_vector<int32_t> compacted;   // CUDA compaction output, one slot per brick
     // Tree shaping scratch (shape.cu).
     thrust::device_vector<LeafRange> leaf_ranges;
     thrust::device_vector<uint8_t> shape_leafy;
@@ -191,9 +191,15 @@ struct VolumeCore::Impl {
     template <class F>
     void with_voxel_type(F&& f) const {
         switch (type) {
-            case VoxelType::u8: f(uint8_t{}); break;
-            case VoxelType::u16: f(uint16_t{}); break;
-            case VoxelType::f32: f(float{}); break;
+            case VoxelType::u8:
+                f(uint8_t{});
+                break;
+            case VoxelType::u16:
+                f(uint16_t{});
+                break;
+            case VoxelType::f32:
+                f(float{});
+                break;
         }
     }
 

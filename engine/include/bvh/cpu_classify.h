@@ -204,7 +204,8 @@ inline void mark_row_bricks(const uint8_t* pass, const BrickGrid& bg, bool cells
 #endif
 // z-pair of two voxel rows: per-column min/max.
 template <class T>
-BVH_ROW_LOOP void z_pair_row(const T* __restrict__ a, const T* __restrict__ b, T* __restrict__ lo, T* __restrict__ hi, int n) {
+BVH_ROW_LOOP void z_pair_row(const T* __restrict__ a, const T* __restrict__ b, T* __restrict__ lo, T* __restrict__ hi,
+                             int n) {
     for (int i = 0; i < n; ++i) {
         lo[i] = min_of(a[i], b[i]);
         hi[i] = max_of(a[i], b[i]);
@@ -214,8 +215,8 @@ BVH_ROW_LOOP void z_pair_row(const T* __restrict__ a, const T* __restrict__ b, T
 // Next row's z-pair (into lo, hi) and its y-pair with the current one (into ylo, yhi).
 template <class T>
 BVH_ROW_LOOP void y_pair_row(const T* __restrict__ a, const T* __restrict__ b, const T* __restrict__ clo,
-                       const T* __restrict__ chi, T* __restrict__ lo, T* __restrict__ hi, T* __restrict__ ylo,
-                       T* __restrict__ yhi, int n) {
+                             const T* __restrict__ chi, T* __restrict__ lo, T* __restrict__ hi, T* __restrict__ ylo,
+                             T* __restrict__ yhi, int n) {
     for (int i = 0; i < n; ++i) {
         T l = min_of(a[i], b[i]), h = max_of(a[i], b[i]);
         lo[i] = l;
@@ -228,7 +229,7 @@ BVH_ROW_LOOP void y_pair_row(const T* __restrict__ a, const T* __restrict__ b, c
 // Vote tests of a row of cells (x-pair of the y-pairs; ylo/yhi hold n + 1 entries); any set?
 template <class T, int K>
 BVH_ROW_LOOP uint8_t cell_row(const T* __restrict__ ylo, const T* __restrict__ yhi, const TypedRuns<T, K>& runs,
-                        uint8_t* __restrict__ pass, int n) {
+                              uint8_t* __restrict__ pass, int n) {
     uint8_t any = 0;
     for (int i = 0; i < n; ++i) {
         uint8_t p = runs.cell(min_of(ylo[i], ylo[i + 1]), max_of(yhi[i], yhi[i + 1]));
@@ -247,7 +248,8 @@ BVH_ROW_LOOP void cell_row_or(const T* __restrict__ ylo, const T* __restrict__ y
 
 // Paper tests of a row of voxels OR-ed into a brick row's accumulator.
 template <class T, int K>
-BVH_ROW_LOOP void value_row_or(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ acc, int n) {
+BVH_ROW_LOOP void value_row_or(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ acc,
+                               int n) {
     for (int i = 0; i < n; ++i) acc[i] |= runs.cell(row[i], row[i]);
 }
 
@@ -259,13 +261,15 @@ BVH_ROW_LOOP void or_row(const uint8_t* __restrict__ pass, uint8_t* __restrict__
 // Marks the slab's bricks from its accumulator rows (cells: vote mode) and clears them.
 inline void mark_slab_bricks(uint8_t* acc, int nx, const BrickGrid& bg, bool cells, uint8_t* out) {
     const size_t stride = static_cast<size_t>(nx) + bg.B;
-    for (int by = 0; by < bg.bny; ++by) mark_row_bricks(acc + by * stride, bg, cells, out + static_cast<size_t>(by) * bg.bnx);
+    for (int by = 0; by < bg.bny; ++by)
+        mark_row_bricks(acc + by * stride, bg, cells, out + static_cast<size_t>(by) * bg.bnx);
     std::memset(acc, 0, stride * bg.bny);
 }
 
 // Paper tests of a row of voxels; any set?
 template <class T, int K>
-BVH_ROW_LOOP uint8_t value_row(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ pass, int n) {
+BVH_ROW_LOOP uint8_t value_row(const T* __restrict__ row, const TypedRuns<T, K>& runs, uint8_t* __restrict__ pass,
+                               int n) {
     uint8_t any = 0;
     for (int i = 0; i < n; ++i) {
         uint8_t p = runs.cell(row[i], row[i]);
@@ -277,8 +281,7 @@ BVH_ROW_LOOP uint8_t value_row(const T* __restrict__ row, const TypedRuns<T, K>&
 
 // Vote mode over brick slab bz: out holds the slab's bny*bnx flags.
 template <class T, int K>
-void vote_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>& runs, SlabRows<T>& r,
-               uint8_t* out) {
+void vote_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>& runs, SlabRows<T>& r, uint8_t* out) {
     const int nx = bg.nx, ny = bg.ny, nz = bg.nz, B = bg.B;
     const size_t plane = static_cast<size_t>(nx) * ny;
     const size_t stride = static_cast<size_t>(nx) + B;
@@ -316,8 +319,8 @@ void vote_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>
 
 // Paper mode over brick slab bz (see the header comment for the float look-up).
 template <class T, int K>
-void paper_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>& runs, bool exact,
-                const TFTable& tf, SlabRows<T>& r, uint8_t* out) {
+void paper_slab(const T* data, const BrickGrid& bg, int bz, const TypedRuns<T, K>& runs, bool exact, const TFTable& tf,
+                SlabRows<T>& r, uint8_t* out) {
     const int nx = bg.nx, ny = bg.ny, nz = bg.nz, B = bg.B;
     const size_t plane = static_cast<size_t>(nx) * ny;
     const size_t stride = static_cast<size_t>(nx) + B;

@@ -87,8 +87,8 @@ struct SlabMemo {
 };
 
 // Whether slab u passes `test` at time t; `ev` gets its event time (tn, or tf for `left`).
-BVH_HDI bool sweep_passes(const RaySegment& r, int a, const SweepAxis& ax, int u, float t, SweepTest test,
-                          SlabMemo& m, float& ev) {
+BVH_HDI bool sweep_passes(const RaySegment& r, int a, const SweepAxis& ax, int u, float t, SweepTest test, SlabMemo& m,
+                          float& ev) {
     bool one = m.u1 == u;
     if (!one && m.u0 != u) {  // miss: replace the less recently used entry
         one = !m.last1;

@@ -31,7 +31,7 @@ struct KarrasSplit {
     const Key* keys;
     int n;
     Node* nodes;
-    int32_t* parent;     // 2n-1 entries; parent[0] = -1
+    int32_t* parent;              // 2n-1 entries; parent[0] = -1
     LeafRange* ranges = nullptr;  // n-1 entries, or nullptr
 
     BVH_HD void operator()(int i) const {

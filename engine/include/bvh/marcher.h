@@ -74,8 +74,8 @@ BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
 // transmittance falls to t_stop (= 1 - ert).
 template <class T>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid,
-                         const TFTable& tf, float dt, float t_stop, MarchState& st) {
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
+                         float dt, float t_stop, MarchState& st) {
     int base[3];
     V3f frac{0.0f, 0.0f, 0.0f};
     int64_t ka = -1;
@@ -99,8 +99,8 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
 }
 
 // Sample index range of a box interval: [floor(t0/dt) - 1, floor(t1/dt) + 2) within [k_next, K).
-BVH_HDI void box_sample_range(const RaySegment& r, float t0, float t1, float dt, int64_t k_next,
-                              int64_t& k0, int64_t& k1) {
+BVH_HDI void box_sample_range(const RaySegment& r, float t0, float t1, float dt, int64_t k_next, int64_t& k0,
+                              int64_t& k1) {
     k0 = static_cast<int64_t>(floor(static_cast<double>(t0) / dt)) - 1;
     k1 = static_cast<int64_t>(floor(static_cast<double>(t1) / dt)) + 2;
     k0 = max_of(k0, k_next);

@@ -3,8 +3,8 @@
 // a few portable intrinsics.
 #pragma once
 
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 
 #if defined(__CUDACC__)
 #define BVH_HD __host__ __device__
@@ -71,12 +71,18 @@ BVH_HDI int clz_key(uint64_t x) {
 }
 
 template <class T>
-BVH_HDI T min_of(T a, T b) { return b < a ? b : a; }
+BVH_HDI T min_of(T a, T b) {
+    return b < a ? b : a;
+}
 
 template <class T>
-BVH_HDI T max_of(T a, T b) { return a < b ? b : a; }
+BVH_HDI T max_of(T a, T b) {
+    return a < b ? b : a;
+}
 
 template <class T>
-BVH_HDI T clamp_to(T v, T lo, T hi) { return v < lo ? lo : (hi < v ? hi : v); }
+BVH_HDI T clamp_to(T v, T lo, T hi) {
+    return v < lo ? lo : (hi < v ? hi : v);
+}
 
 }  // namespace bvh

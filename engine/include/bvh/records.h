@@ -32,15 +32,15 @@ BVH_HDI bool is_leaf(const Node& n) { return n.right < 0; }
 template <int W>
 struct WideNode {
     static_assert(W == 4 || W == 8, "wide nodes have 4 or 8 children");
-    static constexpr int kOrderBits = W == 4 ? 2 : 3;        // bits per order position
-    static constexpr int kOrderBytes = W == 4 ? 1 : 3;       // bytes per octant
-    uint16_t lo[3][W];                  // 0:      child box minimum, bricks, per axis
-    uint16_t hi[3][W];                  // 6W:     child box maximum (exclusive), bricks, per axis
-    uint8_t order[8][kOrderBytes];      // 12W:    per octant, slots front to back
-    int32_t first_child;                // 12W+8*kOrderBytes: wide index of the first internal child
-    uint8_t count;                      // +4: number of children (1..W)
-    uint8_t internal_mask;              // +5: bit s set: slot s is a wide node, else a leaf
-    uint16_t pad;                       // +6: zero
+    static constexpr int kOrderBits = W == 4 ? 2 : 3;   // bits per order position
+    static constexpr int kOrderBytes = W == 4 ? 1 : 3;  // bytes per octant
+    uint16_t lo[3][W];                                  // 0:      child box minimum, bricks, per axis
+    uint16_t hi[3][W];                                  // 6W:     child box maximum (exclusive), bricks, per axis
+    uint8_t order[8][kOrderBytes];                      // 12W:    per octant, slots front to back
+    int32_t first_child;                                // 12W+8*kOrderBytes: wide index of the first internal child
+    uint8_t count;                                      // +4: number of children (1..W)
+    uint8_t internal_mask;                              // +5: bit s set: slot s is a wide node, else a leaf
+    uint16_t pad;                                       // +6: zero
 };
 static_assert(sizeof(WideNode<4>) == 64, "WideNode<4> must stay 64 bytes");
 static_assert(sizeof(WideNode<8>) == 128, "WideNode<8> must stay 128 bytes");

@@ -94,10 +94,10 @@ struct MarkShapeLeaves {
 
 // Weights of the cost leaves, in naive-sample units (path_cost.h).
 struct LeafCostWeights {
-    float leaf;   // entering a leaf
-    float node;   // fetching and testing one child box
-    float sample; // one sample marched in a leaf
-    float step;   // sample step, voxels
+    float leaf;    // entering a leaf
+    float node;    // fetching and testing one child box
+    float sample;  // one sample marched in a leaf
+    float step;    // sample step, voxels
 };
 
 // Cost leaves, bottom up (one thread per brick, the second child to arrive goes on, as in
@@ -170,8 +170,8 @@ struct DepthFirstReach {
     ShapeInput in;
     const int32_t* parent;  // 2n-1 entries, -1 at the root
     const uint8_t* leafy;
-    int32_t* depth;         // 2n-1 entries
-    int32_t* ends;          // n counters, zero on entry
+    int32_t* depth;  // 2n-1 entries
+    int32_t* ends;   // n counters, zero on entry
 
     BVH_HD void operator()(int x) const {
         int d = 0;
@@ -247,8 +247,8 @@ struct WideShapeSelect {
     const uint8_t* leafy;
     const int32_t* src;  // wide node -> binary node
     WideNode<W>* out;
-    WideLeaf* leaves;    // W per wide node
-    int32_t* members;    // W per level position
+    WideLeaf* leaves;  // W per wide node
+    int32_t* members;  // W per level position
     int32_t* counts;
     int level_begin;
 
@@ -333,7 +333,8 @@ struct WideShapeSelect {
                 stack[sp++] = second;
                 stack[sp++] = first;
             }
-            for (int b = 0; b < WideNode<W>::kOrderBytes; ++b) o.order[oct][b] = static_cast<uint8_t>(packed >> (8 * b));
+            for (int b = 0; b < WideNode<W>::kOrderBytes; ++b)
+                o.order[oct][b] = static_cast<uint8_t>(packed >> (8 * b));
         }
         o.first_child = -1;
         o.count = static_cast<uint8_t>(count);

@@ -193,8 +193,7 @@ BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegmen
 // its order, so each slot gets exactly box_interval's answer; the hits are then mapped to
 // order positions.
 template <int W>
-BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, const RaySegment& r,
-                           TraversalCounts& cnt) {
+BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, const RaySegment& r, TraversalCounts& cnt) {
     ++cnt.fetches;
     int count = static_cast<int>(m.count);
     cnt.tests += count;
