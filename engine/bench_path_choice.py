@@ -146,9 +146,19 @@ def fit_weights(rows: list[dict]) -> dict:
     return out
 
 
+def over_best(r: dict, takes_naive: bool) -> tuple[float, float]:
+    """(time of the path taken over the better path's, probe share) for row r: the path is timed
+    by its own forced render (render-to-render noise is no wrong choice) plus the automatic
+    render's measured probe share."""
+    best = min(r["naive_ms"], r["tree_ms"])
+    chosen = r["naive_ms"] if takes_naive else r["tree_ms"]
+    probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
+    return (chosen * (1.0 + probe) / best if best > 0 else float("nan")), probe
+
+
 def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
     """The choice each automatic render would have made with the weights fitted on the other
-    datasets (fit["held_out"]), from its probe's counts, timed like choice_table's."""
+    datasets (fit["held_out"]), from its probe's counts, judged by over_best."""
     out = []
     for r in rows:
         cls = "binary" if r["width"] == 2 else "wide"
@@ -163,22 +173,16 @@ def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
             + w["leaf"] * p["leaves"]
         )
         path = "naive" if cost_bvh > p["naive_samples"] else "tree"
-        best = min(r["naive_ms"], r["tree_ms"])
-        chosen = r["naive_ms"] if path == "naive" else r["tree_ms"]
-        probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
-        out.append({"auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan"), "path": path})
+        out.append({"auto_over_best": over_best(r, path == "naive")[0], "path": path})
     return out
 
 
 def choice_table(rows: list[dict]) -> list[dict]:
-    """Per row: the path the automatic render chose, timed by its own forced render (so that
-    render-to-render noise does not count as a wrong choice), plus the probe's measured share,
-    against the better of naive and forced tree."""
+    """Per row: the path the automatic render chose, judged by over_best against the better of
+    naive and forced tree."""
     out = []
     for r in rows:
-        best = min(r["naive_ms"], r["tree_ms"])
-        chosen = r["naive_ms"] if r["auto_path"] == "naive" else r["tree_ms"]
-        probe = r["probe_ms"] / r["auto_ms"] if r["auto_ms"] > 0 else 0.0
+        ratio, probe = over_best(r, r["auto_path"] == "naive")
         out.append(
             {
                 **{k: r[k] for k in ("dataset", "size", "preset", "view", "shape", "auto_path")},
@@ -186,7 +190,7 @@ def choice_table(rows: list[dict]) -> list[dict]:
                 "tree_ms": r["tree_ms"],
                 "auto_ms": r["auto_ms"],
                 "probe_share": probe,
-                "auto_over_best": chosen * (1.0 + probe) / best if best > 0 else float("nan"),
+                "auto_over_best": ratio,
             }
         )
     return out

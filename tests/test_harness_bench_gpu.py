@@ -9,29 +9,16 @@ import pytest
 from harness import cli
 
 
-@pytest.fixture(scope="module")
-def bench_result(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bench_gpu") / "bench.json"
-    rc = cli.main(
-        [
-            "bench-gpu",
-            "--backend",
-            "cpu",
-            "--sizes",
-            "16",
-            "24",
-            "--image",
-            "24",
-            "--repeats",
-            "1",
-            "--generate-on",
-            "cpu",
-            "--out",
-            str(out),
-        ]
-    )
+def run_bench(out, *args) -> dict:
+    """bench-gpu on the CPU backend (one repeat, volumes generated on the CPU) with `args`; its JSON."""
+    rc = cli.main(["bench-gpu", "--backend", "cpu", "--repeats", "1", "--generate-on", "cpu", *args, "--out", str(out)])
     assert rc == 0
     return json.loads(out.read_text())
+
+
+@pytest.fixture(scope="module")
+def bench_result(tmp_path_factory):
+    return run_bench(tmp_path_factory.mktemp("bench_gpu") / "bench.json", "--sizes", "16", "24", "--image", "24")
 
 
 def test_every_section_is_written(bench_result):
@@ -127,31 +114,8 @@ def test_missing_backend_is_a_clear_error(capsys, monkeypatch):
 
 
 def test_skipped_sections_leave_no_rows_or_targets(tmp_path):
-    out = tmp_path / "bench.json"
-    rc = cli.main(
-        [
-            "bench-gpu",
-            "--backend",
-            "cpu",
-            "--sizes",
-            "16",
-            "--image",
-            "16",
-            "--repeats",
-            "1",
-            "--generate-on",
-            "cpu",
-            "--compare-image",
-            "0",
-            "--skip",
-            "ploc",
-            "grids",
-            "--out",
-            str(out),
-        ]
-    )
-    assert rc == 0
-    result = json.loads(out.read_text())
+    args = ("--sizes", "16", "--image", "16", "--compare-image", "0", "--skip", "ploc", "grids")
+    result = run_bench(tmp_path / "bench.json", *args)
     assert result["settings"]["skipped"] == ["ploc", "grids"]
     row = result["rows"][0]
     assert "shapes" in row and "ploc" not in row and "grids" not in row

@@ -174,11 +174,17 @@ BVH_HDI WideMeta load_meta(const WideNode<W>& nd, int oct) {
     return m;
 }
 
+// Voxel-space bounds of a child slot on one axis from its brick coordinates [lo_b, hi_b)
+// (brick size B, the top clamped to the volume's extent ext on that axis).
+BVH_HDI void slot_voxel_bounds(int lo_b, int hi_b, int B, float ext, float& lo, float& hi) {
+    lo = static_cast<float>(lo_b * B);
+    hi = min_of(static_cast<float>(hi_b * B), ext);
+}
+
 // Voxel-space bounds on axis a of child slot s of a wide node (brick size B, clamped to ext).
 template <int W>
 BVH_HDI void wide_slot_bounds(const WideNode<W>& nd, int a, int s, int B, float ext, float& lo, float& hi) {
-    lo = static_cast<float>(static_cast<int>(nd.lo[a][s]) * B);
-    hi = min_of(static_cast<float>(static_cast<int>(nd.hi[a][s]) * B), ext);
+    slot_voxel_bounds(nd.lo[a][s], nd.hi[a][s], B, ext, lo, hi);
 }
 
 // Voxel-space box of child slot s of a wide node (brick size B, clamped to the volume).
@@ -212,15 +218,15 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
         if (r.d[a] == 0.0f) {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo = static_cast<float>(lo_row[s] * B);
-                float hi = min_of(static_cast<float>(hi_row[s] * B), ext);
+                float lo, hi;
+                slot_voxel_bounds(lo_row[s], hi_row[s], B, ext, lo, hi);
                 inside[s] = inside[s] && lo <= e && (e < hi || (e == hi && hi == ext));
             }
         } else {
             BVH_UNROLL
             for (int s = 0; s < W; ++s) {
-                float lo = static_cast<float>(lo_row[s] * B);
-                float hi = min_of(static_cast<float>(hi_row[s] * B), ext);
+                float lo, hi;
+                slot_voxel_bounds(lo_row[s], hi_row[s], B, ext, lo, hi);
                 float ta = (lo - e) * inv;
                 float tb = (hi - e) * inv;
                 float tn = min_of(ta, tb), tf = max_of(ta, tb);
