@@ -149,11 +149,11 @@ def _build_locked(
     )
     shape = shape_name(leaves, width, min_fill)
     info = BuildInfo(
-        phases={name: float(ms) for name, ms in out["times"]},
-        cached=bool(out["cached"]),
-        bricks_total=int(out["bricks_total"]),
-        bricks_nonempty=int(out["bricks_nonempty"]),
-        key_bits=int(out["key_bits"]),
+        phases=dict(out.times),
+        cached=out.cached,
+        bricks_total=out.bricks_total,
+        bricks_nonempty=out.bricks_nonempty,
+        key_bits=out.key_bits,
         mode=mode,
         refit=refit,
         backend=volume.backend,
@@ -169,7 +169,7 @@ def _build_locked(
                 BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
             )
         return tree, info
-    core = out["tree"]
+    core = out.tree
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
     builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
     tree = Tree(core, volume.backend, bricks, builder=builder)
@@ -196,15 +196,15 @@ def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
         )
     name = f"ploc-r{int(radius)}"
     info = BuildInfo(
-        phases={p: float(ms) for p, ms in out["times"]},
-        bricks_total=int(out["bricks_total"]),
-        bricks_nonempty=int(out["bricks_nonempty"]),
-        key_bits=int(out["key_bits"]),
+        phases=dict(out.times),
+        bricks_total=out.bricks_total,
+        bricks_nonempty=out.bricks_nonempty,
+        key_bits=out.key_bits,
         mode=mode,
         backend=volume.backend,
         shape=name,
     )
-    core = out["tree"]
+    core = out.tree
     bricks = BrickSet(
         core.brick_ids(),
         volume.brick_dims,

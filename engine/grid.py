@@ -86,11 +86,11 @@ def build_grid(volume: Volume, tf, mode: str = "range", max_radius: int = 1):
         out = _backend.core(volume.backend).build_grid(
             volume._core, tf.table, tf.domain[0], tf.domain[1], code, int(max_radius)
         )
-    grid = MacrocellGrid(out["grid"], volume, mode, int(max_radius), scene=SceneKey.of(volume, tf, mode))
+    grid = MacrocellGrid(out.grid, volume, mode, int(max_radius), scene=SceneKey.of(volume, tf, mode))
     info = BuildInfo(
-        phases={name: float(ms) for name, ms in out["times"]},
-        bricks_total=int(out["bricks_total"]),
-        bricks_nonempty=int(out["bricks_nonempty"]),
+        phases=dict(out.times),
+        bricks_total=out.bricks_total,
+        bricks_nonempty=out.bricks_nonempty,
         mode=mode,
         backend=volume.backend,
         shape=grid.builder,

@@ -178,36 +178,35 @@ def render(
             bool(pixel_stats),
             grid_core,
         )
-    if out["queue_overflows"]:
+    if out.queue_overflows:
         raise RuntimeError(
-            f"ordered traversal queue overflowed on {out['queue_overflows']} rays; the tree is too "
+            f"ordered traversal queue overflowed on {out.queue_overflows} rays; the tree is too "
             "deep or overlapping for exact ordered traversal"
         )
-    per_pixel = None
-    if pixel_stats:
-        per_pixel = {k: out[f"pixel_{k}"] for k in ("samples", "fetches", "tests", "leaves")}
+    per_pixel = out.pixel_stats
+    if per_pixel is not None:
         per_pixel["nodes"] = per_pixel["tests"]
     info = RenderInfo(
-        ms=float(out["ms"]),
-        path=_path_name(int(out["path"]), tree_core),
-        samples=int(out["samples"]),
-        nodes=int(out["tests"]),
-        leaves=int(out["leaves"]),
+        ms=float(out.ms),
+        path=_path_name(int(out.path), tree_core),
+        samples=int(out.samples),
+        nodes=int(out.tests),
+        leaves=int(out.leaves),
         rays=cam["width"] * cam["height"],
-        rays_hit=int(out["rays_hit"]),
+        rays_hit=int(out.rays_hit),
         backend=volume.backend,
         pixel_stats=per_pixel,
-        fetches=int(out["fetches"]),
-        box_tests=int(out["tests"]),
-        rays_in_volume=int(out["rays_in_volume"]),
+        fetches=int(out.fetches),
+        box_tests=int(out.tests),
+        rays_in_volume=int(out.rays_in_volume),
         choice=choice,
-        probe_rays=int(out["probe_rays"]),
-        cost_naive=float(out["cost_naive"]),
-        cost_bvh=float(out["cost_bvh"]),
-        probe_ms=float(out["probe_ms"]),
-        probe_counts={k: int(v) for k, v in out["probe_counts"].items()} if choice == "auto" else None,
+        probe_rays=int(out.probe_rays),
+        cost_naive=float(out.cost_naive),
+        cost_bvh=float(out.cost_bvh),
+        probe_ms=float(out.probe_ms),
+        probe_counts=out.probe_counts if choice == "auto" else None,
     )
-    return out["image"], info
+    return out.image, info
 
 
 def _path_name(code: int, tree_core) -> str:
@@ -231,4 +230,5 @@ def ray_setup(volume: Volume, camera, step: float = 0.5) -> dict:
     module = _backend.core(volume.backend)
     cam = _check_camera(camera, volume)
     with volume.lock:
-        return dict(module.ray_setup(volume._core, cam, step))
+        out = module.ray_setup(volume._core, cam, step)
+    return {"entry": out.entry, "dir": out.dir, "length": out.length, "samples": out.samples}

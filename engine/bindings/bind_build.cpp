@@ -7,19 +7,14 @@
 namespace bvh {
 namespace BVH_NS {
 
-// Tree, phase times and counts of a build, as a dict.
-static nb::dict build_dict(const BuildOutput& out) {
-    nb::dict d;
-    d["tree"] = out.tree;
-    d["times"] = times_to_list(out.times);
-    d["cached"] = out.cached;
-    d["bricks_total"] = out.bricks_total;
-    d["bricks_nonempty"] = out.bricks_nonempty;
-    d["key_bits"] = out.key_bits;
-    return d;
-}
-
 void bind_build(nb::module_& m) {
+    nb::class_<BuildOutput>(m, "BuildResult", "Tree, phase times and counts of one build_lbvh or build_ploc.")
+        .def_ro("tree", &BuildOutput::tree, "The built (or, when cached, the kept) TreeCore.")
+        .def_ro("times", &BuildOutput::times, "(phase, ms) pairs in pipeline order.")
+        .def_ro("cached", &BuildOutput::cached, "True when the rebuild cache returned the previous tree.")
+        .def_ro("bricks_total", &BuildOutput::bricks_total)
+        .def_ro("bricks_nonempty", &BuildOutput::bricks_nonempty)
+        .def_ro("key_bits", &BuildOutput::key_bits, "Morton code width used (30 or 63).");
     m.def(
         "build_lbvh",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int refit, bool use_cache, int leaves,
@@ -38,7 +33,7 @@ void bind_build(nb::module_& m) {
                 out =
                     v.build_lbvh(tf, static_cast<ClassifyMode>(mode), static_cast<RefitMode>(refit), use_cache, shape);
             }
-            return build_dict(out);
+            return out;
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
@@ -52,7 +47,7 @@ void bind_build(nb::module_& m) {
                 nb::gil_scoped_release release;
                 out = v.build_ploc(tf, static_cast<ClassifyMode>(mode), radius);
             }
-            return build_dict(out);
+            return out;
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
         "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");

@@ -17,6 +17,11 @@ void bind_grid(nb::module_& m) {
                 return to_numpy(std::move(out), {n});
             },
             "Host copy of the cell bytes (0: non-empty brick, else the empty radius), linear brick order.");
+    nb::class_<GridBuildOutput>(m, "GridBuildResult", "Cell grid, phase times and counts of one build_grid.")
+        .def_ro("grid", &GridBuildOutput::grid)
+        .def_ro("times", &GridBuildOutput::times, "(phase, ms) pairs in pipeline order.")
+        .def_ro("bricks_total", &GridBuildOutput::bricks_total)
+        .def_ro("bricks_nonempty", &GridBuildOutput::bricks_nonempty);
     m.def(
         "build_grid",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int max_radius) {
@@ -26,12 +31,7 @@ void bind_grid(nb::module_& m) {
                 nb::gil_scoped_release release;
                 out = v.build_grid(tf, static_cast<ClassifyMode>(mode), max_radius);
             }
-            nb::dict d;
-            d["grid"] = out.grid;
-            d["times"] = times_to_list(out.times);
-            d["bricks_total"] = out.bricks_total;
-            d["bricks_nonempty"] = out.bricks_nonempty;
-            return d;
+            return out;
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
         "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");

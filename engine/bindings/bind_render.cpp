@@ -4,7 +4,63 @@
 namespace bvh {
 namespace BVH_NS {
 
+// Names of RenderOutput::probe_counts, in order.
+static const char* const kProbeCountNames[] = {"naive_samples", "samples", "fetches", "tests", "leaves", "rays"};
+
+using Rays = nb::pointer_and_handle<RaySetupOutput>;
+// Image rows (H) and columns (W) of a ray setup.
+static size_t rows(const Rays& r) { return static_cast<size_t>(r.p->height); }
+static size_t cols(const Rays& r) { return static_cast<size_t>(r.p->width); }
+
 void bind_render(nb::module_& m) {
+    using Self = nb::pointer_and_handle<RenderOutput>;
+    nb::class_<RenderOutput>(m, "RenderResult", "Image, time and traversal statistics of one render.")
+        .def_prop_ro(
+            "image",
+            [](Self r) {
+                size_t h = r.p->height, w = r.p->width;
+                return result_array(r.h, r.p->image, {h, w, 4});
+            },
+            "(H, W, 4) float32 RGBA, a view kept alive by this result.")
+        .def_ro("ms", &RenderOutput::ms)
+        .def_ro("samples", &RenderOutput::total_samples)
+        .def_ro("fetches", &RenderOutput::total_fetches)
+        .def_ro("tests", &RenderOutput::total_tests)
+        .def_ro("leaves", &RenderOutput::total_leaves)
+        .def_ro("rays_hit", &RenderOutput::rays_hit)
+        .def_ro("rays_in_volume", &RenderOutput::rays_in_volume)
+        .def_ro("queue_overflows", &RenderOutput::queue_overflows)
+        .def_ro("path", &RenderOutput::path, "The path that rendered the image.")
+        .def_ro("probe_rays", &RenderOutput::probe_rays)
+        .def_ro("cost_naive", &RenderOutput::cost_naive)
+        .def_ro("cost_bvh", &RenderOutput::cost_bvh)
+        .def_ro("probe_ms", &RenderOutput::probe_ms)
+        .def_prop_ro(
+            "probe_counts",
+            [](const RenderOutput& r) {
+                nb::dict d;
+                for (int k = 0; k < 6; ++k) d[kProbeCountNames[k]] = r.probe_counts[k];
+                return d;
+            },
+            "The automatic path's summed probe counts by name.")
+        .def_prop_ro(
+            "pixel_stats",
+            [](Self r) -> std::optional<nb::dict> {
+                if (r.p->samples.empty()) return std::nullopt;
+                size_t h = r.p->height, w = r.p->width;
+                nb::dict d;
+                d["samples"] = result_array(r.h, r.p->samples, {h, w});
+                d["fetches"] = result_array(r.h, r.p->fetches, {h, w});
+                d["tests"] = result_array(r.h, r.p->tests, {h, w});
+                d["leaves"] = result_array(r.h, r.p->leaves, {h, w});
+                return d;
+            },
+            "(H, W) int32 per-pixel samples, fetches, tests and leaves (views), None unless asked for.");
+    nb::class_<RaySetupOutput>(m, "RaySetupResult", "Voxel-space ray segment of every pixel (views).")
+        .def_prop_ro("entry", [](Rays r) { return result_array(r.h, r.p->entry, {rows(r), cols(r), 3}); })
+        .def_prop_ro("dir", [](Rays r) { return result_array(r.h, r.p->dir, {rows(r), cols(r), 3}); })
+        .def_prop_ro("length", [](Rays r) { return result_array(r.h, r.p->length, {rows(r), cols(r)}); })
+        .def_prop_ro("samples", [](Rays r) { return result_array(r.h, r.p->samples, {rows(r), cols(r)}); });
     using I64 = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     using I32 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     m.def(
@@ -36,33 +92,7 @@ void bind_render(nb::module_& m) {
                 out = v.render(tf, cam, tree, seq_offsets ? &seq : nullptr, p);
             }
             if (out.interrupted) throw nb::python_error();
-            size_t h = cam.height, w = cam.width;
-            nb::dict d;
-            d["image"] = to_numpy(std::move(out.image), {h, w, 4});
-            d["ms"] = out.ms;
-            d["samples"] = out.total_samples;
-            d["fetches"] = out.total_fetches;
-            d["tests"] = out.total_tests;
-            d["leaves"] = out.total_leaves;
-            d["rays_hit"] = out.rays_hit;
-            d["rays_in_volume"] = out.rays_in_volume;
-            d["queue_overflows"] = out.queue_overflows;
-            d["path"] = static_cast<int>(out.path);
-            d["probe_rays"] = out.probe_rays;
-            d["cost_naive"] = out.cost_naive;
-            d["cost_bvh"] = out.cost_bvh;
-            d["probe_ms"] = out.probe_ms;
-            nb::dict probe;
-            const char* names[] = {"naive_samples", "samples", "fetches", "tests", "leaves", "rays"};
-            for (int k = 0; k < 6; ++k) probe[names[k]] = out.probe_counts[k];
-            d["probe_counts"] = probe;
-            if (pixel_stats) {
-                d["pixel_samples"] = to_numpy(std::move(out.samples), {h, w});
-                d["pixel_fetches"] = to_numpy(std::move(out.fetches), {h, w});
-                d["pixel_tests"] = to_numpy(std::move(out.tests), {h, w});
-                d["pixel_leaves"] = to_numpy(std::move(out.leaves), {h, w});
-            }
-            return d;
+            return out;
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
         nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
@@ -77,13 +107,7 @@ void bind_render(nb::module_& m) {
                 nb::gil_scoped_release release;
                 out = v.ray_setup(cam, step);
             }
-            size_t h = cam.height, w = cam.width;
-            nb::dict d;
-            d["entry"] = to_numpy(std::move(out.entry), {h, w, 3});
-            d["dir"] = to_numpy(std::move(out.dir), {h, w, 3});
-            d["length"] = to_numpy(std::move(out.length), {h, w});
-            d["samples"] = to_numpy(std::move(out.samples), {h, w});
-            return d;
+            return out;
         },
         nb::arg("volume"), nb::arg("camera"), nb::arg("step"), "Voxel-space ray segment of every pixel.");
 }

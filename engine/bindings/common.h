@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -99,11 +100,13 @@ inline CameraParams camera_from(const nb::dict& d) {
     return c;
 }
 
-// Phase timings as a list of (name, ms) pairs.
-inline nb::list times_to_list(const PhaseTimes& t) {
-    nb::list out;
-    for (const auto& p : t) out.append(nb::make_tuple(p.first, p.second));
-    return out;
+// A numpy view of the vector `v` held by the Python result object `owner` (which the array keeps
+// alive: no copy), or None when `v` is empty (a per-pixel output that was not asked for).
+template <class T>
+std::optional<nb::ndarray<nb::numpy, T>> result_array(nb::handle owner, std::vector<T>& v,
+                                                      std::initializer_list<size_t> shape) {
+    if (v.empty()) return std::nullopt;
+    return nb::ndarray<nb::numpy, T>(v.data(), shape.size(), shape.begin(), owner);
 }
 
 void bind_volume(nb::module_& m);

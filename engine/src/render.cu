@@ -309,6 +309,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         n_nodes = tree->wide_count();
     }
     RenderOutput out;
+    out.width = cam.width;
+    out.height = cam.height;
     out.path = params.path;
     PixelOutputs po{raw(image), raw(samples), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
     // Tracer of voxel type T, path P and tree width W.
@@ -457,6 +459,8 @@ RaySetupOutput VolumeCore::ray_setup(const CameraParams& cam, float step) {
     thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n_pix),
                      RaySetupFunctor{cam, impl->frame, step, raw(entry), raw(dir), raw(length), raw(count)});
     RaySetupOutput out;
+    out.width = cam.width;
+    out.height = cam.height;
     out.entry.resize(3 * n_pix);
     out.dir.resize(3 * n_pix);
     out.length.resize(n_pix);

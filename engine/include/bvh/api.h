@@ -159,6 +159,7 @@ constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
 
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
+    int width = 0, height = 0;                             // image size W, H (the camera's)
     std::vector<float> image;                              // H*W*4 RGBA
     std::vector<int32_t> samples, fetches, tests, leaves;  // per pixel, when asked for
     int64_t total_samples = 0, total_fetches = 0, total_tests = 0, total_leaves = 0;
@@ -179,6 +180,7 @@ struct RenderOutput {
 
 // Voxel-space ray segments of every pixel.
 struct RaySetupOutput {
+    int width = 0, height = 0;      // image size W, H (the camera's)
     std::vector<float> entry, dir;  // H*W*3
     std::vector<float> length;      // H*W
     std::vector<int64_t> samples;   // H*W
