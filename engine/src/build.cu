@@ -60,10 +60,6 @@ using BuildGrid = BrickGrid;
 using BuildGrid = BrickGridCpu;
 #endif
 
-struct FlagIsSet {
-    BVH_HD bool operator()(uint8_t f) const { return f != 0; }
-};
-
 template <class Key>
 thrust::device_vector<Key>& key_buffer(VolumeCore::Impl& s);
 template <>
@@ -234,11 +230,8 @@ static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& ti
     timer.start();
 #if defined(__CUDACC__)
     grow(s.compacted, static_cast<size_t>(s.grid.count()));
-    auto end = thrust::copy_if(s.policy(), thrust::counting_iterator<int32_t>(0),
-                               thrust::counting_iterator<int32_t>(static_cast<int32_t>(s.grid.count())),
-                               s.flags.begin(), s.compacted.begin(), FlagIsSet{});
-    int n = static_cast<int>(end - s.compacted.begin());
-    t.brick_ids.assign(s.compacted.begin(), end);
+    int n = static_cast<int>(compact_flagged(s.policy(), s.flags, s.compacted));
+    t.brick_ids.assign(s.compacted.begin(), s.compacted.begin() + n);
 #else
     int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), [&](int64_t total) {
         t.brick_ids.resize(total);  // written in place: the pooled tree's storage, no copy

@@ -150,8 +150,8 @@ struct ClassifyRuns {
 // CUDA tuning of vote mode: one thread per trilinear cell (coalesced along x, neighbours from
 // L1/L2) instead of one per brick; a cell with a non-zero range marks the (up to 8) bricks
 // whose cell range holds it. Same cells, same range query: the flags equal the per-brick
-// shared path bit for bit (tests compare them with the cpu backend). Used for voxel types
-// and widths the uint8 run kernels below do not take.
+// functors bit for bit (tests compare them with path per_brick and with the cpu backend). Used
+// for voxel types and widths the uint8 run kernels below do not take.
 template <class T>
 __global__ void vote_cells_kernel(VoxelGrid<T> g, BrickGrid bg, TFTable tf, uint8_t* flags) {
     int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x) - 1;
@@ -291,23 +291,26 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode,
         return;
     }
 #if defined(__CUDACC__)
-    cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
     if ((path == ClassifyPath::fastest || path == ClassifyPath::runs) && runs_apply(type, nx)) {
         classify_runs_into_flags(*this, tf, mode);
         return;
     }
-    with_voxel_type([&](auto tag) {
-        using T = decltype(tag);
-        constexpr int threads = 128;
-        if (mode == ClassifyMode::vote) {
-            dim3 blocks((nx + 1 + threads - 1) / threads, ny + 1, nz + 1);
-            vote_cells_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
-        } else {
-            dim3 blocks((nx + threads - 1) / threads, ny, nz);
-            vote_voxels_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
-        }
-        cuda_check(cudaGetLastError(), "classify kernel");
-    });
+    if (path == ClassifyPath::fastest) {  // the per-cell (vote) or per-voxel (paper) kernels
+        cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
+        with_voxel_type([&](auto tag) {
+            using T = decltype(tag);
+            constexpr int threads = 128;
+            if (mode == ClassifyMode::vote) {
+                dim3 blocks((nx + 1 + threads - 1) / threads, ny + 1, nz + 1);
+                vote_cells_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+            } else {
+                dim3 blocks((nx + threads - 1) / threads, ny, nz);
+                vote_voxels_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+            }
+            cuda_check(cudaGetLastError(), "classify kernel");
+        });
+        return;
+    }
 #else
     if ((path == ClassifyPath::fastest || path == ClassifyPath::slabs) && classify_slabs_into_flags(*this, tf, mode))
         return;
@@ -315,20 +318,16 @@ void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode,
         classify_runs_into_flags(*this, tf, mode);
         return;
     }
+#endif
+    // per_brick, and every path that does not apply: the reference functors (each writes its flag).
     with_voxel_type([&](auto tag) {
         using T = decltype(tag);
         if (mode == ClassifyMode::vote)
-            thrust::for_each(thrust::device, first, last, ClassifyVote<T>{voxel_grid<T>(), grid, tf, out});
+            thrust::for_each(async_policy(), first, last, ClassifyVote<T>{voxel_grid<T>(), grid, tf, out});
         else
-            thrust::for_each(thrust::device, first, last, ClassifyPaper<T>{voxel_grid<T>(), grid, tf, out});
+            thrust::for_each(async_policy(), first, last, ClassifyPaper<T>{voxel_grid<T>(), grid, tf, out});
     });
-#endif
 }
-
-// Predicate: the brick's flag is set.
-struct FlagSet {
-    BVH_HD bool operator()(uint8_t f) const { return f != 0; }
-};
 
 std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms,
                                           ClassifyPath path) {
@@ -339,11 +338,9 @@ std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, Class
     double t = timer.stop();
     if (ms) *ms = t;
     thrust::device_vector<int32_t> ids(impl->grid.count());
-    auto end = thrust::copy_if(impl->policy(), thrust::counting_iterator<int32_t>(0),
-                               thrust::counting_iterator<int32_t>(static_cast<int32_t>(impl->grid.count())),
-                               impl->flags.begin(), ids.begin(), FlagSet{});
-    std::vector<int32_t> out(end - ids.begin());
-    thrust::copy(ids.begin(), end, out.begin());
+    int64_t n = compact_flagged(impl->policy(), impl->flags, ids);
+    std::vector<int32_t> out(n);
+    thrust::copy(ids.begin(), ids.begin() + n, out.begin());
     return out;
 }
 

@@ -18,10 +18,6 @@ int64_t GridCore::cell_count() const { return static_cast<int64_t>(impl->cells.s
 int GridCore::max_radius() const { return impl->max_radius; }
 void GridCore::copy_cells(uint8_t* out) const { thrust::copy(impl->cells.begin(), impl->cells.end(), out); }
 
-struct FlagSet {
-    BVH_HD bool operator()(uint8_t f) const { return f != 0; }
-};
-
 // Distance field in `cells` from the cell bytes of CellsFromFlags in `scratch` (both bnx*bny*bnz
 // bytes; scratch is overwritten). CUDA (and per_brick): ChebyshevPass brick by brick, x, y, z,
 // one thread per brick. CPU: the z pass as one sweep per column (ChebyshevColumnSweep), then the
@@ -79,7 +75,7 @@ GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, Classify
     timer.start();
     if (field) distance_passes(s.async_policy(), s.grid, static_cast<uint8_t>(max_radius), scratch, cells, false);
     out.times.emplace_back("distance", field ? timer.stop() : 0.0);
-    out.bricks_nonempty = thrust::count_if(s.policy(), s.flags.begin(), s.flags.end(), FlagSet{});
+    out.bricks_nonempty = thrust::count_if(s.policy(), s.flags.begin(), s.flags.end(), FlagIsSet{});
     out.grid = grid;
     return out;
 }

@@ -18,8 +18,10 @@ enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
 enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
 // Which implementation classifies (vote/paper): the fastest that applies, the per-brick
-// reference functors, the uint8 run functions (byte_runs.h) or the CPU slab streams
-// (cpu_classify.h; cpu backend). A path that does not apply falls back to per_brick.
+// reference functors (on both backends), the uint8 run functions (byte_runs.h) or the CPU
+// slab streams (cpu_classify.h; cpu backend). A path that does not apply falls back to
+// per_brick; `fastest` without runs or slabs takes, on CUDA, one thread per trilinear cell
+// (vote) or voxel (paper), on the CPU the per-brick functors.
 enum class ClassifyPath : int { fastest = 0, per_brick = 1, runs = 2, slabs = 3 };
 // Render paths. `bvh` takes the tree's own traversal (binary or wide); `automatic` renders a
 // probe of the image with the tree first and then takes naive or bvh, whichever the cost

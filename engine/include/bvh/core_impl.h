@@ -2,9 +2,11 @@
 // the .cu translation units of one backend. Included only from .cu files.
 #pragma once
 
+#include <thrust/copy.h>
 #include <thrust/device_vector.h>
 #include <thrust/execution_policy.h>
 #include <thrust/host_vector.h>
+#include <thrust/iterator/counting_iterator.h>
 
 #include <chrono>
 #include <memory>
@@ -35,6 +37,22 @@ T* raw(thrust::device_vector<T>& v) {
 template <class T>
 const T* raw(const thrust::device_vector<T>& v) {
     return thrust::raw_pointer_cast(v.data());
+}
+
+// Predicate of a classification flag (one byte per brick): the brick is non-empty.
+struct FlagIsSet {
+    BVH_HD bool operator()(uint8_t f) const { return f != 0; }
+};
+
+// Writes the linear ids of the bricks whose flag is set, ascending, to the front of `out`
+// (at least flags.size() long); returns how many.
+template <class Policy>
+int64_t compact_flagged(Policy&& policy, const thrust::device_vector<uint8_t>& flags,
+                        thrust::device_vector<int32_t>& out) {
+    auto first = thrust::counting_iterator<int32_t>(0);
+    auto end = thrust::copy_if(policy, first, first + static_cast<int32_t>(flags.size()), flags.begin(), out.begin(),
+                               FlagIsSet{});
+    return static_cast<int64_t>(end - out.begin());
 }
 
 #if defined(__CUDACC__)
