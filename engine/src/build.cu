@@ -61,13 +61,13 @@ using BuildGrid = BrickGridCpu;
 #endif
 
 template <class Key>
-thrust::device_vector<Key>& key_buffer(VolumeCore::Impl& s);
+thrust::device_vector<Key>& key_buffer(LbvhBuilder& s);
 template <>
-thrust::device_vector<uint32_t>& key_buffer<uint32_t>(VolumeCore::Impl& s) {
+thrust::device_vector<uint32_t>& key_buffer<uint32_t>(LbvhBuilder& s) {
     return s.keys32;
 }
 template <>
-thrust::device_vector<uint64_t>& key_buffer<uint64_t>(VolumeCore::Impl& s) {
+thrust::device_vector<uint64_t>& key_buffer<uint64_t>(LbvhBuilder& s) {
     return s.keys64;
 }
 
@@ -80,7 +80,7 @@ static void grow(thrust::device_vector<T>& v, size_t n) {
 // (the input buffers or the second halves). CUDA: CUB radix sort over the used bits only;
 // CPU: the OpenMP LSD radix sort of build_cpu.h over the same bits.
 template <class Key>
-static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int32_t* values, int n, int end_bit) {
+static std::pair<Key*, int32_t*> sort_pairs(LbvhBuilder& s, Key* keys, int32_t* values, int n, int end_bit) {
 #if defined(__CUDACC__)
     cub::DoubleBuffer<Key> k(keys, keys + n);
     cub::DoubleBuffer<int32_t> v(values, values + n);
@@ -108,7 +108,7 @@ static int morton_end_bit(const BrickGrid& bg, int key_bits) {
 
 // Calls f(i) for i in [0, n): Thrust (asynchronous) on CUDA, one OpenMP loop on the CPU.
 template <class F>
-static void for_each_index(VolumeCore::Impl& s, int64_t n, const F& f) {
+static void for_each_index(LbvhBuilder& s, int64_t n, const F& f) {
 #if defined(__CUDACC__)
     thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n), f);
 #else
@@ -120,9 +120,9 @@ static void for_each_index(VolumeCore::Impl& s, int64_t n, const F& f) {
 // Morton codes and radix sort of n >= 1 compacted bricks (phases morton, sort); returns the
 // sorted keys and the sorted position -> brick index order.
 template <class Key>
-static std::pair<Key*, int32_t*> morton_sort(VolumeCore::Impl& s, const thrust::device_vector<int32_t>& ids, int n,
-                                             PhaseTimes& times) {
-    const BrickGrid& bg = s.grid;
+static std::pair<Key*, int32_t*> morton_sort(LbvhBuilder& s, const DeviceVolume& v,
+                                             const thrust::device_vector<int32_t>& ids, int n, PhaseTimes& times) {
+    const BrickGrid& bg = v.grid;
     PhaseTimer timer;
     timer.start();
     thrust::device_vector<Key>& keys = key_buffer<Key>(s);
@@ -139,10 +139,10 @@ static std::pair<Key*, int32_t*> morton_sort(VolumeCore::Impl& s, const thrust::
 
 // Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
 template <class Key>
-static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>& ids, int n, RefitMode refit,
-                            const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
-    const BrickGrid& bg = s.grid;
-    auto sorted = morton_sort<Key>(s, ids, n, times);
+static void build_hierarchy(LbvhBuilder& s, const DeviceVolume& v, thrust::device_vector<int32_t>& ids, int n,
+                            RefitMode refit, const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
+    const BrickGrid& bg = v.grid;
+    auto sorted = morton_sort<Key>(s, v, ids, n, times);
     PhaseTimer timer;
     timer.start();
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
@@ -192,7 +192,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     times.emplace_back("refit", timer.stop());
 
     timer.start();
-    if (shape.shaped()) s.shape_tree(tree, n, shape);
+    if (shape.shaped()) s.shape_tree(tree, n, bg.B, shape);
     times.emplace_back("shape", shape.shaped() ? timer.stop() : 0.0);
 
     timer.start();
@@ -200,15 +200,15 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     tree.world.resize(6 * n_nodes);
     WorldBoxes wb{raw(tree.nodes), raw(tree.world), {}, {}};
     for (int a = 0; a < 3; ++a) {
-        wb.origin[a] = s.frame.origin[a];
-        wb.spacing[a] = s.frame.spacing[a];
+        wb.origin[a] = v.frame.origin[a];
+        wb.spacing[a] = v.frame.spacing[a];
     }
     for_each_index(s, n_nodes, wb);
     times.emplace_back("world", timer.stop());
 }
 
 // A new tree on the pool's spare storage (if any); released, it leaves its storage there.
-static std::shared_ptr<TreeCore> pooled_tree(VolumeCore::Impl& s) {
+static std::shared_ptr<TreeCore> pooled_tree(LbvhBuilder& s) {
     std::weak_ptr<TreeStoragePool> weak = s.tree_pool;
     auto* tree = new TreeCore;
     {
@@ -224,16 +224,17 @@ static std::shared_ptr<TreeCore> pooled_tree(VolumeCore::Impl& s) {
     });
 }
 
-// Compacts the flagged bricks into t.brick_ids (phase compact); returns their number.
-static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& times) {
+// Compacts the bricks flagged in `flags` into t.brick_ids (phase compact); returns their number.
+static int compact_bricks(LbvhBuilder& s, const thrust::device_vector<uint8_t>& flags, TreeCore::Impl& t,
+                          PhaseTimes& times) {
     PhaseTimer timer;
     timer.start();
 #if defined(__CUDACC__)
-    grow(s.compacted, static_cast<size_t>(s.grid.count()));
-    int n = static_cast<int>(compact_flagged(s.policy(), s.flags, s.compacted));
+    grow(s.compacted, flags.size());
+    int n = static_cast<int>(compact_flagged(s.policy(), flags, s.compacted));
     t.brick_ids.assign(s.compacted.begin(), s.compacted.begin() + n);
 #else
-    int n = static_cast<int>(compact_flags_cpu(raw(s.flags), s.grid.count(), [&](int64_t total) {
+    int n = static_cast<int>(compact_flags_cpu(raw(flags), static_cast<int64_t>(flags.size()), [&](int64_t total) {
         t.brick_ids.resize(total);  // written in place: the pooled tree's storage, no copy
         return raw(t.brick_ids);
     }));
@@ -255,7 +256,7 @@ static int compact_bricks(VolumeCore::Impl& s, TreeCore::Impl& t, PhaseTimes& ti
 // so at ~205k bricks, r8: ~48 iterations, ~21 above 2048: before ~340 launches + ~48 syncs
 // (~1.5-2.5 ms of overhead alone), now ~44 launches + ~3 syncs (~0.2-0.25 ms).
 #if defined(__CUDACC__)
-static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius) {
+static void ploc_iterations(LbvhBuilder& s, TreeCore::Impl& t, int n, int radius) {
     int32_t* count = raw(s.ploc_count);
     int parity = 0, bound = n, batch = 4;
     while (bound > kPlocFinish) {
@@ -284,7 +285,7 @@ static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int r
 #else
 // The CPU clustering iterations after PlocInit: the same two passes per iteration, tile by
 // tile (OpenMP over tiles), with the tile sums scanned on the host.
-static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius) {
+static void ploc_iterations(LbvhBuilder& s, TreeCore::Impl& t, int n, int radius) {
     int m = n;
     while (m > 1) {
         int tiles = (m + kPlocTile - 1) / kPlocTile;
@@ -310,15 +311,16 @@ static void ploc_iterations(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int r
 // PLOC clustering (ploc.h) of n >= 1 bricks sorted by Morton code: leaves, then iterations of
 // nearest neighbours, mutual merges and compaction until one cluster (phase cluster).
 template <class Key>
-static void ploc_hierarchy(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int radius, PhaseTimes& times) {
-    auto sorted = morton_sort<Key>(s, t.brick_ids, n, times);
+static void ploc_hierarchy(LbvhBuilder& s, const DeviceVolume& v, TreeCore::Impl& t, int n, int radius,
+                           PhaseTimes& times) {
+    auto sorted = morton_sort<Key>(s, v, t.brick_ids, n, times);
     PhaseTimer timer;
     timer.start();
     t.nodes.resize(2 * static_cast<int64_t>(n) - 1);
     t.prims.resize(n);
     auto first = thrust::counting_iterator<int>(0);
     thrust::for_each(s.async_policy(), first, first + n,
-                     LeafBoxes{s.grid, raw(t.brick_ids), sorted.second, raw(t.nodes), raw(t.prims), n});
+                     LeafBoxes{v.grid, raw(t.brick_ids), sorted.second, raw(t.nodes), raw(t.prims), n});
     for (auto* v : {&s.ploc_clusters, &s.ploc_next, &s.ploc_nn}) grow(*v, n);
     grow(s.ploc_count, 2);
     grow(s.ploc_flags, n);
@@ -328,34 +330,32 @@ static void ploc_hierarchy(VolumeCore::Impl& s, TreeCore::Impl& t, int n, int ra
     times.emplace_back("cluster", timer.stop());
 }
 
-// Counts and key width of a build, and its classification into s.flags (phase classify).
+// Counts and key width of a build, and its classification into the classifier's flags (phase
+// classify).
 static BuildOutput classify_for_build(VolumeCore::Impl& s, const TransferFunctionData& tfd, ClassifyMode mode) {
+    const BrickGrid& grid = s.volume.grid;
     BuildOutput out;
-    out.bricks_total = s.grid.count();
-    int max_axis = max_of(s.grid.bnx, max_of(s.grid.bny, s.grid.bnz));
+    out.bricks_total = grid.count();
+    int max_axis = max_of(grid.bnx, max_of(grid.bny, grid.bnz));
     out.key_bits = max_axis <= kMorton30MaxBricksPerAxis ? 30 : 63;
-    const TFTable& tf = s.classification_tf(tfd);
-    PhaseTimer timer;
-    timer.start();
-    s.classify_into_flags(tf, mode);
-    out.times.emplace_back("classify", timer.stop());
+    out.times.emplace_back("classify", s.classifier.classify_timed(s.volume, tfd, mode));
     return out;
 }
 
 BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode mode, int radius) {
     if (radius < 1) throw std::invalid_argument("PLOC search radius must be at least 1");
-    Impl& s = *impl;
-    BuildOutput out = classify_for_build(s, tfd, mode);
+    BuildOutput out = classify_for_build(*impl, tfd, mode);
+    LbvhBuilder& s = impl->lbvh;
     auto tree = std::make_shared<TreeCore>();
     TreeCore::Impl& t = *tree->impl;
-    int n = compact_bricks(s, t, out.times);
+    int n = compact_bricks(s, impl->classifier.flags, t, out.times);
     out.bricks_nonempty = n;
     if (n == 0) {
         for (const char* phase : {"morton", "sort", "cluster"}) out.times.emplace_back(phase, 0.0);
     } else if (out.key_bits == 30) {
-        ploc_hierarchy<uint32_t>(s, t, n, radius, out.times);
+        ploc_hierarchy<uint32_t>(s, impl->volume, t, n, radius, out.times);
     } else {
-        ploc_hierarchy<uint64_t>(s, t, n, radius, out.times);
+        ploc_hierarchy<uint64_t>(s, impl->volume, t, n, radius, out.times);
     }
     out.tree = tree;
     return out;
@@ -363,14 +363,15 @@ BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode
 
 BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit, bool use_cache,
                                    const ShapeOptions& shape) {
-    Impl& s = *impl;
-    BuildOutput out = classify_for_build(s, tfd, mode);
+    BuildOutput out = classify_for_build(*impl, tfd, mode);
+    LbvhBuilder& s = impl->lbvh;
+    const thrust::device_vector<uint8_t>& flags = impl->classifier.flags;
     PhaseTimer timer;
 
-    BuildCacheEntry& slot = s.cache[static_cast<int>(mode)][static_cast<int>(refit)];
+    BuildCacheEntry& slot = s.cache.slot(mode, refit);
     if (use_cache && slot.tree && slot.shape == shape) {
         timer.start();
-        bool same = thrust::equal(s.policy(), s.flags.begin(), s.flags.end(), slot.flags.begin());
+        bool same = thrust::equal(s.policy(), flags.begin(), flags.end(), slot.flags.begin());
         out.times.emplace_back("cache_check", timer.stop());
         if (same) {
             out.tree = slot.tree;
@@ -386,7 +387,7 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     t.wide4.clear();
     t.wide8.clear();
     t.wide_leaves.clear();
-    int n = compact_bricks(s, t, out.times);
+    int n = compact_bricks(s, flags, t, out.times);
     out.bricks_nonempty = n;
 
     if (n == 0) {
@@ -397,13 +398,13 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
         t.world.clear();
         t.width = shape.width;
     } else if (out.key_bits == 30) {
-        build_hierarchy<uint32_t>(s, t.brick_ids, n, refit, shape, t, out.times);
+        build_hierarchy<uint32_t>(s, impl->volume, t.brick_ids, n, refit, shape, t, out.times);
     } else {
-        build_hierarchy<uint64_t>(s, t.brick_ids, n, refit, shape, t, out.times);
+        build_hierarchy<uint64_t>(s, impl->volume, t.brick_ids, n, refit, shape, t, out.times);
     }
     out.tree = tree;
     if (use_cache) {
-        slot.flags = s.flags;
+        slot.flags = flags;
         slot.tree = tree;
         slot.shape = shape;
     }

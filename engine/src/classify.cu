@@ -13,6 +13,8 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include <algorithm>
+
 #include "bvh/byte_runs.h"
 #include "bvh/core_impl.h"
 #if !defined(__CUDACC__)
@@ -209,136 +211,155 @@ __global__ void __launch_bounds__(32 * kRunRowsY)
 static bool runs_apply(VoxelType type, int nx) { return type == VoxelType::u8 && nx % kByteRun == 0; }
 
 // Geometry of the run path for this volume (x0, j, k0 filled per run).
-static ByteRun run_geometry(const VolumeCore::Impl& s) {
+static ByteRun run_geometry(const DeviceVolume& v) {
     int log2b = 0;
-    while ((1 << log2b) < s.grid.B) ++log2b;
-    return {reinterpret_cast<const uint8_t*>(raw(s.voxels)),
-            s.nx,
-            s.ny,
-            s.nz,
+    while ((1 << log2b) < v.grid.B) ++log2b;
+    return {reinterpret_cast<const uint8_t*>(raw(v.voxels)),
+            v.nx,
+            v.ny,
+            v.nz,
             log2b,
-            s.grid.bnx,
-            s.grid.bny,
-            s.grid.bnz,
+            v.grid.bnx,
+            v.grid.bny,
+            v.grid.bnz,
             0,
             0,
             0};
 }
 
-// Classifies by runs into s.flags (vote or paper mode; runs_apply must hold).
-static void classify_runs_into_flags(VolumeCore::Impl& s, const TFTable& tf, ClassifyMode mode) {
-    uint8_t* out = raw(s.flags);
-    ByteRun geometry = run_geometry(s);
+// Classifies volume v by runs into c.flags (vote or paper mode; runs_apply must hold).
+static void classify_runs_into_flags(Classifier& c, const DeviceVolume& v, const TFTable& tf, ClassifyMode mode) {
+    uint8_t* out = raw(c.flags);
+    ByteRun geometry = run_geometry(v);
 #if defined(__CUDACC__)
-    cuda_check(cudaMemsetAsync(out, 0, s.grid.count()), "clear flags");
-    ByteTables* tables = reinterpret_cast<ByteTables*>(s.scratch.allocate(sizeof(ByteTables)));
+    cuda_check(cudaMemsetAsync(out, 0, v.grid.count()), "clear flags");
+    ByteTables* tables = reinterpret_cast<ByteTables*>(c.scratch.allocate(sizeof(ByteTables)));
     byte_tables_kernel<<<1, 256>>>(tf, tables);
     dim3 threads(32, kRunRowsY);
-    dim3 blocks((s.nx / kByteRun + 31) / 32, (s.ny + kRunRowsY - 1) / kRunRowsY, (s.nz + kByteChunk - 1) / kByteChunk);
+    dim3 blocks((v.nx / kByteRun + 31) / 32, (v.ny + kRunRowsY - 1) / kRunRowsY, (v.nz + kByteChunk - 1) / kByteChunk);
     if (mode == ClassifyMode::vote)
         byte_runs_kernel<ClassifyMode::vote><<<blocks, threads>>>(geometry, tables, out);
     else
         byte_runs_kernel<ClassifyMode::paper><<<blocks, threads>>>(geometry, tables, out);
     cuda_check(cudaGetLastError(), "classify kernel");
-    s.scratch.deallocate(reinterpret_cast<char*>(tables), sizeof(ByteTables));
+    c.scratch.deallocate(reinterpret_cast<char*>(tables), sizeof(ByteTables));
 #else
-    thrust::fill(s.flags.begin(), s.flags.end(), uint8_t{0});
+    thrust::fill(c.flags.begin(), c.flags.end(), uint8_t{0});
     ByteTables t;
     for (int v = 0; v < 8; ++v) t.vote_bits[v] = 0;
     for (int v = 0; v < 256; ++v)
         if (byte_table_entry(tf, v, t)) t.vote_bits[v >> 5] |= 1u << (v & 31);
-    int64_t items = static_cast<int64_t>(s.nx / kByteRun) * s.ny * ((s.nz + kByteChunk - 1) / kByteChunk);
+    int64_t items = static_cast<int64_t>(v.nx / kByteRun) * v.ny * ((v.nz + kByteChunk - 1) / kByteChunk);
     thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(items),
                      ClassifyRuns{geometry, &t, mode, out});
 #endif
 }
 
 #if !defined(__CUDACC__)
-// Classifies by slabs (cpu_classify.h) into s.flags; false if the thresholds do not apply.
-static bool classify_slabs_into_flags(VolumeCore::Impl& s, const TFTable& tf, ClassifyMode mode) {
+// Classifies volume v by slabs (cpu_classify.h) into c.flags; false if the thresholds do not apply.
+static bool classify_slabs_into_flags(Classifier& c, const DeviceVolume& v, const TFTable& tf, ClassifyMode mode) {
     const bool vote = mode == ClassifyMode::vote;
-    if (s.grid.B % 4 != 0) return false;
-    if (s.type == VoxelType::f32) {
-        if (s.nan_state < 0)
-            s.nan_state =
-                has_nan(reinterpret_cast<const float*>(raw(s.voxels)), static_cast<int64_t>(s.nx) * s.ny * s.nz) ? 1
+    if (v.grid.B % 4 != 0) return false;
+    if (v.type == VoxelType::f32) {
+        if (c.nan_state < 0)
+            c.nan_state =
+                has_nan(reinterpret_cast<const float*>(raw(v.voxels)), static_cast<int64_t>(v.nx) * v.ny * v.nz) ? 1
                                                                                                                  : 0;
-        if (s.nan_state) return false;
+        if (c.nan_state) return false;
     }
-    CpuThresholdCache& cache = s.cpu_thresholds[vote ? 1 : 0];
-    if (cache.tf_version != s.tf_version) {
-        s.with_voxel_type([&](auto tag) {
+    CpuThresholdCache& cache = c.cpu_thresholds[vote ? 1 : 0];
+    if (cache.tf_version != c.tf_version) {
+        v.with_voxel_type([&](auto tag) {
             using T = decltype(tag);
             cache.t = vote ? vote_thresholds<T>(tf) : paper_thresholds<T>(tf);
         });
-        cache.tf_version = s.tf_version;
+        cache.tf_version = c.tf_version;
     }
     if (cache.t.count < 0) return false;
-    s.with_voxel_type([&](auto tag) {
+    v.with_voxel_type([&](auto tag) {
         using T = decltype(tag);
-        classify_slabs<T>(reinterpret_cast<const T*>(raw(s.voxels)), s.grid, vote, cache.t, tf, raw(s.flags));
+        classify_slabs<T>(reinterpret_cast<const T*>(raw(v.voxels)), v.grid, vote, cache.t, tf, raw(c.flags));
     });
     return true;
 }
 #endif
 
-void VolumeCore::Impl::classify_into_flags(const TFTable& tf, ClassifyMode mode, ClassifyPath path) {
+const TFTable& Classifier::classification_tf(const TransferFunctionData& tf) {
+    bool same = tf_device && tf.lo == tf_host.lo && tf.hi == tf_host.hi && tf.table.size() == tf_host.table.size() &&
+                std::equal(tf.table.begin(), tf.table.end(), tf_host.table.begin(), [](const Rgba& a, const Rgba& b) {
+                    return a.r == b.r && a.g == b.g && a.b == b.b && a.a == b.a;
+                });
+    if (!same) {
+        tf_device = std::make_unique<DeviceTF>(tf, 0.0f);
+        tf_host = tf;
+        ++tf_version;
+    }
+    return tf_device->view;
+}
+
+void Classifier::classify(const DeviceVolume& v, const TFTable& tf, ClassifyMode mode, ClassifyPath path) {
     auto first = thrust::counting_iterator<int64_t>(0);
-    auto last = thrust::counting_iterator<int64_t>(grid.count());
+    auto last = thrust::counting_iterator<int64_t>(v.grid.count());
     uint8_t* out = raw(flags);
     if (mode == ClassifyMode::range) {
-        thrust::for_each(async_policy(), first, last, ClassifyRange{raw(ranges), tf, out});
+        thrust::for_each(async_policy(), first, last, ClassifyRange{raw(v.ranges), tf, out});
         return;
     }
 #if defined(__CUDACC__)
-    if ((path == ClassifyPath::fastest || path == ClassifyPath::runs) && runs_apply(type, nx)) {
-        classify_runs_into_flags(*this, tf, mode);
+    if ((path == ClassifyPath::fastest || path == ClassifyPath::runs) && runs_apply(v.type, v.nx)) {
+        classify_runs_into_flags(*this, v, tf, mode);
         return;
     }
     if (path == ClassifyPath::fastest) {  // the per-cell (vote) or per-voxel (paper) kernels
-        cuda_check(cudaMemsetAsync(out, 0, grid.count()), "clear flags");
-        with_voxel_type([&](auto tag) {
+        cuda_check(cudaMemsetAsync(out, 0, v.grid.count()), "clear flags");
+        v.with_voxel_type([&](auto tag) {
             using T = decltype(tag);
             constexpr int threads = 128;
             if (mode == ClassifyMode::vote) {
-                dim3 blocks((nx + 1 + threads - 1) / threads, ny + 1, nz + 1);
-                vote_cells_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+                dim3 blocks((v.nx + 1 + threads - 1) / threads, v.ny + 1, v.nz + 1);
+                vote_cells_kernel<T><<<blocks, threads>>>(v.voxel_grid<T>(), v.grid, tf, out);
             } else {
-                dim3 blocks((nx + threads - 1) / threads, ny, nz);
-                vote_voxels_kernel<T><<<blocks, threads>>>(voxel_grid<T>(), grid, tf, out);
+                dim3 blocks((v.nx + threads - 1) / threads, v.ny, v.nz);
+                vote_voxels_kernel<T><<<blocks, threads>>>(v.voxel_grid<T>(), v.grid, tf, out);
             }
             cuda_check(cudaGetLastError(), "classify kernel");
         });
         return;
     }
 #else
-    if ((path == ClassifyPath::fastest || path == ClassifyPath::slabs) && classify_slabs_into_flags(*this, tf, mode))
+    if ((path == ClassifyPath::fastest || path == ClassifyPath::slabs) && classify_slabs_into_flags(*this, v, tf, mode))
         return;
-    if (path == ClassifyPath::runs && runs_apply(type, nx)) {
-        classify_runs_into_flags(*this, tf, mode);
+    if (path == ClassifyPath::runs && runs_apply(v.type, v.nx)) {
+        classify_runs_into_flags(*this, v, tf, mode);
         return;
     }
 #endif
     // per_brick, and every path that does not apply: the reference functors (each writes its flag).
-    with_voxel_type([&](auto tag) {
+    v.with_voxel_type([&](auto tag) {
         using T = decltype(tag);
         if (mode == ClassifyMode::vote)
-            thrust::for_each(async_policy(), first, last, ClassifyVote<T>{voxel_grid<T>(), grid, tf, out});
+            thrust::for_each(async_policy(), first, last, ClassifyVote<T>{v.voxel_grid<T>(), v.grid, tf, out});
         else
-            thrust::for_each(async_policy(), first, last, ClassifyPaper<T>{voxel_grid<T>(), grid, tf, out});
+            thrust::for_each(async_policy(), first, last, ClassifyPaper<T>{v.voxel_grid<T>(), v.grid, tf, out});
     });
+}
+
+double Classifier::classify_timed(const DeviceVolume& v, const TransferFunctionData& tfd, ClassifyMode mode,
+                                  ClassifyPath path) {
+    const TFTable& tf = classification_tf(tfd);
+    PhaseTimer timer;
+    timer.start();
+    classify(v, tf, mode, path);
+    return timer.stop();
 }
 
 std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, ClassifyMode mode, double* ms,
                                           ClassifyPath path) {
-    const TFTable& tf = impl->classification_tf(tfd);
-    PhaseTimer timer;
-    timer.start();
-    impl->classify_into_flags(tf, mode, path);
-    double t = timer.stop();
+    Classifier& c = impl->classifier;
+    double t = c.classify_timed(impl->volume, tfd, mode, path);
     if (ms) *ms = t;
-    thrust::device_vector<int32_t> ids(impl->grid.count());
-    int64_t n = compact_flagged(impl->policy(), impl->flags, ids);
+    thrust::device_vector<int32_t> ids(c.flags.size());
+    int64_t n = compact_flagged(c.policy(), c.flags, ids);
     std::vector<int32_t> out(n);
     thrust::copy(ids.begin(), ids.begin() + n, out.begin());
     return out;

@@ -47,35 +47,33 @@ void distance_passes(Policy&& policy, const BrickGrid& bg, uint8_t cap, uint8_t*
 GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, ClassifyMode mode, int max_radius) {
     if (max_radius < 1 || max_radius > kMaxGridRadius)
         throw std::invalid_argument("max_radius must be in [1, " + std::to_string(kMaxGridRadius) + "]");
-    Impl& s = *impl;
+    const DeviceVolume& v = impl->volume;
+    Classifier& c = impl->classifier;
     GridBuildOutput out;
-    int64_t n = s.grid.count();
+    int64_t n = v.grid.count();
     out.bricks_total = n;
-    const TFTable& tf = s.classification_tf(tfd);
+    out.times.emplace_back("classify", c.classify_timed(v, tfd, mode));
+
     PhaseTimer timer;
-
-    timer.start();
-    s.classify_into_flags(tf, mode);
-    out.times.emplace_back("classify", timer.stop());
-
     timer.start();
     auto grid = std::make_shared<GridCore>();
     GridCore::Impl& g = *grid->impl;
     g.max_radius = max_radius;
     g.cells.resize(n);
     bool field = max_radius > 1;
-    if (field && s.grid_scratch.size() < static_cast<size_t>(n)) s.grid_scratch.resize(n);
+    thrust::device_vector<uint8_t>& work = impl->grids.distance_scratch;
+    if (field && work.size() < static_cast<size_t>(n)) work.resize(n);
     uint8_t* cells = raw(g.cells);
-    uint8_t* scratch = field ? raw(s.grid_scratch) : nullptr;
+    uint8_t* scratch = field ? raw(work) : nullptr;
     auto first = thrust::counting_iterator<int64_t>(0);
-    thrust::for_each(s.async_policy(), first, first + n,
-                     CellsFromFlags{raw(s.flags), field ? scratch : cells, static_cast<uint8_t>(max_radius)});
+    thrust::for_each(impl->async_policy(), first, first + n,
+                     CellsFromFlags{raw(c.flags), field ? scratch : cells, static_cast<uint8_t>(max_radius)});
     out.times.emplace_back("cells", timer.stop());
 
     timer.start();
-    if (field) distance_passes(s.async_policy(), s.grid, static_cast<uint8_t>(max_radius), scratch, cells, false);
+    if (field) distance_passes(impl->async_policy(), v.grid, static_cast<uint8_t>(max_radius), scratch, cells, false);
     out.times.emplace_back("distance", field ? timer.stop() : 0.0);
-    out.bricks_nonempty = thrust::count_if(s.policy(), s.flags.begin(), s.flags.end(), FlagIsSet{});
+    out.bricks_nonempty = thrust::count_if(impl->policy(), c.flags.begin(), c.flags.end(), FlagIsSet{});
     out.grid = grid;
     return out;
 }

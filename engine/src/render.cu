@@ -278,7 +278,8 @@ struct NegativeCount {
 
 RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraParams& cam, const TreeCore* tree,
                                 const BrickSequenceData* seq, const RenderParams& params) {
-    Impl& s = *impl;
+    const DeviceVolume& s = impl->volume;  // the renderer keeps no state of its own
+    ScratchPolicies& policies = *impl;
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     DeviceTF tf(tfd, params.step);
     thrust::device_vector<Rgba> image(n_pix);
@@ -405,10 +406,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                     int64_t n_probe = layout.items();
                     thrust::device_vector<ProbeCounts> probe(n_probe);
                     thrust::for_each(
-                        s.async_policy(), thrust::counting_iterator<int64_t>(0),
+                        policies.async_policy(), thrust::counting_iterator<int64_t>(0),
                         thrust::counting_iterator<int64_t>(n_probe),
                         ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height, raw(probe)});
-                    ProbeCounts sum = thrust::reduce(s.policy(), probe.begin(), probe.end(),
+                    ProbeCounts sum = thrust::reduce(policies.policy(), probe.begin(), probe.end(),
                                                      ProbeCounts{0, 0, 0, 0, 0, 0}, ProbeSum{});
                     PathCost cost = path_cost(decltype(w)::value);
                     double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
@@ -432,15 +433,16 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.ms = timer.stop();
     out.image.resize(4 * n_pix);
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
-    out.total_samples = thrust::reduce(s.policy(), samples.begin(), samples.end(), int64_t(0));
-    out.total_fetches = thrust::reduce(s.policy(), fetches.begin(), fetches.end(), int64_t(0));
-    out.total_tests = thrust::reduce(s.policy(), tests.begin(), tests.end(), int64_t(0));
-    out.queue_overflows = thrust::transform_reduce(s.policy(), leaves.begin(), leaves.end(), NegativeCount{},
+    out.total_samples = thrust::reduce(policies.policy(), samples.begin(), samples.end(), int64_t(0));
+    out.total_fetches = thrust::reduce(policies.policy(), fetches.begin(), fetches.end(), int64_t(0));
+    out.total_tests = thrust::reduce(policies.policy(), tests.begin(), tests.end(), int64_t(0));
+    out.queue_overflows = thrust::transform_reduce(policies.policy(), leaves.begin(), leaves.end(), NegativeCount{},
                                                    int64_t(0), thrust::plus<int64_t>());
-    out.total_leaves = thrust::reduce(s.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
-    out.rays_hit = thrust::transform_reduce(s.policy(), samples.begin(), samples.end(), PositiveCount{}, int64_t(0),
-                                            thrust::plus<int64_t>());
-    out.rays_in_volume = thrust::reduce(s.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
+    out.total_leaves =
+        thrust::reduce(policies.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
+    out.rays_hit = thrust::transform_reduce(policies.policy(), samples.begin(), samples.end(), PositiveCount{},
+                                            int64_t(0), thrust::plus<int64_t>());
+    out.rays_in_volume = thrust::reduce(policies.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
     if (params.pixel_stats) {
         std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {
             {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.tests}, {&leaves, &out.leaves}};
@@ -457,7 +459,7 @@ RaySetupOutput VolumeCore::ray_setup(const CameraParams& cam, float step) {
     thrust::device_vector<float> entry(3 * n_pix), dir(3 * n_pix), length(n_pix);
     thrust::device_vector<int64_t> count(n_pix);
     thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n_pix),
-                     RaySetupFunctor{cam, impl->frame, step, raw(entry), raw(dir), raw(length), raw(count)});
+                     RaySetupFunctor{cam, impl->volume.frame, step, raw(entry), raw(dir), raw(length), raw(count)});
     RaySetupOutput out;
     out.width = cam.width;
     out.height = cam.height;

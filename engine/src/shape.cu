@@ -25,7 +25,7 @@ static void grow_to(thrust::device_vector<T>& v, size_t n) {
 // One level: select, scan, link under `policy`; returns the next level's size. On the CPU the
 // scan runs on the calling thread (a level's few thousand counts take microseconds).
 template <class Policy, class Select, class Link>
-static int32_t shape_level(Policy policy, VolumeCore::Impl& s, int m, Select& select, Link& link) {
+static int32_t shape_level(Policy policy, LbvhBuilder& s, int m, Select& select, Link& link) {
     thrust::for_each(policy, thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(m), select);
 #if defined(__CUDACC__)
     thrust::inclusive_scan(policy, s.shape_counts.begin(), s.shape_counts.begin() + m, s.shape_scan.begin());
@@ -44,7 +44,7 @@ constexpr int kSerialLevel = 4096;
 
 // Runs select/link level by level from the root (output node 0); returns the node count.
 template <class Select, class Link>
-static int64_t shape_levels(VolumeCore::Impl& s, Select select, Link link) {
+static int64_t shape_levels(LbvhBuilder& s, Select select, Link link) {
     int64_t begin = 0, end = 1;
     while (begin < end) {
         int m = static_cast<int>(end - begin);
@@ -74,18 +74,18 @@ thrust::device_vector<WideNode<8>>& wide_nodes<8>(TreeCore::Impl& t) {
     return t.wide8;
 }
 template <int W>
-static thrust::device_vector<WideNode<W>>& wide_scratch(VolumeCore::Impl& s);
+static thrust::device_vector<WideNode<W>>& wide_scratch(LbvhBuilder& s);
 template <>
-thrust::device_vector<WideNode<4>>& wide_scratch<4>(VolumeCore::Impl& s) {
+thrust::device_vector<WideNode<4>>& wide_scratch<4>(LbvhBuilder& s) {
     return s.shape_wide4;
 }
 template <>
-thrust::device_vector<WideNode<8>>& wide_scratch<8>(VolumeCore::Impl& s) {
+thrust::device_vector<WideNode<8>>& wide_scratch<8>(LbvhBuilder& s) {
     return s.shape_wide8;
 }
 
 template <int W>
-static void shape_wide(VolumeCore::Impl& s, TreeCore::Impl& t, const ShapeInput& in) {
+static void shape_wide(LbvhBuilder& s, TreeCore::Impl& t, const ShapeInput& in) {
     size_t cap = static_cast<size_t>(max_of(in.n - 1, 1));
     auto& wide = wide_scratch<W>(s);
     grow_to(wide, cap);
@@ -140,14 +140,14 @@ static int64_t shape_depth_first_cpu(const ShapeInput& in, const uint8_t* leafy,
 }
 #endif
 
-void VolumeCore::Impl::shape_tree(TreeCore::Impl& t, int n, const ShapeOptions& shape) {
+void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, int brick_size, const ShapeOptions& shape) {
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
     grow_to(shape_leafy, n_nodes);
     grow_to(shape_src, n_nodes);
     grow_to(shape_counts, n_nodes);
     grow_to(shape_scan, n_nodes);
     grow_to(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
-    ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, grid.B};
+    ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, brick_size};
     if (shape.leaves == LeafShape::cost && n > 1) {
         PathCost pc = path_cost(2);
         LeafCostWeights w{static_cast<float>(pc.leaf), static_cast<float>(pc.fetch + pc.test),

@@ -1,5 +1,5 @@
-// volume.cu — volume upload, the once-per-volume brick value ranges (brick + one-voxel
-// apron), device transfer-function tables, and backend/device queries.
+// volume.cu — the device volume (upload, the once-per-volume brick value ranges over brick +
+// one-voxel apron), device transfer-function tables, and backend/device queries.
 #include <thrust/copy.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
@@ -40,31 +40,25 @@ struct BrickValueRanges {
 
 static size_t voxel_bytes(VoxelType t) { return t == VoxelType::u8 ? 1 : (t == VoxelType::u16 ? 2 : 4); }
 
-VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],
-                       const double spacing[3])
-    : impl(new Impl) {
-    Impl& s = *impl;
-    s.type = type;
-    s.nx = nx;
-    s.ny = ny;
-    s.nz = nz;
-    s.grid = BrickGrid::make(nx, ny, nz, brick_size);
+DeviceVolume::DeviceVolume(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size,
+                           const double origin[3], const double spacing[3])
+    : type(type), nx(nx), ny(ny), nz(nz), grid(BrickGrid::make(nx, ny, nz, brick_size)) {
     for (int a = 0; a < 3; ++a) {
-        s.frame.origin[a] = origin[a];
-        s.frame.spacing[a] = spacing[a];
+        frame.origin[a] = origin[a];
+        frame.spacing[a] = spacing[a];
     }
-    s.frame.dims[0] = nx;
-    s.frame.dims[1] = ny;
-    s.frame.dims[2] = nz;
+    frame.dims[0] = nx;
+    frame.dims[1] = ny;
+    frame.dims[2] = nz;
     size_t bytes = static_cast<size_t>(nx) * ny * nz * voxel_bytes(type);
     PhaseTimer timer;
     timer.start();
-    s.voxels.resize(bytes);
+    voxels.resize(bytes);
     const uint8_t* src = static_cast<const uint8_t*>(data);
 #if defined(__CUDACC__)
-    cuda_check(cudaMemcpy(raw(s.voxels), src, bytes, cudaMemcpyHostToDevice), "upload voxels");
+    cuda_check(cudaMemcpy(raw(voxels), src, bytes, cudaMemcpyHostToDevice), "upload voxels");
 #else
-    uint8_t* dst = raw(s.voxels);
+    uint8_t* dst = raw(voxels);
     int64_t chunk = 1 << 22;
     int64_t chunks = (static_cast<int64_t>(bytes) + chunk - 1) / chunk;
 #pragma omp parallel for schedule(static)
@@ -73,38 +67,38 @@ VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz,
         std::copy(src + a, src + e, dst + a);
     }
 #endif
-    s.upload_ms = timer.stop();
-    s.ranges.resize(s.grid.count());
-    s.flags.resize(s.grid.count());
+    upload_ms = timer.stop();
+    ranges.resize(grid.count());
     timer.start();
-    BrickRange* out = raw(s.ranges);
-    BrickGrid bg = s.grid;
-    s.with_voxel_type([&](auto tag) {
+    BrickRange* out = raw(ranges);
+    BrickGrid bg = grid;
+    with_voxel_type([&](auto tag) {
         using T = decltype(tag);
         thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
-                         thrust::counting_iterator<int64_t>(bg.count()),
-                         BrickValueRanges<T>{s.voxel_grid<T>(), bg, out});
+                         thrust::counting_iterator<int64_t>(bg.count()), BrickValueRanges<T>{voxel_grid<T>(), bg, out});
     });
-    s.ranges_ms = timer.stop();
+    ranges_ms = timer.stop();
 }
+
+VolumeCore::VolumeCore(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],
+                       const double spacing[3])
+    : impl(new Impl(data, type, nx, ny, nz, brick_size, origin, spacing)) {}
 
 VolumeCore::~VolumeCore() = default;
 
 int VolumeCore::brick_dims(int axis) const {
-    return axis == 0 ? impl->grid.bnx : (axis == 1 ? impl->grid.bny : impl->grid.bnz);
+    const BrickGrid& g = impl->volume.grid;
+    return axis == 0 ? g.bnx : (axis == 1 ? g.bny : g.bnz);
 }
-int64_t VolumeCore::brick_count() const { return impl->grid.count(); }
-double VolumeCore::upload_ms() const { return impl->upload_ms; }
-double VolumeCore::ranges_ms() const { return impl->ranges_ms; }
+int64_t VolumeCore::brick_count() const { return impl->volume.grid.count(); }
+double VolumeCore::upload_ms() const { return impl->volume.upload_ms; }
+double VolumeCore::ranges_ms() const { return impl->volume.ranges_ms; }
 
 void VolumeCore::copy_brick_ranges(BrickRange* out) const {
-    thrust::copy(impl->ranges.begin(), impl->ranges.end(), out);
+    thrust::copy(impl->volume.ranges.begin(), impl->volume.ranges.end(), out);
 }
 
-void VolumeCore::clear_cache() {
-    for (auto& row : impl->cache)
-        for (auto& e : row) e = BuildCacheEntry{};
-}
+void VolumeCore::clear_cache() { impl->lbvh.cache.clear(); }
 
 DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
     int n = static_cast<int>(tf.table.size());
@@ -121,19 +115,6 @@ DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
     rgba = table;
     nonzero = prefix;
     view = {raw(rgba), raw(nonzero), n, tf.lo, static_cast<float>((n - 1) / (static_cast<double>(tf.hi) - tf.lo))};
-}
-
-const TFTable& VolumeCore::Impl::classification_tf(const TransferFunctionData& tf) {
-    bool same = tf_device && tf.lo == tf_host.lo && tf.hi == tf_host.hi && tf.table.size() == tf_host.table.size() &&
-                std::equal(tf.table.begin(), tf.table.end(), tf_host.table.begin(), [](const Rgba& a, const Rgba& b) {
-                    return a.r == b.r && a.g == b.g && a.b == b.b && a.a == b.a;
-                });
-    if (!same) {
-        tf_device = std::make_unique<DeviceTF>(tf, 0.0f);
-        tf_host = tf;
-        ++tf_version;
-    }
-    return tf_device->view;
 }
 
 int device_count() {
