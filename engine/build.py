@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 from . import _backend
@@ -159,23 +160,28 @@ def _build_locked(
         backend=volume.backend,
         shape=shape,
     )
-    key = (mode, refit, shape)
-    trees = volume._tree_cache
+    core = out.tree
     scene = SceneKey.of(volume, tf, mode)
-    if info.cached and key in trees:
-        tree = trees[key]
+    # The engine's rebuild cache (the only one) returned the core of an earlier build: return the
+    # Tree made for it then, while that is alive, so that its host copies and statistics are reused.
+    tree = _tree_of(core) if info.cached else None
+    if tree is not None:
         if tree.scene != scene:  # an equal classification under another transfer function
             tree = tree.rebound(
                 BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
             )
         return tree, info
-    core = out.tree
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
     builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
     tree = Tree(core, volume.backend, bricks, builder=builder)
-    if cache:
-        trees[key] = tree
+    core.built_tree = weakref.ref(tree)
     return tree, info
+
+
+def _tree_of(core) -> Tree | None:
+    """The Tree build_lbvh made for engine tree `core`, if it is still alive."""
+    ref = getattr(core, "built_tree", None)
+    return ref() if ref is not None else None
 
 
 def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):

@@ -93,7 +93,6 @@ class Volume:
         self.brick_count = int(self._core.brick_count)
         self.upload_ms = float(self._core.upload_ms)
         self.ranges_ms = float(self._core.ranges_ms)
-        self._tree_cache = {}  # (mode, refit, shape) -> Tree of the last build, mirrors the engine's rebuild cache
         self.token = new_volume_token()
         self.lock = threading.RLock()  # serialises engine calls: the core's scratch and rebuild cache are shared
 
@@ -157,7 +156,6 @@ class Volume:
         """Drop the trees kept for rebuilds with an unchanged classification."""
         with self.lock:
             self._core.clear_cache()
-            self._tree_cache.clear()
 
     def __repr__(self) -> str:
         return (

@@ -52,3 +52,21 @@ def test_render_result_arrays_outlive_the_result():
     assert plain.pixel_stats is None
     rays = engine.ray_setup(vol, cam)
     assert rays["entry"].shape == (12, 20, 3) and rays["samples"].shape == (12, 20)
+
+
+def test_rebuild_cache_hit_after_its_tree_was_dropped():
+    """The engine's rebuild cache is the only one: a hit whose Python Tree is gone wraps the
+    kept engine tree anew (same arrays); while that Tree lives, hits return it."""
+    vol, tf = _scene()
+    tree, info = engine.build_lbvh(vol, tf)
+    assert not info.cached
+    arrays = {k: v.copy() for k, v in tree.arrays.items()}
+    del tree
+    gc.collect()
+    again, info = engine.build_lbvh(vol, tf)
+    assert info.cached and set(again.arrays) == set(arrays)
+    assert all(np.array_equal(again.arrays[k], arrays[k]) for k in arrays)
+    third, info = engine.build_lbvh(vol, tf)
+    assert info.cached and third is again
+    vol.clear_cache()
+    assert not engine.build_lbvh(vol, tf)[1].cached

@@ -7,7 +7,9 @@ namespace BVH_NS {
 void bind_tree(nb::module_& m) {
     using F3 = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
     using I1 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-    nb::class_<TreeCore>(m, "TreeCore", "A common Tree resident on this backend.")
+    // dynamic_attr: engine.build_lbvh keeps a weak reference to the Python Tree wrapping a built
+    // core on it, so that a rebuild-cache hit (the same core again) returns that Tree.
+    nb::class_<TreeCore>(m, "TreeCore", nb::dynamic_attr(), "A common Tree resident on this backend.")
         .def_static(
             "from_host",
             [](F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_ids) {
