@@ -19,7 +19,7 @@ def test_build_results_are_typed():
     vol, tf = _scene()
     core = _backend.core(vol.backend)
     out = core.build_lbvh(vol._core, tf.table, tf.domain[0], tf.domain[1], 2, 0, True)
-    assert type(out).__name__ == "BuildResult"
+    assert type(out).__name__ == "TreeBuildResult"
     assert [name for name, _ in out.times] == list(engine.vocabulary.PHASES)
     assert out.bricks_total == vol.brick_count and 0 < out.bricks_nonempty <= out.bricks_total
     assert not out.cached and out.key_bits == 30 and out.tree.brick_count == out.bricks_nonempty

@@ -8,7 +8,7 @@ namespace bvh {
 namespace BVH_NS {
 
 void bind_build(nb::module_& m) {
-    nb::class_<BuildOutput>(m, "BuildResult", "Tree, phase times and counts of one build_lbvh or build_ploc.")
+    nb::class_<BuildOutput>(m, "TreeBuildResult", "Tree, phase times and counts of one build_lbvh or build_ploc.")
         .def_ro("tree", &BuildOutput::tree, "The built (or, when cached, the kept) TreeCore.")
         .def_ro("times", &BuildOutput::times, "(phase, ms) pairs in pipeline order.")
         .def_ro("cached", &BuildOutput::cached, "True when the rebuild cache returned the previous tree.")
