@@ -246,9 +246,9 @@ static void classify_runs_into_flags(Classifier& c, const DeviceVolume& v, const
 #else
     thrust::fill(c.flags.begin(), c.flags.end(), uint8_t{0});
     ByteTables t;
-    for (int v = 0; v < 8; ++v) t.vote_bits[v] = 0;
-    for (int v = 0; v < 256; ++v)
-        if (byte_table_entry(tf, v, t)) t.vote_bits[v >> 5] |= 1u << (v & 31);
+    for (int w = 0; w < 8; ++w) t.vote_bits[w] = 0;
+    for (int value = 0; value < 256; ++value)
+        if (byte_table_entry(tf, value, t)) t.vote_bits[value >> 5] |= 1u << (value & 31);
     int64_t items = static_cast<int64_t>(v.nx / kByteRun) * v.ny * ((v.nz + kByteChunk - 1) / kByteChunk);
     thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(items),
                      ClassifyRuns{geometry, &t, mode, out});
