@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 from . import _backend
@@ -149,33 +150,38 @@ def _build_locked(
     )
     shape = shape_name(leaves, width, min_fill)
     info = BuildInfo(
-        phases={name: float(ms) for name, ms in out["times"]},
-        cached=bool(out["cached"]),
-        bricks_total=int(out["bricks_total"]),
-        bricks_nonempty=int(out["bricks_nonempty"]),
-        key_bits=int(out["key_bits"]),
+        phases=dict(out.times),
+        cached=out.cached,
+        bricks_total=out.bricks_total,
+        bricks_nonempty=out.bricks_nonempty,
+        key_bits=out.key_bits,
         mode=mode,
         refit=refit,
         backend=volume.backend,
         shape=shape,
     )
-    key = (mode, refit, shape)
-    trees = volume._tree_cache
+    core = out.tree
     scene = SceneKey.of(volume, tf, mode)
-    if info.cached and key in trees:
-        tree = trees[key]
+    # The engine's rebuild cache (the only one) returned the core of an earlier build: return the
+    # Tree made for it then, while that is alive, so that its host copies and statistics are reused.
+    tree = _tree_of(core) if info.cached else None
+    if tree is not None:
         if tree.scene != scene:  # an equal classification under another transfer function
             tree = tree.rebound(
                 BrickSet(tree.bricks.ids, volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
             )
         return tree, info
-    core = out["tree"]
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
     builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
     tree = Tree(core, volume.backend, bricks, builder=builder)
-    if cache:
-        trees[key] = tree
+    core.built_tree = weakref.ref(tree)
     return tree, info
+
+
+def _tree_of(core) -> Tree | None:
+    """The Tree build_lbvh made for engine tree `core`, if it is still alive."""
+    ref = getattr(core, "built_tree", None)
+    return ref() if ref is not None else None
 
 
 def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
@@ -196,15 +202,15 @@ def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
         )
     name = f"ploc-r{int(radius)}"
     info = BuildInfo(
-        phases={p: float(ms) for p, ms in out["times"]},
-        bricks_total=int(out["bricks_total"]),
-        bricks_nonempty=int(out["bricks_nonempty"]),
-        key_bits=int(out["key_bits"]),
+        phases=dict(out.times),
+        bricks_total=out.bricks_total,
+        bricks_nonempty=out.bricks_nonempty,
+        key_bits=out.key_bits,
         mode=mode,
         backend=volume.backend,
         shape=name,
     )
-    core = out["tree"]
+    core = out.tree
     bricks = BrickSet(
         core.brick_ids(),
         volume.brick_dims,
