@@ -2,12 +2,12 @@
 # Runs on the GPU machine (the library's device tool): builds both backends for sm_90, then
 # the steps named in STEPS (default "tests engine"):
 #   tests    the gpu-marked tests under PYTEST_PATHS (default tests; PYTEST_ARGS adds arguments)
-#   engine   python -m engine.bench_engine on BENCH_BACKENDS (default "cuda cpu")
+#   engine   python -m benchmarks.engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
 #   benchtune bench-gpu again under the environment assignments in TUNE_ENV (e.g.
 #            "BVH_CUDA_BVH_BLOCKS=2") with TUNE_ARGS (default --sizes 1024), JSON to $OUT/bench_gpu_tune.json
-#   pathchoice python -m engine.bench_path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
-#   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over engine.profile_kernels, to $OUT/ncu.txt
+#   pathchoice python -m benchmarks.path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
+#   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over benchmarks.profile_kernels, to $OUT/ncu.txt
 #   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,
 #            default 330, and at most what CALL_BUDGET_S, default 590, leaves; an interrupted run
 #            keeps its rows), tarred to $OUT/report.tar.gz
@@ -35,7 +35,7 @@ echo "gpu tests rc=$?"; grep -E "^(FAILED|ERROR)|cpu vs cuda|paper mode" "$OUT/p
 fi
 if [[ $steps == *" engine "* ]]; then
 for b in ${BENCH_BACKENDS:-cuda cpu}; do
-  python3 -m engine.bench_engine --backend "$b" --source "${BENCH_SOURCE:-standin}" --sizes ${BENCH_SIZES:-256 512} --image ${BENCH_IMAGE:-512} \
+  python3 -m benchmarks.engine --backend "$b" --source "${BENCH_SOURCE:-standin}" --sizes ${BENCH_SIZES:-256 512} --image ${BENCH_IMAGE:-512} \
     --out "$OUT/bench_engine_$b.json" > "$OUT/bench_$b.log" 2>&1
   echo "== bench $b rc=$?"; tail -12 "$OUT/bench_$b.log"
 done
@@ -50,13 +50,13 @@ if [[ $steps == *" benchtune "* ]]; then
   grep -E "render:|shape (binary|merged|merged-wide8|cost-wide8):" "$OUT/bench_gpu_tune.log" | cut -c1-200
 fi
 if [[ $steps == *" pathchoice "* ]]; then
-  python3 -m engine.bench_path_choice --backend cuda ${PATH_CHOICE_ARGS:---sizes 256 512 --image 1024} \
+  python3 -m benchmarks.path_choice --backend cuda ${PATH_CHOICE_ARGS:---sizes 256 512 --image 1024} \
     --out "$OUT/path_choice_cuda.json" > "$OUT/path_choice.log" 2>&1
   echo "== path choice rc=$?"; grep -A3 "ms per naive sample" "$OUT/path_choice.log"; tail -3 "$OUT/path_choice.log"
 fi
 if [[ $steps == *" profile "* ]]; then
   ncu --kernel-name-base demangled --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \
-    --section LaunchStats --section Occupancy --section WarpStateStats python3 -m engine.profile_kernels --size "${PROFILE_SIZE:-1024}" > "$OUT/ncu.txt" 2>&1
+    --section LaunchStats --section Occupancy --section WarpStateStats python3 -m benchmarks.profile_kernels --size "${PROFILE_SIZE:-1024}" > "$OUT/ncu.txt" 2>&1
   echo "== profile rc=$?"
   grep -E "byte_runs_kernel|PixelRenderer|Duration|DRAM Throughput|Memory Throughput|Compute \(SM\) Throughput|Registers Per|Achieved Occupancy|L1/TEX Hit|L2 Hit" \
     "$OUT/ncu.txt" | cut -c1-150 | head -40

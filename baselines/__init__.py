@@ -20,5 +20,4 @@ Modules:
 - ``obvhs``: builds and runs the ``obvhs_bvh`` Rust crate (``baselines/obvhs_bvh``) and
   imports its Bvh2 as an ``engine.Tree``;
 - ``embree_sah``: Embree's own SAH BVH (``rtcBuildBVH``), imported as an ``engine.Tree``;
-- ``bench_builders``: the builder benchmark (``python -m baselines.bench_builders``).
 """

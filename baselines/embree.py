@@ -36,7 +36,7 @@ two idle cores: 1.76x faster, CPU time 1.97x wall time). The numpy work between 
 GIL, so more threads stop helping: on a 16-core H200 host, 1 / 2 / 4 / 8 / 16 threads
 enumerated 1024^2 rays over 12k bricks in 2416 / 1174 / 785 / 1242 / 2095 ms (measured with
 the earlier float64 stepping, about twice slower on one thread than this one). The default is
-therefore ``min(cores, DEFAULT_MAX_THREADS)``; ``baselines.bench_builders`` measures it.
+therefore ``min(cores, DEFAULT_MAX_THREADS)``; ``benchmarks.builders`` measures it.
 """
 
 from __future__ import annotations

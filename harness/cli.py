@@ -15,7 +15,7 @@ import sys
 COMMAND_MODULES = (
     "harness.demo",
     "harness.run_cli",
-    "harness.bench_gpu",
+    "benchmarks.gpu",
     "datasets_gen.cli",
 )
 

@@ -1,10 +1,10 @@
-"""The path-choice benchmark's model fit and held-out choice (engine.bench_path_choice), on
+"""The path-choice benchmark's model fit and held-out choice (benchmarks.path_choice), on
 synthetic rows whose times follow known weights: no renders, nothing timed."""
 
 import numpy as np
 import pytest
 
-from engine import bench_path_choice as bpc
+from benchmarks import path_choice as bpc
 
 TRUE = {2: (0.6, 1.5, 0.0, 0.0), 8: (0.9, 10.0, 0.3, 0.0)}
 

@@ -125,8 +125,8 @@ def test_available_builders_start_with_naive_and_lbvh():
 
 
 def test_bench_script_quick(tmp_path, monkeypatch):
-    """harness.bench_error_sweep --quick writes every output file."""
-    from harness import bench_error_sweep
+    """benchmarks.error_sweep --quick writes every output file."""
+    from benchmarks import error_sweep as bench_error_sweep
 
     monkeypatch.setenv("BVHBENCH_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "accuracy"

@@ -35,7 +35,7 @@ def test_every_section_is_written(bench_result):
         assert row["dense"]["bricks_nonempty"] == row["bricks_total"]
     assert bench_result["rows"][0]["render"]["brick_size_16"]["bvh_ms"] > 0
     assert "render" in bench_result["rows"][0]["dense"]
-    from harness.bench_gpu import SHAPES
+    from benchmarks.gpu import SHAPES
 
     for row in bench_result["rows"]:
         assert set(row["shapes"]) == set(SHAPES)
@@ -49,7 +49,7 @@ def test_every_section_is_written(bench_result):
 
 
 def test_grid_rows_are_written(bench_result):
-    from harness.bench_gpu import GRID_RADII
+    from benchmarks.gpu import GRID_RADII
 
     for row in bench_result["rows"]:
         assert len(row["grids"]) == len(GRID_RADII) and "grid-dda" in row["grids"]
@@ -62,7 +62,7 @@ def test_grid_rows_are_written(bench_result):
 
 
 def test_ploc_rows_are_written(bench_result):
-    from harness.bench_gpu import PLOC_RADII
+    from benchmarks.gpu import PLOC_RADII
 
     for row in bench_result["rows"]:
         assert set(row["ploc"]) == {f"ploc-r{r}" for r in PLOC_RADII}

@@ -26,7 +26,7 @@ def test_gitignore_lists_no_tracked_file():
 
 
 def test_profiled_kernel_names_exist():
-    doc = (ROOT / "engine" / "profile_kernels.py").read_text()
+    doc = (ROOT / "benchmarks" / "profile_kernels.py").read_text()
     names = re.search(r"--kernel-name regex:'([^']+)'", doc).group(1).split("|")
     sources = "".join(p.read_text() for p in (ROOT / "engine" / "src").glob("*.cu"))
     # a kernel's name may follow __global__ and its attributes on the next line (clang-format)

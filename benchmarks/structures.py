@@ -1,7 +1,7 @@
 """Benchmark (not a test): PLOC trees and cell grids against the LBVH on the quick suite's
 volumes, one backend.
 
-    python -m engine.bench_structures --backend cpu [--sizes 128 256] [--image 256] [--repeats 3]
+    python -m benchmarks.structures --backend cpu [--sizes 128 256] [--image 256] [--repeats 3]
 
 Per dataset and size, for naive marching, the LBVH (binary and merged-wide8, forced tree path),
 PLOC (radius 8 and 16, ordered traversal), the macrocell grid and distance fields: rebuild after
@@ -13,9 +13,10 @@ Timings on a shared machine are noisy: compare ratios of one run.
 from __future__ import annotations
 
 import argparse
-import statistics
 
 import numpy as np
+
+from benchmarks.common import median
 
 STRUCTURES = {
     "lbvh": dict(kind="lbvh"),
@@ -50,7 +51,7 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
     def render(accel, p="auto"):
         engine.render(volume, tfs[0], cam, accel, path=p)
         runs = [engine.render(volume, tfs[0], cam, accel, path=p) for _ in range(repeats)]
-        return runs[-1][0], runs[-1][1], statistics.median(i.ms for _, i in runs)
+        return runs[-1][0], runs[-1][1], median(i.ms for _, i in runs)
 
     naive_img, ni, naive_ms = render(None)
     rows = [
@@ -66,7 +67,7 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
     ]
     for name, spec in STRUCTURES.items():
         builds = [_build(volume, tfs[r % len(tfs)], spec) for r in range(1 + repeats)]
-        build_ms = statistics.median(info.total_ms for _, info in builds[1:])
+        build_ms = median(info.total_ms for _, info in builds[1:])
         accel = _build(volume, tfs[0], spec)[0]
         img, info, ms = render(accel, path[spec["kind"]])
         sah = accel.validate().sah_cost if isinstance(accel, engine.Tree) else None

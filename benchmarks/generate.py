@@ -9,8 +9,8 @@ With --device gpu the n-body deposit runs on the GPU (deposit_gpu.py): each size
 reports the simulation time, the deposit alone into GPU memory and the deposit written to the
 host file, the fixed-point unit and the slab split (warm-up compiles the kernel first).
 
-    python -m datasets_gen.bench_generate --sizes 256 1024
-    python -m datasets_gen.bench_generate --datasets nbody --device gpu --sizes 512 1024 2048 --skip-sparsity
+    python -m benchmarks.generate --sizes 256 1024
+    python -m benchmarks.generate --datasets nbody --device gpu --sizes 512 1024 2048 --skip-sparsity
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                 command = [
                     sys.executable,
                     "-m",
-                    "datasets_gen.bench_generate",
+                    "benchmarks.generate",
                     "--seed",
                     str(args.seed),
                     "--device",

@@ -1,7 +1,7 @@
 """Engine benchmark: per-phase build times and bricks/s at 256^3 and 512^3, and naive vs BVH
 render time of a 512x512 image, on one backend; prints a table and writes JSON.
 
-    python -m engine.bench_engine [--backend cpu|cuda] [--sizes 256 512] [--out FILE]
+    python -m benchmarks.engine [--backend cpu|cuda] [--sizes 256 512] [--out FILE]
                                   [--build-sizes 256 512 1024] [--threads 1 2]
 
 Memory-floor rows (all measured in the same run as their ceilings, once per thread count):
@@ -19,9 +19,6 @@ Timings: one warm-up, then the median of --repeats runs. Not a test: nothing is 
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -30,6 +27,8 @@ import numpy as np
 
 import engine
 from engine import ceilings
+from benchmarks.common import median
+from benchmarks.common import write_json
 from engine.scenes import clustered_standin
 
 
@@ -41,10 +40,6 @@ def nbody_volume(size: int, seed: int = 0):
     preset = presets.get("nbody", "sparse", dtype="uint8")
     arr = np.asarray(getattr(data, "array", data))
     return arr, engine.TransferFunction(preset.table, preset.domain)
-
-
-def _median(values):
-    return statistics.median(values) if values else float("nan")
 
 
 def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -> dict:
@@ -68,8 +63,8 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
             for _ in range(repeats):
                 tree, info = engine.build_lbvh(vol, tf, mode=mode, refit=refit, cache=False, leaves="brick")
                 runs.append(info)
-            phases = {p: _median([r.phases[p] for r in runs]) for p in engine.PHASES}
-            total = _median([r.total_ms for r in runs])
+            phases = {p: median([r.phases[p] for r in runs]) for p in engine.PHASES}
+            total = median([r.total_ms for r in runs])
             post = sum(v for k, v in phases.items() if k != "classify")
             n = runs[0].bricks_nonempty
             row["modes"][f"{mode}/{refit}"] = {
@@ -101,14 +96,14 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
             img, info = engine.render(vol, tf, cam, accel, path="bvh")
             times.append(info.ms)
         renders[name] = {
-            "ms": _median(times),
+            "ms": median(times),
             "samples": info.samples,
             "leaves": info.leaves,
             "nodes": info.nodes,
             "fetches": info.fetches,
             "per_ray": info.per_ray(),
             "path": info.path,
-            "samples_per_s": info.samples / (_median(times) / 1e3),
+            "samples_per_s": info.samples / (median(times) / 1e3),
         }
     renders["speedup_bvh_over_naive"] = renders["naive"]["ms"] / renders["bvh"]["ms"]
     renders["image"] = f"{image}x{image}"
@@ -129,14 +124,14 @@ def bench_shapes(vol, tf, cam, naive_ms: float, repeats: int) -> dict:
         builds = [engine.build_lbvh(vol, tf, mode="range", cache=False, **opts) for _ in range(repeats + 1)][1:]
         tree = builds[-1][0]
         entry = {
-            "build_ms": _median([i.total_ms for _, i in builds]),
-            "shape_ms": _median([i.phases["shape"] for _, i in builds]),
+            "build_ms": median([i.total_ms for _, i in builds]),
+            "shape_ms": median([i.phases["shape"] for _, i in builds]),
         }
         for path in ("bvh", "auto"):
             engine.render(vol, tf, cam, tree, path=path)
             runs = [engine.render(vol, tf, cam, tree, path=path)[1] for _ in range(repeats)]
             info = runs[-1]
-            entry[path] = {"ms": _median([r.ms for r in runs]), "path": info.path, "per_ray": info.per_ray()}
+            entry[path] = {"ms": median([r.ms for r in runs]), "path": info.path, "per_ray": info.per_ray()}
         entry["speedup_auto_over_naive"] = naive_ms / entry["auto"]["ms"] if entry["auto"]["ms"] > 0 else None
         out[name] = entry
     return out
@@ -145,7 +140,7 @@ def bench_shapes(vol, tf, cam, naive_ms: float, repeats: int) -> dict:
 def _timed(fn, repeats):
     """Median ms of fn() (which returns its own ms) after one warm-up."""
     fn()
-    return _median([fn() for _ in range(repeats)])
+    return median([fn() for _ in range(repeats)])
 
 
 def scaled_copies(arr: np.ndarray, tf):
@@ -187,13 +182,13 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
     engine.build_lbvh(vol, tf, mode="range", cache=False, leaves="brick")
     for _ in range(repeats):
         infos.append(engine.build_lbvh(vol, tf, mode="range", cache=False, leaves="brick")[1])
-    post = _median([sum(v for k, v in i.phases.items() if k != "classify") for i in infos])
+    post = median([sum(v for k, v in i.phases.items() if k != "classify") for i in infos])
     n = infos[0].bricks_nonempty
     row = {
         "bricks": n,
         "lbvh_post_classify_ms": post,
-        "lbvh_build_ms": _median([i.total_ms for i in infos]),
-        "sort_ms": _median([i.phases["sort"] for i in infos]),
+        "lbvh_build_ms": median([i.total_ms for i in infos]),
+        "sort_ms": median([i.phases["sort"] for i in infos]),
         "bare_sort_ms": ceilings.sort_pairs_ms(backend, max(n, 1)),
     }
     row["sort_over_bare"] = row["sort_ms"] / row["bare_sort_ms"]
@@ -211,7 +206,7 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
         try:
             from baselines.embree import EmbreeBrickScene
 
-            row["embree_commit_ms"] = _median(
+            row["embree_commit_ms"] = median(
                 [
                     EmbreeBrickScene.from_brick_set(bricks, vol.dims).timings_ms["commit"]
                     for _ in range(max(1, min(repeats, 3)))
@@ -379,20 +374,12 @@ def main(argv=None) -> int:
     for size in args.sizes:
         print(f"[bench] {args.backend} {size}^3 ({args.source}) ...", flush=True)
         rows.append(bench_size(size, args.backend, args.source, args.repeats, args.image))
-    result = {
-        "machine": {
-            "platform": platform.platform(),
-            "python": sys.version.split()[0],
-            **engine.device_info(args.backend),
-        },
-        "rows": rows,
-    }
+    result = {"rows": rows}
     if args.floor:
         most = engine.device_info(args.backend)["threads"] or 1
         threads = args.threads or (sorted({1, most}) if args.backend == "cpu" else [most])
         result["floor"] = floor_rows(args.sizes, args.build_sizes, args.backend, args.repeats, threads)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2))
+    write_json(args.out, "engine", result, backend=args.backend)
     print_table(rows)
     print_render_bound(rows)
     if args.floor:

@@ -1,6 +1,6 @@
 """Tree-shape benchmark (not a test): the CPU-proxy targets of the traversal work, in one run.
 
-    python -m engine.bench_shapes [--sizes 512 1024] [--image 256] [--time-sizes 128 256] [--repeats 5]
+    python -m benchmarks.shapes [--sizes 512 1024] [--image 256] [--time-sizes 128 256] [--repeats 5]
 
 1. Counters (the same on every backend): on the n-body volumes (sparse preset, range mode) at
    --sizes, from the axis view (0, 0, 0) and the rotated view (20, 30, 0), every named tree

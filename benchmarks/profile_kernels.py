@@ -2,7 +2,7 @@
 vote and paper classification, a range build, naive and BVH renders of the n-body volume.
 
     ncu --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \
-        python -m engine.profile_kernels --size 1024 --image 2160
+        python -m benchmarks.profile_kernels --size 1024 --image 2160
 
 Not a benchmark (no repeats, no timing printed beyond the engine's own): see `bvhbench bench-gpu`.
 """

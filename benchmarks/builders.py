@@ -1,6 +1,6 @@
 """Benchmark every builder over the same brick sets: build time, tree statistics, render time, equality.
 
-    python -m baselines.bench_builders --sizes 256 512 --json reports/latest/builders.json
+    python -m benchmarks.builders --sizes 256 512 --json reports/latest/builders.json
 
 For each volume size of the dataset (default n-body, uint8, from the ``datasets_gen`` cache)
 and its transfer-function preset (default ``sparse``), every registered builder is built ``--repeats`` times
@@ -18,9 +18,6 @@ exactly (overlapping siblings) is reported with its build numbers and the reason
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -30,6 +27,7 @@ import numpy as np
 from baselines import obvhs, registry
 from baselines.embree import EmbreeBrickScene, core_count
 from baselines.render_build import render_build
+from benchmarks.common import median, write_json
 
 
 def load_volume(dataset: str, size: int, seed: int, cache_dir: Path | None) -> np.ndarray:
@@ -48,23 +46,19 @@ def preset_tf(dataset: str, preset: str):
     return engine.TransferFunction(p.table, p.domain)
 
 
-def _median(values):
-    return float(statistics.median(values)) if values else None
-
-
 def time_builds(name, volume, tf, mode, repeats):
     """Warm-up build, then ``repeats`` builds; returns the last result and median phase timings."""
     registry.build(name, volume, tf, mode=mode)
     runs = [registry.build(name, volume, tf, mode=mode) for _ in range(repeats)]
-    phases = {p: _median([r.timings_ms[p] for r in runs]) for p in runs[-1].timings_ms}
-    return runs[-1], phases, _median([r.build_ms for r in runs])
+    phases = {p: median([r.timings_ms[p] for r in runs]) for p in runs[-1].timings_ms}
+    return runs[-1], phases, median([r.build_ms for r in runs])
 
 
 def time_renders(result, volume, tf, camera, repeats, step):
     """Warm-up render, then ``repeats`` renders; returns the image and median times."""
     image, info = render_build(result, volume, tf, camera, step=step)
     infos = [render_build(result, volume, tf, camera, step=step)[1] for _ in range(repeats)]
-    out = {k: _median([i[k] for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
+    out = {k: median([i[k] for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
     out.update({k: info[k] for k in ("path", "samples", "nodes", "leaves", "rays_hit")})
     return image, out
 
@@ -80,7 +74,7 @@ def embree_thread_scaling(scene: EmbreeBrickScene, rays: dict, repeats: int) -> 
             start = time.perf_counter()
             scene.sequences(rays["entry"], rays["dir"], rays["length"], threads=threads)
             times.append((time.perf_counter() - start) * 1e3)
-        scaling[str(threads)] = _median(times)
+        scaling[str(threads)] = median(times)
     return scaling
 
 
@@ -243,21 +237,6 @@ def summary(rows) -> str:
     return "\n".join(out)
 
 
-def machine_info() -> dict:
-    """Host description for the JSON."""
-    import engine
-
-    info = {
-        "python": sys.version.split()[0],
-        "platform": platform.platform(),
-        "cores": core_count(),
-        "processor": platform.processor(),
-    }
-    for backend in engine.available_backends():
-        info[f"device_{backend}"] = engine.device_info(backend)
-    return info
-
-
 def main(argv=None) -> int:
     """Command-line entry point."""
     import engine
@@ -294,12 +273,9 @@ def main(argv=None) -> int:
     print()
     print(summary(rows))
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
-            json.dumps(
-                {"machine": machine_info(), "args": {k: str(v) for k, v in vars(args).items()}, "rows": rows}, indent=1
-            )
-        )
+        devices = {b: engine.device_info(b) for b in engine.available_backends()}
+        payload = {"devices": devices, "cores": core_count(), "args": {k: str(v) for k, v in vars(args).items()}}
+        write_json(args.json, "builders", {**payload, "rows": rows}, indent=1)
         print(f"wrote {args.json}")
     return 0
 

@@ -1,7 +1,7 @@
 """Path-choice benchmark: fits the render cost model of engine/include/bvh/path_cost.h and checks
 the automatic choice between naive marching and tree traversal.
 
-    python -m engine.bench_path_choice [--backend cpu|cuda] [--sizes 128 256] [--image 256] [--out FILE]
+    python -m benchmarks.path_choice [--backend cpu|cuda] [--sizes 128 256] [--image 256] [--out FILE]
 
 On n-body and aneurism-like volumes under the sparse, narrow and dense presets, from three
 views, it renders naive, and with every tree shape forced and automatic. A least-squares fit

@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import json
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common import median as _median
 from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
 
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
@@ -89,10 +89,6 @@ class Log:
 
     def __call__(self, message: str) -> None:
         print(f"[{time.perf_counter() - self.t0:7.1f} s] {message}", flush=True)
-
-
-def _median(values):
-    return float(statistics.median(values)) if values else float("nan")
 
 
 def _tf(preset):

@@ -1,5 +1,5 @@
 """Accuracy benchmark: the full run-time-against-error sweep and the stability table, written under
-reports/accuracy/ (``python -m harness.bench_error_sweep``).
+reports/accuracy/ (``python -m benchmarks.error_sweep``).
 
 Writes, in ``--out`` (default reports/accuracy):
 
@@ -21,8 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -30,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from benchmarks.common import write_json
 from harness.accuracy_figures import plot_runtime_vs_error
 from harness.error_sweep import (
     BRICK_SIZES,
@@ -138,21 +137,9 @@ def pareto_markdown(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _commit():
-    root = Path(__file__).resolve().parent.parent
-    try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
-        dirty = bool(
-            subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True, text=True).stdout.strip()
-        )
-        return sha, dirty
-    except OSError:
-        return None, None
-
-
 def main(argv=None) -> int:
     """Runs the sweep and the stress suite; writes the files listed in the module docstring."""
-    p = argparse.ArgumentParser(prog="python -m harness.bench_error_sweep", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m benchmarks.error_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--datasets", default="nbody,aneurism", help="comma-separated datasets_gen names")
     p.add_argument("--size", type=int, default=64, help="volume edge in voxels (default 64)")
     p.add_argument("--image", type=int, default=96, help="image edge in pixels (default 96)")
@@ -208,7 +195,6 @@ def main(argv=None) -> int:
             "passed": sum(r.passed for r in results),
             "failed": [r.case for r in results if not r.passed],
         }
-    sha, dirty = _commit()
     meta = {
         "config": {k: v for k, v in vars(config).items()},
         "datasets": args.datasets,
@@ -217,17 +203,10 @@ def main(argv=None) -> int:
         "rotation": ROTATION,
         "rows": len(rows),
         "seconds": time.perf_counter() - start,
-        "machine": {
-            "platform": platform.platform(),
-            "python": sys.version.split()[0],
-            "cpu": engine.device_info("cpu"),
-            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
-        },
-        "commit": sha,
-        "dirty": dirty,
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
         "stress": stress_summary,
     }
-    (args.out / "meta.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    write_json(args.out / "meta.json", "error_sweep", meta, backend="cpu", indent=1)
     print(f"wrote {args.out}/ ({len(rows)} sweep rows) in {time.perf_counter() - start:.0f} s")
     return 0
 

@@ -10,7 +10,7 @@ OpenMP sort then opened nested teams. Three fresh processes each time `builds` r
 - `nesting on`: read from the cache, then libgomp's max-active-levels set to 8 by hand.
 
 It prints the medians and the ratios against `cached` (1.0 everywhere when nothing leaks into
-the measurement). Run: `python -m harness.bench_thread_pools [--size 128] [--builds 30]`.
+the measurement). Run: `python -m benchmarks.thread_pools [--size 128] [--builds 30]`.
 
 Measured on the shared two-core machine (load 4-7 from other jobs), n-body 128^3: before the
 fix the sort phase was 0.085 ms generated / 0.077 ms nesting on / 0.020 ms cached (4.3x, 3.9x;
@@ -29,6 +29,8 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+
+from benchmarks.common import median
 
 PHASES = ("compact", "morton", "sort", "split", "refit")
 
@@ -64,8 +66,6 @@ def run_child(how: str, size: int, builds: int, cache_dir: str) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """Measures the three processes and prints their phase medians and ratios against the cached one."""
-    import numpy as np
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=128, help="n-body volume edge (default 128)")
     parser.add_argument("--builds", type=int, default=30, help="range builds per process (default 30)")
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         results = {
             how: run_child(how, args.size, args.builds, cache_dir) for how in ("generated", "cached", "nesting on")
         }
-    medians = {how: {p: float(np.median([b[p] for b in r["phases"]])) for p in PHASES} for how, r in results.items()}
+    medians = {how: {p: median(b[p] for b in r["phases"]) for p in PHASES} for how, r in results.items()}
     print(f"n-body {args.size}^3, range builds, median ms per phase over {args.builds - 3} builds (3 discarded)")
     print(f"{'process':<12} {'numba layer':<12} " + " ".join(f"{p:>9}" for p in PHASES))
     for how, m in medians.items():

@@ -1,0 +1,77 @@
+"""What every benchmark shares: the median/IQR of repeats, the machine record and the JSON envelope
+(the format is described in the package docstring, `benchmarks/__init__.py`)."""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = 1  # the envelope's version; files written before it have no "format" key
+
+
+def median(values) -> float:
+    """The median of `values` as a float, NaN for none."""
+    values = list(values)
+    return float(statistics.median(values)) if values else float("nan")
+
+
+def median_iqr(values) -> tuple[float, float]:
+    """(median, interquartile range) of `values` as floats, (NaN, NaN) for none."""
+    values = list(values)
+    if not values:
+        return float("nan"), float("nan")
+    q1, q3 = np.percentile(values, [25, 75])
+    return median(values), float(q3 - q1)
+
+
+def machine_record(backend: str | None = None) -> dict:
+    """The machine a benchmark ran on: the results store's machine fields (host, CPU, threads, GPU, driver,
+    machine_id), the platform string and, for `backend`, the engine's `device_info` (backend, device,
+    threads), the keys the engine benchmarks wrote before the envelope."""
+    import engine
+    from harness.machine_info import machine_info
+
+    record = {**machine_info(), "platform": platform.platform(), "python": sys.version.split()[0]}
+    if backend is not None:
+        record.update(engine.device_info(backend))
+    return record
+
+
+def envelope(bench: str, payload: dict, backend: str | None = None, argv: list[str] | None = None) -> dict:
+    """The JSON envelope of one benchmark run: `bench`, `format`, `command`, `machine`, `commit`, `dirty`,
+    then the benchmark's own keys (`payload`, which must not reuse those names)."""
+    from harness.machine_info import commit_info
+
+    clash = sorted(set(payload) & {"bench", "format", "command", "machine", "commit", "dirty"})
+    if clash:
+        raise ValueError(f"payload keys {clash} are the envelope's")
+    return {
+        "bench": bench,
+        "format": FORMAT,
+        "command": " ".join(sys.argv if argv is None else argv),
+        "machine": machine_record(backend),
+        **commit_info(),
+        **payload,
+    }
+
+
+def write_json(path, bench: str, payload: dict, backend: str | None = None, indent: int = 2) -> Path:
+    """Writes `envelope(bench, payload, backend)` to `path` (parents created); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(envelope(bench, payload, backend), indent=indent, default=_jsonable) + "\n")
+    return path
+
+
+def _jsonable(value):
+    """numpy scalars and arrays, paths and other objects as JSON values."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
