@@ -34,7 +34,7 @@ def machine_record(backend: str | None = None) -> dict:
     machine_id), the platform string and, for `backend`, the engine's `device_info` (backend, device,
     threads), the keys the engine benchmarks wrote before the envelope."""
     import engine
-    from harness.machine_info import machine_info
+    from harness.run.machine_info import machine_info
 
     record = {**machine_info(), "platform": platform.platform(), "python": sys.version.split()[0]}
     if backend is not None:
@@ -45,7 +45,7 @@ def machine_record(backend: str | None = None) -> dict:
 def envelope(bench: str, payload: dict, backend: str | None = None, argv: list[str] | None = None) -> dict:
     """The JSON envelope of one benchmark run: `bench`, `format`, `command`, `machine`, `commit`, `dirty`,
     then the benchmark's own keys (`payload`, which must not reuse those names)."""
-    from harness.machine_info import commit_info
+    from harness.run.machine_info import commit_info
 
     clash = sorted(set(payload) & {"bench", "format", "command", "machine", "commit", "dirty"})
     if clash:

@@ -27,7 +27,7 @@ from engine import PHASES
 from harness import report_figures, report_stats
 from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
 from harness.report_html import to_html
-from harness.results_store import STATUS_OK, latest_rows, read_results
+from harness.run.results_store import STATUS_OK, latest_rows, read_results
 
 LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
 TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
@@ -75,7 +75,7 @@ MACHINE_COLUMNS = (
     "python",
     "gpu_device",
     "cpu_workers_on_host",
-)  # the last two: cluster rows only (harness.cluster)
+)  # the last two: cluster rows only (harness.run.cluster)
 SECTIONS = (
     ("Headline", "headline"),
     ("Run", "run"),

@@ -12,7 +12,7 @@ import math
 
 import pandas as pd
 
-from harness.timing import STOP_SPREAD
+from harness.run.timing import STOP_SPREAD
 
 BIMODAL_FACTOR = 5.0
 BIMODAL_FLOOR_MS = 0.005  # repeats below this (a skipped phase, a cached tree) are left out of max/min

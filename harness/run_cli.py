@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from harness.cli_types import backend_problem, float_between, int_at_least
-from harness.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
+from harness.run.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
 
 DEFAULT_OUT = Path("reports/latest")
 
@@ -115,8 +115,8 @@ def register(subparsers) -> None:
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
     from harness.report import write_report
-    from harness.runner import run_suite
-    from harness.suite import load_suite
+    from harness.run.runner import run_suite
+    from harness.run.suite import load_suite
 
     problem = backend_problem(args.backends)
     if problem:
@@ -139,7 +139,7 @@ def run_command(args) -> int:
     print(f"suite {suite.name}: {suite.description}")
     try:
         if args.cluster:
-            from harness.cluster import ClusterError, run_suite_on_cluster
+            from harness.run.cluster import ClusterError, run_suite_on_cluster
 
             try:
                 summary = run_suite_on_cluster(
@@ -191,7 +191,7 @@ def run_command(args) -> int:
             "interrupted: the finished configurations are stored; run the same command again to resume", file=sys.stderr
         )
         return 130
-    from harness.results_store import ResultsStore
+    from harness.run.results_store import ResultsStore
 
     if not ResultsStore(args.out).exists():
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
@@ -223,7 +223,7 @@ def report_command(args) -> int:
 
 def compare_command(args) -> int:
     """Prints the SAME/FASTER/SLOWER table of B against A; with --fail-on-regression exit 1 if any is SLOWER."""
-    from harness.compare import SLOWER, compare_paths
+    from harness.run.compare import SLOWER, compare_paths
 
     try:
         table, text = compare_paths(args.a, args.b, args.metric, args.factor, args.alpha)

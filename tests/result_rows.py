@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from harness.suite import BuilderSpec, Configuration
+from harness.run.suite import BuilderSpec, Configuration
 
 
 def config(

@@ -11,12 +11,12 @@ import sys
 
 import pytest
 
-from harness import cluster
+from harness.run import cluster
 from harness.cli import main as cli_main
 from harness.report import shared_cpu_rows
-from harness.results_store import read_results
-from harness.runner import error_scene, gallery_scene, run_suite
-from harness.suite import parse_suite
+from harness.run.results_store import read_results
+from harness.run.runner import error_scene, gallery_scene, run_suite
+from harness.run.suite import parse_suite
 
 SUITE = """
 name = "cluster"

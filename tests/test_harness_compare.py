@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from harness.cli import main as cli_main
-from harness.compare import FASTER, SAME, SLOWER, compare_results, format_comparison, smallest_p, summary_line, verdict
-from harness.results_store import ResultsStore
+from harness.run.compare import FASTER, SAME, SLOWER, compare_results, format_comparison, smallest_p, summary_line, verdict
+from harness.run.results_store import ResultsStore
 from tests.result_rows import config, frame, rows_of
 
 BUILDERS = [

@@ -15,12 +15,12 @@ import pytest
 
 import engine
 from datasets_gen import cache
-from harness import runner as runner_module
+from harness.run import runner as runner_module
 from harness.cli import main as cli_main
 from harness.report import SECTIONS, write_report
-from harness.results_store import ResultsStore, read_results
-from harness.runner import run_suite
-from harness.suite import parse_suite
+from harness.run.results_store import ResultsStore, read_results
+from harness.run.runner import run_suite
+from harness.run.suite import parse_suite
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -151,7 +151,7 @@ def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_r
     pytest.importorskip("harness.accuracy_figures", reason="the accuracy work's figure module is not here")
     error_sweep = pytest.importorskip("harness.error_sweep", reason="the accuracy work's sweep module is not here")
     from harness.report import _accuracy_rows, config_summary
-    from harness.results_store import latest_rows
+    from harness.run.results_store import latest_rows
 
     found = sections((tiny_report / "index.html").read_text())
     assert "<img " in found["runtime-error"] and "No accuracy-sweep results were given" in found["runtime-error"]

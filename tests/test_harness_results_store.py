@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from harness.results_store import ResultsStore, latest_rows, read_results
+from harness.run.results_store import ResultsStore, latest_rows, read_results
 
 
 def row(key, run, repeat, frame_ms, commit="c1", machine="m1", status="ok", at="2026-01-01T00:00:00"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness.suite import Configuration, load_suite, parse_suite, suite_path, sweep_rotations
+from harness.run.suite import Configuration, load_suite, parse_suite, suite_path, sweep_rotations
 
 BASE = """
 name = "t"

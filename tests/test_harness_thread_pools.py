@@ -100,8 +100,8 @@ def test_runner_generates_volumes_outside_the_measuring_process(tmp_path):
     output = _run_child(f"""
         import os, sys
         os.environ["BVHBENCH_CACHE"] = {str(tmp_path / "cache")!r}
-        from harness.runner import run_suite
-        from harness.suite import parse_suite
+        from harness.run.runner import run_suite
+        from harness.run.suite import parse_suite
         suite = parse_suite({ISOLATION_SUITE!r})
         summary = run_suite(suite, {str(tmp_path / "out")!r}, progress=False, log=print, backends=["cpu"])
         assert summary.measured == 1, summary

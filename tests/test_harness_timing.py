@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from harness.timing import (
+from harness.run.timing import (
     STOP_MAX_REPEATS,
     STOP_SPREAD,
     STOP_TIME_CAP,

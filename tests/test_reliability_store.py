@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.results_store import CorruptResultsError, ResultsStore, read_results
+from harness.run.results_store import CorruptResultsError, ResultsStore, read_results
 from tests.test_harness_results_store import row
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,7 +29,7 @@ def filled_store(path: Path, parts: int = 3, per_part: int = 4) -> ResultsStore:
 # The compaction is killed (os._exit, no cleanup) at the n-th call of os.replace or Path.unlink.
 CRASH = """
 import os, sys, pathlib
-from harness.results_store import ResultsStore
+from harness.run.results_store import ResultsStore
 target, when = sys.argv[1], int(sys.argv[2])
 calls = {"n": 0}
 def crash_after(original):

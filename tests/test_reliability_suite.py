@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from datasets_gen import cache
-from harness.suite import SuiteError, parse_suite
+from harness.run.suite import SuiteError, parse_suite
 
 ROOT = Path(__file__).resolve().parent.parent
 GOOD = """name = "t"

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from harness.results_store import STATUS_OK, latest_rows, read_results
+from harness.run.results_store import STATUS_OK, latest_rows, read_results
 
 SAME, FASTER, SLOWER = "SAME", "FASTER", "SLOWER"
 METRICS = ("frame_ms", "build_ms", "render_ms")

@@ -1,7 +1,7 @@
 """Benchmark suites: TOML files of named axes, expanded into the list of configurations to measure.
 
 A suite file has a top-level ``name`` and ``description``, a ``[timing]`` table (see
-``harness.timing.TimingPolicy``), a ``[report]`` table, an optional ``[accuracy]`` table (error
+``harness.run.timing.TimingPolicy``), a ``[report]`` table, an optional ``[accuracy]`` table (error
 against the float64 reference, see ACCURACY_KEYS), an ``[axes]`` table of default axis
 values and one or more ``[[group]]`` tables that override axes. Each group expands to the
 cross product of its axes; the suite is the union of its groups (duplicates removed, order
@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import engine
-from harness.timing import TimingPolicy
+from harness.run.timing import TimingPolicy
 
-SUITES_DIR = Path(__file__).resolve().parent / "suites"
+SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"  # harness/suites
 AXES = (
     "dataset",
     "size",

@@ -9,7 +9,7 @@ once untimed. A measured frame is what the paper times per transfer-function cha
 builder's build (``build_ms``, the phases in ``phase_*_ms``) plus one render (``render_ms``; for
 Embree also its brick enumeration, ``enumerate_ms``); ``frame_ms`` is their sum. Every repeat's
 image is compared with the reference bit for bit. The configurations of one view (every builder
-and mode) are measured interleaved, one frame of each per round (harness.timing.measure_interleaved).
+and mode) are measured interleaved, one frame of each per round (harness.run.timing.measure_interleaved).
 
 Rows are flushed to the results store at least every ``FLUSH_SECONDS`` and when the run ends
 or is interrupted, so an interrupted run resumes where it stopped; configurations measured
@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from harness.image_compare import compare_images, save_difference_png, save_render_png
-from harness.machine_info import commit_info, machine_info
-from harness.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
-from harness.suite import Configuration, Suite
-from harness.timing import measure_interleaved
+from harness.run.machine_info import commit_info, machine_info
+from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
+from harness.run.suite import Configuration, Suite
+from harness.run.timing import measure_interleaved
 
 FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = (

@@ -34,9 +34,9 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness.machine_info import NOT_AVAILABLE, _nvidia_smi, commit_info, machine_info
-from harness.runner import Runner, RunSummary, _Flusher, _group, error_scene, gallery_scene, new_run_id
-from harness.suite import Configuration, Suite
+from harness.run.machine_info import NOT_AVAILABLE, _nvidia_smi, commit_info, machine_info
+from harness.run.runner import Runner, RunSummary, _Flusher, _group, error_scene, gallery_scene, new_run_id
+from harness.run.suite import Configuration, Suite
 
 LOCAL_PREFIX = "local:"
 CONNECT_TIMEOUT_S = 10.0
