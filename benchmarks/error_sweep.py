@@ -5,7 +5,7 @@ Writes, in ``--out`` (default reports/accuracy):
 
 - ``error_sweep.json`` / ``error_sweep.csv``: the rows of ``harness.error_sweep.run_sweep``
   (every dataset x builder x brick size x mode x step x ert; Pareto front marked);
-- ``runtime_vs_error.png``: ``harness.accuracy_figures.plot_runtime_vs_error`` of those rows;
+- ``runtime_vs_error.png``: ``harness.report.accuracy_figures.plot_runtime_vs_error`` of those rows;
 - ``pareto.md``: the Pareto-optimal points per dataset;
 - ``errors_per_step.json`` / ``.md``: naive error against the reference per step (ert off), and
   the reference's own self-convergence (reference at 2h against h);
@@ -29,7 +29,7 @@ import numpy as np
 
 import engine
 from benchmarks.common import write_json
-from harness.accuracy_figures import plot_runtime_vs_error
+from harness.report.accuracy_figures import plot_runtime_vs_error
 from harness.error_sweep import (
     BRICK_SIZES,
     ERTS,

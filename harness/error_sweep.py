@@ -11,7 +11,7 @@ slow (``frame_ms``) and at most as wrong (``rmse``), one of them strictly (Paret
 e.g. Kung, Luccio, Preparata, "On finding the maxima of a set of vectors", JACM 22(4), 1975).
 
 Rows are plain dicts (``ROW_FIELDS``); ``write_rows`` stores them as JSON and CSV and
-``harness.accuracy_figures.plot_runtime_vs_error`` draws them.
+``harness.report.accuracy_figures.plot_runtime_vs_error`` draws them.
 """
 
 from __future__ import annotations

@@ -114,7 +114,7 @@ def register(subparsers) -> None:
 
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
-    from harness.report import write_report
+    from harness.report.writer import write_report
     from harness.run.runner import run_suite
     from harness.run.suite import load_suite
 
@@ -209,7 +209,7 @@ def run_command(args) -> int:
 
 def report_command(args) -> int:
     """Writes index.html and report.md for stored results."""
-    from harness.report import write_report
+    from harness.report.writer import write_report
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:

@@ -36,7 +36,7 @@ def test_envelope_keys_and_machine(tmp_path):
 def test_report_reads_old_and_new_meta(tmp_path):
     """The report's accuracy origin line reads reports/accuracy/meta.json (before the envelope) and an
     envelope written now."""
-    from harness.report import _origin_of
+    from harness.report.writer import _origin_of
 
     old = _origin_of(ROOT / "reports" / "accuracy" / "error_sweep.json")
     assert "commit " in old and "unknown device" not in old and "unknown platform" not in old

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import engine
-from harness.accuracy_figures import plot_runtime_vs_error
+from harness.report.accuracy_figures import plot_runtime_vs_error
 from harness.error_sweep import (
     ROW_FIELDS,
     SweepConfig,

@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 from harness.cli import main as cli_main
-from harness.run.compare import FASTER, SAME, SLOWER, compare_results, format_comparison, smallest_p, summary_line, verdict
+from harness.run.compare import (
+    FASTER,
+    SAME,
+    SLOWER,
+    compare_results,
+    format_comparison,
+    smallest_p,
+    summary_line,
+    verdict,
+)
 from harness.run.results_store import ResultsStore
 from tests.result_rows import config, frame, rows_of
 

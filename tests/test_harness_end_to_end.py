@@ -17,7 +17,7 @@ import engine
 from datasets_gen import cache
 from harness.run import runner as runner_module
 from harness.cli import main as cli_main
-from harness.report import SECTIONS, write_report
+from harness.report.writer import SECTIONS, write_report
 from harness.run.results_store import ResultsStore, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
@@ -148,9 +148,9 @@ def test_tiny_report_has_every_section(tiny_report):
 
 
 def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_report, tmp_path):
-    pytest.importorskip("harness.accuracy_figures", reason="the accuracy work's figure module is not here")
+    pytest.importorskip("harness.report.accuracy_figures", reason="the accuracy work's figure module is not here")
     error_sweep = pytest.importorskip("harness.error_sweep", reason="the accuracy work's sweep module is not here")
-    from harness.report import _accuracy_rows, config_summary
+    from harness.report.writer import _accuracy_rows, config_summary
     from harness.run.results_store import latest_rows
 
     found = sections((tiny_report / "index.html").read_text())

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from harness.report import build_document, config_summary, scene_summary
-from harness.report_document import Table, to_markdown
-from harness.report_stats import bimodal_timings, flags, max_over_min
+from harness.report.writer import build_document, config_summary, scene_summary
+from harness.report.document import Table, to_markdown
+from harness.report.stats import bimodal_timings, flags, max_over_min
 from tests.result_rows import config, frame, rows_of
 
 
@@ -83,7 +83,7 @@ def test_timing_section_lists_median_iqr_min_repeats_and_the_bimodal_configurati
 
 
 def test_headline_names_the_winner_its_margins_and_the_equality_line(tmp_path):
-    from harness.report import equality_line, headline_winners
+    from harness.report.writer import equality_line, headline_winners
 
     naive = rows_of(config("naive", None), [30.0, 30.0, 30.0])
     lbvh = rows_of(config("lbvh", "range"), [10.0, 10.0, 10.0])

@@ -3,8 +3,8 @@ per-ray counters and each row's frame against the fastest exact structure (synth
 
 from __future__ import annotations
 
-from harness.report import build_document
-from harness.report_document import Table
+from harness.report.writer import build_document
+from harness.report.document import Table
 from tests.result_rows import config, frame, rows_of
 
 RAYS = 100

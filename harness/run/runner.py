@@ -121,7 +121,7 @@ def _tree_rows(result) -> dict:
 
 def _save_tree(result, path: Path) -> Path | None:
     """Writes the brick boxes and, for tree builders, node boxes, node depths and each brick's position in
-    leaf order as .npz (the input of harness.leaves_view); None if the build has no bricks."""
+    leaf order as .npz (the input of harness.report.leaves_view); None if the build has no bricks."""
     import engine
 
     if result.bricks is None:

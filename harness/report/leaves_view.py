@@ -1,7 +1,7 @@
 """The 3-D view of a build: non-empty bricks (coloured by their order in the tree's leaves) and the boxes of
 the tree's nodes at one depth, rendered off-screen with pyvista.
 
-Rendering runs in a child process (``python -m harness.leaves_view NPZ PNG``) with
+Rendering runs in a child process (``python -m harness.report.leaves_view NPZ PNG``) with
 ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow`` unless the caller set it, so a machine where VTK
 cannot open an off-screen context gives a reason, not a crash of the report. The .npz holds
 ``brick_lo``/``brick_hi`` (voxel-space boxes), ``dims`` and, for trees, ``node_lo``/``node_hi``/
@@ -44,7 +44,7 @@ def render_leaves_view(
     """Renders the view in a child process; returns (True, "") or (False, the reason it could not render)."""
     env = dict(os.environ)
     env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", EGL_WINDOW)
-    cmd = [sys.executable, "-m", "harness.leaves_view", str(npz_path), str(png_path), "--title", title]
+    cmd = [sys.executable, "-m", "harness.report.leaves_view", str(npz_path), str(png_path), "--title", title]
     try:
         proc = subprocess.run(
             cmd,
@@ -52,7 +52,7 @@ def render_leaves_view(
             text=True,
             timeout=timeout_s,
             env=env,
-            cwd=str(Path(__file__).resolve().parent.parent),
+            cwd=str(Path(__file__).resolve().parents[2]),  # the repository root
         )
     except subprocess.TimeoutExpired:
         return False, f"pyvista did not finish within {timeout_s:.0f} s"

@@ -39,7 +39,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from harness.report_figures import readable_log_axis
+    from harness.report.figures import readable_log_axis
 
     rows = list(rows)
     if not rows:

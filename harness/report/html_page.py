@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from html import escape
 
-from harness.report_document import Document, Figure, ImageGrid, Paragraph, Table
+from harness.report.document import Document, Figure, ImageGrid, Paragraph, Table
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 auto; max-width: 1200px;

@@ -8,7 +8,7 @@ missing says which and why. Timings are the median over a configuration's repeat
 mean over its views (rotations), as the paper averages over its rotation sweep; their error
 bars are half the IQR of all repeats of all views pooled, so they include the spread between
 views. The timing-statistics section gives median, IQR, min and repeat count per scene and
-flags configurations stopped on a cap or with bimodal repeats (harness.report_stats).
+flags configurations stopped on a cap or with bimodal repeats (harness.report.stats).
 """
 
 from __future__ import annotations
@@ -24,9 +24,10 @@ import numpy as np
 import pandas as pd
 
 from engine import PHASES
-from harness import report_figures, report_stats
-from harness.report_document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
-from harness.report_html import to_html
+from harness.report import figures as report_figures
+from harness.report import stats as report_stats
+from harness.report.document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
+from harness.report.html_page import to_html
 from harness.run.results_store import STATUS_OK, latest_rows, read_results
 
 LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
@@ -1057,15 +1058,15 @@ def _accuracy_rows(points: pd.DataFrame) -> list[dict]:
 
 
 def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures: list) -> None:
-    """The run-time-vs-error figure of the accuracy work (harness.accuracy_figures) drawn from this run's points."""
+    """The run-time-vs-error figure of the accuracy work (harness.report.accuracy_figures) drawn from this run's points."""
     try:
-        from harness.accuracy_figures import plot_runtime_vs_error
+        from harness.report.accuracy_figures import plot_runtime_vs_error
 
         rows = _accuracy_rows(points) if not points.empty else []
     except ImportError as err:
         sec.add(
             Paragraph(
-                "The run-time-against-error figure comes from harness.accuracy_figures."
+                "The run-time-against-error figure comes from harness.report.accuracy_figures."
                 f"plot_runtime_vs_error and harness.error_sweep, which are not available here ({err}); "
                 "the numbers above are this run's measurements.",
                 note=True,
@@ -1091,7 +1092,7 @@ def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures:
     except Exception as err:  # the figure belongs to another module: report its failure, do not hide it
         sec.add(
             Paragraph(
-                f"harness.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
+                f"harness.report.accuracy_figures.plot_runtime_vs_error failed on this run's points: "
                 f"{type(err).__name__}: {err}",
                 note=True,
             )
@@ -1126,7 +1127,7 @@ def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> N
         )
         return
     try:
-        from harness.accuracy_figures import plot_runtime_vs_error
+        from harness.report.accuracy_figures import plot_runtime_vs_error
         from harness.error_sweep import pareto_rows, read_rows
 
         rows = read_rows(sweep_path)
@@ -1270,7 +1271,7 @@ def _gallery_section(sec: Section, configs: pd.DataFrame, out_dir: Path) -> None
 
 def _leaves_section(sec: Section, configs: pd.DataFrame, out_dir: Path, figures: list) -> None:
     """pyvista off-screen views of the non-empty bricks and node boxes of saved builds."""
-    from harness.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
+    from harness.report.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
 
     if configs.empty or "tree_npz" not in configs:
         sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))

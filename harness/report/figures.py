@@ -1,7 +1,7 @@
 """The report's matplotlib figures (PNG): the paper's Figure 3 (LBVH phase breakdown per size), Figure 4
 (construction vs rendering share per size) and the builder comparison chart.
 
-Each function takes the per-scene summary frame of ``harness.report`` (timings already averaged
+Each function takes the per-scene summary frame of ``harness.report.writer`` (timings already averaged
 over views) and writes one PNG; it returns the path, or None when the frame has nothing to draw.
 """
 

@@ -1,6 +1,6 @@
 """The report as a document of sections and blocks (paragraphs, tables, figures, image grids), and its Markdown.
 
-Both writers (Markdown here, HTML in ``harness.report_html``) walk the same document, so the
+Both writers (Markdown here, HTML in ``harness.report.html_page``) walk the same document, so the
 two files always hold the same content. Image paths are relative to the report directory.
 """
 
