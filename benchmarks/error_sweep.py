@@ -3,14 +3,14 @@ reports/accuracy/ (``python -m benchmarks.error_sweep``).
 
 Writes, in ``--out`` (default reports/accuracy):
 
-- ``error_sweep.json`` / ``error_sweep.csv``: the rows of ``harness.error_sweep.run_sweep``
+- ``error_sweep.json`` / ``error_sweep.csv``: the rows of ``harness.accuracy.error_sweep.run_sweep``
   (every dataset x builder x brick size x mode x step x ert; Pareto front marked);
 - ``runtime_vs_error.png``: ``harness.report.accuracy_figures.plot_runtime_vs_error`` of those rows;
 - ``pareto.md``: the Pareto-optimal points per dataset;
 - ``errors_per_step.json`` / ``.md``: naive error against the reference per step (ert off), and
   the reference's own self-convergence (reference at 2h against h);
 - ``stability.json`` / ``stability.md``: the stress suite's table (case, expectation, result,
-  passed) and details (``harness.stress_suite``), with ``--slow`` including the slow cases;
+  passed) and details (``harness.accuracy.stress``), with ``--slow`` including the slow cases;
 - ``meta.json``: the configuration, machine and commit.
 
 Datasets come from datasets_gen (n-body and aneurism-like, "sparse" presets) at ``--size``.
@@ -30,7 +30,7 @@ import numpy as np
 import engine
 from benchmarks.common import write_json
 from harness.report.accuracy_figures import plot_runtime_vs_error
-from harness.error_sweep import (
+from harness.accuracy.error_sweep import (
     BRICK_SIZES,
     ERTS,
     MODES,
@@ -42,8 +42,8 @@ from harness.error_sweep import (
     run_sweep,
     write_rows,
 )
-from harness.image_metrics import image_error
-from harness.reference_renderer import REFERENCE_STEP, render_reference
+from harness.accuracy.image_metrics import image_error
+from harness.accuracy.reference_renderer import REFERENCE_STEP, render_reference
 
 ROTATION = (20.0, 30.0, 0.0)
 
@@ -185,7 +185,7 @@ def main(argv=None) -> int:
     print(errors_markdown(summary))
     stress_summary = None
     if not args.no_stress:
-        from harness.stress_suite import run_suite, stability_markdown, write_stability_table
+        from harness.accuracy.stress import run_suite, stability_markdown, write_stability_table
 
         results = run_suite(include_slow=args.slow)
         write_stability_table(results, args.out / "stability.json", args.out / "stability.md")

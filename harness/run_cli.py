@@ -68,7 +68,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--accuracy-sweep",
         type=Path,
-        help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
+        help="JSON rows of harness.accuracy.error_sweep to draw in the run-time-against-error section "
         "(default: the file the previous report in --out used)",
     )
     p.add_argument(

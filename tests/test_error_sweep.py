@@ -10,7 +10,7 @@ import pytest
 
 import engine
 from harness.report.accuracy_figures import plot_runtime_vs_error
-from harness.error_sweep import (
+from harness.accuracy.error_sweep import (
     ROW_FIELDS,
     SweepConfig,
     SweepScene,

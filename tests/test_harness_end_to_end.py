@@ -149,7 +149,9 @@ def test_tiny_report_has_every_section(tiny_report):
 
 def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_report, tmp_path):
     pytest.importorskip("harness.report.accuracy_figures", reason="the accuracy work's figure module is not here")
-    error_sweep = pytest.importorskip("harness.error_sweep", reason="the accuracy work's sweep module is not here")
+    error_sweep = pytest.importorskip(
+        "harness.accuracy.error_sweep", reason="the accuracy work's sweep module is not here"
+    )
     from harness.report.writer import _accuracy_rows, config_summary
     from harness.run.results_store import latest_rows
 
@@ -168,7 +170,7 @@ def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_r
 
 
 def test_stability_section_shows_the_stress_suite_table(tiny_report, tmp_path):
-    stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
+    stress_suite = pytest.importorskip("harness.accuracy.stress", reason="the accuracy work's stress suite is not here")
     found = sections((tiny_report / "index.html").read_text())
     assert "No stability table was given" in found["stability"]
     table = tmp_path / "stability.json"
@@ -294,7 +296,7 @@ def _chromium_image_check(html_path: Path, tmp_path: Path) -> dict:
     reason="Debian's chromium is not installed at /usr/bin/chromium (apt-get update && apt-get install -y chromium)",
 )
 def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_every_table_fitting(tiny_report, tmp_path):
-    stress_suite = pytest.importorskip("harness.stress_suite", reason="the accuracy work's stress suite is not here")
+    stress_suite = pytest.importorskip("harness.accuracy.stress", reason="the accuracy work's stress suite is not here")
     out = tmp_path / "with-stability"
     shutil.copytree(tiny_report, out)
     table = tmp_path / "stability.json"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from harness.image_compare import compare_images, difference_rgb, save_difference_png, save_render_png
+from harness.accuracy.image_compare import compare_images, difference_rgb, save_difference_png, save_render_png
 
 
 def image(seed=0, shape=(40, 30)):

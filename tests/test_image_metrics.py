@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from harness.image_metrics import OFF_THRESHOLD, image_error, psnr
+from harness.accuracy.image_metrics import OFF_THRESHOLD, image_error, psnr
 
 
 def test_identical_images():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import engine
-from harness.reference_renderer import REFERENCE_STEP, camera_rays, render_reference, voxel_segments
+from harness.accuracy.reference_renderer import REFERENCE_STEP, camera_rays, render_reference, voxel_segments
 from engine.scenes import blob_volume, ramp_tf
 
 

@@ -10,7 +10,7 @@ entry point and unit direction of the ray segment in voxel space and dt = float(
 Positions are computed from k, never accumulated, and the float32 part stays below ~32*dt + 1
 voxel, so the error is about 2^-24 * (32*dt + 1) whatever k and the volume size (no growth
 past |p| = 2048, where a plain float32 position would lose 1.2e-4 voxel). These tests
-mirror those float32 operations in numpy (``harness.stress_suite.engine_sample_positions``; the
+mirror those float32 operations in numpy (``harness.accuracy.stress.float32_model.engine_sample_positions``; the
 mirror's inputs are checked bit for bit against ``engine.ray_setup``) and measure the error
 against exact positions over the first 10^6 samples.
 """
@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 import engine
-from harness.reference_renderer import camera_rays
+from harness.accuracy.reference_renderer import camera_rays
 from engine.scenes import blob_volume
-from harness.stress_suite import (
+from harness.accuracy.stress.float32_model import (
     POSITION_TARGET,
     engine_sample_count,
     engine_sample_offsets,

@@ -1,4 +1,4 @@
-"""Stress suite (harness.stress_suite): every case gives a defined result or a clear error, BVH images
+"""Stress suite (harness.accuracy.stress): every case gives a defined result or a clear error, BVH images
 equal naive bit for bit, and naive stays close to the float64 reference; the stability table is data.
 
 The suite runs in a fresh interpreter (one for the default cases, one per slow case): a crash in
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import stress_suite
-from harness.stress_suite import StressResult, case_names, stability_markdown, stability_table, write_stability_table
+from harness.accuracy import stress as stress_suite
+from harness.accuracy.stress import StressResult, case_names, stability_markdown, stability_table, write_stability_table
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,7 +29,7 @@ def _run_suite(tmp_path, names, slow=False):
     env = dict(os.environ)
     env.setdefault("OMP_WAIT_POLICY", "passive")
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    cmd = [sys.executable, "-m", "harness.stress_suite", "--json", str(out)] + (["--slow"] if slow else [])
+    cmd = [sys.executable, "-m", "harness.accuracy.stress", "--json", str(out)] + (["--slow"] if slow else [])
     for n in names:
         cmd += ["--case", n]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, timeout=3600)

@@ -1014,7 +1014,7 @@ def _runtime_error_section(
                     "reference step",
                 ],
                 body,
-                "This run: error against the float64 reference renderer (harness.reference_renderer) on a fixed "
+                "This run: error against the float64 reference renderer (harness.accuracy.reference_renderer) on a fixed "
                 "sample of visible pixels of the view named in 'rotation' (the first view(s) of each scene). "
                 "'frame ms, this view' is that view's median and is what the figure below draws; 'all views' "
                 "is the mean over the scene's views that Table 1 and the builder comparison show.",
@@ -1033,7 +1033,7 @@ def _runtime_error_section(
 
 
 def _accuracy_rows(points: pd.DataFrame) -> list[dict]:
-    """This run's error points as rows of harness.error_sweep (its figure's input), Pareto front marked."""
+    """This run's error points as rows of harness.accuracy.error_sweep (its figure's input), Pareto front marked."""
     rows = [
         {
             "dataset": f"{r['dataset']} {r['dims']} {r['tf']}",
@@ -1052,7 +1052,7 @@ def _accuracy_rows(points: pd.DataFrame) -> list[dict]:
         }
         for _, r in points.iterrows()
     ]
-    from harness.error_sweep import pareto_front
+    from harness.accuracy.error_sweep import pareto_front
 
     return pareto_front(rows)
 
@@ -1067,7 +1067,7 @@ def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures:
         sec.add(
             Paragraph(
                 "The run-time-against-error figure comes from harness.report.accuracy_figures."
-                f"plot_runtime_vs_error and harness.error_sweep, which are not available here ({err}); "
+                f"plot_runtime_vs_error and harness.accuracy.error_sweep, which are not available here ({err}); "
                 "the numbers above are this run's measurements.",
                 note=True,
             )
@@ -1109,12 +1109,12 @@ def _accuracy_figure(sec: Section, points: pd.DataFrame, out_dir: Path, figures:
 
 
 def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> None:
-    """The accuracy study's sweep (rows of harness.error_sweep.write_rows, JSON): its figure and Pareto front."""
+    """The accuracy study's sweep (rows of harness.accuracy.error_sweep.write_rows, JSON): its figure and Pareto front."""
     if sweep_path is None:
         sec.add(
             Paragraph(
                 "No accuracy-sweep results were given (the full step x early termination x brick size x "
-                "mode sweep of harness.error_sweep, JSON from write_rows): set accuracy_sweep in the "
+                "mode sweep of harness.accuracy.error_sweep, JSON from write_rows): set accuracy_sweep in the "
                 "suite's [report] table or pass --accuracy-sweep to bvhbench report.",
                 note=True,
             )
@@ -1128,7 +1128,7 @@ def _accuracy_sweep(sec: Section, sweep_path, out_dir: Path, figures: list) -> N
         return
     try:
         from harness.report.accuracy_figures import plot_runtime_vs_error
-        from harness.error_sweep import pareto_rows, read_rows
+        from harness.accuracy.error_sweep import pareto_rows, read_rows
 
         rows = read_rows(sweep_path)
         path = out_dir / FIGURES_DIR / "accuracy_sweep.png"
@@ -1189,11 +1189,11 @@ def _origin_of(data_path: Path) -> str:
 
 
 def _stability_section(sec: Section, stability_path) -> None:
-    """The stress suite's stability table (harness.stress_suite.write_stability_table JSON)."""
+    """The stress suite's stability table (harness.accuracy.stress.write_stability_table JSON)."""
     if stability_path is None:
         sec.add(
             Paragraph(
-                "No stability table was given (harness.stress_suite.write_stability_table JSON): set "
+                "No stability table was given (harness.accuracy.stress.write_stability_table JSON): set "
                 "stability in the suite's [report] table or pass --stability to bvhbench report.",
                 note=True,
             )
@@ -1350,7 +1350,7 @@ def build_document(
 ) -> tuple[Document, list]:
     """The report document of a set of rows (figures are written under out_dir/figures); returns (doc, figures).
 
-    accuracy_sweep: a JSON file of harness.error_sweep rows for the run-time-vs-error section; stability: the
+    accuracy_sweep: a JSON file of harness.accuracy.error_sweep rows for the run-time-vs-error section; stability: the
     stress suite's stability-table JSON."""
     out_dir = Path(out_dir)
     (out_dir / FIGURES_DIR).mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,6 @@
 (`timing`), where it ran (`machine_info`), measuring it serially (`runner`) or on Dask workers
 (`cluster`), the Parquet results store (`results_store`) and comparing two runs (`compare`).
 
-Imports: engine, baselines, datasets_gen and the harness's image comparison and reference renderer; never
+Imports: engine, baselines, datasets_gen and harness.accuracy (image equality, the reference); never
 harness.report.
 """

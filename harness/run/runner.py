@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.image_compare import compare_images, save_difference_png, save_render_png
+from harness.accuracy.image_compare import compare_images, save_difference_png, save_render_png
 from harness.run.machine_info import commit_info, machine_info
 from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
 from harness.run.suite import Configuration, Suite
@@ -529,7 +529,7 @@ class Runner:
             self.error_references[optical_view] = reference
         if reference.pixels.size == 0:
             return {"ref_note": "no visible pixel in this view", "ref_step": reference.step, "ref_pixels": 0}
-        from harness.image_metrics import image_error
+        from harness.accuracy.image_metrics import image_error
 
         error = image_error(image.reshape(-1, 4)[reference.pixels], reference.colours)
         return {
@@ -543,7 +543,7 @@ class Runner:
 
     def _error_reference(self, data, tf, camera, naive_image, pixels: int) -> _ErrorReference:
         """Renders the float64 reference on `pixels` visible pixels (alpha > 0 in the naive image), fixed seed."""
-        from harness.reference_renderer import render_reference
+        from harness.accuracy.reference_renderer import render_reference
 
         step = float(self.accuracy.get("reference_step", 1.0 / 32.0))
         visible = np.flatnonzero(naive_image[..., 3].ravel() > 0)

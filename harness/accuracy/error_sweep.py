@@ -1,10 +1,10 @@
 """Run time against error: every builder over step, early termination, brick size and classification
 mode, each point timed and measured against the float64 reference, with the Pareto front per dataset.
 
-Method: each scene's image is rendered once by ``harness.reference_renderer`` (midpoint rule,
+Method: each scene's image is rendered once by ``harness.accuracy.reference_renderer`` (midpoint rule,
 step ``reference_step``, no early termination); every sweep point renders the same camera with
 the engine (naive, or a builder of ``baselines.registry``) and records its time (median of
-``repeats`` renders) and its error (``harness.image_metrics``) against that reference, plus
+``repeats`` renders) and its error (``harness.accuracy.image_metrics``) against that reference, plus
 bitwise equality with the naive image of the same step and early-termination threshold. A point
 is on the Pareto front of its dataset and camera if no other point there is both at most as
 slow (``frame_ms``) and at most as wrong (``rmse``), one of them strictly (Pareto optimality;
@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 import engine
-from harness.image_metrics import image_error
-from harness.reference_renderer import REFERENCE_STEP, render_reference
+from harness.accuracy.image_metrics import image_error
+from harness.accuracy.reference_renderer import REFERENCE_STEP, render_reference
 
 STEPS = (2.0, 1.0, 0.5, 0.25, 0.125)
 ERTS = (None, 0.99, 0.95)
