@@ -1,4 +1,4 @@
-"""Repository hygiene: no tracked file is ignored by .gitignore, and the kernels the profiling script tells a
+"""Repository hygiene: no tracked file is ignored by .gitignore, the kernels the profiling script tells a
 profiler to catch exist in the engine's sources."""
 
 from __future__ import annotations
@@ -6,11 +6,10 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers import REPO_ROOT as ROOT
 
 
 def test_gitignore_lists_no_tracked_file():

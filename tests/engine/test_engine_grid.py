@@ -10,9 +10,9 @@ import pytest
 from scipy import ndimage
 
 import engine
-from conftest import assert_images_equal, build_brick_lbvh
-from test_engine_render import VOLUMES, cameras
 from engine.scenes import blobs, dense_tf, noise_cubes, threshold_tf
+from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import VOLUMES, build_brick_lbvh, cameras, degenerate_volume
 
 RADII = (1, 2, 5, 255)
 
@@ -114,18 +114,6 @@ def test_grid_cells_both_schedules_equal_reference(backend, seed):
                 got = np.asarray(core.grid_cells(flags, cap, per_brick))
                 assert got.shape == mask.shape
                 assert np.array_equal(got, want), f"{label} cap {cap} per_brick {per_brick}"
-
-
-def degenerate_volume(shape, kind, seed=7):
-    """uint8 volume of `shape` (nz, ny, nx): 'empty' (no brick non-empty), 'dense' (all), or
-    'sparse' (a few hard-edged specks on and off brick borders)."""
-    rng = np.random.default_rng(seed)
-    data = rng.integers(0, 20, shape).astype(np.uint8)
-    if kind == "sparse":
-        for _ in range(4):
-            z, y, x = (int(rng.integers(0, s)) for s in shape)
-            data[z : z + 3, y : y + 2, x : x + 4] = 230
-    return data
 
 
 # Bricks per axis (size 8): 1; 1 (partial); 2 in x; 2 in z and y; 7, 3, 9 = 2^k -+ 1 (partial

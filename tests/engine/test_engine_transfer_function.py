@@ -32,7 +32,7 @@ def test_opacity_correction():
 
 def reference_flags(arr, tf, b):
     """Range-mode rule in numpy: apron range -> table positions -> entries floor-1 .. floor+2."""
-    from test_engine_volume import reference_ranges
+    from tests.helpers.scenes import reference_ranges
 
     r = reference_ranges(arr.astype(np.float32), b)
     n = tf.size

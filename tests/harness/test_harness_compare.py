@@ -19,7 +19,7 @@ from harness.run.compare import (
     verdict,
 )
 from harness.run.results_store import ResultsStore
-from tests.result_rows import config, frame, rows_of
+from tests.helpers.rows import config, frame, rows_of
 
 BUILDERS = [
     ("naive", None),

@@ -7,7 +7,7 @@ import pytest
 
 engine = pytest.importorskip("engine")
 
-from conftest import assert_images_equal  # noqa: E402
+from tests.helpers.images import assert_images_equal  # noqa: E402
 
 from baselines import registry  # noqa: E402
 from baselines.embree import EmbreeBrickScene  # noqa: E402

@@ -21,8 +21,7 @@ from hypothesis import strategies as st
 
 from datasets_gen.loaders import VolumeFileError, load, save
 from datasets_gen.volume import VolumeData
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers import REPO_ROOT as ROOT
 
 
 def small_volume(dtype="uint8") -> VolumeData:

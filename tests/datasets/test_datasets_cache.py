@@ -16,6 +16,7 @@ import pytest
 
 from datasets_gen import aneurism, cache, cli
 from datasets_gen.generators import GENERATORS, Generator
+from tests.helpers import REPO_ROOT
 
 SIZE = 48
 
@@ -109,7 +110,7 @@ def test_killed_process_mid_write_is_regenerated(tmp_path):
                 os.kill(os.getpid(), signal.SIGKILL)
         cache.get_or_generate("aneurism", {SIZE}, "uint8", 0, progress=die, directory={str(tmp_path)!r})
     """)
-    done = subprocess.run([sys.executable, "-c", script], cwd=Path(__file__).resolve().parents[1])
+    done = subprocess.run([sys.executable, "-c", script], cwd=REPO_ROOT)
     assert done.returncode == -signal.SIGKILL
     leftovers = entries(tmp_path)
     assert len(leftovers) == 1 and leftovers[0].startswith(".") and ".tmp-" in leftovers[0]

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import build_brick_lbvh
 from engine.scenes import blobs, threshold_tf
+from tests.helpers.scenes import build_brick_lbvh
 
 
 @pytest.fixture
@@ -150,7 +150,7 @@ def overlapping_tree(bricks, seed):
 
 
 def test_ordered_traversal_for_overlapping_siblings(backend):
-    from conftest import assert_images_equal
+    from tests.helpers.images import assert_images_equal
 
     v = engine.Volume(blobs((30, 26, 35), count=5), backend=backend)
     tf = threshold_tf()
@@ -158,7 +158,7 @@ def test_ordered_traversal_for_overlapping_siblings(backend):
     tree = overlapping_tree(bricks, seed=3)
     s = tree.validate()
     assert not s.separable and s.disjoint_leaves
-    from test_engine_render import face_plane_camera
+    from tests.helpers.scenes import face_plane_camera
 
     cams = [engine.PerspectiveCamera.fit(v, 40, 32, rot) for rot in ((0, 0, 0), (25, 35, 5), (0, 90, 0))]
     for rot, cam in enumerate(cams + [face_plane_camera(v, 2, 1.0), face_plane_camera(v, 0, -1.0)]):

@@ -11,7 +11,6 @@ import sys
 import textwrap
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +19,7 @@ import engine
 from engine import _backend
 from engine.scene_key import SceneKey, SceneMismatchError
 from engine.scenes import blobs, threshold_tf
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers import REPO_ROOT as ROOT
 
 
 def run_python(code: str, timeout: float = 120) -> subprocess.CompletedProcess:

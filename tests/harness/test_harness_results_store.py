@@ -6,38 +6,7 @@ import pandas as pd
 import pytest
 
 from harness.run.results_store import ResultsStore, latest_rows, read_results
-
-
-def row(key, run, repeat, frame_ms, commit="c1", machine="m1", status="ok", at="2026-01-01T00:00:00"):
-    """A minimal result row."""
-    return {
-        "config_key": key,
-        "run_id": run,
-        "repeat": repeat,
-        "frame_ms": frame_ms,
-        "build_ms": 0.0,
-        "render_ms": frame_ms,
-        "commit": commit,
-        "dirty": False,
-        "machine_id": machine,
-        "status": status,
-        "measured_at": at,
-        "dataset": "nbody",
-        "size": 32,
-        "tf": "sparse",
-        "builder": "lbvh",
-        "mode": "range",
-        "backend": "cpu",
-        "image_w": 8,
-        "image_h": 8,
-        "step": 0.5,
-        "ert": 0.99,
-        "rot_x": 0.0,
-        "rot_y": 0.0,
-        "rot_z": 0.0,
-        "hostname": "h",
-        "gpu": "none",
-    }
+from tests.helpers.rows import store_row as row
 
 
 def test_append_read_compact_and_runs_append(tmp_path):

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from datasets_gen import aneurism, cache
+from tests.helpers import REPO_ROOT as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 SIZE = 40
 
 

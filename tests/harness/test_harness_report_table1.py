@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from harness.report.writer import build_document
 from harness.report.document import Table
-from tests.result_rows import config, frame, rows_of
+from tests.helpers.rows import config, frame, rows_of
 
 RAYS = 100
 

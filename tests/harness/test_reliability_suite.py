@@ -11,8 +11,8 @@ import pytest
 
 from datasets_gen import cache
 from harness.run.suite import SuiteError, parse_suite
+from tests.helpers import REPO_ROOT as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 GOOD = """name = "t"
 [axes]
 dataset = ["aneurism"]

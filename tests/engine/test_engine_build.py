@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import build_brick_lbvh
 from engine.scenes import blobs, dense_tf, threshold_tf
+from tests.helpers.scenes import build_brick_lbvh
 
 
 def test_phases_named_and_timed(backend):

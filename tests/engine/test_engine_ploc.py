@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import assert_images_equal
-from test_engine_grid import degenerate_volume
-from test_engine_render import VOLUMES, cameras
 from engine.scenes import blobs, dense_tf, threshold_tf
+from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import degenerate_volume
+from tests.helpers.scenes import VOLUMES, cameras
 
 RADII = (1, 8, 16)
 

@@ -4,25 +4,9 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import assert_images_equal
 from engine.scenes import blobs, threshold_tf
-
-
-def reference_ranges(arr, b):
-    """(bnz, bny, bnx, 2) min/max over brick + apron, by brute force."""
-    nz, ny, nx = arr.shape
-    bz, by, bx = (-(-nz // b), -(-ny // b), -(-nx // b))
-    out = np.zeros((bz, by, bx, 2), np.float32)
-    for k in range(bz):
-        for j in range(by):
-            for i in range(bx):
-                blk = arr[
-                    max(k * b - 1, 0) : min(k * b + b + 1, nz),
-                    max(j * b - 1, 0) : min(j * b + b + 1, ny),
-                    max(i * b - 1, 0) : min(i * b + b + 1, nx),
-                ]
-                out[k, j, i] = blk.min(), blk.max()
-    return out
+from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import reference_ranges
 
 
 @pytest.mark.parametrize(

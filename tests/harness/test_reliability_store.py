@@ -14,9 +14,8 @@ import pandas as pd
 import pytest
 
 from harness.run.results_store import CorruptResultsError, ResultsStore, read_results
-from tests.test_harness_results_store import row
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers.rows import store_row as row
+from tests.helpers import REPO_ROOT as ROOT
 
 
 def filled_store(path: Path, parts: int = 3, per_part: int = 4) -> ResultsStore:

@@ -1,4 +1,5 @@
-"""Synthetic result rows in the results store's schema, for report and compare tests (fixed values, no timing)."""
+"""Synthetic result rows in the results store's schema, for report, compare and store tests (fixed values,
+no timing)."""
 
 from __future__ import annotations
 
@@ -75,3 +76,35 @@ def rows_of(
 def frame(*row_lists) -> pd.DataFrame:
     """A DataFrame of several rows_of lists."""
     return pd.DataFrame([r for rows in row_lists for r in rows])
+
+
+def store_row(key, run, repeat, frame_ms, commit="c1", machine="m1", status="ok", at="2026-01-01T00:00:00"):
+    """A minimal results-store row (key, run, repeat, frame time; status and provenance columns)."""
+    return {
+        "config_key": key,
+        "run_id": run,
+        "repeat": repeat,
+        "frame_ms": frame_ms,
+        "build_ms": 0.0,
+        "render_ms": frame_ms,
+        "commit": commit,
+        "dirty": False,
+        "machine_id": machine,
+        "status": status,
+        "measured_at": at,
+        "dataset": "nbody",
+        "size": 32,
+        "tf": "sparse",
+        "builder": "lbvh",
+        "mode": "range",
+        "backend": "cpu",
+        "image_w": 8,
+        "image_h": 8,
+        "step": 0.5,
+        "ert": 0.99,
+        "rot_x": 0.0,
+        "rot_y": 0.0,
+        "rot_z": 0.0,
+        "hostname": "h",
+        "gpu": "none",
+    }

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import engine
-from conftest import assert_images_equal
+from tests.helpers.images import assert_images_equal
 
 SETTINGS = settings(
     max_examples=40,

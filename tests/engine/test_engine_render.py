@@ -6,35 +6,9 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import assert_images_equal
-from engine import scenes
-from engine.scenes import band_tf, blobs, dense_tf, noise_cubes, shell, threshold_tf
-
-VOLUMES = {
-    "blobs-u8": (lambda: blobs((45, 39, 50)), threshold_tf(), (1.0, 1.0, 1.0)),
-    "shell-u16": (lambda: shell((40, 37, 42)), band_tf(150 * 257, 30 * 257, (0, 65535)), (1.0, 1.0, 1.0)),
-    "cubes-f32": (lambda: noise_cubes((33, 24, 17)), threshold_tf(100), (1.0, 1.0, 1.0)),
-    "blobs-aniso": (lambda: blobs((30, 41, 35), seed=5), threshold_tf(40), (0.7, 1.3, 2.0)),
-}
-
-
-def face_plane_camera(volume, axis, sign, pixel=1.0):
-    """engine.scenes.face_plane_camera of `volume` with two pixels of margin: with pixel 1 every ray runs
-    inside voxel and brick face planes, some on the volume's faces."""
-    return scenes.face_plane_camera(volume.dims, axis, sign, pixel, volume.origin, volume.spacing, margin=2)
-
-
-def cameras(volume):
-    cams = {
-        "z+": face_plane_camera(volume, 2, 1.0),
-        "x-": face_plane_camera(volume, 0, -1.0),
-        "y+half": face_plane_camera(volume, 1, 1.0, pixel=0.5),
-        "ortho-rot": engine.OrthoCamera.fit(volume, 64, 48, (30, 40, 10)),
-        "persp-rot": engine.PerspectiveCamera.fit(volume, 56, 64, (-25, 130, 70)),
-        "persp-axis": engine.PerspectiveCamera.fit(volume, 48, 48, (0, 90, 0)),
-    }
-    return cams
-
+from engine.scenes import blobs, dense_tf, threshold_tf
+from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import VOLUMES, cameras, face_plane_camera
 
 # Tree shapes of build_lbvh: (leaves, width, min_fill) -> the path name the forced render reports.
 SHAPES = {

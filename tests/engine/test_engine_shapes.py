@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import assert_images_equal
 from engine.scenes import blobs, threshold_tf
+from tests.helpers.images import assert_images_equal
 
 SHAPE_OPTIONS = [
     dict(leaves="brick"),

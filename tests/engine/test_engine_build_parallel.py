@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import engine
-from conftest import build_brick_lbvh
 from engine import _backend
 from engine.scenes import threshold_tf
+from tests.helpers.scenes import build_brick_lbvh
 
 GRID = 16  # bricks per axis of the test volume (brick size 4: 64^3 voxels, 4096 bricks)
 COUNTS = [0, 1, 2, 3, 5, 7, 9, 15, 17, 31, 33, 63, 65, 127, 129, 255, 257, 1023, 1025, 2047, 2049, 4095, 4096]

@@ -11,14 +11,13 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from harness.accuracy import stress as stress_suite
 from harness.accuracy.stress import StressResult, case_names, stability_markdown, stability_table, write_stability_table
+from tests.helpers import REPO_ROOT as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 
 # Cases that fail today for a documented engine limitation; strict, so a fix makes them pass loudly.
 KNOWN_FAILURES: dict[str, str] = {}

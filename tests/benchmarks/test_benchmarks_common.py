@@ -3,13 +3,11 @@ report reads accuracy metadata written before the envelope and with it."""
 
 import json
 import math
-from pathlib import Path
 
 import pytest
 
 from benchmarks.common import envelope, machine_record, median, median_iqr, write_json
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.helpers import REPO_ROOT as ROOT
 
 
 def test_median_and_iqr():

@@ -8,7 +8,7 @@ import pytest
 from harness.report.writer import build_document, config_summary, scene_summary
 from harness.report.document import Table, to_markdown
 from harness.report.stats import bimodal_timings, flags, max_over_min
-from tests.result_rows import config, frame, rows_of
+from tests.helpers.rows import config, frame, rows_of
 
 
 def _scenes(rows):
