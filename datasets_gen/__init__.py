@@ -7,7 +7,6 @@ transfer-function presets, brick sparsity and the volume cache.
 - `loaders.load(path)` / `loaders.save(path, volume)`: raw + JSON sidecar, .npy, .nrrd, .vti.
 - `presets.get(dataset, "sparse" | "dense" | "narrow", dtype)`: RGBA tables over a value domain.
 - `sparsity.nonempty_brick_fraction(array, preset, brick_size=8)`: the engine's `range` rule.
-- `cli.register(subparsers)`: `bvhbench generate` and `bvhbench datasets`.
 """
 
 from datasets_gen.volume import VolumeData

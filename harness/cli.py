@@ -1,7 +1,9 @@
-"""The `bvhbench` command: one argparse program whose subcommands are registered by the packages.
+"""The `bvhbench` command: one argparse program whose subcommands are registered by modules.
 
-Each package that adds subcommands exposes `register(subparsers)`; this module only
-collects them, so a package can grow its own commands without touching the others.
+Each module that adds subcommands exposes `register(subparsers)`; this module only
+collects them, so a command can grow without touching the others. They sit at the top of the
+house (harness, benchmarks), never in the layers they drive: `bvhbench generate` and
+`bvhbench datasets` are `harness.datasets_cli`, so datasets_gen imports no harness module.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ COMMAND_MODULES = (
     "harness.demo",
     "harness.run_cli",
     "benchmarks.gpu",
-    "datasets_gen.cli",
+    "harness.datasets_cli",
 )
 
 

@@ -1,8 +1,10 @@
 """Repository hygiene: no tracked file is ignored by .gitignore, the kernels the profiling script tells a
-profiler to catch exist in the engine's sources."""
+profiler to catch exist in the engine's sources, and no module imports a layer above its own
+(docs/ARCHITECTURE.md, "Layers")."""
 
 from __future__ import annotations
 
+import ast
 import re
 import shutil
 import subprocess
@@ -31,3 +33,36 @@ def test_profiled_kernel_names_exist():
     # a kernel's name may follow __global__ and its attributes on the next line (clang-format)
     missing = [n for n in names if not re.search(rf"__global__[^;{{}}]*\b{n}\b|\bstruct {n}\b", sources)]
     assert names and not missing, missing
+
+
+# package (or sub-package) -> the packages it must never import (docs/ARCHITECTURE.md, "Layers")
+FORBIDDEN = {
+    "datasets_gen": ("engine", "baselines", "harness", "benchmarks"),
+    "engine": ("datasets_gen", "baselines", "harness", "benchmarks"),
+    "baselines": ("harness", "benchmarks"),
+    "harness/accuracy": ("harness.run", "harness.report", "benchmarks"),
+    "harness/run": ("harness.report", "benchmarks"),
+    "harness/report": ("benchmarks",),
+}
+
+
+def _imported_modules(path):
+    """Every module an `import` or `from ... import` statement of the file names (at any depth)."""
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            yield node.module
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN))
+def test_no_layer_imports_one_above_it(package):
+    files = sorted((ROOT / package).rglob("*.py"))
+    assert files
+    bad = [
+        f"{path.relative_to(ROOT)} imports {name}"
+        for path in files
+        for name in _imported_modules(path)
+        if any(name == top or name.startswith(top + ".") for top in FORBIDDEN[package])
+    ]
+    assert not bad, bad

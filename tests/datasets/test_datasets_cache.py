@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from datasets_gen import aneurism, cache, cli
+from datasets_gen import aneurism, cache
 from datasets_gen.generators import GENERATORS, Generator
+from harness import datasets_cli as cli
 from tests.helpers import REPO_ROOT
 
 SIZE = 48

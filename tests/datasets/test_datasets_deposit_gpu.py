@@ -15,9 +15,10 @@ import json
 import numpy as np
 import pytest
 
-from datasets_gen import cache, cli, deposit_gpu, nbody
+from datasets_gen import cache, deposit_gpu, nbody
 from datasets_gen.deposit import deposit_lattice
 from datasets_gen.deposit_gpu import deposit_lattice_gpu, deposit_lattice_gpu_into
+from harness import datasets_cli as cli
 
 RANGE = nbody.LOG10_DENSITY_RANGE
 

@@ -10,7 +10,7 @@ import pytest
 
 import engine
 from datasets_gen import cache
-from datasets_gen.cli import _ProgressBar
+from harness.datasets_cli import _ProgressBar
 from harness.cli import build_parser, main as cli_main
 
 NO_CUDA = "cuda" not in engine.available_backends()
