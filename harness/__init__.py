@@ -1,1 +1,3 @@
-"""bvhbench harness: suites, runner, timing, image comparison, results store, reports and the CLI."""
+"""bvhbench harness, by job: `run` (suites, timing, runner, cluster, results store, compare), `report`
+(the HTML/Markdown report), `accuracy` (reference renderer, metrics, image equality, error sweep, stress
+cases), and the `bvhbench` command (`cli`, `run_cli`, `datasets_cli`, `demo`)."""
