@@ -12,6 +12,7 @@ from tests.helpers.images import assert_images_equal  # noqa: E402
 from baselines import registry  # noqa: E402
 from baselines.embree import EmbreeBrickScene  # noqa: E402
 from baselines.render_build import render_build  # noqa: E402
+from engine.scenes import blobs, noise_cubes, shell, threshold_tf  # noqa: E402
 
 BUILDERS = [
     "naive",
@@ -30,54 +31,20 @@ BUILDERS = [
 MODES = ["vote", "range"]
 
 
-def _grid(shape):
-    nz, ny, nx = shape
-    return np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
-
-
-def blobs_float32():
-    """Gaussian blobs, float32, dims not multiples of 8."""
-    rng = np.random.default_rng(21)
-    shape = (45, 33, 57)
-    z, y, x = _grid(shape)
-    out = np.zeros(shape)
-    for _ in range(9):
-        c = rng.uniform(0, 1, 3) * np.array([57, 33, 45])
-        out += np.exp(-((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) / (2 * rng.uniform(2, 5) ** 2))
-    return out.astype(np.float32), (1.0, 1.0, 1.0), (0.0, 1.0)
-
-
-def cubes_uint8():
-    """Hard-edged cubes on and off brick borders plus noise, uint8, dims 2^k +- 1, anisotropic spacing."""
-    rng = np.random.default_rng(22)
-    shape = (33, 17, 65)
-    out = rng.integers(0, 30, shape)
-    out[8:16, 0:8, 40:48] = 220
-    out[20:31, 3:12, 5:19] = 160
-    out[0:2, 9:17, 60:65] = 250
-    return out.astype(np.uint8), (1.0, 0.5, 2.0), (0.0, 255.0)
-
-
-def shell_uint16():
-    """A noisy spherical shell, uint16."""
-    rng = np.random.default_rng(23)
-    shape = (31, 41, 39)
-    z, y, x = _grid(shape)
-    r = np.sqrt((x - 19.5) ** 2 + (y - 20.5) ** 2 + (z - 15.5) ** 2)
-    out = 50000 * np.exp(-((r - 12) ** 2) / 6.0) + rng.uniform(0, 3000, shape)
-    return out.astype(np.uint16), (0.8, 1.0, 1.1), (0.0, 65535.0)
-
-
 def sparse_tf(domain):
+    """engine.scenes.threshold_tf cutting at 35 % of the value domain: most bricks empty."""
     lo, hi = domain
-    cut = lo + 0.35 * (hi - lo)
-    return engine.TransferFunction.from_points(
-        [(lo, 0, 0, 0, 0), (cut, 0.1, 0.2, 0.9, 0.0), (cut + 0.2 * (hi - lo), 0.9, 0.6, 0.1, 0.3), (hi, 1, 1, 1, 0.9)],
-        domain,
-    )
+    return threshold_tf(lo + 0.35 * (hi - lo), domain)
 
 
-VOLUMES = {"blobs-f32": blobs_float32, "cubes-u8": cubes_uint8, "shell-u16": shell_uint16}
+# name -> () -> (array, spacing, value domain), the scenes of engine.scenes: float32 blobs with dims that are
+# not multiples of 8; uint8 hard-edged cubes on and off brick borders, dims 2^k +- 1, anisotropic spacing;
+# a uint16 noisy shell
+VOLUMES = {
+    "blobs-f32": lambda: (blobs((45, 33, 57), count=9, seed=21, dtype=np.float32), (1.0, 1.0, 1.0), (0.0, 255.0)),
+    "cubes-u8": lambda: (noise_cubes((33, 17, 65), dtype=np.uint8, seed=22), (1.0, 0.5, 2.0), (0.0, 255.0)),
+    "shell-u16": lambda: (shell((31, 41, 39), dtype=np.uint16, seed=23), (0.8, 1.0, 1.1), (0.0, 65535.0)),
+}
 CAMERAS = {
     "ortho-axis-z": lambda v: engine.OrthoCamera.fit(v, 48, 40, rotation=(0, 0, 0)),
     "ortho-axis-x": lambda v: engine.OrthoCamera.fit(v, 48, 40, rotation=(0, 90, 0)),
