@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from harness.cli_types import backend_problem, float_between, int_at_least
-from harness.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
+from harness.run.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
 
 DEFAULT_OUT = Path("reports/latest")
 
@@ -68,7 +68,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--accuracy-sweep",
         type=Path,
-        help="JSON rows of harness.error_sweep to draw in the run-time-against-error section "
+        help="JSON rows of harness.accuracy.error_sweep to draw in the run-time-against-error section "
         "(default: the file the previous report in --out used)",
     )
     p.add_argument(
@@ -114,9 +114,9 @@ def register(subparsers) -> None:
 
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
-    from harness.report import write_report
-    from harness.runner import run_suite
-    from harness.suite import load_suite
+    from harness.report.writer import write_report
+    from harness.run.runner import run_suite
+    from harness.run.suite import load_suite
 
     problem = backend_problem(args.backends)
     if problem:
@@ -139,7 +139,7 @@ def run_command(args) -> int:
     print(f"suite {suite.name}: {suite.description}")
     try:
         if args.cluster:
-            from harness.cluster import ClusterError, run_suite_on_cluster
+            from harness.run.cluster import ClusterError, run_suite_on_cluster
 
             try:
                 summary = run_suite_on_cluster(
@@ -191,7 +191,7 @@ def run_command(args) -> int:
             "interrupted: the finished configurations are stored; run the same command again to resume", file=sys.stderr
         )
         return 130
-    from harness.results_store import ResultsStore
+    from harness.run.results_store import ResultsStore
 
     if not ResultsStore(args.out).exists():
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
@@ -209,7 +209,7 @@ def run_command(args) -> int:
 
 def report_command(args) -> int:
     """Writes index.html and report.md for stored results."""
-    from harness.report import write_report
+    from harness.report.writer import write_report
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
@@ -223,7 +223,7 @@ def report_command(args) -> int:
 
 def compare_command(args) -> int:
     """Prints the SAME/FASTER/SLOWER table of B against A; with --fail-on-regression exit 1 if any is SLOWER."""
-    from harness.compare import SLOWER, compare_paths
+    from harness.run.compare import SLOWER, compare_paths
 
     try:
         table, text = compare_paths(args.a, args.b, args.metric, args.factor, args.alpha)
