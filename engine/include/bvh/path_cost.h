@@ -4,7 +4,7 @@
 // tests and leaves of the tree path, and the samples naive marching would take on the same
 // ray (up to the same early-termination sample). Each count is weighted by a per-backend
 // cost in units of one naive sample; the cheaper prediction renders the image. The weights
-// come from a least-squares fit of measured render times (`python -m engine.bench_path_choice`,
+// come from a least-squares fit of measured render times (`python -m benchmarks.path_choice`,
 // which prints the fit and the choice table).
 #pragma once
 
@@ -31,14 +31,14 @@ struct PathCost {
 // Weights of this backend for trees of `width` children per node.
 inline PathCost path_cost(int width) {
 #if defined(__CUDACC__)
-    // Fit of H100 run 3 (reports/gpu_notes.md; engine.bench_path_choice --backend cuda, 72 forced
+    // Fit of H100 run 3 (reports/gpu_notes.md; benchmarks.path_choice --backend cuda, 72 forced
     // renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and dense
     // presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost
     // about 2.9 samples (tests and fetches are collinear, so the weight sits on the fetch); a wide
     // node about 11 samples plus a third of one per child tested; leaves cost nothing separate.
     return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0} : PathCost{0.92, 10.8, 0.33, 0.0};
 #else
-    // CPU fit (engine.bench_path_choice --cpu-time, 2-core development machine, 108 renders of
+    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine, 108 renders of
     // n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets;
     // two runs, median error 8-11 %, rounded between them): a sample marched in a wide tree's leaf
     // costs what a naive one does, in the binary kernel less (its loop compiles tighter); binary
