@@ -6,6 +6,12 @@
    --sizes, from the axis view (0, 0, 0) and the rotated view (20, 30, 0), every named tree
    shape's node fetches, box tests, leaves entered and samples per ray entering the volume, and
    their ratios to the binary one-brick-per-leaf tree; targets: fetches <= 1/3 and leaves <= 1/2.
+   Beside them, the floor of any tree whose leaves are exact boxes (no empty brick inside):
+   per ray, the runs of consecutive samples in non-empty bricks up to where naive marching
+   stops. Samples of one run may share a leaf; two runs never can, since a box holding both
+   would hold the empty samples between them. So no exact-box tree enters fewer leaves (up to
+   samples on brick faces), and the ratio of the floor to the binary tree's leaves says how
+   far any exact merging could go.
 2. CPU render time of each shape against the binary tree on the quick suite's volumes (n-body
    at --time-sizes and the aneurism-like 256^3), three views. Time is the process CPU time of a
    render on one thread, the minimum over --repeats interleaved rounds: on a shared machine wall
@@ -38,14 +44,45 @@ def _scene(dataset: str, size: int):
     return engine.Volume(arr), engine.TransferFunction(p.table, p.domain)
 
 
+def exact_leaf_floor(mask: np.ndarray, brick_size: int, rays: dict, samples_taken: np.ndarray, step: float) -> int:
+    """Sum over rays of the runs of consecutive samples in non-empty bricks (see the module doc).
+
+    mask: (bnz, bny, bnx) non-empty bricks; rays: engine.ray_setup's dict; samples_taken: the
+    samples naive marching took per pixel (it stops at early termination), so later runs count not.
+    """
+    e = rays["entry"].reshape(-1, 3).astype(np.float64)
+    d = rays["dir"].reshape(-1, 3).astype(np.float64)
+    n = np.minimum(samples_taken.reshape(-1), rays["samples"].reshape(-1)).astype(np.int64)
+    hi = np.array(mask.shape[::-1]) - 1
+    total = 0
+    chunk = 2048
+    for s in range(0, len(n), chunk):
+        nn = n[s : s + chunk]
+        m = int(nn.max(initial=0))
+        if m == 0:
+            continue
+        t = np.arange(m) * float(step)
+        pos = e[s : s + chunk, None, :] + t[None, :, None] * d[s : s + chunk, None, :]
+        b = np.clip(np.floor(pos / brick_size).astype(np.int64), 0, hi)
+        f = mask[b[..., 2], b[..., 1], b[..., 0]] & (np.arange(m)[None, :] < nn[:, None])
+        total += int(np.count_nonzero(f[:, 0])) + int(np.count_nonzero(f[:, 1:] & ~f[:, :-1]))
+    return total
+
+
 def counters(sizes, image: int, log=print) -> list[dict]:
     """Per size, view and shape: counters per ray entering the volume and ratios to binary."""
     rows = []
     for size in sizes:
         volume, tf = _scene("nbody", size)
         trees = {name: engine.build_lbvh(volume, tf, **opts)[0] for name, opts in engine.NAMED_SHAPES.items()}
+        mask = volume.classify(tf, "range").mask()
         for view, rot in VIEWS.items():
             cam = engine.OrthoCamera.fit(volume, image, image, rot)
+            _, naive = engine.render(volume, tf, cam, None, path="naive", pixel_stats=True)
+            runs = exact_leaf_floor(
+                mask, volume.brick_size, engine.ray_setup(volume, cam), naive.pixel_stats["samples"], 0.5
+            )
+            floor = runs / max(naive.rays_in_volume, 1)
             base = None
             for name, tree in trees.items():
                 _, info = engine.render(volume, tf, cam, tree, path="bvh")
@@ -60,6 +97,8 @@ def counters(sizes, image: int, log=print) -> list[dict]:
                         "fetch_ratio": pr["fetches"] / base["fetches"],
                         "leaf_ratio": pr["leaves"] / base["leaves"],
                         "sample_ratio": pr["samples"] / base["samples"],
+                        "leaf_floor": floor,
+                        "leaf_floor_ratio": floor / base["leaves"],
                     }
                 )
                 log(
@@ -67,6 +106,7 @@ def counters(sizes, image: int, log=print) -> list[dict]:
                     f"tests {pr['box_tests']:7.1f} leaves {pr['leaves']:6.2f} ({rows[-1]['leaf_ratio']:.2f}) "
                     f"samples {pr['samples']:7.1f} ({rows[-1]['sample_ratio']:.2f})"
                 )
+            log(f"{size}^3 {view:8s} exact-box floor   leaves {floor:6.2f} ({rows[-1]['leaf_floor_ratio']:.2f})")
     return rows
 
 
@@ -148,6 +188,8 @@ def main(argv=None) -> int:
             f"{r['shape']:<18} {r['worst_fetch_ratio']:>9.3f} {mark(r['fetch_pass'])} {r['worst_leaf_ratio']:>8.3f} "
             f"{mark(r['leaf_pass'])} {r['worst_cpu_time_ratio']:>10.3f} {mark(r['time_pass'])}"
         )
+    floors = [r["leaf_floor_ratio"] for r in count_rows]
+    print(f"{'exact-box floor':<18} {'':>14} {max(floors):>8.3f}       (fewest leaves any exact-box tree can enter)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(
         json.dumps(
