@@ -109,3 +109,31 @@ def test_chunked_links_equal_karras_split():
     keys = core.morton_codes(np.ascontiguousarray(tree.bricks.coords[a["prims"][:n]].astype(np.int32)), info.key_bits)
     left, right, parent = core.karras_links(keys, info.key_bits)
     assert np.array_equal(a["left"][: n - 1], left[: n - 1]) and np.array_equal(a["right"][: n - 1], right[: n - 1])
+
+
+@pytest.mark.parametrize("count", [40, 3000])
+def test_both_cpu_sorts_give_morton_order(count):
+    """A 64^3-brick grid (2^18 Morton codes) with `count` bricks: 40 take the radix sort (the key
+    space is too sparse for the rank sort's bitmap, build_cpu.h rank_sort_fits), 3000 the rank
+    sort. Either way the leaves hold every brick once in strictly ascending Morton order, the
+    links are KarrasSplit's, and chunked builds equal the sequential one."""
+    rng = np.random.default_rng(count)
+    grid = 64
+    arr = np.zeros((4 * grid,) * 3, np.uint8)
+    lit = rng.choice(grid**3, size=count, replace=False)
+    z, y, x = np.unravel_index(lit, (grid,) * 3)
+    arr[4 * z + 1, 4 * y + 2, 4 * x + 1] = 255
+    n, sequential = tree_arrays(arr, 1, False)
+    assert n == count
+    for threads in (2, 3):
+        _, chunked = tree_arrays(arr, threads, True)
+        assert_same_tree(sequential, chunked, (count, threads))
+    vol = engine.Volume(arr, brick_size=4, backend="cpu")
+    tree, info = build_brick_lbvh(vol, threshold_tf(), cache=False)
+    a = tree.arrays
+    assert np.array_equal(np.sort(a["prims"][:n]), np.arange(n))
+    core = _backend.core("cpu")
+    keys = core.morton_codes(np.ascontiguousarray(tree.bricks.coords[a["prims"][:n]].astype(np.int32)), info.key_bits)
+    assert np.all(np.diff(keys.astype(np.uint64)) > 0)
+    left, right, _ = core.karras_links(keys, info.key_bits)
+    assert np.array_equal(a["left"][: n - 1], left[: n - 1]) and np.array_equal(a["right"][: n - 1], right[: n - 1])

@@ -80,12 +80,16 @@ static void grow(thrust::device_vector<T>& v, size_t n) {
     if (v.size() < n) v.resize(n);
 }
 
-// Sorts (keys, values) by key over bits [0, end_bit); returns where the sorted pairs are
-// (the input buffers or the second halves). CUDA: CUB radix sort over the used bits only;
-// CPU: the OpenMP LSD radix sort of build_cpu.h over the same bits.
-template <class Key>
-static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int32_t* values, int n, int end_bit) {
+// Sorts (keys, values) by key over bits [0, end_bit) after fill(i) wrote pair i (the keys are
+// unique: Morton codes of distinct bricks); returns where the sorted pairs are (the input
+// buffers or the second halves). CUDA: CUB radix sort over the used bits only (fill ran
+// before); CPU (build_cpu.h): a rank sort in a bitmap of the key space where it is dense, else
+// the OpenMP LSD radix sort over the same bits, either running fill in its first pass.
+template <class Key, class Fill>
+static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int32_t* values, int n, int end_bit,
+                                            const Fill& fill) {
 #if defined(__CUDACC__)
+    (void)fill;
     cub::DoubleBuffer<Key> k(keys, keys + n);
     cub::DoubleBuffer<int32_t> v(values, values + n);
     size_t bytes = 0;
@@ -98,7 +102,8 @@ static std::pair<Key*, int32_t*> sort_pairs(VolumeCore::Impl& s, Key* keys, int3
 #else
     (void)s;
     SingleLevelOpenMP single_level;
-    return radix_sort_pairs_cpu(keys, values, keys + n, values + n, n, end_bit);
+    if (rank_sort_fits(n, end_bit)) return rank_sort_unique_cpu(keys, values, keys + n, values + n, n, end_bit, fill);
+    return radix_sort_pairs_cpu(keys, values, keys + n, values + n, n, end_bit, fill);
 #endif
 }
 
@@ -132,13 +137,27 @@ static std::pair<Key*, int32_t*> morton_sort(VolumeCore::Impl& s, const thrust::
     thrust::device_vector<Key>& keys = key_buffer<Key>(s);
     grow(keys, 2 * static_cast<size_t>(n));
     grow(s.order, 2 * static_cast<size_t>(n));
-    for_each_index(s, n, BrickMorton<Key, BuildGrid>{BuildGrid(bg), raw(ids), raw(keys), raw(s.order)});
-    times.emplace_back("morton", timer.stop());
+    BrickMorton<Key, BuildGrid> morton{BuildGrid(bg), raw(ids), raw(keys), raw(s.order)};
+#if defined(__CUDACC__)
+    for_each_index(s, n, morton);
+#endif
+    times.emplace_back("morton", timer.stop());  // CPU: 0, the sort's first pass runs the Morton fill
 
     timer.start();
-    auto sorted = sort_pairs<Key>(s, raw(keys), raw(s.order), n, morton_end_bit(bg, sizeof(Key) == 4 ? 30 : 63));
+    auto sorted =
+        sort_pairs<Key>(s, raw(keys), raw(s.order), n, morton_end_bit(bg, sizeof(Key) == 4 ? 30 : 63), morton);
     times.emplace_back("sort", timer.stop());
     return sorted;
+}
+
+// The world boxes of tree's nodes (tree.world holds 6 floats per node).
+static WorldBoxes world_boxes(const VolumeCore::Impl& s, TreeCore::Impl& tree) {
+    WorldBoxes wb{raw(tree.nodes), raw(tree.world), {}, {}};
+    for (int a = 0; a < 3; ++a) {
+        wb.origin[a] = s.frame.origin[a];
+        wb.spacing[a] = s.frame.spacing[a];
+    }
+    return wb;
 }
 
 // Runs morton .. world for n >= 1 compacted bricks with keys of type Key.
@@ -154,39 +173,36 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     tree.prims.resize(n);
     grow(s.parent, n_nodes);
     if (shape.shaped()) grow(s.leaf_ranges, static_cast<size_t>(n));
+    const LeafBoxesOn<BuildGrid> leaves{BuildGrid(bg), raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n};
 #if defined(__CUDACC__)
     thrust::fill_n(s.async_policy(), s.parent.begin(), 1, -1);
     if (n > 1)
         thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n - 1),
                          KarrasSplit<Key>{sorted.first, n, raw(tree.nodes), raw(s.parent),
                                           shape.shaped() ? raw(s.leaf_ranges) : nullptr});
+    constexpr bool fused = false, fused_world = false;
 #else
-    // The same links, parents and leaf ranges in O(n), chunked over the threads; s.arrivals receives the
-    // chunks' post orders the CPU refit walks.
-    SplitChunks& chunks = SplitChunks::mine();
-    grow(s.arrivals, n);
-    if (n > 1) {
-        grow(s.split_work, 4 * static_cast<size_t>(n - 1));
-        karras_split_cpu(sorted.first, n, raw(tree.nodes), raw(s.parent), shape.shaped() ? raw(s.leaf_ranges) : nullptr,
-                         raw(s.arrivals), raw(s.split_work), chunks);
-    } else {
-        raw(s.parent)[0] = -1;
-    }
+    // The same links, parents and leaf ranges in O(n), chunked over the threads; the bottom-up refit
+    // (leaf boxes, boxes, and an unshaped tree's world boxes) runs in the same pass (build_cpu.h), so
+    // its time counts in "split" and the refit and world phases time what is left of them.
+    const bool fused = refit == RefitMode::bottom_up && n > 1, fused_world = fused && !shape.shaped();
+    if (fused_world) tree.world.resize(6 * n_nodes);
+    if (n > 1) grow(s.split_work, 4 * static_cast<size_t>(n - 1));
+    split_refit_cpu(sorted.first, n, leaves, world_boxes(s, tree), fused, fused_world,
+                    shape.shaped() || !fused ? raw(s.parent) : nullptr, shape.shaped() ? raw(s.leaf_ranges) : nullptr,
+                    raw(s.split_work));
 #endif
     times.emplace_back("split", timer.stop());
 
     timer.start();
-    for_each_index(s, n,
-                   LeafBoxesOn<BuildGrid>{BuildGrid(bg), raw(ids), sorted.second, raw(tree.nodes), raw(tree.prims), n});
-    if (n > 1) {
+    if (!fused) for_each_index(s, n, leaves);
+    if (n > 1 && !fused) {
         if (refit == RefitMode::bottom_up) {
 #if defined(__CUDACC__)
             grow(s.arrivals, n - 1);
             thrust::fill_n(s.async_policy(), s.arrivals.begin(), n - 1, 0);
             thrust::for_each(s.async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                              RefitBottomUp{raw(tree.nodes), raw(s.parent), raw(s.arrivals), n});
-#else
-            refit_chunks_cpu(raw(tree.nodes), raw(s.arrivals), chunks);  // the same boxes, no atomics
 #endif
         } else {
             for_each_index(s, n - 1, ResetInternalBoxes{raw(tree.nodes)});
@@ -202,12 +218,7 @@ static void build_hierarchy(VolumeCore::Impl& s, thrust::device_vector<int32_t>&
     timer.start();
     n_nodes = static_cast<int64_t>(tree.nodes.size());
     tree.world.resize(6 * n_nodes);
-    WorldBoxes wb{raw(tree.nodes), raw(tree.world), {}, {}};
-    for (int a = 0; a < 3; ++a) {
-        wb.origin[a] = s.frame.origin[a];
-        wb.spacing[a] = s.frame.spacing[a];
-    }
-    for_each_index(s, n_nodes, wb);
+    if (!fused_world) for_each_index(s, n_nodes, world_boxes(s, tree));
     times.emplace_back("world", timer.stop());
 }
 

@@ -1,6 +1,8 @@
 // build_cpu.h — the CPU backend's build primitives, where Thrust's OpenMP backend (generic
 // algorithms, one fork/join per call) or the GPU-shaped functors cost more than the work:
-//  - an LSD radix sort of (key, value) pairs over the used key bits only (what CUB does on CUDA);
+//  - an LSD radix sort of (key, value) pairs over the used key bits only (what CUB does on CUDA),
+//    and for the unique Morton codes of a dense brick set a rank sort in a bitmap of the key
+//    space; both compute the codes in their first pass (no Morton pass of its own);
 //  - the compaction of non-empty brick flags into ids;
 //  - the Karras hierarchy in O(n), chunked over the threads: the binary radix tree over sorted
 //    unique keys is the Cartesian tree of delta(i) = common_prefix(i, i+1) (the split of a
@@ -9,8 +11,9 @@
 //    the chunks' open ends; node indices follow Karras's layout (a left internal child of split
 //    g is node g, a right one node g+1, the root node 0), so nodes and parents equal
 //    KarrasSplit's bit for bit, for any chunk count;
-//  - the bottom-up refit per chunk in the post order its stack pass popped the nodes in, then
-//    the few nodes that cross a chunk edge (no atomics).
+//  - the bottom-up refit fused into that split pass: a node's leaf children, box and world box
+//    are written when the stack pass pops it, its children being complete by then, and the few
+//    nodes that cross a chunk edge after the chunks, children first (no atomics, no second pass).
 // The parallel ones run in one OpenMP region, on one thread below parallel_min_items(); their
 // small per-thread tables are grown once and reused (no allocation per build). Host-only,
 // included from build.cu and ceilings.cu.
@@ -30,6 +33,7 @@
 #include "morton.h"
 #include "platform.h"
 #include "records.h"
+#include "refit.h"
 
 namespace bvh {
 
@@ -50,53 +54,136 @@ inline int64_t* reuse_counters(size_t n) {
     return table.data();
 }
 
+// Writes nothing: radix_sort_pairs_cpu's fill when the pairs are in place already.
+struct NoFill {
+    void operator()(int64_t) const {}
+};
+
 // Stable LSD radix sort of n (key, value) pairs by key bits [0, end_bit), ping-ponging with
 // the alternate buffers; returns where the sorted pairs are (the inputs or the alternates).
-template <class Key>
+// fill(i) first writes pair i (keys[i], values[i]), inside the sort's first pass over its chunk
+// (so a Morton pass costs no loop of its own). Each thread derives its own bucket offsets from
+// all threads' counts, so a pass costs two barriers (counted, scattered) and no serial section.
+template <class Key, class Fill = NoFill>
 std::pair<Key*, int32_t*> radix_sort_pairs_cpu(Key* keys, int32_t* values, Key* keys_alt, int32_t* values_alt,
-                                               int64_t n, int end_bit) {
-    if (n <= 1 || end_bit <= 0) return {keys, values};
+                                               int64_t n, int end_bit, const Fill& fill = Fill{}) {
+    if (n <= 1 || end_bit <= 0) {
+        for (int64_t i = 0; i < n; ++i) fill(i);
+        return {keys, values};
+    }
     const int passes = (end_bit + kRadixMaxBits - 1) / kRadixMaxBits;
     const int bits = (end_bit + passes - 1) / passes;
     const int64_t buckets = int64_t{1} << bits;
     const int max_threads = n >= parallel_min_items() ? omp_get_max_threads() : 1;
-    int64_t* hist = reuse_counters(static_cast<size_t>(buckets) * max_threads);
-    Key* src_k = keys;
-    int32_t* src_v = values;
-    Key* dst_k = keys_alt;
-    int32_t* dst_v = values_alt;
-#pragma omp parallel num_threads(max_threads) firstprivate(src_k, src_v, dst_k, dst_v)
+    int64_t* table = reuse_counters(static_cast<size_t>(buckets) * 2 * max_threads);  // counts, then offsets
+#pragma omp parallel num_threads(max_threads)
     {
         const int t = omp_get_thread_num(), threads = omp_get_num_threads();
         const int64_t lo = n * t / threads, hi = n * (t + 1) / threads;
-        int64_t* h = hist + buckets * t;
+        int64_t* h = table + buckets * t;
+        int64_t* offset = table + buckets * (threads + t);
+        Key* src_k = keys;
+        int32_t* src_v = values;
+        Key* dst_k = keys_alt;
+        int32_t* dst_v = values_alt;
+        const Key mask = static_cast<Key>(buckets - 1);
         for (int pass = 0; pass < passes; ++pass) {
             const int shift = pass * bits;
-            const Key mask = static_cast<Key>(buckets - 1);
             std::memset(h, 0, sizeof(int64_t) * buckets);
-            for (int64_t i = lo; i < hi; ++i) ++h[(src_k[i] >> shift) & mask];
+            if (pass == 0)
+                for (int64_t i = lo; i < hi; ++i) {
+                    fill(i);
+                    ++h[(src_k[i] >> shift) & mask];
+                }
+            else
+                for (int64_t i = lo; i < hi; ++i) ++h[(src_k[i] >> shift) & mask];
 #pragma omp barrier
-#pragma omp single
-            {
-                int64_t sum = 0;
-                for (int64_t b = 0; b < buckets; ++b)
-                    for (int q = 0; q < threads; ++q) {
-                        int64_t c = hist[buckets * q + b];
-                        hist[buckets * q + b] = sum;
-                        sum += c;
-                    }
+            // Bucket b of thread t starts after all smaller buckets and after bucket b of threads before t.
+            int64_t sum = 0;
+            for (int64_t b = 0; b < buckets; ++b) {
+                for (int q = 0; q < threads; ++q) {
+                    if (q == t) offset[b] = sum;
+                    sum += table[buckets * q + b];
+                }
             }
             for (int64_t i = lo; i < hi; ++i) {
-                int64_t pos = h[(src_k[i] >> shift) & mask]++;
+                int64_t pos = offset[(src_k[i] >> shift) & mask]++;
                 dst_k[pos] = src_k[i];
                 dst_v[pos] = src_v[i];
             }
+            if (pass + 1 < passes) {
 #pragma omp barrier
+            }
             std::swap(src_k, dst_k);
             std::swap(src_v, dst_v);
         }
     }
     return passes % 2 == 0 ? std::make_pair(keys, values) : std::make_pair(keys_alt, values_alt);
+}
+
+// Bits per word of the key bitmaps of rank_sort_unique_cpu.
+constexpr int kRankWordBits = 64;
+
+// Whether rank_sort_unique_cpu suits n keys below 2^end_bit: a bitmap of the key space no
+// larger than about two words per key (the dense brick sets of a volume), so that its prefix
+// counts cost less than a radix pass.
+inline bool rank_sort_fits(int64_t n, int end_bit) {
+    return end_bit <= 32 && (int64_t{1} << end_bit) / kRankWordBits <= 2 * n + 1024;
+}
+
+// Sorts n pairs whose keys below 2^end_bit are unique (Morton codes of distinct bricks) by
+// rank in a bitmap of the key space instead of radix passes: fill(i) writes pair i (keys[i],
+// values[i]) and sets its key's bit in the thread's bitmap; the bitmaps are merged and
+// prefix-counted per word, each chunk of words on its thread; then pair i goes to the rank of
+// its key, the set bits below it. Unique keys have one sorted order, so the result equals any
+// sort's. Writes the sorted pairs to the alternates and returns them. Three barriers, no
+// serial section.
+template <class Key, class Fill>
+std::pair<Key*, int32_t*> rank_sort_unique_cpu(Key* keys, int32_t* values, Key* keys_alt, int32_t* values_alt,
+                                               int64_t n, int end_bit, const Fill& fill) {
+    const int64_t words = ((int64_t{1} << end_bit) + kRankWordBits - 1) / kRankWordBits;
+    const int max_threads = n >= parallel_min_items() ? omp_get_max_threads() : 1;
+    // Per thread: its bitmap; then the merged bitmap, the rank of each word's first bit, per-thread sums.
+    auto* table = reinterpret_cast<uint64_t*>(reuse_counters(static_cast<size_t>(words) * (max_threads + 2) + 64));
+    uint64_t* merged = table + words * max_threads;
+    auto* rank = reinterpret_cast<int64_t*>(merged + words);
+    auto* sums = rank + words;
+#pragma omp parallel num_threads(max_threads)
+    {
+        const int t = omp_get_thread_num(), threads = omp_get_num_threads();
+        const int64_t lo = n * t / threads, hi = n * (t + 1) / threads;
+        uint64_t* mine = table + words * t;
+        std::memset(mine, 0, sizeof(uint64_t) * words);
+        for (int64_t i = lo; i < hi; ++i) {
+            fill(i);
+            const uint64_t k = static_cast<uint64_t>(keys[i]);
+            mine[k / kRankWordBits] |= uint64_t{1} << (k % kRankWordBits);
+        }
+#pragma omp barrier
+        const int64_t wlo = words * t / threads, whi = words * (t + 1) / threads;
+        int64_t count = 0;
+        for (int64_t w = wlo; w < whi; ++w) {
+            uint64_t bits = 0;
+            for (int q = 0; q < threads; ++q) bits |= table[words * q + w];
+            merged[w] = bits;
+            rank[w] = count;
+            count += __builtin_popcountll(bits);
+        }
+        sums[t] = count;
+#pragma omp barrier
+        int64_t base = 0;
+        for (int q = 0; q < t; ++q) base += sums[q];
+        for (int64_t w = wlo; w < whi; ++w) rank[w] += base;
+#pragma omp barrier
+        for (int64_t i = lo; i < hi; ++i) {
+            const uint64_t k = static_cast<uint64_t>(keys[i]);
+            const uint64_t below = merged[k / kRankWordBits] & ((uint64_t{1} << (k % kRankWordBits)) - 1);
+            const int64_t pos = rank[k / kRankWordBits] + __builtin_popcountll(below);
+            keys_alt[pos] = keys[i];
+            values_alt[pos] = values[i];
+        }
+    }
+    return {keys_alt, values_alt};
 }
 
 // Bit b set where byte b of w is non-zero.
@@ -225,19 +312,15 @@ struct OpenSplit {
     int32_t g, left, right;
 };
 
-// Where the chunked Karras split (karras_split_cpu) leaves what its refit (refit_chunks_cpu)
-// walks: the splits 0..n-2 cut into `count` chunks, one per thread. One per calling thread,
-// grow-only (no allocation per build).
+// The chunked Karras split's (karras_split_cpu) per-thread tables: the splits 0..n-2 cut into
+// `count` chunks, one per thread. One per calling thread, grow-only (no allocation per build).
 struct SplitChunks {
-    int count = 0;                  // chunks: the OpenMP threads, 1 below parallel_min_items() splits
-    std::vector<int32_t> bounds;    // count+1 split indices
-    std::vector<int32_t> popped;    // per chunk: nodes completed inside it, in post order at post + bounds[c]
-    std::vector<int32_t> minima;    // per chunk: its prefix minima (at work + bounds[c])
-    std::vector<int32_t> stacked;   // per chunk: its final stack (at work + 2m + bounds[c])
-    std::vector<OpenSplit> open;    // the splits of all prefix minima and final stacks
-    std::vector<int32_t> global;    // the stack across chunks, as indices into open
-    std::vector<int32_t> deferred;  // node indices of the open splits (their subtrees cross a chunk
-                                    // edge), smaller leaf ranges first
+    int count = 0;                 // chunks: the OpenMP threads, 1 below parallel_min_items() splits
+    std::vector<int32_t> bounds;   // count+1 split indices
+    std::vector<int32_t> minima;   // per chunk: its prefix minima (at work + bounds[c])
+    std::vector<int32_t> stacked;  // per chunk: its final stack (at work + 2m + bounds[c])
+    std::vector<OpenSplit> open;   // the splits of all prefix minima and final stacks
+    std::vector<int32_t> global;   // the stack across chunks, as indices into open
 
     // The calling thread's instance.
     static SplitChunks& mine() {
@@ -248,33 +331,39 @@ struct SplitChunks {
 
 // Writes internal node i of split g with nearest smaller neighbours l and r (see OpenSplit):
 // children (an internal left child iff a split lies between l and g, then node g; likewise
-// right, node g+1), their parents, and its leaf range [l+1, r].
+// right, node g+1), their parents (when `parent` is set), and its leaf range [l+1, r] (when
+// `ranges` is set).
 inline void write_split_cpu(Node* nodes, int32_t* parent, LeafRange* ranges, int m, int g, int l, int r, int i) {
     Node& node = nodes[i];
     node.left = l < g - 1 ? g : m + g;
     node.right = r > g + 1 ? g + 1 : m + g + 1;
-    parent[node.left] = i;
-    parent[node.right] = i;
+    if (parent) {
+        parent[node.left] = i;
+        parent[node.right] = i;
+    }
     if (ranges) ranges[i] = {l + 1, r};
 }
 
 // Karras hierarchy of n >= 2 sorted unique keys (see the header comment): writes the child
-// links of the n-1 internal nodes and parent[] of every node (parent[0] = -1), and the leaf
-// range of each internal node when `ranges` is set; `chunks` and post receive what the refit
-// walks. A split's parent is the deeper (larger delta; the right one on a tie, as a stack pass
-// pops) of its nearest smaller neighbours, and it is that parent's left child (node r) or right
-// child (node l + 1). Each chunk's stack pass writes the splits whose neighbours both lie
-// inside it as it pops them; one sequential pass over the chunks' prefix minima and final
-// stacks (at most key bits + 1 each: deltas on a stack strictly increase for unique keys)
-// writes the others, so the tree does not depend on the chunk count. work: 4(n-1) ints.
-template <class Key>
-void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, LeafRange* ranges, int32_t* post,
-                      int32_t* work, SplitChunks& chunks) {
+// links of the n-1 internal nodes, parent[] of every node (parent[0] = -1) when `parent` is set,
+// and the leaf range of each internal node when `ranges` is set; then calls finish(i, g, l, r)
+// for internal node i of split g with nearest smaller neighbours l and r, once per node, after
+// finish has run for all internal nodes below it (children first: the stack pass pops a split
+// after every split between its neighbours). A split's parent is the deeper (larger delta; the
+// right one on a tie, as a stack pass pops) of its nearest smaller neighbours, and it is that
+// parent's left child (node r) or right child (node l + 1). Each chunk's stack pass writes and
+// finishes the splits whose neighbours both lie inside it as it pops them; one sequential pass
+// over the chunks' prefix minima and final stacks (at most key bits + 1 each: deltas on a stack
+// strictly increase for unique keys) does the others, smaller leaf ranges first, so the tree
+// does not depend on the chunk count. work: 4(n-1) ints.
+template <class Key, class Finish>
+void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, LeafRange* ranges, int32_t* work,
+                      SplitChunks& chunks, const Finish& finish) {
     const int m = n - 1;
     auto delta = [&](int g) { return clz_key(static_cast<Key>(keys[g] ^ keys[g + 1])); };
     const int count = m >= parallel_min_items() ? omp_get_max_threads() : 1;
     chunks.count = count;
-    for (auto* v : {&chunks.bounds, &chunks.popped, &chunks.minima, &chunks.stacked})
+    for (auto* v : {&chunks.bounds, &chunks.minima, &chunks.stacked})
         if (v->size() < static_cast<size_t>(count) + 1) v->resize(count + 1);
     for (int c = 0; c <= count; ++c) chunks.bounds[c] = static_cast<int32_t>(int64_t{m} * c / count);
     int32_t* minima = work;                        // prefix minima of each chunk ...
@@ -286,7 +375,7 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
         const int a = chunks.bounds[c], b = chunks.bounds[c + 1];
         int32_t* st = stack + a;
         int32_t* sd = stack_delta + a;
-        int top = 0, done = 0, open = 0;
+        int top = 0, open = 0;
         for (int g = a; g < b; ++g) {
             const int d = delta(g);
             // g is the nearest smaller right neighbour of every split it pops; the one below a popped
@@ -300,7 +389,7 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
                 const int l = st[top - 1];
                 const int i = sd[top - 1] > d ? l + 1 : g;
                 write_split_cpu(nodes, parent, ranges, m, x, l, g, i);
-                post[a + done++] = i;
+                finish(i, x, l, g);
             }
             if (top == 0) {
                 minima[a + open] = g;
@@ -309,7 +398,6 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
             st[top] = g;
             sd[top++] = d;
         }
-        chunks.popped[c] = done;
         chunks.minima[c] = open;
         chunks.stacked[c] = top;
     }
@@ -335,8 +423,6 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
             global.push_back(static_cast<int32_t>(open.size() - 1));
         }
     }
-    std::vector<int32_t>& deferred = chunks.deferred;
-    deferred.clear();
     std::sort(open.begin(), open.end(), [](const OpenSplit& x, const OpenSplit& y) {
         return x.right - x.left != y.right - y.left ? x.right - x.left < y.right - y.left : x.g < y.g;
     });
@@ -345,9 +431,9 @@ void karras_split_cpu(const Key* keys, int n, Node* nodes, int32_t* parent, Leaf
         if (o.left >= 0 || o.right < m)
             i = (o.right < m && (o.left < 0 || delta(o.left) <= delta(o.right))) ? o.right : o.left + 1;
         write_split_cpu(nodes, parent, ranges, m, o.g, o.left, o.right, i);
-        deferred.push_back(i);
+        finish(i, o.g, o.left, o.right);
     }
-    parent[0] = -1;
+    if (parent) parent[0] = -1;
 }
 
 // Internal node i's box from its children's.
@@ -361,15 +447,60 @@ inline void refit_node_cpu(Node* nodes, int i) {
     }
 }
 
-// Internal node boxes from their children's (leaf boxes set) after karras_split_cpu: each
-// chunk's nodes in its post order (one thread per chunk), then the open ones, children first.
-inline void refit_chunks_cpu(Node* nodes, const int32_t* post, const SplitChunks& chunks) {
-#pragma omp parallel for schedule(static, 1) num_threads(chunks.count) if (chunks.count > 1)
-    for (int c = 0; c < chunks.count; ++c) {
-        const int32_t* order = post + chunks.bounds[c];
-        for (int q = 0; q < chunks.popped[c]; ++q) refit_node_cpu(nodes, order[q]);
+// karras_split_cpu's finish for the bottom-up refit, fused into the split pass: a split's leaf
+// children (leaf(p) writes the leaf of sorted position p, node m + p), then its box from its
+// children's, then world(x) for every node it completed (the leaves and itself), while they are
+// in cache. Each leaf is the child of exactly one split, so every node is written once.
+template <class Leaf, class World>
+struct RefitFinishCpu {
+    Node* nodes;
+    int m;  // internal nodes (n - 1)
+    Leaf leaf;
+    World world;
+
+    void operator()(int i, int g, int l, int r) const {
+        if (l == g - 1) {
+            leaf(g);
+            world(m + g);
+        }
+        if (r == g + 1) {
+            leaf(g + 1);
+            world(m + g + 1);
+        }
+        refit_node_cpu(nodes, i);
+        world(i);
     }
-    for (int32_t i : chunks.deferred) refit_node_cpu(nodes, i);
+};
+
+// A finish or world callback that does nothing (karras_split_cpu without a fused refit, or a
+// refit whose world boxes come after the tree shaping).
+struct NoNodeWork {
+    template <class... Args>
+    void operator()(Args...) const {}
+};
+
+// The CPU build's split and bottom-up refit of n >= 1 sorted unique keys: karras_split_cpu's
+// links (parent[] and leaf ranges where set); with `refit`, its finish writes leaf(p) for each
+// sorted position p and every internal box, and with `with_world` also every node's world box
+// (what LeafBoxesOn, the bottom-up refit and WorldBoxes write, bit for bit, in one pass).
+// n == 1 writes only parent[0] = -1 (the caller writes the one leaf). work: 4(n-1) ints.
+template <class Key, class Grid>
+void split_refit_cpu(const Key* keys, int n, const LeafBoxesOn<Grid>& leaf, const WorldBoxes& world, bool refit,
+                     bool with_world, int32_t* parent, LeafRange* ranges, int32_t* work) {
+    if (n <= 1) {
+        if (parent) parent[0] = -1;
+        return;
+    }
+    SplitChunks& chunks = SplitChunks::mine();
+    Node* nodes = leaf.nodes;
+    if (!refit)
+        karras_split_cpu(keys, n, nodes, parent, ranges, work, chunks, NoNodeWork{});
+    else if (!with_world)
+        karras_split_cpu(keys, n, nodes, parent, ranges, work, chunks,
+                         RefitFinishCpu<LeafBoxesOn<Grid>, NoNodeWork>{nodes, n - 1, leaf, {}});
+    else
+        karras_split_cpu(keys, n, nodes, parent, ranges, work, chunks,
+                         RefitFinishCpu<LeafBoxesOn<Grid>, WorldBoxes>{nodes, n - 1, leaf, world});
 }
 
 }  // namespace bvh
