@@ -27,6 +27,9 @@
 #include <cstring>
 #include <utility>
 #include <vector>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "bricks.h"
 #include "karras.h"
@@ -208,13 +211,45 @@ struct ByteMaskTable {
 };
 inline constexpr ByteMaskTable kByteMasks{};
 
+// nonzero_byte_mask of the 8 flags at p.
+inline unsigned flag_word_mask(const uint8_t* p) {
+    uint64_t w;
+    std::memcpy(&w, p, 8);
+    return nonzero_byte_mask(w);
+}
+
+// The non-zero bytes among flags[lo, hi), hi - lo a multiple of 8: 16 at a time with SSE2 (each
+// byte clamped to 0/1 and summed by psadbw), else and for a last word of 8 by the mask table.
+inline int64_t count_nonzero_flags(const uint8_t* flags, int64_t lo, int64_t hi) {
+    int64_t i = lo, total = 0;
+#if defined(__SSE2__)
+    const __m128i zero = _mm_setzero_si128(), one = _mm_set1_epi8(1);
+    __m128i sums = zero;
+    for (; i + 16 <= hi; i += 16) {
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + i));
+        sums = _mm_add_epi64(sums, _mm_sad_epu8(_mm_min_epu8(v, one), zero));
+    }
+    total = _mm_cvtsi128_si64(sums) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(sums, sums));
+#endif
+    for (; i < hi; i += 8) total += kByteMasks.count[flag_word_mask(flags + i)];
+    return total;
+}
+
+// Writes the indices i + b of the set bits b of the 8-bit mask to dst (all 8 table slots are
+// written, vectorised; at least 8 must remain); returns dst advanced past them.
+inline int32_t* write_mask_positions(int32_t* dst, int64_t i, unsigned mask) {
+    const int32_t* pos = kByteMasks.positions[mask];
+    for (int q = 0; q < 8; ++q) dst[q] = static_cast<int32_t>(i) + pos[q];
+    return dst + kByteMasks.count[mask];
+}
+
 // Writes the indices of the non-zero bytes of flags[0, count) ascending to out(total), which
 // receives their number and returns where they go (called between the two parallel loops, on
 // the calling thread: out may allocate, Thrust's fill then opens no nested team); returns the
 // number. One chunk of words per thread: a counting loop, then a writing loop, branch-free per
-// word of 8 flags: its mask selects 8 table positions, all 8 are written (vectorised) and the
-// output advances by the mask's count, while at least 8 of the chunk's slots remain (so no
-// write passes them); the rest byte by byte.
+// word of 8 flags (16 with SSE2, their masks from one compare): its mask selects 8 table
+// positions, all 8 are written (vectorised) and the output advances by the mask's count, while
+// at least 8 (16) of the chunk's slots remain (so no write passes them); the rest byte by byte.
 template <class Out>
 int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
     const int chunks = count >= parallel_min_items() ? omp_get_max_threads() : 1;
@@ -222,16 +257,10 @@ int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
     // Chunk bounds on multiples of 8, so the word scan below never straddles a chunk.
     const int64_t words = (count + 7) / 8;
     auto lo_of = [&](int c) { return std::min(count, 8 * (words * c / chunks)); };
-    auto word_mask = [&](int64_t i) {
-        uint64_t w;
-        std::memcpy(&w, flags + i, 8);
-        return nonzero_byte_mask(w);
-    };
 #pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
     for (int c = 0; c < chunks; ++c) {
         const int64_t lo = lo_of(c), hi = lo_of(c + 1), full = lo + (hi - lo) / 8 * 8;
-        int64_t mine = 0;
-        for (int64_t i = lo; i < full; i += 8) mine += kByteMasks.count[word_mask(i)];
+        int64_t mine = count_nonzero_flags(flags, lo, full);
         for (int64_t i = full; i < hi; ++i) mine += flags[i] != 0;
         offsets[c + 1] = mine;
     }
@@ -245,12 +274,16 @@ int64_t compact_flags_cpu(const uint8_t* flags, int64_t count, const Out& out) {
         int32_t* dst = dst_all + offsets[c];
         int32_t* const end = dst_all + offsets[c + 1];
         int64_t i = lo;
-        for (; i < full && end - dst >= 8; i += 8) {
-            const unsigned mask = word_mask(i);
-            const int32_t* pos = kByteMasks.positions[mask];
-            for (int q = 0; q < 8; ++q) dst[q] = static_cast<int32_t>(i) + pos[q];
-            dst += kByteMasks.count[mask];
+#if defined(__SSE2__)
+        const __m128i zero = _mm_setzero_si128();
+        for (; i + 16 <= full && end - dst >= 16; i += 16) {
+            const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(flags + i));
+            const unsigned mask = ~static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, zero))) & 0xFFFFu;
+            dst = write_mask_positions(dst, i, mask & 0xFFu);
+            dst = write_mask_positions(dst, i + 8, mask >> 8);
         }
+#endif
+        for (; i < full && end - dst >= 8; i += 8) dst = write_mask_positions(dst, i, flag_word_mask(flags + i));
         for (; i < hi; ++i)
             if (flags[i]) *dst++ = static_cast<int32_t>(i);
     }
