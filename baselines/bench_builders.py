@@ -53,11 +53,21 @@ def _median(values):
 
 
 def time_builds(name, volume, tf, mode, repeats):
-    """Warm-up build, then ``repeats`` builds; returns the last result and median phase timings."""
-    registry.build(name, volume, tf, mode=mode)
-    runs = [registry.build(name, volume, tf, mode=mode) for _ in range(repeats)]
-    phases = {p: _median([r.timings_ms[p] for r in runs]) for p in runs[-1].timings_ms}
-    return runs[-1], phases, _median([r.build_ms for r in runs])
+    """Warm-up build, then ``repeats`` builds; returns the last result and median phase timings.
+
+    Each build releases the previous result first, as a rebuild does (the engine's builders then
+    reuse the released tree's storage instead of allocating and first-touching it); obvhs builds
+    ten times (or ``repeats``) inside its binary per call, so its builder time is a warm median too."""
+    options = {"repeats": max(10, repeats)} if name.startswith("obvhs-") else {}
+    result = registry.build(name, volume, tf, mode=mode, **options)
+    timings, totals = [], []
+    for _ in range(repeats):
+        result = None
+        result = registry.build(name, volume, tf, mode=mode, **options)
+        timings.append(result.timings_ms)
+        totals.append(result.build_ms)
+    phases = {p: _median([t[p] for t in timings]) for p in timings[-1]}
+    return result, phases, _median(totals)
 
 
 def time_renders(result, volume, tf, camera, repeats, step):
