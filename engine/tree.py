@@ -214,9 +214,9 @@ class Tree:
         if self.width == 2:
             return None
         if self._wide is None:
-            d = self._core.wide_to_host()
-            records = np.ascontiguousarray(d["records"]).view(wide_dtype(self.width)).reshape(-1)
-            self._wide = WideTree(self.width, records, np.asarray(d["leaves"]))
+            raw, leaves = self._core.wide_to_host()
+            records = np.ascontiguousarray(raw).view(wide_dtype(self.width)).reshape(-1)
+            self._wide = WideTree(self.width, records, np.asarray(leaves))
         return self._wide
 
     @property

@@ -48,12 +48,10 @@ void bind_tree(nb::module_& m) {
                     flat[2 * i] = leaves[i].first;
                     flat[2 * i + 1] = leaves[i].count;
                 }
-                nb::dict d;
-                d["records"] = to_numpy(std::move(raw_nodes), {n, bytes});
-                d["leaves"] = to_numpy(std::move(flat), {n, static_cast<size_t>(w), 2});
-                return d;
+                return nb::make_tuple(to_numpy(std::move(raw_nodes), {n, bytes}),
+                                      to_numpy(std::move(flat), {n, static_cast<size_t>(w), 2}));
             },
-            "Wide records (raw bytes, one row per WideNode) and leaf slots (first, count) of a wide tree.")
+            "(records, leaves): the wide records (raw bytes, one row per WideNode) and leaf slots (first, count).")
         .def(
             "set_wide",
             [](TreeCore& t, int width, nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu> records,
