@@ -40,17 +40,19 @@ NUMERIC = re.compile(
 )
 SHORT_TEXT = 16  # text cells shorter than this (a name, a size) stay on one line
 LONG_TEXT = 60  # from this length a text cell gets a wider column to wrap in
+WIDE_TABLE = 10  # columns from which long text cells get no wider column (all must fit the page)
 
 
-def cell_class(value) -> str:
+def cell_class(value, narrow: bool = False) -> str:
     """'n' for a number-like cell (right-aligned, breaks only before a '± spread'), 't' for short text
-    (left-aligned, one line), 't wrap' for longer text (wraps at spaces), 't wrap long' for long text."""
+    (left-aligned, one line), 't wrap' for longer text (wraps at spaces), 't wrap long' for long text
+    unless `narrow` (a table of many columns, where a wider column would push it past the page)."""
     text = str(value).strip()
     if NUMERIC.match(text):
         return "n"
     if len(text) < SHORT_TEXT:
         return "t"
-    return "t wrap long" if len(text) >= LONG_TEXT else "t wrap"
+    return "t wrap long" if len(text) >= LONG_TEXT and not narrow else "t wrap"
 
 
 def _cell_html(value, cls: str) -> str:
@@ -64,9 +66,10 @@ def _cell_html(value, cls: str) -> str:
 def _table(table: Table) -> str:
     """HTML of a table block: text cells left-aligned and wrapping, numbers right-aligned."""
     head = "".join(f"<th>{escape(str(c))}</th>" for c in table.columns)
+    narrow = len(table.columns) >= WIDE_TABLE
     body = "".join(
         "<tr>"
-        + "".join(f'<td class="{c}">{_cell_html(v, c)}</td>' for v, c in ((v, cell_class(v)) for v in row))
+        + "".join(f'<td class="{c}">{_cell_html(v, c)}</td>' for v, c in ((v, cell_class(v, narrow)) for v in row))
         + "</tr>"
         for row in table.rows
     )

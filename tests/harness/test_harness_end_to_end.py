@@ -319,6 +319,20 @@ def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_ever
     assert check["broken"] == ["missing.png"] and len(check["too_wide"]) == 1  # the checks can fail
 
 
+def test_html_tables_fit_when_every_row_carries_long_timing_flags(tiny_report, tmp_path, monkeypatch):
+    """On a loaded machine many rows get 'bimodal: ...' flags; the tables must still fit the page."""
+    from harness.report import stats as report_stats
+
+    long_flags = "cap 2/3; bimodal: " + ", ".join(f"{p} {9.5 - i:.3g}x" for i, p in enumerate(engine.vocabulary.PHASES))
+    monkeypatch.setattr(report_stats, "flags", lambda row: long_flags)
+    out = tmp_path / "flagged"
+    shutil.copytree(tiny_report, out)
+    html = write_report(out, out).html
+    assert html.read_text().count(long_flags.split(";")[1].strip()[:20]) > 3
+    result = _chromium_image_check(html, tmp_path)
+    assert result["too_wide"] == [], result
+
+
 def test_runner_hands_a_memory_mapped_volume_to_the_engine_uncopied(tmp_path, dataset_cache, monkeypatch):
     """The cache memory-maps large volumes read-only; the runner gives that map to engine.Volume as it is (a
     copy would cost the volume's size in memory: 8 GB at 2048^3) and its images still equal naive's."""

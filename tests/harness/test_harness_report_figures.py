@@ -71,4 +71,4 @@ def test_html_cells_are_classified_text_or_number():
     assert [cell_class(v) for v in ("1.23", "3.4 ± 0.2", "45.6%", "2.1x", "n/m", "3/4", "1.2 – 3.4")] == ["n"] * 7
     assert cell_class("obvhs-fastest") == "t" and cell_class("64x64x64") == "t"
     assert cell_class("cap 1/2; bimodal: sort 45x") == "t wrap"
-    assert cell_class("x" * 80) == "t wrap long"
+    assert cell_class("x" * 80) == "t wrap long" and cell_class("x" * 80, narrow=True) == "t wrap"
