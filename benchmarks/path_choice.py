@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from benchmarks.common import median
 
 SHAPES = {k: engine.NAMED_SHAPES[k] for k in ("binary", "wide8", "merged-wide4", "merged-wide8")}
 VIEWS = ((0.0, 0.0, 0.0), (30.0, 45.0, 0.0), (90.0, 20.0, 60.0))
@@ -45,7 +45,7 @@ def median_render(volume, tf, cam, accel, path: str, repeats: int):
         start = time.process_time()
         _, info = engine.render(volume, tf, cam, accel, path=path)
         times.append((time.process_time() - start) * 1e3 if CPU_TIME["on"] else info.ms)
-    return float(statistics.median(times)), info
+    return median(times), info
 
 
 def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[dict]:
