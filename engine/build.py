@@ -28,7 +28,10 @@ NAMED_SHAPES = {
     "merged-wide4": dict(leaves="merged", width=4),
     "merged-wide8": dict(leaves="merged", width=8),
     "merged0.75-wide8": dict(leaves="merged", width=8, min_fill=0.75),
+    "merged0.5": dict(leaves="merged", min_fill=0.5),
     "merged0.5-wide8": dict(leaves="merged", width=8, min_fill=0.5),
+    "merged0.25-wide8": dict(leaves="merged", width=8, min_fill=0.25),
+    "cost": dict(leaves="cost"),
     "cost-wide8": dict(leaves="cost", width=8),
 }
 
@@ -91,7 +94,6 @@ def build_lbvh(
     leaves: str = DEFAULT_LEAVES,
     width: int = 2,
     min_fill: float = 1.0,
-    step: float = 0.5,
 ):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
@@ -102,10 +104,11 @@ def build_lbvh(
     Shape (engine/include/bvh/shape.h): `leaves="merged"` turns every subtree whose bricks fill
     at least `min_fill` of its box (1.0: exactly) into one leaf; `width` 4 or 8 collapses the
     binary tree into wide nodes traversed with per-octant child order. `leaves="cost"` merges
-    where the backend's render cost model predicts marching the subtree's box (its empty part
-    counted at sample `step`) cheaper than traversing it. Any shape other than
-    the default (binary, one brick per leaf) costs one more phase, `shape`. Images do not
-    depend on the shape.
+    where the backend's render cost model predicts marching the subtree's box (a jump over
+    each empty brick a ray crosses in it) cheaper than traversing it. Leaves that hold empty
+    bricks (min_fill < 1, cost leaves) skip the samples in them by the tree's brick occupancy
+    bitmap (engine/include/bvh/brick_occupancy.h). Any shape other than the default (binary,
+    one brick per leaf) costs one more phase, `shape`. Images do not depend on the shape.
     """
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
@@ -114,11 +117,8 @@ def build_lbvh(
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
     leaf_code, width, min_fill = check_shape(leaves, width, min_fill)
-    step = float(step)
-    if not step > 0:
-        raise ValueError(f"step must be positive, got {step!r}")
     with volume.lock:
-        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill, step)
+        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill)
 
 
 def _build_locked(
@@ -132,7 +132,6 @@ def _build_locked(
     leaf_code: int,
     width: int,
     min_fill: float,
-    step: float,
 ):
     """build_lbvh's engine call and tree cache, with the volume's lock held."""
     out = _backend.core(volume.backend).build_lbvh(
@@ -146,7 +145,6 @@ def _build_locked(
         leaf_code,
         min_fill,
         width,
-        step,
     )
     shape = shape_name(leaves, width, min_fill)
     info = BuildInfo(

@@ -49,9 +49,11 @@ class RenderInfo:
     cost_naive: float = 0.0  # predicted cost per probe ray (naive-sample units), "auto" only
     cost_bvh: float = 0.0
     probe_ms: float = 0.0
-    # "auto" only: the probe's summed counts (naive_samples, samples, fetches, tests, leaves,
-    # rays entering the volume), so that other cost weights can be judged on the same probe
+    # "auto" only: the probe's summed counts (naive_samples, samples, skips, fetches, tests,
+    # leaves, rays entering the volume), so that other cost weights can be judged on the same probe
     probe_counts: dict | None = None
+    # jumps over empty bricks inside leaves that hold some (their samples are not taken)
+    skips: int = 0
 
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
@@ -61,6 +63,7 @@ class RenderInfo:
             "box_tests": self.box_tests / n,
             "leaves": self.leaves / n,
             "samples": self.samples / n,
+            "skips": self.skips / n,
         }
 
 
@@ -198,6 +201,7 @@ def render(
         pixel_stats=per_pixel,
         fetches=int(out.fetches),
         box_tests=int(out.tests),
+        skips=int(out.skips),
         rays_in_volume=int(out.rays_in_volume),
         choice=choice,
         probe_rays=int(out.probe_rays),

@@ -97,7 +97,8 @@ def wide_dtype(width: int) -> np.dtype:
             ("first_child", "<i4"),
             ("count", "u1"),
             ("internal_mask", "u1"),
-            ("pad", "<u2"),
+            ("sparse_mask", "u1"),
+            ("pad", "u1"),
         ]
     )
     assert dt.itemsize == (64 if width == 4 else 128)
@@ -145,6 +146,7 @@ class TreeStats:
     wide_max_depth: int = 0  # deepest wide node (root 0)
     mean_children: float = 0.0  # children per traversed internal node
     merged_leaves: int = 0  # traversed leaves that hold more than one brick
+    sparse_leaves: int = 0  # traversed leaves whose box also holds empty bricks (skipped by occupancy)
     # (M,) int32 depth of every binary node (root 0), read-only; not a result-row field.
     node_depths: np.ndarray = field(
         default_factory=lambda: frozen_copy(np.zeros(0), np.int32), repr=False, compare=False
@@ -201,7 +203,22 @@ class Tree:
                 wide.records.view(np.uint8).reshape(len(wide.records), -1),
                 np.ascontiguousarray(wide.leaves, dtype=np.int32),
             )
+        occupancy = self.occupancy
+        if occupancy is None and self.validate().sparse_leaves:
+            occupancy = brick_occupancy(self.bricks)
+        if occupancy is not None:
+            core.set_occupancy(occupancy)
         return core
+
+    @property
+    def occupancy(self) -> np.ndarray | None:
+        """Host copy of the brick occupancy bitmap (`brick_occupancy`) by which leaves holding
+        empty bricks skip their samples. Built trees whose shape lets leaves hold empty bricks
+        (min_fill < 1, cost leaves) have one, uploaded trees if any leaf does; else None."""
+        if self._core is None:
+            return None
+        words = self._core.occupancy_to_host()
+        return words if words.size else None
 
     @property
     def width(self) -> int:
@@ -259,6 +276,9 @@ class Tree:
             stats = validate_arrays(self.arrays, self.bricks)
             if self.wide is not None:
                 stats = validate_wide(self.wide, self.arrays["prims"], self.bricks, stats)
+            occupancy = self.occupancy
+            if occupancy is not None and not np.array_equal(occupancy, brick_occupancy(self.bricks)):
+                raise ValueError("the tree's brick occupancy bitmap does not match its BrickSet")
             self._stats = stats
         return self._stats
 
@@ -269,6 +289,23 @@ class Tree:
 
     def __repr__(self) -> str:
         return f"Tree(builder={self.builder!r}, nodes={self.node_count}, bricks={self.bricks.count}, backend={self.backend!r})"
+
+
+def _box_bricks(lo, hi, brick_size: int) -> np.ndarray:
+    """Bricks of the brick grid that voxel boxes (n, 3) touch: the box volume in bricks."""
+    b_lo = np.floor(lo.astype(np.float64) / brick_size)
+    b_hi = np.ceil(hi.astype(np.float64) / brick_size)
+    return np.prod(np.maximum(b_hi - b_lo, 0.0), axis=-1).astype(np.int64)
+
+
+def brick_occupancy(bricks: BrickSet) -> np.ndarray:
+    """The occupancy bitmap of a tree over `bricks` (engine/include/bvh/brick_occupancy.h): one
+    bit per brick of the grid, bit id % 32 of uint32 word id // 32 set for each non-empty brick."""
+    bx, by, bz = bricks.brick_dims
+    total = bx * by * bz
+    bits = np.zeros(((total + 31) // 32) * 32, dtype=bool)
+    bits[bricks.ids] = True
+    return np.packbits(bits, bitorder="little").view("<u4").copy()
 
 
 def _box_volume(lo, hi):
@@ -390,6 +427,7 @@ def validate_arrays(a: dict, bricks: BrickSet) -> TreeStats:
         disjoint_leaves=True if separable else _leaves_disjoint(lo[leaves], hi[leaves], bricks),
         mean_children=2.0 if inner.size else 0.0,
         merged_leaves=int(np.count_nonzero(count > 1)),
+        sparse_leaves=int(np.count_nonzero(_box_bricks(lo[leaves], hi[leaves], bricks.brick_size) > count)),
         node_depths=frozen_copy(depth, np.int32),
     )
 
@@ -461,6 +499,15 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     brick_c = bricks.coords[listed].astype(np.int64)
     if np.any(brick_c < c_lo) or np.any(brick_c + 1 > c_hi):
         raise ValueError("a wide leaf slot's box does not contain one of its bricks")
+    # Sparse mask: exactly the leaf slots whose box holds empty bricks besides their own.
+    sparse = ((rec["sparse_mask"].astype(np.int64)[:, None] >> slot[None, :]) & 1).astype(bool)
+    box_bricks = np.zeros((m, w), dtype=np.int64)
+    box_bricks[leaf] = np.prod(hi.transpose(0, 2, 1)[leaf] - lo.transpose(0, 2, 1)[leaf], axis=1)
+    holds_empty = np.zeros((m, w), dtype=bool)
+    holds_empty[leaf] = box_bricks[leaf] > n
+    if np.any(sparse != holds_empty):
+        i = int(np.nonzero(np.any(sparse != holds_empty, axis=1))[0][0])
+        raise ValueError(f"wide node {i}: sparse_mask does not mark exactly the leaf slots holding empty bricks")
     # Orders: a permutation of the used slots per octant, and every earlier child lies on the
     # near side of a plane that separates it from every later one, for the octant's signs.
     order = wide.order()
@@ -493,6 +540,7 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     binary.wide_max_depth = int(depth.max())
     binary.mean_children = float(count.mean())
     binary.merged_leaves = int(np.count_nonzero(n > 1))
+    binary.sparse_leaves = int(np.count_nonzero(holds_empty))
     return binary
 
 

@@ -18,15 +18,14 @@ void bind_build(nb::module_& m) {
     m.def(
         "build_lbvh",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int refit, bool use_cache, int leaves,
-           double min_fill, int width, double step) {
+           double min_fill, int width) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             if (leaves < 0 || leaves > 2)
                 throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
-            if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
             if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
             if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
                 throw std::invalid_argument("width must be 2, 4 or 8");
-            ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width, step};
+            ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width};
             BuildOutput out;
             {
                 nb::gil_scoped_release release;
@@ -37,7 +36,7 @@ void bind_build(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
-        nb::arg("step") = 0.5, "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
+        "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
     m.def(
         "build_ploc",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int radius) {

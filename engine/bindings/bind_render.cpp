@@ -5,7 +5,8 @@ namespace bvh {
 namespace BVH_NS {
 
 // Names of RenderOutput::probe_counts, in order.
-static const char* const kProbeCountNames[] = {"naive_samples", "samples", "fetches", "tests", "leaves", "rays"};
+static const char* const kProbeCountNames[] = {"naive_samples", "samples", "skips", "fetches",
+                                               "tests",         "leaves",  "rays"};
 
 using Rays = nb::pointer_and_handle<RaySetupOutput>;
 // Image rows (H) and columns (W) of a ray setup.
@@ -24,6 +25,8 @@ void bind_render(nb::module_& m) {
             "(H, W, 4) float32 RGBA, a view kept alive by this result.")
         .def_ro("ms", &RenderOutput::ms)
         .def_ro("samples", &RenderOutput::total_samples)
+        .def_ro("skips", &RenderOutput::total_skips,
+                "Jumps over empty bricks inside leaves that hold some (their samples not taken).")
         .def_ro("fetches", &RenderOutput::total_fetches)
         .def_ro("tests", &RenderOutput::total_tests)
         .def_ro("leaves", &RenderOutput::total_leaves)
@@ -39,7 +42,7 @@ void bind_render(nb::module_& m) {
             "probe_counts",
             [](const RenderOutput& r) {
                 nb::dict d;
-                for (int k = 0; k < 6; ++k) d[kProbeCountNames[k]] = r.probe_counts[k];
+                for (int k = 0; k < 7; ++k) d[kProbeCountNames[k]] = r.probe_counts[k];
                 return d;
             },
             "The automatic path's summed probe counts by name.")

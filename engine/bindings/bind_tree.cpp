@@ -67,6 +67,21 @@ void bind_tree(nb::module_& m) {
             },
             nb::arg("width"), nb::arg("records"), nb::arg("leaves"), "Uploads wide records (backend transfers).")
         .def(
+            "occupancy_to_host",
+            [](const TreeCore& t) {
+                std::vector<uint32_t> words(t.occupancy_words());
+                if (!words.empty()) t.copy_occupancy(words.data());
+                size_t n = words.size();
+                return to_numpy(std::move(words), {n});
+            },
+            "The brick occupancy bitmap (uint32 words; empty when the tree has none).")
+        .def(
+            "set_occupancy",
+            [](TreeCore& t, nb::ndarray<const uint32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> words) {
+                t.set_occupancy(words.data(), static_cast<int64_t>(words.shape(0)));
+            },
+            nb::arg("words"), "Uploads a brick occupancy bitmap (backend transfers, imported trees).")
+        .def(
             "brick_ids",
             [](const TreeCore& t) {
                 std::vector<int32_t> ids(t.brick_count());

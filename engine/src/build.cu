@@ -208,7 +208,7 @@ static void build_hierarchy(LbvhBuilder& s, const DeviceVolume& v, thrust::devic
     times.emplace_back("refit", timer.stop());
 
     timer.start();
-    if (shape.shaped()) s.shape_tree(tree, n, bg.B, shape);
+    if (shape.shaped()) s.shape_tree(tree, n, bg, shape);
     times.emplace_back("shape", shape.shaped() ? timer.stop() : 0.0);
 
     timer.start();
@@ -398,6 +398,7 @@ BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode
     t.wide4.clear();
     t.wide8.clear();
     t.wide_leaves.clear();
+    t.occupancy.clear();
     int n = compact_bricks(s, flags, t, out.times);
     out.bricks_nonempty = n;
 

@@ -40,6 +40,7 @@ struct PixelTracer {
     const void* wide;  // WideNode<Width> records when Width > 2
     int64_t n_nodes;
     BrickGrid bricks;
+    BrickOccupancy occ;  // the tree's brick occupancy (words null if it has none)
     const int64_t* seq_offsets;
     const int32_t* seq_bricks;
     const uint8_t* cells;  // RenderPath::grid (grid_dda.h)
@@ -53,9 +54,9 @@ struct PixelTracer {
         if constexpr (Path == RenderPath::naive) {
             march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
         } else if constexpr (Path == RenderPath::bvh && Width == 2) {
-            traverse_bvh(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt);
+            traverse_bvh(nodes, n_nodes, occ, r, grid, tf, dt, t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh) {
-            traverse_wide<T, Width>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, r, grid, tf, dt,
+            traverse_wide<T, Width>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, occ, r, grid, tf, dt,
                                     t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh_ordered) {
             if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
@@ -77,6 +78,7 @@ struct PixelTracer {
 struct PixelOutputs {
     Rgba* image;
     int32_t* samples;
+    int32_t* skips;  // jumps over empty bricks inside leaves that hold some
     int32_t* fetches;
     int32_t* tests;
     int32_t* leaves;
@@ -96,6 +98,7 @@ struct PixelRenderer {
         tracer.trace(pix, r, st, cnt);
         out.image[pix] = {st.r, st.g, st.b, opacity(st)};
         out.samples[pix] = static_cast<int32_t>(st.samples);
+        out.skips[pix] = static_cast<int32_t>(st.skips);
         out.fetches[pix] = cnt.fetches;
         out.tests[pix] = cnt.tests;
         out.leaves[pix] = cnt.leaves;
@@ -107,13 +110,14 @@ struct PixelRenderer {
 // samples naive marching takes on the same ray (up to the same early termination sample,
 // since both paths composite the same non-zero samples in the same order).
 struct ProbeCounts {
-    int64_t naive_samples, samples, fetches, tests, leaves, rays;
+    int64_t naive_samples, samples, skips, fetches, tests, leaves, rays;
 };
 
 struct ProbeSum {
     BVH_HD ProbeCounts operator()(const ProbeCounts& a, const ProbeCounts& b) const {
         return {a.naive_samples + b.naive_samples,
                 a.samples + b.samples,
+                a.skips + b.skips,
                 a.fetches + b.fetches,
                 a.tests + b.tests,
                 a.leaves + b.leaves,
@@ -177,7 +181,7 @@ struct ProbeRenderer {
         int x = layout.tile_x(tx) + lane % ProbeLayout::kTileW;
         int y = layout.tile_y(ty) + lane / ProbeLayout::kTileW;
         if (x >= width || y >= height) {
-            out[q] = {0, 0, 0, 0, 0, 0};
+            out[q] = {0, 0, 0, 0, 0, 0, 0};
             return;
         }
         RaySegment r;
@@ -185,7 +189,7 @@ struct ProbeRenderer {
         TraversalCounts cnt;
         tracer.trace(static_cast<int64_t>(y) * width + x, r, st, cnt);
         int64_t naive = st.done ? st.k_next : r.K;
-        out[q] = {naive, st.samples, cnt.fetches, cnt.tests, cnt.leaves, r.K > 0 ? 1 : 0};
+        out[q] = {naive, st.samples, st.skips, cnt.fetches, cnt.tests, cnt.leaves, r.K > 0 ? 1 : 0};
     }
 };
 
@@ -283,7 +287,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     DeviceTF tf(tfd, params.step);
     thrust::device_vector<Rgba> image(n_pix);
-    thrust::device_vector<int32_t> samples(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
+    thrust::device_vector<int32_t> samples(n_pix), skips(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
     thrust::device_vector<uint8_t> in_volume(n_pix);
     thrust::device_vector<int64_t> seq_offsets;
     thrust::device_vector<int32_t> seq_bricks;
@@ -313,7 +317,13 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.width = cam.width;
     out.height = cam.height;
     out.path = params.path;
-    PixelOutputs po{raw(image), raw(samples), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
+    BrickOccupancy occ{nullptr, s.grid.bnx, s.grid.bny, s.grid.bnz, log2_pow2(s.grid.B)};
+    if (tree && !tree->impl->occupancy.empty()) {
+        if (static_cast<int64_t>(tree->impl->occupancy.size()) != occupancy_words(s.grid.count()))
+            throw std::invalid_argument("the tree's brick occupancy does not match this volume's bricks");
+        occ.words = raw(tree->impl->occupancy);
+    }
+    PixelOutputs po{raw(image), raw(samples), raw(skips), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
     // Tracer of voxel type T, path P and tree width W.
     auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
         using T = decltype(type_tag);
@@ -329,6 +339,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                                     wide,
                                     n_nodes,
                                     s.grid,
+                                    occ,
                                     raw(seq_offsets),
                                     raw(seq_bricks),
                                     params.grid ? raw(params.grid->impl->cells) : nullptr};
@@ -410,14 +421,15 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                         thrust::counting_iterator<int64_t>(n_probe),
                         ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height, raw(probe)});
                     ProbeCounts sum = thrust::reduce(policies.policy(), probe.begin(), probe.end(),
-                                                     ProbeCounts{0, 0, 0, 0, 0, 0}, ProbeSum{});
+                                                     ProbeCounts{0, 0, 0, 0, 0, 0, 0}, ProbeSum{});
                     PathCost cost = path_cost(decltype(w)::value);
                     double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
                     out.probe_rays = layout.rays(cam.width, cam.height);
-                    int64_t counts[6] = {sum.naive_samples, sum.samples, sum.fetches, sum.tests, sum.leaves, sum.rays};
-                    std::copy(counts, counts + 6, out.probe_counts);
+                    int64_t counts[7] = {sum.naive_samples, sum.samples, sum.skips, sum.fetches,
+                                         sum.tests,         sum.leaves,  sum.rays};
+                    std::copy(counts, counts + 7, out.probe_counts);
                     out.cost_naive = cost.naive(sum.naive_samples) / rays;
-                    out.cost_bvh = cost.bvh(sum.samples, sum.fetches, sum.tests, sum.leaves) / rays;
+                    out.cost_bvh = cost.bvh(sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves) / rays;
                     out.probe_ms = timer.stop();
                     if (out.cost_bvh <= out.cost_naive) {
                         out.path = RenderPath::bvh;
@@ -434,6 +446,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.image.resize(4 * n_pix);
     thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
     out.total_samples = thrust::reduce(policies.policy(), samples.begin(), samples.end(), int64_t(0));
+    out.total_skips = thrust::reduce(policies.policy(), skips.begin(), skips.end(), int64_t(0));
     out.total_fetches = thrust::reduce(policies.policy(), fetches.begin(), fetches.end(), int64_t(0));
     out.total_tests = thrust::reduce(policies.policy(), tests.begin(), tests.end(), int64_t(0));
     out.queue_overflows = thrust::transform_reduce(policies.policy(), leaves.begin(), leaves.end(), NegativeCount{},

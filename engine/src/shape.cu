@@ -7,6 +7,7 @@
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/scan.h>
 
+#include "bvh/brick_occupancy.h"
 #include "bvh/core_impl.h"
 #include "bvh/path_cost.h"
 #include "bvh/shape.h"
@@ -140,8 +141,15 @@ static int64_t shape_depth_first_cpu(const ShapeInput& in, const uint8_t* leafy,
 }
 #endif
 
-void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, int brick_size, const ShapeOptions& shape) {
+void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, const BrickGrid& grid, const ShapeOptions& shape) {
+    const int brick_size = grid.B;
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
+    if (shape.sparse_leaves()) {
+        t.occupancy.resize(static_cast<size_t>(occupancy_words(grid.count())));
+        thrust::fill(async_policy(), t.occupancy.begin(), t.occupancy.end(), 0u);
+        thrust::for_each(async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
+                         MarkOccupied{raw(t.brick_ids), raw(t.occupancy)});
+    }
     grow_to(shape_leafy, n_nodes);
     grow_to(shape_src, n_nodes);
     grow_to(shape_counts, n_nodes);
@@ -151,7 +159,7 @@ void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, int brick_size, const Sha
     if (shape.leaves == LeafShape::cost && n > 1) {
         PathCost pc = path_cost(2);
         LeafCostWeights w{static_cast<float>(pc.leaf), static_cast<float>(pc.fetch + pc.test),
-                          static_cast<float>(pc.sample_tree), static_cast<float>(shape.step)};
+                          static_cast<float>(pc.skip)};
         grow_to(shape_cost, n_nodes);
         grow_to(shape_arrivals, static_cast<size_t>(n - 1));
         thrust::fill_n(async_policy(), shape_arrivals.begin(), n - 1, 0);

@@ -52,6 +52,11 @@ void TreeCore::set_wide(int width, const void* records, const WideLeaf* leaves, 
     impl->wide_leaves.assign(leaves, leaves + count * width);
     impl->width = width;
 }
+int64_t TreeCore::occupancy_words() const { return static_cast<int64_t>(impl->occupancy.size()); }
+void TreeCore::copy_occupancy(uint32_t* out) const {
+    thrust::copy(impl->occupancy.begin(), impl->occupancy.end(), out);
+}
+void TreeCore::set_occupancy(const uint32_t* words, int64_t count) { impl->occupancy.assign(words, words + count); }
 
 }  // namespace BVH_NS
 }  // namespace bvh

@@ -19,7 +19,9 @@ SHAPES = {
     "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
     "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
     "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),
-    "cost-wide4": (dict(leaves="cost", width=4, step=0.05), "bvh-wide4"),
+    "merged0.5": (dict(leaves="merged", min_fill=0.5), "bvh"),
+    "cost": (dict(leaves="cost"), "bvh"),
+    "cost-wide4": (dict(leaves="cost", width=4), "bvh-wide4"),
 }
 
 
@@ -229,7 +231,8 @@ def test_cuda_images_match_cpu():
                 rows.append((name, shape, cam_name, diff, bool(np.array_equal(imgs["cpu"], imgs["cuda"]))))
                 assert diff <= 1e-5, (name, shape, cam_name, diff)
                 counts = {
-                    b: (i.samples, i.fetches, i.box_tests, i.leaves, i.rays_in_volume) for b, (_, i) in out.items()
+                    b: (i.samples, i.skips, i.fetches, i.box_tests, i.leaves, i.rays_in_volume)
+                    for b, (_, i) in out.items()
                 }
                 assert counts["cpu"] == counts["cuda"], (name, shape, cam_name, counts)
     print("\ncpu vs cuda (volume, shape, camera, max abs diff, bit-identical):", rows)

@@ -18,7 +18,8 @@ SHAPE_OPTIONS = [
     dict(leaves="merged", width=8),
     dict(leaves="merged", width=8, min_fill=0.5),
     dict(leaves="cost", width=8),
-    dict(leaves="cost", step=0.01),
+    dict(leaves="cost"),
+    dict(leaves="merged", min_fill=0.25),
 ]
 TF = threshold_tf(60)
 
@@ -80,15 +81,12 @@ def test_merged_leaves_follow_fill(backend):
     for t in (exact, loose):
         img, info = engine.render(row, TF, cam, t, path="bvh")
         assert_images_equal(img, naive, f"{backend}-row-{t.builder}")
-    assert (
-        engine.render(row, TF, cam, loose, path="bvh")[1].samples
-        > engine.render(row, TF, cam, exact, path="bvh")[1].samples
-    )
+    # The loose leaf jumps over its empty brick (brick_occupancy.h) instead of sampling it.
+    li, ei = engine.render(row, TF, cam, loose, path="bvh")[1], engine.render(row, TF, cam, exact, path="bvh")[1]
+    assert li.skips > 0 and ei.skips == 0 and li.samples <= ei.samples
 
 
-@pytest.mark.parametrize(
-    "opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5), dict(leaves="cost", step=0.01)]
-)
+@pytest.mark.parametrize("opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5), dict(leaves="cost")])
 def test_binary_shapes_are_in_depth_first_order(backend, opts):
     """A shaped binary tree lists its nodes in pre-order: a stack walk from the root (left child
     first) meets node 0, 1, 2, ... in turn, and every node is met once; the leaves' prim ranges
@@ -97,7 +95,7 @@ def test_binary_shapes_are_in_depth_first_order(backend, opts):
     tree, _ = engine.build_lbvh(volume, tf, **opts)
     left, right = tree.arrays["left"], tree.arrays["right"]
     n = len(left)
-    assert n == tree.validate().nodes and n > 3
+    assert n == tree.validate().nodes and n >= 3
     order, stack, next_prim = [], [0], 0
     while stack:
         x = stack.pop()
@@ -112,22 +110,22 @@ def test_binary_shapes_are_in_depth_first_order(backend, opts):
     assert next_prim == len(tree.arrays["prims"])
 
 
-def test_cost_leaves_merge_by_step(backend):
-    """Cost leaves merge exact boxes always, and boxes with empty bricks less as the step shrinks
-    (more empty samples per ray); the image never changes."""
+def test_cost_leaves_merge_where_jumps_pay(backend):
+    """Cost leaves merge exact boxes always, and a box with empty bricks where jumping over them
+    costs less than traversing its children: the row {0, 1, 3, 4} (one empty brick) is one leaf;
+    two bricks at opposite corners of a 16^3-brick volume (a ray through the box would jump over
+    some 16 empty bricks, while few rays hit either child) stay two leaves. Images never change."""
     row = engine.Volume(brick_row(2, gap=3), backend=backend)
-    coarse, _ = engine.build_lbvh(row, TF, leaves="cost", step=100.0)
-    fine, _ = engine.build_lbvh(row, TF, leaves="cost", step=0.001)
-    assert coarse.validate().leaves == 1  # the 4/5-full root: its one empty brick costs nothing at step 100
-    assert fine.validate().leaves == 3 and fine.validate().merged_leaves == 1  # exact boxes only
-    cam = engine.OrthoCamera.fit(row, 48, 24, (30, 45, 0))
-    naive, _ = engine.render(row, TF, cam)
-    for t in (coarse, fine):
-        assert_images_equal(
-            engine.render(row, TF, cam, t, path="bvh")[0], naive, f"{backend}-cost-{t.validate().leaves}"
-        )
-    with pytest.raises(ValueError, match="step"):
-        engine.build_lbvh(row, TF, leaves="cost", step=0)
+    corners = np.zeros((128, 128, 128), np.uint8)
+    corners[:8, :8, :8] = corners[-8:, -8:, -8:] = 200
+    corners = engine.Volume(corners, backend=backend)
+    for volume, leaves in ((row, 1), (corners, 2)):
+        tree, _ = engine.build_lbvh(volume, TF, leaves="cost")
+        assert tree.validate().leaves == leaves
+        assert np.array_equal(tree.occupancy, engine.tree.brick_occupancy(tree.bricks))
+        cam = engine.OrthoCamera.fit(volume, 48, 24, (30, 45, 0))
+        naive, _ = engine.render(volume, TF, cam)
+        assert_images_equal(engine.render(volume, TF, cam, tree, path="bvh")[0], naive, f"{backend}-cost-{leaves}")
 
 
 def sparse_scene(backend="cpu"):

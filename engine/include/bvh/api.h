@@ -40,13 +40,14 @@ struct ShapeOptions {
     LeafShape leaves = LeafShape::brick;
     double min_fill = 1.0;  // merged leaves: least share of the box the subtree's bricks fill
     int width = 2;          // 2 (binary), 4 or 8 children per node
-    double step = 0.5;      // cost leaves: the sample step the empty samples are counted for
 
     bool operator==(const ShapeOptions& o) const {
-        return leaves == o.leaves && min_fill == o.min_fill && width == o.width && step == o.step;
+        return leaves == o.leaves && min_fill == o.min_fill && width == o.width;
     }
     // True when the build runs the shaping pass (anything but the default).
     bool shaped() const { return leaves != LeafShape::brick || width != 2; }
+    // True when leaves may hold empty bricks (the tree then keeps a brick occupancy bitmap).
+    bool sparse_leaves() const { return leaves == LeafShape::cost || (leaves == LeafShape::merged && min_fill < 1.0); }
 };
 
 // Phase name -> milliseconds, in pipeline order.
@@ -95,6 +96,11 @@ public:
     void copy_wide_leaves(WideLeaf* out) const;
     // Uploads wide nodes for an existing binary tree (width 4 or 8; for backend transfers).
     void set_wide(int width, const void* records, const WideLeaf* leaves, int64_t count);
+    // Brick occupancy bitmap (brick_occupancy.h) of trees whose leaves hold empty bricks: words
+    // (0: none), their host copy, and an upload (for backend transfers and imported trees).
+    int64_t occupancy_words() const;
+    void copy_occupancy(uint32_t* out) const;
+    void set_occupancy(const uint32_t* words, int64_t count);
 
     struct Impl;
     std::unique_ptr<Impl> impl;
@@ -165,6 +171,7 @@ struct RenderOutput {
     std::vector<float> image;                              // H*W*4 RGBA
     std::vector<int32_t> samples, fetches, tests, leaves;  // per pixel, when asked for
     int64_t total_samples = 0, total_fetches = 0, total_tests = 0, total_leaves = 0;
+    int64_t total_skips = 0;              // jumps over empty bricks inside leaves (brick_occupancy.h)
     int64_t rays_hit = 0;                 // rays that took at least one sample
     int64_t rays_in_volume = 0;           // rays whose segment enters the volume box
     int64_t queue_overflows = 0;          // rays whose ordered traversal ran out of queue
@@ -173,9 +180,10 @@ struct RenderOutput {
     // ray, path_cost.h) and the probe's share of the render time.
     int64_t probe_rays = 0;
     double cost_naive = 0.0, cost_bvh = 0.0, probe_ms = 0.0;
-    // `automatic` only: the probe's summed counts (naive samples, tree samples, fetches, box
-    // tests, leaves, rays entering the volume), from which any cost weights can be judged.
-    int64_t probe_counts[6] = {0, 0, 0, 0, 0, 0};
+    // `automatic` only: the probe's summed counts (naive samples, tree samples, jumps over empty
+    // bricks inside leaves, fetches, box tests, leaves, rays entering the volume), from which any
+    // cost weights can be judged.
+    int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
     bool interrupted = false;  // stopped early by RenderParams::interrupted (image incomplete)
 };

@@ -15,6 +15,7 @@
 // once, and every sample inside the box is taken (docs/ARCHITECTURE.md, the exact-equality contract).
 #pragma once
 
+#include "brick_occupancy.h"
 #include "grid.h"
 #include "ray.h"
 #include "transfer_function.h"
@@ -31,11 +32,12 @@ struct MarchState {
     float cr, cg, cb;  // their compensation terms
     float T;           // transmittance (1 - opacity)
     int64_t k_next;
-    int64_t samples;
-    bool done;  // early ray termination reached
+    int64_t samples;  // samples taken (interpolated, classified, composited)
+    int64_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
+    bool done;        // early ray termination reached
 };
 
-BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, false}; }
+BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, 0, false}; }
 
 // sum += x with Kahan compensation (needs contraction off, which the build sets).
 BVH_HDI void kahan_add(float& sum, float& comp, float x) {
@@ -72,10 +74,13 @@ BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3
 }
 
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
-// transmittance falls to t_stop (= 1 - ert).
-template <class T>
+// transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
+// (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is skipped: neither
+// interpolated nor counted, and the state is unchanged as compositing it would leave it; so are
+// the samples after it that certainly lie in the same empty brick (one skip jumps over them).
+template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
-                         float dt, float t_stop, MarchState& st) {
+                         float dt, float t_stop, MarchState& st, const Filter& filter) {
     int base[3];
     V3f frac{0.0f, 0.0f, 0.0f};
     int64_t ka = -1;
@@ -87,7 +92,13 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         }
         float ds = static_cast<float>(k - ka) * dt;
         V3f rel{frac.x + ds * r.d.x, frac.y + ds * r.d.y, frac.z + ds * r.d.z};
-        composite(st, tf.lookup(grid.sample(base, rel)));
+        TrilinearCell c = grid.cell(base, rel);
+        if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
+            ++st.skips;
+            k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+            continue;
+        }
+        composite(st, tf.lookup(grid.interpolate(c)));
         ++st.samples;
         if (st.T <= t_stop) {
             st.done = true;
@@ -96,6 +107,13 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         }
     }
     st.k_next = max_of(st.k_next, k1);
+}
+
+// Marches every sample k in [k0, k1).
+template <class T>
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
+                         float dt, float t_stop, MarchState& st) {
+    march_range(r, k0, k1, grid, tf, dt, t_stop, st, KeepAll{});
 }
 
 // Sample index range of a box interval: [floor(t0/dt) - 1, floor(t1/dt) + 2) within [k_next, K).
@@ -107,16 +125,24 @@ BVH_HDI void box_sample_range(const RaySegment& r, float t0, float t1, float dt,
     k1 = min_of(k1, r.K);
 }
 
-// Marches the not-yet-taken samples inside box [lo, hi]; returns false if the ray misses it.
-template <class T>
+// Marches the not-yet-taken samples inside box [lo, hi] that the filter keeps; returns false
+// if the ray misses the box.
+template <class T, class Filter>
 BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
-                       const TFTable& tf, float dt, float t_stop, MarchState& st) {
+                       const TFTable& tf, float dt, float t_stop, MarchState& st, const Filter& filter) {
     float t0, t1;
     if (!box_interval(r, lo, hi, t0, t1)) return false;
     int64_t k0, k1;
     box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);
-    if (k0 < k1) march_range(r, k0, k1, grid, tf, dt, t_stop, st);
+    if (k0 < k1) march_range(r, k0, k1, grid, tf, dt, t_stop, st, filter);
     return true;
+}
+
+// Marches every not-yet-taken sample inside box [lo, hi]; returns false if the ray misses it.
+template <class T>
+BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
+                       const TFTable& tf, float dt, float t_stop, MarchState& st) {
+    return march_box(r, lo, hi, grid, tf, dt, t_stop, st, KeepAll{});
 }
 
 }  // namespace bvh

@@ -18,13 +18,15 @@ struct PathCost {
     double fetch;        // one node record fetched
     double test;         // one ray/box test
     double leaf;         // one leaf entered (interval, sample range, anchor set-up)
+    double skip;         // one jump over an empty brick inside a leaf (cell, bit test, run length)
 
     // Predicted cost of naive marching with `samples` samples.
     double naive(int64_t samples) const { return static_cast<double>(samples); }
     // Predicted cost of the tree path.
-    double bvh(int64_t samples, int64_t fetches, int64_t tests, int64_t leaves) const {
-        return sample_tree * static_cast<double>(samples) + fetch * static_cast<double>(fetches) +
-               test * static_cast<double>(tests) + leaf * static_cast<double>(leaves);
+    double bvh(int64_t samples, int64_t skips, int64_t fetches, int64_t tests, int64_t leaves) const {
+        return sample_tree * static_cast<double>(samples) + skip * static_cast<double>(skips) +
+               fetch * static_cast<double>(fetches) + test * static_cast<double>(tests) +
+               leaf * static_cast<double>(leaves);
     }
 };
 
@@ -35,15 +37,17 @@ inline PathCost path_cost(int width) {
     // renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and dense
     // presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost
     // about 2.9 samples (tests and fetches are collinear, so the weight sits on the fetch); a wide
-    // node about 11 samples plus a third of one per child tested; leaves cost nothing separate.
-    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0} : PathCost{0.92, 10.8, 0.33, 0.0};
+    // node about 11 samples plus a third of one per child tested; leaves cost nothing separate. The
+    // jump weight (0.15) is an estimate: no GPU has run leaves that skip empty bricks yet.
+    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15};
 #else
     // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine, 108 renders of
     // n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets;
     // two runs, median error 8-11 %, rounded between them): a sample marched in a wide tree's leaf
     // costs what a naive one does, in the binary kernel less (its loop compiles tighter); binary
-    // tests and fetches are collinear (one test per record), so their weight sits on the fetch.
-    return width == 2 ? PathCost{0.7, 0.7, 0.0, 2.3} : PathCost{1.0, 0.5, 0.5, 2.0};
+    // tests and fetches are collinear (one test per record), so their weight sits on the fetch. The
+    // jump weight (0.2) is an estimate until a fit covers shapes that jump.
+    return width == 2 ? PathCost{0.7, 0.7, 0.0, 2.3, 0.2} : PathCost{1.0, 0.5, 0.5, 2.0, 0.2};
 #endif
 }
 

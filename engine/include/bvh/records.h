@@ -40,7 +40,8 @@ struct WideNode {
     int32_t first_child;                                // 12W+8*kOrderBytes: wide index of the first internal child
     uint8_t count;                                      // +4: number of children (1..W)
     uint8_t internal_mask;                              // +5: bit s set: slot s is a wide node, else a leaf
-    uint16_t pad;                                       // +6: zero
+    uint8_t sparse_mask;                                // +6: bit s set: slot s is a leaf holding empty bricks
+    uint8_t pad;                                        // +7: zero
 };
 static_assert(sizeof(WideNode<4>) == 64, "WideNode<4> must stay 64 bytes");
 static_assert(sizeof(WideNode<8>) == 128, "WideNode<8> must stay 128 bytes");

@@ -4,12 +4,13 @@
 // Merged leaves: a subtree whose bricks fill at least `min_fill` of its box (1: exactly, e.g.
 // a full Morton block) becomes one leaf, marched as one box. Cost leaves decide the same
 // bottom-up by the render cost model (path_cost.h), as a SAH leaf collapse does: a subtree
-// becomes a leaf where entering it as one box plus marching its empty part (expected extra
-// samples per ray through the box: empty share x mean chord 4V/S / step) costs less than
-// visiting its children (each with probability area ratio, a node fetch and test each). Every sample that lands in an
-// empty brick has alpha 0 (the classification's guarantee, docs/ARCHITECTURE.md rule 5) and leaves the
-// ray state unchanged bit for bit, so images do not change; only samples are added when
-// min_fill < 1.
+// becomes a leaf where entering it as one box plus jumping over its empty bricks (expected
+// per ray through the box: empty share x bricks a mean chord 4V/S crosses) costs less than
+// visiting its children (each with probability area ratio, a node fetch and test each). Every
+// sample that lands in an empty brick has alpha 0 (the classification's guarantee,
+// docs/ARCHITECTURE.md rule 5) and leaves the ray state unchanged bit for bit, so images do not
+// change; a leaf holding empty bricks skips their samples by the tree's occupancy bitmap
+// (brick_occupancy.h), one jump per empty brick a ray crosses.
 //
 // Wide nodes: the greedy top-down collapse used for BVH4/BVH8 (Embree's BVHN builders; Ylitie,
 // Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs",
@@ -94,10 +95,9 @@ struct MarkShapeLeaves {
 
 // Weights of the cost leaves, in naive-sample units (path_cost.h).
 struct LeafCostWeights {
-    float leaf;    // entering a leaf
-    float node;    // fetching and testing one child box
-    float sample;  // one sample marched in a leaf
-    float step;    // sample step, voxels
+    float leaf;  // entering a leaf
+    float node;  // fetching and testing one child box
+    float skip;  // one jump over an empty brick inside a leaf (brick_occupancy.h)
 };
 
 // Cost leaves, bottom up (one thread per brick, the second child to arrive goes on, as in
@@ -133,7 +133,9 @@ struct CostLeavesBottomUp {
             float empty = 1.0f - static_cast<float>(r.last - r.first + 1) / volume_bricks;
             float ex = nd.hi[0] - nd.lo[0], ey = nd.hi[1] - nd.lo[1], ez = nd.hi[2] - nd.lo[2];
             float chord = area > 0.0f ? 2.0f * ex * ey * ez / area : 0.0f;  // 4V/S with S = 2 * area
-            float leaf = w.leaf + w.sample * empty * chord / w.step;
+            // Bricks a chord crosses: its length over a brick's mean chord (2B/3); a leaf jumps
+            // over the empty ones among them and marches the rest as its children would.
+            float leaf = w.leaf + w.skip * empty * 1.5f * chord / static_cast<float>(in.B);
             bool merge = leaf <= tree;
             cost[node] = merge ? leaf : tree;
             leafy[node] = merge ? 1 : 0;
@@ -288,7 +290,7 @@ struct WideShapeSelect {
         WideNode<W> o;
         int slot_of[kMax];
         int count = 0, internal = 0;
-        uint32_t mask = 0;
+        uint32_t mask = 0, sparse = 0;
         for (int e = 0; e < size; ++e) {
             if (kid[e] >= 0) continue;
             int s = count++;
@@ -305,6 +307,8 @@ struct WideShapeSelect {
             if (leafy[x]) {
                 LeafRange r = in.range(x);
                 leaf = {r.first, r.last - r.first + 1};
+                int64_t box_bricks = static_cast<int64_t>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+                if (box_bricks > leaf.count) sparse |= 1u << s;
             } else {
                 mask |= 1u << s;
                 ++internal;
@@ -339,6 +343,7 @@ struct WideShapeSelect {
         o.first_child = -1;
         o.count = static_cast<uint8_t>(count);
         o.internal_mask = static_cast<uint8_t>(mask);
+        o.sparse_mask = static_cast<uint8_t>(sparse);
         o.pad = 0;
         out[w] = o;
         counts[i] = internal;

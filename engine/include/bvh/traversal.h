@@ -63,9 +63,11 @@ BVH_HDI Node load_node(const Node* nodes, int i) {
 }
 
 // Marches one ray through the tree; nodes[0] is the root; n_nodes may be 0.
+// Leaves that hold empty bricks skip the samples in them by `occ` (brick_occupancy.h).
 template <class T>
-BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
-                          const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupancy& occ, const RaySegment& r,
+                          const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop, MarchState& st,
+                          TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     float t0, t1;
     ++cnt.fetches;
@@ -102,7 +104,10 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const RaySegment& 
             }
         }
         ++cnt.leaves;
-        march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st);
+        if (occ.filters(cur.lo, cur.hi, -cur.right))
+            march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st, occ);
+        else
+            march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st);
         if (st.done || sp == 0) return;
         cur = load_node(nodes, stack[--sp]);
     }
@@ -152,11 +157,12 @@ struct WideMeta {
     int32_t first_child;     // wide index of the first internal child
     uint32_t count;          // children (1..W)
     uint32_t internal_mask;  // bit s: slot s is a wide node
+    uint32_t sparse_mask;    // bit s: slot s is a leaf holding empty bricks
     uint32_t order;          // packed front-to-back slots for the ray's octant (order_word)
 };
 
 // Loads the child fields and the octant's order of a wide node (CUDA: one 8-byte load for
-// first_child, count and internal_mask, at byte 12W + 8 kOrderBytes, a multiple of 8).
+// first_child, count, internal_mask and sparse_mask, at byte 12W + 8 kOrderBytes, a multiple of 8).
 template <int W>
 BVH_HDI WideMeta load_meta(const WideNode<W>& nd, int oct) {
     WideMeta m;
@@ -165,10 +171,12 @@ BVH_HDI WideMeta load_meta(const WideNode<W>& nd, int oct) {
     m.first_child = q.x;
     m.count = static_cast<uint32_t>(q.y) & 0xffu;
     m.internal_mask = (static_cast<uint32_t>(q.y) >> 8) & 0xffu;
+    m.sparse_mask = (static_cast<uint32_t>(q.y) >> 16) & 0xffu;
 #else
     m.first_child = nd.first_child;
     m.count = nd.count;
     m.internal_mask = nd.internal_mask;
+    m.sparse_mask = nd.sparse_mask;
 #endif
     m.order = order_word(nd, oct);
     return m;
@@ -253,10 +261,11 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
 // While-while form as in traverse_bvh: the inner loop walks (pops, descends) to the next leaf
 // child, then the leaf is marched, so the lanes of a warp march together. The fields of the
 // node whose children are being taken stay in registers (`m`); a pop reloads them.
+// Leaf slots that hold empty bricks (the node's sparse_mask) skip the samples in them by `occ`.
 template <class T, int W>
-BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const RaySegment& r,
-                           const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop, MarchState& st,
-                           TraversalCounts& cnt) {
+BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const BrickOccupancy& occ,
+                           const RaySegment& r, const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop,
+                           MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     int oct = ray_octant(r);
     int stack_node[kTraversalStackSize];
@@ -292,7 +301,10 @@ BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, con
         float lo[3], hi[3];
         wide_child_box(nodes[node], s, B, r, lo, hi);
         ++cnt.leaves;
-        march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+        if (occ.words && ((m.sparse_mask >> s) & 1u))
+            march_box(r, lo, hi, grid, tf, dt, t_stop, st, occ);
+        else
+            march_box(r, lo, hi, grid, tf, dt, t_stop, st);
         if (st.done) return;
     }
 }

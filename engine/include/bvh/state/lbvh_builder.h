@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "../api.h"
+#include "../bricks.h"
 #include "../karras.h"
 #include "../records.h"
 #include "device_support.h"
@@ -71,8 +72,8 @@ struct LbvhBuilder : ScratchPolicies {
 
     // Derives the shaped tree (merged leaves, level order, wide nodes) from the binary LBVH in
     // `tree` (Karras layout, boxes refit, leaf ranges in `leaf_ranges`, parents in `parent`)
-    // over bricks of edge `brick_size`; shape.cu.
-    void shape_tree(TreeCore::Impl& tree, int n, int brick_size, const ShapeOptions& shape);
+    // over the bricks of `grid`; shape.cu.
+    void shape_tree(TreeCore::Impl& tree, int n, const BrickGrid& grid, const ShapeOptions& shape);
 };
 
 }  // namespace BVH_NS

@@ -25,6 +25,9 @@ struct TreeCore::Impl {
     thrust::device_vector<WideNode<4>> wide4;
     thrust::device_vector<WideNode<8>> wide8;
     thrust::device_vector<WideLeaf> wide_leaves;  // width per wide node
+    // Trees whose leaves may hold empty bricks (merged with min_fill < 1, cost leaves): one bit
+    // per brick of the volume, set for the tree's bricks (brick_occupancy.h); empty otherwise.
+    thrust::device_vector<uint32_t> occupancy;
 };
 
 // Storage of a released built tree, handed to the next build of its volume, so that a rebuild

@@ -1,0 +1,107 @@
+// brick_occupancy.h — one bit per brick of the volume, set for the non-empty bricks of a tree,
+// which lets a leaf whose box holds empty bricks (merged leaves with min_fill < 1, cost leaves)
+// skip the samples that fall in them instead of interpolating and classifying them.
+//
+// The test is exact by the classification's guarantee (docs/ARCHITECTURE.md, rule 5): a brick is
+// empty only if every trilinear cell from brick - 1 to brick on each axis (its voxels and their
+// one-voxel apron) gives alpha 0 for any value interpolated in it. A sample interpolates in cell
+// c (lower corner, unclamped, `VoxelGrid::cell`); brick floor((c + 1) / B) holds c among those
+// cells on each axis (clamped to the grid at the volume's faces, where lookups clamp too). So a
+// sample whose cell maps to an empty brick has alpha 0 and leaves the ray's state unchanged bit
+// for bit: skipping it changes nothing but the sample count. The mapping uses the very cell the
+// interpolation would use, so no rounding of positions or box intervals enters the decision.
+#pragma once
+
+#include <cuda/atomic>
+
+#include "bricks.h"
+#include "grid.h"
+
+namespace bvh {
+
+// Words of an occupancy bitmap over `bricks` bricks.
+BVH_HDI int64_t occupancy_words(int64_t bricks) { return (bricks + 31) / 32; }
+
+// Read-only view of a tree's brick occupancy bitmap (bit id % 32 of word id / 32 for brick id,
+// x fastest); `words` null means the tree has none (every leaf box is exact).
+struct BrickOccupancy {
+    const uint32_t* words;
+    int bnx, bny, bnz;  // bricks per axis
+    int log2_b;         // log2 of the brick edge (a power of two)
+
+    // Brick coordinates that cell c maps to: floor((c + 1) / B) per axis, clamped to the grid.
+    BVH_HDI void brick_of(const TrilinearCell& c, int b[3]) const {
+        b[0] = clamp_to((c.i + 1) >> log2_b, 0, bnx - 1);
+        b[1] = clamp_to((c.j + 1) >> log2_b, 0, bny - 1);
+        b[2] = clamp_to((c.k + 1) >> log2_b, 0, bnz - 1);
+    }
+
+    // True if a sample interpolating in cell c may have a non-zero alpha (its brick is non-empty).
+    BVH_HDI bool keeps(const TrilinearCell& c) const {
+        int b[3];
+        brick_of(c, b);
+        int64_t id = (static_cast<int64_t>(b[2]) * bny + b[1]) * bnx + b[0];
+        return (words[id >> 5] >> (id & 31)) & 1u;
+    }
+
+    // For a sample at position base + rel whose cell c maps to an empty brick b: how many of
+    // the next samples (step dt along d) certainly still have alpha 0, at most `cap`. Brick b
+    // covers the cells b*B - 1 .. b*B + B - 1 on each axis, i.e. every position p with
+    // b*B - 1/2 <= p < b*B + B + 1/2; the count stops kEdgeMargin voxels short of that region's
+    // edge, far more than the ~1e-6 voxel by which marched positions can stray from the line.
+    BVH_HDI int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt, int64_t cap) const {
+        constexpr float kEdgeMargin = 1.0e-3f;
+        int b[3];
+        brick_of(c, b);
+        float steps = static_cast<float>(cap);
+        const float p[3] = {rel.x, rel.y, rel.z}, dv[3] = {d.x, d.y, d.z};
+        for (int a = 0; a < 3; ++a) {
+            if (dv[a] == 0.0f) continue;
+            float edge = dv[a] > 0.0f ? static_cast<float>(((b[a] + 1) << log2_b) - base[a]) + 0.5f
+                                      : static_cast<float>((b[a] << log2_b) - base[a]) - 0.5f;
+            float room = fabsf(edge - p[a]) - kEdgeMargin;
+            steps = min_of(steps, room / (dt * fabsf(dv[a])));
+        }
+        return steps > 0.0f ? static_cast<int64_t>(steps) : 0;
+    }
+
+    // True if this tree has a bitmap and a leaf of `count` bricks with voxel box [lo, hi] (on
+    // the brick grid) holds empty bricks, so that its samples are worth filtering.
+    BVH_HDI bool filters(const float lo[3], const float hi[3], int64_t count) const {
+        if (!words) return false;
+        int64_t bricks = 1;
+        for (int a = 0; a < 3; ++a) {
+            int l = static_cast<int>(lo[a]) >> log2_b;
+            int h = (static_cast<int>(hi[a]) + (1 << log2_b) - 1) >> log2_b;
+            bricks *= h - l;
+        }
+        return bricks > count;
+    }
+};
+
+// The sample filter of exact leaves: every sample is taken.
+struct KeepAll {
+    BVH_HDI bool keeps(const TrilinearCell&) const { return true; }
+    BVH_HDI int64_t empty_run(const TrilinearCell&, const int*, V3f, V3f, float, int64_t) const { return 0; }
+};
+
+// log2 of a power-of-two brick edge.
+BVH_HDI int log2_pow2(int b) {
+    int l = 0;
+    while ((1 << l) < b) ++l;
+    return l;
+}
+
+// Sets the bit of the brick of prim i (one thread per non-empty brick; words zero on entry).
+struct MarkOccupied {
+    const int32_t* brick_ids;  // linear brick id per prim
+    uint32_t* words;
+
+    BVH_HD void operator()(int i) const {
+        int64_t id = brick_ids[i];
+        cuda::atomic_ref<uint32_t, cuda::thread_scope_device> word(words[id >> 5]);
+        word.fetch_or(1u << (id & 31), cuda::memory_order_relaxed);
+    }
+};
+
+}  // namespace bvh
