@@ -27,7 +27,10 @@ import numpy as np
 import engine
 from benchmarks.common import median
 
-SHAPES = {k: engine.NAMED_SHAPES[k] for k in ("binary", "wide8", "merged-wide4", "merged-wide8")}
+SHAPES = {
+    k: engine.NAMED_SHAPES[k]
+    for k in ("binary", "merged", "merged0.5", "cost", "wide8", "merged-wide8", "merged0.5-wide8")
+}
 VIEWS = ((0.0, 0.0, 0.0), (30.0, 45.0, 0.0), (90.0, 20.0, 60.0))
 PRESETS = ("sparse", "narrow", "dense")
 
@@ -82,6 +85,7 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
                                 "auto_path": auto.path,
                                 "naive_samples": naive.samples,
                                 "samples": forced.samples,
+                                "skips": forced.skips,
                                 "fetches": forced.fetches,
                                 "tests": forced.box_tests,
                                 "leaves": forced.leaves,
@@ -99,13 +103,13 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
 
 
 def _fit_class(sub: list[dict]) -> dict | None:
-    """Non-negative least-squares weights (sample, fetch, test, leaf) of the forced tree renders
-    `sub`, in naive-sample units, with their median relative error; None for too few rows."""
+    """Non-negative least-squares weights (sample, skip, fetch, test, leaf) of the forced tree
+    renders `sub`, in naive-sample units, with their median relative error; None for too few rows."""
     from scipy.optimize import nnls
 
-    if len(sub) < 4:
+    if len(sub) < 5:
         return None
-    a = np.array([[r["samples"], r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
+    a = np.array([[r["samples"], r.get("skips", 0), r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
     b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
     scale = a.max(axis=0)
     scale[scale == 0] = 1.0
@@ -114,9 +118,10 @@ def _fit_class(sub: list[dict]) -> dict | None:
     pred = a @ w
     return {
         "sample_tree": w[0],
-        "fetch": w[1],
-        "test": w[2],
-        "leaf": w[3],
+        "skip": w[1],
+        "fetch": w[2],
+        "test": w[3],
+        "leaf": w[4],
         "rows": len(sub),
         "median_abs_rel_error": float(np.median(np.abs(pred - b) / np.maximum(b, 1e-9))),
     }
@@ -130,8 +135,8 @@ def _usable(r: dict) -> bool:
 
 
 def fit_weights(rows: list[dict]) -> dict:
-    """Least-squares weights per width class (binary, wide): a tree sample, node fetch, box test
-    and leaf, each in units of one naive sample of the same scene (tree time divided by the
+    """Least-squares weights per width class (binary, wide): a tree sample, jump over an empty
+    brick, node fetch, box test and leaf, each in units of one naive sample of the same scene (tree time divided by the
     scene's naive time per sample, so that scenes with dearer samples weigh alike); non-negative.
     Also the same fit per dataset left out ("held_out"), for judging choices on unseen scenes."""
     out = {"classes": {}, "held_out": {}}
@@ -168,6 +173,7 @@ def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
             continue
         cost_bvh = (
             w["sample_tree"] * p["samples"]
+            + w["skip"] * p.get("skips", 0)
             + w["fetch"] * p["fetches"]
             + w["test"] * p["tests"]
             + w["leaf"] * p["leaves"]
@@ -200,7 +206,8 @@ def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) 
     print("\ncost-model fit (path_cost.h weights, naive-sample units):")
     for cls, w in fit["classes"].items():
         print(
-            f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} fetch {w['fetch']:.3f} "
+            f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} skip {w['skip']:.3f} "
+            f"fetch {w['fetch']:.3f} "
             f"test {w['test']:.3f} leaf {w['leaf']:.3f}  ({w['rows']} renders, median |rel err| "
             f"{100 * w['median_abs_rel_error']:.1f} %)"
         )

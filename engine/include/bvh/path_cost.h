@@ -41,13 +41,13 @@ inline PathCost path_cost(int width) {
     // jump weight (0.15) is an estimate: no GPU has run leaves that skip empty bricks yet.
     return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15};
 #else
-    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine, 108 renders of
-    // n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets;
-    // two runs, median error 8-11 %, rounded between them): a sample marched in a wide tree's leaf
-    // costs what a naive one does, in the binary kernel less (its loop compiles tighter); binary
-    // tests and fetches are collinear (one test per record), so their weight sits on the fetch. The
-    // jump weight (0.2) is an estimate until a fit covers shapes that jump.
-    return width == 2 ? PathCost{0.7, 0.7, 0.0, 2.3, 0.2} : PathCost{1.0, 0.5, 0.5, 2.0, 0.2};
+    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine, session 6, 189 renders
+    // of n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets,
+    // 7 shapes, median error 5 %; reports/bench/path_choice_cpu_v3.json): a jump over an empty brick
+    // inside a leaf costs about a sample in the binary kernel and nearly three in the wide one (the
+    // anchor is set up again after it); a binary node fetch a fifth of a sample (tests collinear with
+    // fetches: their weight sits on the fetch); a leaf about three samples.
+    return width == 2 ? PathCost{1.07, 0.21, 0.0, 3.28, 1.21} : PathCost{1.05, 0.0, 0.13, 2.78, 2.72};
 #endif
 }
 
