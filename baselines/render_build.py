@@ -42,6 +42,7 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
         "rays": info.rays,
         "rays_hit": info.rays_hit,
         "fetches": info.fetches,
+        "skips": info.skips,
         "rays_in_volume": info.rays_in_volume,
         "choice": info.choice,
         "cost_naive": info.cost_naive,

@@ -345,8 +345,8 @@ def bench_shapes(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log,
         log(
             f"{size}^3 shape {name}: build {b['build_ms']:.3f} ms (shape {b['phases_ms']['shape']:.3f}), tree "
             f"{forced['ms']:.2f} ms, auto {auto['ms']:.2f} ms ({auto['path']}), per ray: fetches "
-            f"{pr['fetches']:.1f}, tests {pr['box_tests']:.1f}, leaves {pr['leaves']:.2f}, samples {pr['samples']:.1f}; "
-            f"equal {out[name]['forced_equals_naive_bitwise'] and out[name]['auto_equals_naive_bitwise']}"
+            f"{pr['fetches']:.1f}, tests {pr['box_tests']:.1f}, leaves {pr['leaves']:.2f}, samples {pr['samples']:.1f}, "
+            f"skips {pr['skips']:.1f}; equal {out[name]['forced_equals_naive_bitwise'] and out[name]['auto_equals_naive_bitwise']}"
         )
     return out
 
@@ -593,7 +593,8 @@ def print_tables(result: dict) -> None:
         )
     print(
         f"\n{'size':>5} {'shape':<17} {'build':>7} {'shape':>6} {'tree ms':>8} {'auto ms':>8} {'auto path':<10} "
-        f"{'x naive':>7} {'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq"
+        f"{'x naive':>7} {'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} "
+        f"{'skips/ray':>9} eq"
     )
     for row in result["rows"]:
         for name, sh in row.get("shapes", {}).items():
@@ -602,7 +603,8 @@ def print_tables(result: dict) -> None:
                 f"{row['size']:>5} {name:<17} {sh['build_ms']:>7.3f} {sh['shape_ms']:>6.3f} {sh['forced']['ms']:>8.2f} "
                 f"{sh['auto']['ms']:>8.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive']:>7.2f} "
                 f"{sh['auto_frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
-                f"{pr['samples']:>11.1f} {int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}"
+                f"{pr['samples']:>11.1f} {pr.get('skips', 0.0):>9.1f} "
+                f"{int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}"
             )
     print(
         f"\n{'size':>5} {'structure':<17} {'build':>7} {'ratio':>7} {'render':>8} {'path':<11} {'x naive':>7} "

@@ -104,7 +104,7 @@ def counters(sizes, image: int, log=print) -> list[dict]:
                 log(
                     f"{size}^3 {view:8s} {name:17s} fetches {pr['fetches']:7.1f} ({rows[-1]['fetch_ratio']:.2f}) "
                     f"tests {pr['box_tests']:7.1f} leaves {pr['leaves']:6.2f} ({rows[-1]['leaf_ratio']:.2f}) "
-                    f"samples {pr['samples']:7.1f} ({rows[-1]['sample_ratio']:.2f})"
+                    f"samples {pr['samples']:7.1f} ({rows[-1]['sample_ratio']:.2f}) skips {pr['skips']:5.1f}"
                 )
             log(f"{size}^3 {view:8s} exact-box floor   leaves {floor:6.2f} ({rows[-1]['leaf_floor_ratio']:.2f})")
     return rows

@@ -188,7 +188,7 @@ def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) ->
         if c.startswith("phase_")
         or c in TIMING_COLUMNS
         or c in tuple(f"{t}_iqr" for t in TIMING_COLUMNS)
-        or c in ("samples", "rays_hit", "fetches", "box_tests", "leaves_visited", "rays_in_volume")
+        or c in ("samples", "rays_hit", "fetches", "box_tests", "leaves_visited", "skips", "rays_in_volume")
     ]
     frame = configs.copy()
     for col in numeric:
@@ -679,6 +679,7 @@ RENDER_COLUMNS = IDENTITY_COLUMNS + (
     ("box tests or DDA steps / ray", lambda r, n: fmt(_per_ray(r)["box_tests"])),
     ("leaves entered or bricks marched / ray", lambda r, n: fmt(_per_ray(r)["leaves_visited"])),
     ("samples / ray", lambda r, n: fmt(_per_ray(r)["samples"])),
+    ("jumps over empty bricks / ray", lambda r, n: fmt(_per_ray(r)["skips"])),
     ("render path", lambda r, n: _path_label(r)),
 )
 BUILDER_TABLES = (("construction and tree", BUILD_COLUMNS), ("rendering and frame", RENDER_COLUMNS))
@@ -736,7 +737,8 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
             "PLOC phases for ploc-r<radius>. Embree's "
             "render includes its per-ray brick enumeration. Counters are per ray that enters the volume box "
             "and do not depend on the backend: node fetches (binary trees: one node record per box tested; "
-            "wide trees: one record per wide node entered), ray/box tests, leaves entered and samples taken; "
+            "wide trees: one record per wide node entered), ray/box tests, leaves entered, samples taken and "
+            "jumps over empty bricks inside leaves that hold some (min_fill < 1, cost leaves); "
             "for the cell grids, cell bytes read, DDA steps (events and jumps) and bricks marched. "
             "Render path: the path that drew the image; 'auto' marks the engine's choice by its cost model "
             "from a probe of the image (naive marching or the tree), 'forced' a path the caller fixed."
@@ -744,7 +746,7 @@ def _builders_section(sec: Section, scenes: pd.DataFrame, out_dir: Path, figures
     )
 
 
-PER_RAY_COUNTERS = ("fetches", "box_tests", "leaves_visited", "samples")
+PER_RAY_COUNTERS = ("fetches", "box_tests", "leaves_visited", "samples", "skips")
 
 
 def _per_ray(row) -> dict:

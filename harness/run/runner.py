@@ -395,6 +395,7 @@ class Runner:
                 "rays_hit": info["rays_hit"],
                 "fetches": info["fetches"],
                 "box_tests": info["nodes"],
+                "skips": info["skips"],
                 "rays_in_volume": info["rays_in_volume"],
                 "render_choice": info["choice"],
                 "cost_naive": info["cost_naive"],
