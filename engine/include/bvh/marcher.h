@@ -33,7 +33,7 @@ struct MarchState {
     float T;           // transmittance (1 - opacity)
     int64_t k_next;
     int64_t samples;  // samples taken (interpolated, classified, composited)
-    int64_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
+    int32_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
     bool done;        // early ray termination reached
 };
 
