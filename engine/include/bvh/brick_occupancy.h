@@ -30,14 +30,14 @@ struct BrickOccupancy {
     int log2_b;         // log2 of the brick edge (a power of two)
 
     // Brick coordinates that cell c maps to: floor((c + 1) / B) per axis, clamped to the grid.
-    BVH_HDI void brick_of(const TrilinearCell& c, int b[3]) const {
+    BVH_HDI_SAMPLE void brick_of(const TrilinearCell& c, int b[3]) const {
         b[0] = clamp_to((c.i + 1) >> log2_b, 0, bnx - 1);
         b[1] = clamp_to((c.j + 1) >> log2_b, 0, bny - 1);
         b[2] = clamp_to((c.k + 1) >> log2_b, 0, bnz - 1);
     }
 
     // True if a sample interpolating in cell c may have a non-zero alpha (its brick is non-empty).
-    BVH_HDI bool keeps(const TrilinearCell& c) const {
+    BVH_HDI_SAMPLE bool keeps(const TrilinearCell& c) const {
         int b[3];
         brick_of(c, b);
         int64_t id = (static_cast<int64_t>(b[2]) * bny + b[1]) * bnx + b[0];
@@ -49,7 +49,8 @@ struct BrickOccupancy {
     // covers the cells b*B - 1 .. b*B + B - 1 on each axis, i.e. every position p with
     // b*B - 1/2 <= p < b*B + B + 1/2; the count stops kEdgeMargin voxels short of that region's
     // edge, far more than the ~1e-6 voxel by which marched positions can stray from the line.
-    BVH_HDI int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt, int64_t cap) const {
+    BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
+                                     int64_t cap) const {
         constexpr float kEdgeMargin = 1.0e-3f;
         int b[3];
         brick_of(c, b);
@@ -81,7 +82,7 @@ struct BrickOccupancy {
 
 // The sample filter of exact leaves: every sample is taken.
 struct KeepAll {
-    BVH_HDI bool keeps(const TrilinearCell&) const { return true; }
+    BVH_HDI_SAMPLE bool keeps(const TrilinearCell&) const { return true; }
     BVH_HDI int64_t empty_run(const TrilinearCell&, const int*, V3f, V3f, float, int64_t) const { return 0; }
 };
 

@@ -20,14 +20,14 @@ struct VoxelGrid {
     const T* data;
     int nx, ny, nz;
 
-    BVH_HDI float at(int i, int j, int k) const {
+    BVH_HDI_SAMPLE float at(int i, int j, int k) const {
         return static_cast<float>(data[(static_cast<size_t>(k) * ny + j) * nx + i]);
     }
 
     // The trilinear cell of the voxel-space position base + rel (base an integer cell, rel a
     // small float offset, so the position keeps its precision far from the origin): its lower
     // corner before clamping (-1 .. n-1 inside the volume box) and the weights along each axis.
-    BVH_HDI TrilinearCell cell(const int base[3], V3f rel) const {
+    BVH_HDI_SAMPLE TrilinearCell cell(const int base[3], V3f rel) const {
         float ux = rel.x - 0.5f, uy = rel.y - 0.5f, uz = rel.z - 0.5f;
         float fx0 = floorf(ux), fy0 = floorf(uy), fz0 = floorf(uz);
         return {base[0] + static_cast<int>(fx0),
@@ -39,7 +39,7 @@ struct VoxelGrid {
     }
 
     // Trilinear interpolation (clamp to edge) in cell c.
-    BVH_HDI float interpolate(const TrilinearCell& c) const {
+    BVH_HDI_SAMPLE float interpolate(const TrilinearCell& c) const {
         int i1 = clamp_to(c.i + 1, 0, nx - 1), j1 = clamp_to(c.j + 1, 0, ny - 1), k1 = clamp_to(c.k + 1, 0, nz - 1);
         int i0 = clamp_to(c.i, 0, nx - 1), j0 = clamp_to(c.j, 0, ny - 1), k0 = clamp_to(c.k, 0, nz - 1);
         float c00 = lerp(at(i0, j0, k0), at(i1, j0, k0), c.fx);
@@ -52,10 +52,10 @@ struct VoxelGrid {
     }
 
     // Trilinear interpolation (clamp to edge) at voxel-space position base + rel.
-    BVH_HDI float sample(const int base[3], V3f rel) const { return interpolate(cell(base, rel)); }
+    BVH_HDI_SAMPLE float sample(const int base[3], V3f rel) const { return interpolate(cell(base, rel)); }
 
     // a + f*(b-a); equal inputs give the input exactly.
-    static BVH_HDI float lerp(float a, float b, float f) { return a + f * (b - a); }
+    static BVH_HDI_SAMPLE float lerp(float a, float b, float f) { return a + f * (b - a); }
 };
 
 }  // namespace bvh

@@ -40,7 +40,7 @@ struct MarchState {
 BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, 0, false}; }
 
 // sum += x with Kahan compensation (needs contraction off, which the build sets).
-BVH_HDI void kahan_add(float& sum, float& comp, float x) {
+BVH_HDI_SAMPLE void kahan_add(float& sum, float& comp, float x) {
     float y = x - comp;
     float t = sum + y;
     comp = (t - sum) - y;
@@ -48,7 +48,7 @@ BVH_HDI void kahan_add(float& sum, float& comp, float x) {
 }
 
 // Front-to-back compositing; a sample with alpha 0 leaves the state unchanged bit for bit.
-BVH_HDI void composite(MarchState& st, const Rgba& c) {
+BVH_HDI_SAMPLE void composite(MarchState& st, const Rgba& c) {
     if (!(c.a > 0.0f)) return;
     float w = st.T * c.a;
     kahan_add(st.r, st.cr, w * c.r);

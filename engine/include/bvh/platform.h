@@ -15,6 +15,15 @@
 // Host/device inline function qualifier used by every shared functor and helper.
 #define BVH_HDI BVH_HD inline
 
+// The same for the per-sample functions (interpolation, table lookup, compositing, the empty-brick
+// test): the host compiler must inline them too (GCC at -O3 called interpolate and lookup out of
+// line from the marching loop). nvcc inlines device functions of this size on its own.
+#if defined(__CUDACC__)
+#define BVH_HDI_SAMPLE BVH_HDI
+#else
+#define BVH_HDI_SAMPLE inline __attribute__((always_inline))
+#endif
+
 // Full unrolling of a fixed-count loop on CUDA (keeps small arrays in registers).
 #if defined(__CUDACC__)
 #define BVH_UNROLL _Pragma("unroll")

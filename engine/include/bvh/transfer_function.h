@@ -25,7 +25,7 @@ struct TFTable {
     BVH_HDI float position(float v) const { return (v - lo) * scale; }
 
     // Interpolated RGBA at value v.
-    BVH_HDI Rgba lookup(float v) const {
+    BVH_HDI_SAMPLE Rgba lookup(float v) const {
         float x = clamp_to(position(v), 0.0f, static_cast<float>(n - 1));
         int i = min_of(static_cast<int>(x), n - 2);
         float f = x - static_cast<float>(i);
