@@ -25,6 +25,7 @@ BVH_HDI int64_t occupancy_words(int64_t bricks) { return (bricks + 31) / 32; }
 // Read-only view of a tree's brick occupancy bitmap (bit id % 32 of word id / 32 for brick id,
 // x fastest); `words` null means the tree has none (every leaf box is exact).
 struct BrickOccupancy {
+    static constexpr bool kFilters = true;  // march_range tests bricks
     const uint32_t* words;
     int bnx, bny, bnz;  // bricks per axis
     int log2_b;         // log2 of the brick edge (a power of two)
@@ -44,26 +45,45 @@ struct BrickOccupancy {
         return (words[id >> 5] >> (id & 31)) & 1u;
     }
 
-    // For a sample at position base + rel whose cell c maps to an empty brick b: how many of
-    // the next samples (step dt along d) certainly still have alpha 0, at most `cap`. Brick b
-    // covers the cells b*B - 1 .. b*B + B - 1 on each axis, i.e. every position p with
-    // b*B - 1/2 <= p < b*B + B + 1/2; the count stops kEdgeMargin voxels short of that region's
-    // edge, far more than the ~1e-6 voxel by which marched positions can stray from the line.
+    // Of the samples after one at position base + rel (step dt along d), how many certainly
+    // stay in the region [b*B + lo, b*B + B + hi) of brick b on every axis, `margin` voxels
+    // short of its edges; at most `cap`.
+    BVH_HDI_SAMPLE int64_t run_inside(const int b[3], float lo, float hi, float margin, const int base[3], V3f rel,
+                                      V3f d, float dt, int64_t cap) const {
+        float steps = static_cast<float>(cap);
+        const float p[3] = {rel.x, rel.y, rel.z}, dv[3] = {d.x, d.y, d.z};
+        for (int a = 0; a < 3; ++a) {
+            if (dv[a] == 0.0f) continue;
+            float edge = dv[a] > 0.0f ? static_cast<float>(((b[a] + 1) << log2_b) - base[a]) + hi
+                                      : static_cast<float>((b[a] << log2_b) - base[a]) + lo;
+            float room = fabsf(edge - p[a]) - margin;
+            steps = min_of(steps, room / (dt * fabsf(dv[a])));
+        }
+        return steps > 0.0f ? static_cast<int64_t>(steps) : 0;
+    }
+
+    // For a sample whose cell c maps to an empty brick b: how many of the next samples certainly
+    // still have alpha 0, at most `cap`. Brick b covers the cells b*B - 1 .. b*B + B - 1 on each
+    // axis, i.e. every position p with b*B - 1/2 <= p < b*B + B + 1/2; the count stops
+    // kEdgeMargin voxels short of that region's edge, far more than the ~1e-6 voxel by which
+    // marched positions can stray from the line.
     BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
                                      int64_t cap) const {
         constexpr float kEdgeMargin = 1.0e-3f;
         int b[3];
         brick_of(c, b);
-        float steps = static_cast<float>(cap);
-        const float p[3] = {rel.x, rel.y, rel.z}, dv[3] = {d.x, d.y, d.z};
-        for (int a = 0; a < 3; ++a) {
-            if (dv[a] == 0.0f) continue;
-            float edge = dv[a] > 0.0f ? static_cast<float>(((b[a] + 1) << log2_b) - base[a]) + 0.5f
-                                      : static_cast<float>((b[a] << log2_b) - base[a]) - 0.5f;
-            float room = fabsf(edge - p[a]) - kEdgeMargin;
-            steps = min_of(steps, room / (dt * fabsf(dv[a])));
-        }
-        return steps > 0.0f ? static_cast<int64_t>(steps) : 0;
+        return run_inside(b, -0.5f, 0.5f, kEdgeMargin, base, rel, d, dt, cap);
+    }
+
+    // For a sample whose cell c maps to a non-empty brick b: about how many of the next samples
+    // map to b as well (cells b*B - 1 .. b*B + B - 2, positions b*B - 1/2 <= p < b*B + B - 1/2),
+    // so that they are taken without testing their brick. Taking a sample is always exact, so
+    // the count need not be conservative: an overshoot only samples a little into the next brick.
+    BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
+                                    int64_t cap) const {
+        int b[3];
+        brick_of(c, b);
+        return run_inside(b, -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);
     }
 
     // True if this tree has a bitmap and a leaf of `count` bricks with voxel box [lo, hi] (on
@@ -80,10 +100,9 @@ struct BrickOccupancy {
     }
 };
 
-// The sample filter of exact leaves: every sample is taken.
+// The sample filter of exact leaves: every sample is taken, no brick is tested.
 struct KeepAll {
-    BVH_HDI_SAMPLE bool keeps(const TrilinearCell&) const { return true; }
-    BVH_HDI int64_t empty_run(const TrilinearCell&, const int*, V3f, V3f, float, int64_t) const { return 0; }
+    static constexpr bool kFilters = false;
 };
 
 // log2 of a power-of-two brick edge.

@@ -78,12 +78,14 @@ BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3
 // (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is skipped: neither
 // interpolated nor counted, and the state is unchanged as compositing it would leave it; so are
 // the samples after it that certainly lie in the same empty brick (one skip jumps over them).
+// A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
 template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
                          float dt, float t_stop, MarchState& st, const Filter& filter) {
     int base[3];
     V3f frac{0.0f, 0.0f, 0.0f};
     int64_t ka = -1;
+    int64_t test_at = k0;  // the next sample whose brick is tested
     for (int64_t k = k0; k < k1; ++k) {
         int64_t a = k & ~(kAnchorSamples - 1);
         if (a != ka) {
@@ -93,10 +95,15 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         float ds = static_cast<float>(k - ka) * dt;
         V3f rel{frac.x + ds * r.d.x, frac.y + ds * r.d.y, frac.z + ds * r.d.z};
         TrilinearCell c = grid.cell(base, rel);
-        if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
-            ++st.skips;
-            k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
-            continue;
+        if constexpr (Filter::kFilters) {
+            if (k >= test_at) {
+                if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
+                    ++st.skips;
+                    k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                    continue;
+                }
+                test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
+            }
         }
         composite(st, tf.lookup(grid.interpolate(c)));
         ++st.samples;
