@@ -172,6 +172,7 @@ class Tree:
         self.builder = builder
         self._arrays = arrays
         self._wide = None
+        self._occupancy = None  # host copy of the occupancy bitmap once read (an empty array: none)
         self._stats = None
         self._cores = {backend: core}
 
@@ -217,8 +218,10 @@ class Tree:
         (min_fill < 1, cost leaves) have one, uploaded trees if any leaf does; else None."""
         if self._core is None:
             return None
-        words = self._core.occupancy_to_host()
-        return words if words.size else None
+        if self._occupancy is None:
+            self._occupancy = self._core.occupancy_to_host()
+            self._occupancy.setflags(write=False)
+        return self._occupancy if self._occupancy.size else None
 
     @property
     def width(self) -> int:

@@ -90,6 +90,8 @@ struct BrickOccupancy {
     // the brick grid) holds empty bricks, so that its samples are worth filtering.
     BVH_HDI bool filters(const float lo[3], const float hi[3], int64_t count) const {
         if (!words) return false;
+        // brick_range and brick_range_volume by shifts, in one loop: calling them cost the 3-block
+        // CUDA binary kernel 8 bytes of spill stores (ptxas, sm_90).
         int64_t bricks = 1;
         for (int a = 0; a < 3; ++a) {
             int l = static_cast<int>(lo[a]) >> log2_b;

@@ -12,6 +12,19 @@ struct BrickCoord {
     int x, y, z;
 };
 
+// Brick-unit range [blo, bhi) per axis of a voxel-space box [lo, hi] on the brick grid of edge B.
+BVH_HDI void brick_range(const float lo[3], const float hi[3], int B, int blo[3], int bhi[3]) {
+    for (int a = 0; a < 3; ++a) {
+        blo[a] = static_cast<int>(lo[a]) / B;
+        bhi[a] = (static_cast<int>(hi[a]) + B - 1) / B;
+    }
+}
+
+// Bricks in the brick-unit box [lo, hi).
+BVH_HDI int64_t brick_range_volume(const int lo[3], const int hi[3]) {
+    return static_cast<int64_t>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+}
+
 // Brick grid geometry of one volume.
 struct BrickGrid {
     int nx, ny, nz;     // voxels per axis

@@ -53,14 +53,6 @@ struct ShapeInput {
     BVH_HDI bool is_brick(int x) const { return x >= n - 1; }
 };
 
-// Brick-unit box of a node: [lo, hi) per axis (node boxes lie on the brick grid).
-BVH_HDI void brick_box(const Node& nd, int B, int lo[3], int hi[3]) {
-    for (int a = 0; a < 3; ++a) {
-        lo[a] = static_cast<int>(nd.lo[a]) / B;
-        hi[a] = (static_cast<int>(nd.hi[a]) + B - 1) / B;
-    }
-}
-
 // Surface area of a node box (voxel units), the greedy collapse's opening priority.
 BVH_HDI float box_area(const Node& nd) {
     float ex = nd.hi[0] - nd.lo[0], ey = nd.hi[1] - nd.lo[1], ez = nd.hi[2] - nd.lo[2];
@@ -85,8 +77,8 @@ struct MarkShapeLeaves {
             return;
         }
         int lo[3], hi[3];
-        brick_box(in.nodes[x], in.B, lo, hi);
-        double volume = static_cast<double>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+        brick_range(in.nodes[x].lo, in.nodes[x].hi, in.B, lo, hi);
+        double volume = static_cast<double>(brick_range_volume(lo, hi));
         LeafRange r = in.ranges[x];
         double count = static_cast<double>(r.last - r.first + 1);
         leafy[x] = count >= min_fill * volume ? 1 : 0;
@@ -127,8 +119,8 @@ struct CostLeavesBottomUp {
                 tree += p * (w.node + cost[child]);
             }
             int lo[3], hi[3];
-            brick_box(nd, in.B, lo, hi);
-            float volume_bricks = static_cast<float>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+            brick_range(nd.lo, nd.hi, in.B, lo, hi);
+            float volume_bricks = static_cast<float>(brick_range_volume(lo, hi));
             LeafRange r = in.ranges[node];
             float empty = 1.0f - static_cast<float>(r.last - r.first + 1) / volume_bricks;
             float ex = nd.hi[0] - nd.lo[0], ey = nd.hi[1] - nd.lo[1], ez = nd.hi[2] - nd.lo[2];
@@ -297,7 +289,7 @@ struct WideShapeSelect {
             slot_of[e] = s;
             int x = node[e];
             int lo[3], hi[3];
-            brick_box(in.nodes[x], in.B, lo, hi);
+            brick_range(in.nodes[x].lo, in.nodes[x].hi, in.B, lo, hi);
             for (int a = 0; a < 3; ++a) {
                 o.lo[a][s] = static_cast<uint16_t>(lo[a]);
                 o.hi[a][s] = static_cast<uint16_t>(hi[a]);
@@ -307,8 +299,7 @@ struct WideShapeSelect {
             if (leafy[x]) {
                 LeafRange r = in.range(x);
                 leaf = {r.first, r.last - r.first + 1};
-                int64_t box_bricks = static_cast<int64_t>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
-                if (box_bricks > leaf.count) sparse |= 1u << s;
+                if (brick_range_volume(lo, hi) > leaf.count) sparse |= 1u << s;
             } else {
                 mask |= 1u << s;
                 ++internal;
