@@ -13,21 +13,8 @@
 #            keeps its rows), tarred to $OUT/report.tar.gz
 # and writes logs and JSON under $OUT. Prints a short table last.
 set -uo pipefail
-OUT=${OUT:-/tmp/out}
-mkdir -p "$OUT"
-export PATH=/usr/local/cuda/bin:$PATH PYTHONUNBUFFERED=1 BVH_CUDA=ON BVH_CUDA_ARCH=90
-nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv
-if ls .whl/*.whl >/dev/null 2>&1; then  # wheels carried for packages the machine lacks (embreex)
-  python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/site .whl/*.whl && export PYTHONPATH=/tmp/site
-fi
-if [ -x .devbin/obvhs_bvh ]; then  # the obvhs binary built on the CPU machine (no cargo on the GPU machine)
-  export BVHBENCH_OBVHS_BINARY=$PWD/.devbin/obvhs_bvh
-fi
 t_script=$(date +%s)
-start=$(date +%s)
-python3 -m pip install --no-build-isolation --no-deps -e . > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
-echo "build: $(( $(date +%s) - start )) s"
-python3 -c "import engine; print('backends', engine.available_backends(), engine.device_info('cuda'))"
+source "$(dirname "$0")/device_setup.sh" || exit 1
 steps=" ${STEPS:-tests engine} "
 if [[ $steps == *" tests "* ]]; then
 python3 -m pytest ${PYTEST_PATHS:-tests} -m gpu -q -rs -s -p no:cacheprovider ${PYTEST_ARGS:-} > "$OUT/pytest_gpu.log" 2>&1

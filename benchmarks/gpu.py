@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import median as _median
+from harness.run.machine_info import commit_info
 from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
 
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
@@ -657,6 +658,7 @@ def bench_gpu_command(args) -> int:
     copy_bytes = 1 << 30 if args.backend == "cuda" else 1 << 26
     result = {
         "command": " ".join(sys.argv),
+        **commit_info(),
         "machine": {
             "platform": platform.platform(),
             "python": sys.version.split()[0],

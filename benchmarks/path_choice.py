@@ -26,6 +26,7 @@ import numpy as np
 
 import engine
 from benchmarks.common import median
+from harness.run.machine_info import commit_info
 
 SHAPES = {
     k: engine.NAMED_SHAPES[k]
@@ -261,6 +262,7 @@ def main(argv=None) -> int:
     args.out.write_text(
         json.dumps(
             {
+                **commit_info(),
                 "machine": engine.device_info(args.backend),
                 "fit": fit,
                 "rows": rows,

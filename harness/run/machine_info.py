@@ -80,8 +80,12 @@ def machine_info() -> dict:
     return info
 
 
+COMMIT_ENV = "BVHBENCH_COMMIT"  # names the commit of a checkout copied without .git (the GPU machine's)
+
+
 def commit_info(repo: Path = REPO_ROOT) -> dict:
-    """{'commit': HEAD id or 'unknown', 'dirty': whether tracked or untracked, non-ignored files differ}."""
+    """{'commit': HEAD id, else $BVHBENCH_COMMIT where git cannot tell (a copy without .git), else
+    'unknown'; 'dirty': whether tracked or untracked, non-ignored files differ (True when unknown)}."""
 
     def git(*args):
         """Output of a git command in the repository."""
@@ -93,5 +97,5 @@ def commit_info(repo: Path = REPO_ROOT) -> dict:
         commit = git("rev-parse", "HEAD")
         dirty = bool(git("status", "--porcelain"))
     except (OSError, subprocess.SubprocessError):
-        return {"commit": "unknown", "dirty": True}
+        return {"commit": os.environ.get(COMMIT_ENV) or "unknown", "dirty": True}
     return {"commit": commit, "dirty": dirty}
