@@ -40,7 +40,8 @@ struct PixelTracer {
     const void* wide;  // WideNode<Width> records when Width > 2
     int64_t n_nodes;
     BrickGrid bricks;
-    BrickOccupancy occ;  // the tree's brick occupancy (words null if it has none)
+    BrickOccupancy occ;        // the tree's brick occupancy (words null if it has none)
+    BrickOccupancy naive_occ;  // the volume's range-mode occupancy for this TF (naive marching)
     const int64_t* seq_offsets;
     const int32_t* seq_bricks;
     const uint8_t* cells;  // RenderPath::grid (grid_dda.h)
@@ -52,7 +53,7 @@ struct PixelTracer {
         cnt = {0, 0, 0};
         if (r.K == 0) return;
         if constexpr (Path == RenderPath::naive) {
-            march_range(r, 0, r.K, grid, tf, dt, t_stop, st);
+            march_range(r, 0, r.K, grid, tf, dt, t_stop, st, VisitEmpty{naive_occ});
         } else if constexpr (Path == RenderPath::bvh && Width == 2) {
             traverse_bvh(nodes, n_nodes, occ, r, grid, tf, dt, t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh) {
@@ -323,6 +324,19 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             throw std::invalid_argument("the tree's brick occupancy does not match this volume's bricks");
         occ.words = raw(tree->impl->occupancy);
     }
+    // The naive marcher's brick test: the range-mode classification of the volume's bricks for this
+    // TF, made when a naive render is drawn (one range query per brick, part of its time).
+    thrust::device_vector<uint32_t> naive_words;
+    BrickOccupancy naive_occ = occ;
+    naive_occ.words = nullptr;
+    auto classify_for_naive = [&]() {
+        int64_t words = occupancy_words(s.grid.count());
+        naive_words.resize(static_cast<size_t>(words));
+        thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
+                         thrust::counting_iterator<int64_t>(words),
+                         OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(naive_words)});
+        naive_occ.words = raw(naive_words);
+    };
     PixelOutputs po{raw(image), raw(samples), raw(skips), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
     // Tracer of voxel type T, path P and tree width W.
     auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
@@ -340,6 +354,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                                     n_nodes,
                                     s.grid,
                                     occ,
+                                    naive_occ,
                                     raw(seq_offsets),
                                     raw(seq_bricks),
                                     params.grid ? raw(params.grid->impl->cells) : nullptr};
@@ -396,6 +411,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         using W2 = std::integral_constant<int, 2>;
         switch (params.path) {
             case RenderPath::naive:
+                classify_for_naive();
                 draw(tracer(tag, NaiveTag{}, W2{}));
                 break;
             case RenderPath::bvh:
@@ -436,6 +452,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                         draw(bvh_tracer);
                     } else {
                         out.path = RenderPath::naive;
+                        classify_for_naive();
                         draw(tracer(tag, NaiveTag{}, W2{}));
                     }
                 });

@@ -16,6 +16,7 @@
 
 #include "bricks.h"
 #include "grid.h"
+#include "transfer_function.h"
 
 namespace bvh {
 
@@ -26,6 +27,7 @@ BVH_HDI int64_t occupancy_words(int64_t bricks) { return (bricks + 31) / 32; }
 // x fastest); `words` null means the tree has none (every leaf box is exact).
 struct BrickOccupancy {
     static constexpr bool kFilters = true;  // march_range tests bricks
+    static constexpr bool kJumps = true;    // and jumps over the samples of an empty one
     const uint32_t* words;
     int bnx, bny, bnz;  // bricks per axis
     int log2_b;         // log2 of the brick edge (a power of two)
@@ -102,9 +104,38 @@ struct BrickOccupancy {
     }
 };
 
+// The sample filter of the naive marcher: the same brick test, but the samples of an empty brick
+// are visited one by one (counted, neither interpolated nor classified) instead of jumped over,
+// as VTK's fixed-point ray caster tests its block flags at every sample position
+// (vtkFixedPointVolumeRayCastHelper.h, VTKKWRCHelper_SpaceLeapCheck): no hierarchy, no jumps.
+struct VisitEmpty : BrickOccupancy {
+    static constexpr bool kJumps = false;
+};
+
 // The sample filter of exact leaves: every sample is taken, no brick is tested.
 struct KeepAll {
     static constexpr bool kFilters = false;
+    static constexpr bool kJumps = false;
+};
+
+// Word w of the occupancy bitmap of a volume's range-mode classification: bit b set where
+// brick 32*w + b may give a sample alpha > 0 (TFTable::any_alpha over its range, brick + apron),
+// which is rule 5's guarantee for the bricks left clear. One thread per word, no atomics.
+struct OccupancyOfRanges {
+    const BrickRange* ranges;
+    TFTable tf;
+    int64_t bricks;
+    uint32_t* words;
+
+    BVH_HD void operator()(int64_t w) const {
+        uint32_t bits = 0;
+        int64_t first = w * 32;
+        int n = static_cast<int>(min_of<int64_t>(32, bricks - first));
+        for (int b = 0; b < n; ++b) {
+            if (tf.any_alpha(ranges[first + b].vmin, ranges[first + b].vmax)) bits |= 1u << b;
+        }
+        words[w] = bits;
+    }
 };
 
 // log2 of a power-of-two brick edge.

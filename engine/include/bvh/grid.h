@@ -4,6 +4,9 @@
 // value at a position is the same bit pattern on every path of one backend.
 #pragma once
 
+#include <type_traits>
+
+#include "host_simd.h"
 #include "vec.h"
 
 namespace bvh {
@@ -12,6 +15,26 @@ namespace bvh {
 struct TrilinearCell {
     int i, j, k;
     float fx, fy, fz;
+#if BVH_HOST_SIMD
+    __m128 w;  // on the host also the weights as lanes x, y, z (the SSE2 interpolation reads them)
+#endif
+};
+
+// The eight voxel values a trilinear cell blends (clamped to the volume), x fastest:
+// v[dx + 2*dy + 4*dz] is voxel (i + dx, j + dy, k + dz).
+struct CellCorners {
+    float v[8];
+
+    // Smallest and largest of the eight values.
+    BVH_HDI_SAMPLE void range(float& vmin, float& vmax) const {
+        vmin = v[0];
+        vmax = v[0];
+        BVH_UNROLL
+        for (int q = 1; q < 8; ++q) {
+            vmin = min_of(vmin, v[q]);
+            vmax = max_of(vmax, v[q]);
+        }
+    }
 };
 
 // Read-only view of a (nz, ny, nx) voxel array, x fastest.
@@ -29,27 +52,94 @@ struct VoxelGrid {
     // corner before clamping (-1 .. n-1 inside the volume box) and the weights along each axis.
     BVH_HDI_SAMPLE TrilinearCell cell(const int base[3], V3f rel) const {
         float ux = rel.x - 0.5f, uy = rel.y - 0.5f, uz = rel.z - 0.5f;
-        float fx0 = floorf(ux), fy0 = floorf(uy), fz0 = floorf(uz);
-        return {base[0] + static_cast<int>(fx0),
-                base[1] + static_cast<int>(fy0),
-                base[2] + static_cast<int>(fz0),
-                ux - fx0,
-                uy - fy0,
-                uz - fz0};
+        int ix = floor_to_int(ux), iy = floor_to_int(uy), iz = floor_to_int(uz);
+        TrilinearCell c;
+        c.i = base[0] + ix;
+        c.j = base[1] + iy;
+        c.k = base[2] + iz;
+        c.fx = ux - static_cast<float>(ix);
+        c.fy = uy - static_cast<float>(iy);
+        c.fz = uz - static_cast<float>(iz);
+#if BVH_HOST_SIMD
+        c.w = _mm_setr_ps(c.fx, c.fy, c.fz, 0.0f);
+#endif
+        return c;
     }
 
-    // Trilinear interpolation (clamp to edge) in cell c.
-    BVH_HDI_SAMPLE float interpolate(const TrilinearCell& c) const {
-        int i1 = clamp_to(c.i + 1, 0, nx - 1), j1 = clamp_to(c.j + 1, 0, ny - 1), k1 = clamp_to(c.k + 1, 0, nz - 1);
-        int i0 = clamp_to(c.i, 0, nx - 1), j0 = clamp_to(c.j, 0, ny - 1), k0 = clamp_to(c.k, 0, nz - 1);
-        float c00 = lerp(at(i0, j0, k0), at(i1, j0, k0), c.fx);
-        float c10 = lerp(at(i0, j1, k0), at(i1, j1, k0), c.fx);
-        float c01 = lerp(at(i0, j0, k1), at(i1, j0, k1), c.fx);
-        float c11 = lerp(at(i0, j1, k1), at(i1, j1, k1), c.fx);
-        float c0 = lerp(c00, c10, c.fy);
-        float c1 = lerp(c01, c11, c.fy);
-        return lerp(c0, c1, c.fz);
+#if BVH_HOST_SIMD
+    // VoxelGrid::cell with the position's fraction (lanes x, y, z) in an SSE register: the same cell
+    // and weights, lane by lane.
+    static BVH_HDI_SAMPLE TrilinearCell cell(__m128i base, __m128 rel) {
+        __m128i fl;
+        __m128 w;
+        simd::floor_parts(_mm_sub_ps(rel, _mm_set1_ps(0.5f)), fl, w);
+        __m128i ijk = _mm_add_epi32(base, fl);
+        float f[4];
+        int32_t q[4];
+        _mm_storeu_ps(f, w);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(q), ijk);
+        return {q[0], q[1], q[2], f[0], f[1], f[2], w};
     }
+#endif
+
+    // The eight voxel values cell (i, j, k) blends, clamped to the volume: one address and the
+    // strides to the +1 neighbours on each axis (0 where the cell overhangs a face).
+    BVH_HDI_SAMPLE CellCorners corners(int i, int j, int k) const {
+        int i0 = clamp_to(i, 0, nx - 1), j0 = clamp_to(j, 0, ny - 1), k0 = clamp_to(k, 0, nz - 1);
+        size_t plane = static_cast<size_t>(nx) * ny;
+        size_t sx = i >= 0 && i + 1 < nx ? 1 : 0;
+        size_t sy = j >= 0 && j + 1 < ny ? static_cast<size_t>(nx) : 0;
+        size_t sz = k >= 0 && k + 1 < nz ? plane : 0;
+        const T* p = data + (static_cast<size_t>(k0) * ny + j0) * nx + i0;
+        return {{static_cast<float>(p[0]), static_cast<float>(p[sx]), static_cast<float>(p[sy]),
+                 static_cast<float>(p[sy + sx]), static_cast<float>(p[sz]), static_cast<float>(p[sz + sx]),
+                 static_cast<float>(p[sz + sy]), static_cast<float>(p[sz + sy + sx])}};
+    }
+
+    // Trilinear interpolation of corner values q with weights (fx, fy, fz): x, then y, then z.
+    static BVH_HDI_SAMPLE float interpolate(const CellCorners& q, float fx, float fy, float fz) {
+        float c00 = lerp(q.v[0], q.v[1], fx);
+        float c10 = lerp(q.v[2], q.v[3], fx);
+        float c01 = lerp(q.v[4], q.v[5], fx);
+        float c11 = lerp(q.v[6], q.v[7], fx);
+        float c0 = lerp(c00, c10, fy);
+        float c1 = lerp(c01, c11, fy);
+        return lerp(c0, c1, fz);
+    }
+
+    // Trilinear interpolation (clamp to edge) in cell c: on the host the SSE2 form, elsewhere the
+    // shared one; both give the same bits.
+    BVH_HDI_SAMPLE float interpolate(const TrilinearCell& c) const {
+#if BVH_HOST_SIMD
+        return interpolate_host_simd(c);
+#else
+        return interpolate_shared(c);
+#endif
+    }
+
+    // The shared form of `interpolate`: the eight corners, then seven scalar lerps.
+    BVH_HDI_SAMPLE float interpolate_shared(const TrilinearCell& c) const {
+        return interpolate(corners(c.i, c.j, c.k), c.fx, c.fy, c.fz);
+    }
+
+#if BVH_HOST_SIMD
+    // The host's form of `interpolate` (host_simd.h): an interior cell of a uint8 volume loads its
+    // four x-adjacent byte pairs directly; other cells gather the eight clamped corners.
+    BVH_HDI_SAMPLE float interpolate_host_simd(const TrilinearCell& c) const {
+        if constexpr (std::is_same<T, uint8_t>::value) {
+            bool interior = static_cast<unsigned>(c.i) < static_cast<unsigned>(nx - 1) &&
+                            static_cast<unsigned>(c.j) < static_cast<unsigned>(ny - 1) &&
+                            static_cast<unsigned>(c.k) < static_cast<unsigned>(nz - 1);
+            if (interior) {
+                size_t plane = static_cast<size_t>(nx) * ny;
+                const uint8_t* p = data + (static_cast<size_t>(c.k) * ny + c.j) * nx + c.i;
+                return simd::trilinear(simd::load_pairs(p, static_cast<size_t>(nx), plane), c.w);
+            }
+        }
+        CellCorners q = corners(c.i, c.j, c.k);
+        return simd::trilinear(simd::load_pairs(q.v), c.w);
+    }
+#endif
 
     // Trilinear interpolation (clamp to edge) at voxel-space position base + rel.
     BVH_HDI_SAMPLE float sample(const int base[3], V3f rel) const { return interpolate(cell(base, rel)); }

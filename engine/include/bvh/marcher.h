@@ -32,7 +32,7 @@ struct MarchState {
     float cr, cg, cb;  // their compensation terms
     float T;           // transmittance (1 - opacity)
     int64_t k_next;
-    int64_t samples;  // samples taken (interpolated, classified, composited)
+    int64_t samples;  // samples marched: interpolated and composited, or visited in an empty brick (naive)
     int32_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
     bool done;        // early ray termination reached
 };
@@ -47,14 +47,69 @@ BVH_HDI_SAMPLE void kahan_add(float& sum, float& comp, float x) {
     sum = t;
 }
 
-// Front-to-back compositing; a sample with alpha 0 leaves the state unchanged bit for bit.
-BVH_HDI_SAMPLE void composite(MarchState& st, const Rgba& c) {
-    if (!(c.a > 0.0f)) return;
-    float w = st.T * c.a;
-    kahan_add(st.r, st.cr, w * c.r);
-    kahan_add(st.g, st.cg, w * c.g);
-    kahan_add(st.b, st.cb, w * c.b);
-    st.T = st.T - w;
+// A ray's colour sums and their Kahan compensations while march_range runs (its local copy of
+// MarchState's r, g, b, cr, cg, cb): the shared form, six floats.
+struct ColourSumsShared {
+    float r, g, b, cr, cg, cb;
+
+    BVH_HDI_SAMPLE explicit ColourSumsShared(const MarchState& st)
+        : r(st.r), g(st.g), b(st.b), cr(st.cr), cg(st.cg), cb(st.cb) {}
+
+    // Writes the sums back into st.
+    BVH_HDI_SAMPLE void store(MarchState& st) const {
+        st.r = r, st.g = g, st.b = b;
+        st.cr = cr, st.cg = cg, st.cb = cb;
+    }
+
+    // sums += w * colour, compensated, per channel.
+    BVH_HDI_SAMPLE void add(float w, const Rgba& c) {
+        kahan_add(r, cr, w * c.r);
+        kahan_add(g, cg, w * c.g);
+        kahan_add(b, cb, w * c.b);
+    }
+};
+
+#if BVH_HOST_SIMD
+// The host's form of the colour sums: two SSE registers whose lanes r, g, b do the shared form's
+// operations (host_simd.h), the fourth lane unused.
+struct ColourSumsSimd {
+    __m128 sum, comp;
+
+    BVH_HDI_SAMPLE explicit ColourSumsSimd(const MarchState& st)
+        : sum(_mm_setr_ps(st.r, st.g, st.b, 0.0f)), comp(_mm_setr_ps(st.cr, st.cg, st.cb, 0.0f)) {}
+
+    // Writes the sums back into st.
+    BVH_HDI_SAMPLE void store(MarchState& st) const {
+        float s[4], c[4];
+        _mm_storeu_ps(s, sum);
+        _mm_storeu_ps(c, comp);
+        st.r = s[0], st.g = s[1], st.b = s[2];
+        st.cr = c[0], st.cg = c[1], st.cb = c[2];
+    }
+
+    // sums += w * colour, compensated, per lane.
+    BVH_HDI_SAMPLE void add(float w, __m128 c) {
+        __m128 x = _mm_mul_ps(_mm_set1_ps(w), c);
+        __m128 y = _mm_sub_ps(x, comp);
+        __m128 t = _mm_add_ps(sum, y);
+        comp = _mm_sub_ps(_mm_sub_ps(t, sum), y);
+        sum = t;
+    }
+};
+using ColourSums = ColourSumsSimd;  // the sums march_range keeps, for the colours TFTable::colour gives
+#else
+using ColourSums = ColourSumsShared;
+#endif
+
+// Front-to-back compositing of one sample into transmittance T and the colour sums; a sample
+// with alpha 0 leaves both unchanged bit for bit.
+template <class Sums, class Colour>
+BVH_HDI_SAMPLE void composite(float& T, Sums& sums, const Colour& c) {
+    float a = alpha_of(c);
+    if (!(a > 0.0f)) return;
+    float w = T * a;
+    sums.add(w, c);
+    T = T - w;
 }
 
 // Final opacity of a ray.
@@ -73,47 +128,78 @@ BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3
     frac = {f[0], f[1], f[2]};
 }
 
+// Offset of a sample from its anchor's cell: frac + ds*d (ds = (k - k_a)*dt), per axis.
+BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
+    return {frac.x + ds * d.x, frac.y + ds * d.y, frac.z + ds * d.z};
+}
+
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
 // transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
-// (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is skipped: neither
-// interpolated nor counted, and the state is unchanged as compositing it would leave it; so are
-// the samples after it that certainly lie in the same empty brick (one skip jumps over them).
+// (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is not interpolated, and the
+// state is unchanged as compositing it would leave it. A filter that jumps (BrickOccupancy)
+// counts it as a skip, not a sample, and jumps over the samples after it that certainly lie in
+// the same empty brick; one that does not (VisitEmpty, naive marching) counts it as a sample and
+// tests the next one.
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
 template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
                          float dt, float t_stop, MarchState& st, const Filter& filter) {
+    // The state lives in a local copy: the voxel loads of a uint8 volume may alias any memory, so
+    // through the reference the host compiler stored every field after every sample.
+    MarchState s = st;
+    ColourSums sums(s);
     int base[3];
     V3f frac{0.0f, 0.0f, 0.0f};
     int64_t ka = -1;
     int64_t test_at = k0;  // the next sample whose brick is tested
+#if BVH_HOST_SIMD
+    __m128 d4 = _mm_setr_ps(r.d.x, r.d.y, r.d.z, 0.0f), frac4 = _mm_setzero_ps();
+    __m128i base4 = _mm_setzero_si128();
+#endif
     for (int64_t k = k0; k < k1; ++k) {
         int64_t a = k & ~(kAnchorSamples - 1);
         if (a != ka) {
             ka = a;
             sample_anchor(r, ka, dt, base, frac);
+#if BVH_HOST_SIMD
+            frac4 = _mm_setr_ps(frac.x, frac.y, frac.z, 0.0f);
+            base4 = _mm_setr_epi32(base[0], base[1], base[2], 0);
+#endif
         }
         float ds = static_cast<float>(k - ka) * dt;
-        V3f rel{frac.x + ds * r.d.x, frac.y + ds * r.d.y, frac.z + ds * r.d.z};
-        TrilinearCell c = grid.cell(base, rel);
+#if BVH_HOST_SIMD
+        TrilinearCell c = VoxelGrid<T>::cell(base4, _mm_add_ps(frac4, _mm_mul_ps(_mm_set1_ps(ds), d4)));
+#else
+        TrilinearCell c = grid.cell(base, sample_rel(frac, r.d, ds));
+#endif
         if constexpr (Filter::kFilters) {
             if (k >= test_at) {
+                V3f rel = sample_rel(frac, r.d, ds);
                 if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
-                    ++st.skips;
-                    k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                    if constexpr (Filter::kJumps) {
+                        ++s.skips;
+                        k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                    } else {
+                        ++s.samples;  // visited, not interpolated
+                    }
                     continue;
                 }
                 test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
             }
         }
-        composite(st, tf.lookup(grid.interpolate(c)));
-        ++st.samples;
-        if (st.T <= t_stop) {
-            st.done = true;
-            st.k_next = k + 1;
+        composite(s.T, sums, tf.colour(grid.interpolate(c)));
+        ++s.samples;
+        if (s.T <= t_stop) {
+            s.done = true;
+            s.k_next = k + 1;
+            sums.store(s);
+            st = s;
             return;
         }
     }
-    st.k_next = max_of(st.k_next, k1);
+    s.k_next = max_of(s.k_next, k1);
+    sums.store(s);
+    st = s;
 }
 
 // Marches every sample k in [k0, k1).

@@ -94,4 +94,18 @@ BVH_HDI T clamp_to(T v, T lo, T hi) {
     return v < lo ? lo : (hi < v ? hi : v);
 }
 
+// floor(x) as an int, for finite |x| < 2^31: equal to static_cast<int>(floorf(x)), and
+// static_cast<float>(floor_to_int(x)) == floorf(x) bit for bit except at x = -0 (+0, not -0;
+// VoxelGrid::cell floors rel - 0.5f, which is never -0). On the host it is a truncation
+// and a compare (no SSE4.1 roundss without -march, and GCC's inline floorf branches); on CUDA
+// floorf is one instruction.
+BVH_HDI int floor_to_int(float x) {
+#if defined(__CUDA_ARCH__)
+    return static_cast<int>(floorf(x));
+#else
+    int i = static_cast<int>(x);
+    return i - (x < static_cast<float>(i) ? 1 : 0);
+#endif
+}
+
 }  // namespace bvh

@@ -9,9 +9,20 @@
 // escape it.
 #pragma once
 
+#include "host_simd.h"
 #include "records.h"
 
 namespace bvh {
+
+// A classified sample's colour and opacity as the marcher composites it: four SSE lanes
+// (r, g, b, a) on the host, an Rgba elsewhere.
+#if BVH_HOST_SIMD
+using SampleColour = __m128;
+BVH_HDI_SAMPLE float alpha_of(__m128 c) { return _mm_cvtss_f32(_mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 3, 3, 3))); }
+#else
+using SampleColour = Rgba;
+#endif
+BVH_HDI_SAMPLE float alpha_of(const Rgba& c) { return c.a; }
 
 // Device view of a transfer function.
 struct TFTable {
@@ -24,25 +35,45 @@ struct TFTable {
     // Unclamped table position of value v.
     BVH_HDI float position(float v) const { return (v - lo) * scale; }
 
-    // Interpolated RGBA at value v.
+    // Interpolated RGBA at value v: entries i and i + 1 blended by f = the fraction of its table position.
     BVH_HDI_SAMPLE Rgba lookup(float v) const {
-        float x = clamp_to(position(v), 0.0f, static_cast<float>(n - 1));
-        int i = min_of(static_cast<int>(x), n - 2);
-        float f = x - static_cast<float>(i);
-        Rgba a = rgba[i], b = rgba[i + 1];
+        int i;
+        float f;
+        blend_point(v, i, f);
+        const Rgba &a = rgba[i], &b = rgba[i + 1];
         return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
+    }
+
+    // The entries (i, i + 1) and blend weight f of value v's lookup.
+    BVH_HDI_SAMPLE void blend_point(float v, int& i, float& f) const {
+        float x = clamp_to(position(v), 0.0f, static_cast<float>(n - 1));
+        i = min_of(static_cast<int>(x), n - 2);
+        f = x - static_cast<float>(i);
+    }
+
+    // lookup(v) as the marcher composites it: on the host four lanes (r, g, b, a) blended at once
+    // (host_simd.h), elsewhere the Rgba of `lookup`; the same bits.
+    BVH_HDI_SAMPLE SampleColour colour(float v) const {
+#if BVH_HOST_SIMD
+        int i;
+        float f;
+        blend_point(v, i, f);
+        return simd::lerp4(_mm_loadu_ps(&rgba[i].r), _mm_loadu_ps(&rgba[i + 1].r), _mm_set1_ps(f));
+#else
+        return lookup(v);
+#endif
     }
 
     // First table entry the range query of a range starting at vmin reads.
     BVH_HDI int first_entry(float vmin) const {
         float x0 = clamp_to(position(vmin), -4.0f, static_cast<float>(n + 4));
-        return clamp_to(static_cast<int>(floorf(x0)) - 1, 0, n - 1);
+        return clamp_to(floor_to_int(x0) - 1, 0, n - 1);
     }
 
     // Last table entry the range query of a range ending at vmax reads.
     BVH_HDI int last_entry(float vmax) const {
         float x1 = clamp_to(position(vmax), -4.0f, static_cast<float>(n + 4));
-        return clamp_to(static_cast<int>(floorf(x1)) + 2, 0, n - 1);
+        return clamp_to(floor_to_int(x1) + 2, 0, n - 1);
     }
 
     // Prefix count of non-zero alphas below the first entry a value vmin's range query reads.

@@ -1,0 +1,143 @@
+// host_simd_check.cpp — compares the CPU backend's SSE2 per-sample arithmetic (host_simd.h) with
+// the shared scalar code CUDA runs, bit for bit, on random and edge-case inputs: floors, trilinear
+// cells, interpolation of uint8/uint16/float volumes (interior and overhanging cells), transfer
+// function blends and compensated compositing. Built and run by test_host_simd.py; prints
+// "no-simd" where BVH_HOST_SIMD is 0, else "ok <checks>", or the first mismatch and exits 1.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "bvh/marcher.h"
+
+using namespace bvh;
+
+#if BVH_HOST_SIMD
+static long checks = 0;
+
+// Fails with a message unless a and b have the same bits.
+static void same(float a, float b, const char* what) {
+    ++checks;
+    if (std::memcmp(&a, &b, sizeof a) != 0) {
+        std::printf("mismatch in %s: %.9g vs %.9g\n", what, a, b);
+        std::exit(1);
+    }
+}
+
+static void same_int(int a, int b, const char* what) {
+    ++checks;
+    if (a != b) {
+        std::printf("mismatch in %s: %d vs %d\n", what, a, b);
+        std::exit(1);
+    }
+}
+
+static float lane(__m128 v, int i) {
+    float f[4];
+    _mm_storeu_ps(f, v);
+    return f[i];
+}
+
+// Interpolation of random cells (some overhanging every face) of a small random volume of T.
+template <class T>
+static void check_interpolation(std::mt19937& rng, int nx, int ny, int nz, double vmax) {
+    std::vector<T> data(static_cast<size_t>(nx) * ny * nz);
+    std::uniform_real_distribution<double> value(0.0, vmax);
+    for (auto& v : data) v = static_cast<T>(value(rng));
+    VoxelGrid<T> g{data.data(), nx, ny, nz};
+    std::uniform_int_distribution<int> ci(-2, nx), cj(-2, ny), ck(-2, nz);
+    std::uniform_real_distribution<float> w(0.0f, 1.0f);
+    for (int n = 0; n < 20000; ++n) {
+        TrilinearCell c;
+        c.i = ci(rng), c.j = cj(rng), c.k = ck(rng);
+        c.fx = n % 7 == 0 ? 0.0f : w(rng), c.fy = n % 11 == 0 ? 0.0f : w(rng), c.fz = w(rng);
+        c.w = _mm_setr_ps(c.fx, c.fy, c.fz, 0.0f);
+        same(g.interpolate_host_simd(c), g.interpolate_shared(c), "interpolate");
+    }
+}
+#endif
+
+int main() {
+#if !BVH_HOST_SIMD
+    std::printf("no-simd\n");
+    return 0;
+#else
+    std::mt19937 rng(12345);
+    // floor_to_int and the lane floors against floorf, near integers, negatives and large values.
+    std::uniform_real_distribution<float> wide(-70000.0f, 70000.0f), narrow(-3.0f, 3.0f);
+    for (int n = 0; n < 200000; ++n) {
+        float x = n % 3 == 0 ? wide(rng) : narrow(rng);
+        if (n % 5 == 0) x = std::nearbyint(x);
+        if (n % 13 == 0) x = std::nextafter(std::nearbyint(x), n % 2 ? 1e9f : -1e9f);
+        if (n % 17 == 0) x = -0.0f;
+        same_int(floor_to_int(x), static_cast<int>(std::floor(x)), "floor_to_int");
+        __m128i fl;
+        __m128 frac;
+        simd::floor_parts(_mm_set1_ps(x), fl, frac);
+        same_int(_mm_cvtsi128_si32(fl), static_cast<int>(std::floor(x)), "floor_parts");
+        if (x == 0.0f && std::signbit(x)) continue;  // floorf(-0) is -0; cells never floor -0 (platform.h)
+        same(static_cast<float>(floor_to_int(x)), std::floor(x), "floor_to_int as float");
+        same(lane(frac, 0), x - std::floor(x), "floor_parts fraction");
+    }
+    // Trilinear cells from an anchor cell and an offset, the SSE form against VoxelGrid::cell.
+    std::uniform_int_distribution<int> basev(-3, 300);
+    std::uniform_real_distribution<float> rel(-2.5f, 20.0f);
+    for (int n = 0; n < 100000; ++n) {
+        int base[3] = {basev(rng), basev(rng), basev(rng)};
+        V3f r{rel(rng), rel(rng), n % 9 == 0 ? 0.5f : rel(rng)};
+        TrilinearCell a =
+            VoxelGrid<uint8_t>::cell(_mm_setr_epi32(base[0], base[1], base[2], 0), _mm_setr_ps(r.x, r.y, r.z, 0.0f));
+        VoxelGrid<uint8_t> g{nullptr, 1, 1, 1};
+        TrilinearCell b = g.cell(base, r);
+        same_int(a.i, b.i, "cell i"), same_int(a.j, b.j, "cell j"), same_int(a.k, b.k, "cell k");
+        same(a.fx, b.fx, "cell fx"), same(a.fy, b.fy, "cell fy"), same(a.fz, b.fz, "cell fz");
+        same(lane(a.w, 0), b.fx, "cell w.x"), same(lane(a.w, 1), b.fy, "cell w.y"),
+            same(lane(a.w, 2), b.fz, "cell w.z");
+    }
+    // Interpolation: uint8 (the SSE loads of interior cells), uint16 and float volumes; sizes 1, 2, odd.
+    const int dims[][3] = {{1, 1, 1}, {2, 2, 2}, {1, 5, 3}, {9, 7, 5}, {17, 3, 16}};
+    for (const auto& d : dims) {
+        check_interpolation<uint8_t>(rng, d[0], d[1], d[2], 255.999);
+        check_interpolation<uint16_t>(rng, d[0], d[1], d[2], 65535.999);
+        check_interpolation<float>(rng, d[0], d[1], d[2], 1.0e3);
+    }
+    // Transfer-function blends (colour vs lookup) over and beyond the domain, tables of 2 and 256.
+    for (int n_entries : {2, 3, 256}) {
+        std::vector<Rgba> table(n_entries);
+        std::uniform_real_distribution<float> u(0.0f, 1.0f);
+        for (auto& e : table) e = {u(rng), u(rng), u(rng), n_entries == 3 ? 0.0f : u(rng)};
+        std::vector<int32_t> prefix(n_entries + 1, 0);
+        TFTable tf{table.data(), prefix.data(), n_entries, -10.0f, (n_entries - 1) / 275.0f};
+        std::uniform_real_distribution<float> v(-40.0f, 300.0f);
+        for (int n = 0; n < 50000; ++n) {
+            float x = v(rng);
+            Rgba a = tf.lookup(x);
+            __m128 b = tf.colour(x);
+            same(lane(b, 0), a.r, "colour r"), same(lane(b, 1), a.g, "colour g");
+            same(lane(b, 2), a.b, "colour b"), same(lane(b, 3), a.a, "colour a");
+        }
+    }
+    // Compositing runs of random samples (tiny to opaque alphas) with both colour-sum forms.
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int ray = 0; ray < 2000; ++ray) {
+        MarchState s1 = march_start(), s2 = march_start();
+        ColourSumsShared shared(s1);
+        ColourSumsSimd lanes(s2);
+        int samples = 1 + ray % 400;
+        for (int n = 0; n < samples; ++n) {
+            float scale = ray % 3 == 0 ? 1e-6f : (ray % 3 == 1 ? 0.01f : 0.3f);
+            Rgba c{u(rng), u(rng), u(rng), n % 4 == 0 ? 0.0f : u(rng) * scale};
+            composite(s1.T, shared, c);
+            composite(s2.T, lanes, _mm_setr_ps(c.r, c.g, c.b, c.a));
+        }
+        shared.store(s1);
+        lanes.store(s2);
+        same(s1.T, s2.T, "composite T"), same(s1.r, s2.r, "composite r"), same(s1.g, s2.g, "composite g");
+        same(s1.b, s2.b, "composite b"), same(s1.cr, s2.cr, "composite cr"), same(s1.cg, s2.cg, "composite cg");
+        same(s1.cb, s2.cb, "composite cb");
+    }
+    std::printf("ok %ld\n", checks);
+    return 0;
+#endif
+}
