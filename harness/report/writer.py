@@ -29,6 +29,7 @@ from harness.report import stats as report_stats
 from harness.report.document import Document, Figure, ImageGrid, Paragraph, Section, Table, to_markdown
 from harness.report.html_page import to_html
 from harness.run.results_store import STATUS_OK, latest_rows, read_results
+from harness.run.vtk_row import IMAGE_CHECK_PSNR
 
 LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
 TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
@@ -293,9 +294,18 @@ def headline_winners(scenes: pd.DataFrame) -> list[dict]:
     return sorted(out, key=lambda r: (r["dataset"], float(r["size"]), r["backend"]))
 
 
+def bitwise_checked(frame: pd.DataFrame) -> pd.DataFrame:
+    """Rows whose images are compared with naive bit for bit: all but the external reference rows (vtk-fixed-point),
+    whose images are compared by PSNR (harness.run.vtk_row) and so are never equality failures."""
+    if frame.empty or "image_check" not in frame:
+        return frame
+    return frame[frame["image_check"] != IMAGE_CHECK_PSNR]
+
+
 def equality_line(configs: pd.DataFrame) -> str:
     """One sentence: how many range/vote images (configuration x view) equal naive bit for bit, and how many
     paper-mode configurations differ and by how many pixels at most."""
+    configs = bitwise_checked(configs)
     if configs.empty:
         return "No accelerated images in these results."
     accel = configs[configs["builder_name"] != "naive"]
@@ -886,6 +896,7 @@ def _timing_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame) -
 
 def _equality_section(sec: Section, scenes: pd.DataFrame, configs: pd.DataFrame, out_dir: Path) -> None:
     """Bitwise equality of every accelerated image with naive marching, and the difference images."""
+    scenes, configs = bitwise_checked(scenes), bitwise_checked(configs)
     accel = scenes[scenes["builder_name"] != "naive"] if not scenes.empty else scenes
     if accel.empty:
         sec.add(Paragraph("No accelerated configurations in these results: nothing to compare with naive.", note=True))

@@ -28,11 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
 from harness.accuracy.image_compare import compare_images, save_difference_png, save_render_png
 from harness.run.machine_info import commit_info, machine_info
 from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
 from harness.run.suite import Configuration, Suite
 from harness.run.timing import measure_interleaved
+from harness.run.vtk_row import VtkRows
 
 FLUSH_SECONDS = 10.0
 TREE_STAT_COLUMNS = (
@@ -187,6 +189,7 @@ class Runner:
         self.gallery_counts: dict = {}
         self.error_views: dict = {}
         self.error_references: dict = {}
+        self.vtk_rows = VtkRows()
 
     def run(self) -> RunSummary:
         """Runs every configuration not yet measured; returns the summary (rows are in the store)."""
@@ -223,13 +226,24 @@ class Runner:
         """Measures `configs` in suite order with self.machine and self.commit set, handing each configuration's
         rows to sink.add (a _Flusher, or a cluster task's collector) and advancing `bar` (or None) per configuration."""
         configs = self._prepare_builders(configs, sink, bar, summary)
-        for volume_key, by_volume in _group(configs, lambda c: c.volume_key).items():
-            self._run_volume(volume_key, by_volume, sink, bar, summary)
+        try:
+            for volume_key, by_volume in _group(configs, lambda c: c.volume_key).items():
+                self._run_volume(volume_key, by_volume, sink, bar, summary)
+        finally:
+            self.vtk_rows.close()
 
     def _prepare_builders(self, configs, flusher, bar, summary) -> list:
         """Set-up outside every measurement: compiles the embree-sah helper and builds the obvhs binary (cargo)
         on first use when the suite needs them. Configurations of a builder whose set-up fails get an error row
-        with the reason; returns the others."""
+        with the reason; returns the others. The vtk-fixed-point row needs VTK's offscreen window (probed once)."""
+        if any(c.builder.name == VTK_FIXED_POINT for c in configs):
+            from baselines.vtk_fixed_point import offscreen_unavailable_reason
+
+            reason = offscreen_unavailable_reason()
+            if reason is not None:
+                failed = [c for c in configs if c.builder.name == VTK_FIXED_POINT]
+                self._fail_all(failed, f"VTK reference unavailable: {reason}", flusher, bar, summary)
+                configs = [c for c in configs if c.builder.name != VTK_FIXED_POINT]
         if any(c.builder.name == "embree-sah" for c in configs):
             from baselines import embree_sah
 
@@ -365,6 +379,9 @@ class Runner:
         from baselines import registry
         from baselines.render_build import render_build
 
+        base = {**self._base_row(summary, config), **setup}
+        if config.builder.name == VTK_FIXED_POINT:
+            return (*self.vtk_rows.config_frame(config, data, tf, camera, ref), base)
         state = {"image": None, "result": None, "diff_saved": None}
 
         def frame() -> dict:
@@ -403,7 +420,7 @@ class Runner:
                 **comparison.as_row(),
             }
 
-        return frame, state, {**self._base_row(summary, config), **setup}
+        return frame, state, base
 
     def _config_rows(self, config, data, tf, camera, ref, state, base, measurement, summary) -> list[dict]:
         """A measured configuration's rows (one per repeat), or one error row when its frame raised."""

@@ -10,7 +10,8 @@ kept). Axes (every value is a list):
 - ``dataset`` ("nbody" | "aneurism"), ``size`` (edge in voxels), ``dtype``, ``seed``;
 - ``tf``: transfer-function preset ("sparse" | "dense" | "narrow", ``datasets_gen.presets``);
 - ``builder``: a registered builder name (``baselines.registry``) or an inline table
-  ``{name = "obvhs-fast", label = "obvhs-fast-leaf1", max_prims_per_leaf = 1}``;
+  ``{name = "obvhs-fast", label = "obvhs-fast-leaf1", max_prims_per_leaf = 1}``; or ``vtk-fixed-point``, VTK's
+  CPU ray caster as an external reference row (``harness.run.vtk_row``: no mode, image compared by PSNR);
 - ``backend``: "cpu", "cuda" or "auto" (every backend ``engine.available_backends()`` lists);
 - ``mode``: classification mode ("range" | "vote" | "paper"; ignored by ``naive``);
 - ``brick_size``, ``step`` (voxels), ``ert`` (early-termination opacity, 0 = off);
@@ -34,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import engine
+from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
 from harness.run.timing import TimingPolicy
 
 SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"  # harness/suites
@@ -76,6 +78,8 @@ SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
 # [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels
 # (fixed `seed`) of the first `views` views of each scene, the reference marched at `reference_step`.
 ACCURACY_KEYS = ("pixels", "views", "reference_step", "seed")
+# Builder-axis entries without a classification mode: naive marching and the external reference renderer.
+MODELESS_BUILDERS = ("naive", VTK_FIXED_POINT)
 
 
 @dataclass(frozen=True)
@@ -291,7 +295,7 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
         axes["camera"],
         builders,
     ):
-        modes = [None] if builder.name == "naive" else axes["mode"]
+        modes = [None] if builder.name in MODELESS_BUILDERS else axes["mode"]
         for mode, rotation in itertools.product(modes, rotations):
             out.append(
                 Configuration(

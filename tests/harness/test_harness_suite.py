@@ -107,8 +107,9 @@ def test_shipped_suites_load(name, backend):
     configs = suite.configurations(backends=[backend])
     assert configs and all(c.backend == backend for c in configs)
     from baselines import registry
+    from harness.run.suite import MODELESS_BUILDERS
 
-    assert {c.builder.name for c in configs} <= set(registry.builder_names())
+    assert {c.builder.name for c in configs} <= set(registry.builder_names()) | set(MODELESS_BUILDERS)
 
 
 def test_paper_suite_follows_the_paper_protocol():
