@@ -12,6 +12,7 @@ Each is a module run as ``python -m benchmarks.<name>``:
 - ``builders``: every registered builder over the same brick sets;
 - ``generate``: dataset generation speed;
 - ``thread_pools``: whether a CPU build's phases depend on what ran before in the process;
+- ``vtk_compare``: VTK's fixed-point CPU ray caster against our naive and default renders (issue 27's targets);
 - ``error_sweep``: run time against error and the stability table, into reports/accuracy/.
 
 They share one median/IQR helper, one machine record and one JSON envelope (``benchmarks.common``).
