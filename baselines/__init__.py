@@ -20,4 +20,6 @@ Modules:
 - ``obvhs``: builds and runs the ``obvhs_bvh`` Rust crate (``baselines/obvhs_bvh``) and
   imports its Bvh2 as an ``engine.Tree``;
 - ``embree_sah``: Embree's own SAH BVH (``rtcBuildBVH``), imported as an ``engine.Tree``;
+- ``vtk_fixed_point``: VTK's fixed-point CPU ray caster on the same volume, transfer function, step and
+  camera, an external reference renderer (not in the registry: its image is not ours);
 """

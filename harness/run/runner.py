@@ -8,7 +8,8 @@ naive image is the reference: measured first when naive is part of the suite, el
 once untimed. A measured frame is what the paper times per transfer-function change: the
 builder's build (``build_ms``, the phases in ``phase_*_ms``) plus one render (``render_ms``; for
 Embree also its brick enumeration, ``enumerate_ms``); ``frame_ms`` is their sum. Every repeat's
-image is compared with the reference bit for bit. The configurations of one view (every builder
+image is compared with the reference bit for bit (the vtk-fixed-point reference row's by PSNR instead,
+harness.run.vtk_row). The configurations of one view (every builder
 and mode) are measured interleaved, one frame of each per round (harness.run.timing.measure_interleaved).
 
 Rows are flushed to the results store at least every ``FLUSH_SECONDS`` and when the run ends
