@@ -54,7 +54,6 @@ SCENES = (  # issue 27's table
     Scene("aneurism", 256, "sparse", 256),
     Scene("nbody", 256, "dense", 256),
 )
-SCENE_NAMES = tuple(s.name for s in SCENES)
 DTYPE, SEED = "uint8", 0
 
 
@@ -144,7 +143,8 @@ def print_rows(rows: list[dict]) -> None:
 def main(argv=None) -> int:
     """Runs the comparison; prints the table and writes the JSON file."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scenes", nargs="+", choices=SCENE_NAMES, default=list(SCENE_NAMES))
+    names = [s.name for s in SCENES]
+    parser.add_argument("--scenes", nargs="+", choices=names, default=names)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--rotation", type=float, nargs=3, default=[20.0, 30.0, 0.0])
