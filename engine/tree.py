@@ -144,6 +144,7 @@ class TreeStats:
     wide_nodes: int = 0  # wide nodes (width 4/8)
     wide_leaves: int = 0  # leaf slots of the wide nodes
     wide_max_depth: int = 0  # deepest wide node (root 0)
+    wide_sah_cost: float = 0.0  # sah_cost's measure over the wide nodes and their leaf slots
     mean_children: float = 0.0  # children per traversed internal node
     merged_leaves: int = 0  # traversed leaves that hold more than one brick
     sparse_leaves: int = 0  # traversed leaves whose box also holds empty bricks (skipped by occupancy)
@@ -541,10 +542,25 @@ def validate_wide(wide: WideTree, prims: np.ndarray, bricks: BrickSet, binary: T
     binary.wide_nodes = int(m)
     binary.wide_leaves = int(leaf.sum())
     binary.wide_max_depth = int(depth.max())
+    binary.wide_sah_cost = _wide_sah(lo, hi, used, leaf, leaves[..., 1])
     binary.mean_children = float(count.mean())
     binary.merged_leaves = int(np.count_nonzero(n > 1))
     binary.sparse_leaves = int(np.count_nonzero(holds_empty))
     return binary
+
+
+def _wide_sah(lo, hi, used, leaf, counts) -> float:
+    """SAH cost of a wide tree, the measure of validate's sah_cost: the surface area of every wide node's box
+    plus each leaf slot's area times its bricks, over the root's area (lo, hi: (m, 3, w) slot boxes)."""
+    big = np.iinfo(np.int64).max
+    node_lo = np.where(used[:, None, :], lo, big).min(axis=2).astype(np.float64)
+    node_hi = np.where(used[:, None, :], hi, -big).max(axis=2).astype(np.float64)
+    root_area = _surface(node_lo[0], node_hi[0])
+    if root_area <= 0:
+        return 0.0
+    slot_lo, slot_hi = lo.transpose(0, 2, 1)[leaf].astype(np.float64), hi.transpose(0, 2, 1)[leaf].astype(np.float64)
+    leaf_cost = (_surface(slot_lo, slot_hi) * counts[leaf]).sum()
+    return float((_surface(node_lo, node_hi).sum() + leaf_cost) / root_area)
 
 
 def _leaves_disjoint(lo, hi, bricks: BrickSet) -> bool:

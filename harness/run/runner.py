@@ -47,6 +47,8 @@ TREE_STAT_COLUMNS = (
     "width",
     "wide_nodes",
     "wide_leaves",
+    "wide_max_depth",
+    "wide_sah_cost",
     "mean_children",
     "merged_leaves",
     "max_radius",

@@ -195,6 +195,16 @@ def broken_copy(tree, edit):
     return t
 
 
+def test_wide_sah_cost_counts_the_wide_nodes_entered():
+    """Collapsing a binary tree into wide nodes keeps its leaves and drops internal boxes, so the wide SAH cost
+    (the binary measure over wide nodes and leaf slots) is positive and below the binary tree's."""
+    volume, tf = sparse_scene()
+    binary = engine.build_lbvh(volume, tf, leaves="brick")[0].validate()
+    wide = engine.build_lbvh(volume, tf, leaves="brick", width=8)[0].validate()
+    assert binary.wide_sah_cost == 0.0 and 0.0 < wide.wide_sah_cost < binary.sah_cost
+    assert wide.wide_leaves == binary.leaves and 0 < wide.wide_max_depth < binary.max_depth
+
+
 def test_validate_rejects_broken_wide_trees():
     volume, tf = sparse_scene()
     tree, _ = engine.build_lbvh(volume, tf, width=8)
