@@ -1,12 +1,18 @@
-"""Figures of the accuracy study: run time against error with the Pareto front (matplotlib, Agg)."""
+"""Figures of the accuracy study: run time against error with the Pareto front (matplotlib, Agg).
+
+Each builder has one colour and marker (harness.report.builder_style), its modes differ by fill, and an
+early-termination setting other than the most common one is drawn as a ring around the point; the legend is
+collected from every panel.
+"""
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
-ERT_MARKERS = {None: "o", 0.99: "s", 0.95: "^"}
-OTHER_MARKERS = ("D", "v", "P", "X", "*", "<", ">")
-OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#0072B2", "#D55E00", "#CC79A7", "#999999")
+from harness.report.builder_style import builder_style, mode_fill
+
+RING_COLOURS = ("#000000", "#777777", "#BBBBBB")  # early-termination settings other than the most common one
 RMSE_FLOOR = 1e-7  # zero errors are drawn here on the log axis
 AXIS_WORDS = {
     "frame_ms": "frame time (ms, median over repeats)",
@@ -19,21 +25,56 @@ AXIS_WORDS = {
 }
 
 
-def _mode_style(builder: str, colour) -> dict:
-    """Scatter style of a 'builder/mode' series: the builder's colour, filled for range (or no mode), hollow for
-    vote, half-transparent with an edge for paper, so the modes of one builder stay apart."""
-    mode = builder.split("/")[1] if "/" in builder else "range"
-    if mode == "vote":
-        return {"facecolors": "none", "edgecolors": colour, "linewidths": 1.0}
-    if mode == "paper":
-        return {"color": colour, "alpha": 0.3, "edgecolors": colour, "linewidths": 1.0}
-    return {"color": colour, "alpha": 0.8, "linewidths": 0}
+def _ert_label(ert) -> str:
+    """'early termination off' or 'early termination at 0.95'."""
+    return "early termination off" if not ert else f"early termination at {ert:g}"
+
+
+def ert_rings(rows) -> dict:
+    """{ert: ring colour or None}: the most common early-termination setting has no ring, the others one each."""
+    counts = Counter(r.get("ert") for r in rows)
+    ordered = sorted(counts, key=lambda e: (-counts[e], e is None, -(e or 0)))
+    return {e: (None if i == 0 else RING_COLOURS[min(i - 1, len(RING_COLOURS) - 1)]) for i, e in enumerate(ordered)}
+
+
+def _legend_entries(plt, builders, rings) -> tuple[list, list]:
+    """Legend handles and labels for every builder/mode series drawn, the rings and the Pareto front."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = [], []
+    for b in builders:
+        colour, marker = builder_style(b)
+        fill = mode_fill(b, colour)
+        face = "none" if fill.get("facecolors") == "none" else colour
+        handles.append(
+            Line2D(
+                [],
+                [],
+                linestyle="",
+                marker=marker,
+                markersize=6,
+                markerfacecolor=face,
+                markeredgecolor=colour,
+                alpha=fill.get("alpha", 1.0),
+            )
+        )
+        labels.append(b)
+    base = next((e for e, ring in rings.items() if ring is None), None)
+    for ert, ring in rings.items():
+        if ring is not None:
+            handles.append(
+                Line2D([], [], linestyle="", marker="o", markersize=9, markerfacecolor="none", markeredgecolor=ring)
+            )
+            labels.append(f"ring: {_ert_label(ert)} (no ring: {_ert_label(base)[len('early termination ') :]})")
+    handles.append(Line2D([], [], color="black", linewidth=1.0))
+    labels.append("Pareto front")
+    return handles, labels
 
 
 def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", title: str | None = None) -> Path:
-    """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour by builder,
-    marker by early-termination threshold, the Pareto front as a black staircase with each of its
-    points labelled by step and brick size; writes ``path`` (PNG, SVG or PDF by suffix)."""
+    """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour and marker by builder, fill
+    by mode, a ring for a less common early-termination setting, the Pareto front as a black staircase with each
+    of its points labelled by step and brick size; writes ``path`` (PNG, SVG or PDF by suffix)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -48,12 +89,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     for r in rows:
         groups.setdefault((r["dataset"], r.get("camera", "")), []).append(r)
     builders = sorted({r["builder"] for r in rows}, key=lambda b: (b != "naive", b))
-    families = sorted({b.split("/")[0] for b in builders}, key=lambda f: (f != "naive", f))
-    family_colour = {f: OKABE_ITO[i % len(OKABE_ITO)] for i, f in enumerate(families)}
-    colours = {b: family_colour[b.split("/")[0]] for b in builders}  # one colour per builder, modes by fill
-    erts = sorted({r.get("ert") for r in rows}, key=lambda e: (e is not None, -(e or 0)))
-    others = iter(OTHER_MARKERS * (1 + len(erts) // len(OTHER_MARKERS)))
-    markers = {e: ERT_MARKERS[e] if e in ERT_MARKERS else next(others) for e in erts}
+    rings = ert_rings(rows)
     n = len(groups)
     cols = min(n, 2)
     fig, axes = plt.subplots(
@@ -63,25 +99,25 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
         squeeze=False,
         layout="constrained",
     )
+    drawn = set()
     for ax, ((dataset, camera), members) in zip(axes.ravel(), sorted(groups.items())):
         for b in builders:
-            for ert, marker in markers.items():
+            colour, marker = builder_style(b)
+            for ert, ring in rings.items():
                 pts = [r for r in members if r["builder"] == b and r.get("ert") == ert]
-                if pts:
-                    ax.scatter(
-                        [max(r[x], 1e-6) for r in pts],
-                        [max(r[y], RMSE_FLOOR) for r in pts],
-                        s=16,
-                        marker=marker,
-                        label=f"{b}, ert {ert if ert is not None else 'off'}",
-                        **_mode_style(b, colours[b]),
-                    )
+                if not pts:
+                    continue
+                drawn.add(b)
+                px = [max(r[x], 1e-6) for r in pts]
+                py = [max(r[y], RMSE_FLOOR) for r in pts]
+                ax.scatter(px, py, s=22, marker=marker, **mode_fill(b, colour))
+                if ring is not None:
+                    ax.scatter(px, py, s=70, marker="o", facecolors="none", edgecolors=ring, linewidths=0.9)
         front = sorted((r for r in members if r.get("pareto")), key=lambda r: r[x])
         if front:
             fx = [max(r[x], 1e-6) for r in front]
             fy = [max(r[y], RMSE_FLOOR) for r in front]
-            ax.step(fx, fy, where="post", color="black", linewidth=1.0, label="Pareto front")
-            ax.scatter(fx, fy, s=28, facecolors="none", edgecolors="black", linewidths=0.8)
+            ax.step(fx, fy, where="post", color="black", linewidth=1.0)
             for r, px, py in zip(front, fx, fy):
                 bs = f" b{r['brick_size']}" if r.get("brick_size") else ""
                 ax.annotate(f"{r['step']:g}{bs}", (px, py), fontsize=6, xytext=(3, 2), textcoords="offset points")
@@ -93,9 +129,9 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
         ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
-    handles, labels = axes.ravel()[0].get_legend_handles_labels()
+    handles, labels = _legend_entries(plt, [b for b in builders if b in drawn], rings)
     ncol = min(4, len(labels))
-    fig.set_figheight(fig.get_figheight() + 0.16 * ((len(labels) + ncol - 1) // ncol))
+    fig.set_figheight(fig.get_figheight() + 0.18 * ((len(labels) + ncol - 1) // ncol))
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=7, frameon=False)
     fig.suptitle(title or "Run time against error (labels on the front: step, brick size)", fontsize=11)
     path = Path(path)

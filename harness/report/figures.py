@@ -25,7 +25,8 @@ PHASE_COLOURS = {
 BUILD_COLOUR, RENDER_COLOUR = "#D55E00", "#0072B2"
 ERROR_BAR = {"ecolor": "#222222", "elinewidth": 0.8, "capsize": 2}
 DPI = 110
-PANEL_WORDS = {"backend": "backend", "mode": "mode"}  # panel-title prefixes; dataset and dims read alone
+PANEL_WORDS = {"backend": "backend", "mode": "mode", "tf": "preset"}  # panel-title prefixes; dataset, dims alone
+LOG_FLOOR_SHARE = 0.5  # a log axis starts at this share of its smallest bar; whiskers stop there
 
 
 def readable_log_axis(axis, values) -> None:
@@ -49,6 +50,14 @@ def half_iqr(frame: pd.DataFrame, column: str) -> np.ndarray:
     if f"{column}_iqr" not in frame:
         return np.zeros(len(frame))
     return np.nan_to_num(frame[f"{column}_iqr"].to_numpy(dtype=float) / 2)
+
+
+def clipped_whiskers(values: np.ndarray, half: np.ndarray, floor: float) -> np.ndarray:
+    """(2, n) asymmetric error bars for a log axis: the upper whisker as given, the lower one stopped at the axis
+    floor, so that 'a ± b' with b >= a draws down to the axis instead of below zero."""
+    values = np.asarray(values, dtype=float)
+    lower = np.where(np.isfinite(values), np.minimum(half, np.maximum(values - floor, 0.0)), 0.0)
+    return np.vstack([lower, np.where(np.isfinite(values), half, 0.0)])
 
 
 def _pyplot():
@@ -141,11 +150,12 @@ def plot_build_render_share(scenes: pd.DataFrame, path: Path) -> Path | None:
 
 
 def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
-    """Build and render time (ms, log scale) of every builder and mode, one panel per volume and backend."""
+    """Build and render time (ms, log scale) of every builder and mode, one panel per volume, backend and preset;
+    lower whiskers stop at the bottom of the axis."""
     if scenes.empty:
         return None
     plt = _pyplot()
-    panels = _panels(scenes, ["dataset", "dims", "backend"])
+    panels = _panels(scenes, ["dataset", "dims", "backend", "tf"])
     cols = min(3, len(panels))
     rows = int(np.ceil(len(panels) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.9 * rows), squeeze=False)
@@ -154,14 +164,18 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
         labels = [b if m == "-" else f"{b}/{m}" for b, m in zip(sub["builder"], sub["mode"])]
         x = np.arange(len(sub))
         build = sub["build_ms"].to_numpy(dtype=float)
+        build = np.where(build > 0, build, np.nan)
         render = (sub["render_ms"] + sub["enumerate_ms"].fillna(0)).to_numpy(dtype=float)
+        shown = np.concatenate([build, render])
+        shown = shown[np.isfinite(shown) & (shown > 0)]
+        floor = LOG_FLOOR_SHARE * shown.min() if shown.size else 1e-3
         ax.bar(
             x - 0.2,
-            np.where(build > 0, build, np.nan),
+            build,
             0.4,
             label="build",
             color=BUILD_COLOUR,
-            yerr=np.where(build > 0, half_iqr(sub, "build_ms"), 0),
+            yerr=clipped_whiskers(build, half_iqr(sub, "build_ms"), floor),
             error_kw=ERROR_BAR,
         )
         ax.bar(
@@ -170,10 +184,11 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
             0.4,
             label="render (+ Embree enumeration)",
             color=RENDER_COLOUR,
-            yerr=half_iqr(sub, "render_ms"),
+            yerr=clipped_whiskers(render, half_iqr(sub, "render_ms"), floor),
             error_kw=ERROR_BAR,
         )
         readable_log_axis(ax.yaxis, np.concatenate([build, render]))
+        ax.set_ylim(bottom=floor)
         ax.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
         ax.set_ylabel("time (ms, log scale)")
         ax.set_title(title, fontsize=9)

@@ -14,14 +14,14 @@ h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccd; padding-bottom:
 nav { background: #f4f5f8; padding: 0.6em 1em; border-radius: 6px; display: flex; flex-wrap: wrap; gap: 0.3em 1.2em; }
 nav a { white-space: nowrap; }
 .scroll { overflow-x: auto; max-width: 100%; }
-table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.8em; max-width: 100%; }
+table { border-collapse: collapse; margin: 0.2em 0 1.2em; font-size: 0.8em; max-width: 100%; }
 th, td { border: 1px solid #d0d3da; padding: 0.15em 0.35em; }
 th { background: #eef0f4; text-align: left; vertical-align: bottom; font-weight: 600; hyphens: auto; }
 td.n { text-align: right; white-space: normal; }
 td.t { text-align: left; white-space: nowrap; }
 td.wrap { white-space: normal; overflow-wrap: break-word; min-width: 6em; }
 td.long { min-width: 14em; }
-caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.3em; }
+p.caption { font-style: italic; font-size: 0.9em; margin: 0.6em 0 0.2em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #dde; }
 figcaption { font-style: italic; font-size: 0.9em; }
 .grid { display: flex; flex-wrap: wrap; gap: 0.8em; }
@@ -73,8 +73,10 @@ def _table(table: Table) -> str:
         + "</tr>"
         for row in table.rows
     )
-    caption = f"<caption>{escape(table.caption)}</caption>" if table.caption else ""
-    return f'<div class="scroll"><table>{caption}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
+    # The caption sits above the scrolling box, not inside the table, so a table wider than the window scrolls
+    # without clipping its caption.
+    caption = f'<p class="caption">{escape(table.caption)}</p>' if table.caption else ""
+    return f'{caption}<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
 def _block(block) -> str:

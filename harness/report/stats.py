@@ -39,6 +39,13 @@ def bimodal_timings(group: pd.DataFrame, columns: list[str]) -> str:
     return ", ".join(f"{name} {ratio:.3g}x" for ratio, name in sorted(found, key=lambda t: (-t[0], t[1])))
 
 
+def largest_max_over_min(group: pd.DataFrame, columns: list[str]) -> float:
+    """The largest max/min over one configuration's repeats of any of the columns (nan when none is judged)."""
+    ratios = [max_over_min(group[col]) for col in columns]
+    ratios = [r for r in ratios if not math.isnan(r)]
+    return max(ratios) if ratios else float("nan")
+
+
 def add_repeat_stats(out: pd.DataFrame, grouped, columns: list[str]) -> None:
     """Adds {col}_iqr, {col}_min and {col}_n per configuration (grouped: the repeats grouped by configuration)."""
     for col in columns:
@@ -70,13 +77,30 @@ def view_median_range(configs: pd.DataFrame, scene_columns: list[str], columns: 
     return out
 
 
+def noise_counts(configs: pd.DataFrame) -> dict:
+    """How noisy the machine was over a run: configurations, those whose repeats met the spread rule, those
+    stopped on a cap, those with bimodal repeats, and the largest max/min among those."""
+    n = len(configs)
+    reasons = configs["stop_reason"] if "stop_reason" in configs else pd.Series([], dtype=object)
+    bimodal = configs["bimodal"].astype(str) != "" if "bimodal" in configs else pd.Series([False] * n)
+    worst = pd.to_numeric(configs.get("bimodal_max", pd.Series(dtype=float)), errors="coerce").max()
+    return {
+        "configs": n,
+        "met_spread": int((reasons == STOP_SPREAD).sum()),
+        "capped": int(reasons.map(capped).sum()),
+        "bimodal": int(bimodal.sum()),
+        "worst_max_over_min": float(worst) if worst == worst else float("nan"),
+    }
+
+
 def capped(stop_reason) -> bool:
     """True when a configuration stopped on the time cap or max repeats, not on the spread rule."""
     return isinstance(stop_reason, str) and stop_reason != STOP_SPREAD
 
 
 def flags(row) -> str:
-    """The flags of a scene row: 'cap k/v' (views stopped on a cap) and 'bimodal: ...' (see bimodal_timings)."""
+    """The flags of a scene row: 'cap k/v' (views stopped on a cap) and 'bimodal: ...' (see bimodal_timings);
+    tables show them as footnotes (harness.report.footnotes)."""
     out = []
     views, capped_views = int(row.get("views", 1) or 1), int(row.get("capped_views", 0) or 0)
     if capped_views:

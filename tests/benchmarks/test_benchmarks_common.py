@@ -34,10 +34,10 @@ def test_envelope_keys_and_machine(tmp_path):
 def test_report_reads_old_and_new_meta(tmp_path):
     """The report's accuracy origin line reads reports/accuracy/meta.json (before the envelope) and an
     envelope written now."""
-    from harness.report.writer import _origin_of
+    from harness.report.provenance import origin_of
 
-    old = _origin_of(ROOT / "reports" / "accuracy" / "error_sweep.json")
+    old = origin_of(ROOT / "reports" / "accuracy" / "error_sweep.json")
     assert "commit " in old and "unknown device" not in old and "unknown platform" not in old
     write_json(tmp_path / "meta.json", "error_sweep", {"datasets": ["nbody"], "size": 32}, backend="cpu")
-    new = _origin_of(tmp_path / "error_sweep.json")
+    new = origin_of(tmp_path / "error_sweep.json")
     assert "unknown device" not in new and "unknown platform" not in new and "32^3" in new

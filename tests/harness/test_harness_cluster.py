@@ -13,7 +13,7 @@ import pytest
 
 from harness.run import cluster
 from harness.cli import main as cli_main
-from harness.report.writer import shared_cpu_rows
+from harness.report.summaries import shared_cpu_rows
 from harness.run.results_store import read_results
 from harness.run.runner import error_scene, gallery_scene, run_suite
 from harness.run.suite import parse_suite

@@ -17,7 +17,8 @@ import engine
 from datasets_gen import cache
 from harness.run import runner as runner_module
 from harness.cli import main as cli_main
-from harness.report.writer import SECTIONS, write_report
+from harness.report.sections import SECTIONS
+from harness.report.writer import write_report
 from harness.run.results_store import ResultsStore, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
@@ -33,7 +34,7 @@ CHROMIUM_FLAGS = (
     "--disable-component-update",
     "--disable-sync",
 )
-ANCHORS = [anchor for _, anchor in SECTIONS]
+ANCHORS = [s.anchor for s in SECTIONS]
 IMAGE_CHECK = (
     '<script>window.addEventListener("load",function(){var imgs=Array.prototype.slice.call('
     "document.images);var bad=imgs.filter(function(i){return !(i.complete&&i.naturalWidth>0);})"
@@ -41,7 +42,7 @@ IMAGE_CHECK = (
     "var page=document.body.clientWidth;var tables=Array.prototype.slice.call("
     'document.querySelectorAll("table"));var wide=tables.filter(function(t){'
     "return t.getBoundingClientRect().width>t.parentElement.clientWidth+1||"
-    't.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.querySelector("caption");'
+    "t.getBoundingClientRect().right>page+1;}).map(function(t){var c=t.parentElement.previousElementSibling;"
     'return (c?c.textContent:"").slice(0,80)+" ("+Math.round(t.getBoundingClientRect().width)+" px)";});'
     'var pre=document.createElement("pre");pre.id="imgcheck";pre.textContent=JSON.stringify('
     "{total:imgs.length,broken:bad,tables:tables.length,too_wide:wide,page:page});"
@@ -152,14 +153,15 @@ def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_r
     error_sweep = pytest.importorskip(
         "harness.accuracy.error_sweep", reason="the accuracy work's sweep module is not here"
     )
-    from harness.report.writer import _accuracy_rows, config_summary
+    from harness.report.sections.runtime_error import accuracy_rows
+    from harness.report.summaries import config_summary
     from harness.run.results_store import latest_rows
 
     found = sections((tiny_report / "index.html").read_text())
     assert "<img " in found["runtime-error"] and "No accuracy-sweep results were given" in found["runtime-error"]
     configs = config_summary(latest_rows(read_results(tiny_report)))
     sweep = tmp_path / "sweep.json"
-    error_sweep.write_rows(_accuracy_rows(configs[configs["ref_rmse"].notna()]), json_path=sweep)
+    error_sweep.write_rows(accuracy_rows(configs[configs["ref_rmse"].notna()]), json_path=sweep)
     out = tmp_path / "with-sweep"
     shutil.copytree(tiny_report, out)
     found = sections(write_report(out, out, accuracy_sweep=sweep).html.read_text())

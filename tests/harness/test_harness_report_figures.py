@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from harness.report.writer import config_summary, scene_summary  # noqa: E402
+from harness.report.summaries import config_summary, scene_summary  # noqa: E402
 from harness.report.figures import PHASE_COLOURS, plot_builder_comparison, readable_log_axis  # noqa: E402
 from harness.report.html_page import cell_class  # noqa: E402
 from tests.helpers.rows import config, frame, rows_of  # noqa: E402

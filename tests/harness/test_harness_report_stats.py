@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from harness.report.writer import build_document, config_summary, scene_summary
-from harness.report.document import Table, to_markdown
+from harness.report.summaries import config_summary, scene_summary
+from harness.report.writer import build_document
+from harness.report.document import Paragraph, Table, to_markdown
 from harness.report.stats import bimodal_timings, flags, max_over_min
 from tests.helpers.rows import config, frame, rows_of
 
@@ -66,6 +67,7 @@ def test_timing_section_lists_median_iqr_min_repeats_and_the_bimodal_configurati
     timing = next(s for s in doc.sections if s.anchor == "timing")
     tables = [b for b in timing.blocks if isinstance(b, Table)]
     per_scene, bimodal = tables
+    notes = [b.text for b in timing.blocks if isinstance(b, Paragraph) and b.text.startswith("Flags: ")]
     assert per_scene.columns[9:14] == [
         "repeats",
         "frame ms (mean of view medians)",
@@ -76,14 +78,15 @@ def test_timing_section_lists_median_iqr_min_repeats_and_the_bimodal_configurati
     lbvh = next(r for r in per_scene.rows if r[4] == "lbvh")
     assert (
         lbvh[9:13] == ["3", "1.20", "3.50", "1"]
-        and lbvh[-1] == "cap 1/1; bimodal: build_ms 8x, frame_ms 8x, render_ms 8x"
+        and lbvh[-1] == "[1]"
+        and notes == ["Flags: [1] cap 1/1; bimodal: build_ms 8x, frame_ms 8x, render_ms 8x."]
     )
     assert [r[4] for r in bimodal.rows] == ["lbvh"]
     assert "bimodal" in to_markdown(doc)
 
 
 def test_headline_names_the_winner_its_margins_and_the_equality_line(tmp_path):
-    from harness.report.writer import equality_line, headline_winners
+    from harness.report.sections.headline import equality_line, headline_winners
 
     naive = rows_of(config("naive", None), [30.0, 30.0, 30.0])
     lbvh = rows_of(config("lbvh", "range"), [10.0, 10.0, 10.0])

@@ -57,7 +57,7 @@ def test_table1_shows_the_grids_beside_the_lbvh_and_who_wins_the_frame(tmp_path)
     got = {r[col["structure/mode"]]: r for r in table.rows}
     # the LBVH's modes first, then the grids; PLOC and naive are not Table 1 rows
     assert list(got) == ["lbvh/paper", "lbvh/range", "grid-dda/range", "grid-distance/range"]
-    assert [got[k][col["frame vs fastest"]] for k in got] == ["x1.20", "x1.25", "fastest", "x1.50"]
+    assert [got[k][col["frame vs fastest"]] for k in got] == ["inexact, x1.20", "x1.25", "fastest", "x1.50"]
     dda = got["grid-dda/range"]
     assert dda[col["construction ms"]] == "0.800" and dda[col["render ms"]] == "7.20"
     assert dda[col["total frame ms"]] == "8" and dda[col["naive ms"]] == "30"
