@@ -14,6 +14,7 @@ from harness.cli_types import int_at_least
 
 SPARSE_STAT = "sparse_nonempty_fraction"
 CHEAP_LISTING_BYTES = 64 * 2**20
+NOT_COMPUTED = "not computed"
 
 
 class _ProgressBar:
@@ -135,13 +136,18 @@ def _datasets(args: argparse.Namespace) -> int:
                 size,
                 entry["dtype"],
                 _human_bytes(entry["bytes"]),
-                "-" if fraction is None else f"{100 * fraction:.2f} %",
+                NOT_COMPUTED if fraction is None else f"{100 * fraction:.2f} %",
                 entry["path"],
             )
         )
     widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
     for row in rows:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
+    if any(row[4] == NOT_COMPUTED for row in rows[1:]):
+        print(
+            f"{NOT_COMPUTED}: the sparse fraction is skipped for volumes over {CHEAP_LISTING_BYTES // 2**20} MiB to keep this "
+            "listing fast; `bvhbench generate NAME --size N` computes and records it"
+        )
     return 0
 
 
@@ -155,7 +161,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     generate.add_argument("name", choices=sorted(GENERATORS), help="dataset generator")
     generate.add_argument(
         "--size",
-        type=int_at_least(1),
+        type=int_at_least(min(g.min_size for g in GENERATORS.values())),  # _generate checks each one's own floor
         default=256,
         help="grid size N (an N^3 volume; default 256; n-body at least 8, aneurism at least 32)",
     )

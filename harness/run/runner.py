@@ -207,9 +207,12 @@ class Runner:
                 f"{self.commit['commit'][:10]} on this machine (use --force to measure again)"
             )
         flusher = _Flusher(self.store)
-        bar = self._bar(len(todo))
+        bar = None
         try:
-            self.measure(todo, flusher, bar, summary)
+            # Set-up (the obvhs cargo build) before the bar exists, so it neither sits at 0 nor skews the ETA.
+            todo = self._prepare_builders(todo, flusher, None, summary)
+            bar = self._bar(len(todo))
+            self._measure_prepared(todo, flusher, bar, summary)
         except KeyboardInterrupt:
             summary.interrupted = True
         finally:
@@ -224,7 +227,10 @@ class Runner:
     def measure(self, configs: list[Configuration], sink, bar, summary: RunSummary) -> None:
         """Measures `configs` in suite order with self.machine and self.commit set, handing each configuration's
         rows to sink.add (a _Flusher, or a cluster task's collector) and advancing `bar` (or None) per configuration."""
-        configs = self._prepare_builders(configs, sink, bar, summary)
+        self._measure_prepared(self._prepare_builders(configs, sink, bar, summary), sink, bar, summary)
+
+    def _measure_prepared(self, configs: list[Configuration], sink, bar, summary: RunSummary) -> None:
+        """measure() after the builders' set-up: volume by volume, in suite order."""
         for volume_key, by_volume in _group(configs, lambda c: c.volume_key).items():
             self._run_volume(volume_key, by_volume, sink, bar, summary)
 

@@ -27,8 +27,8 @@ def _usage_error(argv, capsys) -> str:
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["generate", "nbody", "--size", "0"], "must be at least 1, got 0"),
-        (["generate", "nbody", "--size", "-5"], "must be at least 1, got -5"),
+        (["generate", "nbody", "--size", "0"], "must be at least 8, got 0"),
+        (["generate", "nbody", "--size", "-5"], "must be at least 8, got -5"),
         (["generate", "aneurism", "--size", "16"], "aneurism volumes are at least 32^3"),
         (["generate", "nbody", "--size", "ten"], "expected an integer"),
         (["run", "--stride", "0"], "--stride: must be at least 1"),
@@ -80,6 +80,17 @@ def test_datasets_lists_sizes_numerically(tmp_path, capsys):
     assert cli_main(["datasets", "--cache-dir", str(tmp_path)]) == 0
     sizes = [line.split()[1] for line in capsys.readouterr().out.splitlines() if line.startswith("aneurism")]
     assert sizes == ["40x40x40", "100x100x100"]
+
+
+def test_datasets_says_why_a_large_volume_has_no_sparse_fraction(tmp_path, capsys, monkeypatch):
+    from harness import datasets_cli
+
+    cache.get_or_generate("nbody", 16, "uint8", 0, directory=tmp_path)
+    monkeypatch.setattr(datasets_cli, "CHEAP_LISTING_BYTES", 0)  # every volume counts as large
+    assert cli_main(["datasets", "--cache-dir", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert datasets_cli.NOT_COMPUTED in next(line for line in lines if line.startswith("nbody"))
+    assert lines[-1].startswith(f"{datasets_cli.NOT_COMPUTED}: the sparse fraction is skipped for volumes over 0 MiB")
 
 
 def test_progress_bar_counts_whole_percent_and_ends_at_100():
