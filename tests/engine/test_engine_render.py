@@ -102,20 +102,23 @@ def test_brick_sequence_equals_naive(backend):
     assert_images_equal(img, naive, f"{backend}-sequence")
 
 
-def test_paper_mode_difference_is_measured(backend, capsys):
-    """The published per-voxel vote misses samples at brick borders; the difference is reported."""
-    rows = []
-    for name, (make, tf, spacing) in VOLUMES.items():
-        volume = engine.Volume(make(), spacing=spacing, backend=backend)
-        tree, _ = engine.build_lbvh(volume, tf, mode="paper")
-        cam = engine.OrthoCamera.fit(volume, 64, 64, (20, 30, 0))
-        naive, _ = engine.render(volume, tf, cam)
-        img, _ = engine.render(volume, tf, cam, tree)
-        diff = np.abs(img - naive)
-        rows.append((name, int(np.any(diff > 0, axis=-1).sum()), float(diff.max())))
-    with capsys.disabled():
-        print("\npaper mode vs naive (pixels differing, max abs diff):", rows)
-    assert all(r[1] >= 0 for r in rows)
+def test_paper_mode_misses_samples_that_interpolate_across_a_brick_face(backend):
+    """The published per-voxel vote looks at a brick's own voxels only: a plane of bright voxels at x = 8 (the
+    first voxel column of the second brick) makes samples in [7.5, 8), inside the first brick, visible by
+    interpolation, and rays along that plane that never enter the second brick lose them. range and vote
+    classify with the apron and keep them."""
+    array = np.zeros((16, 16, 16), np.uint8)
+    array[:, :, 8] = 230
+    volume = engine.Volume(array, backend=backend)
+    tf = threshold_tf()
+    cam = engine.OrthoCamera.fit(volume, 64, 64, (0, 0, 0))
+    naive, _ = engine.render(volume, tf, cam)
+    differing = {}
+    for mode in ("paper", "range", "vote"):
+        tree, _ = engine.build_lbvh(volume, tf, mode=mode)
+        img, _ = engine.render(volume, tf, cam, tree, path="bvh")
+        differing[mode] = int(np.any(img != naive, axis=-1).sum())
+    assert differing["paper"] > 0 and differing["range"] == differing["vote"] == 0
 
 
 def test_rays_that_miss_cost_nothing(backend):
