@@ -100,7 +100,7 @@ def test_key_is_stable_and_ignores_nothing_of_the_view():
     assert "rotation" in fields and "step" in fields
 
 
-@pytest.mark.parametrize("name, backend", [("tiny", "cpu"), ("quick", "cpu"), ("paper", "cuda")])
+@pytest.mark.parametrize("name, backend", [("tiny", "cpu"), ("quick", "cpu"), ("paper", "cuda"), ("paper-cpu", "cpu")])
 def test_shipped_suites_load(name, backend):
     suite = load_suite(name)
     assert suite_path(name).name == f"{name}.toml"
