@@ -12,14 +12,14 @@ from harness.report.summaries import lbvh_sparse
 # CPU passes fused into another report their time in the phase that runs them (docs/ARCHITECTURE.md): morton
 # inside sort; with the bottom-up refit, refit and an unshaped tree's world boxes inside split.
 CPU_FUSED_INTO = {"morton": "sort", "refit": "split", "world": "split"}
-FUSED_SHARE = 0.01  # a fusable phase under this share of the build is shown as run inside its host phase
+FUSED_MAX_MS = 0.001  # a fusable CPU phase under 1 µs did not run on its own (no CPU pass is that short)
 
 
 def phase_cell(row, phase: str) -> str:
     """A phase's median ms, or 'in split' (say) where the CPU ran it inside another phase and it reads about 0."""
     value = row[f"phase_{phase}_ms"]
     host = CPU_FUSED_INTO.get(phase)
-    if row["backend"] == "cpu" and host and value == value and value < FUSED_SHARE * row["build_ms"]:
+    if row["backend"] == "cpu" and host and value == value and value < FUSED_MAX_MS:
         return f"in {host}"
     return fmt(value)
 
