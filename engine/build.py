@@ -12,11 +12,12 @@ from .vocabulary import LEAF_SHAPES, REFIT_MODES
 from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 
-# Leaves of build_lbvh's default shape: merged exact boxes. H100 run 3 (reports/gpu_notes.md,
-# 2160², n-body 1024³ and 2048³ sparse) measured the merged binary tree fastest per frame of all
-# shapes (range rebuild + render 13.2 against the one-brick-per-leaf tree's 13.5 ms at 1024³,
-# 27.0 against 28.5 at 2048³); the rule makes the fastest per frame the default. The
-# harness's `lbvh` builder keeps the paper's one brick per leaf unless asked otherwise.
+# Leaves of build_lbvh's default shape: merged exact boxes. An H100 80GB on 2026-12-15 (commit
+# 91ae70a; reports/gpu_notes.md, reports/bench/bench_gpu_h100_v2.json; 2160², n-body 1024³ and
+# 2048³ sparse) measured the merged binary tree fastest per frame of all shapes (range rebuild +
+# render 13.2 against the one-brick-per-leaf tree's 13.5 ms at 1024³, 27.0 against 28.5 at 2048³);
+# the fastest shape per frame is the default. The harness's `lbvh` builder keeps the paper's one
+# brick per leaf unless asked otherwise.
 DEFAULT_LEAVES = "merged"
 
 # The tree shapes the benchmarks compare, by name (shape_name of their options).
