@@ -71,6 +71,12 @@ def _legend_entries(plt, builders, rings) -> tuple[list, list]:
     return handles, labels
 
 
+def series_label(row: dict) -> str:
+    """'builder/mode' of a row, whether its builder field already names the mode or the row has a mode field."""
+    builder, mode = str(row["builder"]), row.get("mode")
+    return builder if "/" in builder or not mode or mode == "-" else f"{builder}/{mode}"
+
+
 def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", title: str | None = None) -> Path:
     """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour and marker by builder, fill
     by mode, a ring for a less common early-termination setting, the Pareto front as a black staircase with each
@@ -82,7 +88,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
 
     from harness.report.figures import readable_log_axis
 
-    rows = list(rows)
+    rows = [{**r, "builder": series_label(r)} for r in rows]
     if not rows:
         raise ValueError("no rows to plot")
     groups = {}

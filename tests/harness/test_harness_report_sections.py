@@ -136,3 +136,11 @@ def test_a_study_file_says_whether_it_is_from_the_run(tmp_path):
     assert older.startswith("Not from this run: measured at commit abc123") and older.endswith("`regen`.")
     (tmp_path / "meta.json").unlink()
     assert age_against_run(study, "def456", "regen").startswith("Not from this run: its commit is not recorded")
+
+
+def test_a_sweep_row_with_a_mode_field_is_drawn_as_builder_and_mode():
+    from harness.report.accuracy_figures import series_label
+
+    assert series_label({"builder": "lbvh", "mode": "vote"}) == "lbvh/vote"
+    assert series_label({"builder": "lbvh/range", "mode": "range"}) == "lbvh/range"
+    assert series_label({"builder": "naive", "mode": None}) == "naive"
