@@ -14,6 +14,7 @@ from __future__ import annotations
 from baselines.vtk_fixed_point import NAME, FixedPointRenderer
 
 IMAGE_CHECK_PSNR = "psnr"  # rows whose image is compared with naive by PSNR, not bit for bit
+NAIVE_PSNR = "naive_psnr"  # the column of such a row's PSNR (dB) against naive marching of the same view
 
 
 class VtkRows:
@@ -61,7 +62,7 @@ class VtkRows:
                 "reference_threads": drawn.threads,
                 "image_check": IMAGE_CHECK_PSNR,
                 "image_equal": None,
-                "naive_psnr": error.psnr,
+                NAIVE_PSNR: error.psnr,
                 "naive_rmse": error.rmse,
                 "naive_max_abs": error.max_abs,
                 "naive_frac_off": error.frac_off,
