@@ -104,10 +104,11 @@ struct BrickOccupancy {
     }
 };
 
-// The sample filter of the naive marcher: the same brick test, but the samples of an empty brick
-// are visited one by one (counted, neither interpolated nor classified) instead of jumped over,
-// as VTK's fixed-point ray caster tests its block flags at every sample position
-// (vtkFixedPointVolumeRayCastHelper.h, VTKKWRCHelper_SpaceLeapCheck): no hierarchy, no jumps.
+// The sample filter of the naive marcher: the same brick test, as VTK's fixed-point ray caster
+// tests its block flags at every sample position (vtkFixedPointVolumeRayCastHelper.h,
+// VTKKWRCHelper_SpaceLeapCheck), but every sample position counts as visited: those of an empty
+// brick are counted, neither interpolated nor classified, a run of them at once where they
+// certainly share the brick's alpha-0 region, so counts and images are those of testing each.
 struct VisitEmpty : BrickOccupancy {
     static constexpr bool kJumps = false;
 };

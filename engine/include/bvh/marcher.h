@@ -136,10 +136,10 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
 // transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
 // (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is not interpolated, and the
-// state is unchanged as compositing it would leave it. A filter that jumps (BrickOccupancy)
-// counts it as a skip, not a sample, and jumps over the samples after it that certainly lie in
-// the same empty brick; one that does not (VisitEmpty, naive marching) counts it as a sample and
-// tests the next one.
+// state is unchanged as compositing it would leave it; so are the samples after it that certainly
+// lie in the same empty brick's alpha-0 region (empty_run). A filter that jumps (BrickOccupancy)
+// counts them as one skip, not as samples; one that visits (VisitEmpty, naive marching) counts
+// each of them as a sample, as testing them one by one would (each would find alpha 0).
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
 template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
@@ -179,8 +179,10 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
                     if constexpr (Filter::kJumps) {
                         ++s.skips;
                         k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
-                    } else {
-                        ++s.samples;  // visited, not interpolated
+                    } else {  // visited, not interpolated: this one and those certainly in the same region
+                        int64_t run = filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                        s.samples += run + 1;
+                        k += run;
                     }
                     continue;
                 }
