@@ -103,15 +103,26 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
     return rows
 
 
-def _fit_class(sub: list[dict]) -> dict | None:
+NAIVE_EMPTY_GRID = tuple(round(0.02 * i, 2) for i in range(51))  # candidate weights of an empty naive position
+
+
+def naive_units(naive_samples: float, taken: float, empty: float) -> float:
+    """path_cost.h's PathCost::naive: naive marching's cost in interpolated-sample units, its positions
+    in empty bricks (all but about the tree path's `taken` samples) at weight `empty`."""
+    full = min(taken, naive_samples)
+    return full + empty * (naive_samples - full)
+
+
+def _fit_class(sub: list[dict], empty: float) -> dict | None:
     """Non-negative least-squares weights (sample, skip, fetch, test, leaf) of the forced tree
-    renders `sub`, in naive-sample units, with their median relative error; None for too few rows."""
+    renders `sub`, in units of one interpolated naive sample of the same scene (its naive time over
+    naive_units with weight `empty`), with their median relative error; None for too few rows."""
     from scipy.optimize import nnls
 
     if len(sub) < 5:
         return None
     a = np.array([[r["samples"], r.get("skips", 0), r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
-    b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
+    b = np.array([r["tree_ms"] * naive_units(r["naive_samples"], r["samples"], empty) / r["naive_ms"] for r in sub])
     scale = a.max(axis=0)
     scale[scale == 0] = 1.0
     w, _ = nnls(a / scale, b)
@@ -135,20 +146,34 @@ def _usable(r: dict) -> bool:
     return r["naive_samples"] > 0 and r["samples"] + r["fetches"] > 0
 
 
+def _fit_classes(rows: list[dict], empty: float) -> dict:
+    """_fit_class per width class of `rows` (those with a fit)."""
+    out = {}
+    for cls, pick in WIDTH_CLASSES:
+        fit = _fit_class([r for r in rows if pick(r) and _usable(r)], empty)
+        if fit:
+            out[cls] = fit
+    return out
+
+
 def fit_weights(rows: list[dict]) -> dict:
     """Least-squares weights per width class (binary, wide): a tree sample, jump over an empty
-    brick, node fetch, box test and leaf, each in units of one naive sample of the same scene (tree time divided by the
-    scene's naive time per sample, so that scenes with dearer samples weigh alike); non-negative.
-    Also the same fit per dataset left out ("held_out"), for judging choices on unseen scenes."""
-    out = {"classes": {}, "held_out": {}}
-    for cls, pick in WIDTH_CLASSES:
-        fit = _fit_class([r for r in rows if pick(r) and _usable(r)])
-        if fit:
-            out["classes"][cls] = fit
-        for dataset in sorted({r["dataset"] for r in rows}):
-            held = _fit_class([r for r in rows if pick(r) and _usable(r) and r["dataset"] != dataset])
-            if held:
-                out["held_out"].setdefault(dataset, {})[cls] = held
+    brick, node fetch, box test and leaf, each in units of one interpolated naive sample of the same
+    scene (tree time over the scene's naive time per unit, so that scenes with dearer samples weigh
+    alike); non-negative. The weight of a naive position in an empty brick (`naive_empty`) is the
+    one of NAIVE_EMPTY_GRID under which one set of tree weights fits every scene best (the least
+    summed median error): it makes the scenes' units agree. Also the same fit per dataset left out
+    ("held_out", with the same naive_empty), for judging choices on unseen scenes."""
+
+    def error(fits: dict) -> float:
+        return sum(f["median_abs_rel_error"] for f in fits.values()) if fits else float("inf")
+
+    empty = min(NAIVE_EMPTY_GRID, key=lambda e: error(_fit_classes(rows, e)))
+    out = {"naive_empty": empty, "classes": _fit_classes(rows, empty), "held_out": {}}
+    for dataset in sorted({r["dataset"] for r in rows}):
+        held = _fit_classes([r for r in rows if r["dataset"] != dataset], empty)
+        if held:
+            out["held_out"][dataset] = held
     return out
 
 
@@ -179,7 +204,7 @@ def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
             + w["test"] * p["tests"]
             + w["leaf"] * p["leaves"]
         )
-        path = "naive" if cost_bvh > p["naive_samples"] else "tree"
+        path = "naive" if cost_bvh > naive_units(p["naive_samples"], p["samples"], fit["naive_empty"]) else "tree"
         out.append({"auto_over_best": over_best(r, path == "naive")[0], "path": path})
     return out
 
@@ -204,7 +229,8 @@ def choice_table(rows: list[dict]) -> list[dict]:
 
 
 def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) -> None:
-    print("\ncost-model fit (path_cost.h weights, naive-sample units):")
+    print("\ncost-model fit (path_cost.h weights, units of one interpolated naive sample):")
+    print(f"naive position in an empty brick: {fit['naive_empty']:.2f}")
     for cls, w in fit["classes"].items():
         print(
             f"{cls:7s} weights (naive-sample units): sample {w['sample_tree']:.3f} skip {w['skip']:.3f} "

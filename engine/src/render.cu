@@ -444,7 +444,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                     int64_t counts[7] = {sum.naive_samples, sum.samples, sum.skips, sum.fetches,
                                          sum.tests,         sum.leaves,  sum.rays};
                     std::copy(counts, counts + 7, out.probe_counts);
-                    out.cost_naive = cost.naive(sum.naive_samples) / rays;
+                    out.cost_naive = cost.naive(sum.naive_samples, sum.samples) / rays;
                     out.cost_bvh = cost.bvh(sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves) / rays;
                     out.probe_ms = timer.stop();
                     if (out.cost_bvh <= out.cost_naive) {

@@ -9,8 +9,9 @@ from benchmarks import path_choice as bpc
 TRUE = {2: (0.6, 1.5, 0.0, 0.0), 8: (0.9, 10.0, 0.3, 0.0)}
 
 
-def synthetic_rows(seed=3):
-    """Rows of two datasets whose forced tree times are exactly the TRUE weights' prediction."""
+def synthetic_rows(seed=3, empty=1.0):
+    """Rows of two datasets whose forced tree times are exactly the TRUE weights' prediction, and
+    whose naive times price a position in an empty brick at `empty` interpolated samples."""
     rng = np.random.default_rng(seed)
     rows = []
     for dataset in ("nbody", "aneurism"):
@@ -22,9 +23,9 @@ def synthetic_rows(seed=3):
                 tests = fetches if width == 2 else int(fetches * rng.uniform(3, 8))
                 leaves = int(fetches * rng.uniform(0.02, 0.2))
                 w = TRUE[width]
-                naive_ms = naive_samples * 1e-6
+                naive_ms = bpc.naive_units(naive_samples, samples, empty) * 1e-6
                 tree_units = w[0] * samples + w[1] * fetches + w[2] * tests + w[3] * leaves
-                tree_ms = tree_units * naive_ms / naive_samples
+                tree_ms = tree_units * 1e-6
                 probe = {
                     "naive_samples": naive_samples // 256,
                     "samples": samples // 256,
@@ -62,8 +63,16 @@ def test_fit_recovers_the_weights_that_made_the_times():
         assert set(fit["held_out"]) == {"nbody", "aneurism"}
 
 
-def test_held_out_choice_takes_the_cheaper_path():
-    rows = synthetic_rows()
+def test_fit_finds_the_weight_of_an_empty_naive_position():
+    fit = bpc.fit_weights(synthetic_rows(empty=0.3))
+    assert fit["naive_empty"] == pytest.approx(0.3)
+    got = fit["classes"]["binary"]
+    assert [got[k] for k in ("sample_tree", "fetch", "test", "leaf")] == pytest.approx(TRUE[2], abs=1e-6)
+
+
+@pytest.mark.parametrize("empty", [1.0, 0.3])
+def test_held_out_choice_takes_the_cheaper_path(empty):
+    rows = synthetic_rows(empty=empty)
     fit = bpc.fit_weights(rows)
     table = bpc.refit_choice(rows, fit)
     assert len(table) == len(rows)

@@ -1,9 +1,11 @@
 // path_cost.h — the cost model by which a render with a tree chooses naive marching or tree
 // traversal (RenderPath::automatic). A probe of about 4096 rays (1/64 of the pixels at
 // most) traces the image with the tree and counts, per ray, the samples, node fetches, box
-// tests and leaves of the tree path, and the samples naive marching would take on the same
-// ray (up to the same early-termination sample). Each count is weighted by a per-backend
-// cost in units of one naive sample; the cheaper prediction renders the image. The weights
+// tests and leaves of the tree path, and the sample positions naive marching would visit on the
+// same ray (up to the same early-termination sample); naive marching interpolates only those in
+// non-empty bricks (about the tree path's samples) and counts the rest cheaply. Each count is
+// weighted by a per-backend cost in units of one interpolated naive sample; the cheaper
+// prediction renders the image. The weights
 // come from a least-squares fit of measured render times (`python -m benchmarks.path_choice`,
 // which prints the fit and the choice table).
 #pragma once
@@ -19,9 +21,15 @@ struct PathCost {
     double test;         // one ray/box test
     double leaf;         // one leaf entered (interval, sample range, anchor set-up)
     double skip;         // one jump over an empty brick inside a leaf (cell, bit test, run length)
+    double empty;        // one naive sample position in an empty brick (counted, not interpolated)
 
-    // Predicted cost of naive marching with `samples` samples.
-    double naive(int64_t samples) const { return static_cast<double>(samples); }
+    // Predicted cost of naive marching over `samples` positions, of which about `taken` (the tree
+    // path's samples on the same rays: those in non-empty bricks) are interpolated; the unit is
+    // one interpolated naive sample.
+    double naive(int64_t samples, int64_t taken) const {
+        double all = static_cast<double>(samples), full = static_cast<double>(taken < samples ? taken : samples);
+        return full + empty * (all - full);
+    }
     // Predicted cost of the tree path.
     double bvh(int64_t samples, int64_t skips, int64_t fetches, int64_t tests, int64_t leaves) const {
         return sample_tree * static_cast<double>(samples) + skip * static_cast<double>(skips) +
@@ -38,16 +46,21 @@ inline PathCost path_cost(int width) {
     // presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost
     // about 2.9 samples (tests and fetches are collinear, so the weight sits on the fetch); a wide
     // node about 11 samples plus a third of one per child tested; leaves cost nothing separate. The
-    // jump weight (0.15) is an estimate: no GPU has run leaves that skip empty bricks yet.
-    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15};
+    // jump weight (0.15) is an estimate: no GPU has run leaves that skip empty bricks yet, nor naive
+    // marching that counts positions in empty bricks without interpolating them (empty 1.0 prices
+    // them as run 3's naive marching paid for them, until a GPU fit).
+    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15, 1.0} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15, 1.0};
 #else
-    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine, session 6, 189 renders
-    // of n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets,
-    // 7 shapes, median error 5 %; reports/bench/path_choice_cpu_v3.json): a jump over an empty brick
-    // inside a leaf costs about a sample in the binary kernel and nearly three in the wide one (the
-    // anchor is set up again after it); a binary node fetch a fifth of a sample (tests collinear with
-    // fetches: their weight sits on the fetch); a leaf about three samples.
-    return width == 2 ? PathCost{1.07, 0.21, 0.0, 3.28, 1.21} : PathCost{1.05, 0.0, 0.13, 2.78, 2.72};
+    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine under load, 2026-12-19,
+    // commit 1b2adea; 189 renders of n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse,
+    // narrow and dense presets, 7 shapes; reports/bench/path_choice_cpu2_1b2adea.json): a naive
+    // position in an empty brick costs a tenth of an interpolated sample (the weight under which one
+    // set of tree weights fits every scene best: median error 8 % binary, 10 % wide, against 43 % and
+    // 39 % pricing every naive position alike); a tree sample about one; a jump over an empty brick
+    // inside a leaf about half a sample (binary) or three quarters (wide); a binary node fetch two
+    // thirds of one, a wide one about two, a wide leaf 0.9 (tests are collinear with fetches: their
+    // weight sits on the fetch).
+    return width == 2 ? PathCost{0.943, 0.664, 0.0, 0.0, 0.557, 0.10} : PathCost{1.013, 2.221, 0.0, 0.89, 0.73, 0.10};
 #endif
 }
 
