@@ -18,8 +18,9 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
     """Return (float32 RGBA image (H, W, 4), info dict) of ``camera``'s view with ``result``'s accelerator.
 
     info: path, render_ms (engine), enumerate_ms (Embree ray setup + casts, 0 otherwise),
-    frame_ms (their sum), samples, nodes (box tests), fetches, leaves, rays, rays_hit,
-    rays_in_volume, and the path choice ("auto" or "forced") with the cost model's predictions.
+    frame_ms (their sum), the counters under the result row's names (samples, skips, fetches,
+    box_tests, leaves_visited, rays, rays_hit, rays_in_volume: harness.run.result_row.RENDER_COUNTERS),
+    and the path choice ("auto" or "forced") with the cost model's predictions.
     """
     import engine
 
@@ -37,8 +38,8 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
         "enumerate_ms": enumerate_ms,
         "frame_ms": info.ms + enumerate_ms,
         "samples": info.samples,
-        "nodes": info.nodes,
-        "leaves": info.leaves,
+        "box_tests": info.box_tests,
+        "leaves_visited": info.leaves,
         "rays": info.rays,
         "rays_hit": info.rays_hit,
         "fetches": info.fetches,

@@ -69,7 +69,7 @@ def time_renders(result, volume, tf, camera, repeats, step):
     image, info = render_build(result, volume, tf, camera, step=step)
     infos = [render_build(result, volume, tf, camera, step=step)[1] for _ in range(repeats)]
     out = {k: median([i[k] for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
-    out.update({k: info[k] for k in ("path", "samples", "nodes", "leaves", "rays_hit")})
+    out.update({k: info[k] for k in ("path", "samples", "box_tests", "leaves_visited", "rays_hit")})
     return image, out
 
 

@@ -99,7 +99,7 @@ def bench_size(size: int, backend: str, source: str, repeats: int, image: int) -
             "ms": median(times),
             "samples": info.samples,
             "leaves": info.leaves,
-            "nodes": info.nodes,
+            "box_tests": info.box_tests,
             "fetches": info.fetches,
             "per_ray": info.per_ray(),
             "path": info.path,
@@ -284,7 +284,7 @@ def print_render_bound(rows):
     BVH frame (its time minus its samples at the naive rate) is traversal: per node visited."""
     print(
         f"\n{'size':>5} {'naive Ms/s':>11} {'bvh Ms/s':>9} {'kept':>6} {'bound x':>8} {'speedup':>8} {'of bound':>8} "
-        f"{'march ms':>9} {'rest ms':>8} {'Mnodes':>7} {'ns/node':>8}"
+        f"{'march ms':>9} {'rest ms':>8} {'Mtests':>7} {'ns/test':>8}"
     )
     for row in rows:
         r = row["render"]
@@ -292,11 +292,11 @@ def print_render_bound(rows):
         bound = 1.0 / kept if kept > 0 else float("nan")
         march_ms = r["bvh"]["samples"] / r["naive"]["samples_per_s"] * 1e3
         rest_ms = r["bvh"]["ms"] - march_ms
-        nodes = r["bvh"]["nodes"] or 0
+        box_tests = r["bvh"]["box_tests"] or 0
         print(
             f"{row['size']:>5} {r['naive']['samples_per_s'] / 1e6:>11.2f} {r['bvh']['samples_per_s'] / 1e6:>9.2f} "
             f"{kept:>6.3f} {bound:>8.2f} {r['speedup_bvh_over_naive']:>8.2f} {r['speedup_bvh_over_naive'] / bound:>8.2f} "
-            f"{march_ms:>9.1f} {rest_ms:>8.1f} {nodes / 1e6:>7.2f} {rest_ms * 1e6 / nodes if nodes else float('nan'):>8.1f}"
+            f"{march_ms:>9.1f} {rest_ms:>8.1f} {box_tests / 1e6:>7.2f} {rest_ms * 1e6 / box_tests if box_tests else float('nan'):>8.1f}"
         )
 
 

@@ -169,7 +169,7 @@ def time_render(volume, tf, camera, accel, repeats: int, force_bvh: bool = False
         "choice": info.choice,
         "samples": info.samples,
         "samples_per_s": info.samples / (ms / 1e3) if ms > 0 else None,
-        "nodes": info.nodes,
+        "box_tests": info.box_tests,
         "fetches": info.fetches,
         "leaves": info.leaves,
         "rays_hit": info.rays_hit,
@@ -441,7 +441,7 @@ def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
         "build_ms": b["build_ms"],
         "bvh_ms": r["ms"],
         "samples": r["samples"],
-        "nodes": r["nodes"],
+        "box_tests": r["box_tests"],
         "leaves": r["leaves"],
         "frame_ms": b["build_ms"] + r["ms"],
     }

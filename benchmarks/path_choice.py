@@ -88,7 +88,7 @@ def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[di
                                 "samples": forced.samples,
                                 "skips": forced.skips,
                                 "fetches": forced.fetches,
-                                "tests": forced.box_tests,
+                                "box_tests": forced.box_tests,
                                 "leaves": forced.leaves,
                                 "cost_naive": auto.cost_naive,
                                 "cost_bvh": auto.cost_bvh,
@@ -110,7 +110,7 @@ def _fit_class(sub: list[dict]) -> dict | None:
 
     if len(sub) < 5:
         return None
-    a = np.array([[r["samples"], r.get("skips", 0), r["fetches"], r["tests"], r["leaves"]] for r in sub], float)
+    a = np.array([[r["samples"], r.get("skips", 0), r["fetches"], r["box_tests"], r["leaves"]] for r in sub], float)
     b = np.array([r["tree_ms"] * r["naive_samples"] / r["naive_ms"] for r in sub], float)
     scale = a.max(axis=0)
     scale[scale == 0] = 1.0
@@ -176,7 +176,7 @@ def refit_choice(rows: list[dict], fit: dict) -> list[dict]:
             w["sample_tree"] * p["samples"]
             + w["skip"] * p.get("skips", 0)
             + w["fetch"] * p["fetches"]
-            + w["test"] * p["tests"]
+            + w["test"] * p["box_tests"]
             + w["leaf"] * p["leaves"]
         )
         path = "naive" if cost_bvh > p["naive_samples"] else "tree"

@@ -35,7 +35,6 @@ class RenderInfo:
     ms: float  # render time; with path choice "auto" the probe included
     path: str  # path that rendered: "naive", "bvh", "bvh-wide4", "bvh-wide8", "bvh-ordered", "sequence", "grid"
     samples: int  # samples taken over all rays
-    nodes: int  # node boxes tested (= box_tests; kept for older callers)
     leaves: int  # leaves (or sequence bricks) entered
     rays: int
     rays_hit: int  # rays that took at least one sample
@@ -49,7 +48,7 @@ class RenderInfo:
     cost_naive: float = 0.0  # predicted cost per probe ray (naive-sample units), "auto" only
     cost_bvh: float = 0.0
     probe_ms: float = 0.0
-    # "auto" only: the probe's summed counts (naive_samples, samples, skips, fetches, tests,
+    # "auto" only: the probe's summed counts (naive_samples, samples, skips, fetches, box_tests,
     # leaves, rays entering the volume), so that other cost weights can be judged on the same probe
     probe_counts: dict | None = None
     # jumps over empty bricks inside leaves that hold some (their samples are not taken)
@@ -186,21 +185,17 @@ def render(
             f"ordered traversal queue overflowed on {out.queue_overflows} rays; the tree is too "
             "deep or overlapping for exact ordered traversal"
         )
-    per_pixel = out.pixel_stats
-    if per_pixel is not None:
-        per_pixel["nodes"] = per_pixel["tests"]
     info = RenderInfo(
         ms=float(out.ms),
         path=_path_name(int(out.path), tree_core),
         samples=int(out.samples),
-        nodes=int(out.tests),
         leaves=int(out.leaves),
         rays=cam["width"] * cam["height"],
         rays_hit=int(out.rays_hit),
         backend=volume.backend,
-        pixel_stats=per_pixel,
+        pixel_stats=out.pixel_stats,
         fetches=int(out.fetches),
-        box_tests=int(out.tests),
+        box_tests=int(out.box_tests),
         skips=int(out.skips),
         rays_in_volume=int(out.rays_in_volume),
         choice=choice,

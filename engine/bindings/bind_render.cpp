@@ -6,7 +6,7 @@ namespace BVH_NS {
 
 // Names of RenderOutput::probe_counts, in order.
 static const char* const kProbeCountNames[] = {"naive_samples", "samples", "skips", "fetches",
-                                               "tests",         "leaves",  "rays"};
+                                               "box_tests",     "leaves",  "rays"};
 
 using Rays = nb::pointer_and_handle<RaySetupOutput>;
 // Image rows (H) and columns (W) of a ray setup.
@@ -28,7 +28,7 @@ void bind_render(nb::module_& m) {
         .def_ro("skips", &RenderOutput::total_skips,
                 "Jumps over empty bricks inside leaves that hold some (their samples not taken).")
         .def_ro("fetches", &RenderOutput::total_fetches)
-        .def_ro("tests", &RenderOutput::total_tests)
+        .def_ro("box_tests", &RenderOutput::total_box_tests)
         .def_ro("leaves", &RenderOutput::total_leaves)
         .def_ro("rays_hit", &RenderOutput::rays_hit)
         .def_ro("rays_in_volume", &RenderOutput::rays_in_volume)
@@ -54,7 +54,7 @@ void bind_render(nb::module_& m) {
                 nb::dict d;
                 d["samples"] = result_array(r.h, r.p->samples, {h, w});
                 d["fetches"] = result_array(r.h, r.p->fetches, {h, w});
-                d["tests"] = result_array(r.h, r.p->tests, {h, w});
+                d["box_tests"] = result_array(r.h, r.p->box_tests, {h, w});
                 d["leaves"] = result_array(r.h, r.p->leaves, {h, w});
                 return d;
             },

@@ -448,7 +448,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.total_samples = thrust::reduce(policies.policy(), samples.begin(), samples.end(), int64_t(0));
     out.total_skips = thrust::reduce(policies.policy(), skips.begin(), skips.end(), int64_t(0));
     out.total_fetches = thrust::reduce(policies.policy(), fetches.begin(), fetches.end(), int64_t(0));
-    out.total_tests = thrust::reduce(policies.policy(), tests.begin(), tests.end(), int64_t(0));
+    out.total_box_tests = thrust::reduce(policies.policy(), tests.begin(), tests.end(), int64_t(0));
     out.queue_overflows = thrust::transform_reduce(policies.policy(), leaves.begin(), leaves.end(), NegativeCount{},
                                                    int64_t(0), thrust::plus<int64_t>());
     out.total_leaves =
@@ -458,7 +458,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.rays_in_volume = thrust::reduce(policies.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
     if (params.pixel_stats) {
         std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {
-            {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.tests}, {&leaves, &out.leaves}};
+            {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.box_tests}, {&leaves, &out.leaves}};
         for (auto& c : copies) {
             c.second->resize(n_pix);
             thrust::copy(c.first->begin(), c.first->end(), c.second->begin());

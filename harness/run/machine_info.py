@@ -12,6 +12,8 @@ import subprocess
 from functools import lru_cache
 from pathlib import Path
 
+from harness.run.result_row import MACHINE_ID, MACHINE_IDENTITY
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 NOT_AVAILABLE = "none"
 
@@ -52,7 +54,7 @@ def _nvidia_smi() -> tuple[str, str]:
 
 @lru_cache(maxsize=1)
 def machine_info() -> dict:
-    """Machine fields of every result row, plus machine_id, a digest of the identifying fields."""
+    """Machine fields of every result row (MACHINE_FIELDS), plus machine_id, a digest of MACHINE_IDENTITY."""
     import engine
 
     backends = engine.available_backends()
@@ -75,8 +77,8 @@ def machine_info() -> dict:
         "os": f"{platform.system()} {platform.release()}",
         "python": platform.python_version(),
     }
-    identity = {k: info[k] for k in ("hostname", "cpu", "cpu_count", "engine_threads", "gpu", "gpu_driver")}
-    info["machine_id"] = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:12]
+    identity = {k: info[k] for k in MACHINE_IDENTITY}
+    info[MACHINE_ID] = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:12]
     return info
 
 

@@ -32,6 +32,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from harness.run.result_row import upgrade_rows
+
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "results.parts"
 LOCK_FILE = ".results.lock"
@@ -120,10 +122,11 @@ def _dedupe(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def read_results(path: str | os.PathLike) -> pd.DataFrame:
-    """Rows of a store directory, of a report directory holding one, or of a single .parquet file."""
+    """Rows of a store directory, of a report directory holding one, or of a single .parquet file, under
+    today's column names (harness.run.result_row.upgrade_rows)."""
     path = Path(path)
     if path.is_file():
-        return _dedupe(read_frame(path)[0])
+        return upgrade_rows(_dedupe(read_frame(path)[0]))
     if path.is_dir():
         return ResultsStore(path).read()
     raise FileNotFoundError(f"no results at {path} (expected a .parquet file or a directory with {RESULTS_FILE})")
@@ -198,7 +201,7 @@ class ResultsStore:
         return frames, live, stale
 
     def read(self, skip_corrupt: bool = False) -> pd.DataFrame:
-        """Every stored row, each once (empty frame if none).
+        """Every stored row, each once (empty frame if none), under today's column names.
 
         A corrupt file raises CorruptResultsError naming it; with skip_corrupt its rows are left
         out and the error is kept in `self.skipped`.
@@ -207,7 +210,7 @@ class ResultsStore:
         if not frames:
             return pd.DataFrame()
         frame = pd.concat(frames, ignore_index=True, sort=False) if len(frames) > 1 else frames[0]
-        return _dedupe(frame)
+        return upgrade_rows(_dedupe(frame))
 
     def append(self, rows: list[dict]) -> Path | None:
         """Writes rows as a new part (atomically); returns its path (None for no rows)."""

@@ -30,6 +30,7 @@ import numpy as np
 
 from harness.accuracy.image_compare import compare_images, save_difference_png, save_render_png
 from harness.run.machine_info import commit_info, machine_info
+from harness.run.result_row import render_counters
 from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
 from harness.run.suite import Configuration, Suite
 from harness.run.timing import measure_interleaved
@@ -388,15 +389,7 @@ class Runner:
                 **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
                 **_tree_rows(result),
                 "render_path": info["path"],
-                "samples": info["samples"],
-                "nodes_visited": info["nodes"],
-                "leaves_visited": info["leaves"],
-                "rays": info["rays"],
-                "rays_hit": info["rays_hit"],
-                "fetches": info["fetches"],
-                "box_tests": info["nodes"],
-                "skips": info["skips"],
-                "rays_in_volume": info["rays_in_volume"],
+                **render_counters(info),
                 "render_choice": info["choice"],
                 "cost_naive": info["cost_naive"],
                 "cost_bvh": info["cost_bvh"],

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import engine
+from harness.run.result_row import IDENTITY_AXES
 from harness.run.timing import TimingPolicy
 
 SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"  # harness/suites
@@ -112,29 +113,30 @@ class Configuration:
     rotation: tuple
 
     def fields(self) -> dict:
-        """Flat dict of the configuration's axis values, as stored in result rows."""
+        """Flat dict of the configuration's axis values, as stored in result rows (IDENTITY_AXES)."""
         rx, ry, rz = self.rotation
-        return {
-            "dataset": self.dataset,
-            "size": self.size,
-            "dtype": self.dtype,
-            "seed": self.seed,
-            "tf": self.tf,
-            "builder": self.builder.label,
-            "builder_name": self.builder.name,
-            "builder_options": json.dumps(self.builder.options_dict(), sort_keys=True),
-            "backend": self.backend,
-            "mode": self.mode or "-",
-            "brick_size": self.brick_size,
-            "step": self.step,
-            "ert": self.ert,
-            "image_w": self.width,
-            "image_h": self.height,
-            "camera": self.camera,
-            "rot_x": float(rx),
-            "rot_y": float(ry),
-            "rot_z": float(rz),
-        }
+        values = (
+            self.dataset,
+            self.size,
+            self.dtype,
+            self.seed,
+            self.tf,
+            self.builder.label,
+            self.builder.name,
+            json.dumps(self.builder.options_dict(), sort_keys=True),
+            self.backend,
+            self.mode or "-",
+            self.brick_size,
+            self.step,
+            self.ert,
+            self.width,
+            self.height,
+            self.camera,
+            float(rx),
+            float(ry),
+            float(rz),
+        )
+        return dict(zip(IDENTITY_AXES, values, strict=True))
 
     @property
     def key(self) -> str:

@@ -29,7 +29,7 @@ def synthetic_rows(seed=3):
                     "naive_samples": naive_samples // 256,
                     "samples": samples // 256,
                     "fetches": fetches // 256,
-                    "tests": tests // 256,
+                    "box_tests": tests // 256,
                     "leaves": leaves // 256,
                     "rays": 4096,
                 }
@@ -40,7 +40,7 @@ def synthetic_rows(seed=3):
                         "naive_samples": naive_samples,
                         "samples": samples,
                         "fetches": fetches,
-                        "tests": tests,
+                        "box_tests": tests,
                         "leaves": leaves,
                         "naive_ms": naive_ms,
                         "tree_ms": tree_ms,

@@ -41,7 +41,7 @@ def test_render_result_arrays_outlive_the_result():
     assert type(out).__name__ == "RenderResult" and int(out.path) == int(engine.vocabulary.RenderPath.naive)
     image, stats = out.image, out.pixel_stats
     assert image.shape == (12, 20, 4) and image.dtype == np.float32
-    assert set(stats) == {"samples", "fetches", "tests", "leaves"} and stats["samples"].shape == (12, 20)
+    assert set(stats) == {"samples", "fetches", "box_tests", "leaves"} and stats["samples"].shape == (12, 20)
     assert out.samples == int(stats["samples"].sum())
     del out
     gc.collect()

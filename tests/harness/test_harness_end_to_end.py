@@ -18,6 +18,7 @@ from datasets_gen import cache
 from harness.run import runner as runner_module
 from harness.cli import main as cli_main
 from harness.report.writer import SECTIONS, write_report
+from harness.run.result_row import MACHINE_ID, MACHINE_IDENTITY
 from harness.run.results_store import ResultsStore, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
@@ -48,17 +49,7 @@ IMAGE_CHECK = (
     "document.body.appendChild(pre);});</script>"
 )
 WINDOW = "--window-size=1280,1000"
-MACHINE_FIELDS = (
-    "hostname",
-    "cpu",
-    "cpu_count",
-    "engine_threads",
-    "gpu",
-    "gpu_driver",
-    "machine_id",
-    "commit",
-    "dirty",
-)
+PROVENANCE_FIELDS = MACHINE_IDENTITY + (MACHINE_ID, "commit", "dirty")
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +108,7 @@ def test_tiny_run_writes_rows_with_machine_and_commit(tiny_report):
     rows = read_results(tiny_report)
     assert len(rows) and (rows["status"] == "ok").all(), rows.loc[rows["status"] != "ok", "error"].tolist()
     assert not rows.duplicated(["run_id", "config_key", "repeat"]).any()
-    for field in MACHINE_FIELDS:
+    for field in PROVENANCE_FIELDS:
         assert field in rows and rows[field].notna().all(), field
     assert {"naive", "lbvh", "embree-recast", "embree-sah", "obvhs-fastest"} <= set(rows["builder"])
     assert {"range", "vote", "paper"} <= set(rows["mode"])

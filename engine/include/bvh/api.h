@@ -167,10 +167,10 @@ constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
 
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
-    int width = 0, height = 0;                             // image size W, H (the camera's)
-    std::vector<float> image;                              // H*W*4 RGBA
-    std::vector<int32_t> samples, fetches, tests, leaves;  // per pixel, when asked for
-    int64_t total_samples = 0, total_fetches = 0, total_tests = 0, total_leaves = 0;
+    int width = 0, height = 0;                                 // image size W, H (the camera's)
+    std::vector<float> image;                                  // H*W*4 RGBA
+    std::vector<int32_t> samples, fetches, box_tests, leaves;  // per pixel, when asked for
+    int64_t total_samples = 0, total_fetches = 0, total_box_tests = 0, total_leaves = 0;
     int64_t total_skips = 0;              // jumps over empty bricks inside leaves (brick_occupancy.h)
     int64_t rays_hit = 0;                 // rays that took at least one sample
     int64_t rays_in_volume = 0;           // rays whose segment enters the volume box
