@@ -1,5 +1,5 @@
 """`bvhbench run`, `bvhbench report` and `bvhbench compare`: measure a suite and write its report, re-write a
-report from stored results, and label the configurations of two result sets SAME/FASTER/SLOWER."""
+report from stored results, and judge the configurations of two result sets against their naive controls."""
 
 from __future__ import annotations
 
@@ -80,10 +80,13 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "compare",
-        help="label each configuration of B against A: SAME, FASTER or SLOWER",
-        description="Label each configuration measured in both A and B. FASTER/SLOWER need both a ratio of "
-        "medians past --factor and a significant two-sided Mann-Whitney U test on the repeats "
-        "(p < --alpha); anything else is SAME. Rows are sorted by the ratio B/A, largest first.",
+        help="judge each configuration of B against A, against its scene's naive control: SAME, FASTER, SLOWER",
+        description="Judge each configuration measured in both A and B on its time against its scene's naive "
+        "control measured in the same run (the machine's drift between the runs is printed on its own line). "
+        "FASTER/SLOWER need both a ratio B/A of those normalised medians past --factor and a significant "
+        'two-sided Mann-Whitney U test on the normalised repeats (p < --alpha); "can\'t tell (n=...)" where the '
+        'repeat counts cannot reach p < --alpha; else SAME. The work counters are compared exactly: "same work" '
+        'or "work changed" with the counters that moved. Rows are sorted by that ratio, largest first.',
     )
     p.add_argument("a", help="baseline results (directory or .parquet)")
     p.add_argument("b", help="results to compare (directory or .parquet)")
@@ -106,7 +109,9 @@ def register(subparsers) -> None:
         help=f"significance level of the Mann-Whitney U test (default {DEFAULT_ALPHA:g})",
     )
     p.add_argument(
-        "--fail-on-regression", action="store_true", help="exit with status 1 when any configuration is SLOWER (for CI)"
+        "--fail-on-regression",
+        action="store_true",
+        help="exit with status 1 when any configuration is SLOWER against its control (for CI)",
     )
     p.add_argument("--csv", type=Path, help="also write the comparison table as CSV")
     p.set_defaults(func=compare_command)
@@ -222,7 +227,8 @@ def report_command(args) -> int:
 
 
 def compare_command(args) -> int:
-    """Prints the SAME/FASTER/SLOWER table of B against A; with --fail-on-regression exit 1 if any is SLOWER."""
+    """Prints the comparison of B against A; with --fail-on-regression exit 1 if any configuration is SLOWER
+    against its scene's control."""
     from harness.run.compare import SLOWER, compare_paths
 
     try:

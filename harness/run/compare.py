@@ -1,18 +1,40 @@
-"""`bvhbench compare A B`: labels each configuration measured in both result sets SAME, FASTER or SLOWER.
+"""`bvhbench compare A B`: judges each configuration measured in both result sets on its time against its
+scene's naive control measured in the same run, and compares the work it did exactly.
 
-For every configuration (same key: dataset, size, transfer function, builder, backend, mode,
-view, ...) each side's latest run gives the repeats of the chosen metric (frame ms by
-default). B is FASTER or SLOWER than A only when both hold:
+A shared machine drifts: on 2026-12-19, two quick-suite runs of commit 0042aaf on the project's
+2-core CPU machine, minutes apart while other work ran there, saw naive marching move by x1.04 in
+one scene and x6.21 in another (the raw comparison of the time labelled 142 of 187 configurations
+SLOWER; this one labels none, and says "can't tell" for the 126 whose control had too few
+repeats). Every scene (one view of one
+volume, transfer function, backend, brick size, step, early termination, image and camera:
+SCENE_AXES of harness.run.result_row) has a naive row measured in the same run, interleaved
+with its builders (harness.run.timing.measure_interleaved), so the machine's drift falls on the
+control and its builders alike. For every configuration:
 
-- the ratio of medians B/A passes the factor (`factor`, default 1.10, as `asv continuous -f`):
-  at most 1/factor for FASTER, at least factor for SLOWER;
-- a two-sided Mann-Whitney U test on the two sets of repeats is significant (p < `alpha`,
-  default 0.01, as Google Benchmark's compare.py).
+- **Time.** Each repeat is divided by the median time of its scene's control in the same run
+  (frame ms; for naive that is its render), which is the inverse of the speed-up over naive,
+  the paper's metric. B is FASTER or SLOWER than A only when both hold for these normalised
+  repeats: the ratio of their medians B/A passes `factor` (default 1.10, as `asv continuous -f`)
+  and a two-sided Mann-Whitney U test on them is significant (p < `alpha`, default 0.01, as
+  Google Benchmark's compare.py). Otherwise SAME, or CANT_TELL ("can't tell (n=3)") where the
+  repeat counts cannot reach p < alpha at all (three against three give p >= 0.1): the fewer of
+  the configuration's and its control's repeats count, since the control's median carries the
+  machine's noise into every normalised repeat; and FASTER/SLOWER also need the factor passed with
+  each control's median moved to the end of its interquartile range that favours no change (a
+  move within the controls' own spread is SAME). A scene without a control on either side is
+  judged on raw times (basis "raw").
+- **Work.** The deterministic counters (WORK_COUNTERS: render path, samples, jumps over empty
+  bricks, node fetches, box tests, leaves entered, rays, node, leaf and brick counts) are compared
+  exactly: "same work" where every counter recorded on both sides is identical, so any change of
+  time is the machine's or the code's speed on the same work; "work changed" with the counters
+  that moved otherwise, whatever the time says.
+- **Drift.** The control itself is labelled CONTROL; its raw move B/A, summarised over scenes,
+  is the machine's drift between the runs, reported on a line of its own. Raw medians, IQRs and
+  their ratio stay in the table.
 
-Otherwise the configuration is SAME. Identical code on the same machine then reads SAME even
-where noise moves a median by several per cent. With few repeats no p can be under alpha (three
-against three repeats give p >= 0.1): such rows are SAME and counted in the summary as
-undecidable. Machines and commits need not match; the output says which they are.
+A change that slows naive marching and every builder alike shows as drift, not as SLOWER; the
+control's work counters and the raw ratios are there to tell. Machines and commits need not
+match; the output says which they are.
 """
 
 from __future__ import annotations
@@ -23,33 +45,83 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from harness.run.result_row import CONTROL_BUILDER, SCENE_AXES, WORK_COUNTERS, upgrade_rows
 from harness.run.results_store import STATUS_OK, latest_rows, read_results
 
-SAME, FASTER, SLOWER = "SAME", "FASTER", "SLOWER"
+SAME, FASTER, SLOWER, CANT_TELL, CONTROL = "SAME", "FASTER", "SLOWER", "can't tell", "CONTROL"
+SAME_WORK, WORK_CHANGED, WORK_UNKNOWN = "same work", "work changed", "not recorded"
+VS_CONTROL, RAW = "vs naive", "raw"
 METRICS = ("frame_ms", "build_ms", "render_ms")
+CONTROL_METRIC = "frame_ms"  # what a control's repeats are timed by (naive builds nothing: its frame is its render)
 DEFAULT_FACTOR = 1.10
 DEFAULT_ALPHA = 0.01
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """A configuration's label, the ratio of medians B/A and the Mann-Whitney U p-value."""
+    """A configuration's time label, the ratio of medians B/A and the Mann-Whitney U p-value."""
 
     label: str
     ratio: float
     p_value: float
 
 
-def _repeats(rows: pd.DataFrame, metric: str) -> dict:
-    """{config_key: array of the metric over the configuration's successful repeats (latest run)}."""
+@dataclass(frozen=True)
+class Measured:
+    """One configuration of one result set: its repeats of the metric and of the control metric, its work
+    counters (counter: sorted distinct values over the repeats), its scene and whether it is the control."""
+
+    times: np.ndarray
+    control_times: np.ndarray
+    work: dict
+    scene: tuple
+    is_control: bool
+
+
+def _values(sub: pd.DataFrame, column: str) -> np.ndarray:
+    """A column's finite values over a configuration's repeats, as float64 (empty when absent)."""
+    if column not in sub.columns:
+        return np.zeros(0)
+    return pd.to_numeric(sub[column], errors="coerce").dropna().to_numpy(dtype=np.float64)
+
+
+def _work(sub: pd.DataFrame) -> dict:
+    """{counter: tuple of its distinct values over the repeats} for each WORK_COUNTER the rows record."""
+    out = {}
+    for name in WORK_COUNTERS:
+        if name in sub.columns:
+            values = sub[name].dropna()
+            if len(values):
+                out[name] = tuple(sorted(set(values.tolist()), key=str))
+    return out
+
+
+def measured_configurations(rows: pd.DataFrame, metric: str) -> dict:
+    """{config_key: Measured} over the successful repeats of each configuration's latest run."""
+    rows = upgrade_rows(rows)
     ok = latest_rows(rows)
     ok = ok[ok["status"] == STATUS_OK]
+    scene_axes = [axis for axis in SCENE_AXES if axis in ok.columns]
+    builder_column = "builder_name" if "builder_name" in ok.columns else "builder"
     out = {}
     for key, sub in ok.groupby("config_key"):
-        values = pd.to_numeric(sub[metric], errors="coerce").dropna().to_numpy(dtype=np.float64)
-        if values.size:
-            out[key] = values
+        times = _values(sub, metric)
+        if not times.size:
+            continue
+        first = sub.iloc[0]
+        out[key] = Measured(
+            times,
+            _values(sub, CONTROL_METRIC),
+            _work(sub),
+            tuple(str(first[axis]) for axis in scene_axes),
+            str(first[builder_column]) == CONTROL_BUILDER,
+        )
     return out
+
+
+def controls_by_scene(configurations: dict) -> dict:
+    """{scene: control repeats (CONTROL_METRIC)} of the controls among measured configurations."""
+    return {m.scene: m.control_times for m in configurations.values() if m.is_control and m.control_times.size}
 
 
 def mann_whitney_p(a, b) -> float:
@@ -70,15 +142,24 @@ def smallest_p(n_a: int, n_b: int) -> float:
     return min(1.0, 2.0 / math.comb(n_a + n_b, n_a))
 
 
-def verdict(a, b, factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) -> Verdict:
-    """FASTER / SLOWER when the ratio of medians passes the factor and the U test is significant, else SAME."""
+def check_thresholds(factor: float, alpha: float) -> None:
+    """Raises ValueError unless factor > 1 and 0 < alpha < 1."""
     if not factor > 1.0:
         raise ValueError(f"factor must exceed 1, got {factor}")
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+
+
+def verdict(a, b, factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) -> Verdict:
+    """FASTER / SLOWER when the ratio of medians B/A passes the factor and the U test is significant;
+    CANT_TELL when the repeat counts cannot reach p < alpha at all; else SAME."""
+    check_thresholds(factor, alpha)
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     median_a, median_b = float(np.median(a)), float(np.median(b))
     ratio = median_b / median_a if median_a > 0 else float("nan")
     p = mann_whitney_p(a, b)
+    if smallest_p(a.size, b.size) >= alpha:
+        return Verdict(CANT_TELL, ratio, p)
     label = SAME
     if p < alpha and ratio == ratio:
         if ratio >= factor:
@@ -88,6 +169,120 @@ def verdict(a, b, factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) 
     return Verdict(label, ratio, p)
 
 
+def _counter_text(name: str, a: tuple, b: tuple) -> str:
+    """'samples x1.05' for a numeric counter that moved (medians of its distinct values), else 'name a -> b'."""
+    numeric = all(isinstance(v, (int, float, np.integer, np.floating)) for v in a + b)
+    if numeric:
+        median_a, median_b = float(np.median(a)), float(np.median(b))
+        if median_a != 0:
+            return f"{name} x{median_b / median_a:.4g}"
+        return f"{name} {median_a:g} -> {median_b:g}"
+    return f"{name} {'/'.join(map(str, a))} -> {'/'.join(map(str, b))}"
+
+
+def work_change(a: dict, b: dict) -> tuple[str, str]:
+    """(SAME_WORK | WORK_CHANGED | WORK_UNKNOWN, the counters that moved) of two configurations' counters,
+    compared exactly over the counters both record."""
+    common = [name for name in WORK_COUNTERS if name in a and name in b]
+    if not common:
+        return WORK_UNKNOWN, ""
+    moved = [name for name in common if a[name] != b[name]]
+    if not moved:
+        return SAME_WORK, ""
+    return WORK_CHANGED, "; ".join(_counter_text(name, a[name], b[name]) for name in moved)
+
+
+def label_text(label: str, n_a: int, n_b: int) -> str:
+    """The label as printed: CANT_TELL carries the repeat counts, "can't tell (n=3)" or "(n=3/4)"."""
+    if label != CANT_TELL:
+        return label
+    return f"{CANT_TELL} (n={n_a})" if n_a == n_b else f"{CANT_TELL} (n={n_a}/{n_b})"
+
+
+def _quartile_range(values: np.ndarray) -> float:
+    """q3 - q1 of repeats."""
+    q1, q3 = np.percentile(values, [25, 75])
+    return float(q3 - q1)
+
+
+def _past_control_spread(ratio: float, control_a, control_b, factor: float, label: str) -> bool:
+    """Whether a ratio against the controls still passes the factor with each control's median moved to the
+    end of its interquartile range that favours no change: a move smaller than the controls' own spread
+    cannot be told from the noise of the medians it was divided by."""
+    qa, qb = np.percentile(control_a, [25, 75]), np.percentile(control_b, [25, 75])
+    median_a, median_b = float(np.median(control_a)), float(np.median(control_b))
+    if label == SLOWER:
+        return ratio * (median_b / qb[1]) * (qa[0] / median_a) >= factor
+    return ratio * (median_b / qb[0]) * (qa[1] / median_a) <= 1.0 / factor
+
+
+def _judge(a: Measured, b: Measured, control_a, control_b, factor: float, alpha: float) -> dict:
+    """The time columns of one configuration: basis, medians against the control, ratio, p, label, the repeat
+    counts each side's verdict rests on, and the control's raw move in its scene.
+
+    Against a control, each repeat is divided by the median of the control's repeats (a median, so that a
+    stalled control frame does not move it), and the verdict rests on the fewer of the configuration's and
+    the control's repeats: a control measured three times cannot support a label however often its builder
+    was measured."""
+    nan = float("nan")
+    if a.is_control:
+        median_a = float(np.median(a.times))
+        move = float(np.median(b.times)) / median_a if median_a > 0 else nan
+        judged = {"basis": VS_CONTROL, "a_vs_control": 1.0, "b_vs_control": 1.0, "ratio": nan, "p_value": nan}
+        return {
+            **judged,
+            "label": CONTROL,
+            "a_judged": int(a.times.size),
+            "b_judged": int(b.times.size),
+            "control_ratio": move,
+        }
+    if control_a is None or control_b is None:
+        v = verdict(a.times, b.times, factor, alpha)
+        judged = {"basis": RAW, "a_vs_control": nan, "b_vs_control": nan, "ratio": v.ratio, "p_value": v.p_value}
+        return {
+            **judged,
+            "label": v.label,
+            "a_judged": int(a.times.size),
+            "b_judged": int(b.times.size),
+            "control_ratio": nan,
+        }
+    scale_a, scale_b = float(np.median(control_a)), float(np.median(control_b))
+    norm_a, norm_b = a.times / scale_a, b.times / scale_b
+    v = verdict(norm_a, norm_b, factor, alpha)
+    n_a, n_b = min(a.times.size, control_a.size), min(b.times.size, control_b.size)
+    label = CANT_TELL if smallest_p(n_a, n_b) >= alpha else v.label
+    if label in (SLOWER, FASTER) and not _past_control_spread(v.ratio, control_a, control_b, factor, label):
+        label = SAME
+    return {
+        "basis": VS_CONTROL,
+        "a_vs_control": float(np.median(norm_a)),
+        "b_vs_control": float(np.median(norm_b)),
+        "ratio": v.ratio,
+        "p_value": v.p_value,
+        "label": label,
+        "a_judged": n_a,
+        "b_judged": n_b,
+        "control_ratio": scale_b / scale_a,
+    }
+
+
+def _describe(key: str, d: pd.Series) -> dict:
+    """The printed identity of a configuration from one of its rows."""
+    return {
+        "config_key": key,
+        "dataset": d["dataset"],
+        "size": d["size"],
+        "tf": d["tf"],
+        "builder": d["builder"],
+        "mode": d["mode"],
+        "backend": d["backend"],
+        "image": f"{int(d['image_w'])}x{int(d['image_h'])}",
+        "step": f"{float(d['step']):g}",
+        "ert": f"{float(d['ert']):g}" if d["ert"] else "off",
+        "rotation": f"({d['rot_x']:g},{d['rot_y']:g},{d['rot_z']:g})",
+    }
+
+
 def compare_results(
     a_rows: pd.DataFrame,
     b_rows: pd.DataFrame,
@@ -95,77 +290,100 @@ def compare_results(
     factor: float = DEFAULT_FACTOR,
     alpha: float = DEFAULT_ALPHA,
 ) -> pd.DataFrame:
-    """One row per configuration in both sets: its description, both medians and IQRs, repeats, the ratio B/A,
-    the U test's p, the smallest p its repeat counts allow, and the label; sorted by ratio, largest first."""
+    """One row per configuration in both sets: its description, raw medians, IQRs and repeats of both, the raw
+    ratio B/A, both medians against the scene's control, the ratio B/A of those, the U test's p, the repeats
+    each side's verdict rests on (a_judged, b_judged) and the smallest p they allow, the label, the work
+    verdict with the counters that moved, and the control's raw move in its scene; sorted by the ratio
+    against the control, largest first (controls last)."""
     if metric not in METRICS:
         raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
-    ra, rb = _repeats(a_rows, metric), _repeats(b_rows, metric)
-    describe = latest_rows(b_rows).drop_duplicates("config_key").set_index("config_key")
+    check_thresholds(factor, alpha)
+    ma, mb = measured_configurations(a_rows, metric), measured_configurations(b_rows, metric)
+    controls_a, controls_b = controls_by_scene(ma), controls_by_scene(mb)
+    describe = upgrade_rows(latest_rows(b_rows)).drop_duplicates("config_key").set_index("config_key")
     out = []
-    for key in sorted(set(ra) & set(rb)):
-        a, b = ra[key], rb[key]
-        v = verdict(a, b, factor, alpha)
-        d = describe.loc[key]
-        qa, qb = np.percentile(a, [25, 75]), np.percentile(b, [25, 75])
+    for key in sorted(set(ma) & set(mb)):
+        a, b = ma[key], mb[key]
+        judged = _judge(a, b, controls_a.get(a.scene), controls_b.get(b.scene), factor, alpha)
+        work, moved = work_change(a.work, b.work)
+        median_a, median_b = float(np.median(a.times)), float(np.median(b.times))
         out.append(
             {
-                "config_key": key,
-                "dataset": d["dataset"],
-                "size": d["size"],
-                "tf": d["tf"],
-                "builder": d["builder"],
-                "mode": d["mode"],
-                "backend": d["backend"],
-                "image": f"{int(d['image_w'])}x{int(d['image_h'])}",
-                "step": f"{float(d['step']):g}",
-                "ert": f"{float(d['ert']):g}" if d["ert"] else "off",
-                "rotation": f"({d['rot_x']:g},{d['rot_y']:g},{d['rot_z']:g})",
-                "a_median": float(np.median(a)),
-                "a_iqr": float(qa[1] - qa[0]),
-                "a_repeats": int(a.size),
-                "b_median": float(np.median(b)),
-                "b_iqr": float(qb[1] - qb[0]),
-                "b_repeats": int(b.size),
-                "ratio": v.ratio,
-                "change": v.ratio - 1.0,
-                "p_value": v.p_value,
-                "smallest_p": smallest_p(int(a.size), int(b.size)),
-                "label": v.label,
+                **_describe(key, describe.loc[key]),
+                "a_median": median_a,
+                "a_iqr": _quartile_range(a.times),
+                "a_repeats": int(a.times.size),
+                "b_median": median_b,
+                "b_iqr": _quartile_range(b.times),
+                "b_repeats": int(b.times.size),
+                "raw_ratio": median_b / median_a if median_a > 0 else float("nan"),
+                **judged,
+                "change": judged["ratio"] - 1.0,
+                "smallest_p": smallest_p(judged["a_judged"], judged["b_judged"]),
+                "work": work,
+                "moved": moved,
             }
         )
     table = pd.DataFrame(out)
     if not table.empty:
-        table = table.sort_values(["ratio", "config_key"], ascending=[False, True], kind="stable").reset_index(
-            drop=True
-        )
+        table = table.sort_values(
+            ["ratio", "config_key"], ascending=[False, True], kind="stable", na_position="last"
+        ).reset_index(drop=True)
     return table
 
 
+def _geometric_mean(values) -> float:
+    """Geometric mean of the finite positive values (nan if none)."""
+    values = np.asarray(values, dtype=np.float64)
+    values = values[np.isfinite(values) & (values > 0)]
+    return float(np.exp(np.mean(np.log(values)))) if values.size else float("nan")
+
+
 def summary_line(table: pd.DataFrame, factor: float = DEFAULT_FACTOR, alpha: float = DEFAULT_ALPHA) -> str:
-    """'SLOWER: 1, FASTER: 0, SAME: 31 of 32 configurations ...' with the rule, the geometric-mean ratio and how
-    many rows passed the factor without significance or could not reach alpha at all."""
+    """'SLOWER: 1, FASTER: 0, SAME: 31, can't tell: 0, CONTROL: 4 of 36 configurations ...' with the rule, the
+    work counts, the geometric-mean ratio, and how many rows passed the factor without significance."""
     if table.empty:
         return "no configuration was measured in both A and B"
     counts = table["label"].value_counts()
-    ratios = table["ratio"].to_numpy(dtype=np.float64)
-    ratios = ratios[np.isfinite(ratios) & (ratios > 0)]
-    geo = float(np.exp(np.mean(np.log(ratios)))) if ratios.size else float("nan")
-    outside = (table["ratio"] >= factor) | (table["ratio"] <= 1.0 / factor)
-    unsure = int((outside & (table["label"] == SAME)).sum())
-    undecidable = int((table["smallest_p"] >= alpha).sum())
+    work = table["work"].value_counts()
+    judged = table[table["label"] != CONTROL]
+    outside = (judged["ratio"] >= factor) | (judged["ratio"] <= 1.0 / factor)
+    unsure = int((outside & (judged["label"] == SAME)).sum())
+    raw = int((judged["basis"] == RAW).sum())
     line = (
-        f"SLOWER: {counts.get(SLOWER, 0)}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts.get(SAME, 0)} "
-        f"of {len(table)} configurations in both (B/A ratio of medians past {factor:g}x and Mann-Whitney U "
-        f"p < {alpha:g}); geometric-mean ratio {geo:.3f}"
+        f"SLOWER: {counts.get(SLOWER, 0)}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts.get(SAME, 0)}, "
+        f"{CANT_TELL}: {counts.get(CANT_TELL, 0)}, {CONTROL}: {counts.get(CONTROL, 0)} of {len(table)} "
+        f"configurations in both (time against the scene's naive control in the same run; B/A past {factor:g}x "
+        f"and Mann-Whitney U p < {alpha:g}); work: {work.get(SAME_WORK, 0)} same, {work.get(WORK_CHANGED, 0)} "
+        f"changed, {work.get(WORK_UNKNOWN, 0)} not recorded; geometric-mean ratio {_geometric_mean(judged['ratio']):.3f}"
     )
+    if raw:
+        line += f"; {raw} judged on raw times (no control in their scene)"
     if unsure:
-        line += f"; {unsure} past the factor but not significant"
-    if undecidable:
+        line += f"; {unsure} past the factor but not significant or within their controls' spread"
+    if counts.get(CANT_TELL, 0):
         line += (
-            f"; {undecidable} with too few repeats to ever reach p < {alpha:g} (measure more repeats, "
-            "e.g. a suite with a higher min_repeats)"
+            f"; {counts[CANT_TELL]} with too few repeats to ever reach p < {alpha:g} (measure more repeats, "
+            "e.g. a suite with min_repeats of 5 or more)"
         )
     return line
+
+
+def drift_line(table: pd.DataFrame) -> str:
+    """The machine's drift between the runs: the controls' raw move B/A over scenes (geometric mean, range),
+    and whether the controls did the same work."""
+    controls = table[table["label"] == CONTROL] if not table.empty else table
+    if controls.empty:
+        return "drift: no scene has a naive control in both A and B; times are judged raw"
+    ratios = controls["control_ratio"].to_numpy(dtype=np.float64)
+    changed = int((controls["work"] == WORK_CHANGED).sum())
+    line = (
+        f"drift: the control moved x{_geometric_mean(ratios):.2f} (naive B/A, geometric mean over "
+        f"{len(controls)} scenes, x{np.nanmin(ratios):.2f} to x{np.nanmax(ratios):.2f})"
+    )
+    if changed:
+        return line + f"; {changed} of {len(controls)} controls did different work: part of that move is the code"
+    return line + ": the machine, not the code (every control did the same work)"
 
 
 def _origin(rows: pd.DataFrame) -> str:
@@ -187,28 +405,33 @@ def format_comparison(
     factor: float = DEFAULT_FACTOR,
     alpha: float = DEFAULT_ALPHA,
 ) -> str:
-    """Plain-text comparison: the summary line first, then the table sorted by ratio (largest first)."""
+    """Plain-text comparison: the summary and drift lines first, then the table sorted by the ratio against
+    the control (largest first, controls last)."""
     lines = [
         summary_line(table, factor, alpha),
+        drift_line(table),
         f"A: {a_name} {a_origin}".rstrip(),
         f"B: {b_name} {b_origin}".rstrip(),
-        f"metric: {metric}",
+        f"metric: {metric}; 'vs naive': median over the scene's control's median in the same run; "
+        "B/A: the ratio of those ('raw B/A' of the raw medians)",
         "",
     ]
     if table.empty:
         return "\n".join(lines[:-1])
     header = (
-        f"{'label':<7} {'dataset':<9} {'size':>5} {'tf':<7} {'builder':<16} {'mode':<6} {'backend':<7} "
-        f"{'image':<10} {'step':>5} {'ert':>5} {'rotation':<14} {'A median':>10} {'A IQR':>8} {'nA':>3} "
-        f"{'B median':>10} {'B IQR':>8} {'nB':>3} {'B/A':>7} {'p':>8}"
+        f"{'label':<18} {'work':<12} {'dataset':<9} {'size':>5} {'tf':<7} {'builder':<20} {'mode':<6} "
+        f"{'backend':<7} {'image':<10} {'step':>5} {'ert':>5} {'rotation':<14} {'A median':>10} {'A IQR':>8} "
+        f"{'nA':>3} {'B median':>10} {'B IQR':>8} {'nB':>3} {'raw B/A':>7} {'A/naive':>8} {'B/naive':>8} "
+        f"{'B/A':>7} {'p':>8}  moved"
     )
     lines += [header, "-" * len(header)]
     for r in table.itertuples():
         lines.append(
-            f"{r.label:<7} {r.dataset:<9} {r.size:>5} {r.tf:<7} {r.builder:<16} {r.mode:<6} {r.backend:<7} "
-            f"{r.image:<10} {r.step:>5} {r.ert:>5} {r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} "
-            f"{r.a_repeats:>3} {r.b_median:>10.3f} {r.b_iqr:>8.3f} {r.b_repeats:>3} {r.ratio:>7.3f} "
-            f"{r.p_value:>8.2g}"
+            f"{label_text(r.label, r.a_judged, r.b_judged):<18} {r.work:<12} {r.dataset:<9} {r.size:>5} "
+            f"{r.tf:<7} {r.builder:<20} {r.mode:<6} {r.backend:<7} {r.image:<10} {r.step:>5} {r.ert:>5} "
+            f"{r.rotation:<14} {r.a_median:>10.3f} {r.a_iqr:>8.3f} {r.a_repeats:>3} {r.b_median:>10.3f} "
+            f"{r.b_iqr:>8.3f} {r.b_repeats:>3} {r.raw_ratio:>7.3f} {r.a_vs_control:>8.3f} {r.b_vs_control:>8.3f} "
+            f"{r.ratio:>7.3f} {r.p_value:>8.2g}  {r.moved}".rstrip()
         )
     return "\n".join(lines)
 
@@ -218,8 +441,8 @@ def compare_paths(
 ) -> tuple[pd.DataFrame, str]:
     """Reads two result sets (files or directories), compares them; returns (table, text)."""
     a_rows, b_rows = read_results(a), read_results(b)
-    for name, rows in (("A", a_rows), ("B", b_rows)):
+    for name, path, rows in (("A", a, a_rows), ("B", b, b_rows)):
         if rows.empty:
-            raise ValueError(f"{name} ({a if name == 'A' else b}) holds no result rows")
+            raise ValueError(f"{name} ({path}) holds no result rows")
     table = compare_results(a_rows, b_rows, metric, factor, alpha)
     return table, format_comparison(table, metric, str(a), str(b), _origin(a_rows), _origin(b_rows), factor, alpha)
