@@ -82,10 +82,10 @@ def register(subparsers) -> None:
         "compare",
         help="judge each configuration of B against A, against its scene's naive control: SAME, FASTER, SLOWER",
         description="Judge each configuration measured in both A and B on its time against its scene's naive "
-        "control measured in the same run (the machine's drift between the runs is printed on its own line). "
-        "FASTER/SLOWER need both a ratio B/A of those normalised medians past --factor and a significant "
-        'two-sided Mann-Whitney U test on the normalised repeats (p < --alpha); "can\'t tell (n=...)" where the '
-        'repeat counts cannot reach p < --alpha; else SAME. The work counters are compared exactly: "same work" '
+        "control measured in the same round of the same run (the machine's drift between the runs is printed on "
+        "its own line). FASTER/SLOWER need both a ratio B/A of the medians of those ratios past --factor and a "
+        'significant two-sided Mann-Whitney U test on them (p < --alpha); "can\'t tell (n=...)" where their '
+        'number cannot reach p < --alpha; else SAME. The work counters are compared exactly: "same work" '
         'or "work changed" with the counters that moved. Rows are sorted by that ratio, largest first.',
     )
     p.add_argument("a", help="baseline results (directory or .parquet)")

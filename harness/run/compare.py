@@ -3,26 +3,25 @@ scene's naive control measured in the same run, and compares the work it did exa
 
 A shared machine drifts: on 2026-12-19, two quick-suite runs of commit 0042aaf on the project's
 2-core CPU machine, minutes apart while other work ran there, saw naive marching move by x1.04 in
-one scene and x6.21 in another (the raw comparison of the time labelled 142 of 187 configurations
-SLOWER; this one labels none, and says "can't tell" for the 126 whose control had too few
-repeats). Every scene (one view of one
-volume, transfer function, backend, brick size, step, early termination, image and camera:
-SCENE_AXES of harness.run.result_row) has a naive row measured in the same run, interleaved
-with its builders (harness.run.timing.measure_interleaved), so the machine's drift falls on the
-control and its builders alike. For every configuration:
+one scene and x6.21 in another. Comparing raw times labelled 142 of their 187 configurations SLOWER;
+this comparison labels none, and says "can't tell" for the 126 whose control stopped at three
+repeats. With the quick suite's min_repeats raised to 5 (commit 789dc2f, the same day), raw times
+labelled 86 FASTER/SLOWER, this comparison 1. Every scene (one view of one volume, transfer
+function, backend, brick size, step, early termination, image and camera: SCENE_AXES of
+harness.run.result_row) has a naive row measured in the same run, interleaved with its builders
+(harness.run.timing.measure_interleaved), so the machine's drift falls on the control and its
+builders alike. For every configuration:
 
-- **Time.** Each repeat is divided by the median time of its scene's control in the same run
-  (frame ms; for naive that is its render), which is the inverse of the speed-up over naive,
-  the paper's metric. B is FASTER or SLOWER than A only when both hold for these normalised
-  repeats: the ratio of their medians B/A passes `factor` (default 1.10, as `asv continuous -f`)
-  and a two-sided Mann-Whitney U test on them is significant (p < `alpha`, default 0.01, as
-  Google Benchmark's compare.py). Otherwise SAME, or CANT_TELL ("can't tell (n=3)") where the
-  repeat counts cannot reach p < alpha at all (three against three give p >= 0.1): the fewer of
-  the configuration's and its control's repeats count, since the control's median carries the
-  machine's noise into every normalised repeat; and FASTER/SLOWER also need the factor passed with
-  each control's median moved to the end of its interquartile range that favours no change (a
-  move within the controls' own spread is SAME). A scene without a control on either side is
-  judged on raw times (basis "raw").
+- **Time.** Each repeat is divided by the time of its scene's control in the same round of the
+  interleaved measurement (frame ms; for naive that is its render): the inverse of the speed-up
+  over naive, the paper's metric, with whatever slowed the machine during that round on both
+  sides of the ratio. Rounds the control did not reach (it stopped repeating earlier) are left
+  out. B is FASTER or SLOWER than A only when both hold for these ratios: the ratio of their
+  medians B/A passes `factor` (default 1.10, as `asv continuous -f`) and a two-sided
+  Mann-Whitney U test on them is significant (p < `alpha`, default 0.01, as Google Benchmark's
+  compare.py). Otherwise SAME, or CANT_TELL ("can't tell (n=3)") where the number of ratios
+  cannot reach p < alpha at all (three against three give p >= 0.1). A scene without a control
+  on either side is judged on raw times (basis "raw").
 - **Work.** The deterministic counters (WORK_COUNTERS: render path, samples, jumps over empty
   bricks, node fetches, box tests, leaves entered, rays, node, leaf and brick counts) are compared
   exactly: "same work" where every counter recorded on both sides is identical, so any change of
@@ -68,21 +67,26 @@ class Verdict:
 
 @dataclass(frozen=True)
 class Measured:
-    """One configuration of one result set: its repeats of the metric and of the control metric, its work
-    counters (counter: sorted distinct values over the repeats), its scene and whether it is the control."""
+    """One configuration of one result set: its repeats of the metric and of the control metric, each a
+    Series indexed by the repeat's round, its work counters (counter: sorted distinct values over the
+    repeats), its scene and whether it is the control."""
 
-    times: np.ndarray
-    control_times: np.ndarray
+    times: pd.Series
+    control_times: pd.Series
     work: dict
     scene: tuple
     is_control: bool
 
 
-def _values(sub: pd.DataFrame, column: str) -> np.ndarray:
-    """A column's finite values over a configuration's repeats, as float64 (empty when absent)."""
+def _values(sub: pd.DataFrame, column: str) -> pd.Series:
+    """A column's finite values over a configuration's repeats, as float64, indexed by the repeat's round
+    (empty when absent). Repeat i of every configuration of one view ran in round i of the interleaved
+    measurement (harness.run.timing.measure_interleaved)."""
     if column not in sub.columns:
-        return np.zeros(0)
-    return pd.to_numeric(sub[column], errors="coerce").dropna().to_numpy(dtype=np.float64)
+        return pd.Series(dtype=np.float64)
+    values = pd.to_numeric(sub[column], errors="coerce").astype(np.float64)
+    values.index = pd.to_numeric(sub["repeat"], errors="coerce") if "repeat" in sub.columns else range(len(sub))
+    return values.dropna()
 
 
 def _work(sub: pd.DataFrame) -> dict:
@@ -120,8 +124,14 @@ def measured_configurations(rows: pd.DataFrame, metric: str) -> dict:
 
 
 def controls_by_scene(configurations: dict) -> dict:
-    """{scene: control repeats (CONTROL_METRIC)} of the controls among measured configurations."""
+    """{scene: control repeats (CONTROL_METRIC, by round)} of the controls among measured configurations."""
     return {m.scene: m.control_times for m in configurations.values() if m.is_control and m.control_times.size}
+
+
+def against_control(times: pd.Series, control: pd.Series) -> np.ndarray:
+    """Each repeat over the control's repeat of the same round, for the rounds both measured."""
+    rounds = times.index.intersection(control.index)
+    return (times.loc[rounds] / control.loc[rounds]).to_numpy(dtype=np.float64)
 
 
 def mann_whitney_p(a, b) -> float:
@@ -205,64 +215,42 @@ def _quartile_range(values: np.ndarray) -> float:
     return float(q3 - q1)
 
 
-def _past_control_spread(ratio: float, control_a, control_b, factor: float, label: str) -> bool:
-    """Whether a ratio against the controls still passes the factor with each control's median moved to the
-    end of its interquartile range that favours no change: a move smaller than the controls' own spread
-    cannot be told from the noise of the medians it was divided by."""
-    qa, qb = np.percentile(control_a, [25, 75]), np.percentile(control_b, [25, 75])
-    median_a, median_b = float(np.median(control_a)), float(np.median(control_b))
-    if label == SLOWER:
-        return ratio * (median_b / qb[1]) * (qa[0] / median_a) >= factor
-    return ratio * (median_b / qb[0]) * (qa[1] / median_a) <= 1.0 / factor
-
-
 def _judge(a: Measured, b: Measured, control_a, control_b, factor: float, alpha: float) -> dict:
-    """The time columns of one configuration: basis, medians against the control, ratio, p, label, the repeat
-    counts each side's verdict rests on, and the control's raw move in its scene.
-
-    Against a control, each repeat is divided by the median of the control's repeats (a median, so that a
-    stalled control frame does not move it), and the verdict rests on the fewer of the configuration's and
-    the control's repeats: a control measured three times cannot support a label however often its builder
-    was measured."""
+    """The time columns of one configuration: basis, medians against the control, ratio, p, label, how many
+    values each side's verdict rests on, and the control's raw move in its scene."""
     nan = float("nan")
     if a.is_control:
         median_a = float(np.median(a.times))
         move = float(np.median(b.times)) / median_a if median_a > 0 else nan
-        judged = {"basis": VS_CONTROL, "a_vs_control": 1.0, "b_vs_control": 1.0, "ratio": nan, "p_value": nan}
         return {
-            **judged,
+            "basis": VS_CONTROL,
+            "a_vs_control": 1.0,
+            "b_vs_control": 1.0,
+            "ratio": nan,
+            "p_value": nan,
             "label": CONTROL,
             "a_judged": int(a.times.size),
             "b_judged": int(b.times.size),
             "control_ratio": move,
         }
     if control_a is None or control_b is None:
-        v = verdict(a.times, b.times, factor, alpha)
-        judged = {"basis": RAW, "a_vs_control": nan, "b_vs_control": nan, "ratio": v.ratio, "p_value": v.p_value}
-        return {
-            **judged,
-            "label": v.label,
-            "a_judged": int(a.times.size),
-            "b_judged": int(b.times.size),
-            "control_ratio": nan,
-        }
-    scale_a, scale_b = float(np.median(control_a)), float(np.median(control_b))
-    norm_a, norm_b = a.times / scale_a, b.times / scale_b
-    v = verdict(norm_a, norm_b, factor, alpha)
-    n_a, n_b = min(a.times.size, control_a.size), min(b.times.size, control_b.size)
-    label = CANT_TELL if smallest_p(n_a, n_b) >= alpha else v.label
-    if label in (SLOWER, FASTER) and not _past_control_spread(v.ratio, control_a, control_b, factor, label):
-        label = SAME
+        values_a, values_b = a.times.to_numpy(np.float64), b.times.to_numpy(np.float64)
+        basis, move = RAW, nan
+    else:
+        values_a, values_b = against_control(a.times, control_a), against_control(b.times, control_b)
+        basis, move = VS_CONTROL, float(np.median(control_b) / np.median(control_a))
+    v = verdict(values_a, values_b, factor, alpha) if values_a.size and values_b.size else Verdict(CANT_TELL, nan, nan)
+    against = basis == VS_CONTROL
     return {
-        "basis": VS_CONTROL,
-        "a_vs_control": float(np.median(norm_a)),
-        "b_vs_control": float(np.median(norm_b)),
+        "basis": basis,
+        "a_vs_control": float(np.median(values_a)) if against and values_a.size else nan,
+        "b_vs_control": float(np.median(values_b)) if against and values_b.size else nan,
         "ratio": v.ratio,
         "p_value": v.p_value,
-        "label": label,
-        "a_judged": n_a,
-        "b_judged": n_b,
-        "control_ratio": scale_b / scale_a,
+        "label": v.label,
+        "a_judged": int(values_a.size),
+        "b_judged": int(values_b.size),
+        "control_ratio": move,
     }
 
 
@@ -353,14 +341,14 @@ def summary_line(table: pd.DataFrame, factor: float = DEFAULT_FACTOR, alpha: flo
     line = (
         f"SLOWER: {counts.get(SLOWER, 0)}, FASTER: {counts.get(FASTER, 0)}, SAME: {counts.get(SAME, 0)}, "
         f"{CANT_TELL}: {counts.get(CANT_TELL, 0)}, {CONTROL}: {counts.get(CONTROL, 0)} of {len(table)} "
-        f"configurations in both (time against the scene's naive control in the same run; B/A past {factor:g}x "
+        f"configurations in both (time over the scene's naive control in the same round; B/A past {factor:g}x "
         f"and Mann-Whitney U p < {alpha:g}); work: {work.get(SAME_WORK, 0)} same, {work.get(WORK_CHANGED, 0)} "
         f"changed, {work.get(WORK_UNKNOWN, 0)} not recorded; geometric-mean ratio {_geometric_mean(judged['ratio']):.3f}"
     )
     if raw:
         line += f"; {raw} judged on raw times (no control in their scene)"
     if unsure:
-        line += f"; {unsure} past the factor but not significant or within their controls' spread"
+        line += f"; {unsure} past the factor but not significant"
     if counts.get(CANT_TELL, 0):
         line += (
             f"; {counts[CANT_TELL]} with too few repeats to ever reach p < {alpha:g} (measure more repeats, "
@@ -412,8 +400,8 @@ def format_comparison(
         drift_line(table),
         f"A: {a_name} {a_origin}".rstrip(),
         f"B: {b_name} {b_origin}".rstrip(),
-        f"metric: {metric}; 'vs naive': median over the scene's control's median in the same run; "
-        "B/A: the ratio of those ('raw B/A' of the raw medians)",
+        f"metric: {metric}; 'A/naive', 'B/naive': median of each repeat over the scene's control in the same "
+        "round; B/A: the ratio of those ('raw B/A' of the raw medians)",
         "",
     ]
     if table.empty:

@@ -165,19 +165,19 @@ def test_both_criteria_are_needed():
         verdict(steady, steady, factor=1.0)
 
 
-def test_a_move_within_the_controls_spread_is_same():
-    """B's control stalled in half its rounds: its median moved x1.2, its builder's ratio against it x0.82,
-    significant and past the factor, but within the control's own interquartile range."""
+def test_a_load_burst_in_some_rounds_falls_on_the_control_alike():
+    """B's machine was twice as slow for rounds 5-9 of every scene: raw medians of the configurations that
+    went on repeating moved, those against the control of the same round did not."""
     steady = np.array([1.0, 1.01, 0.99, 1.0, 1.02, 0.98, 1.0, 1.01, 0.99, 1.0])
+    burst = steady * np.where(np.arange(10) >= 5, 2.0, 1.0)
     naive, lbvh = config("naive", None), config("lbvh", "range")
     a = frame(rows_of(naive, list(100 * steady), run_id="a"), rows_of(lbvh, list(20 * steady), run_id="a"))
-    spread = [80.0, 85.0, 120.0, 125.0, 130.0, 135.0]
-    b = frame(rows_of(naive, spread, run_id="b"), rows_of(lbvh, list(20 * steady), run_id="b"))
+    b = frame(rows_of(naive, list(100 * burst), run_id="b"), rows_of(lbvh, list(20 * burst), run_id="b"))
     row = compare_results(a, b).set_index("builder").loc["lbvh"]
-    assert row["ratio"] < 1 / 1.1 and row["p_value"] < 0.01
-    assert row["label"] == SAME
-    tight = frame(rows_of(naive, list(122.5 * steady), run_id="b"), rows_of(lbvh, list(20 * steady), run_id="b"))
-    assert compare_results(a, tight).set_index("builder").loc["lbvh", "label"] == FASTER
+    assert row["raw_ratio"] > 1.4 and row["label"] == SAME and row["ratio"] == pytest.approx(1.0, abs=0.02)
+    short = frame(rows_of(naive, list(100 * burst[:6]), run_id="b"), rows_of(lbvh, list(20 * burst), run_id="b"))
+    row = compare_results(a, short).set_index("builder").loc["lbvh"]  # the control stopped after round 5
+    assert row["b_judged"] == 6 and row["label"] == SAME
 
 
 def test_a_scene_without_control_is_judged_on_raw_times():
@@ -210,7 +210,7 @@ def test_rows_sorted_by_ratio_and_summary_line_first():
 def test_cli_fail_on_regression_follows_the_verdicts_against_the_control(tmp_path, capsys):
     a, b, slower_machine = tmp_path / "a", tmp_path / "b", tmp_path / "slower-machine"
     ResultsStore(a).append(noisy_run(1, "a").to_dict("records"))
-    ResultsStore(b).append(noisy_run(2, "b", machine=1.5, slow={9: 1.5}).to_dict("records"))
+    ResultsStore(b).append(noisy_run(2, "b", machine=1.5, slow={5: 1.5}).to_dict("records"))
     ResultsStore(slower_machine).append(noisy_run(3, "c", machine=1.5).to_dict("records"))
     assert cli_main(["compare", str(a), str(b)]) == 0
     assert cli_main(["compare", str(a), str(b), "--fail-on-regression"]) == 1
