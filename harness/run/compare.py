@@ -69,13 +69,14 @@ class Verdict:
 class Measured:
     """One configuration of one result set: its repeats of the metric and of the control metric, each a
     Series indexed by the repeat's round, its work counters (counter: sorted distinct values over the
-    repeats), its scene and whether it is the control."""
+    repeats), its scene, whether it is the control, and the run that measured it."""
 
     times: pd.Series
     control_times: pd.Series
     work: dict
     scene: tuple
     is_control: bool
+    run_id: str
 
 
 def _values(sub: pd.DataFrame, column: str) -> pd.Series:
@@ -119,13 +120,18 @@ def measured_configurations(rows: pd.DataFrame, metric: str) -> dict:
             _work(sub),
             tuple(str(first[axis]) for axis in scene_axes),
             str(first[builder_column]) == CONTROL_BUILDER,
+            str(first["run_id"]),
         )
     return out
 
 
 def controls_by_scene(configurations: dict) -> dict:
-    """{scene: control repeats (CONTROL_METRIC, by round)} of the controls among measured configurations."""
-    return {m.scene: m.control_times for m in configurations.values() if m.is_control and m.control_times.size}
+    """{(scene, run id): control repeats (CONTROL_METRIC, by round)} of the controls among measured
+    configurations; a configuration has a control only where the same run measured one in its scene (a
+    resumed run may have measured a builder apart from its scene's control)."""
+    return {
+        (m.scene, m.run_id): m.control_times for m in configurations.values() if m.is_control and m.control_times.size
+    }
 
 
 def against_control(times: pd.Series, control: pd.Series) -> np.ndarray:
@@ -292,7 +298,7 @@ def compare_results(
     out = []
     for key in sorted(set(ma) & set(mb)):
         a, b = ma[key], mb[key]
-        judged = _judge(a, b, controls_a.get(a.scene), controls_b.get(b.scene), factor, alpha)
+        judged = _judge(a, b, controls_a.get((a.scene, a.run_id)), controls_b.get((b.scene, b.run_id)), factor, alpha)
         work, moved = work_change(a.work, b.work)
         median_a, median_b = float(np.median(a.times)), float(np.median(b.times))
         out.append(

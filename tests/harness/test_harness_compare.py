@@ -188,6 +188,10 @@ def test_a_scene_without_control_is_judged_on_raw_times():
     assert set(table.loc[first_scene, "basis"]) == {RAW}
     assert table.loc[keys_of(b, [1])[0], "label"] == SLOWER
     assert "7 judged on raw times" in summary_line(table)
+    resumed = a.copy()  # the control measured by another run (a resumed one): not a control of these builders
+    resumed.loc[resumed["config_key"].isin(naive), "run_id"] = "a-resumed"
+    table = compare_results(resumed, b).set_index("config_key")
+    assert set(table.loc[first_scene, "basis"]) == {RAW}
 
 
 def test_old_counter_names_still_compare():
