@@ -13,6 +13,7 @@ from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT  # VTK's vtkFixedP
 from harness.run.vtk_row import NAIVE_PSNR as PSNR_VS_NAIVE  # the row's PSNR (dB) against naive of the same view
 
 EXTERNAL_REFERENCES = (VTK_FIXED_POINT,)
+__all__ = ["EXTERNAL_REFERENCES", "PSNR_VS_NAIVE", "VTK_FIXED_POINT", "is_accelerated", "is_external"]
 
 
 def is_external(frame: pd.DataFrame) -> pd.Series:
