@@ -142,10 +142,14 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
 // each of them as a sample, as testing them one by one would (each would find alpha 0).
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
 template <class T, class Filter>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
-                         float dt, float t_stop, MarchState& st, const Filter& filter) {
-    // The state lives in a local copy: the voxel loads of a uint8 volume may alias any memory, so
-    // through the reference the host compiler stored every field after every sample.
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const TFTable& tf_in,
+                         float dt, float t_stop, MarchState& st, const Filter& filter_in) {
+    // The state, the grid, the table and the filter live in local copies: the voxel loads of a uint8
+    // volume may alias any memory, so through references the host compiler stored every state field
+    // after every sample and reloaded the others.
+    const VoxelGrid<T> grid = grid_in;
+    const TFTable tf = tf_in;
+    const Filter filter = filter_in;
     MarchState s = st;
     ColourSums sums(s);
     int base[3];
