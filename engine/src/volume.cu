@@ -114,7 +114,10 @@ DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
     }
     rgba = table;
     nonzero = prefix;
-    view = {raw(rgba), raw(nonzero), n, tf.lo, static_cast<float>((n - 1) / (static_cast<double>(tf.hi) - tf.lo))};
+    float scale = static_cast<float>((n - 1) / (static_cast<double>(tf.hi) - tf.lo));
+    TFTable host_view{table.data(), prefix.data(), n, tf.lo, scale};
+    host_view.set_clear_through();  // from the host copy of the (corrected) table
+    view = {raw(rgba), raw(nonzero), n, tf.lo, scale, host_view.clear_through};
 }
 
 int device_count() {

@@ -102,22 +102,33 @@ int main() {
         check_interpolation<uint16_t>(rng, d[0], d[1], d[2], 65535.999);
         check_interpolation<float>(rng, d[0], d[1], d[2], 1.0e3);
     }
-    // Transfer-function blends (colour vs lookup) over and beyond the domain, tables of 2 and 256.
-    for (int n_entries : {2, 3, 256}) {
-        std::vector<Rgba> table(n_entries);
-        std::uniform_real_distribution<float> u(0.0f, 1.0f);
-        for (auto& e : table) e = {u(rng), u(rng), u(rng), n_entries == 3 ? 0.0f : u(rng)};
-        std::vector<int32_t> prefix(n_entries + 1, 0);
-        TFTable tf{table.data(), prefix.data(), n_entries, -10.0f, (n_entries - 1) / 275.0f};
-        std::uniform_real_distribution<float> v(-40.0f, 300.0f);
-        for (int n = 0; n < 50000; ++n) {
-            float x = v(rng);
-            Rgba a = tf.lookup(x);
-            __m128 b = tf.colour(x);
-            same(lane(b, 0), a.r, "colour r"), same(lane(b, 1), a.g, "colour g");
-            same(lane(b, 2), a.b, "colour b"), same(lane(b, 3), a.a, "colour a");
+    // Transfer-function blends (colour vs lookup) over and beyond the domain, tables of 2 to 256,
+    // some with a leading run of zero alphas; a position clear_at calls clear has lookup alpha <= 0.
+    long cleared = 0;
+    for (int n_entries : {2, 3, 5, 256}) {
+        for (int zeros : {0, 1, n_entries / 2, n_entries - 1, n_entries}) {
+            std::vector<Rgba> table(n_entries);
+            std::uniform_real_distribution<float> u(0.0f, 1.0f);
+            for (int e = 0; e < n_entries; ++e) table[e] = {u(rng), u(rng), u(rng), e < zeros ? 0.0f : u(rng) + 1e-6f};
+            std::vector<int32_t> prefix(n_entries + 1, 0);
+            TFTable tf{table.data(), prefix.data(), n_entries, -10.0f, (n_entries - 1) / 275.0f};
+            tf.set_clear_through();
+            std::uniform_real_distribution<float> v(-40.0f, 300.0f);
+            for (int n = 0; n < 20000; ++n) {
+                float x = v(rng);
+                if (n % 5 == 0) x = -10.0f + (std::floor(x) + 10.0f) * 275.0f / (n_entries - 1);  // on an entry
+                Rgba a = tf.lookup(x);
+                __m128 b = tf.colour(x);
+                same(lane(b, 0), a.r, "colour r"), same(lane(b, 1), a.g, "colour g");
+                same(lane(b, 2), a.b, "colour b"), same(lane(b, 3), a.a, "colour a");
+                if (tf.clear_at(tf.table_x(x))) {
+                    ++cleared;
+                    same_int(a.a > 0.0f ? 1 : 0, 0, "clear_at: alpha <= 0");
+                }
+            }
         }
     }
+    same_int(cleared > 10000 ? 1 : 0, 1, "clear_at covers the zero runs");
     // Compositing runs of random samples (tiny to opaque alphas) with both colour-sum forms.
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     for (int ray = 0; ray < 2000; ++ray) {

@@ -193,8 +193,10 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
                 test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
             }
         }
-        composite(s.T, sums, tf.colour(grid.interpolate(c)));
         ++s.samples;
+        float x = tf.table_x(grid.interpolate(c));
+        if (tf.clear_at(x)) continue;  // alpha <= 0: compositing would change nothing
+        composite(s.T, sums, tf.colour_at(x));
         if (s.T <= t_stop) {
             s.done = true;
             s.k_next = k + 1;

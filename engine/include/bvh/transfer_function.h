@@ -31,6 +31,9 @@ struct TFTable {
     int n;
     float lo;
     float scale;
+    // Table positions x <= clear_through blend only entries of alpha <= 0 (entry j = the first of
+    // alpha > 0 gives j - 1; -1 where entry 0 has alpha > 0): such a sample needs no colour.
+    float clear_through = -1.0f;
 
     // Unclamped table position of value v.
     BVH_HDI float position(float v) const { return (v - lo) * scale; }
@@ -44,25 +47,45 @@ struct TFTable {
         return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
     }
 
+    // The table position lookup(v) blends at: position(v) clamped to [0, n - 1].
+    BVH_HDI_SAMPLE float table_x(float v) const { return clamp_to(position(v), 0.0f, static_cast<float>(n - 1)); }
+
     // The entries (i, i + 1) and blend weight f of value v's lookup.
-    BVH_HDI_SAMPLE void blend_point(float v, int& i, float& f) const {
-        float x = clamp_to(position(v), 0.0f, static_cast<float>(n - 1));
+    BVH_HDI_SAMPLE void blend_point(float v, int& i, float& f) const { blend_at(table_x(v), i, f); }
+
+    // The entries (i, i + 1) and blend weight f at table position x.
+    BVH_HDI_SAMPLE void blend_at(float x, int& i, float& f) const {
         i = min_of(static_cast<int>(x), n - 2);
         f = x - static_cast<float>(i);
     }
 
-    // lookup(v) as the marcher composites it: on the host four lanes (r, g, b, a) blended at once
-    // (host_simd.h), elsewhere the Rgba of `lookup`; the same bits.
-    BVH_HDI_SAMPLE SampleColour colour(float v) const {
-#if BVH_HOST_SIMD
+    // True if a sample at table position x (table_x) has alpha <= 0: its entries i <= j - 1 and
+    // i + 1 <= j both have alpha <= 0 below x = j - 1, and at x = j - 1 the weight of entry j is 0.
+    BVH_HDI_SAMPLE bool clear_at(float x) const { return x <= clear_through; }
+
+    // Sets clear_through from the table (rgba must be readable here: a host copy's view).
+    BVH_HDI void set_clear_through() {
+        int j = 0;
+        while (j < n && !(rgba[j].a > 0.0f)) ++j;
+        clear_through = j == n ? static_cast<float>(n) : static_cast<float>(j - 1);
+    }
+
+    // lookup(v) as the marcher composites it, from v's table position x: on the host four lanes
+    // (r, g, b, a) blended at once (host_simd.h), elsewhere an Rgba as `lookup` blends it; the same bits.
+    BVH_HDI_SAMPLE SampleColour colour_at(float x) const {
         int i;
         float f;
-        blend_point(v, i, f);
+        blend_at(x, i, f);
+#if BVH_HOST_SIMD
         return simd::lerp4(_mm_loadu_ps(&rgba[i].r), _mm_loadu_ps(&rgba[i + 1].r), _mm_set1_ps(f));
 #else
-        return lookup(v);
+        const Rgba &a = rgba[i], &b = rgba[i + 1];
+        return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
 #endif
     }
+
+    // lookup(v) as the marcher composites it (colour_at of v's table position).
+    BVH_HDI_SAMPLE SampleColour colour(float v) const { return colour_at(table_x(v)); }
 
     // First table entry the range query of a range starting at vmin reads.
     BVH_HDI int first_entry(float vmin) const {
