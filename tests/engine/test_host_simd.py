@@ -17,7 +17,7 @@ HOST_FLAGS = ["-O2", "-std=c++17", "-ffp-contract=off", "-fno-fast-math"]  # as 
 
 
 def _cccl_include() -> Path:
-    """Thrust/libcu++ headers from PyPI's nvidia-cuda-cccl, as the engine's CMake finds them."""
+    """Thrust/libcu++ headers from PyPI's nvidia-cuda-cccl (a test extra), as the engine's CMake finds them."""
     import nvidia.cu13 as cu13
 
     return Path(list(cu13.__path__)[0]) / "include" / "cccl"
