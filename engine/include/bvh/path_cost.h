@@ -41,14 +41,13 @@ struct PathCost {
 // Weights of this backend for trees of `width` children per node.
 inline PathCost path_cost(int width) {
 #if defined(__CUDACC__)
-    // Fit of H100 run 3 (reports/gpu_notes.md; benchmarks.path_choice --backend cuda, 72 forced
-    // renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and dense
-    // presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost
-    // about 2.9 samples (tests and fetches are collinear, so the weight sits on the fetch); a wide
-    // node about 11 samples plus a third of one per child tested; leaves cost nothing separate. The
-    // jump weight (0.15) is an estimate: no GPU has run leaves that skip empty bricks yet, nor naive
-    // marching that counts positions in empty bricks without interpolating them (empty 1.0 prices
-    // them as run 3's naive marching paid for them, until a GPU fit).
+    // Fit of the H100 measurement of commit 91ae70a, 2026-12-15 (reports/gpu_notes.md, "run 3"; benchmarks.path_choice
+    // --backend cuda, 72 forced renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and
+    // dense presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost about 2.9 samples
+    // (tests and fetches are collinear, so the weight sits on the fetch); a wide node about 11 samples plus a third of
+    // one per child tested; leaves cost nothing separate. The jump weight (0.15) is an estimate: no GPU has run leaves
+    // that skip empty bricks yet, nor naive marching that counts positions in empty bricks without interpolating them
+    // (empty 1.0 prices them as that measurement's naive marching paid for them, until a GPU fit).
     return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15, 1.0} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15, 1.0};
 #else
     // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine under load, 2026-12-19,
