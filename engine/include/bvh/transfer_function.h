@@ -43,6 +43,11 @@ struct TFTable {
         int i;
         float f;
         blend_point(v, i, f);
+        return blend(i, f);
+    }
+
+    // Entries i and i + 1 blended by f: a + f*(b - a) per channel (the shared form of every lookup).
+    BVH_HDI_SAMPLE Rgba blend(int i, float f) const {
         const Rgba &a = rgba[i], &b = rgba[i + 1];
         return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
     }
@@ -79,8 +84,7 @@ struct TFTable {
 #if BVH_HOST_SIMD
         return simd::lerp4(_mm_loadu_ps(&rgba[i].r), _mm_loadu_ps(&rgba[i + 1].r), _mm_set1_ps(f));
 #else
-        const Rgba &a = rgba[i], &b = rgba[i + 1];
-        return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b), a.a + f * (b.a - a.a)};
+        return blend(i, f);
 #endif
     }
 
