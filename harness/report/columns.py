@@ -7,33 +7,10 @@ function (the scenes whose images and timings can be compared with each other).
 from __future__ import annotations
 
 from engine import PHASES
+from harness.run.result_row import BUILDER_AXES, CLUSTER_FIELDS, MACHINE_FIELDS, SCENE_AXES, TIMES
 
 LBVH_PHASES = tuple(PHASES)  # the engine's phase list, in pipeline order
-TIMING_COLUMNS = ("build_ms", "render_ms", "enumerate_ms", "frame_ms")
-VIEW_SET_COLUMNS = (
-    "dataset",
-    "size",
-    "dtype",
-    "seed",
-    "backend",
-    "brick_size",
-    "step",
-    "ert",
-    "image_w",
-    "image_h",
-    "camera",
-)
-SCENE_COLUMNS = VIEW_SET_COLUMNS + ("dims", "tf", "builder", "builder_name", "builder_options", "mode")
-MACHINE_COLUMNS = (
-    "hostname",
-    "cpu",
-    "cpu_count",
-    "engine_threads",
-    "gpu",
-    "gpu_driver",
-    "backends",
-    "os",
-    "python",
-    "gpu_device",
-    "cpu_workers_on_host",
-)  # the last two: cluster rows only (harness.run.cluster)
+TIMING_COLUMNS = TIMES
+VIEW_SET_COLUMNS = tuple(a for a in SCENE_AXES if a not in ("tf", "rot_x", "rot_y", "rot_z"))
+SCENE_COLUMNS = VIEW_SET_COLUMNS + ("dims", "tf") + BUILDER_AXES
+MACHINE_COLUMNS = MACHINE_FIELDS + tuple(f for f in CLUSTER_FIELDS if f != "cluster_worker")  # cluster: gpu, workers
