@@ -16,6 +16,7 @@
 #pragma once
 
 #include "brick_occupancy.h"
+#include "cell_occupancy.h"
 #include "grid.h"
 #include "ray.h"
 #include "transfer_function.h"
@@ -140,7 +141,9 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
 // lie in the same empty brick's alpha-0 region (empty_run). A filter that jumps (BrickOccupancy)
 // counts them as one skip, not as samples; one that visits (VisitEmpty, naive marching) counts
 // each of them as a sample, as testing them one by one would (each would find alpha 0).
-// A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
+// A sample in a non-empty brick is taken, and so are the next ones in that brick without a test;
+// under a filter with a cell map (VisitEmptyCells, cell_occupancy.h) a taken sample whose cell
+// gives only clear samples is counted and not interpolated.
 template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const TFTable& tf_in,
                          float dt, float t_stop, MarchState& st, const Filter& filter_in) {
@@ -194,6 +197,9 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
             }
         }
         ++s.samples;
+        if constexpr (Filter::kCellTest) {
+            if (filter.cells.clear(c)) continue;  // every sample of this cell is clear (cell_occupancy.h)
+        }
         float x = tf.table_x(grid.interpolate(c));
         if (tf.clear_at(x)) continue;  // alpha <= 0: compositing would change nothing
         composite(s.T, sums, tf.colour_at(x));

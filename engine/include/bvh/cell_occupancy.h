@@ -1,0 +1,162 @@
+// cell_occupancy.h — the CPU backend's per-sample test for the naive marcher: which trilinear
+// cells of a uint8 volume may give a sample that the transfer function does not clear.
+//
+// Inside a non-empty brick most samples of a sparse scene are still clear: on the n-body volume
+// under the sparse preset (256^3, 8^3 bricks) 94 % of the samples that naive marching
+// interpolates blend only table entries of alpha 0 (TFTable::clear_at) and are dropped after
+// their interpolation and table lookup. A trilinear blend of eight corner values never exceeds
+// their largest by more than a few float rounding steps, so a cell whose largest corner value M
+// satisfies values_clear(M) gives clear samples only: the marcher counts such a sample, as it
+// did, and skips its interpolation (VTK's fixed-point ray caster makes the same kind of test
+// per 4^3 block of voxels, vtkFixedPointVolumeRayCastHelper.h).
+//
+// The skipped samples are exactly some of those clear_at would drop, so images and counters
+// do not change. The map is a CPU tuning: it is built per naive render (inside its time) only
+// for the cells of the bricks the range-mode classification keeps, with SSE2 over rows of
+// corners, and CUDA marches without it.
+#pragma once
+
+#include <cstring>
+
+#include "brick_occupancy.h"
+#include "grid.h"
+#include "transfer_function.h"
+
+namespace bvh {
+
+// Relative slack on a cell's largest corner value (of |values| + 1) that covers the rounding of
+// the seven lerps of a trilinear blend (each at most a few ulp) with room to spare.
+constexpr float kCellValueMargin = 1.0f / 65536.0f;
+
+// True if every value a trilinear blend of corner values in [vmin, vmax] can give is cleared by
+// the table: its position, clamped, is at most clear_through (TFTable::clear_at).
+BVH_HDI bool values_clear(const TFTable& tf, float vmin, float vmax) {
+    float r = max_of(fabsf(vmin), fabsf(vmax));
+    return tf.clear_through >= 0.0f && tf.position(vmax + (r + 1.0f) * kCellValueMargin) <= tf.clear_through;
+}
+
+// Read-only view of a cell map: bit i % 32 of word (k * ny + j) * row_words + i / 32 is set where
+// interior cell (i, j, k) (0 <= i < nx - 1, likewise j and k) may give a sample that is not clear.
+// Rows are padded to whole words, so one row's bits never share a word with another's.
+struct CellOccupancy {
+    const uint32_t* words = nullptr;  // null: no map, every cell is interpolated
+    int nx = 0, ny = 0, nz = 0;
+    int row_words = 0;
+
+    // Words of the map of an nx x ny x nz volume.
+    static int64_t word_count(int nx, int ny, int nz) {
+        return static_cast<int64_t>((nx + 31) / 32) * ny * static_cast<int64_t>(nz);
+    }
+
+    // True if every sample interpolated in cell c is clear (only interior cells of a map).
+    BVH_HDI_SAMPLE bool clear(const TrilinearCell& c) const {
+        if (!words || static_cast<unsigned>(c.i) >= static_cast<unsigned>(nx - 1) ||
+            static_cast<unsigned>(c.j) >= static_cast<unsigned>(ny - 1) ||
+            static_cast<unsigned>(c.k) >= static_cast<unsigned>(nz - 1))
+            return false;
+        const uint32_t* row = words + (static_cast<int64_t>(c.k) * ny + c.j) * row_words;
+        return !((row[c.i >> 5] >> (c.i & 31)) & 1u);
+    }
+};
+
+// The map pays when the image's rays have at least this many sample positions (pixels times the
+// volume diagonal over the step) per cell the map fills. On the 2-core CPU machine (2026-12-20,
+// naive render, 1 thread, n-body sparse) it sped up 256^3 at 256^2 and 512^2 (ratio 15 and 60)
+// 1.25x and slowed 512^3 at 256^2 (ratio 3.7) 0.92x: filling costs about 5 instructions a cell.
+constexpr double kCellMapMinSamplesPerCell = 8.0;
+
+// Largest corner value of a uint8 volume's cells that values_clear accepts (-1 if none):
+// values_clear(0, m) holds for m <= limit only, as it grows with m.
+inline int uint8_clear_limit(const TFTable& tf) {
+    int limit = -1;
+    while (limit < 255 && values_clear(tf, 0.0f, static_cast<float>(limit + 1))) ++limit;
+    return limit;
+}
+
+// Fills the map's bits for the interior cells of the bricks a brick occupancy keeps, one brick
+// row (by, bz) per work item: the cells c of brick b are those brick_of maps to it,
+// b*B - 1 <= c <= b*B + B - 2 (to the volume's last cell in the last brick), so the cell rows of
+// one brick row are written by its item alone. `words` must be zero on entry; cells of other
+// bricks stay 0, which is exact too: their samples have alpha 0 (rule 5), and naive marching
+// tests their brick before it reaches them.
+struct CellOccupancyOfBricks {
+    VoxelGrid<uint8_t> grid;
+    BrickOccupancy occ;  // the bricks to fill (bnx, bny, bnz, log2_b and words)
+    int limit;           // uint8_clear_limit
+    int row_words;
+    uint32_t* words;
+
+    // Cells [lo, hi] of brick b on an axis of n voxels, clipped to the interior cells.
+    static void cell_span(int b, int B, int bn, int n, int& lo, int& hi) {
+        lo = max_of(b * B - 1, 0);
+        hi = b == bn - 1 ? n - 2 : min_of(b * B + B - 2, n - 2);
+    }
+
+    void operator()(int64_t brick_row) const {
+        int by = static_cast<int>(brick_row % occ.bny), bz = static_cast<int>(brick_row / occ.bny);
+        int j0, j1, k0, k1;
+        int B = 1 << occ.log2_b;
+        cell_span(by, B, occ.bny, grid.ny, j0, j1);
+        cell_span(bz, B, occ.bnz, grid.nz, k0, k1);
+        int64_t row0 = (static_cast<int64_t>(bz) * occ.bny + by) * occ.bnx;
+        for (int bx = 0; bx < occ.bnx; ++bx) {
+            if (!kept(row0 + bx)) continue;
+            int last = bx;  // a run of kept bricks along x: its cells in one span per cell row
+            while (last + 1 < occ.bnx && kept(row0 + last + 1)) ++last;
+            int i0, i1, unused;
+            cell_span(bx, B, occ.bnx, grid.nx, i0, unused);
+            cell_span(last, B, occ.bnx, grid.nx, unused, i1);
+            for (int k = k0; k <= k1; ++k) {
+                for (int j = j0; j <= j1; ++j) fill_row(j, k, i0, i1);
+            }
+            bx = last;
+        }
+    }
+
+    // True if the brick occupancy keeps brick `id`.
+    bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
+
+    // Sets the bits of cells i0..i1 of cell row (j, k) whose largest corner exceeds `limit`.
+    void fill_row(int j, int k, int i0, int i1) const {
+        size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
+        const uint8_t* row = grid.data + static_cast<size_t>(k) * sz + static_cast<size_t>(j) * sy;
+        uint32_t* bits = words + (static_cast<int64_t>(k) * grid.ny + j) * row_words;
+        constexpr int kChunk = 15;  // cells per 16 corners
+        for (int x0 = i0; x0 <= i1; x0 += kChunk) {
+            int count = min_of(kChunk, i1 - x0 + 1);
+            uint32_t open = 0;
+            const uint8_t* p = row + x0;
+#if BVH_HOST_SIMD
+            if (p + sz + sy + 16 <= grid.data + sz * static_cast<size_t>(grid.nz)) {  // 16 bytes inside the array
+                __m128i m = _mm_max_epu8(_mm_max_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)),
+                                                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + sy))),
+                                         _mm_max_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + sz)),
+                                                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + sz + sy))));
+                __m128i cell_max = _mm_max_epu8(m, _mm_srli_si128(m, 1));
+                __m128i over = _mm_subs_epu8(cell_max, _mm_set1_epi8(static_cast<char>(limit)));
+                open = ~static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(over, _mm_setzero_si128())));
+                open &= (1u << count) - 1u;
+            } else
+#endif
+            {
+                for (int x = 0; x < count; ++x) {
+                    int m = 0;
+                    for (size_t off : {size_t{0}, sy, sz, sz + sy})
+                        m = max_of(m, max_of<int>(p[off + x], p[off + x + 1]));
+                    if (m > limit) open |= 1u << x;
+                }
+            }
+            int w = x0 >> 5, sh = x0 & 31;
+            bits[w] |= open << sh;
+            if (sh + count > 32) bits[w + 1] |= open >> (32 - sh);
+        }
+    }
+};
+
+// The naive marcher's filter on the CPU: VisitEmpty's brick test and, per sample, the cell map.
+struct VisitEmptyCells : VisitEmpty {
+    static constexpr bool kCellTest = true;
+    CellOccupancy cells;
+};
+
+}  // namespace bvh

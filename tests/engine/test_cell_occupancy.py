@@ -1,0 +1,66 @@
+"""The CPU backend's cell map for naive marching (engine/include/bvh/cell_occupancy.h): a sample of a
+cell whose largest corner the table certainly clears is counted and not interpolated.
+
+cell_occupancy_check.cpp checks the map's bits against brute force and that every sample a clear
+cell can give is cleared by the table (and that a limit two values too high is caught). The render
+tests compare naive marching, which uses the map on the CPU, with the tree paths, which do not, on
+uint8 volumes built around the threshold (values just below, at and above it, single bright voxels
+on brick corners), at images large enough for the map to be made (at least 8 sample positions per
+filled cell), steps from a quarter voxel to more than a brick, early termination on and off."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import engine
+from engine.scenes import threshold_tf
+from tests.helpers.host_check import build_and_run
+from tests.helpers.images import assert_images_equal
+
+SOURCE = Path(__file__).with_name("cell_occupancy_check.cpp")
+
+
+def test_cell_map_bits_and_exactness(tmp_path):
+    run = build_and_run(SOURCE, tmp_path)
+    out = run.stdout.strip()
+    assert run.returncode == 0 and out.startswith("ok "), out + run.stderr
+    checks, caught = (int(v) for v in out.split()[1:3])
+    assert checks > 1_000_000 and caught > 0
+
+
+def around_threshold(shape, threshold, seed):
+    """uint8 volume: a low background, patches at threshold - 1, threshold and threshold + 1, and
+    single bright voxels on brick corners (brick edge 4)."""
+    rng = np.random.default_rng(seed)
+    arr = rng.integers(0, max(int(threshold) - 8, 1), shape).astype(np.uint8)
+    z, y, x = np.indices(shape)
+    t = int(round(threshold))
+    for offset, (cz, cy, cx) in zip((-1, 0, 1), ((3, 4, 5), (8, 11, 6), (13, 5, 14))):
+        near = (z - cz) ** 2 + (y - cy) ** 2 + (x - cx) ** 2 <= 6
+        arr[near] = np.uint8(min(max(t + offset, 0), 255))
+    for cz, cy, cx in ((3, 4, 7), (8, 7, 3), (shape[0] - 1, 0, shape[2] - 1)):
+        arr[min(cz, shape[0] - 1), min(cy, shape[1] - 1), min(cx, shape[2] - 1)] = 255
+    return arr
+
+
+@pytest.mark.parametrize("threshold", [40.0, 59.5, 60.0, 119.99])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_naive_with_cell_map_equals_tree_paths(threshold, seed):
+    volume = engine.Volume(around_threshold((17, 19, 21), threshold, seed), brick_size=4, backend="cpu")
+    tf = threshold_tf(threshold)
+    tree, _ = engine.build_lbvh(volume, tf)
+    sparse, _ = engine.build_lbvh(volume, tf, leaves="merged", min_fill=0.05)
+    views = {
+        "ortho": engine.OrthoCamera.fit(volume, 96, 80, (30, 40, 10)),
+        "persp": engine.PerspectiveCamera.fit(volume, 88, 96, (-25, 130, 70)),
+        "axis": engine.OrthoCamera.fit(volume, 96, 96, (0, 0, 0)),
+    }
+    for view, cam in views.items():
+        for step, ert in ((0.5, 0.95), (0.25, None), (1.7, None), (10.0, 0.95)):
+            naive, ni = engine.render(volume, tf, cam, step=step, ert=ert, path="naive")
+            for name, accel in (("exact", tree), ("sparse-leaves", sparse)):
+                img, ri = engine.render(volume, tf, cam, accel=accel, step=step, ert=ert, path="bvh")
+                assert_images_equal(img, naive, f"cellmap-{threshold}-{seed}-{view}-{step}-{name}")
