@@ -101,6 +101,7 @@ def render(
     force_bvh: bool = False,
     pixel_stats: bool = False,
     path: str = "auto",
+    cell_map: bool = True,
 ):
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
@@ -112,8 +113,13 @@ def render(
     of about 4096 rays with the tree and renders with naive marching or the tree, whichever
     the engine's cost model predicts faster (engine/include/bvh/path_cost.h); "bvh" always
     traverses the tree (as does `force_bvh`); "naive" ignores it. The image is the same either
-    way. `step` is in voxels; `ert` is the early-termination opacity (None: off).
+    way. `step` is in voxels; `ert` is the early-termination opacity (None: off). `cell_map`
+    (CPU, uint8 volumes): skip the samples of cells the table certainly clears uninterpolated
+    (engine/include/bvh/cell_occupancy.h); False renders without it, for checks and timing
+    comparisons. The image is the same either way.
     """
+    if not isinstance(cell_map, bool):
+        raise TypeError(f"cell_map must be True or False, got {cell_map!r}")
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
     check_tf(tf)
@@ -179,6 +185,7 @@ def render(
             ert,
             bool(pixel_stats),
             grid_core,
+            cell_map,
         )
     if out.queue_overflows:
         raise RuntimeError(

@@ -70,7 +70,7 @@ void bind_render(nb::module_& m) {
         "render",
         [](VolumeCore& v, TableArray table, float lo, float hi, nb::dict cam_d, const TreeCore* tree,
            std::optional<I64> seq_offsets, std::optional<I32> seq_bricks, int path, float step, float ert,
-           bool pixel_stats, const GridCore* grid) {
+           bool pixel_stats, const GridCore* grid, bool cell_map) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             CameraParams cam = camera_from(cam_d);
             RenderParams p;
@@ -78,6 +78,7 @@ void bind_render(nb::module_& m) {
             p.step = step;
             p.ert = ert;
             p.pixel_stats = pixel_stats;
+            p.cell_map = cell_map;
             p.interrupted = [](void*) -> bool {
                 nb::gil_scoped_acquire acquire;
                 return PyErr_CheckSignals() != 0;  // sets the Python error (e.g. KeyboardInterrupt)
@@ -99,7 +100,7 @@ void bind_render(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
         nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
-        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(),
+        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(), nb::arg("cell_map") = true,
         "Render one image; returns image, time and traversal statistics.");
     m.def(
         "ray_setup",

@@ -17,6 +17,7 @@
 #include <string>
 #include <type_traits>
 
+#include "bvh/cell_occupancy.h"
 #include "bvh/core_impl.h"
 #include "bvh/grid_dda.h"
 #include "bvh/path_cost.h"
@@ -44,8 +45,7 @@ struct PixelTracer {
     BrickOccupancy naive_occ;  // the volume's range-mode occupancy for this TF (naive marching)
     const int64_t* seq_offsets;
     const int32_t* seq_bricks;
-    const uint8_t* cells;       // RenderPath::grid (grid_dda.h)
-    CellOccupancy naive_cells;  // CPU: the naive marcher's cell map for this TF (cell_occupancy.h)
+    const uint8_t* cells;  // RenderPath::grid (grid_dda.h)
 
     // Marches the ray of pixel `pix`; r, st and cnt receive its segment, state and counts.
     BVH_HD void trace(int64_t pix, RaySegment& r, MarchState& st, TraversalCounts& cnt) const {
@@ -54,11 +54,7 @@ struct PixelTracer {
         cnt = {0, 0, 0};
         if (r.K == 0) return;
         if constexpr (Path == RenderPath::naive) {
-#if defined(__CUDACC__)
             march_range(r, 0, r.K, grid, tf, dt, t_stop, st, VisitEmpty{naive_occ});
-#else
-            march_range(r, 0, r.K, grid, tf, dt, t_stop, st, VisitEmptyCells{VisitEmpty{naive_occ}, naive_cells});
-#endif
         } else if constexpr (Path == RenderPath::bvh && Width == 2) {
             traverse_bvh(nodes, n_nodes, occ, r, grid, tf, dt, t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh) {
@@ -342,27 +338,29 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                          OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(naive_words)});
         naive_occ.words = raw(naive_words);
     };
-    // CPU only: the cell map of the naive marcher's per-sample test (cell_occupancy.h), for a uint8
-    // volume under a table that clears its low values, made after the brick test (part of the time).
-    thrust::device_vector<uint32_t> naive_cell_words;
-    CellOccupancy naive_cells;
-    auto map_cells_for_naive = [&](auto type_tag) {
+    // CPU only: the cell map of the samples' per-cell test (cell_occupancy.h), for a uint8 volume
+    // under a table that clears its low values, filled for the bricks the range-mode classification
+    // keeps (part of the render's time); every path samples through it.
+    thrust::device_vector<uint32_t> cell_words;
+    CellMap cell_map;
+    auto map_cells = [&](auto type_tag) {
 #if !defined(__CUDACC__)
         if constexpr (std::is_same<decltype(type_tag), uint8_t>::value) {
             int limit = uint8_clear_limit(tf.view);
-            if (limit < 0) return;
-            int64_t kept = 0;  // bricks the brick test keeps, whose cells the map fills
+            if (!params.cell_map || limit < 0) return;
+            if (!naive_occ.words) classify_for_naive();
+            int64_t kept = 0;  // bricks the classification keeps, whose cells the map fills
             for (uint32_t w : naive_words) kept += popc32(w);
             double cells = static_cast<double>(kept) * s.grid.B * s.grid.B * s.grid.B;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
             if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerCell * cells) return;
             int row_words = (s.nx + 31) / 32;
-            naive_cell_words.assign(static_cast<size_t>(CellOccupancy::word_count(s.nx, s.ny, s.nz)), 0u);
+            cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
             thrust::for_each(
                 policies.async_policy(), thrust::counting_iterator<int64_t>(0),
                 thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
-                CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(naive_cell_words)});
-            naive_cells = {raw(naive_cell_words), s.nx, s.ny, s.nz, row_words};
+                CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(cell_words)});
+            cell_map = {raw(cell_words), s.nx, s.ny, s.nz, row_words};
         }
 #else
         (void)type_tag;
@@ -374,7 +372,9 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         using T = decltype(type_tag);
         constexpr RenderPath P = decltype(path_tag)::value;
         constexpr int W = decltype(width_tag)::value;
-        return PixelTracer<T, P, W>{s.voxel_grid<T>(),
+        VoxelGrid<T> grid = s.voxel_grid<T>();
+        grid.cell_map = cell_map;
+        return PixelTracer<T, P, W>{grid,
                                     tf.view,
                                     cam,
                                     s.frame,
@@ -388,8 +388,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                                     naive_occ,
                                     raw(seq_offsets),
                                     raw(seq_bricks),
-                                    params.grid ? raw(params.grid->impl->cells) : nullptr,
-                                    naive_cells};
+                                    params.grid ? raw(params.grid->impl->cells) : nullptr};
     };
     // Renders every pixel with `tr`.
     auto draw = [&](auto tr) {
@@ -441,10 +440,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     timer.start();
     s.with_voxel_type([&](auto tag) {
         using W2 = std::integral_constant<int, 2>;
+        map_cells(tag);
         switch (params.path) {
             case RenderPath::naive:
-                classify_for_naive();
-                map_cells_for_naive(tag);
+                if (!naive_occ.words) classify_for_naive();
                 draw(tracer(tag, NaiveTag{}, W2{}));
                 break;
             case RenderPath::bvh:
@@ -485,8 +484,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                         draw(bvh_tracer);
                     } else {
                         out.path = RenderPath::naive;
-                        classify_for_naive();
-                        map_cells_for_naive(tag);
+                        if (!naive_occ.words) classify_for_naive();
                         draw(tracer(tag, NaiveTag{}, W2{}));
                     }
                 });

@@ -95,12 +95,12 @@ int main() {
             BrickOccupancy occ{words.data(), bg.bnx, bg.bny, bg.bnz, log2_pow2(cs.B)};
             // 1. The fill against brute force.
             int row_words = (cs.nx + 31) / 32;
-            std::vector<uint32_t> map(static_cast<size_t>(CellOccupancy::word_count(cs.nx, cs.ny, cs.nz)), 0u);
+            std::vector<uint32_t> map(static_cast<size_t>(cell_map_words(cs.nx, cs.ny, cs.nz)), 0u);
             if (limit >= 0) {
                 CellOccupancyOfBricks fill{grid, occ, limit, row_words, map.data()};
                 for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) fill(row);
             }
-            CellOccupancy cells{map.data(), cs.nx, cs.ny, cs.nz, row_words};
+            CellMap cells{map.data(), cs.nx, cs.ny, cs.nz, row_words};
             for (int k = 0; k + 1 < cs.nz; ++k)
                 for (int jj = 0; jj + 1 < cs.ny; ++jj)
                     for (int i = 0; i + 1 < cs.nx; ++i) {

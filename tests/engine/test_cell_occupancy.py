@@ -3,7 +3,7 @@ cell whose largest corner the table certainly clears is counted and not interpol
 
 cell_occupancy_check.cpp checks the map's bits against brute force and that every sample a clear
 cell can give is cleared by the table (and that a limit two values too high is caught). The render
-tests compare naive marching, which uses the map on the CPU, with the tree paths, which do not, on
+tests compare naive marching and tree traversal with and without the map (`cell_map=False`) on
 uint8 volumes built around the threshold (values just below, at and above it, single bright voxels
 on brick corners), at images large enough for the map to be made (at least 8 sample positions per
 filled cell), steps from a quarter voxel to more than a brick, early termination on and off."""
@@ -60,7 +60,18 @@ def test_naive_with_cell_map_equals_tree_paths(threshold, seed):
     }
     for view, cam in views.items():
         for step, ert in ((0.5, 0.95), (0.25, None), (1.7, None), (10.0, 0.95)):
+            ref, ri = engine.render(volume, tf, cam, step=step, ert=ert, path="naive", cell_map=False)
             naive, ni = engine.render(volume, tf, cam, step=step, ert=ert, path="naive")
+            assert_images_equal(naive, ref, f"cellmap-{threshold}-{seed}-{view}-{step}-naive")
+            assert ni.samples == ri.samples
             for name, accel in (("exact", tree), ("sparse-leaves", sparse)):
-                img, ri = engine.render(volume, tf, cam, accel=accel, step=step, ert=ert, path="bvh")
-                assert_images_equal(img, naive, f"cellmap-{threshold}-{seed}-{view}-{step}-{name}")
+                for use in (True, False):
+                    img, bi = engine.render(volume, tf, cam, accel=accel, step=step, ert=ert, path="bvh", cell_map=use)
+                    assert_images_equal(img, ref, f"cellmap-{threshold}-{seed}-{view}-{step}-{name}-{use}")
+
+
+def test_cell_map_argument_is_checked():
+    volume = engine.Volume(np.zeros((4, 4, 4), np.uint8), backend="cpu")
+    cam = engine.OrthoCamera.fit(volume, 8, 8)
+    with pytest.raises(TypeError, match="cell_map"):
+        engine.render(volume, threshold_tf(60), cam, cell_map="yes")

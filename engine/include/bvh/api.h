@@ -151,6 +151,7 @@ struct RenderParams {
     float step = 0.5f;  // sample spacing in voxels
     float ert = 2.0f;   // early termination threshold (> 1: off)
     bool pixel_stats = false;
+    bool cell_map = true;  // cpu: skip clear cells' samples uninterpolated (cell_occupancy.h); same image
     // Polled between bands of pixels on the cpu backend; returning true stops the render
     // (RenderOutput::interrupted). The bindings pass one that checks for Python signals.
     bool (*interrupted)(void* ctx) = nullptr;

@@ -26,9 +26,8 @@ BVH_HDI int64_t occupancy_words(int64_t bricks) { return (bricks + 31) / 32; }
 // Read-only view of a tree's brick occupancy bitmap (bit id % 32 of word id / 32 for brick id,
 // x fastest); `words` null means the tree has none (every leaf box is exact).
 struct BrickOccupancy {
-    static constexpr bool kFilters = true;    // march_range tests bricks
-    static constexpr bool kJumps = true;      // and jumps over the samples of an empty one
-    static constexpr bool kCellTest = false;  // no per-sample cell test (cell_occupancy.h)
+    static constexpr bool kFilters = true;  // march_range tests bricks
+    static constexpr bool kJumps = true;    // and jumps over the samples of an empty one
     const uint32_t* words;
     int bnx, bny, bnz;  // bricks per axis
     int log2_b;         // log2 of the brick edge (a power of two)
@@ -118,7 +117,6 @@ struct VisitEmpty : BrickOccupancy {
 struct KeepAll {
     static constexpr bool kFilters = false;
     static constexpr bool kJumps = false;
-    static constexpr bool kCellTest = false;
 };
 
 // Word w of the occupancy bitmap of a volume's range-mode classification: bit b set where

@@ -1,18 +1,18 @@
-// cell_occupancy.h — the CPU backend's per-sample test for the naive marcher: which trilinear
-// cells of a uint8 volume may give a sample that the transfer function does not clear.
+// cell_occupancy.h — the CPU backend's cell map (CellMap, grid.h): which trilinear cells of a
+// uint8 volume may give a sample that the render's transfer function does not clear.
 //
 // Inside a non-empty brick most samples of a sparse scene are still clear: on the n-body volume
 // under the sparse preset (256^3, 8^3 bricks) 94 % of the samples that naive marching
 // interpolates blend only table entries of alpha 0 (TFTable::clear_at) and are dropped after
 // their interpolation and table lookup. A trilinear blend of eight corner values never exceeds
 // their largest by more than a few float rounding steps, so a cell whose largest corner value M
-// satisfies values_clear(M) gives clear samples only: the marcher counts such a sample, as it
+// satisfies values_clear(M) gives clear samples only: march_range counts such a sample, as it
 // did, and skips its interpolation (VTK's fixed-point ray caster makes the same kind of test
 // per 4^3 block of voxels, vtkFixedPointVolumeRayCastHelper.h).
 //
 // The skipped samples are exactly some of those clear_at would drop, so images and counters
-// do not change. The map is a CPU tuning: it is built per naive render (inside its time) only
-// for the cells of the bricks the range-mode classification keeps, with SSE2 over rows of
+// do not change. The map is a CPU tuning for every path: it is built per render (inside its time)
+// only for the cells of the bricks the range-mode classification keeps, with SSE2 over rows of
 // corners, and CUDA marches without it.
 #pragma once
 
@@ -35,29 +35,10 @@ BVH_HDI bool values_clear(const TFTable& tf, float vmin, float vmax) {
     return tf.clear_through >= 0.0f && tf.position(vmax + (r + 1.0f) * kCellValueMargin) <= tf.clear_through;
 }
 
-// Read-only view of a cell map: bit i % 32 of word (k * ny + j) * row_words + i / 32 is set where
-// interior cell (i, j, k) (0 <= i < nx - 1, likewise j and k) may give a sample that is not clear.
-// Rows are padded to whole words, so one row's bits never share a word with another's.
-struct CellOccupancy {
-    const uint32_t* words = nullptr;  // null: no map, every cell is interpolated
-    int nx = 0, ny = 0, nz = 0;
-    int row_words = 0;
-
-    // Words of the map of an nx x ny x nz volume.
-    static int64_t word_count(int nx, int ny, int nz) {
-        return static_cast<int64_t>((nx + 31) / 32) * ny * static_cast<int64_t>(nz);
-    }
-
-    // True if every sample interpolated in cell c is clear (only interior cells of a map).
-    BVH_HDI_SAMPLE bool clear(const TrilinearCell& c) const {
-        if (!words || static_cast<unsigned>(c.i) >= static_cast<unsigned>(nx - 1) ||
-            static_cast<unsigned>(c.j) >= static_cast<unsigned>(ny - 1) ||
-            static_cast<unsigned>(c.k) >= static_cast<unsigned>(nz - 1))
-            return false;
-        const uint32_t* row = words + (static_cast<int64_t>(c.k) * ny + c.j) * row_words;
-        return !((row[c.i >> 5] >> (c.i & 31)) & 1u);
-    }
-};
+// Words of the cell map (CellMap, grid.h) of an nx x ny x nz volume.
+inline int64_t cell_map_words(int nx, int ny, int nz) {
+    return static_cast<int64_t>((nx + 31) / 32) * ny * static_cast<int64_t>(nz);
+}
 
 // The map pays when the image's rays have at least this many sample positions (pixels times the
 // volume diagonal over the step) per cell the map fills. On the 2-core CPU machine (2026-12-20,
@@ -77,8 +58,8 @@ inline int uint8_clear_limit(const TFTable& tf) {
 // row (by, bz) per work item: the cells c of brick b are those brick_of maps to it,
 // b*B - 1 <= c <= b*B + B - 2 (to the volume's last cell in the last brick), so the cell rows of
 // one brick row are written by its item alone. `words` must be zero on entry; cells of other
-// bricks stay 0, which is exact too: their samples have alpha 0 (rule 5), and naive marching
-// tests their brick before it reaches them.
+// bricks stay 0, which is exact too: a sample whose cell maps to a brick the range-mode
+// classification leaves clear has alpha 0 (rule 5).
 struct CellOccupancyOfBricks {
     VoxelGrid<uint8_t> grid;
     BrickOccupancy occ;  // the bricks to fill (bnx, bny, bnz, log2_b and words)
@@ -151,12 +132,6 @@ struct CellOccupancyOfBricks {
             if (sh + count > 32) bits[w + 1] |= open >> (32 - sh);
         }
     }
-};
-
-// The naive marcher's filter on the CPU: VisitEmpty's brick test and, per sample, the cell map.
-struct VisitEmptyCells : VisitEmpty {
-    static constexpr bool kCellTest = true;
-    CellOccupancy cells;
 };
 
 }  // namespace bvh

@@ -37,11 +37,33 @@ struct CellCorners {
     }
 };
 
-// Read-only view of a (nz, ny, nx) voxel array, x fastest.
+// Read-only view of a cell map (cell_occupancy.h fills it): bit i % 32 of word
+// (k * ny + j) * row_words + i / 32 is set where interior cell (i, j, k) (0 <= i < nx - 1, likewise
+// j and k) may give a sample that the render's table does not clear. Rows are padded to whole
+// words, so one row's bits never share a word with another's.
+struct CellMap {
+    const uint32_t* words = nullptr;  // null: no map, every cell is interpolated
+    int nx = 0, ny = 0, nz = 0;
+    int row_words = 0;
+
+    // True if every sample interpolated in cell c is clear (only interior cells of a map).
+    BVH_HDI_SAMPLE bool clear(const TrilinearCell& c) const {
+        if (!words || static_cast<unsigned>(c.i) >= static_cast<unsigned>(nx - 1) ||
+            static_cast<unsigned>(c.j) >= static_cast<unsigned>(ny - 1) ||
+            static_cast<unsigned>(c.k) >= static_cast<unsigned>(nz - 1))
+            return false;
+        const uint32_t* row = words + (static_cast<int64_t>(c.k) * ny + c.j) * row_words;
+        return !((row[c.i >> 5] >> (c.i & 31)) & 1u);
+    }
+};
+
+// Read-only view of a (nz, ny, nx) voxel array, x fastest, and on the CPU the cell map of the
+// render's table (cell_occupancy.h; empty elsewhere).
 template <class T>
 struct VoxelGrid {
     const T* data;
     int nx, ny, nz;
+    CellMap cell_map = {};
 
     BVH_HDI_SAMPLE float at(int i, int j, int k) const {
         return static_cast<float>(data[(static_cast<size_t>(k) * ny + j) * nx + i]);

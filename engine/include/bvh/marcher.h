@@ -16,7 +16,6 @@
 #pragma once
 
 #include "brick_occupancy.h"
-#include "cell_occupancy.h"
 #include "grid.h"
 #include "ray.h"
 #include "transfer_function.h"
@@ -142,8 +141,8 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
 // counts them as one skip, not as samples; one that visits (VisitEmpty, naive marching) counts
 // each of them as a sample, as testing them one by one would (each would find alpha 0).
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test;
-// under a filter with a cell map (VisitEmptyCells, cell_occupancy.h) a taken sample whose cell
-// gives only clear samples is counted and not interpolated.
+// on the CPU a taken sample whose cell gives only clear samples (the grid's cell map,
+// cell_occupancy.h) is counted and not interpolated.
 template <class T, class Filter>
 BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const TFTable& tf_in,
                          float dt, float t_stop, MarchState& st, const Filter& filter_in) {
@@ -197,9 +196,9 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
             }
         }
         ++s.samples;
-        if constexpr (Filter::kCellTest) {
-            if (filter.cells.clear(c)) continue;  // every sample of this cell is clear (cell_occupancy.h)
-        }
+#if !defined(__CUDA_ARCH__)
+        if (grid.cell_map.clear(c)) continue;  // CPU: every sample of this cell is clear (cell_occupancy.h)
+#endif
         float x = tf.table_x(grid.interpolate(c));
         if (tf.clear_at(x)) continue;  // alpha <= 0: compositing would change nothing
         composite(s.T, sums, tf.colour_at(x));
