@@ -53,6 +53,8 @@ class RenderInfo:
     probe_counts: dict | None = None
     # jumps over empty bricks inside leaves that hold some (their samples are not taken)
     skips: int = 0
+    # CPU: the samples went through a cell map (clear cells' samples counted, not interpolated)
+    cell_map: bool = False
 
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
@@ -210,6 +212,7 @@ def render(
         cost_naive=float(out.cost_naive),
         cost_bvh=float(out.cost_bvh),
         probe_ms=float(out.probe_ms),
+        cell_map=bool(out.cell_map),
         probe_counts=out.probe_counts if choice == "auto" else None,
     )
     return out.image, info

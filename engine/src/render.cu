@@ -348,12 +348,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         if constexpr (std::is_same<decltype(type_tag), uint8_t>::value) {
             int limit = uint8_clear_limit(tf.view);
             if (!params.cell_map || limit < 0) return;
-            if (!naive_occ.words) classify_for_naive();
-            int64_t kept = 0;  // bricks the classification keeps, whose cells the map fills
-            for (uint32_t w : naive_words) kept += popc32(w);
-            double cells = static_cast<double>(kept) * s.grid.B * s.grid.B * s.grid.B;
+            double voxels = double(s.nx) * s.ny * s.nz;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
-            if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerCell * cells) return;
+            if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerVoxel * voxels) return;
+            if (!naive_occ.words) classify_for_naive();
             int row_words = (s.nx + 31) / 32;
             cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
             thrust::for_each(
@@ -361,6 +359,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                 thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
                 CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(cell_words)});
             cell_map = {raw(cell_words), s.nx, s.ny, s.nz, row_words};
+            out.cell_map = true;
         }
 #else
         (void)type_tag;

@@ -63,10 +63,11 @@ def test_naive_with_cell_map_equals_tree_paths(threshold, seed):
             ref, ri = engine.render(volume, tf, cam, step=step, ert=ert, path="naive", cell_map=False)
             naive, ni = engine.render(volume, tf, cam, step=step, ert=ert, path="naive")
             assert_images_equal(naive, ref, f"cellmap-{threshold}-{seed}-{view}-{step}-naive")
-            assert ni.samples == ri.samples
+            assert ni.samples == ri.samples and ni.cell_map and not ri.cell_map
             for name, accel in (("exact", tree), ("sparse-leaves", sparse)):
                 for use in (True, False):
                     img, bi = engine.render(volume, tf, cam, accel=accel, step=step, ert=ert, path="bvh", cell_map=use)
+                    assert bi.cell_map == use
                     assert_images_equal(img, ref, f"cellmap-{threshold}-{seed}-{view}-{step}-{name}-{use}")
 
 
@@ -75,3 +76,15 @@ def test_cell_map_argument_is_checked():
     cam = engine.OrthoCamera.fit(volume, 8, 8)
     with pytest.raises(TypeError, match="cell_map"):
         engine.render(volume, threshold_tf(60), cam, cell_map="yes")
+
+
+def test_cell_map_is_left_out_where_it_cannot_pay():
+    """No map for a table without clear values, nor for an image with few sample positions per voxel."""
+    volume = engine.Volume(around_threshold((17, 19, 21), 60.0, 0), brick_size=4, backend="cpu")
+    big = engine.OrthoCamera.fit(volume, 96, 96)
+    _, info = engine.render(volume, engine.scenes.dense_tf(), big, path="naive")
+    assert not info.cell_map
+    _, info = engine.render(volume, threshold_tf(60.0), engine.OrthoCamera.fit(volume, 4, 4), path="naive")
+    assert not info.cell_map
+    _, info = engine.render(volume, threshold_tf(60.0), big, path="naive")
+    assert info.cell_map

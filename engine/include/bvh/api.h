@@ -187,6 +187,7 @@ struct RenderOutput {
     int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
     bool interrupted = false;  // stopped early by RenderParams::interrupted (image incomplete)
+    bool cell_map = false;     // cpu: the samples went through a cell map (cell_occupancy.h)
 };
 
 // Voxel-space ray segments of every pixel.

@@ -41,10 +41,13 @@ inline int64_t cell_map_words(int nx, int ny, int nz) {
 }
 
 // The map pays when the image's rays have at least this many sample positions (pixels times the
-// volume diagonal over the step) per cell the map fills. On the 2-core CPU machine (2026-12-20,
-// naive render, 1 thread, n-body sparse) it sped up 256^3 at 256^2 and 512^2 (ratio 15 and 60)
-// 1.25x and slowed 512^3 at 256^2 (ratio 3.7) 0.92x: filling costs about 5 instructions a cell.
-constexpr double kCellMapMinSamplesPerCell = 8.0;
+// volume diagonal over the step) per voxel: the samples that land in the filled bricks and the
+// cells filled both grow with the bricks kept, filling costs about 5 instructions a cell and a
+// skipped sample saves about 60. On the 2-core CPU machine (2026-12-20, 1 thread, sparse preset)
+// the map sped up n-body 256^3 at 256^2 (3.5 positions per voxel) 1.25x naive and 1.22x BVH and
+// the aneurism-like BVH render 1.11x, and cost the aneurism-like render at 128^2 (0.87) 11 % of
+// its instructions and n-body 512^3 at 256^2 (0.87) 0.92-1.12x.
+constexpr double kCellMapMinSamplesPerVoxel = 2.0;
 
 // Largest corner value of a uint8 volume's cells that values_clear accepts (-1 if none):
 // values_clear(0, m) holds for m <= limit only, as it grows with m.
