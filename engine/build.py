@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from . import _backend
 from .scene_key import SceneKey
 from .tree import BrickSet, Tree
-from .vocabulary import LEAF_SHAPES, REFIT_MODES
+from .vocabulary import LEAF_SHAPES, MAX_PLOC_RADIUS, REFIT_MODES
 from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 
@@ -193,8 +196,10 @@ def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
     check_tf(tf)
     code = check_mode(mode)
-    if isinstance(radius, bool) or int(radius) != radius or int(radius) < 1:
-        raise ValueError(f"radius must be a positive integer, got {radius!r}")
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)):
+        raise ValueError(f"radius must be an integer in [1, {MAX_PLOC_RADIUS}], got {radius!r}")
+    if not (math.isfinite(radius) and int(radius) == radius and 1 <= radius <= MAX_PLOC_RADIUS):
+        raise ValueError(f"radius must be an integer in [1, {MAX_PLOC_RADIUS}], got {radius!r}")
     with volume.lock:
         out = _backend.core(volume.backend).build_ploc(
             volume._core, tf.table, tf.domain[0], tf.domain[1], code, int(radius)

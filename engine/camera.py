@@ -9,12 +9,7 @@ import numpy as np
 
 from .vocabulary import CAMERA_ORTHOGRAPHIC as ORTHOGRAPHIC
 from .vocabulary import CAMERA_PERSPECTIVE as PERSPECTIVE
-from .vocabulary import MAX_IMAGE_SIDE
-
-MAX_IMAGE_PIXELS = 1 << 28  # pixels per image (a 4 GiB float32 RGBA image)
-# Camera positions and image extents must stay within this many volume diagonals of the volume
-# centre, so that ray parameters keep sub-voxel precision in double and finite float32 lengths.
-MAX_DIAGONALS = 1e6
+from .vocabulary import MAX_CAMERA_DIAGONALS, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE
 
 
 def rotation_matrix(rotation) -> np.ndarray:
@@ -38,12 +33,48 @@ def _vec3(value, name) -> np.ndarray:
     return vec
 
 
+def _direction(value, name) -> np.ndarray:
+    """The unit vector along a non-zero finite 3-vector, scaled by its largest component first
+    (so that 1e-300 or 1e300 components neither underflow nor overflow the norm)."""
+    vec = _vec3(value, name)
+    largest = float(np.max(np.abs(vec)))
+    if largest == 0:
+        raise ValueError(f"camera {name} must be non-zero, got {value!r}")
+    vec = vec / largest
+    return vec / np.linalg.norm(vec)
+
+
+def _positive(value, name) -> float:
+    """A positive finite number as float, or a ValueError naming the camera field."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera {name} must be a positive finite number, got {value!r}") from None
+    if not (math.isfinite(number) and number > 0):
+        raise ValueError(f"camera {name} must be a positive finite number, got {value!r}")
+    return number
+
+
+class _Checked:
+    """A camera attribute whose every assignment passes through `check(value, name)`, so that a
+    camera changed after it was made holds checked values too (ValueError naming the attribute)."""
+
+    def __init__(self, check):
+        self.check = check
+
+    def __set_name__(self, owner, name):
+        self.name, self.slot = name, "_" + name
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else getattr(obj, self.slot)
+
+    def __set__(self, obj, value):
+        setattr(obj, self.slot, self.check(value, self.name))
+
+
 def _basis(forward, up):
-    f = _vec3(forward, "forward direction")
-    if np.linalg.norm(f) == 0:
-        raise ValueError(f"camera forward direction must be non-zero, got {forward!r}")
-    f = f / np.linalg.norm(f)
-    u = _vec3(up, "up vector")
+    f = _direction(forward, "forward direction")
+    u = _direction(up, "up vector")
     r = np.cross(f, u)
     if np.linalg.norm(r) < 1e-12:
         raise ValueError("camera up vector must not be parallel to the forward direction")
@@ -69,7 +100,7 @@ def check_params(params: dict, volume) -> dict:
     Checks what the binding would otherwise trust: kind, image size (int32-safe, bounded),
     3-component finite vectors, a unit forward/right/up basis, a positive finite pixel size
     (orthographic) or tan(fovy/2) (perspective), and an eye and image extent within
-    MAX_DIAGONALS volume diagonals of the volume centre. Raises ValueError naming the field.
+    MAX_CAMERA_DIAGONALS volume diagonals of the volume centre. Raises ValueError naming the field.
     """
     if params.get("kind") not in (ORTHOGRAPHIC, PERSPECTIVE):
         raise ValueError(
@@ -82,26 +113,21 @@ def check_params(params: dict, volume) -> dict:
             raise ValueError(f"camera {name} must be a unit vector, got {params[name]!r}")
     lo, hi = volume.world_bounds()
     diag = float(np.linalg.norm(hi - lo))
-    limit = MAX_DIAGONALS * diag
+    limit = MAX_CAMERA_DIAGONALS * diag
     if np.linalg.norm(vecs["eye"] - (lo + hi) / 2) > limit:
         raise ValueError(
-            f"camera eye {params['eye']!r} is more than {MAX_DIAGONALS:g} volume diagonals from the volume"
+            f"camera eye {params['eye']!r} is more than {MAX_CAMERA_DIAGONALS:g} volume diagonals from the volume"
         )
     field, value = (
         ("pixel_size", params.get("pixel_size"))
         if params["kind"] == ORTHOGRAPHIC
         else ("tan_half_fovy", params.get("tan_half_fovy"))
     )
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"camera {field} must be a positive finite number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"camera {field} must be a positive finite number, got {value!r}")
+    value = _positive(value, field)
     if params["kind"] == ORTHOGRAPHIC and value * max(params["width"], params["height"]) > limit:
         raise ValueError(
             f"camera image extent {value * max(params['width'], params['height']):g} exceeds "
-            f"{MAX_DIAGONALS:g} volume diagonals"
+            f"{MAX_CAMERA_DIAGONALS:g} volume diagonals"
         )
     return params
 
@@ -118,13 +144,14 @@ def _view(volume, rotation):
 class OrthoCamera:
     """Parallel rays: pixel (i, j) starts at eye + right*(i+0.5-W/2)*pixel_size + up*(H/2-j-0.5)*pixel_size."""
 
+    eye, forward, right, up = _Checked(_vec3), _Checked(_vec3), _Checked(_vec3), _Checked(_vec3)
+    pixel_size = _Checked(_positive)
+
     def __init__(self, eye, forward, up, width, height, pixel_size):
         self.width, self.height = _check_size(width, height)
-        if not (pixel_size > 0 and math.isfinite(pixel_size)):
-            raise ValueError(f"pixel_size must be positive and finite, got {pixel_size!r}")
-        self.eye = _vec3(eye, "eye")
+        self.pixel_size = pixel_size
+        self.eye = eye
         self.forward, self.right, self.up = _basis(forward, up)
-        self.pixel_size = float(pixel_size)
 
     @classmethod
     def fit(cls, volume, width, height, rotation=(0.0, 0.0, 0.0)):
@@ -154,11 +181,13 @@ class OrthoCamera:
 class PerspectiveCamera:
     """Pinhole camera at `eye` looking along `forward` with vertical field of view `fovy` degrees."""
 
+    eye, forward, right, up = _Checked(_vec3), _Checked(_vec3), _Checked(_vec3), _Checked(_vec3)
+
     def __init__(self, eye, forward, up, width, height, fovy=40.0):
         self.width, self.height = _check_size(width, height)
         if not 0 < fovy < 180:
             raise ValueError(f"fovy must be in (0, 180) degrees, got {fovy!r}")
-        self.eye = _vec3(eye, "eye")
+        self.eye = eye
         self.forward, self.right, self.up = _basis(forward, up)
         self.fovy = float(fovy)
 

@@ -13,7 +13,7 @@ from .grid import MacrocellGrid
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-from .vocabulary import RenderPath
+from .vocabulary import MAX_IMAGE_SAMPLES, MAX_SAMPLES_PER_RAY, RenderPath
 
 PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
     int(RenderPath.naive),
@@ -24,7 +24,6 @@ PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
     int(RenderPath.grid),
 )
 PATH_CHOICES = ("auto", "bvh", "naive")
-MAX_SAMPLES_PER_RAY = 2**31 - 1
 
 
 @dataclass
@@ -70,10 +69,23 @@ def _check_step(volume, step):
     step = float(step)
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got {step!r}")
-    diag = math.sqrt(sum(d * d for d in volume.dims))
-    if diag / step >= MAX_SAMPLES_PER_RAY:
+    if _ray_samples(volume, step) > MAX_SAMPLES_PER_RAY:
         raise ValueError(f"step {step} gives more than 2^31 samples on a ray through {volume.dims}")
     return step
+
+
+def _ray_samples(volume, step) -> float:
+    """Samples on a ray along the volume box's diagonal at `step` voxels."""
+    return math.sqrt(sum(d * d for d in volume.dims)) / step
+
+
+def _check_image_work(volume, cam, step):
+    samples = cam["width"] * cam["height"] * _ray_samples(volume, step)
+    if samples > MAX_IMAGE_SAMPLES:
+        raise ValueError(
+            f"a {cam['width']}x{cam['height']} image at step {step} through {volume.dims} would take {samples:.3g} "
+            f"samples, more than the limit of 2^40 ({MAX_IMAGE_SAMPLES:.3g}); use a larger step or a smaller image"
+        )
 
 
 def _check_ert(ert):
@@ -120,6 +132,7 @@ def render(
     step = _check_step(volume, step)
     ert = _check_ert(ert)
     cam = _check_camera(camera, volume)
+    _check_image_work(volume, cam, step)
     if path not in PATH_CHOICES:
         raise ValueError(f"path must be one of {PATH_CHOICES}, got {path!r}")
     if force_bvh:

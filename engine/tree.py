@@ -105,10 +105,10 @@ def wide_dtype(width: int) -> np.dtype:
     return dt
 
 
-@dataclass
+@dataclass(frozen=True)
 class WideTree:
     """The wide nodes of a tree of width 4 or 8: records (structured, `wide_dtype`) and the
-    prim range (first, count) of every leaf slot, shape (nodes, width, 2)."""
+    prim range (first, count) of every leaf slot, shape (nodes, width, 2); both read-only."""
 
     width: int
     records: np.ndarray
@@ -237,7 +237,10 @@ class Tree:
         if self._wide is None:
             raw, leaves = self._core.wide_to_host()
             records = np.ascontiguousarray(raw).view(wide_dtype(self.width)).reshape(-1)
-            self._wide = WideTree(self.width, records, np.asarray(leaves))
+            leaves = np.asarray(leaves)
+            for array in (raw, records, leaves):
+                array.setflags(write=False)
+            self._wide = WideTree(self.width, records, leaves)
         return self._wide
 
     @property

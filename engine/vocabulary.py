@@ -32,3 +32,13 @@ TREE_WIDTHS = tuple(_core.TREE_WIDTHS)
 TRAVERSAL_STACK_SIZE = int(_core.TRAVERSAL_STACK_SIZE)  # deepest tree the traversal stack takes
 ANCHOR_SAMPLES = int(_core.ANCHOR_SAMPLES)  # samples between double-precision position anchors
 MAX_GRID_RADIUS = int(_core.MAX_GRID_RADIUS)  # largest distance-field radius of a cell grid
+MAX_IMAGE_PIXELS = int(_core.MAX_IMAGE_PIXELS)  # pixels per image (a 4 GiB float32 RGBA image)
+MAX_VOLUME_SIDE = int(_core.MAX_VOLUME_SIDE)  # voxels per volume axis
+SPACING_RANGE = tuple(_core.SPACING_RANGE)  # (least, largest) voxel spacing
+MAX_ABS_ORIGIN = float(_core.MAX_ABS_ORIGIN)  # largest |origin| component
+MIN_SPACING_PER_ORIGIN = float(_core.MIN_SPACING_PER_ORIGIN)  # spacing >= |origin| times this, per axis
+MAX_SAMPLES_PER_RAY = int(_core.MAX_SAMPLES_PER_RAY)  # samples on a ray through the volume box
+MAX_IMAGE_SAMPLES = int(_core.MAX_IMAGE_SAMPLES)  # samples of one image (pixels x samples per ray)
+MAX_CAMERA_DIAGONALS = float(_core.MAX_CAMERA_DIAGONALS)  # eye and ortho extent, in volume diagonals
+MAX_PLOC_RADIUS = int(_core.MAX_PLOC_RADIUS)  # largest PLOC search radius
+MAX_WIDE_BRICKS_PER_AXIS = int(_core.MAX_WIDE_BRICKS_PER_AXIS)  # bricks per axis a wide tree addresses

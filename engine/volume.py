@@ -10,13 +10,19 @@ import numpy as np
 from . import _backend
 from .scene_key import SceneKey, new_volume_token
 from .transfer_function import TransferFunction
-from .vocabulary import BRICK_SIZES, CLASSIFY_MODES, CLASSIFY_PATHS, VOXEL_TYPES
+from .vocabulary import (
+    BRICK_SIZES,
+    CLASSIFY_MODES,
+    CLASSIFY_PATHS,
+    MAX_ABS_ORIGIN,
+    MAX_VOLUME_SIDE,
+    MIN_SPACING_PER_ORIGIN,
+    SPACING_RANGE,
+    VOXEL_TYPES,
+)
 
 _NUMPY_TYPES = {"u8": np.uint8, "u16": np.uint16, "f32": np.float32}  # numpy's type of each engine voxel type
 VOXEL_DTYPES = {np.dtype(_NUMPY_TYPES[name]): code for name, code in VOXEL_TYPES.items()}
-# Spacing and |origin| bounds: voxel-space ray parameters stay finite and precise in double.
-SPACING_RANGE = (1e-30, 1e30)
-ORIGIN_LIMIT = 1e30
 
 
 def _vector3(value, name, positive):
@@ -30,9 +36,19 @@ def _vector3(value, name, positive):
         raise ValueError(f"{name} must be finite, got {value!r}")
     if positive and not all(SPACING_RANGE[0] <= v <= SPACING_RANGE[1] for v in vec):
         raise ValueError(f"{name} must be positive, in [{SPACING_RANGE[0]:g}, {SPACING_RANGE[1]:g}], got {value!r}")
-    if not all(abs(v) <= ORIGIN_LIMIT for v in vec):
-        raise ValueError(f"{name} components must lie within +-{ORIGIN_LIMIT:g}, got {value!r}")
+    if not all(abs(v) <= MAX_ABS_ORIGIN for v in vec):
+        raise ValueError(f"{name} components must lie within +-{MAX_ABS_ORIGIN:g}, got {value!r}")
     return vec
+
+
+def _check_precision(spacing, origin):
+    """Refuses a spacing so small beside the origin that world positions lose the voxel grid."""
+    for axis, s, o in zip("xyz", spacing, origin):
+        if s < abs(o) * MIN_SPACING_PER_ORIGIN:
+            raise ValueError(
+                f"spacing {s:g} along {axis} is below |origin| {abs(o):g} x 2^-32: world positions there "
+                "cannot resolve a voxel; move the origin nearer 0 or use a larger spacing"
+            )
 
 
 def check_mode(mode: str) -> int:
@@ -65,8 +81,8 @@ class Volume:
             raise ValueError(f"volume array must be 3-D (nz, ny, nx), got {arr.ndim}-D shape {arr.shape}")
         if min(arr.shape) == 0:
             raise ValueError(f"volume array has a zero-size axis: shape {arr.shape}")
-        if max(arr.shape) >= 2**31 // 64:
-            raise ValueError(f"volume axis too large: shape {arr.shape}")
+        if max(arr.shape) > MAX_VOLUME_SIDE:
+            raise ValueError(f"volume axis too large: shape {arr.shape}, at most {MAX_VOLUME_SIDE} voxels per axis")
         if not arr.dtype.isnative and arr.dtype.newbyteorder("=") in VOXEL_DTYPES:
             arr = arr.astype(arr.dtype.newbyteorder("="))
         if arr.dtype not in VOXEL_DTYPES:
@@ -80,6 +96,7 @@ class Volume:
             raise ValueError(f"brick_size must be a power of two in {BRICK_SIZES}, got {brick_size!r}")
         self.spacing = _vector3(spacing, "spacing", positive=True)
         self.origin = _vector3(origin, "origin", positive=False)
+        _check_precision(self.spacing, self.origin)
         self.brick_size = int(brick_size)
         self.backend = backend
         self.dtype = arr.dtype

@@ -26,13 +26,9 @@ void bind_build(nb::module_& m) {
             if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
                 throw std::invalid_argument("width must be 2, 4 or 8");
             ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width};
-            BuildOutput out;
-            {
-                nb::gil_scoped_release release;
-                out =
-                    v.build_lbvh(tf, static_cast<ClassifyMode>(mode), static_cast<RefitMode>(refit), use_cache, shape);
-            }
-            return out;
+            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
+            auto r = enum_code<RefitMode>(refit, kRefitModeCount, "refit mode");
+            return interruptible([&] { return v.build_lbvh(tf, m, r, use_cache, shape); });
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
@@ -41,12 +37,8 @@ void bind_build(nb::module_& m) {
         "build_ploc",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int radius) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            BuildOutput out;
-            {
-                nb::gil_scoped_release release;
-                out = v.build_ploc(tf, static_cast<ClassifyMode>(mode), radius);
-            }
-            return out;
+            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
+            return interruptible([&] { return v.build_ploc(tf, m, radius); });
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
         "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");
@@ -64,6 +56,13 @@ void bind_build(nb::module_& m) {
     m.def(
         "karras_links",
         [](Keys keys, int bits) {
+            if (bits != 30 && bits != 63) throw std::invalid_argument("bits must be 30 or 63");
+            const uint64_t* k = keys.data();
+            for (size_t i = 0; i < keys.shape(0); ++i)
+                if ((bits == 30 && k[i] >> 30) || (bits == 63 && k[i] >> 63) || (i > 0 && k[i] <= k[i - 1]))
+                    throw std::invalid_argument("keys must be ascending, unique and below 2^bits");
+            if (keys.shape(0) > static_cast<size_t>(INT32_MAX / 2))
+                throw std::invalid_argument("too many keys for int32 node indices");
             std::vector<int32_t> left, right, parent;
             karras_links(keys.data(), keys.shape(0), bits, left, right, parent);
             size_t m = left.size();

@@ -62,6 +62,16 @@ void bind_constants(nb::module_& m) {
     m.attr("TRAVERSAL_STACK_SIZE") = kTraversalStackSize;
     m.attr("ANCHOR_SAMPLES") = kAnchorSamples;
     m.attr("MAX_GRID_RADIUS") = kMaxGridRadius;
+    m.attr("MAX_IMAGE_PIXELS") = kMaxImagePixels;
+    m.attr("MAX_VOLUME_SIDE") = kMaxVolumeSide;
+    m.attr("SPACING_RANGE") = nb::make_tuple(kMinSpacing, kMaxSpacing);
+    m.attr("MAX_ABS_ORIGIN") = kMaxAbsOrigin;
+    m.attr("MIN_SPACING_PER_ORIGIN") = kMinSpacingPerOrigin;
+    m.attr("MAX_SAMPLES_PER_RAY") = kMaxSamplesPerRay;
+    m.attr("MAX_IMAGE_SAMPLES") = kMaxImageSamples;
+    m.attr("MAX_CAMERA_DIAGONALS") = kMaxCameraDiagonals;
+    m.attr("MAX_PLOC_RADIUS") = kMaxPlocRadius;
+    m.attr("MAX_WIDE_BRICKS_PER_AXIS") = kMaxWideBricksPerAxis;
 }
 
 }  // namespace BVH_NS

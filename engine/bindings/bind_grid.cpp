@@ -26,12 +26,8 @@ void bind_grid(nb::module_& m) {
         "build_grid",
         [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int max_radius) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            GridBuildOutput out;
-            {
-                nb::gil_scoped_release release;
-                out = v.build_grid(tf, static_cast<ClassifyMode>(mode), max_radius);
-            }
-            return out;
+            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
+            return interruptible([&] { return v.build_grid(tf, m, max_radius); });
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
         "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");
@@ -39,13 +35,14 @@ void bind_grid(nb::module_& m) {
     m.def(
         "grid_cells",
         [](Flags flags, int max_radius, bool per_brick) {
+            for (int a = 0; a < 3; ++a)
+                if (flags.shape(a) < 1 || flags.shape(a) > static_cast<size_t>(kMaxVolumeSide))
+                    throw std::invalid_argument("flags must have 1 to " + std::to_string(kMaxVolumeSide) +
+                                                " bricks per axis");
             int bnz = static_cast<int>(flags.shape(0)), bny = static_cast<int>(flags.shape(1)),
                 bnx = static_cast<int>(flags.shape(2));
-            std::vector<uint8_t> out;
-            {
-                nb::gil_scoped_release release;
-                out = grid_cells(flags.data(), bnx, bny, bnz, max_radius, per_brick);
-            }
+            std::vector<uint8_t> out =
+                interruptible([&] { return grid_cells(flags.data(), bnx, bny, bnz, max_radius, per_brick); });
             return to_numpy(std::move(out), {flags.shape(0), flags.shape(1), flags.shape(2)});
         },
         nb::arg("flags"), nb::arg("max_radius"), nb::arg("per_brick"),

@@ -73,28 +73,27 @@ void bind_render(nb::module_& m) {
            bool pixel_stats, const GridCore* grid) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             CameraParams cam = camera_from(cam_d);
+            const VolumeFrame& frame = v.frame();
+            check_camera_for(cam, frame);
             RenderParams p;
-            p.path = static_cast<RenderPath>(path);
-            p.step = step;
-            p.ert = ert;
+            p.path = enum_code<RenderPath>(path, kRenderPathCount, "render path");
+            p.step = checked_step(step, frame);
+            check_image_work(cam, p.step, frame);
+            p.ert = checked_ert(ert);
             p.pixel_stats = pixel_stats;
-            p.interrupted = [](void*) -> bool {
-                nb::gil_scoped_acquire acquire;
-                return PyErr_CheckSignals() != 0;  // sets the Python error (e.g. KeyboardInterrupt)
-            };
             p.grid = grid;
-            BrickSequenceData seq;
-            if (seq_offsets && seq_bricks) {
-                seq.offsets = seq_offsets->data();
-                seq.bricks = seq_bricks->data();
-                seq.n_rays = static_cast<int64_t>(seq_offsets->shape(0)) - 1;
+            // Validated copies: the engine never reads arrays that Python could change meanwhile.
+            std::vector<int64_t> offsets;
+            std::vector<int32_t> bricks;
+            bool has_seq = seq_offsets && seq_bricks;
+            if (has_seq) {
+                offsets.assign(seq_offsets->data(), seq_offsets->data() + seq_offsets->shape(0));
+                bricks.assign(seq_bricks->data(), seq_bricks->data() + seq_bricks->shape(0));
+                check_sequence(offsets.data(), static_cast<int64_t>(offsets.size()), bricks.data(),
+                               static_cast<int64_t>(bricks.size()), v.brick_count());
             }
-            RenderOutput out;
-            {
-                nb::gil_scoped_release release;
-                out = v.render(tf, cam, tree, seq_offsets ? &seq : nullptr, p);
-            }
-            if (out.interrupted) throw nb::python_error();
+            BrickSequenceData seq{offsets.data(), bricks.data(), static_cast<int64_t>(offsets.size()) - 1};
+            RenderOutput out = interruptible([&] { return v.render(tf, cam, tree, has_seq ? &seq : nullptr, p); });
             return out;
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
@@ -105,12 +104,9 @@ void bind_render(nb::module_& m) {
         "ray_setup",
         [](VolumeCore& v, nb::dict cam_d, float step) {
             CameraParams cam = camera_from(cam_d);
-            RaySetupOutput out;
-            {
-                nb::gil_scoped_release release;
-                out = v.ray_setup(cam, step);
-            }
-            return out;
+            check_camera_for(cam, v.frame());
+            float checked = checked_step(step, v.frame());
+            return interruptible([&] { return v.ray_setup(cam, checked); });
         },
         nb::arg("volume"), nb::arg("camera"), nb::arg("step"), "Voxel-space ray segment of every pixel.");
 }

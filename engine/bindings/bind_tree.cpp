@@ -14,6 +14,10 @@ void bind_tree(nb::module_& m) {
             "from_host",
             [](F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_ids) {
                 size_t n = lo.shape(0);
+                if (lo.shape(1) != 3 || hi.shape(0) != n || hi.shape(1) != 3 || left.shape(0) != n ||
+                    right.shape(0) != n)
+                    throw std::invalid_argument("lo, hi (n, 3) and left, right (n,) must describe the same nodes");
+                if (n > static_cast<size_t>(INT32_MAX)) throw std::invalid_argument("too many nodes");
                 std::vector<Node> nodes(n);
                 for (size_t i = 0; i < n; ++i) {
                     for (int a = 0; a < 3; ++a) {
@@ -23,8 +27,11 @@ void bind_tree(nb::module_& m) {
                     nodes[i].left = left.data()[i];
                     nodes[i].right = right.data()[i];
                 }
-                return TreeCore::from_host(nodes.data(), n, prims.data(), prims.shape(0), brick_ids.data(),
-                                           brick_ids.shape(0));
+                int64_t n_prims = static_cast<int64_t>(prims.shape(0)),
+                        n_bricks = static_cast<int64_t>(brick_ids.shape(0));
+                check_nodes(nodes, n_prims);
+                check_prims(prims.data(), n_prims, brick_ids.data(), n_bricks);
+                return TreeCore::from_host(nodes.data(), n, prims.data(), n_prims, brick_ids.data(), n_bricks);
             },
             nb::arg("lo"), nb::arg("hi"), nb::arg("left"), nb::arg("right"), nb::arg("prims"), nb::arg("brick_ids"))
         .def_prop_ro("node_count", &TreeCore::node_count)
@@ -61,9 +68,17 @@ void bind_tree(nb::module_& m) {
                 if ((width != 4 && width != 8) || records.shape(1) != bytes || leaves.shape(0) != n ||
                     leaves.shape(1) != static_cast<size_t>(width) || leaves.shape(2) != 2)
                     throw std::invalid_argument("wide records or leaves have the wrong shape for this width");
+                if (t.node_count() == 0 && n > 0)
+                    throw std::invalid_argument("wide records need the binary tree they were collapsed from");
                 std::vector<WideLeaf> l(n * width);
                 for (size_t i = 0; i < l.size(); ++i) l[i] = {leaves.data()[2 * i], leaves.data()[2 * i + 1]};
-                t.set_wide(width, records.data(), l.data(), static_cast<int64_t>(n));
+                // A validated copy of the records: the engine never reads memory Python could change.
+                std::vector<uint8_t> copy(records.data(), records.data() + n * bytes);
+                if (width == 4)
+                    check_wide(reinterpret_cast<const WideNode<4>*>(copy.data()), l.data(), n, t.prim_count());
+                else
+                    check_wide(reinterpret_cast<const WideNode<8>*>(copy.data()), l.data(), n, t.prim_count());
+                t.set_wide(width, copy.data(), l.data(), static_cast<int64_t>(n));
             },
             nb::arg("width"), nb::arg("records"), nb::arg("leaves"), "Uploads wide records (backend transfers).")
         .def(

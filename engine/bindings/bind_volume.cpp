@@ -1,8 +1,28 @@
 // bind_volume.cpp — VolumeCore: upload, brick grid, brick value ranges, classification.
+#include <algorithm>
+#include <iterator>
+
 #include "common.h"
 
 namespace bvh {
 namespace BVH_NS {
+
+// numpy's dtype of each voxel type.
+static nb::dlpack::dtype voxel_dtype(VoxelType t) {
+    return t == VoxelType::u8 ? nb::dtype<uint8_t>() : t == VoxelType::u16 ? nb::dtype<uint16_t>() : nb::dtype<float>();
+}
+
+// Spacing in [kMinSpacing, kMaxSpacing] and at least |origin| x kMinSpacingPerOrigin per axis,
+// |origin| at most kMaxAbsOrigin (world positions stay precise below a voxel in double).
+static void check_geometry(const double origin[3], const double spacing[3]) {
+    for (int a = 0; a < 3; ++a) {
+        if (!(spacing[a] >= kMinSpacing && spacing[a] <= kMaxSpacing))
+            throw std::invalid_argument("spacing must lie in [1e-30, 1e30]");
+        if (!(std::fabs(origin[a]) <= kMaxAbsOrigin)) throw std::invalid_argument("|origin| must be at most 1e30");
+        if (spacing[a] < std::fabs(origin[a]) * kMinSpacingPerOrigin)
+            throw std::invalid_argument("spacing must be at least |origin| / 2^32 on every axis");
+    }
+}
 
 void bind_volume(nb::module_& m) {
     using Voxels = nb::ndarray<nb::ro, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
@@ -13,10 +33,19 @@ void bind_volume(nb::module_& m) {
                 double o[3], s[3];
                 read3(origin, o);
                 read3(spacing, s);
+                check_geometry(o, s);
+                auto type = enum_code<VoxelType>(dtype, kVoxelTypeCount, "voxel type");
+                if (data.dtype() != voxel_dtype(type))
+                    throw std::invalid_argument("voxel array's dtype does not match the voxel type code");
+                if (std::find(std::begin(kBrickSizes), std::end(kBrickSizes), brick_size) == std::end(kBrickSizes))
+                    throw std::invalid_argument("brick_size must be 4, 8, 16 or 32");
+                for (int a = 0; a < 3; ++a)
+                    if (data.shape(a) < 1 || data.shape(a) > static_cast<size_t>(kMaxVolumeSide))
+                        throw std::invalid_argument("volume axes must hold 1 to " + std::to_string(kMaxVolumeSide) +
+                                                    " voxels");
                 int nz = static_cast<int>(data.shape(0)), ny = static_cast<int>(data.shape(1)),
                     nx = static_cast<int>(data.shape(2));
-                nb::gil_scoped_release release;
-                new (self) VolumeCore(data.data(), static_cast<VoxelType>(dtype), nx, ny, nz, brick_size, o, s);
+                interruptible([&] { new (self) VolumeCore(data.data(), type, nx, ny, nz, brick_size, o, s); });
             },
             nb::arg("data"), nb::arg("dtype"), nb::arg("brick_size"), nb::arg("origin"), nb::arg("spacing"))
         .def_prop_ro(
@@ -39,12 +68,10 @@ void bind_volume(nb::module_& m) {
             "classify",
             [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int path) {
                 TransferFunctionData tf = tf_from(table, lo, hi);
+                auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
+                auto p = enum_code<ClassifyPath>(path, kClassifyPathCount, "classify path");
                 double ms = 0.0;
-                std::vector<int32_t> ids;
-                {
-                    nb::gil_scoped_release release;
-                    ids = v.classify(tf, static_cast<ClassifyMode>(mode), &ms, static_cast<ClassifyPath>(path));
-                }
+                std::vector<int32_t> ids = interruptible([&] { return v.classify(tf, m, &ms, p); });
                 size_t n = ids.size();
                 return nb::make_tuple(to_numpy(std::move(ids), {n}), ms);
             },

@@ -18,10 +18,31 @@
 #include <vector>
 
 #include "bvh/api.h"
+#include "checks.h"
 
 namespace bvh {
 namespace BVH_NS {
 namespace nb = nanobind;
+
+// The engine's interrupt poll (interrupt.h) for calls from Python: runs the pending signal
+// handlers with the GIL held; a handler that raised (Ctrl-C: KeyboardInterrupt) leaves its error
+// set, and the call then raises it.
+inline bool python_signal_pending() {
+    nb::gil_scoped_acquire acquire;
+    return PyErr_CheckSignals() != 0;
+}
+
+// Runs f() without the GIL, interruptible by Python signals between the engine's bounded steps.
+template <class F>
+auto interruptible(F&& f) -> decltype(f()) {
+    InterruptScope scope(python_signal_pending);
+    try {
+        nb::gil_scoped_release release;
+        return f();
+    } catch (const Interrupted&) {
+        throw nb::python_error();
+    }
+}
 
 // Row-major float32 table of shape (N, 4).
 using TableArray = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;

@@ -162,6 +162,7 @@ static void build_hierarchy(LbvhBuilder& s, const DeviceVolume& v, thrust::devic
                             RefitMode refit, const ShapeOptions& shape, TreeCore::Impl& tree, PhaseTimes& times) {
     const BrickGrid& bg = v.grid;
     auto sorted = morton_sort<Key>(s, v, ids, n, times);
+    check_interrupt_after(n);
     PhaseTimer timer;
     timer.start();
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
@@ -189,6 +190,7 @@ static void build_hierarchy(LbvhBuilder& s, const DeviceVolume& v, thrust::devic
                     raw(s.split_work));
 #endif
     times.emplace_back("split", timer.stop());
+    check_interrupt_after(n);
 
     timer.start();
     if (!fused) for_each_index(s, n, leaves);
@@ -206,10 +208,12 @@ static void build_hierarchy(LbvhBuilder& s, const DeviceVolume& v, thrust::devic
         }
     }
     times.emplace_back("refit", timer.stop());
+    check_interrupt_after(n);
 
     timer.start();
     if (shape.shaped()) s.shape_tree(tree, n, bg, shape);
     times.emplace_back("shape", shape.shaped() ? timer.stop() : 0.0);
+    check_interrupt_after(n);
 
     timer.start();
     n_nodes = static_cast<int64_t>(tree.nodes.size());
@@ -251,6 +255,7 @@ static int compact_bricks(LbvhBuilder& s, const thrust::device_vector<uint8_t>& 
     }));
 #endif
     times.emplace_back("compact", timer.stop());
+    check_interrupt_after(static_cast<int64_t>(flags.size()));
     return n;
 }
 
@@ -283,6 +288,7 @@ static void ploc_iterations(LbvhBuilder& s, TreeCore::Impl& t, int n, int radius
         }
         int before = bound;
         cuda_check(cudaMemcpy(&bound, count + parity, sizeof(int32_t), cudaMemcpyDeviceToHost), "PLOC count");
+        check_interrupt_after(before);
         if (bound > kPlocFinish) {
             double per_batch = std::log(static_cast<double>(before) / bound);
             double needed = std::ceil(batch * std::log(static_cast<double>(bound) / kPlocFinish) / per_batch);
@@ -301,9 +307,12 @@ static void ploc_iterations(LbvhBuilder& s, TreeCore::Impl& t, int n, int radius
     while (m > 1) {
         int tiles = (m + kPlocTile - 1) / kPlocTile;
         auto first = thrust::counting_iterator<int>(0);
-        thrust::for_each(s.async_policy(), first, first + tiles,
-                         PlocTileFlags{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_flags),
-                                       raw(s.ploc_sums), m, radius});
+        PlocTileFlags pass{raw(t.nodes), raw(s.ploc_clusters), raw(s.ploc_nn), raw(s.ploc_flags), raw(s.ploc_sums), m,
+                           radius};
+        double tile_work = static_cast<double>(kPlocTile) * 2.0 * min_of(radius, m);  // distance tests of a tile
+        run_banded(tiles, interrupt_band(tile_work), [&](int64_t begin, int64_t end) {
+            thrust::for_each(s.async_policy(), first + static_cast<int>(begin), first + static_cast<int>(end), pass);
+        });
         PlocCount total = 0, *sums = raw(s.ploc_sums);
         for (int k = 0; k < tiles; ++k) {
             PlocCount sum = sums[k];
@@ -315,6 +324,7 @@ static void ploc_iterations(LbvhBuilder& s, TreeCore::Impl& t, int n, int radius
                                       raw(s.ploc_flags), raw(s.ploc_sums), m});
         m -= ploc_removed(total);
         s.ploc_clusters.swap(s.ploc_next);
+        check_interrupt_after(m);
     }
 }
 #endif
@@ -325,6 +335,7 @@ template <class Key>
 static void ploc_hierarchy(LbvhBuilder& s, const DeviceVolume& v, TreeCore::Impl& t, int n, int radius,
                            PhaseTimes& times) {
     auto sorted = morton_sort<Key>(s, v, t.brick_ids, n, times);
+    check_interrupt_after(n);
     PhaseTimer timer;
     timer.start();
     t.nodes.resize(2 * static_cast<int64_t>(n) - 1);
@@ -350,11 +361,13 @@ static BuildOutput classify_for_build(VolumeCore::Impl& s, const TransferFunctio
     int max_axis = max_of(grid.bnx, max_of(grid.bny, grid.bnz));
     out.key_bits = max_axis <= kMorton30MaxBricksPerAxis ? 30 : 63;
     out.times.emplace_back("classify", s.classifier.classify_timed(s.volume, tfd, mode));
+    check_interrupt_after(out.bricks_total);
     return out;
 }
 
 BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode mode, int radius) {
-    if (radius < 1) throw std::invalid_argument("PLOC search radius must be at least 1");
+    if (radius < 1 || radius > kMaxPlocRadius)
+        throw std::invalid_argument("PLOC search radius must be in [1, " + std::to_string(kMaxPlocRadius) + "]");
     BuildOutput out = classify_for_build(*impl, tfd, mode);
     LbvhBuilder& s = impl->lbvh;
     auto tree = std::make_shared<TreeCore>();
@@ -374,6 +387,12 @@ BuildOutput VolumeCore::build_ploc(const TransferFunctionData& tfd, ClassifyMode
 
 BuildOutput VolumeCore::build_lbvh(const TransferFunctionData& tfd, ClassifyMode mode, RefitMode refit, bool use_cache,
                                    const ShapeOptions& shape) {
+    const BrickGrid& grid = impl->volume.grid;
+    int most = max_of(grid.bnx, max_of(grid.bny, grid.bnz));
+    if (shape.width > 2 && most > kMaxWideBricksPerAxis)
+        throw std::invalid_argument("a wide tree stores child boxes as uint16 brick coordinates: at most " +
+                                    std::to_string(kMaxWideBricksPerAxis) + " bricks per axis, this volume has " +
+                                    std::to_string(most) + "; build a binary tree (width 2) or use larger bricks");
     BuildOutput out = classify_for_build(*impl, tfd, mode);
     LbvhBuilder& s = impl->lbvh;
     const thrust::device_vector<uint8_t>& flags = impl->classifier.flags;

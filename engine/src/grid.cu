@@ -33,15 +33,22 @@ void distance_passes(Policy&& policy, const BrickGrid& bg, uint8_t cap, uint8_t*
         ChebyshevColumnSweep z{bg, cap, scratch, cells};
         ChebyshevRunPass y{bg, 1, cells, scratch}, x{bg, 0, scratch, cells};
         thrust::for_each(policy, first, first + z.items(), z);
+        check_interrupt_after(n);
         thrust::for_each(policy, first, first + y.items(), y);
+        check_interrupt_after(n);
         thrust::for_each(policy, first, first + x.items(), x);
         return;
     }
 #endif
     (void)per_brick;
-    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 0, scratch, cells});
-    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 1, cells, scratch});
-    thrust::for_each(policy, first, first + n, ChebyshevPass{bg, 2, scratch, cells});
+    // A brick's pass reads up to 2 cap + 1 cells: bands of bricks bound the time between polls.
+    int64_t band = interrupt_band(2.0 * cap + 1.0);
+    for (ChebyshevPass pass : {ChebyshevPass{bg, 0, scratch, cells}, ChebyshevPass{bg, 1, cells, scratch},
+                               ChebyshevPass{bg, 2, scratch, cells}}) {
+        run_banded(n, band,
+                   [&](int64_t begin, int64_t end) { thrust::for_each(policy, first + begin, first + end, pass); });
+        check_interrupt_after(n);
+    }
 }
 
 GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, ClassifyMode mode, int max_radius) {
@@ -53,6 +60,7 @@ GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, Classify
     int64_t n = v.grid.count();
     out.bricks_total = n;
     out.times.emplace_back("classify", c.classify_timed(v, tfd, mode));
+    check_interrupt_after(n);
 
     PhaseTimer timer;
     timer.start();
@@ -69,6 +77,7 @@ GridBuildOutput VolumeCore::build_grid(const TransferFunctionData& tfd, Classify
     thrust::for_each(impl->async_policy(), first, first + n,
                      CellsFromFlags{raw(c.flags), field ? scratch : cells, static_cast<uint8_t>(max_radius)});
     out.times.emplace_back("cells", timer.stop());
+    check_interrupt_after(n);
 
     timer.start();
     if (field) distance_passes(impl->async_policy(), v.grid, static_cast<uint8_t>(max_radius), scratch, cells, false);

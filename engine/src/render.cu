@@ -252,6 +252,9 @@ inline int bvh_min_blocks() {
 }
 #endif
 
+// Work units (interrupt.h: about one sample each) of one pixel's ray setup.
+constexpr double kRaySetupWork = 10.0;
+
 // Ray segment of each pixel, for callers that enumerate bricks themselves.
 struct RaySetupFunctor {
     CameraParams cam;
@@ -387,10 +390,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             int64_t end = begin + band < n_pix ? begin + band : n_pix;
             thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
                              thrust::counting_iterator<int64_t>(end), f);
-            if (end < n_pix && params.interrupted && params.interrupted(params.interrupt_ctx)) {
-                out.interrupted = true;
-                break;
-            }
+            if (end < n_pix) check_interrupt();
         }
 #endif
     };
@@ -488,8 +488,11 @@ RaySetupOutput VolumeCore::ray_setup(const CameraParams& cam, float step) {
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     thrust::device_vector<float> entry(3 * n_pix), dir(3 * n_pix), length(n_pix);
     thrust::device_vector<int64_t> count(n_pix);
-    thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n_pix),
-                     RaySetupFunctor{cam, impl->volume.frame, step, raw(entry), raw(dir), raw(length), raw(count)});
+    RaySetupFunctor setup{cam, impl->volume.frame, step, raw(entry), raw(dir), raw(length), raw(count)};
+    run_banded(n_pix, interrupt_band(kRaySetupWork), [&](int64_t begin, int64_t end) {
+        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
+                         thrust::counting_iterator<int64_t>(end), setup);
+    });
     RaySetupOutput out;
     out.width = cam.width;
     out.height = cam.height;

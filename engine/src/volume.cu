@@ -38,6 +38,9 @@ struct BrickValueRanges {
     }
 };
 
+// Work units (interrupt.h) of copying one byte of voxels.
+constexpr double kCopyWorkPerByte = 0.25;
+
 static size_t voxel_bytes(VoxelType t) { return t == VoxelType::u8 ? 1 : (t == VoxelType::u16 ? 2 : 4); }
 
 DeviceVolume::DeviceVolume(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size,
@@ -61,21 +64,27 @@ DeviceVolume::DeviceVolume(const void* data, VoxelType type, int nx, int ny, int
     uint8_t* dst = raw(voxels);
     int64_t chunk = 1 << 22;
     int64_t chunks = (static_cast<int64_t>(bytes) + chunk - 1) / chunk;
+    run_banded(chunks, interrupt_band(chunk * kCopyWorkPerByte), [&](int64_t first, int64_t last) {
 #pragma omp parallel for schedule(static)
-    for (int64_t c = 0; c < chunks; ++c) {
-        int64_t a = c * chunk, e = std::min<int64_t>(a + chunk, bytes);
-        std::copy(src + a, src + e, dst + a);
-    }
+        for (int64_t c = first; c < last; ++c) {
+            int64_t a = c * chunk, e = std::min<int64_t>(a + chunk, bytes);
+            std::copy(src + a, src + e, dst + a);
+        }
+    });
 #endif
     upload_ms = timer.stop();
     ranges.resize(grid.count());
     timer.start();
     BrickRange* out = raw(ranges);
     BrickGrid bg = grid;
+    double apron_voxels = static_cast<double>(bg.B + 2) * (bg.B + 2) * (bg.B + 2);
     with_voxel_type([&](auto tag) {
         using T = decltype(tag);
-        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(0),
-                         thrust::counting_iterator<int64_t>(bg.count()), BrickValueRanges<T>{voxel_grid<T>(), bg, out});
+        BrickValueRanges<T> f{voxel_grid<T>(), bg, out};
+        run_banded(bg.count(), interrupt_band(apron_voxels), [&](int64_t first, int64_t last) {
+            thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(first),
+                             thrust::counting_iterator<int64_t>(last), f);
+        });
     });
     ranges_ms = timer.stop();
 }
@@ -93,6 +102,7 @@ int VolumeCore::brick_dims(int axis) const {
 int64_t VolumeCore::brick_count() const { return impl->volume.grid.count(); }
 double VolumeCore::upload_ms() const { return impl->volume.upload_ms; }
 double VolumeCore::ranges_ms() const { return impl->volume.ranges_ms; }
+const VolumeFrame& VolumeCore::frame() const { return impl->volume.frame; }
 
 void VolumeCore::copy_brick_ranges(BrickRange* out) const {
     thrust::copy(impl->volume.ranges.begin(), impl->volume.ranges.end(), out);

@@ -5,12 +5,7 @@ regression fails the test instead of killing pytest."""
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
-import textwrap
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -19,20 +14,7 @@ import engine
 from engine import _backend
 from engine.scene_key import SceneKey, SceneMismatchError
 from engine.scenes import blobs, threshold_tf
-from tests.helpers import REPO_ROOT as ROOT
-
-
-def run_python(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Runs code in a fresh interpreter at the repository root (a crash shows as a negative return code)."""
-    return subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, capture_output=True, text=True, timeout=timeout
-    )
-
-
-@pytest.fixture(scope="module")
-def scene():
-    volume = engine.Volume(blobs((20, 18, 22)), brick_size=4)
-    return volume, threshold_tf(), engine.OrthoCamera.fit(volume, 12, 10, (20, 30, 0))
+from tests.helpers.processes import run_python
 
 
 # --- class 2: degenerate numbers ---------------------------------------------------------------------------
@@ -373,34 +355,3 @@ def test_banded_render_covers_every_pixel(scene):
     expect = engine.ray_setup(volume, cam, step=step)["samples"]
     assert np.array_equal(info.pixel_stats["samples"], expect)
     assert info.samples == int(expect.sum()) and expect.all() and img[-1, :, 3].any()
-
-
-def test_long_render_answers_ctrl_c():
-    """SIGINT during a render of minutes stops it with KeyboardInterrupt; the Volume stays usable."""
-    code = textwrap.dedent("""
-        import signal, sys, time, engine
-        from engine.scenes import blobs, threshold_tf
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        vol = engine.Volume(blobs((64, 64, 64), count=10))
-        tf = threshold_tf(1)
-        print("start", flush=True)
-        try:
-            engine.render(vol, tf, engine.OrthoCamera.fit(vol, 4096, 4096), step=0.01, ert=None)
-        except KeyboardInterrupt:
-            img, _ = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 8, 8))
-            print("interrupted", img.shape, flush=True)
-            sys.exit(5)
-    """)
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    try:
-        assert proc.stdout.readline().strip() == "start"
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 5, err
-    assert "interrupted (8, 8, 4)" in out

@@ -9,25 +9,32 @@
 #include <vector>
 
 #include "camera.h"
+#include "interrupt.h"
+#include "ray.h"
 #include "records.h"
 
 namespace bvh {
 namespace BVH_NS {
 
 enum class VoxelType : int { u8 = 0, u16 = 1, f32 = 2 };
+constexpr int kVoxelTypeCount = 3;
 enum class ClassifyMode : int { paper = 0, vote = 1, range = 2 };
+constexpr int kClassifyModeCount = 3;
 enum class RefitMode : int { bottom_up = 0, walk_to_root = 1 };
+constexpr int kRefitModeCount = 2;
 // Which implementation classifies (vote/paper): the fastest that applies, the per-brick
 // reference functors (on both backends), the uint8 run functions (byte_runs.h) or the CPU
 // slab streams (cpu_classify.h; cpu backend). A path that does not apply falls back to
 // per_brick; `fastest` without runs or slabs takes, on CUDA, one thread per trilinear cell
 // (vote) or voxel (paper), on the CPU the per-brick functors.
 enum class ClassifyPath : int { fastest = 0, per_brick = 1, runs = 2, slabs = 3 };
+constexpr int kClassifyPathCount = 4;
 // Render paths. `bvh` takes the tree's own traversal (binary or wide); `automatic` renders a
 // probe of the image with the tree first and then takes naive or bvh, whichever the cost
 // model (path_cost.h) predicts faster. `grid` marches the non-empty bricks of a cell grid
 // (grid_dda.h) by a 3-D DDA, with distance-field jumps where the grid has them.
 enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4, grid = 5 };
+constexpr int kRenderPathCount = 6;
 
 // Leaves of a built tree: one per brick; merged over subtrees that fill their box (or
 // min_fill of it); or merged where the cost model predicts marching the subtree's box cheaper
@@ -63,6 +70,22 @@ inline constexpr const char* kGridPhases[] = {"classify", "cells", "distance"};
 // Brick edge lengths a volume may use, and children per node a built tree may have.
 inline constexpr int kBrickSizes[] = {4, 8, 16, 32};
 inline constexpr int kTreeWidths[] = {2, 4, 8};
+
+// Limits of the engine's arguments, checked at the bindings (bindings/checks.h) and, naming the
+// field, in Python (which reads them from here). Volume: voxels per axis (brick ids stay int32
+// at brick size 4 ... 32 and voxel offsets int64), spacing and origin ranges, and the least
+// spacing relative to |origin| (2^-32: world positions keep 20 bits below a voxel in double).
+constexpr int kMaxVolumeSide = (1 << 30) / 32;
+constexpr double kMinSpacing = 1e-30, kMaxSpacing = 1e30, kMaxAbsOrigin = 1e30;
+constexpr double kMinSpacingPerOrigin = 1.0 / 4294967296.0;
+// Render: samples on one ray through the volume box (int32 counters) and in one image (about
+// 3 hours of a two-core CPU: larger requests are refused, not run); camera eye and image extent
+// within kMaxCameraDiagonals volume diagonals of the volume centre.
+constexpr double kMaxSamplesPerRay = 2147483647.0;
+constexpr double kMaxImageSamples = 1099511627776.0;  // 2^40
+constexpr double kMaxCameraDiagonals = 1e6;
+// PLOC: the largest search radius (a round costs up to 2 x radius distance tests per cluster).
+constexpr int kMaxPlocRadius = 1024;
 
 // Host copy of a transfer function: raw table (alpha per voxel of distance) and domain.
 struct TransferFunctionData {
@@ -151,17 +174,13 @@ struct RenderParams {
     float step = 0.5f;  // sample spacing in voxels
     float ert = 2.0f;   // early termination threshold (> 1: off)
     bool pixel_stats = false;
-    // Polled between bands of pixels on the cpu backend; returning true stops the render
-    // (RenderOutput::interrupted). The bindings pass one that checks for Python signals.
-    bool (*interrupted)(void* ctx) = nullptr;
-    void* interrupt_ctx = nullptr;
     const GridCore* grid = nullptr;  // RenderPath::grid
 };
 
 // A cpu render runs in bands of pixels (one OpenMP region each) and polls for interruption
-// between them: a band holds about kRenderBandSamples samples at the full ray length through
-// the volume (under a second on two cores), clamped to [kRenderBandMinPixels, kRenderBandMaxPixels].
-constexpr double kRenderBandSamples = 64.0 * (1 << 20);
+// between them (interrupt.h): a band holds about kRenderBandSamples samples at the full ray
+// length through the volume, clamped to [kRenderBandMinPixels, kRenderBandMaxPixels].
+constexpr double kRenderBandSamples = kInterruptBandWork;
 constexpr int64_t kRenderBandMinPixels = int64_t(1) << 10;
 constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
 
@@ -185,7 +204,6 @@ struct RenderOutput {
     // cost weights can be judged.
     int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
-    bool interrupted = false;  // stopped early by RenderParams::interrupted (image incomplete)
 };
 
 // Voxel-space ray segments of every pixel.
@@ -209,6 +227,8 @@ public:
     double upload_ms() const;
     double ranges_ms() const;
     void copy_brick_ranges(BrickRange* out) const;
+    // Placement and size of the volume (what camera and step checks measure against).
+    const VolumeFrame& frame() const;
 
     // Non-empty brick linear ids (ascending) and the classification time, by the given path.
     std::vector<int32_t> classify(const TransferFunctionData& tf, ClassifyMode mode, double* ms,

@@ -7,7 +7,8 @@
 namespace bvh {
 
 enum CameraKind : int { kOrthographic = 0, kPerspective = 1 };
-constexpr int kMaxImageSide = 1 << 16;  // pixels per image side
+constexpr int kMaxImageSide = 1 << 16;            // pixels per image side
+constexpr long long kMaxImagePixels = 1LL << 28;  // pixels per image (a 4 GiB float32 RGBA image)
 
 // Camera parameters in world space; forward/right/up form an orthonormal basis.
 struct CameraParams {

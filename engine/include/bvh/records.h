@@ -23,6 +23,9 @@ static_assert(offsetof(Node, right) == 28, "Node.right at byte 28");
 
 BVH_HDI bool is_leaf(const Node& n) { return n.right < 0; }
 
+// Bricks per volume axis a wide tree can address (its child boxes are uint16 brick coordinates).
+constexpr int kMaxWideBricksPerAxis = 65535;
+
 // One node of a wide BVH (W = 4 or 8 children) collapsed from a binary LBVH (shape.h). Child
 // boxes lie on the brick grid, so they are stored exactly as brick coordinates, structure of
 // arrays (the W tests of one node read consecutive words); in voxels a child box is
