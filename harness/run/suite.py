@@ -76,9 +76,26 @@ MODES = tuple(engine.CLASSIFY_MODES)
 BRICK_SIZES = engine.BRICK_SIZES
 MAX_SIZE = 4096
 SWEEP_AXES = {"x": 0, "y": 1, "z": 2}
+# Rotation sweeps: angles (degrees) within +-MAX_SWEEP_DEGREES, at most MAX_SWEEP_ANGLES per sweep axis.
+MAX_SWEEP_DEGREES = 3600.0
+MAX_SWEEP_ANGLES = 3600
 # [accuracy]: error against the float64 reference renderer on `pixels` sampled visible pixels
 # (fixed `seed`) of the first `views` views of each scene, the reference marched at `reference_step`.
-ACCURACY_KEYS = ("pixels", "views", "reference_step", "seed")
+# Per key: (test, allowed range as the error states it).
+ACCURACY_LIMITS = {
+    "pixels": (lambda v: _integer(v) and 0 <= v <= 1 << 20, "an integer in [0, 1048576]"),
+    "views": (lambda v: _integer(v) and 0 <= v <= 10000, "an integer in [0, 10000]"),
+    "reference_step": (lambda v: _number(v) and 2**-10 <= v <= 8, "a number of voxels in [2^-10, 8]"),
+    "seed": (lambda v: _integer(v) and v >= 0, "a non-negative integer"),
+}
+ACCURACY_KEYS = tuple(ACCURACY_LIMITS)
+# [report]: views per scene shown in the gallery, difference images kept, and the accuracy study's files.
+REPORT_LIMITS = {
+    "gallery_views": (lambda v: _integer(v) and 0 <= v <= 1000, "an integer in [0, 1000]"),
+    "max_difference_images": (lambda v: _integer(v) and 0 <= v <= 10000, "an integer in [0, 10000]"),
+    "accuracy_sweep": (lambda v: isinstance(v, str) and v != "", "a file path (string)"),
+    "stability": (lambda v: isinstance(v, str) and v != "", "a file path (string)"),
+}
 # Builder-axis entries without a classification mode: naive marching and the external reference renderer.
 MODELESS_BUILDERS = ("naive", VTK_FIXED_POINT)
 
@@ -366,10 +383,37 @@ AXIS_CHECKS = {
 }
 SWEEP_KEYS = {
     "axes": lambda v: isinstance(v, list) and all(a in SWEEP_AXES for a in v) and v != [],
-    "start": _number,
-    "stop": _number,
+    "start": lambda v: _number(v) and abs(v) <= MAX_SWEEP_DEGREES,
+    "stop": lambda v: _number(v) and abs(v) <= MAX_SWEEP_DEGREES,
     "step": lambda v: _number(v) and v > 0,
 }
+SWEEP_EXPECTED = (
+    f"keys: axes = subset of [x, y, z], start and stop in [-{MAX_SWEEP_DEGREES:g}, {MAX_SWEEP_DEGREES:g}] "
+    f"degrees, step > 0 with at most {MAX_SWEEP_ANGLES} angles from start to stop"
+)
+
+
+def _check_sweep(sweep: dict, where: str) -> None:
+    """Rejects unknown or bad rotation_sweep keys and sweeps of more than MAX_SWEEP_ANGLES angles."""
+    for key, entry in sweep.items():
+        if key not in SWEEP_KEYS or not SWEEP_KEYS[key](entry):
+            raise SuiteError(f"{where}: rotation_sweep key {key!r} has bad value {entry!r} ({SWEEP_EXPECTED})")
+    start, stop, step = (float(sweep.get(k, d)) for k, d in (("start", 0), ("stop", 360), ("step", 2)))
+    if (stop - start) / step > MAX_SWEEP_ANGLES:
+        raise SuiteError(
+            f"{where}: rotation_sweep step {sweep.get('step', 2)!r} gives {(stop - start) / step:.3g} angles from "
+            f"{start:g} to {stop:g} ({SWEEP_EXPECTED})"
+        )
+
+
+def _check_table(table: dict, limits: dict, where: str) -> None:
+    """Rejects unknown keys of a table and values outside the range its limits state."""
+    for key, value in table.items():
+        if key not in limits:
+            raise SuiteError(f"{where}: unknown key {key!r}; known: {', '.join(limits)}")
+        test, expected = limits[key]
+        if not test(value):
+            raise SuiteError(f"{where}: key {key!r} value {value!r} is not {expected}")
 
 
 def _check_axes(axes: dict, where: str) -> None:
@@ -380,12 +424,7 @@ def _check_axes(axes: dict, where: str) -> None:
         if name == "rotation_sweep":
             if not isinstance(value, dict):
                 raise SuiteError(f"{where}: axis 'rotation_sweep' must be a table, got {value!r}")
-            for key, entry in value.items():
-                if key not in SWEEP_KEYS or not SWEEP_KEYS[key](entry):
-                    raise SuiteError(
-                        f"{where}: rotation_sweep key {key!r} has bad value {entry!r} "
-                        "(keys: axes = subset of [x, y, z], start, stop, step > 0)"
-                    )
+            _check_sweep(value, where)
             continue
         if not isinstance(value, list):
             raise SuiteError(f"{where}: axis {name!r} must be a list, got {value!r}")
@@ -427,6 +466,8 @@ def parse_suite(text: str, source: str = "<string>") -> Suite:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SuiteError(f"{source}: not valid TOML ({err})") from None
+    except RecursionError:
+        raise SuiteError(f"{source}: not valid TOML (arrays or tables nested too deeply)") from None
     unknown = set(data) - {"name", "description", "timing", "report", "accuracy", "axes", "group"}
     if unknown:
         raise SuiteError(f"{source}: unknown top-level keys {sorted(unknown)}")
@@ -450,18 +491,15 @@ def parse_suite(text: str, source: str = "<string>") -> Suite:
         groups.append(axes)
     timing = _timing(_table(data, "timing", source), source)
     accuracy = dict(_table(data, "accuracy", source))
-    unknown = set(accuracy) - set(ACCURACY_KEYS)
-    if unknown:
-        raise SuiteError(f"{source} [accuracy]: unknown keys {sorted(unknown)}; known: {', '.join(ACCURACY_KEYS)}")
-    for key, value in accuracy.items():
-        if not (_number(value) and value >= 0):
-            raise SuiteError(f"{source} [accuracy]: key {key!r} value {value!r} must be a non-negative number")
+    _check_table(accuracy, ACCURACY_LIMITS, f"{source} [accuracy]")
+    report = dict(_table(data, "report", source))
+    _check_table(report, REPORT_LIMITS, f"{source} [report]")
     return Suite(
         str(data.get("name", Path(source).stem)),
         str(data.get("description", "")),
         groups,
         timing,
-        dict(_table(data, "report", source)),
+        report,
         accuracy,
         source,
     )

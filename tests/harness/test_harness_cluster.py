@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 
 import pytest
 
@@ -17,6 +15,7 @@ from harness.report.summaries import shared_cpu_rows
 from harness.run.results_store import read_results
 from harness.run.runner import error_scene, gallery_scene, run_suite
 from harness.run.suite import parse_suite
+from tests.helpers.cli import bvhbench
 
 SUITE = """
 name = "cluster"
@@ -162,22 +161,19 @@ def _exited(pid: int) -> bool:
 
 
 def test_bad_cluster_address_fails_with_one_line(suite_file, tmp_path):
-    cmd = [
-        sys.executable,
-        "-m",
-        "harness.cli",
+    out = str(tmp_path / "out")
+    done = bvhbench(
         "run",
         "--suite",
         str(suite_file),
         "--out",
-        str(tmp_path / "out"),
+        out,
         "--no-progress",
         "--cluster",
         "tcp://127.0.0.1:9",
         "--cluster-timeout",
         "2",
-    ]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    )
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("bvhbench run: cannot reach a Dask scheduler at"), done.stderr

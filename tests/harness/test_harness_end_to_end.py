@@ -23,6 +23,7 @@ from harness.run.result_row import MACHINE_ID, MACHINE_IDENTITY
 from harness.run.results_store import ResultsStore, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
+from tests.helpers.cli import suite_text
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = (
@@ -63,19 +64,7 @@ def tiny_report(tmp_path_factory, dataset_cache):
 
 def small_suite(name: str, builders: str, extra: str = ""):
     """A one-repeat suite of the aneurism-like 48^3 volume at 16x16 pixels; builders and extra axes as TOML."""
-    return parse_suite(f"""
-name = "{name}"
-[timing]
-warmup = 0
-min_repeats = 1
-max_repeats = 1
-[axes]
-dataset = ["aneurism"]
-size = [48]
-builder = {builders}
-image = [[16, 16]]
-{extra}
-""")
+    return parse_suite(suite_text(name, builders, extra))
 
 
 def sections(html: str) -> dict:

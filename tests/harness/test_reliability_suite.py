@@ -3,15 +3,12 @@ file, the key and the value, with exit status 2; no traceback, and no silent def
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 from datasets_gen import cache
 from harness.run.suite import SuiteError, parse_suite
-from tests.helpers import REPO_ROOT as ROOT
+from tests.helpers.cli import bvhbench
 
 GOOD = """name = "t"
 [axes]
@@ -19,12 +16,6 @@ dataset = ["aneurism"]
 size = [16]
 builder = ["naive"]
 """
-
-
-def bvhbench(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "harness.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=120
-    )
 
 
 BAD = [
@@ -45,6 +36,9 @@ BAD = [
     ("rotation_sweep = { step = 0 }", "step", "0"),
     ('rotation_sweep = { axes = ["w"] }', "axes", "['w']"),
     ('colour = ["red"]', "colour", "colour"),
+    ("rotation_sweep = { step = 1e-9 }", "step", "1e-09"),  # issue 29: 3.6e11 angles
+    ("rotation_sweep = { step = 5e-324 }", "step", "5e-324"),  # overflows the angle count
+    ("rotation_sweep = { start = -1.7e308, stop = 1.7e308 }", "start", "-1.7e+308"),  # overflows the span
 ]
 
 
@@ -68,6 +62,13 @@ def test_bad_axis_values_name_key_and_value(line, key, value):
         ("timing = 3\n", "", "timing"),
         ("description = 5\n", "", "description"),
         ("", "[axes\n", "TOML"),
+        ("", "[report]\ngallery_views = inf\n", "gallery_views"),
+        ("", "[report]\ngallery_views = 'two'\n", "gallery_views"),
+        ("", "[report]\naccuracy_sweep = 5\n", "accuracy_sweep"),
+        ("", "[report]\nmax_difference_images = -1\n", "max_difference_images"),
+        ("", "[report]\ncolour = 'red'\n", "colour"),
+        ("", "[accuracy]\nreference_step = 0\n", "reference_step"),
+        ("", "[accuracy]\nviews = 1e12\n", "views"),
     ],
 )
 def test_bad_tables_and_syntax(top, tail, key):
@@ -80,15 +81,27 @@ def test_good_suite_still_parses():
     assert len(configs) == 1 and configs[0].size == 16
 
 
-@pytest.mark.parametrize("line", ["size = [0]", "image = [[64]]", "rotations = [[1, 2]]", 'size = ["x"]'])
-def test_cli_bad_suite_is_one_line_exit_2(tmp_path, line):
-    name = line.split(" =")[0]
+@pytest.mark.parametrize(
+    "line, tail, key",
+    [
+        ("size = [0]", "", "size"),
+        ("image = [[64]]", "", "image"),
+        ("rotations = [[1, 2]]", "", "rotations"),
+        ('size = ["x"]', "", "size"),
+        ("", "[report]\ngallery_views = 'two'\n", "gallery_views"),
+        ("", "[report]\naccuracy_sweep = 5\n", "accuracy_sweep"),
+    ],
+)
+def test_cli_bad_suite_is_one_line_exit_2(tmp_path, line, tail, key):
+    """One line naming the file and the key, exit 2, before anything is measured."""
     path = tmp_path / "bad.toml"
-    path.write_text("\n".join(l for l in GOOD.splitlines() if not l.startswith(f"{name} =")) + "\n" + line + "\n")
+    kept = "\n".join(entry for entry in GOOD.splitlines() if not entry.startswith(f"{key} ="))
+    path.write_text(kept + "\n" + line + "\n" + tail)
     out = bvhbench("run", "--suite", str(path), "--out", str(tmp_path / "out"), "--no-progress")
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
-    assert str(path) in out.stderr and name in out.stderr
+    assert str(path) in out.stderr and key in out.stderr
+    assert not (tmp_path / "out" / "results.parquet").exists()
 
 
 @pytest.mark.parametrize("stride", ["0", "-3"])
@@ -102,3 +115,12 @@ def test_cli_stride_must_be_positive(tmp_path, stride):
 def test_size_zero_is_an_error_not_the_default(tmp_path):
     with pytest.raises(ValueError, match="positive integer"):
         cache.get_or_generate("aneurism", 0, directory=tmp_path)
+
+
+# --- issue 29: values that ran out of memory, overflowed, recursed or failed after the rows were stored ---
+
+
+def test_deeply_nested_arrays_are_one_error():
+    nested = "[" * 5000 + "]" * 5000
+    with pytest.raises(SuiteError, match="nested too deeply"):
+        parse_suite(GOOD + f"rotations = {nested}\n", "bad.toml")
