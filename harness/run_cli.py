@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--cpu-workers-per-host",
-        type=int,
+        type=int_at_least(1),
         default=1,
         metavar="K",
         help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
@@ -58,7 +58,8 @@ def register(subparsers) -> None:
         type=float,
         default=10.0,
         metavar="S",
-        help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker (default 10)",
+        help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker, in (0, 86400] "
+        "(default 10)",
     )
     p.set_defaults(func=run_command)
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+import socket
 import tempfile
 import threading
 import time
@@ -39,7 +40,12 @@ from harness.run.runner import Runner, RunSummary, _Flusher, _group, error_scene
 from harness.run.suite import Configuration, Suite
 
 LOCAL_PREFIX = "local:"
+MAX_LOCAL_WORKERS = 256  # worker processes `local:N` may start on one host
 CONNECT_TIMEOUT_S = 10.0
+MAX_CONNECT_TIMEOUT_S = 86400.0  # --cluster-timeout: at most a day
+# A Dask scheduler opens every connection with its handshake: a message of a few dozen bytes, sent at once.
+HANDSHAKE_TIMEOUT_S = 5.0
+MAX_HANDSHAKE_BYTES = 1 << 20
 MAX_VIEWS_PER_TASK = 16
 TASKS_PER_SLOT = 2  # tasks per worker and (volume, backend, brick size): uneven views still balance
 PROGRESS_TOPIC = "bvhbench-progress"
@@ -136,8 +142,10 @@ def parse_local(spec: str) -> int | None:
     if not spec.startswith(LOCAL_PREFIX):
         return None
     count = spec[len(LOCAL_PREFIX) :]
-    if not count.isdigit() or int(count) < 1:
-        raise ClusterError(f"--cluster {spec!r}: expected local:N with N a positive number of workers")
+    if not count.isdigit() or not 1 <= int(count) <= MAX_LOCAL_WORKERS:
+        raise ClusterError(
+            f"--cluster {spec!r}: expected local:N with N a number of worker processes in [1, {MAX_LOCAL_WORKERS}]"
+        )
     return int(count)
 
 
@@ -149,6 +157,8 @@ def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_T
 
     if cpu_workers_per_host < 1:
         raise ClusterError(f"--cpu-workers-per-host must be at least 1, got {cpu_workers_per_host}")
+    if not 0 < timeout <= MAX_CONNECT_TIMEOUT_S:
+        raise ClusterError(f"--cluster-timeout must be in (0, {MAX_CONNECT_TIMEOUT_S:g}] seconds, got {timeout!r}")
     workers = parse_local(spec)
     if workers is not None:
         gpus = local_gpu_devices()
@@ -172,6 +182,7 @@ def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_T
             raise ClusterError(f"cannot start the local cluster {spec}: {type(err).__name__}: {err}") from err
         return ClusterHandle(Client(local), spec, local)
     try:
+        _check_handshake(spec, min(timeout, HANDSHAKE_TIMEOUT_S))
         client = Client(spec, timeout=timeout)
     except (OSError, ValueError, TypeError) as err:
         raise ClusterError(f"cannot reach a Dask scheduler at {spec!r}: {_one_line(err)}") from err
@@ -181,6 +192,31 @@ def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_T
         client.close()
         raise ClusterError(f"the Dask scheduler at {spec!r} has no worker (none joined in {timeout:g} s)") from err
     return ClusterHandle(client, spec)
+
+
+def _check_handshake(spec: str, timeout: float) -> None:
+    """For a TCP address: refuses (ClusterError) a server that does not open with Dask's handshake, whose
+    first 8 bytes are the little-endian length of a small message. Something else there (an HTTP server
+    waits for a request) would make Dask's client hang or read a length of exabytes."""
+    scheme, _, rest = spec.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return
+    host, _, port = rest.rpartition(":")
+    if not port.isdigit():
+        return
+    with socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)), timeout=timeout) as sock:
+        sock.settimeout(timeout)
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            pass
+    if len(head) < 8 or int.from_bytes(head, "little") > MAX_HANDSHAKE_BYTES:
+        raise ClusterError(f"the address {spec!r} answers, but not as a Dask scheduler (no Dask handshake)")
 
 
 def _one_line(err: BaseException) -> str:
