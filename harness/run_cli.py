@@ -121,6 +121,7 @@ def register(subparsers) -> None:
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
     from harness.report.writer import write_report
+    from harness.run.output_dir import check_output_dir, write_failure
     from harness.run.runner import run_suite
     from harness.run.suite import load_suite
 
@@ -133,6 +134,7 @@ def run_command(args) -> int:
         return 2
     try:
         suite = load_suite(args.suite)
+        check_output_dir(args.out)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench run: {err}", file=sys.stderr)
         return 2
@@ -176,6 +178,9 @@ def run_command(args) -> int:
     except (FileNotFoundError, ValueError) as err:  # e.g. a corrupt results store under --out
         print(f"bvhbench run: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a full disk or a file system gone read-only mid-run
+        print(f"bvhbench run: {write_failure(err, args.out)}", file=sys.stderr)
+        return 2
     elapsed = time.perf_counter() - started
     if summary.planned == 0:
         import engine
@@ -203,12 +208,16 @@ def run_command(args) -> int:
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
     sweep, stability = suite.report.get("accuracy_sweep"), suite.report.get("stability")
-    paths = write_report(
-        args.out,
-        args.out,
-        accuracy_sweep=Path(sweep) if sweep else None,
-        stability=Path(stability) if stability else None,
-    )
+    try:
+        paths = write_report(
+            args.out,
+            args.out,
+            accuracy_sweep=Path(sweep) if sweep else None,
+            stability=Path(stability) if stability else None,
+        )
+    except OSError as err:
+        print(f"bvhbench run: {write_failure(err, args.out)}", file=sys.stderr)
+        return 2
     print(f"report: {paths.html} and {paths.markdown}")
     return 1 if summary.failed else 0
 
@@ -216,12 +225,17 @@ def run_command(args) -> int:
 def report_command(args) -> int:
     """Writes index.html and report.md for stored results."""
     from harness.report.writer import write_report
+    from harness.run.output_dir import check_output_dir
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
+        check_output_dir(out)
         paths = write_report(args.results, out, accuracy_sweep=args.accuracy_sweep, stability=args.stability)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench report: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"bvhbench report: cannot write the report in {out}: {err.strerror or err}", file=sys.stderr)
         return 2
     print(f"report: {paths.html} and {paths.markdown}")
     return 0

@@ -1,15 +1,26 @@
-"""One clear line instead of a traceback (issue 29, class 3): bad cluster arguments and an address that
-is not a Dask scheduler are one line naming the argument, the value and the allowed range, exit 2."""
+"""One clear line instead of a traceback (issue 29, class 3): cluster arguments, an unusable --out
+(a file, read-only, too little free space) and a full disk mid-run. The CLI prints one line naming the
+argument, the value and the allowed range, and exits 2; rows stored before a write failure are kept and
+a resume adds none twice."""
 
 from __future__ import annotations
 
+import errno
 import http.server
 import threading
+from types import SimpleNamespace
 
 import pytest
 
+from harness import cli
+from harness.run import output_dir, results_store
 from harness.run.cluster import MAX_LOCAL_WORKERS
+from harness.run.output_dir import RESUME_HINT, OutputDirError, check_output_dir
+from harness.run.results_store import ResultsStore
 from tests.helpers.cli import bvhbench, suite_text
+
+# Four quick configurations (naive and lbvh, two views) that measure successfully.
+FOUR_CONFIGURATIONS = suite_text("four", '["naive", "lbvh"]', "rotations = [[0, 0, 0], [0, 90, 0]]", 32, (32, 32))
 
 
 def one_line_exit_2(out, *words):
@@ -66,3 +77,58 @@ def test_an_address_that_is_not_a_dask_scheduler_is_one_line(tmp_path, suite_fil
     finally:
         server.shutdown()
     one_line_exit_2(out, address, "Dask scheduler")
+
+
+def test_out_that_is_a_file_is_one_line(tmp_path, suite_file):
+    target = tmp_path / "a-file"
+    target.write_text("x")
+    out = bvhbench("run", "--suite", str(suite_file), "--out", str(target), "--no-progress")
+    one_line_exit_2(out, "--out", str(target), "not a directory")
+    out = bvhbench("report", str(tmp_path), "--out", str(target))
+    one_line_exit_2(out, "--out", str(target))
+
+
+def test_out_that_cannot_be_written_is_refused(tmp_path, monkeypatch):
+    """A read-only file system (EROFS, also under root, where chmod does not bite) is refused before measuring."""
+
+    def read_only(*args, **kwargs):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(output_dir.tempfile, "NamedTemporaryFile", read_only)
+    with pytest.raises(OutputDirError, match="Read-only file system"):
+        check_output_dir(tmp_path / "out")
+
+
+def test_out_without_free_space_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setattr(output_dir.shutil, "disk_usage", lambda path: SimpleNamespace(free=1 << 20))
+    with pytest.raises(OutputDirError, match="1.0 MiB free"):
+        check_output_dir(tmp_path)
+
+
+def test_full_disk_mid_run_is_one_line_and_a_resume_completes(tmp_path, monkeypatch, capsys, dataset_cache):
+    """ENOSPC on the second part: one line with the resume hint, exit 2; the first part's rows are kept,
+    and running again measures only what was missing, each configuration once."""
+    suite = tmp_path / "two.toml"
+    suite.write_text(FOUR_CONFIGURATIONS)
+    out = tmp_path / "out"
+    real_write = results_store.write_frame
+    calls = []
+
+    def fill_disk_on_second_part(frame, path, folded=None):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real_write(frame, path, folded)
+
+    monkeypatch.setattr(results_store, "write_frame", fill_disk_on_second_part)
+    monkeypatch.setattr("harness.run.runner.FLUSH_SECONDS", 0)
+    code = cli.main(["run", "--suite", str(suite), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and RESUME_HINT in err[0], err
+    kept = ResultsStore(out).read()
+    assert 0 < len(kept)
+    monkeypatch.setattr(results_store, "write_frame", real_write)
+    assert cli.main(["run", "--suite", str(suite), "--out", str(out), "--no-progress"]) == 0
+    rows = ResultsStore(out).read()
+    assert rows["config_key"].is_unique and len(rows) == 4
+    assert set(kept["row_id"]) <= set(rows["row_id"])
