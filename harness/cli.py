@@ -66,7 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:  # Ctrl-C outside a run's own handling (while the report is written, ...)
+        print(f"bvhbench {args.command}: interrupted; stored rows are kept", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -494,6 +494,7 @@ def run_on_cluster(
         )
     runner = Runner(suite, out_dir, stride, force, progress=False, log=log, backends=backends)
     store = runner.store
+    store.remove_temporaries()
     done = set()
     if not force:
         for machine_id in sorted({w.machine_id for w in workers}):

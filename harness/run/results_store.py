@@ -231,6 +231,19 @@ class ResultsStore:
                 temp.unlink(missing_ok=True)
         return final
 
+    def remove_temporaries(self) -> list[Path]:
+        """Deletes the temporary files of writes that never finished (a process killed before its rename:
+        `.part-*.parquet.tmp`, `.results.parquet.tmp`); under the store's lock no live writer holds one.
+        Returns the paths removed."""
+        if not self.directory.is_dir():
+            return []
+        with self._locked():
+            temps = [*self.parts_dir.glob(".part-*.parquet.tmp")] if self.parts_dir.is_dir() else []
+            temps += [p for p in [self.directory / f".{RESULTS_FILE}.tmp"] if p.exists()]
+            for temp in temps:
+                temp.unlink(missing_ok=True)
+        return temps
+
     def compact(self) -> Path | None:
         """Folds the parts into results.parquet (atomically) and removes them; returns the file."""
         if not self.part_paths():

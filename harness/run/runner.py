@@ -203,6 +203,7 @@ class Runner:
         if not configs:
             return summary
         self.machine, self.commit = machine_info(), commit_info()
+        self.store.remove_temporaries()
         done = set() if self.force else self.store.measured_keys(self.commit["commit"], self.machine["machine_id"])
         todo = [c for c in configs if c.key not in done]
         summary.skipped = len(configs) - len(todo)

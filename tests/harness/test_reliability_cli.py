@@ -1,7 +1,7 @@
-"""One clear line instead of a traceback (issue 29, class 3): cluster arguments, an unusable --out
-(a file, read-only, too little free space) and a full disk mid-run. The CLI prints one line naming the
-argument, the value and the allowed range, and exits 2; rows stored before a write failure are kept and
-a resume adds none twice."""
+"""One clear line instead of a traceback (issue 29, classes 3 and 4): cluster arguments, an unusable
+--out (a file, read-only, too little free space), a full disk mid-run, and Ctrl-C while the report is
+written. The CLI prints one line naming the argument, the value and the allowed range, and exits 2
+(130 for Ctrl-C); rows stored before a write failure are kept and a resume adds none twice."""
 
 from __future__ import annotations
 
@@ -132,3 +132,24 @@ def test_full_disk_mid_run_is_one_line_and_a_resume_completes(tmp_path, monkeypa
     rows = ResultsStore(out).read()
     assert rows["config_key"].is_unique and len(rows) == 4
     assert set(kept["row_id"]) <= set(rows["row_id"])
+
+
+def test_ctrl_c_while_the_report_is_written_exits_130_in_one_line(tmp_path, monkeypatch, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("harness.report.writer.write_report", interrupted)
+    assert cli.main(["report", str(tmp_path)]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0]
+
+
+def test_resume_removes_temporaries_left_by_a_killed_writer(tmp_path):
+    """A SIGKILL before a part's rename leaves `.part-*.parquet.tmp`; the next run's store removes it."""
+    store = ResultsStore(tmp_path)
+    store.append([{"config_key": "a", "status": "ok"}])
+    leftovers = [store.parts_dir / ".part-20261219T000000-dead.parquet.tmp", tmp_path / ".results.parquet.tmp"]
+    for path in leftovers:
+        path.write_bytes(b"partial")
+    assert sorted(store.remove_temporaries()) == sorted(leftovers)
+    assert not any(path.exists() for path in leftovers) and len(store.read()) == 1
