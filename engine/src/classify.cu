@@ -334,13 +334,19 @@ void Classifier::classify(const DeviceVolume& v, const TFTable& tf, ClassifyMode
         return;
     }
 #endif
-    // per_brick, and every path that does not apply: the reference functors (each writes its flag).
+    // per_brick, and every path that does not apply: the reference functors (each writes its flag), in
+    // bands of bricks between polls for interruption.
+    double apron = static_cast<double>(v.grid.B + 2) * (v.grid.B + 2) * (v.grid.B + 2);
     v.with_voxel_type([&](auto tag) {
         using T = decltype(tag);
-        if (mode == ClassifyMode::vote)
-            thrust::for_each(async_policy(), first, last, ClassifyVote<T>{v.voxel_grid<T>(), v.grid, tf, out});
-        else
-            thrust::for_each(async_policy(), first, last, ClassifyPaper<T>{v.voxel_grid<T>(), v.grid, tf, out});
+        run_banded(v.grid.count(), interrupt_band(kClassifyWorkPerVoxel * apron), [&](int64_t begin, int64_t end) {
+            if (mode == ClassifyMode::vote)
+                thrust::for_each(async_policy(), first + begin, first + end,
+                                 ClassifyVote<T>{v.voxel_grid<T>(), v.grid, tf, out});
+            else
+                thrust::for_each(async_policy(), first + begin, first + end,
+                                 ClassifyPaper<T>{v.voxel_grid<T>(), v.grid, tf, out});
+        });
     });
 }
 

@@ -38,9 +38,6 @@ struct BrickValueRanges {
     }
 };
 
-// Work units (interrupt.h) of copying one byte of voxels.
-constexpr double kCopyWorkPerByte = 0.25;
-
 static size_t voxel_bytes(VoxelType t) { return t == VoxelType::u8 ? 1 : (t == VoxelType::u16 ? 2 : 4); }
 
 DeviceVolume::DeviceVolume(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size,
@@ -62,6 +59,7 @@ DeviceVolume::DeviceVolume(const void* data, VoxelType type, int nx, int ny, int
     cuda_check(cudaMemcpy(raw(voxels), src, bytes, cudaMemcpyHostToDevice), "upload voxels");
 #else
     uint8_t* dst = raw(voxels);
+    constexpr double kCopyWorkPerByte = 0.25;  // work units (interrupt.h) of copying one byte
     int64_t chunk = 1 << 22;
     int64_t chunks = (static_cast<int64_t>(bytes) + chunk - 1) / chunk;
     run_banded(chunks, interrupt_band(chunk * kCopyWorkPerByte), [&](int64_t first, int64_t last) {

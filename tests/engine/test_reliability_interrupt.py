@@ -48,6 +48,13 @@ ENTRY_POINTS = {
         0.5,
         "",
     ),
+    "classify": (
+        "block = np.random.default_rng(0).integers(0, 255, (64, 64, 64), dtype=np.uint8)\n"
+        "vol = engine.Volume(np.tile(block, (16, 16, 16)), brick_size=8)",
+        "vol.classify(tf, 'vote')",
+        0.1,
+        "",
+    ),
     "grid_cells": (
         "flags = np.zeros((256, 256, 256), np.uint8)",
         "_backend.core('cpu').grid_cells(flags, vocabulary.MAX_GRID_RADIUS, True)",

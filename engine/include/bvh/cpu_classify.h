@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "bricks.h"
+#include "interrupt.h"
 #include "transfer_function.h"
 
 namespace bvh {
@@ -355,17 +356,22 @@ void classify_slabs_k(const T* data, const BrickGrid& bg, bool vote, const Value
                       uint8_t* flags) {
     const TypedRuns<T, K> runs(t);
     const size_t slab = static_cast<size_t>(bg.bny) * bg.bnx;
+    // Bands of slabs between polls for interruption (interrupt.h), each enough for every thread.
+    int64_t band = interrupt_band(kClassifyWorkPerVoxel * bg.nx * bg.ny * bg.B);
+    band = band > 4 * omp_get_max_threads() ? band : 4 * omp_get_max_threads();
+    run_banded(bg.bnz, band, [&](int64_t first, int64_t last) {
 #pragma omp parallel
-    {
-        SlabRows<T> rows(bg.nx, bg.B, bg.bny);
+        {
+            SlabRows<T> rows(bg.nx, bg.B, bg.bny);
 #pragma omp for schedule(dynamic, 1)
-        for (int bz = 0; bz < bg.bnz; ++bz) {
-            if (vote)
-                vote_slab<T, K>(data, bg, bz, runs, rows, flags + bz * slab);
-            else
-                paper_slab<T, K>(data, bg, bz, runs, t.exact, tf, rows, flags + bz * slab);
+            for (int bz = static_cast<int>(first); bz < static_cast<int>(last); ++bz) {
+                if (vote)
+                    vote_slab<T, K>(data, bg, bz, runs, rows, flags + bz * slab);
+                else
+                    paper_slab<T, K>(data, bg, bz, runs, t.exact, tf, rows, flags + bz * slab);
+            }
         }
-    }
+    });
 }
 
 // Classifies by slabs (t.count >= 0 must hold): no runs clears every flag.

@@ -52,6 +52,9 @@ inline void check_interrupt_after(int64_t items) {
 // two cores.
 constexpr double kInterruptBandWork = 64.0 * (1 << 20);
 
+// Work units of classifying one voxel (the slab and per-brick classification passes).
+constexpr double kClassifyWorkPerVoxel = 0.25;
+
 // Items per band of a loop whose items cost `work_per_item` each, at least one.
 inline int64_t interrupt_band(double work_per_item) {
     double items = kInterruptBandWork / (work_per_item > 1.0 ? work_per_item : 1.0);
