@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--cpu-workers-per-host",
-        type=int,
+        type=int_at_least(1),
         default=1,
         metavar="K",
         help="with --cluster local:N: workers allowed to time cpu configurations at once (default 1; "
@@ -58,7 +58,8 @@ def register(subparsers) -> None:
         type=float,
         default=10.0,
         metavar="S",
-        help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker (default 10)",
+        help="with --cluster ADDRESS: seconds to wait for the scheduler and its first worker, in (0, 86400] "
+        "(default 10)",
     )
     p.set_defaults(func=run_command)
 
@@ -120,6 +121,7 @@ def register(subparsers) -> None:
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
     from harness.report.writer import write_report
+    from harness.run.output_dir import check_output_dir, write_failure
     from harness.run.runner import run_suite
     from harness.run.suite import load_suite
 
@@ -132,6 +134,7 @@ def run_command(args) -> int:
         return 2
     try:
         suite = load_suite(args.suite)
+        check_output_dir(args.out)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench run: {err}", file=sys.stderr)
         return 2
@@ -175,6 +178,9 @@ def run_command(args) -> int:
     except (FileNotFoundError, ValueError) as err:  # e.g. a corrupt results store under --out
         print(f"bvhbench run: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a full disk or a file system gone read-only mid-run
+        print(f"bvhbench run: {write_failure(err, args.out)}", file=sys.stderr)
+        return 2
     elapsed = time.perf_counter() - started
     if summary.planned == 0:
         import engine
@@ -202,12 +208,16 @@ def run_command(args) -> int:
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
     sweep, stability = suite.report.get("accuracy_sweep"), suite.report.get("stability")
-    paths = write_report(
-        args.out,
-        args.out,
-        accuracy_sweep=Path(sweep) if sweep else None,
-        stability=Path(stability) if stability else None,
-    )
+    try:
+        paths = write_report(
+            args.out,
+            args.out,
+            accuracy_sweep=Path(sweep) if sweep else None,
+            stability=Path(stability) if stability else None,
+        )
+    except OSError as err:
+        print(f"bvhbench run: {write_failure(err, args.out)}", file=sys.stderr)
+        return 2
     print(f"report: {paths.html} and {paths.markdown}")
     return 1 if summary.failed else 0
 
@@ -215,12 +225,17 @@ def run_command(args) -> int:
 def report_command(args) -> int:
     """Writes index.html and report.md for stored results."""
     from harness.report.writer import write_report
+    from harness.run.output_dir import check_output_dir
 
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
+        check_output_dir(out)
         paths = write_report(args.results, out, accuracy_sweep=args.accuracy_sweep, stability=args.stability)
     except (FileNotFoundError, ValueError) as err:
         print(f"bvhbench report: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"bvhbench report: cannot write the report in {out}: {err.strerror or err}", file=sys.stderr)
         return 2
     print(f"report: {paths.html} and {paths.markdown}")
     return 0
