@@ -54,6 +54,7 @@ class RenderInfo:
     skips: int = 0
     # CPU: the samples went through a cell map (clear cells' samples counted, not interpolated)
     cell_map: bool = False
+    cell_map_ms: float = 0.0  # the map's fill time (part of ms; not of probe_ms)
 
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
@@ -226,6 +227,7 @@ def render(
         cost_bvh=float(out.cost_bvh),
         probe_ms=float(out.probe_ms),
         cell_map=bool(out.cell_map),
+        cell_map_ms=float(out.cell_map_ms),
         probe_counts=out.probe_counts if choice == "auto" else None,
     )
     return out.image, info

@@ -39,6 +39,7 @@ void bind_render(nb::module_& m) {
         .def_ro("cost_bvh", &RenderOutput::cost_bvh)
         .def_ro("probe_ms", &RenderOutput::probe_ms)
         .def_ro("cell_map", &RenderOutput::cell_map)
+        .def_ro("cell_map_ms", &RenderOutput::cell_map_ms)
         .def_prop_ro(
             "probe_counts",
             [](const RenderOutput& r) {

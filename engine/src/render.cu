@@ -354,6 +354,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             double voxels = double(s.nx) * s.ny * s.nz;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
             if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerVoxel * voxels) return;
+            PhaseTimer fill;
+            fill.start();
             if (!naive_occ.words) classify_for_naive();
             int row_words = (s.nx + 31) / 32;
             cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
@@ -363,6 +365,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                 CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(cell_words)});
             cell_map = {raw(cell_words), s.nx, s.ny, s.nz, row_words};
             out.cell_map = true;
+            out.cell_map_ms = fill.stop();
         }
 #else
         (void)type_tag;
@@ -477,7 +480,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                     std::copy(counts, counts + 7, out.probe_counts);
                     out.cost_naive = cost.naive(sum.naive_samples, sum.samples) / rays;
                     out.cost_bvh = cost.bvh(sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves) / rays;
-                    out.probe_ms = timer.stop();
+                    out.probe_ms = timer.stop() - out.cell_map_ms;
                     if (out.cost_bvh <= out.cost_naive) {
                         out.path = RenderPath::bvh;
                         draw(bvh_tracer);

@@ -205,7 +205,8 @@ struct RenderOutput {
     // cost weights can be judged.
     int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
-    bool cell_map = false;  // cpu: the samples went through a cell map (cell_occupancy.h)
+    bool cell_map = false;     // cpu: the samples went through a cell map (cell_occupancy.h)
+    double cell_map_ms = 0.0;  // its fill time (part of ms, not of probe_ms)
 };
 
 // Voxel-space ray segments of every pixel.

@@ -50,16 +50,16 @@ inline PathCost path_cost(int width) {
     // (empty 1.0 prices them as that measurement's naive marching paid for them, until a GPU fit).
     return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15, 1.0} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15, 1.0};
 #else
-    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine under load, 2026-12-19,
-    // commit 1b2adea; 189 renders of n-body 128^3/256^3 and the aneurism-like 256^3 under the sparse,
-    // narrow and dense presets, 7 shapes; reports/bench/path_choice_cpu2_1b2adea.json): a naive
-    // position in an empty brick costs a tenth of an interpolated sample (the weight under which one
-    // set of tree weights fits every scene best: median error 8 % binary, 10 % wide, against 43 % and
-    // 39 % pricing every naive position alike); a tree sample about one; a jump over an empty brick
-    // inside a leaf about half a sample (binary) or three quarters (wide); a binary node fetch two
-    // thirds of one, a wide one about two, a wide leaf 0.9 (tests are collinear with fetches: their
-    // weight sits on the fetch).
-    return width == 2 ? PathCost{0.943, 0.664, 0.0, 0.0, 0.557, 0.10} : PathCost{1.013, 2.221, 0.0, 0.89, 0.73, 0.10};
+    // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine under load,
+    // 2026-12-20, commit be39132, with the cell map of cell_occupancy.h; 189 renders of n-body
+    // 128^3/256^3 and the aneurism-like 256^3 under the sparse, narrow and dense presets, 7 shapes;
+    // reports/bench/path_choice_cpu2_be39132.json): a naive position in an empty brick costs 0.14 of
+    // a taken naive sample (under the sparse presets most taken samples are now clear cells' and
+    // cheap, so a taken sample is worth less than before and the rest weighs more); a tree sample
+    // about one; a jump over an empty brick inside a leaf 1.6 (binary) or 2.4 (wide); a binary node
+    // fetch 0.88, a wide one 4.3 (tests and wide leaves are collinear with fetches: their weight
+    // sits on the fetch). Median fit error 10 % binary, 8 % wide.
+    return width == 2 ? PathCost{0.971, 0.881, 0.0, 0.0, 1.567, 0.14} : PathCost{0.958, 4.282, 0.0, 0.0, 2.400, 0.14};
 #endif
 }
 
