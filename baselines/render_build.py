@@ -14,7 +14,16 @@ from baselines.embree import EmbreeBrickScene
 from baselines.registry import BuildResult
 
 
-def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert=0.99, threads: int | None = None):
+def render_build(
+    result: BuildResult,
+    volume,
+    tf,
+    camera,
+    step: float = 0.5,
+    ert=0.99,
+    threads: int | None = None,
+    classification: str | None = None,
+):
     """Return (float32 RGBA image (H, W, 4), info dict) of ``camera``'s view with ``result``'s accelerator.
 
     info: path, render_ms (engine), enumerate_ms (Embree ray setup + casts, 0 otherwise),
@@ -31,7 +40,8 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
         rays = engine.ray_setup(volume, camera, step=step)
         accel = accel.sequences(rays["entry"], rays["dir"], rays["length"], threads=threads, builder=result.builder)
         enumerate_ms = (time.perf_counter() - start) * 1e3
-    image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert)
+    classification = classification or engine.DEFAULT_CLASSIFICATION
+    image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert, classification=classification)
     return image, {
         "path": info.path,
         "render_ms": info.ms,
@@ -48,4 +58,6 @@ def render_build(result: BuildResult, volume, tf, camera, step: float = 0.5, ert
         "choice": info.choice,
         "cost_naive": info.cost_naive,
         "cost_bvh": info.cost_bvh,
+        "classification": info.classification,
+        "preintegration_ms": info.preintegration_ms,
     }

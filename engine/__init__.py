@@ -12,13 +12,13 @@ from ._backend import available_backends, device_info
 from .build import NAMED_SHAPES, BuildInfo, build_lbvh, build_ploc, shape_name
 from .grid import MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
-from .render import RenderInfo, ray_setup, render
+from .render import DEFAULT_CLASSIFICATION, RenderInfo, ray_setup, render
 from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
 from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
-from .vocabulary import GRID_PHASES, PHASES, PLOC_PHASES
+from .vocabulary import CLASSIFICATIONS, GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
     "available_backends",
@@ -36,6 +36,8 @@ __all__ = [
     "GRID_PHASES",
     "MacrocellGrid",
     "build_grid",
+    "CLASSIFICATIONS",
+    "DEFAULT_CLASSIFICATION",
     "RenderInfo",
     "ray_setup",
     "render",

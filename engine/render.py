@@ -13,7 +13,7 @@ from .grid import MacrocellGrid
 from .tree import BrickSequence, Tree
 from .volume import Volume, check_tf
 
-from .vocabulary import RenderPath
+from .vocabulary import CLASSIFICATIONS, MAX_SEGMENT_TABLE_ENTRIES, RenderPath
 
 PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
     int(RenderPath.naive),
@@ -24,6 +24,7 @@ PATH_NAIVE, PATH_BVH, PATH_SEQUENCE, PATH_BVH_ORDERED, PATH_AUTO, PATH_GRID = (
     int(RenderPath.grid),
 )
 PATH_CHOICES = ("auto", "bvh", "naive")
+DEFAULT_CLASSIFICATION = CLASSIFICATIONS[0]  # "point": each sample through the opacity-corrected table
 MAX_SAMPLES_PER_RAY = 2**31 - 1
 
 
@@ -53,6 +54,9 @@ class RenderInfo:
     probe_counts: dict | None = None
     # jumps over empty bricks inside leaves that hold some (their samples are not taken)
     skips: int = 0
+    classification: str = DEFAULT_CLASSIFICATION  # "point" or "preintegrated" (segments between samples)
+    # "preintegrated": time to build the segment table for this TF and step (0 when reused), not in ms
+    preintegration_ms: float = 0.0
 
     def per_ray(self) -> dict:
         """Counters per ray entering the volume: fetches, box tests, leaves, samples."""
@@ -101,6 +105,7 @@ def render(
     force_bvh: bool = False,
     pixel_stats: bool = False,
     path: str = "auto",
+    classification: str = DEFAULT_CLASSIFICATION,
 ):
     """Renders `volume` through `tf` from `camera`; returns (float32 RGBA image (H, W, 4), RenderInfo).
 
@@ -113,6 +118,10 @@ def render(
     the engine's cost model predicts faster (engine/include/bvh/path_cost.h); "bvh" always
     traverses the tree (as does `force_bvh`); "naive" ignores it. The image is the same either
     way. `step` is in voxels; `ert` is the early-termination opacity (None: off).
+    `classification`: "point" (default) classifies each sample through the opacity-corrected
+    table; "preintegrated" each segment between consecutive samples through a 2-D table built by
+    the engine when the TF or step changes (engine/include/bvh/preintegration.h; its build time
+    is `RenderInfo.preintegration_ms`). Every accelerator gives naive marching's image either way.
     """
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
@@ -124,6 +133,7 @@ def render(
         raise ValueError(f"path must be one of {PATH_CHOICES}, got {path!r}")
     if force_bvh:
         path = "bvh"
+    _check_classification(classification, tf)
     module = _backend.core(volume.backend)
     tree_core, seq_offsets, seq_bricks, grid_core = None, None, None, None
     code, choice = PATH_NAIVE, "forced"
@@ -179,6 +189,7 @@ def render(
             ert,
             bool(pixel_stats),
             grid_core,
+            CLASSIFICATIONS.index(classification),
         )
     if out.queue_overflows:
         raise RuntimeError(
@@ -204,8 +215,19 @@ def render(
         cost_bvh=float(out.cost_bvh),
         probe_ms=float(out.probe_ms),
         probe_counts=out.probe_counts if choice == "auto" else None,
+        classification=classification,
+        preintegration_ms=float(out.preintegration_ms),
     )
     return out.image, info
+
+
+def _check_classification(classification, tf):
+    if classification not in CLASSIFICATIONS:
+        raise ValueError(f"classification must be one of {CLASSIFICATIONS}, got {classification!r}")
+    if classification != DEFAULT_CLASSIFICATION and tf.size > MAX_SEGMENT_TABLE_ENTRIES:
+        raise ValueError(
+            f"pre-integration takes transfer functions of at most {MAX_SEGMENT_TABLE_ENTRIES} entries, got {tf.size}"
+        )
 
 
 def _path_name(code: int, tree_core) -> str:

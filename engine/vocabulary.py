@@ -20,6 +20,7 @@ CLASSIFY_MODES = _codes(_core.ClassifyMode)  # {"paper": 0, "vote": 1, "range": 
 CLASSIFY_PATHS = tuple(_codes(_core.ClassifyPath))
 REFIT_MODES = _codes(_core.RefitMode)
 LEAF_SHAPES = _codes(_core.LeafShape)
+CLASSIFICATIONS = tuple(_codes(_core.SampleClassification))  # ("point", "preintegrated"): render(classification=)
 RenderPath = _core.RenderPath  # IntEnum: naive, bvh, sequence, bvh_ordered, automatic, grid
 CAMERA_ORTHOGRAPHIC = int(_core.CAMERA_ORTHOGRAPHIC)
 CAMERA_PERSPECTIVE = int(_core.CAMERA_PERSPECTIVE)
@@ -32,3 +33,4 @@ TREE_WIDTHS = tuple(_core.TREE_WIDTHS)
 TRAVERSAL_STACK_SIZE = int(_core.TRAVERSAL_STACK_SIZE)  # deepest tree the traversal stack takes
 ANCHOR_SAMPLES = int(_core.ANCHOR_SAMPLES)  # samples between double-precision position anchors
 MAX_GRID_RADIUS = int(_core.MAX_GRID_RADIUS)  # largest distance-field radius of a cell grid
+MAX_SEGMENT_TABLE_ENTRIES = int(_core.MAX_SEGMENT_TABLE_ENTRIES)  # largest TF table pre-integration takes

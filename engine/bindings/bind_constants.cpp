@@ -1,5 +1,5 @@
 // bind_constants.cpp — the engine's vocabulary for Python: enums (voxel types, classification
-// modes and paths, refit modes, render paths, leaf shapes), camera kinds, phase names and the
+// modes and paths, refit modes, render paths, leaf shapes, sample classifications), camera kinds, phase names and the
 // limits Python checks before calling in. Python reads these (engine/vocabulary.py) and keeps
 // no copy of its own.
 #include <iterator>
@@ -49,6 +49,10 @@ void bind_constants(nb::module_& m) {
         .value("bvh_ordered", RenderPath::bvh_ordered)
         .value("automatic", RenderPath::automatic)
         .value("grid", RenderPath::grid);
+    nb::enum_<SampleClassification>(m, "SampleClassification", nb::is_arithmetic(), "How a render classifies.")
+        .value("point", SampleClassification::point, "each sample through the opacity-corrected table")
+        .value("preintegrated", SampleClassification::preintegrated,
+               "each segment between samples through the pre-integrated table");
     // CameraKind lives outside the backend namespace (camera.h), so it is exported as numbers: a
     // second registration of one C++ type by the other backend's module would fail.
     m.attr("CAMERA_ORTHOGRAPHIC") = static_cast<int>(kOrthographic);
@@ -62,6 +66,7 @@ void bind_constants(nb::module_& m) {
     m.attr("TRAVERSAL_STACK_SIZE") = kTraversalStackSize;
     m.attr("ANCHOR_SAMPLES") = kAnchorSamples;
     m.attr("MAX_GRID_RADIUS") = kMaxGridRadius;
+    m.attr("MAX_SEGMENT_TABLE_ENTRIES") = kMaxSegmentTableEntries;
 }
 
 }  // namespace BVH_NS

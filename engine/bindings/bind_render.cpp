@@ -1,6 +1,8 @@
 // bind_render.cpp — render (naive, bvh, brick sequence) and per-pixel ray setup.
 #include "common.h"
 
+#include "bvh/preintegration.h"
+
 namespace bvh {
 namespace BVH_NS {
 
@@ -38,6 +40,8 @@ void bind_render(nb::module_& m) {
         .def_ro("cost_naive", &RenderOutput::cost_naive)
         .def_ro("cost_bvh", &RenderOutput::cost_bvh)
         .def_ro("probe_ms", &RenderOutput::probe_ms)
+        .def_ro("preintegration_ms", &RenderOutput::preintegration_ms,
+                "Pre-integrated renders: time to build and upload the segment table (0 when reused).")
         .def_prop_ro(
             "probe_counts",
             [](const RenderOutput& r) {
@@ -70,7 +74,7 @@ void bind_render(nb::module_& m) {
         "render",
         [](VolumeCore& v, TableArray table, float lo, float hi, nb::dict cam_d, const TreeCore* tree,
            std::optional<I64> seq_offsets, std::optional<I32> seq_bricks, int path, float step, float ert,
-           bool pixel_stats, const GridCore* grid) {
+           bool pixel_stats, const GridCore* grid, int classification) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             CameraParams cam = camera_from(cam_d);
             RenderParams p;
@@ -83,6 +87,7 @@ void bind_render(nb::module_& m) {
                 return PyErr_CheckSignals() != 0;  // sets the Python error (e.g. KeyboardInterrupt)
             };
             p.grid = grid;
+            p.classification = static_cast<SampleClassification>(classification);
             BrickSequenceData seq;
             if (seq_offsets && seq_bricks) {
                 seq.offsets = seq_offsets->data();
@@ -99,8 +104,23 @@ void bind_render(nb::module_& m) {
         },
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
         nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
-        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(),
+        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(), nb::arg("classification") = 0,
         "Render one image; returns image, time and traversal statistics.");
+    m.def(
+        "segment_table",
+        [](TableArray table, float lo, float hi, float step) {
+            TransferFunctionData tf = tf_from(table, lo, hi);
+            auto* records = new std::vector<Rgba>();
+            float clear = build_segment_table(tf.table, step, *records);
+            nb::capsule owner(records, [](void* p) noexcept { delete static_cast<std::vector<Rgba>*>(p); });
+            size_t n = tf.table.size();
+            size_t shape[3] = {n, n, 4};
+            nb::ndarray<nb::numpy, float> out(reinterpret_cast<float*>(records->data()), 3, shape, owner);
+            return std::make_pair(out, clear);
+        },
+        nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("step"),
+        "The pre-integrated table of a raw TF for a step (preintegration.h): (n, n, 4) records, row = "
+        "front entry, and clear_through.");
     m.def(
         "ray_setup",
         [](VolumeCore& v, nb::dict cam_d, float step) {

@@ -26,13 +26,14 @@ namespace bvh {
 namespace BVH_NS {
 
 // Everything a pixel functor reads; the path and tree width (template parameters, so that
-// each path's kernel gets only its own registers and stack) decide how samples are visited.
-template <class T, RenderPath Path, int Width = 2>
+// each path's kernel gets only its own registers and stack) decide how samples are visited, the
+// table (TFTable or PreintegratedTF) how they are classified.
+template <class T, RenderPath Path, int Width, class Table>
 struct PixelTracer {
     static constexpr RenderPath kPath = Path;
     static constexpr int kWidth = Width;
     VoxelGrid<T> grid;
-    TFTable tf;
+    Table tf;
     CameraParams cam;
     VolumeFrame frame;
     float dt, t_stop;  // step; early termination when transmittance <= t_stop
@@ -57,8 +58,8 @@ struct PixelTracer {
         } else if constexpr (Path == RenderPath::bvh && Width == 2) {
             traverse_bvh(nodes, n_nodes, occ, r, grid, tf, dt, t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh) {
-            traverse_wide<T, Width>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, occ, r, grid, tf, dt,
-                                    t_stop, st, cnt);
+            traverse_wide<T, Width, Table>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, occ, r, grid,
+                                           tf, dt, t_stop, st, cnt);
         } else if constexpr (Path == RenderPath::bvh_ordered) {
             if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
         } else if constexpr (Path == RenderPath::grid) {
@@ -287,6 +288,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     ScratchPolicies& policies = *impl;
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     DeviceTF tf(tfd, params.step);
+    bool preintegrated = params.classification == SampleClassification::preintegrated;
+    if (preintegrated && static_cast<int>(tfd.table.size()) > kMaxSegmentTableEntries)
+        throw std::invalid_argument("pre-integration takes transfer functions of at most " +
+                                    std::to_string(kMaxSegmentTableEntries) + " entries");
     thrust::device_vector<Rgba> image(n_pix);
     thrust::device_vector<int32_t> samples(n_pix), skips(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
     thrust::device_vector<uint8_t> in_volume(n_pix);
@@ -338,26 +343,29 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         naive_occ.words = raw(naive_words);
     };
     PixelOutputs po{raw(image), raw(samples), raw(skips), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
-    // Tracer of voxel type T, path P and tree width W.
-    auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
+    // The segment table of a pre-integrated render (built when the TF or step changed).
+    SegmentTable segments{nullptr, 0, -1.0f};
+    if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
+    // Tracer of voxel type T, path P, tree width W and classification table `table`.
+    auto tracer_of = [&](auto type_tag, auto path_tag, auto width_tag, auto table) {
         using T = decltype(type_tag);
         constexpr RenderPath P = decltype(path_tag)::value;
         constexpr int W = decltype(width_tag)::value;
-        return PixelTracer<T, P, W>{s.voxel_grid<T>(),
-                                    tf.view,
-                                    cam,
-                                    s.frame,
-                                    params.step,
-                                    1.0f - params.ert,
-                                    tree ? raw(tree->impl->nodes) : nullptr,
-                                    wide,
-                                    n_nodes,
-                                    s.grid,
-                                    occ,
-                                    naive_occ,
-                                    raw(seq_offsets),
-                                    raw(seq_bricks),
-                                    params.grid ? raw(params.grid->impl->cells) : nullptr};
+        return PixelTracer<T, P, W, decltype(table)>{s.voxel_grid<T>(),
+                                                     table,
+                                                     cam,
+                                                     s.frame,
+                                                     params.step,
+                                                     1.0f - params.ert,
+                                                     tree ? raw(tree->impl->nodes) : nullptr,
+                                                     wide,
+                                                     n_nodes,
+                                                     s.grid,
+                                                     occ,
+                                                     naive_occ,
+                                                     raw(seq_offsets),
+                                                     raw(seq_bricks),
+                                                     params.grid ? raw(params.grid->impl->cells) : nullptr};
     };
     // Renders every pixel with `tr`.
     auto draw = [&](auto tr) {
@@ -406,9 +414,13 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             f(std::integral_constant<int, 2>{});
     };
     PhaseTimer timer;
-    timer.start();
-    s.with_voxel_type([&](auto tag) {
+    // Renders with voxel type tag `tag` and classification table `table` (the point table, or it and
+    // the segment table).
+    auto render_with = [&](auto tag, auto table) {
         using W2 = std::integral_constant<int, 2>;
+        auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
+            return tracer_of(type_tag, path_tag, width_tag, table);
+        };
         switch (params.path) {
             case RenderPath::naive:
                 classify_for_naive();
@@ -458,6 +470,13 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                 });
                 break;
         }
+    };
+    timer.start();
+    s.with_voxel_type([&](auto tag) {
+        if (preintegrated)
+            render_with(tag, PreintegratedTF{tf.view, segments});
+        else
+            render_with(tag, tf.view);
     });
     out.ms = timer.stop();
     out.image.resize(4 * n_pix);

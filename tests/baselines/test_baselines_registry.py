@@ -64,10 +64,11 @@ def test_every_builder_is_registered():
         registry.build("bvh-from-nowhere", None, None)
 
 
+@pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("volume_name", list(VOLUMES))
 @pytest.mark.parametrize("builder", BUILDERS)
-def test_images_equal_naive(backend, volumes, builder, volume_name, mode):
+def test_images_equal_naive(backend, volumes, builder, volume_name, mode, classification):
     data, spacing, domain = volumes[volume_name]
     volume = engine.Volume(data, spacing=spacing, backend=backend)
     tf = sparse_tf(domain)
@@ -77,10 +78,13 @@ def test_images_equal_naive(backend, volumes, builder, volume_name, mode):
         assert 0 < result.bricks.count < result.bricks.total
     for camera_name, make_camera in CAMERAS.items():
         camera = make_camera(volume)
-        reference, ref_info = render_build(naive, volume, tf, camera)
+        reference, ref_info = render_build(naive, volume, tf, camera, classification=classification)
         assert ref_info["path"] == "naive" and np.any(reference[..., 3] > 0)
-        image, info = render_build(result, volume, tf, camera)
-        assert_images_equal(image, reference, f"{builder}_{volume_name}_{mode}_{camera_name}_{backend}")
+        image, info = render_build(result, volume, tf, camera, classification=classification)
+        assert info["classification"] == classification
+        assert_images_equal(
+            image, reference, f"{builder}_{volume_name}_{mode}_{camera_name}_{backend}_{classification}"
+        )
         assert info["frame_ms"] >= info["render_ms"] >= 0
 
 

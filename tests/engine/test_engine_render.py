@@ -8,26 +8,13 @@ import pytest
 import engine
 from engine.scenes import blobs, dense_tf, threshold_tf
 from tests.helpers.images import assert_images_equal
-from tests.helpers.scenes import VOLUMES, cameras, face_plane_camera
-
-# Tree shapes of build_lbvh: (leaves, width, min_fill) -> the path name the forced render reports.
-SHAPES = {
-    "binary": (dict(leaves="brick"), "bvh"),
-    "merged": (dict(leaves="merged"), "bvh"),
-    "wide4": (dict(leaves="brick", width=4), "bvh-wide4"),
-    "wide8": (dict(leaves="brick", width=8), "bvh-wide8"),
-    "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
-    "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
-    "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),
-    "merged0.5": (dict(leaves="merged", min_fill=0.5), "bvh"),
-    "cost": (dict(leaves="cost"), "bvh"),
-    "cost-wide4": (dict(leaves="cost", width=4), "bvh-wide4"),
-}
+from tests.helpers.scenes import SHAPES, VOLUMES, cameras, face_plane_camera
 
 
+@pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
 @pytest.mark.parametrize("name", list(VOLUMES))
 @pytest.mark.parametrize("mode", ["vote", "range"])
-def test_bvh_equals_naive(backend, name, mode):
+def test_bvh_equals_naive(backend, name, mode, classification):
     make, tf, spacing = VOLUMES[name]
     volume = engine.Volume(make(), spacing=spacing, backend=backend)
     trees = {}
@@ -38,12 +25,14 @@ def test_bvh_equals_naive(backend, name, mode):
         trees[shape] = (tree, path)
     for cam_name, cam in cameras(volume).items():
         for ert in (0.95, None):
-            naive, ni = engine.render(volume, tf, cam, None, step=0.5, ert=ert)
+            naive, ni = engine.render(volume, tf, cam, None, step=0.5, ert=ert, classification=classification)
             assert naive[..., 3].max() > 0.05, "view must see the volume"
             for shape, (tree, path) in trees.items():
-                img, bi = engine.render(volume, tf, cam, tree, step=0.5, ert=ert, path="bvh")
+                img, bi = engine.render(
+                    volume, tf, cam, tree, step=0.5, ert=ert, path="bvh", classification=classification
+                )
                 assert bi.path == path
-                assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{shape}-{cam_name}-ert{ert}")
+                assert_images_equal(img, naive, f"{backend}-{name}-{mode}-{shape}-{cam_name}-ert{ert}-{classification}")
                 if "0.3" not in shape and "cost" not in shape:
                     assert bi.samples <= ni.samples
 
@@ -61,8 +50,9 @@ def test_inside_face_planes_hits_brick_borders(backend):
     assert np.all(rays["dir"][..., :2][hit] == 0)
 
 
+@pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
 @pytest.mark.parametrize("step", [1.0, 0.25, 0.3])
-def test_steps_and_camera_inside_volume(backend, step):
+def test_steps_and_camera_inside_volume(backend, step, classification):
     arr = blobs((40, 40, 40), count=8, radius=5)
     volume = engine.Volume(arr, backend=backend)
     tf = threshold_tf(30)
@@ -71,13 +61,14 @@ def test_steps_and_camera_inside_volume(backend, step):
     inside = engine.PerspectiveCamera((i + 0.3, j + 0.6, k + 0.2), (0.3, -0.5, 0.8), (0, 1, 0), 40, 36, fovy=90)
     wide, _ = engine.build_lbvh(volume, tf, mode="range", leaves="merged", width=8)
     for cam in (inside, engine.OrthoCamera.fit(volume, 40, 40, (12, 0, 77))):
-        naive, _ = engine.render(volume, tf, cam, None, step=step)
+        naive, _ = engine.render(volume, tf, cam, None, step=step, classification=classification)
         for t in (tree, wide):
-            img, _ = engine.render(volume, tf, cam, t, step=step, path="bvh")
-            assert_images_equal(img, naive, f"{backend}-inside-step{step}-{t.builder}")
+            img, _ = engine.render(volume, tf, cam, t, step=step, path="bvh", classification=classification)
+            assert_images_equal(img, naive, f"{backend}-inside-step{step}-{t.builder}-{classification}")
 
 
-def test_brick_sequence_equals_naive(backend):
+@pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
+def test_brick_sequence_equals_naive(backend, classification):
     make, tf, spacing = VOLUMES["blobs-u8"]
     volume = engine.Volume(make(), backend=backend)
     bricks = volume.classify(tf, "range")
@@ -96,10 +87,10 @@ def test_brick_sequence_equals_naive(backend):
     lists = [np.nonzero(hit[r])[0][np.argsort(tn[r][hit[r]], kind="stable")] for r in range(hit.shape[0])]
     offsets = np.concatenate([[0], np.cumsum([len(x) for x in lists])])
     seq = engine.BrickSequence(offsets, np.concatenate(lists), bricks)
-    naive, _ = engine.render(volume, tf, cam)
-    img, info = engine.render(volume, tf, cam, seq)
+    naive, _ = engine.render(volume, tf, cam, classification=classification)
+    img, info = engine.render(volume, tf, cam, seq, classification=classification)
     assert info.path == "sequence" and 0 < info.leaves <= offsets[-1]
-    assert_images_equal(img, naive, f"{backend}-sequence")
+    assert_images_equal(img, naive, f"{backend}-sequence-{classification}")
 
 
 def test_paper_mode_misses_samples_that_interpolate_across_a_brick_face(backend):

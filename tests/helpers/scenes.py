@@ -17,6 +17,20 @@ VOLUMES = {
     "blobs-aniso": (lambda: blobs((30, 41, 35), seed=5), threshold_tf(40), (0.7, 1.3, 2.0)),
 }
 
+# Tree shapes of build_lbvh: (leaves, width, min_fill) -> the path name the forced render reports.
+SHAPES = {
+    "binary": (dict(leaves="brick"), "bvh"),
+    "merged": (dict(leaves="merged"), "bvh"),
+    "wide4": (dict(leaves="brick", width=4), "bvh-wide4"),
+    "wide8": (dict(leaves="brick", width=8), "bvh-wide8"),
+    "merged-wide4": (dict(leaves="merged", width=4), "bvh-wide4"),
+    "merged-wide8": (dict(leaves="merged", width=8), "bvh-wide8"),
+    "merged0.3-wide8": (dict(leaves="merged", width=8, min_fill=0.3), "bvh-wide8"),
+    "merged0.5": (dict(leaves="merged", min_fill=0.5), "bvh"),
+    "cost": (dict(leaves="cost"), "bvh"),
+    "cost-wide4": (dict(leaves="cost", width=4), "bvh-wide4"),
+}
+
 
 def face_plane_camera(volume, axis, sign, pixel=1.0):
     """engine.scenes.face_plane_camera of `volume` with two pixels of margin: with pixel 1 every ray runs

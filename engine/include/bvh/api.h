@@ -28,6 +28,9 @@ enum class ClassifyPath : int { fastest = 0, per_brick = 1, runs = 2, slabs = 3 
 // model (path_cost.h) predicts faster. `grid` marches the non-empty bricks of a cell grid
 // (grid_dda.h) by a 3-D DDA, with distance-field jumps where the grid has them.
 enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4, grid = 5 };
+// How a render classifies: each sample through the opacity-corrected table (`point`), or each
+// segment between consecutive samples through the pre-integrated 2-D table (preintegration.h).
+enum class SampleClassification : int { point = 0, preintegrated = 1 };
 
 // Leaves of a built tree: one per brick; merged over subtrees that fill their box (or
 // min_fill of it); or merged where the cost model predicts marching the subtree's box cheaper
@@ -156,6 +159,7 @@ struct RenderParams {
     bool (*interrupted)(void* ctx) = nullptr;
     void* interrupt_ctx = nullptr;
     const GridCore* grid = nullptr;  // RenderPath::grid
+    SampleClassification classification = SampleClassification::point;
 };
 
 // A cpu render runs in bands of pixels (one OpenMP region each) and polls for interruption
@@ -185,6 +189,8 @@ struct RenderOutput {
     // cost weights can be judged.
     int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
+    // Pre-integrated renders: time to build and upload the segment table (0 when reused), not in ms.
+    double preintegration_ms = 0.0;
     bool interrupted = false;  // stopped early by RenderParams::interrupted (image incomplete)
 };
 

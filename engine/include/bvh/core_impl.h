@@ -1,6 +1,6 @@
 // core_impl.h — backend state behind VolumeCore, TreeCore and GridCore, split by stage
 // (docs/ARCHITECTURE.md, "Engine state by stage"): the device volume, the classifier, the LBVH
-// builder, the grid builder; the renderer keeps no state between calls. Included only from
+// builder, the grid builder, the pre-integrated table; the renderer keeps no state between calls. Included only from
 // .cu files.
 #pragma once
 
@@ -12,6 +12,7 @@
 #include "state/device_volume.h"
 #include "state/grid_builder.h"
 #include "state/lbvh_builder.h"
+#include "state/segment_table.h"
 #include "state/tree_storage.h"
 
 namespace bvh {
@@ -25,6 +26,7 @@ struct VolumeCore::Impl : ScratchPolicies {
     Classifier classifier;
     LbvhBuilder lbvh;
     GridBuilder grids;
+    SegmentTableCache segment_table;  // pre-integrated renders' table (kept across renders)
 
     // Uploads the volume (DeviceVolume) and sizes the classification flags to its bricks.
     Impl(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],

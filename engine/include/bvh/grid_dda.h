@@ -165,9 +165,9 @@ BVH_HDI int64_t sweep_cell(const SweepAxis ax[3], const BrickGrid& bg, int ux, i
 // Visits the bricks of the windows with slab `u_fixed` on axis `a_fixed` (or every brick of
 // the windows when a_fixed < 0): marches the non-empty ones; returns the least radius seen
 // over the whole windows (0 when one is non-empty or the windows hold no brick).
-template <class T>
+template <class T, class Table>
 BVH_HDI int sweep_visit(const uint8_t* cells, const BrickGrid& bg, const SweepAxis ax[3], int a_fixed, int u_fixed,
-                        const RaySegment& r, const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop,
+                        const RaySegment& r, const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop,
                         MarchState& st, TraversalCounts& cnt) {
     int least = kMaxGridRadius + 1;
     for (int uz = ax[2].first; uz < ax[2].next; ++uz)
@@ -208,9 +208,9 @@ BVH_HDI bool sweep_jump(const RaySegment& r, SweepAxis ax[3], int least, Travers
 }
 
 // Marches one ray through the cell grid (one byte per brick, see above), front to back.
-template <class T>
+template <class T, class Table>
 BVH_HDI void traverse_grid(const uint8_t* cells, const BrickGrid& bg, const RaySegment& r, const VoxelGrid<T>& grid,
-                           const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+                           const Table& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
     if (r.K == 0 || bg.count() == 0) return;
     SweepAxis ax[3];
     sweep_start(r, bg, ax);

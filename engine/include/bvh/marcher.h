@@ -17,6 +17,7 @@
 
 #include "brick_occupancy.h"
 #include "grid.h"
+#include "preintegration.h"
 #include "ray.h"
 #include "transfer_function.h"
 
@@ -35,9 +36,11 @@ struct MarchState {
     int64_t samples;  // samples marched: interpolated and composited, or visited in an empty brick (naive)
     int32_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
     bool done;        // early ray termination reached
+
+    SegmentFront front;  // pre-integrated classification: the last sample taken (preintegration.h)
 };
 
-BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, 0, false}; }
+BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, 0, false, {-2, 0.0f}}; }
 
 // sum += x with Kahan compensation (needs contraction off, which the build sets).
 BVH_HDI_SAMPLE void kahan_add(float& sum, float& comp, float x) {
@@ -133,6 +136,49 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
     return {frac.x + ds * d.x, frac.y + ds * d.y, frac.z + ds * d.z};
 }
 
+// Value of sample k, formed as march_range forms it (anchor, offset, cell, interpolation): the
+// same bits, for a pre-integrated segment whose front sample was not taken.
+template <class T>
+BVH_HDI_SAMPLE float sample_value(const RaySegment& r, int64_t k, float dt, const VoxelGrid<T>& grid) {
+    int64_t ka = k & ~(kAnchorSamples - 1);
+    int base[3];
+    V3f frac;
+    sample_anchor(r, ka, dt, base, frac);
+    float ds = static_cast<float>(k - ka) * dt;
+#if BVH_HOST_SIMD
+    __m128i base4 = _mm_setr_epi32(base[0], base[1], base[2], 0);
+    __m128 rel4 = _mm_add_ps(_mm_setr_ps(frac.x, frac.y, frac.z, 0.0f),
+                             _mm_mul_ps(_mm_set1_ps(ds), _mm_setr_ps(r.d.x, r.d.y, r.d.z, 0.0f)));
+    return grid.interpolate(VoxelGrid<T>::cell(base4, rel4));
+#else
+    return grid.interpolate(grid.cell(base, sample_rel(frac, r.d, ds)));
+#endif
+}
+
+// Point classification (the default): each sample is classified by itself through the
+// opacity-corrected table and composited alone; a sample in an empty brick has alpha 0.
+struct PointClassification {
+    static constexpr bool kSegments = false;
+    TFTable tf;
+
+    // May a sample k in empty brick b be left out? Always: its own alpha is 0.
+    BVH_HDI_SAMPLE bool drops(int64_t, const int*) const { return true; }
+    // Samples through k lie in empty brick b's region: nothing to record.
+    BVH_HDI_SAMPLE void cleared(int64_t, const int*) {}
+    // Writes the ray's segment front back: point samples carry none.
+    BVH_HDI_SAMPLE void store_front(SegmentFront&) const {}
+    // Classifies and composites sample k at table position x; true if it changed the state.
+    template <class Sums, class ValueAt>
+    BVH_HDI_SAMPLE bool take(int64_t, float x, float& T, Sums& sums, const ValueAt&) {
+        if (tf.clear_at(x)) return false;  // alpha <= 0: compositing would change nothing
+        composite(T, sums, tf.colour_at(x));
+        return true;
+    }
+};
+
+// The classification march_range uses for a table: a TFTable classifies points.
+BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const SegmentFront&) { return {tf}; }
+
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
 // transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
 // (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is not interpolated, and the
@@ -141,16 +187,20 @@ BVH_HDI_SAMPLE V3f sample_rel(V3f frac, V3f d, float ds) {
 // counts them as one skip, not as samples; one that visits (VisitEmpty, naive marching) counts
 // each of them as a sample, as testing them one by one would (each would find alpha 0).
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test.
-template <class T, class Filter>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const TFTable& tf_in,
+// `Table` picks the classification (classification_of): a TFTable classifies each sample, a
+// PreintegratedTF each segment between consecutive samples (preintegration.h).
+template <class T, class Table, class Filter>
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const Table& tf_in,
                          float dt, float t_stop, MarchState& st, const Filter& filter_in) {
     // The state, the grid, the table and the filter live in local copies: the voxel loads of a uint8
     // volume may alias any memory, so through references the host compiler stored every state field
     // after every sample and reloaded the others.
     const VoxelGrid<T> grid = grid_in;
-    const TFTable tf = tf_in;
     const Filter filter = filter_in;
     MarchState s = st;
+    auto cls = classification_of(tf_in, s.front);  // the classification and its per-ray state
+    const TFTable& tf = cls.tf;
+    auto value_at = [&](int64_t j) { return sample_value(r, j, dt, grid); };
     ColourSums sums(s);
     int base[3];
     V3f frac{0.0f, 0.0f, 0.0f};
@@ -180,39 +230,47 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
             if (k >= test_at) {
                 V3f rel = sample_rel(frac, r.d, ds);
                 if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
-                    if constexpr (Filter::kJumps) {
-                        ++s.skips;
-                        k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
-                    } else {  // visited, not interpolated: this one and those certainly in the same region
-                        int64_t run = filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
-                        s.samples += run + 1;
-                        k += run;
+                    int b[3];  // the empty brick (pre-integration asks whether the segment ending here is clear)
+                    if constexpr (decltype(cls)::kSegments) filter.brick_of(c, b);
+                    if (cls.drops(k, b)) {
+                        if constexpr (Filter::kJumps) {
+                            ++s.skips;
+                            k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                        } else {  // visited, not interpolated: this one and those certainly in the same region
+                            int64_t run = filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                            s.samples += run + 1;
+                            k += run;
+                        }
+                        cls.cleared(k, b);
+                        continue;
                     }
-                    continue;
+                    cls.cleared(k, b);  // taken below, its value in b's range; the next sample is tested
+                } else {
+                    test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
                 }
-                test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
             }
         }
         ++s.samples;
         float x = tf.table_x(grid.interpolate(c));
-        if (tf.clear_at(x)) continue;  // alpha <= 0: compositing would change nothing
-        composite(s.T, sums, tf.colour_at(x));
+        if (!cls.take(k, x, s.T, sums, value_at)) continue;  // alpha 0: the state is unchanged
         if (s.T <= t_stop) {
             s.done = true;
             s.k_next = k + 1;
+            cls.store_front(s.front);
             sums.store(s);
             st = s;
             return;
         }
     }
     s.k_next = max_of(s.k_next, k1);
+    cls.store_front(s.front);
     sums.store(s);
     st = s;
 }
 
 // Marches every sample k in [k0, k1).
-template <class T>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const TFTable& tf,
+template <class T, class Table>
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const Table& tf,
                          float dt, float t_stop, MarchState& st) {
     march_range(r, k0, k1, grid, tf, dt, t_stop, st, KeepAll{});
 }
@@ -228,9 +286,9 @@ BVH_HDI void box_sample_range(const RaySegment& r, float t0, float t1, float dt,
 
 // Marches the not-yet-taken samples inside box [lo, hi] that the filter keeps; returns false
 // if the ray misses the box.
-template <class T, class Filter>
+template <class T, class Table, class Filter>
 BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
-                       const TFTable& tf, float dt, float t_stop, MarchState& st, const Filter& filter) {
+                       const Table& tf, float dt, float t_stop, MarchState& st, const Filter& filter) {
     float t0, t1;
     if (!box_interval(r, lo, hi, t0, t1)) return false;
     int64_t k0, k1;
@@ -240,9 +298,9 @@ BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3]
 }
 
 // Marches every not-yet-taken sample inside box [lo, hi]; returns false if the ray misses it.
-template <class T>
+template <class T, class Table>
 BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
-                       const TFTable& tf, float dt, float t_stop, MarchState& st) {
+                       const Table& tf, float dt, float t_stop, MarchState& st) {
     return march_box(r, lo, hi, grid, tf, dt, t_stop, st, KeepAll{});
 }
 

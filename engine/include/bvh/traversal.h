@@ -64,9 +64,9 @@ BVH_HDI Node load_node(const Node* nodes, int i) {
 
 // Marches one ray through the tree; nodes[0] is the root; n_nodes may be 0.
 // Leaves that hold empty bricks skip the samples in them by `occ` (brick_occupancy.h).
-template <class T>
+template <class T, class Table>
 BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupancy& occ, const RaySegment& r,
-                          const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop, MarchState& st,
+                          const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop, MarchState& st,
                           TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     float t0, t1;
@@ -262,9 +262,9 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
 // child, then the leaf is marched, so the lanes of a warp march together. The fields of the
 // node whose children are being taken stay in registers (`m`); a pop reloads them.
 // Leaf slots that hold empty bricks (the node's sparse_mask) skip the samples in them by `occ`.
-template <class T, int W>
+template <class T, int W, class Table>
 BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const BrickOccupancy& occ,
-                           const RaySegment& r, const VoxelGrid<T>& grid, const TFTable& tf, float dt, float t_stop,
+                           const RaySegment& r, const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop,
                            MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     int oct = ray_octant(r);
@@ -317,9 +317,9 @@ constexpr int kOrderedQueueSize = 128;
 // leaf boxes are disjoint bricks, so samples are still taken front to back. Nodes whose
 // samples all precede k_next are dropped. Returns false if the queue overflowed (the image
 // is then incomplete and the caller reports it).
-template <class T>
+template <class T, class Table>
 BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
-                                  const TFTable& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+                                  const Table& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return true;
     float key[kOrderedQueueSize];
     int val[kOrderedQueueSize];
