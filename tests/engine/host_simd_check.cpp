@@ -139,12 +139,13 @@ int main() {
         for (int n = 0; n < samples; ++n) {
             float scale = ray % 3 == 0 ? 1e-6f : (ray % 3 == 1 ? 0.01f : 0.3f);
             Rgba c{u(rng), u(rng), u(rng), n % 4 == 0 ? 0.0f : u(rng) * scale};
-            composite(s1.T, shared, c);
-            composite(s2.T, lanes, _mm_setr_ps(c.r, c.g, c.b, c.a));
+            composite(s1.T, s1.cT, shared, c);
+            composite(s2.T, s2.cT, lanes, _mm_setr_ps(c.r, c.g, c.b, c.a));
         }
         shared.store(s1);
         lanes.store(s2);
-        same(s1.T, s2.T, "composite T"), same(s1.r, s2.r, "composite r"), same(s1.g, s2.g, "composite g");
+        same(s1.T, s2.T, "composite T"), same(s1.cT, s2.cT, "composite cT"), same(s1.r, s2.r, "composite r"),
+            same(s1.g, s2.g, "composite g");
         same(s1.b, s2.b, "composite b"), same(s1.cr, s2.cr, "composite cr"), same(s1.cg, s2.cg, "composite cg");
         same(s1.cb, s2.cb, "composite cb");
     }

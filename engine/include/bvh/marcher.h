@@ -6,8 +6,8 @@
 // (k - k_a)*dt*d in float; so positions stay within ~1e-6 voxel of exact for any k and any
 // volume size, and depend on k alone (never on where a leaf started). The sample is then
 // interpolated (trilinear), classified (table lookup) and composited front to back by the
-// functions below, the only ones any path uses. Compositing keeps the transmittance T and
-// Kahan-compensated colour sums, so tiny opacities still accumulate at small steps; a
+// functions below, the only ones any path uses. Compositing keeps a Kahan-compensated
+// transmittance T and colour sums, so tiny opacities still accumulate at small steps; a
 // sample with alpha 0 is skipped entirely (state unchanged bit for bit). `march_box` marches the
 // samples of one box (a BVH leaf, or a brick of a sequence): k in
 // [max(k_next, floor(t0/dt) - 1), min(K, floor(t1/dt) + 2)), one sample wider than the
@@ -16,6 +16,7 @@
 #pragma once
 
 #include "brick_occupancy.h"
+#include "compensated.h"
 #include "grid.h"
 #include "preintegration.h"
 #include "ray.h"
@@ -31,7 +32,8 @@ constexpr int64_t kAnchorSamples = 32;
 struct MarchState {
     float r, g, b;     // premultiplied colour sums
     float cr, cg, cb;  // their compensation terms
-    float T;           // transmittance (1 - opacity)
+    float T;           // transmittance (1 - opacity), a Kahan-compensated sum (compensated.h)
+    float cT;          // its compensation term (the exact transmittance is T - cT)
     int64_t k_next;
     int64_t samples;  // samples marched: interpolated and composited, or visited in an empty brick (naive)
     int32_t skips;    // jumps over empty bricks inside leaves that hold some (brick_occupancy.h)
@@ -40,14 +42,8 @@ struct MarchState {
     SegmentFront front;  // pre-integrated classification: the last sample taken (preintegration.h)
 };
 
-BVH_HDI MarchState march_start() { return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0, 0, 0, false, {-2, 0.0f}}; }
-
-// sum += x with Kahan compensation (needs contraction off, which the build sets).
-BVH_HDI_SAMPLE void kahan_add(float& sum, float& comp, float x) {
-    float y = x - comp;
-    float t = sum + y;
-    comp = (t - sum) - y;
-    sum = t;
+BVH_HDI MarchState march_start() {
+    return {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0, 0, 0, false, {-2, 0.0f}};
 }
 
 // A ray's colour sums and their Kahan compensations while march_range runs (its local copy of
@@ -104,19 +100,19 @@ using ColourSums = ColourSumsSimd;  // the sums march_range keeps, for the colou
 using ColourSums = ColourSumsShared;
 #endif
 
-// Front-to-back compositing of one sample into transmittance T and the colour sums; a sample
-// with alpha 0 leaves both unchanged bit for bit.
+// Front-to-back compositing of one sample into transmittance (T, cT) and the colour sums; a sample
+// with alpha 0 leaves them unchanged bit for bit.
 template <class Sums, class Colour>
-BVH_HDI_SAMPLE void composite(float& T, Sums& sums, const Colour& c) {
+BVH_HDI_SAMPLE void composite(float& T, float& cT, Sums& sums, const Colour& c) {
     float a = alpha_of(c);
     if (!(a > 0.0f)) return;
     float w = T * a;
     sums.add(w, c);
-    T = T - w;
+    absorb(T, cT, w);
 }
 
-// Final opacity of a ray.
-BVH_HDI float opacity(const MarchState& st) { return 1.0f - st.T; }
+// Final opacity of a ray: 1 - (T - cT), the complement of the compensated transmittance.
+BVH_HDI float opacity(const MarchState& st) { return (1.0f - st.T) + st.cT; }
 
 // Integer cell and float fraction of the anchor position e + k_a*dt*d (double).
 BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3], V3f& frac) {
@@ -169,9 +165,9 @@ struct PointClassification {
     BVH_HDI_SAMPLE void store_front(SegmentFront&) const {}
     // Classifies and composites sample k at table position x; true if it changed the state.
     template <class Sums, class ValueAt>
-    BVH_HDI_SAMPLE bool take(int64_t, float x, float& T, Sums& sums, const ValueAt&) {
+    BVH_HDI_SAMPLE bool take(int64_t, float x, float& T, float& cT, Sums& sums, const ValueAt&) {
         if (tf.clear_at(x)) return false;  // alpha <= 0: compositing would change nothing
-        composite(T, sums, tf.colour_at(x));
+        composite(T, cT, sums, tf.colour_at(x));
         return true;
     }
 };
@@ -252,7 +248,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         }
         ++s.samples;
         float x = tf.table_x(grid.interpolate(c));
-        if (!cls.take(k, x, s.T, sums, value_at)) continue;  // alpha 0: the state is unchanged
+        if (!cls.take(k, x, s.T, s.cT, sums, value_at)) continue;  // alpha 0: the state is unchanged
         if (s.T <= t_stop) {
             s.done = true;
             s.k_next = k + 1;

@@ -24,6 +24,7 @@
 #include <cmath>
 #include <vector>
 
+#include "compensated.h"
 #include "platform.h"
 #include "records.h"
 #include "transfer_function.h"
@@ -82,14 +83,15 @@ struct PreintegratedTF {
     SegmentTable segments;
 };
 
-// Front-to-back compositing of one segment of premultiplied colour c into transmittance T and
-// the colour sums; a segment of opacity 0 leaves both unchanged bit for bit.
+// Front-to-back compositing of one segment of premultiplied colour c into transmittance T (with
+// its Kahan compensation cT, compensated.h) and the colour sums; a segment of opacity 0 leaves them
+// unchanged bit for bit.
 template <class Sums, class Colour>
-BVH_HDI_SAMPLE void composite_segment(float& T, Sums& sums, const Colour& c) {
+BVH_HDI_SAMPLE void composite_segment(float& T, float& cT, Sums& sums, const Colour& c) {
     float a = alpha_of(c);
     if (!(a > 0.0f)) return;
     sums.add(T, c);
-    T = T - T * a;
+    absorb(T, cT, T * a);
 }
 
 // Pre-integrated classification as march_range runs it: taking sample k composites the segment
@@ -127,7 +129,7 @@ struct SegmentClassification {
     // Takes sample k at table position x: composites the segment from sample k - 1 (value_at(k - 1)
     // where it was not taken) to k; true if it changed the state.
     template <class Sums, class ValueAt>
-    BVH_HDI_SAMPLE bool take(int64_t k, float x, float& T, Sums& sums, const ValueAt& value_at) {
+    BVH_HDI_SAMPLE bool take(int64_t k, float x, float& T, float& cT, Sums& sums, const ValueAt& value_at) {
         if (k == 0) {
             front = {k, x};
             return false;
@@ -135,7 +137,7 @@ struct SegmentClassification {
         float xf = front.k == k - 1 ? front.x : tf.table_x(value_at(k - 1));
         front = {k, x};
         if (seg.clear_at(xf, x)) return false;
-        composite_segment(T, sums, seg.colour_at(xf, x));
+        composite_segment(T, cT, sums, seg.colour_at(xf, x));
         return true;
     }
 };
