@@ -173,7 +173,7 @@ struct PointClassification {
 };
 
 // The classification march_range uses for a table: a TFTable classifies points.
-BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const SegmentFront&) { return {tf}; }
+BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const SegmentFront&, int64_t) { return {tf}; }
 
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
 // transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
@@ -194,7 +194,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
     const VoxelGrid<T> grid = grid_in;
     const Filter filter = filter_in;
     MarchState s = st;
-    auto cls = classification_of(tf_in, s.front);  // the classification and its per-ray state
+    auto cls = classification_of(tf_in, s.front, r.K);  // the classification and its per-ray state
     const TFTable& tf = cls.tf;
     auto value_at = [&](int64_t j) { return sample_value(r, j, dt, grid); };
     ColourSums sums(s);

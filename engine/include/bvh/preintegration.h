@@ -95,8 +95,10 @@ BVH_HDI_SAMPLE void composite_segment(float& T, float& cT, Sums& sums, const Col
 }
 
 // Pre-integrated classification as march_range runs it: taking sample k composites the segment
-// from sample k - 1 to k (none ends at sample 0); a front sample that was not taken is
-// interpolated again (its value depends on k alone). A sample in an empty brick b may be left out
+// from sample k - 1 to k (none ends at sample 0), and taking the ray's last sample K - 1 also its
+// tail, the segment of constant value from it on (the diagonal record), so that segments cover
+// [0, K dt] as point samples do; a front sample that was not taken is interpolated again (its
+// value depends on k alone). A sample in an empty brick b may be left out
 // only if the segment ending there certainly has opacity 0: sample k - 1 lies in the region of
 // an empty brick that touches b (their value ranges share voxels, so every value between the two
 // samples lies in one of the two ranges, where the table reads only entries of alpha 0), or k = 0.
@@ -105,6 +107,7 @@ struct SegmentClassification {
     TFTable tf;
     SegmentTable seg;
     SegmentFront front;
+    int64_t last;          // the ray's last sample, K - 1
     int64_t clear_k = -2;  // the last sample known to lie in the region of empty brick clear_b
     int clear_b[3] = {0, 0, 0};
 
@@ -130,22 +133,28 @@ struct SegmentClassification {
     // where it was not taken) to k; true if it changed the state.
     template <class Sums, class ValueAt>
     BVH_HDI_SAMPLE bool take(int64_t k, float x, float& T, float& cT, Sums& sums, const ValueAt& value_at) {
-        if (k == 0) {
-            front = {k, x};
-            return false;
+        bool changed = false;
+        if (k > 0) {
+            float xf = front.k == k - 1 ? front.x : tf.table_x(value_at(k - 1));
+            if (!seg.clear_at(xf, x)) {
+                composite_segment(T, cT, sums, seg.colour_at(xf, x));
+                changed = true;
+            }
         }
-        float xf = front.k == k - 1 ? front.x : tf.table_x(value_at(k - 1));
         front = {k, x};
-        if (seg.clear_at(xf, x)) return false;
-        composite_segment(T, cT, sums, seg.colour_at(xf, x));
-        return true;
+        if (k == last && !seg.clear_at(x, x)) {  // the tail: zero where sample K - 1 is clear as a point
+            composite_segment(T, cT, sums, seg.colour_at(x, x));
+            changed = true;
+        }
+        return changed;
     }
 };
 
-// The classification march_range uses for a table: a PreintegratedTF classifies segments,
-// continuing from the ray's front.
-BVH_HDI_SAMPLE SegmentClassification classification_of(const PreintegratedTF& tf, const SegmentFront& front) {
-    return {tf.point, tf.segments, front};
+// The classification march_range uses for a table: a PreintegratedTF classifies the segments of
+// a ray of K samples, continuing from the ray's front.
+BVH_HDI_SAMPLE SegmentClassification classification_of(const PreintegratedTF& tf, const SegmentFront& front,
+                                                       int64_t K) {
+    return {tf.point, tf.segments, front, K - 1};
 }
 
 // Running integrals of a transfer function over table positions (host, float64): at entry q,
@@ -207,8 +216,13 @@ inline float build_segment_table(const std::vector<Rgba>& raw, float dt, std::ve
     int n = static_cast<int>(raw.size());
     SegmentIntegrals in(raw);
     out.resize(static_cast<size_t>(n) * n);
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) out[static_cast<size_t>(i) * n + j] = in.segment(raw, i, j, dt);
+    for (int i = 0; i < n; ++i) {  // records are symmetric but where a segment reaches an opaque entry
+        for (int j = i; j < n; ++j) {
+            Rgba rec = in.segment(raw, i, j, dt);
+            out[static_cast<size_t>(i) * n + j] = rec;
+            out[static_cast<size_t>(j) * n + i] = rec.a >= 1.0f ? in.segment(raw, j, i, dt) : rec;
+        }
+    }
     int first = 0;
     while (first < n && !(raw[first].a > 0.0f)) ++first;
     return first == n ? static_cast<float>(n) : static_cast<float>(first - 1);
