@@ -4,8 +4,10 @@ reports/accuracy/ (``python -m benchmarks.error_sweep``).
 Writes, in ``--out`` (default reports/accuracy):
 
 - ``error_sweep.json`` / ``error_sweep.csv``: the rows of ``harness.accuracy.error_sweep.run_sweep``
-  (every dataset x builder x brick size x mode x step x ert; Pareto front marked);
-- ``runtime_vs_error.png``: ``harness.report.accuracy_figures.plot_runtime_vs_error`` of those rows;
+  (every dataset x preset x builder x brick size x mode x classification x step x ert; one Pareto
+  front per dataset, camera and sample classification);
+- ``runtime_vs_error.png``: ``harness.report.accuracy_figures.plot_runtime_vs_error`` of those rows
+  (point samples and pre-integrated segments as separate fronts);
 - ``pareto.md``: the Pareto-optimal points per dataset;
 - ``errors_per_step.json`` / ``.md``: naive error against the reference per step (ert off), and
   the reference's own self-convergence (reference at 2h against h);
@@ -13,7 +15,9 @@ Writes, in ``--out`` (default reports/accuracy):
   passed) and details (``harness.accuracy.stress``), with ``--slow`` including the slow cases;
 - ``meta.json``: the configuration, machine and commit.
 
-Datasets come from datasets_gen (n-body and aneurism-like, "sparse" presets) at ``--size``.
+Datasets come from datasets_gen (n-body and aneurism-like; ``--presets``, default "sparse" and "narrow")
+at ``--size``. The float64 reference integrates the continuous model both classifications approximate
+(``harness.accuracy.error_sweep``).
 """
 
 from __future__ import annotations
@@ -48,30 +52,34 @@ from harness.accuracy.reference_renderer import REFERENCE_STEP, render_reference
 ROTATION = (20.0, 30.0, 0.0)
 
 
-def load_scenes(names, size, image, seed=0) -> list[SweepScene]:
-    """The named datasets ("nbody", "aneurism") at ``size``^3 uint8 with their sparse presets, one
-    rotated orthographic view of ``image``^2 pixels each."""
+def load_scenes(names, size, image, seed=0, preset_names=("sparse",)) -> list[SweepScene]:
+    """The named datasets ("nbody", "aneurism") at ``size``^3 uint8 with each of the named presets (a
+    scene "NAMESIZE", or "NAMESIZE-PRESET" for presets other than sparse), one rotated orthographic
+    view of ``image``^2 pixels each."""
     from datasets_gen import cache, presets
 
     scenes = []
     for name in names:
         data = cache.get_or_generate(name, size, "uint8", seed)
-        preset = presets.get(name, "sparse", "uint8")
-        tf = engine.TransferFunction(preset.table, preset.domain)
-        camera = {"ortho-rot": lambda v, n=image: engine.OrthoCamera.fit(v, n, n, ROTATION)}
-        scenes.append(
-            SweepScene(f"{name}{size}", np.ascontiguousarray(data.array), tf, camera, data.spacing, data.origin)
-        )
+        for preset_name in preset_names:
+            preset = presets.get(name, preset_name, "uint8")
+            tf = engine.TransferFunction(preset.table, preset.domain)
+            camera = {"ortho-rot": lambda v, n=image: engine.OrthoCamera.fit(v, n, n, ROTATION)}
+            label = f"{name}{size}" + ("" if preset_name == "sparse" else f"-{preset_name}")
+            scenes.append(SweepScene(label, np.ascontiguousarray(data.array), tf, camera, data.spacing, data.origin))
     return scenes
 
 
 def errors_per_step(rows, scenes, reference_step) -> list[dict]:
-    """Naive error per step with ert off, and the reference's self-convergence, per dataset."""
+    """Naive error per step (and classification) with ert off, and the reference's self-convergence, per dataset."""
     out = []
     for scene in scenes:
         naive = sorted(
             (r for r in rows if r["dataset"] == scene.name and r["builder"] == "naive" and r["ert"] is None),
-            key=lambda r: -r["step"],
+            key=lambda r: (
+                r.get("classification", engine.DEFAULT_CLASSIFICATION) != engine.DEFAULT_CLASSIFICATION,
+                -r["step"],
+            ),
         )
         vol = engine.Volume(scene.array, spacing=scene.spacing, origin=scene.origin)
         cam = next(iter(scene.cameras.values()))(vol)
@@ -85,6 +93,7 @@ def errors_per_step(rows, scenes, reference_step) -> list[dict]:
                 "reference_2h_vs_h": self_err.as_dict(),
                 "naive": [
                     {
+                        "classification": r.get("classification", engine.DEFAULT_CLASSIFICATION),
                         "step": r["step"],
                         "rmse": r["rmse"],
                         "max_abs": r["max_abs"],
@@ -110,11 +119,11 @@ def errors_markdown(summary) -> str:
             f"Reference: midpoint rule, step {s['reference_step']:g} voxel; at twice the step it moves by "
             f"RMSE {ref['rmse']:.2g}, max abs {ref['max_abs']:.2g} (its own error is below that).",
             "",
-            "| step | RMSE | max abs | PSNR dB | pixels > 1/255 | render ms |",
-            "|---|---|---|---|---|---|",
+            "| classification | step | RMSE | max abs | PSNR dB | pixels > 1/255 | render ms |",
+            "|---|---|---|---|---|---|---|",
         ]
         lines += [
-            f"| {r['step']:g} | {r['rmse']:.3g} | {r['max_abs']:.3g} | {r['psnr']:.1f} | "
+            f"| {r.get('classification', engine.DEFAULT_CLASSIFICATION)} | {r['step']:g} | {r['rmse']:.3g} | {r['max_abs']:.3g} | {r['psnr']:.1f} | "
             f"{100 * r['frac_off']:.1f}% | {r['render_ms']:.2f} |"
             for r in s["naive"]
         ]
@@ -125,12 +134,12 @@ def errors_markdown(summary) -> str:
 def pareto_markdown(rows) -> str:
     """The Pareto-optimal rows as a Markdown table."""
     lines = [
-        "| dataset | builder | mode | brick | step | ert | frame ms | build ms | RMSE | PSNR dB |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| dataset | classification | builder | mode | brick | step | ert | frame ms | build ms | RMSE | PSNR dB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in pareto_rows(rows):
         lines.append(
-            f"| {r['dataset']} | {r['builder']} | {r['mode'] or '-'} | {r['brick_size'] or '-'} | "
+            f"| {r['dataset']} | {r.get('classification', engine.DEFAULT_CLASSIFICATION)} | {r['builder']} | {r['mode'] or '-'} | {r['brick_size'] or '-'} | "
             f"{r['step']:g} | {r['ert'] if r['ert'] is not None else 'off'} | {r['frame_ms']:.2f} | "
             f"{r['build_ms']:.2f} | {r['rmse']:.3g} | {r['psnr']:.1f} |"
         )
@@ -142,6 +151,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.error_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--datasets", default="nbody,aneurism", help="comma-separated datasets_gen names")
     p.add_argument("--size", type=int, default=64, help="volume edge in voxels (default 64)")
+    p.add_argument("--presets", default="sparse,narrow", help="comma-separated transfer-function presets")
     p.add_argument("--image", type=int, default=96, help="image edge in pixels (default 96)")
     p.add_argument("--builders", default=None, help="comma-separated builders (default: every available one)")
     p.add_argument("--repeats", type=int, default=3, help="renders per point, median time (default 3)")
@@ -174,7 +184,7 @@ def main(argv=None) -> int:
         )
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    scenes = load_scenes(args.datasets.split(","), args.size, args.image)
+    scenes = load_scenes(args.datasets.split(","), args.size, args.image, preset_names=args.presets.split(","))
     rows = run_sweep(scenes, config, progress=lambda m: print(f"[{time.perf_counter() - start:7.1f}s] {m}", flush=True))
     write_rows(rows, args.out / "error_sweep.json", args.out / "error_sweep.csv")
     plot_runtime_vs_error(rows, args.out / "runtime_vs_error.png")
@@ -199,6 +209,7 @@ def main(argv=None) -> int:
         "config": {k: v for k, v in vars(config).items()},
         "datasets": args.datasets,
         "size": args.size,
+        "presets": args.presets,
         "image": args.image,
         "rotation": ROTATION,
         "rows": len(rows),

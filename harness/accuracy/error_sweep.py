@@ -1,12 +1,18 @@
-"""Run time against error: every builder over step, early termination, brick size and classification
-mode, each point timed and measured against the float64 reference, with the Pareto front per dataset.
+"""Run time against error: every builder over step, early termination, brick size, brick classification
+mode and sample classification (point or pre-integrated), each point timed and measured against the float64
+reference, with one Pareto front per dataset, camera and sample classification.
 
 Method: each scene's image is rendered once by ``harness.accuracy.reference_renderer`` (midpoint rule,
 step ``reference_step``, no early termination); every sweep point renders the same camera with
 the engine (naive, or a builder of ``baselines.registry``) and records its time (median of
 ``repeats`` renders) and its error (``harness.accuracy.image_metrics``) against that reference, plus
-bitwise equality with the naive image of the same step and early-termination threshold. A point
-is on the Pareto front of its dataset and camera if no other point there is both at most as
+bitwise equality with the naive image of the same step, early-termination threshold and sample
+classification. The reference integrates the continuous model both classifications approximate (the
+trilinear field along the ray, extinction and colour linear in value between table entries,
+emission-absorption): point samples converge to it as the step shrinks, and pre-integrated segments
+integrate it exactly between samples under a field linear from one sample to the next
+(engine/include/bvh/preintegration.h). A point is on the Pareto front of its dataset, camera and
+sample classification if no other point there is both at most as
 slow (``frame_ms``) and at most as wrong (``rmse``), one of them strictly (Pareto optimality;
 e.g. Kung, Luccio, Preparata, "On finding the maxima of a set of vectors", JACM 22(4), 1975).
 
@@ -17,6 +23,7 @@ Rows are plain dicts (``ROW_FIELDS``); ``write_rows`` stores them as JSON and CS
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 import statistics
@@ -34,6 +41,7 @@ STEPS = (2.0, 1.0, 0.5, 0.25, 0.125)
 ERTS = (None, 0.99, 0.95)
 BRICK_SIZES = engine.BRICK_SIZES
 MODES = tuple(engine.CLASSIFY_MODES)
+CLASSIFICATIONS = engine.CLASSIFICATIONS
 OBVHS_BUILDERS = ("obvhs-fastest", "obvhs-fast", "obvhs-medium", "obvhs-slow")
 
 ROW_FIELDS = (
@@ -48,7 +56,9 @@ ROW_FIELDS = (
     "brick_size",
     "step",
     "ert",
+    "classification",
     "build_ms",
+    "preintegration_ms",
     "render_ms",
     "frame_ms",
     "samples",
@@ -90,6 +100,7 @@ class SweepConfig:
     erts: tuple = ERTS
     brick_sizes: tuple = BRICK_SIZES
     modes: tuple = MODES
+    classifications: tuple = CLASSIFICATIONS
     builders: tuple = ("naive", "lbvh")
     repeats: int = 3
     reference_step: float = REFERENCE_STEP
@@ -153,28 +164,40 @@ class _Renderer:
         elif builder != "naive":
             raise RuntimeError(f"builder {builder!r} needs the baselines package")
 
-    def render(self, camera, step, ert):
-        """(image, render_ms, frame_ms, samples, path) of one frame."""
+    def render(self, camera, step, ert, classification):
+        """(image, render_ms, frame_ms, samples, path, preintegration_ms) of one frame."""
         if self.result is not None:
             from baselines.render_build import render_build
 
-            img, info = render_build(self.result, self.volume, self.tf, camera, step=step, ert=ert)
-            return img, info["render_ms"], info["frame_ms"], info["samples"], info["path"]
+            img, info = render_build(
+                self.result, self.volume, self.tf, camera, step=step, ert=ert, classification=classification
+            )
+            return img, info["render_ms"], info["frame_ms"], info["samples"], info["path"], info["preintegration_ms"]
         accel = None if self.builder == "naive" else self.tree
-        img, info = engine.render(self.volume, self.tf, camera, accel, step=step, ert=ert)
-        return img, info.ms, info.ms, info.samples, info.path
+        img, info = engine.render(
+            self.volume, self.tf, camera, accel, step=step, ert=ert, classification=classification
+        )
+        return img, info.ms, info.ms, info.samples, info.path, info.preintegration_ms
 
 
-def _timed(renderer, camera, step, ert, repeats):
-    runs = [renderer.render(camera, step, ert) for _ in range(max(1, repeats))]
+def _timed(renderer, camera, step, ert, classification, repeats):
+    """(image, median render_ms, median frame_ms, samples, path, table build ms of the first frame)."""
+    runs = [renderer.render(camera, step, ert, classification) for _ in range(max(1, repeats))]
     img = runs[0][0]
-    return (img, statistics.median(r[1] for r in runs), statistics.median(r[2] for r in runs), runs[0][3], runs[0][4])
+    return (
+        img,
+        statistics.median(r[1] for r in runs),
+        statistics.median(r[2] for r in runs),
+        runs[0][3],
+        runs[0][4],
+        max(r[5] for r in runs),
+    )
 
 
 def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[dict]:
-    """Rows (one per scene x camera x builder x brick size x mode x step x ert; naive once per
-    step x ert) with time and error against each scene's float64 reference; Pareto marked.
-    config: the sweep's axes (default SweepConfig())."""
+    """Rows (one per scene x camera x builder x brick size x mode x classification x step x ert; naive
+    once per classification x step x ert) with time and error against each scene's float64 reference;
+    Pareto marked per dataset, camera and classification. config: the sweep's axes (default SweepConfig())."""
     if config is None:
         config = SweepConfig()
     rows = []
@@ -196,34 +219,9 @@ def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[
             "reference_step": config.reference_step,
         }
         naive = {}
-        renderer = _Renderer("naive", base, scene.tf, "range")
-        for cam_name, cam in cams.items():
-            for step in config.steps:
-                for ert in config.erts:
-                    img, rms, fms, samples, path = _timed(renderer, cam, step, ert, config.repeats)
-                    naive[cam_name, step, ert] = img
-                    rows.append(
-                        _row(
-                            common,
-                            cam_name,
-                            cam,
-                            "naive",
-                            None,
-                            None,
-                            step,
-                            ert,
-                            0.0,
-                            rms,
-                            fms,
-                            samples,
-                            path,
-                            None,
-                            base.brick_count,
-                            img,
-                            refs[cam_name],
-                            img,
-                        )
-                    )
+
+        scene_views = (common, cams, refs, naive, config)
+        rows += _sweep(_Renderer("naive", base, scene.tf, "range"), "naive", None, None, *scene_views)
         for builder in config.builders:
             if builder == "naive":
                 continue
@@ -232,76 +230,50 @@ def run_sweep(scenes, config: SweepConfig | None = None, progress=None) -> list[
                     scene.array, spacing=scene.spacing, origin=scene.origin, brick_size=bs, backend=config.backend
                 )
                 for mode in config.modes:
-                    r = _Renderer(builder, vol, scene.tf, mode)
-                    for cam_name, cam in cams.items():
-                        for step in config.steps:
-                            for ert in config.erts:
-                                img, rms, fms, samples, path = _timed(r, cam, step, ert, config.repeats)
-                                rows.append(
-                                    _row(
-                                        common,
-                                        cam_name,
-                                        cam,
-                                        builder,
-                                        mode,
-                                        bs,
-                                        step,
-                                        ert,
-                                        r.build_ms,
-                                        rms,
-                                        fms,
-                                        samples,
-                                        path,
-                                        r.bricks_nonempty,
-                                        r.bricks_total,
-                                        img,
-                                        refs[cam_name],
-                                        naive[cam_name, step, ert],
-                                    )
-                                )
+                    rows += _sweep(_Renderer(builder, vol, scene.tf, mode), builder, mode, bs, *scene_views)
                     if progress:
                         progress(f"{scene.name}: {builder} brick {bs} {mode} done")
     return pareto_front(rows)
 
 
-def _row(
-    common,
-    cam_name,
-    cam,
-    builder,
-    mode,
-    bs,
-    step,
-    ert,
-    build_ms,
-    render_ms,
-    frame_ms,
-    samples,
-    path,
-    nonempty,
-    total,
-    img,
-    ref,
-    naive_img,
-):
+def _sweep(renderer, builder, mode, brick_size, common, cams, refs, naive, config) -> list[dict]:
+    """Rows of one renderer over a scene's cameras, classifications, steps and early-termination settings;
+    ``naive`` collects (and supplies) the first renderer's images as the equality reference."""
+    rows = []
+    for cam_name, cam in cams.items():
+        for view in itertools.product(config.classifications, config.steps, config.erts):
+            classification, step, ert = view
+            img, rms, fms, samples, path, table_ms = _timed(renderer, cam, step, ert, classification, config.repeats)
+            naive.setdefault((cam_name, view), img)
+            point = {
+                "camera": cam_name,
+                "image": f"{cam.width}x{cam.height}",
+                "builder": builder,
+                "mode": mode,
+                "brick_size": brick_size,
+                "step": step,
+                "ert": ert,
+                "classification": classification,
+                "build_ms": float(renderer.build_ms),
+                "render_ms": float(rms),
+                "frame_ms": float(fms),
+                "preintegration_ms": float(table_ms),
+                "samples": int(samples),
+                "path": path,
+                "bricks_nonempty": renderer.bricks_nonempty,
+                "bricks_total": renderer.bricks_total,
+            }
+            rows.append(_row(common, point, img, refs[cam_name], naive[cam_name, view]))
+    return rows
+
+
+def _row(common, point, img, ref, naive_img):
+    """A sweep row: the scene's fields, the point's, its error against the reference and its equality with naive."""
     err = image_error(img, ref)
     differing = int(np.count_nonzero(np.any(img != naive_img, axis=-1)))
     return {
         **common,
-        "camera": cam_name,
-        "image": f"{cam.width}x{cam.height}",
-        "builder": builder,
-        "mode": mode,
-        "brick_size": bs,
-        "step": step,
-        "ert": ert,
-        "build_ms": float(build_ms),
-        "render_ms": float(render_ms),
-        "frame_ms": float(frame_ms),
-        "samples": int(samples),
-        "path": path,
-        "bricks_nonempty": nonempty,
-        "bricks_total": total,
+        **point,
         "rmse": err.rmse,
         "max_abs": err.max_abs,
         "psnr": err.psnr,
@@ -312,12 +284,14 @@ def _row(
     }
 
 
-def pareto_front(rows, x: str = "frame_ms", y: str = "rmse", by=("dataset", "camera")) -> list[dict]:
+def pareto_front(rows, x: str = "frame_ms", y: str = "rmse", by=("dataset", "camera", "classification")) -> list[dict]:
     """Sets ``row["pareto"]``: True where no row of the same group (``by``) has x <= and y <=
     with one of them strictly smaller (both minimised); returns the rows."""
     groups = {}
     for r in rows:
-        groups.setdefault(tuple(r[k] for k in by), []).append(r)
+        groups.setdefault(
+            tuple(r.get(k, engine.DEFAULT_CLASSIFICATION if k == "classification" else None) for k in by), []
+        ).append(r)
     for members in groups.values():
         order = sorted(members, key=lambda r: (r[x], r[y]))
         best = math.inf
@@ -339,8 +313,16 @@ def pareto_front(rows, x: str = "frame_ms", y: str = "rmse", by=("dataset", "cam
 
 
 def pareto_rows(rows) -> list[dict]:
-    """The rows on a Pareto front, by dataset, camera and time."""
-    return sorted((r for r in rows if r["pareto"]), key=lambda r: (r["dataset"], r["camera"], r["frame_ms"]))
+    """The rows on a Pareto front, by dataset, camera, classification and time."""
+    return sorted(
+        (r for r in rows if r["pareto"]),
+        key=lambda r: (
+            r["dataset"],
+            r["camera"],
+            r.get("classification", engine.DEFAULT_CLASSIFICATION),
+            r["frame_ms"],
+        ),
+    )
 
 
 def write_rows(rows, json_path=None, csv_path=None) -> None:

@@ -1,8 +1,9 @@
 """Figures of the accuracy study: run time against error with the Pareto front (matplotlib, Agg).
 
-Each builder has one colour and marker (harness.report.builder_style), its modes differ by fill, and an
-early-termination setting other than the most common one is drawn as a ring around the point; the legend is
-collected from every panel.
+Each builder has one colour and marker (harness.report.builder_style), its modes differ by fill, an
+early-termination setting other than the most common one is drawn as a ring around the point, and a
+pre-integrated point carries a black cross; each sample classification has its own Pareto front (solid for
+point samples, dashed for pre-integrated segments). The legend is collected from every panel.
 """
 
 from __future__ import annotations
@@ -10,10 +11,12 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+import engine
 from harness.report.builder_style import builder_style, mode_fill
 
 RING_COLOURS = ("#000000", "#777777", "#BBBBBB")  # early-termination settings other than the most common one
 RMSE_FLOOR = 1e-7  # zero errors are drawn here on the log axis
+FRONT_STYLES = {"point": "-", "preintegrated": "--"}  # Pareto front line style per sample classification
 AXIS_WORDS = {
     "frame_ms": "frame time (ms, median over repeats)",
     "build_ms": "build time (ms, median over repeats)",
@@ -37,7 +40,12 @@ def ert_rings(rows) -> dict:
     return {e: (None if i == 0 else RING_COLOURS[min(i - 1, len(RING_COLOURS) - 1)]) for i, e in enumerate(ordered)}
 
 
-def _legend_entries(plt, builders, rings) -> tuple[list, list]:
+def _classification(row) -> str:
+    """A row's sample classification (rows of older studies classified points)."""
+    return row.get("classification") or engine.DEFAULT_CLASSIFICATION
+
+
+def _legend_entries(plt, builders, rings, classifications=(engine.DEFAULT_CLASSIFICATION,)) -> tuple[list, list]:
     """Legend handles and labels for every builder/mode series drawn, the rings and the Pareto front."""
     from matplotlib.lines import Line2D
 
@@ -66,8 +74,12 @@ def _legend_entries(plt, builders, rings) -> tuple[list, list]:
                 Line2D([], [], linestyle="", marker="o", markersize=9, markerfacecolor="none", markeredgecolor=ring)
             )
             labels.append(f"ring: {_ert_label(ert)} (no ring: {_ert_label(base)[len('early termination ') :]})")
-    handles.append(Line2D([], [], color="black", linewidth=1.0))
-    labels.append("Pareto front")
+    if any(c != engine.DEFAULT_CLASSIFICATION for c in classifications):
+        handles.append(Line2D([], [], linestyle="", marker="+", markersize=6, markeredgecolor="black"))
+        labels.append("cross: pre-integrated segments")
+    for c in classifications:
+        handles.append(Line2D([], [], color="black", linewidth=1.0, linestyle=FRONT_STYLES.get(c, ":")))
+        labels.append("Pareto front" if len(classifications) == 1 else f"Pareto front, {c}")
     return handles, labels
 
 
@@ -80,7 +92,7 @@ def series_label(row: dict) -> str:
 def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", title: str | None = None) -> Path:
     """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour and marker by builder, fill
     by mode, a ring for a less common early-termination setting, the Pareto front as a black staircase with each
-    of its points labelled by step and brick size; writes ``path`` (PNG, SVG or PDF by suffix)."""
+    of its points labelled by step and brick size (one front per sample classification); writes ``path`` (PNG, SVG or PDF by suffix)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -96,6 +108,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
         groups.setdefault((r["dataset"], r.get("camera", "")), []).append(r)
     builders = sorted({r["builder"] for r in rows}, key=lambda b: (b != "naive", b))
     rings = ert_rings(rows)
+    classifications = sorted({_classification(r) for r in rows}, key=lambda c: c != engine.DEFAULT_CLASSIFICATION)
     n = len(groups)
     cols = min(n, 2)
     fig, axes = plt.subplots(
@@ -119,11 +132,16 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
                 ax.scatter(px, py, s=22, marker=marker, **mode_fill(b, colour))
                 if ring is not None:
                     ax.scatter(px, py, s=70, marker="o", facecolors="none", edgecolors=ring, linewidths=0.9)
-        front = sorted((r for r in members if r.get("pareto")), key=lambda r: r[x])
-        if front:
+                pre = [(u, v) for u, v, r in zip(px, py, pts) if _classification(r) != engine.DEFAULT_CLASSIFICATION]
+                if pre:
+                    ax.scatter(*zip(*pre), s=14, marker="+", color="black", linewidths=0.7)
+        for c in classifications:
+            front = sorted((r for r in members if r.get("pareto") and _classification(r) == c), key=lambda r: r[x])
+            if not front:
+                continue
             fx = [max(r[x], 1e-6) for r in front]
             fy = [max(r[y], RMSE_FLOOR) for r in front]
-            ax.step(fx, fy, where="post", color="black", linewidth=1.0)
+            ax.step(fx, fy, where="post", color="black", linewidth=1.0, linestyle=FRONT_STYLES.get(c, ":"))
             for r, px, py in zip(front, fx, fy):
                 bs = f" b{r['brick_size']}" if r.get("brick_size") else ""
                 ax.annotate(f"{r['step']:g}{bs}", (px, py), fontsize=6, xytext=(3, 2), textcoords="offset points")
@@ -135,7 +153,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
         ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
-    handles, labels = _legend_entries(plt, [b for b in builders if b in drawn], rings)
+    handles, labels = _legend_entries(plt, [b for b in builders if b in drawn], rings, classifications)
     ncol = min(4, len(labels))
     fig.set_figheight(fig.get_figheight() + 0.18 * ((len(labels) + ncol - 1) // ncol))
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=7, frameon=False)

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from engine import DEFAULT_CLASSIFICATION
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -46,6 +48,7 @@ IDENTITY_AXES = (
     "rot_x",
     "rot_y",
     "rot_z",
+    "classification",
 )
 BUILDER_AXES = ("builder", "builder_name", "builder_options", "mode")
 SCENE_AXES = tuple(axis for axis in IDENTITY_AXES if axis not in BUILDER_AXES)
@@ -76,6 +79,8 @@ STRUCTURE_COUNTS = ("nodes", "leaves", "wide_nodes", "wide_leaves", "merged_leav
 WORK_COUNTERS = ("render_path",) + RENDER_COUNTERS + STRUCTURE_COUNTS
 
 RENAMED_COLUMNS = {"nodes_visited": "box_tests"}  # old name -> the name used now
+# Columns added since a store version, with the value rows of older stores had: they classified points.
+ADDED_COLUMNS = {"classification": DEFAULT_CLASSIFICATION}
 
 
 def render_counters(info: dict) -> dict:
@@ -85,11 +90,18 @@ def render_counters(info: dict) -> dict:
 
 def upgrade_rows(frame: pd.DataFrame) -> pd.DataFrame:
     """Rows of any store version under today's column names: each old name of RENAMED_COLUMNS becomes
-    its new name (filling the new column where both exist) and is dropped."""
+    its new name (filling the new column where both exist) and is dropped; each of ADDED_COLUMNS missing
+    (or empty in older rows) takes its old value."""
     old = [name for name in RENAMED_COLUMNS if name in frame.columns]
-    if not old:
+    added = {name: value for name, value in ADDED_COLUMNS.items() if name not in frame.columns}
+    gaps = [name for name in ADDED_COLUMNS if name in frame.columns and frame[name].isna().any()]
+    if not old and not added and not gaps:
         return frame
     frame = frame.copy()
+    for name, value in added.items():
+        frame[name] = value
+    for name in gaps:
+        frame[name] = frame[name].fillna(ADDED_COLUMNS[name])
     for name in old:
         new = RENAMED_COLUMNS[name]
         frame[new] = frame[name] if new not in frame.columns else frame[new].fillna(frame[name])

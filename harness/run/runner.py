@@ -380,7 +380,9 @@ class Runner:
         """The untimed naive render of a view."""
         import engine
 
-        image, _ = engine.render(volume, tf, camera, step=config.step, ert=config.ert or None)
+        image, _ = engine.render(
+            volume, tf, camera, step=config.step, ert=config.ert or None, classification=config.classification
+        )
         return image
 
     def _config_frame(self, config, data, volume, tf, camera, ref, setup, summary):
@@ -392,14 +394,24 @@ class Runner:
         base = {**self._base_row(summary, config), **setup}
         if config.builder.name == VTK_FIXED_POINT:
             return (*self.vtk_rows.config_frame(config, data, tf, camera, ref), base)
-        state = {"image": None, "result": None, "diff_saved": None}
+        # the pre-integrated table is built on the first frame (a TF change) and reused while the TF stays
+        state = {"image": None, "result": None, "diff_saved": None, "preintegration_ms": 0.0}
 
         def frame() -> dict:
             """One measured frame: build, render, compare with the reference; returns the repeat's fields."""
             result = registry.build(
                 config.builder.name, volume, tf, mode=config.mode or "range", **config.builder.options_dict()
             )
-            image, info = render_build(result, volume, tf, camera, step=config.step, ert=config.ert or None)
+            image, info = render_build(
+                result,
+                volume,
+                tf,
+                camera,
+                step=config.step,
+                ert=config.ert or None,
+                classification=config.classification,
+            )
+            state["preintegration_ms"] = state["preintegration_ms"] or info["preintegration_ms"]
             if ref.image is None:
                 ref.image = image
             comparison = compare_images(image, ref.image)
@@ -445,6 +457,7 @@ class Runner:
             "render_png": self._save_gallery(config, ref.image),
             "diff_png": state["diff_saved"],
             "tree_npz": self._save_tree_once(config, state["result"]),
+            "preintegration_ms": state.get("preintegration_ms", 0.0),
             **self._reference_error(config, data, tf, camera, ref, state["image"]),
         }
         stamp = time.strftime("%Y-%m-%dT%H:%M:%S")

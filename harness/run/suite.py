@@ -15,6 +15,8 @@ kept). Axes (every value is a list):
 - ``backend``: "cpu", "cuda" or "auto" (every backend ``engine.available_backends()`` lists);
 - ``mode``: classification mode ("range" | "vote" | "paper"; ignored by ``naive``);
 - ``brick_size``, ``step`` (voxels), ``ert`` (early-termination opacity, 0 = off);
+- ``classification``: how samples are classified, ``engine.CLASSIFICATIONS`` ("point": each sample;
+  "preintegrated": each segment between samples through the pre-integrated table);
 - ``image``: ``[width, height]`` pairs; ``camera``: "ortho" | "perspective";
 - ``rotations``: explicit ``[rx, ry, rz]`` triples (degrees), and/or
 - ``rotation_sweep``: ``{axes = ["x", "y", "z"], start = 0, stop = 360, step = 2}``, each axis
@@ -52,6 +54,7 @@ AXES = (
     "brick_size",
     "step",
     "ert",
+    "classification",
     "image",
     "camera",
     "rotations",
@@ -66,6 +69,7 @@ AXIS_DEFAULTS = {
     "brick_size": [8],
     "step": [0.5],
     "ert": [0.99],
+    "classification": [engine.DEFAULT_CLASSIFICATION],
     "image": [[256, 256]],
     "camera": ["ortho"],
 }
@@ -115,6 +119,7 @@ class Configuration:
     height: int
     camera: str
     rotation: tuple
+    classification: str = engine.DEFAULT_CLASSIFICATION
 
     def fields(self) -> dict:
         """Flat dict of the configuration's axis values, as stored in result rows (IDENTITY_AXES)."""
@@ -139,13 +144,18 @@ class Configuration:
             float(rx),
             float(ry),
             float(rz),
+            self.classification,
         )
         return dict(zip(IDENTITY_AXES, values, strict=True))
 
     @property
     def key(self) -> str:
-        """Stable identity of the configuration (independent of machine and commit)."""
-        return _digest(self.fields())
+        """Stable identity of the configuration (independent of machine and commit); a point-classified
+        configuration keeps the key it had before the classification axis existed."""
+        fields = self.fields()
+        if fields["classification"] == engine.DEFAULT_CLASSIFICATION:
+            del fields["classification"]
+        return _digest(fields)
 
     @property
     def volume_key(self) -> tuple:
@@ -166,6 +176,7 @@ class Configuration:
             self.height,
             self.camera,
             tuple(self.rotation),
+            self.classification,
         )
 
     @property
@@ -173,6 +184,7 @@ class Configuration:
         """Short human-readable description for progress bars and logs."""
         rx, ry, rz = self.rotation
         mode = f"/{self.mode}" if self.mode else ""
+        mode += "" if self.classification == engine.DEFAULT_CLASSIFICATION else f" {self.classification}"
         return (
             f"{self.dataset}{self.size} {self.tf} {self.builder.label}{mode} {self.backend} "
             f"{self.width}x{self.height} step {self.step:g} ert {self.ert:g} rot({rx:g},{ry:g},{rz:g})"
@@ -283,7 +295,21 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
             raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
     rotations = _rotations(axes, stride)
     out = []
-    for dataset, size, dtype, seed, tf, backend, brick_size, step, ert, image, camera, builder in itertools.product(
+    for (
+        dataset,
+        size,
+        dtype,
+        seed,
+        tf,
+        backend,
+        brick_size,
+        step,
+        ert,
+        classification,
+        image,
+        camera,
+        builder,
+    ) in itertools.product(  # noqa: E501
         axes["dataset"],
         axes["size"],
         axes["dtype"],
@@ -293,6 +319,7 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
         axes["brick_size"],
         axes["step"],
         axes["ert"],
+        axes["classification"],
         images,
         axes["camera"],
         builders,
@@ -316,6 +343,7 @@ def _expand_group(axes: dict, stride: int, available_backends: list[str]) -> lis
                     image[1],
                     camera,
                     rotation,
+                    str(classification),
                 )
             )
     return out
@@ -362,6 +390,7 @@ AXIS_CHECKS = {
     "ert": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
     "image": (_image, "a [width, height] pair of integers in [1, 65536]"),
     "camera": (lambda v: v in CAMERAS, f"one of {', '.join(CAMERAS)}"),
+    "classification": (lambda v: v in engine.CLASSIFICATIONS, f"one of {', '.join(engine.CLASSIFICATIONS)}"),
     "rotations": (_rotation, "an [rx, ry, rz] triple of finite numbers (degrees)"),
 }
 SWEEP_KEYS = {

@@ -21,7 +21,7 @@ from harness.accuracy.error_sweep import (
     run_sweep,
     write_rows,
 )
-from engine.scenes import blob_volume, ramp_tf
+from engine.scenes import band_tf, blob_volume, ramp_tf
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,8 @@ def sweep_rows():
 def test_rows_cover_the_axes(sweep_rows):
     rows, builders = sweep_rows
     accelerated = len(builders) - 1
-    assert len(rows) == 3 * 2 * (1 + accelerated * 2 * 3)
+    assert len(rows) == len(engine.CLASSIFICATIONS) * 3 * 2 * (1 + accelerated * 2 * 3)
+    assert {r["classification"] for r in rows} == set(engine.CLASSIFICATIONS)
     for r in rows:
         assert set(ROW_FIELDS) <= set(r)
         assert r["frame_ms"] >= r["render_ms"] >= 0 and r["rmse"] >= 0 and r["reference_step"] == 1 / 16
@@ -62,26 +63,46 @@ def test_conservative_modes_equal_naive(sweep_rows):
         assert r["equal_to_naive"] == (r["pixels_differing_from_naive"] == 0)
 
 
-def test_error_falls_with_the_step(sweep_rows):
+@pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
+def test_error_falls_with_the_step(sweep_rows, classification):
     rows, _ = sweep_rows
-    off = {r["step"]: r["rmse"] for r in rows if r["builder"] == "naive" and r["ert"] is None}
-    early = {r["step"]: r["rmse"] for r in rows if r["builder"] == "naive" and r["ert"] == 0.95}
-    assert off[1.0] > off[0.5] > off[0.25] > 0
+    naive = [r for r in rows if r["builder"] == "naive" and r["classification"] == classification]
+    off = {r["step"]: r["rmse"] for r in naive if r["ert"] is None}
+    early = {r["step"]: r["rmse"] for r in naive if r["ert"] == 0.95}
+    if classification == engine.DEFAULT_CLASSIFICATION:
+        assert off[1.0] > off[0.5] > off[0.25] > 0
+    else:  # on this smooth ramp the segments' error is mostly the ray ends' (first order, irregular)
+        assert off[1.0] > off[0.25] > 0
     assert all(early[s] >= off[s] - 1e-9 for s in off)  # early termination only adds error
 
 
+def test_segments_see_a_thin_band_that_points_alias():
+    """Both classifications approximate the reference's continuous model; on a TF band thinner than the
+    value change over one step, point samples alias it and segments integrate it: far closer at large steps."""
+    arr = blob_volume((22, 20, 24), seed=3, count=5, radius=3.0)
+    cams = {"rot": lambda v: engine.OrthoCamera.fit(v, 12, 12, (20, 30, 0))}
+    scene = SweepScene("blobs-band", arr, band_tf(120, 4, (0.0, 255.0)), cams)
+    config = SweepConfig(steps=(1.0, 0.5), erts=(None,), builders=("naive",), repeats=1, reference_step=1 / 16)
+    rows = run_sweep([scene], config)
+    rmse = {(r["classification"], r["step"]): r["rmse"] for r in rows}
+    assert all(rmse["preintegrated", s] < rmse["point", s] / 5 for s in (1.0, 0.5))
+
+
 def test_pareto_front_of_the_sweep(sweep_rows):
+    """One front per sample classification, each undominated among the rows of its classification."""
     rows, _ = sweep_rows
     front = [r for r in rows if r["pareto"]]
-    assert front
+    assert {r["classification"] for r in front} == set(engine.CLASSIFICATIONS)
     for r in front:
         assert not any(
             o["frame_ms"] <= r["frame_ms"]
             and o["rmse"] <= r["rmse"]
             and (o["frame_ms"] < r["frame_ms"] or o["rmse"] < r["rmse"])
             for o in rows
+            if o["classification"] == r["classification"]
         )
-    assert pareto_rows(rows) == sorted(front, key=lambda r: r["frame_ms"])
+    order = list(engine.CLASSIFICATIONS)
+    assert pareto_rows(rows) == sorted(front, key=lambda r: (order.index(r["classification"]), r["frame_ms"]))
 
 
 def test_pareto_front_by_hand():
@@ -164,4 +185,9 @@ def test_bench_script_quick(tmp_path, monkeypatch):
     rows = read_rows(out / "error_sweep.json")
     assert {r["builder"] for r in rows} == {"naive", "lbvh"} and any(r["pareto"] for r in rows)
     summary = json.loads((out / "errors_per_step.json").read_text())
-    assert [r["step"] for r in summary[0]["naive"]] == [1.0, 0.25]
+    steps = [(r["classification"], r["step"]) for r in summary[0]["naive"]]
+    assert steps == [(c, s) for c in engine.CLASSIFICATIONS for s in (1.0, 0.25)]
+    assert {r["dataset"] for r in rows} == {"aneurism32", "aneurism32-narrow"}
+    assert {(r["dataset"], r["classification"]) for r in rows if r["pareto"]} == {
+        (d, c) for d in ("aneurism32", "aneurism32-narrow") for c in engine.CLASSIFICATIONS
+    }

@@ -55,3 +55,16 @@ def test_old_counter_names_read_under_the_new_ones(tmp_path):
     both = rows.assign(nodes_visited=[7, 7])  # stores of the time wrote both names
     assert list(upgrade_rows(both).columns) == list(rows.columns)
     assert all(new not in RENAMED_COLUMNS for new in RENAMED_COLUMNS.values())
+
+
+def test_stores_from_before_the_classification_axis_read_as_point_samples(tmp_path):
+    import engine
+
+    rows = pd.DataFrame(rows_of(config(), [1.0, 1.1]))
+    assert "classification" in rows
+    old = rows.drop(columns=["classification"])
+    ResultsStore(tmp_path / "old").append(old.to_dict("records"))
+    read = read_results(tmp_path / "old")
+    assert list(read["classification"]) == [engine.DEFAULT_CLASSIFICATION] * 2
+    gaps = rows.assign(classification=[None, "preintegrated"])
+    assert list(upgrade_rows(gaps)["classification"]) == [engine.DEFAULT_CLASSIFICATION, "preintegrated"]

@@ -120,3 +120,27 @@ def test_paper_suite_follows_the_paper_protocol():
     assert {c.size for c in configs if c.dataset == "aneurism"} == {256}
     angles = {c.rotation for c in configs if c.dataset == "aneurism" and c.builder.name == "naive" and c.tf == "sparse"}
     assert len(angles) == 3 * 180 - 2
+
+
+def test_classification_axis_expands_and_keeps_point_keys():
+    """Point samples are the default; a point configuration keeps the key it had before the axis existed
+    (old stores still compare), and each pre-integrated one has its own key and naive reference."""
+    import engine
+
+    plain = parse_suite(BASE).configurations(backends=["cpu"])
+    both = parse_suite(BASE + 'classification = ["point", "preintegrated"]\n').configurations(backends=["cpu"])
+    assert {c.classification for c in plain} == {engine.DEFAULT_CLASSIFICATION}
+    assert len(both) == 2 * len(plain) and {c.classification for c in both} == set(engine.CLASSIFICATIONS)
+    point = [c for c in both if c.classification == engine.DEFAULT_CLASSIFICATION]
+    assert [c.key for c in point] == [c.key for c in plain]
+    assert len({c.key for c in both}) == len(both) and len({c.view_key for c in both}) == 2
+    with pytest.raises(ValueError, match="axis 'classification' value 'exact'"):
+        parse_suite(BASE + 'classification = ["exact"]\n').configurations(backends=["cpu"])
+
+
+def test_quick_suite_has_both_classifications_on_sparse_and_narrow_presets():
+    configs = load_suite("quick").configurations(backends=["cpu"])
+    pre = {(c.dataset, c.tf, c.builder.name) for c in configs if c.classification == "preintegrated"}
+    for dataset in ("nbody", "aneurism"):
+        for tf in ("sparse", "narrow"):
+            assert {(dataset, tf, "naive"), (dataset, tf, "lbvh")} <= pre

@@ -28,12 +28,13 @@ with floating-point contraction off, so there is no FMA).
 Modules: ``registry`` (cases, results, the stability table), ``check`` (the common check and its
 tolerances), ``cases_geometry``, ``cases_volume``, ``cases_precision`` (with ``float32_model``, the
 numpy float32 model of the engine's sample positions), ``cases_limits`` (with ``rss``, the memory
-measurement in a fresh interpreter) and ``__main__`` (the command line). Importing the package
+measurement in a fresh interpreter), ``cases_preintegration`` (pre-integrated classification: BVH ==
+naive with it on, and its error beside point samples') and ``__main__`` (the command line). Importing the package
 registers every case, in that order.
 """
 
 # registers the cases, in the stability table's order
-from harness.accuracy.stress import cases_geometry, cases_volume, cases_precision, cases_limits  # noqa: F401, I001
+from harness.accuracy.stress import cases_geometry, cases_volume, cases_precision, cases_limits, cases_preintegration  # noqa: F401, I001, E501
 from harness.accuracy.stress.registry import (
     CASES,
     Case,

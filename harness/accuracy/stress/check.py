@@ -136,13 +136,16 @@ def check_scene(
     if extra:
         failures.extend(extra(details) or [])
     details.update(grid_max_abs=grid_worst, reference_max_abs=ref_worst, failures=failures)
-    if failures:
-        result = f"{len(failures)} failure(s): " + "; ".join(failures[:3])
-    else:
-        result = (
-            f"equal to naive on {len(cameras)} view(s) x {len(brick_sizes)} brick size(s) x {len(modes)} mode(s); "
-            f"vs float64 same grid {grid_worst:.2g}, vs fine reference {ref_worst:.2g} (max abs)"
-        )
+    passed = (
+        f"equal to naive on {len(cameras)} view(s) x {len(brick_sizes)} brick size(s) x {len(modes)} mode(s); "
+        f"vs float64 same grid {grid_worst:.2g}, vs fine reference {ref_worst:.2g} (max abs)"
+    )
+    return outcome(name, expectation, failures, passed, details)
+
+
+def outcome(name, expectation, failures, passed, details) -> StressResult:
+    """A case's result: its first failures counted and joined, or the text `passed` when there are none."""
+    result = f"{len(failures)} failure(s): " + "; ".join(failures[:3]) if failures else passed
     return StressResult(name, expectation, result, not failures, details)
 
 
@@ -171,11 +174,10 @@ def merge_results(name, expectation, results) -> StressResult:
     details = {f"part{i}": r.details for i, r in enumerate(results)}
     grid = max(r.details.get("grid_max_abs", 0.0) for r in results)
     ref = max(r.details.get("reference_max_abs", 0.0) for r in results)
-    if failures:
-        result = f"{len(failures)} failure(s): " + "; ".join(failures[:3])
-    else:
-        result = f"equal to naive in {len(results)} configurations; vs float64 same grid {grid:.2g}, vs fine reference {ref:.2g}"
-    return StressResult(name, expectation, result, not failures, details)
+    passed = (
+        f"equal to naive in {len(results)} configurations; vs float64 same grid {grid:.2g}, vs fine reference {ref:.2g}"
+    )
+    return outcome(name, expectation, failures, passed, details)
 
 
 def framing_views(shape, size=25):
