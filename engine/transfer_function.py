@@ -89,14 +89,16 @@ class TransferFunction:
         out[:, 3] = np.where(a >= 1.0, 1.0, 1.0 - np.power(1.0 - a, float(step))).astype(np.float32)
         return out
 
-    def preintegrated(self, step: float) -> tuple[np.ndarray, float]:
+    def preintegrated(self, step: float) -> tuple[np.ndarray, float, float]:
         """The engine's pre-integrated table for `step` (engine/include/bvh/preintegration.h):
-        (N, N, 4) float32 premultiplied RGBA of the segment from entry i (row) to entry j, and
-        clear_through (segments whose both table positions are at most it have opacity 0)."""
+        (N, N, 4) float32 premultiplied RGBA of the segment from entry i (row) to entry j, and the
+        clear bounds (clear_through, clear_from): segments whose both table positions are at most
+        clear_through, or both at least clear_from, have opacity 0."""
         from . import _backend
 
-        records, clear = _backend.core("cpu").segment_table(self.table, self.domain[0], self.domain[1], float(step))
-        return np.array(records), float(clear)
+        lo, hi = self.domain
+        records, through, after = _backend.core("cpu").segment_table(self.table, lo, hi, float(step))
+        return np.array(records), float(through), float(after)
 
     def __repr__(self) -> str:
         return f"TransferFunction(n={self.size}, domain={self.domain})"

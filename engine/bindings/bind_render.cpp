@@ -111,16 +111,16 @@ void bind_render(nb::module_& m) {
         [](TableArray table, float lo, float hi, float step) {
             TransferFunctionData tf = tf_from(table, lo, hi);
             auto* records = new std::vector<Rgba>();
-            float clear = build_segment_table(tf.table, step, *records);
+            SegmentBounds clear = build_segment_table(tf.table, step, *records);
             nb::capsule owner(records, [](void* p) noexcept { delete static_cast<std::vector<Rgba>*>(p); });
             size_t n = tf.table.size();
             size_t shape[3] = {n, n, 4};
             nb::ndarray<nb::numpy, float> out(reinterpret_cast<float*>(records->data()), 3, shape, owner);
-            return std::make_pair(out, clear);
+            return nb::make_tuple(out, clear.clear_through, clear.clear_from);
         },
         nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("step"),
         "The pre-integrated table of a raw TF for a step (preintegration.h): (n, n, 4) records, row = "
-        "front entry, and clear_through.");
+        "front entry, clear_through and clear_from.");
     m.def(
         "ray_setup",
         [](VolumeCore& v, nb::dict cam_d, float step) {

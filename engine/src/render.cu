@@ -344,7 +344,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     };
     PixelOutputs po{raw(image), raw(samples), raw(skips), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
     // The segment table of a pre-integrated render (built when the TF or step changed).
-    SegmentTable segments{nullptr, 0, -1.0f};
+    SegmentTable segments{nullptr, 0, {-1.0f, -1.0f}};
     if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
     // Tracer of voxel type T, path P, tree width W and classification table `table`.
     auto tracer_of = [&](auto type_tag, auto path_tag, auto width_tag, auto table) {

@@ -40,7 +40,7 @@ def test_segment_table_integrates_the_model(n):
     table = rng.uniform(0, 1, (n, 4)) * (rng.uniform(0, 1, (n, 1)) > 0.3)
     table[:, 3] *= 0.9
     tf = engine.TransferFunction(table, (0.0, 255.0))
-    records, _ = tf.preintegrated(0.5)
+    records, _, _ = tf.preintegrated(0.5)
     assert records.shape == (n, n, 4) and records.dtype == np.float32
     pairs = [(0, 0), (0, n - 1), (n - 1, 0), (n // 2, n // 2)] + [tuple(rng.integers(0, n, 2)) for _ in range(6)]
     for i, j in pairs:
@@ -50,7 +50,7 @@ def test_segment_table_integrates_the_model(n):
 @pytest.mark.parametrize("step", [0.05, 0.5, 1.7])
 def test_diagonal_is_the_point_model(step):
     tf = band_tf(100, 20, (0.0, 255.0))
-    records, _ = tf.preintegrated(step)
+    records, _, _ = tf.preintegrated(step)
     diag = records[np.arange(tf.size), np.arange(tf.size)]
     corrected = tf.opacity_corrected(step)
     np.testing.assert_allclose(diag[:, 3], corrected[:, 3], rtol=1e-6, atol=1e-9)
@@ -61,15 +61,16 @@ def test_diagonal_is_the_point_model(step):
 def test_segments_over_zero_entries_are_exactly_zero(n):
     """A segment whose value interval holds only raw entries of alpha 0 has every channel exactly 0, also
     beyond non-zero entries (running integrals of zeros are equal); clear_through is the first
-    non-zero entry minus one."""
+    non-zero entry minus one, clear_from the last plus one."""
     table = np.zeros((n, 4))
     table[:, :3] = 0.7
     spike = n // 2
     table[spike - 1 : spike + 2, 3] = [0.2, 0.9, 0.2]
     table[n - 3, 3] = 1.0
     tf = engine.TransferFunction(table, (0.0, 1.0))
-    records, clear = tf.preintegrated(0.5)
-    assert clear == spike - 2
+    records, clear_through, clear_from = tf.preintegrated(0.5)
+    assert clear_through == spike - 2 and clear_from == n - 2
+    assert not np.any(records[: spike - 1, : spike - 1]) and not np.any(records[n - 2 :, n - 2 :])
     lo, hi = np.arange(n)[:, None], np.arange(n)[None, :]
     a, b = np.minimum(lo, hi), np.maximum(lo, hi)
     reaches = ((a <= spike + 1) & (b >= spike - 1)) | ((a <= n - 3) & (b >= n - 3))
@@ -80,8 +81,8 @@ def test_segments_over_zero_entries_are_exactly_zero(n):
 
 def test_empty_table_is_clear_everywhere():
     tf = engine.TransferFunction(np.zeros((5, 4)), (0.0, 1.0))
-    records, clear = tf.preintegrated(1.0)
-    assert not np.any(records) and clear == 5
+    records, clear_through, clear_from = tf.preintegrated(1.0)
+    assert not np.any(records) and clear_through == 5 and clear_from == -1
 
 
 def test_thin_feature_is_integrated_not_sampled():

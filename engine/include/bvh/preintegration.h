@@ -41,16 +41,27 @@ struct SegmentFront {
     float x;    // 4 B
 };
 
+// The table positions beyond which every segment is clear (8 bytes): segments whose front and
+// back positions are both at most clear_through, or both at least clear_from, read only records of
+// opacity 0 (or of weight 0). clear_through is the first raw entry of alpha > 0 minus 1 (n where
+// none is), clear_from the last such entry plus 1 (-1 where none is).
+struct SegmentBounds {
+    float clear_through;  // 4 B
+    float clear_from;     // 4 B
+};
+static_assert(sizeof(SegmentBounds) == 8, "SegmentBounds is two floats");
+
 // Device view of a pre-integrated table: n * n premultiplied RGBA records, row = front entry.
 struct SegmentTable {
     const Rgba* rgba;  // n * n records, opacity for the step the table was built for
     int n;
-    // Segments whose front and back positions are both at most clear_through read only records
-    // of opacity 0 (or weight 0): the first raw entry of alpha > 0 minus 1, n where none is.
-    float clear_through;
+    SegmentBounds clear;
 
-    // True if the segment from table position xf to xb has opacity 0 (both at most clear_through).
-    BVH_HDI_SAMPLE bool clear_at(float xf, float xb) const { return max_of(xf, xb) <= clear_through; }
+    // True if the segment from table position xf to xb has opacity 0: both below the first
+    // non-zero entry's reach, or both above the last one's.
+    BVH_HDI_SAMPLE bool clear_at(float xf, float xb) const {
+        return max_of(xf, xb) <= clear.clear_through || min_of(xf, xb) >= clear.clear_from;
+    }
 
     // Blended premultiplied RGBA of the segment from table position xf to xb (each in
     // [0, n - 1]): along the back axis in rows i and i + 1, then along the front axis.
@@ -211,8 +222,8 @@ struct SegmentIntegrals {
 };
 
 // Fills `out` with the n * n segment records of raw table `raw` (alpha per voxel of distance)
-// for step dt, and returns the table's clear_through (host, float64, one source for both backends).
-inline float build_segment_table(const std::vector<Rgba>& raw, float dt, std::vector<Rgba>& out) {
+// for step dt, and returns the table's clear bounds (host, float64, one source for both backends).
+inline SegmentBounds build_segment_table(const std::vector<Rgba>& raw, float dt, std::vector<Rgba>& out) {
     int n = static_cast<int>(raw.size());
     SegmentIntegrals in(raw);
     out.resize(static_cast<size_t>(n) * n);
@@ -223,9 +234,11 @@ inline float build_segment_table(const std::vector<Rgba>& raw, float dt, std::ve
             out[static_cast<size_t>(j) * n + i] = rec.a >= 1.0f ? in.segment(raw, j, i, dt) : rec;
         }
     }
-    int first = 0;
+    int first = 0, last = n - 1;
     while (first < n && !(raw[first].a > 0.0f)) ++first;
-    return first == n ? static_cast<float>(n) : static_cast<float>(first - 1);
+    while (last >= 0 && !(raw[last].a > 0.0f)) --last;
+    if (first == n) return {static_cast<float>(n), -1.0f};
+    return {static_cast<float>(first - 1), static_cast<float>(last + 1)};
 }
 
 }  // namespace bvh

@@ -20,7 +20,7 @@ struct SegmentTableCache {
     thrust::device_vector<Rgba> rgba;  // n * n records
     std::vector<Rgba> raw;             // the raw transfer-function table they were built from
     float step = 0.0f;                 // and the step (0: none built yet)
-    SegmentTable view{nullptr, 0, -1.0f};
+    SegmentTable view{nullptr, 0, {-1.0f, -1.0f}};
 
     // True if the table was built from raw table `tf` and step `dt`.
     bool holds(const TransferFunctionData& tf, float dt) const {
@@ -39,7 +39,7 @@ struct SegmentTableCache {
         if (holds(tf, dt)) return view;
         auto t0 = std::chrono::steady_clock::now();
         std::vector<Rgba> host;
-        float clear = build_segment_table(tf.table, dt, host);
+        SegmentBounds clear = build_segment_table(tf.table, dt, host);
         rgba.assign(host.begin(), host.end());
         raw = tf.table;
         step = dt;
