@@ -20,6 +20,7 @@ CLASSIFY_MODES = _codes(_core.ClassifyMode)  # {"paper": 0, "vote": 1, "range": 
 CLASSIFY_PATHS = tuple(_codes(_core.ClassifyPath))
 REFIT_MODES = _codes(_core.RefitMode)
 LEAF_SHAPES = _codes(_core.LeafShape)
+CLASSIFICATIONS = tuple(_codes(_core.SampleClassification))  # ("point", "preintegrated"): render(classification=)
 RenderPath = _core.RenderPath  # IntEnum: naive, bvh, sequence, bvh_ordered, automatic, grid
 CAMERA_ORTHOGRAPHIC = int(_core.CAMERA_ORTHOGRAPHIC)
 CAMERA_PERSPECTIVE = int(_core.CAMERA_PERSPECTIVE)
@@ -42,3 +43,4 @@ MAX_IMAGE_SAMPLES = int(_core.MAX_IMAGE_SAMPLES)  # samples of one image (pixels
 MAX_CAMERA_DIAGONALS = float(_core.MAX_CAMERA_DIAGONALS)  # eye and ortho extent, in volume diagonals
 MAX_PLOC_RADIUS = int(_core.MAX_PLOC_RADIUS)  # largest PLOC search radius
 MAX_WIDE_BRICKS_PER_AXIS = int(_core.MAX_WIDE_BRICKS_PER_AXIS)  # bricks per axis a wide tree addresses
+MAX_SEGMENT_TABLE_ENTRIES = int(_core.MAX_SEGMENT_TABLE_ENTRIES)  # largest TF table pre-integration takes

@@ -35,6 +35,10 @@ constexpr int kClassifyPathCount = 4;
 // (grid_dda.h) by a 3-D DDA, with distance-field jumps where the grid has them.
 enum class RenderPath : int { naive = 0, bvh = 1, sequence = 2, bvh_ordered = 3, automatic = 4, grid = 5 };
 constexpr int kRenderPathCount = 6;
+// How a render classifies: each sample through the opacity-corrected table (`point`), or each
+// segment between consecutive samples through the pre-integrated 2-D table (preintegration.h).
+enum class SampleClassification : int { point = 0, preintegrated = 1 };
+constexpr int kSampleClassificationCount = 2;
 
 // Leaves of a built tree: one per brick; merged over subtrees that fill their box (or
 // min_fill of it); or merged where the cost model predicts marching the subtree's box cheaper
@@ -176,6 +180,7 @@ struct RenderParams {
     bool pixel_stats = false;
     bool cell_map = true;            // cpu: skip clear cells' samples uninterpolated (cell_occupancy.h); same image
     const GridCore* grid = nullptr;  // RenderPath::grid
+    SampleClassification classification = SampleClassification::point;
 };
 
 // A cpu render runs in bands of pixels (one OpenMP region each) and polls for interruption
@@ -207,6 +212,8 @@ struct RenderOutput {
     double ms = 0.0;
     bool cell_map = false;     // cpu: the samples went through a cell map (cell_occupancy.h)
     double cell_map_ms = 0.0;  // its fill time (part of ms, not of probe_ms)
+    // Pre-integrated renders: time to build and upload the segment table (0 when reused), not in ms.
+    double preintegration_ms = 0.0;
 };
 
 // Voxel-space ray segments of every pixel.
