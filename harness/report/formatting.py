@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from engine import DEFAULT_CLASSIFICATION
+
 NOT_MEASURED = "n/m"
 
 
@@ -73,8 +75,13 @@ def image_label(row) -> str:
 
 
 def builder_mode(row) -> str:
-    """'builder/mode' of a row ('naive' alone, and any builder without a classification mode)."""
-    return row["builder"] if row["mode"] in ("-", None) else f"{row['builder']}/{row['mode']}"
+    """'builder/mode' of a row ('naive' alone, and any builder without a classification mode), with
+    ', pre-integrated' (or the row's other sample classification) where it does not classify points."""
+    label = row["builder"] if row["mode"] in ("-", None) else f"{row['builder']}/{row['mode']}"
+    classification = row.get("classification") if hasattr(row, "get") else None
+    if isinstance(classification, str) and classification not in ("", DEFAULT_CLASSIFICATION):
+        label += f", {classification.replace('preintegrated', 'pre-integrated')}"
+    return label
 
 
 SCENE_HEADER = ("dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert")  # a scene's identity columns

@@ -12,6 +12,8 @@ import math
 
 import pandas as pd
 
+from engine import DEFAULT_CLASSIFICATION
+
 from harness.report import stats as report_stats
 from harness.report.columns import SCENE_COLUMNS, TIMING_COLUMNS
 from harness.report.counters import SCENE_COUNTERS
@@ -89,6 +91,15 @@ def scene_summary(configs: pd.DataFrame, ok_rows: pd.DataFrame | None = None) ->
         pooled = report_stats.pooled_scene_spread(ok_rows, list(SCENE_COLUMNS), timings)
         out = out.drop(columns=[c for c in pooled.columns if c in out]).join(pooled)
     return out.reset_index()
+
+
+def point_classified(frame: pd.DataFrame) -> pd.DataFrame:
+    """Rows that classify points, the default (rows of older stores carry no classification): the headline
+    compares like with like, and pre-integrated rows have their own error fronts."""
+    if "classification" not in frame or frame.empty:
+        return frame
+    c = frame["classification"]
+    return frame[c.isna() | (c == DEFAULT_CLASSIFICATION)]
 
 
 def primary_scenes(scenes: pd.DataFrame) -> pd.DataFrame:

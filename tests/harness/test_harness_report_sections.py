@@ -4,6 +4,7 @@ whiskers clipped, section registration and the accuracy study's provenance."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -15,6 +16,7 @@ from harness.report.document import Paragraph, Table, to_markdown
 from harness.report.external_reference import PSNR_VS_NAIVE, VTK_FIXED_POINT
 from harness.report.figures import clipped_whiskers
 from harness.report.footnotes import Footnotes
+from harness.report.formatting import builder_mode
 from harness.report.provenance import age_against_run
 from harness.report.sections import SECTIONS, section
 from harness.report.sections.headline import DEFAULT_SHAPE, equality_line, headline_winners, winner_sentence
@@ -144,3 +146,18 @@ def test_a_sweep_row_with_a_mode_field_is_drawn_as_builder_and_mode():
     assert series_label({"builder": "lbvh", "mode": "vote"}) == "lbvh/vote"
     assert series_label({"builder": "lbvh/range", "mode": "range"}) == "lbvh/range"
     assert series_label({"builder": "naive", "mode": None}) == "naive"
+
+
+def test_the_headline_compares_point_classified_rows_and_labels_the_others():
+    pre = dict(classification="preintegrated")
+    rows = frame(
+        rows_of(config("naive", None), [30.0] * 3),
+        rows_of(config("lbvh", "range"), [10.0] * 3),
+        rows_of(dataclasses.replace(config("naive", None), **pre), [40.0] * 3),
+        rows_of(dataclasses.replace(config("lbvh", "range"), **pre), [5.0] * 3),
+    )
+    _, scenes = _scenes(rows)
+    (w,) = headline_winners(scenes)
+    assert (w["winner"], w["frame_ms"], w["naive_ms"]) == ("lbvh/range", 10.0, 30.0)
+    labels = sorted(builder_mode(r) for _, r in scenes.iterrows())
+    assert labels == ["lbvh/range", "lbvh/range, pre-integrated", "naive", "naive, pre-integrated"]

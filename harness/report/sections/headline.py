@@ -15,7 +15,7 @@ from harness.report.document import Paragraph, Section
 from harness.report.external_reference import PSNR_VS_NAIVE, is_accelerated, is_external
 from harness.report.formatting import builder_mode, fmt, times_versus
 from harness.report.sections.registry import ReportContext, section
-from harness.report.summaries import primary_scenes
+from harness.report.summaries import point_classified, primary_scenes
 
 _SHAPE_DEFAULTS = inspect.signature(engine.build_lbvh).parameters
 DEFAULT_SHAPE = engine.shape_name(
@@ -30,7 +30,7 @@ def headline_winners(scenes: pd.DataFrame) -> list[dict]:
     and whether naive marching is faster than every accelerated frame."""
     if scenes.empty:
         return []
-    view = primary_scenes(scenes)
+    view = point_classified(primary_scenes(scenes))
     view = view[view["tf"] == "sparse"]
     out = []
     for (dataset, size, dims, backend), sub in view.groupby(["dataset", "size", "dims", "backend"], sort=True):
@@ -99,7 +99,7 @@ def default_render_rows(scenes: pd.DataFrame) -> pd.DataFrame:
 def external_sentences(scenes: pd.DataFrame) -> list[str]:
     """Per external-reference scene: its render time against our default render and naive marching of the same
     volume and preset, and its image's PSNR against naive."""
-    view = primary_scenes(scenes) if not scenes.empty else scenes
+    view = point_classified(primary_scenes(scenes)) if not scenes.empty else scenes
     if view.empty or not is_external(view).any():
         return []
     keys = ["dataset", "size", "backend", "tf"]
