@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import engine
-from engine.scenes import blob_volume, ramp_tf
 from harness.accuracy.reference_renderer import render_reference
+from tests.helpers.scenes import VOXEL_TYPE_SCENES
 
 LONG_RAY_SAMPLES = 15_000
 RELATIVE_TARGET = 1e-5
@@ -55,11 +55,7 @@ def test_a_plain_product_would_drift_on_that_ray():
     assert abs(plain_float32_opacity(alphas) - exact) / exact > 3 * RELATIVE_TARGET
 
 
-SCENES = {
-    "u8": (lambda: blob_volume((21, 18, 24), seed=1, count=5), ramp_tf(30)),
-    "u16": (lambda: blob_volume((17, 22, 19), seed=2, count=4, dtype=np.uint16), ramp_tf(30 * 257, (0, 65535))),
-    "f32": (lambda: blob_volume((19, 16, 20), seed=3, count=4, dtype=np.float32), ramp_tf(20)),
-}
+SCENES = VOXEL_TYPE_SCENES
 
 
 @pytest.mark.parametrize("name", list(SCENES))

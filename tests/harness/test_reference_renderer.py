@@ -9,6 +9,7 @@ import pytest
 import engine
 from harness.accuracy.reference_renderer import REFERENCE_STEP, camera_rays, render_reference, voxel_segments
 from engine.scenes import blob_volume, ramp_tf
+from tests.helpers.scenes import VOXEL_TYPE_SCENES
 
 
 def constant_tf(alpha, rgb=(0.8, 0.4, 0.2)):
@@ -87,11 +88,7 @@ def test_ray_setup_matches_engine_bit_for_bit():
             assert np.array_equal(length[hit].astype(np.float32), rays["length"].ravel()[hit])
 
 
-SCENES = {
-    "u8": (lambda: blob_volume((21, 18, 24), seed=1, count=5), ramp_tf(30)),
-    "u16": (lambda: blob_volume((17, 22, 19), seed=2, count=4, dtype=np.uint16), ramp_tf(30 * 257, (0, 65535))),
-    "f32": (lambda: blob_volume((19, 16, 20), seed=3, count=4, dtype=np.float32), ramp_tf(20)),
-}
+SCENES = VOXEL_TYPE_SCENES
 
 
 @pytest.mark.parametrize("name", list(SCENES))

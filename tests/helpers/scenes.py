@@ -8,7 +8,7 @@ import numpy as np
 
 import engine
 from engine import scenes
-from engine.scenes import band_tf, blobs, noise_cubes, shell, threshold_tf
+from engine.scenes import band_tf, blob_volume, blobs, noise_cubes, ramp_tf, shell, threshold_tf
 
 VOLUMES = {
     "blobs-u8": (lambda: blobs((45, 39, 50)), threshold_tf(), (1.0, 1.0, 1.0)),
@@ -86,3 +86,11 @@ def build_brick_lbvh(volume, tf, **kw):
     (build_lbvh's default shape merges exact boxes)."""
     kw.setdefault("leaves", "brick")
     return engine.build_lbvh(volume, tf, **kw)
+
+
+# Small blob volumes of each voxel type under a ramp TF: (volume factory, TF), for the float64 comparisons.
+VOXEL_TYPE_SCENES = {
+    "u8": (lambda: blob_volume((21, 18, 24), seed=1, count=5), ramp_tf(30)),
+    "u16": (lambda: blob_volume((17, 22, 19), seed=2, count=4, dtype=np.uint16), ramp_tf(30 * 257, (0, 65535))),
+    "f32": (lambda: blob_volume((19, 16, 20), seed=3, count=4, dtype=np.float32), ramp_tf(20)),
+}
