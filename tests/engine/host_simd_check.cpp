@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bvh/marcher.h"
+#include "bvh/traversal.h"
 
 using namespace bvh;
 
@@ -55,6 +56,41 @@ static void check_interpolation(std::mt19937& rng, int nx, int ny, int nz, doubl
         c.w = _mm_setr_ps(c.fx, c.fy, c.fz, 0.0f);
         same(g.interpolate_host_simd(c), g.interpolate_shared(c), "interpolate");
     }
+}
+// Wide-node slot hits, the SSE form against the shared one: random child boxes (brick
+// coordinates, some empty or beyond the volume, boxes whose faces hold the entry point) on a
+// 64^3-voxel volume of 8^3 bricks, rays with and without zero direction components, counts 1..W.
+template <int W>
+static void check_wide_hits(std::mt19937& rng) {
+    std::uniform_int_distribution<int> brick(0, 8), span(1, 8), count(1, W);
+    std::uniform_real_distribution<float> pos(0.0f, 64.0f), dir(-1.0f, 1.0f), u(0.0f, 1.0f);
+    long hits = 0;
+    for (int n = 0; n < 100000; ++n) {
+        WideNode<W> nd{};
+        for (int a = 0; a < 3; ++a)
+            for (int s = 0; s < W; ++s) {
+                nd.lo[a][s] = static_cast<uint16_t>(brick(rng));
+                nd.hi[a][s] = static_cast<uint16_t>(nd.lo[a][s] + (n % 9 == s ? 0 : span(rng)));
+            }
+        RaySegment r{};
+        float d[3] = {dir(rng), dir(rng), dir(rng)};
+        if (n % 5 == 0) d[n % 3] = 0.0f;
+        if (n % 25 == 0) d[(n + 1) % 3] = 0.0f;
+        float e[3] = {pos(rng), pos(rng), pos(rng)};
+        if (n % 7 == 0) e[n % 3] = 8.0f * static_cast<float>(brick(rng));  // on a brick face
+        r.e = {e[0], e[1], e[2]};
+        r.d = {d[0], d[1], d[2]};
+        r.inv = {d[0] != 0.0f ? 1.0f / d[0] : 0.0f, d[1] != 0.0f ? 1.0f / d[1] : 0.0f,
+                 d[2] != 0.0f ? 1.0f / d[2] : 0.0f};
+        r.ext = {64.0f, 64.0f, 64.0f};
+        r.L = 110.0f * u(rng);
+        r.zero_axes = (d[0] == 0.0f ? 1 : 0) | (d[1] == 0.0f ? 2 : 0) | (d[2] == 0.0f ? 4 : 0);
+        int c = count(rng);
+        uint32_t a = wide_slot_hits_simd(nd, c, 8, r), b = wide_slot_hits_shared(nd, c, 8, r);
+        same_int(static_cast<int>(a), static_cast<int>(b), W == 8 ? "wide8 slot hits" : "wide4 slot hits");
+        hits += b != 0;
+    }
+    same_int(hits > 10000 ? 1 : 0, 1, "wide slot hits: the rays hit some boxes");
 }
 #endif
 
@@ -149,6 +185,40 @@ int main() {
         same(s1.b, s2.b, "composite b"), same(s1.cr, s2.cr, "composite cr"), same(s1.cg, s2.cg, "composite cg");
         same(s1.cb, s2.cb, "composite cb");
     }
+    // Ray/box intervals: box_interval and node_interval (the SSE form where no direction component
+    // is zero) against the shared form, on random rays and boxes, some with faces through the entry point, tiny or huge
+    // 1/d and degenerate (empty, flat, inverted) boxes.
+    std::uniform_real_distribution<float> pos(-4.0f, 68.0f), dir(-1.0f, 1.0f);
+    for (int n = 0; n < 200000; ++n) {
+        RaySegment r{};
+        r.e = {pos(rng), pos(rng), pos(rng)};
+        float d[3] = {dir(rng), dir(rng), dir(rng)};
+        if (n % 7 == 0) d[n % 3] = n % 2 ? 1e-19f : -3e-8f;
+        if (n % 19 == 0) d[n % 3] = 0.0f;  // the shared form's case: the dispatch must take it
+        r.d = {d[0], d[1], d[2]};
+        r.zero_axes = (d[0] == 0.0f ? 1 : 0) | (d[1] == 0.0f ? 2 : 0) | (d[2] == 0.0f ? 4 : 0);
+        r.inv = {d[0] != 0.0f ? 1.0f / d[0] : 0.0f, d[1] != 0.0f ? 1.0f / d[1] : 0.0f,
+                 d[2] != 0.0f ? 1.0f / d[2] : 0.0f};
+        r.ext = {64.0f, 64.0f, 64.0f};
+        r.L = n % 5 == 0 ? 0.0f : 110.0f * u(rng);
+        float lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::floor(pos(rng));
+            hi[a] = lo[a] + std::floor(20.0f * u(rng)) - (n % 11 == 0 ? 3.0f : 0.0f);
+            if (n % 13 == 0) lo[a] = r.e[a];
+        }
+        float a0, a1, b0, b1, c0, c1;
+        bool ha = box_interval(r, lo, hi, a0, a1), hb = box_interval_shared(r, lo, hi, b0, b1);
+        same_int(ha, hb, "box_interval hit");
+        same(a0, b0, "box_interval t0"), same(a1, b1, "box_interval t1");
+        Node node{{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}, n % 3 == 0 ? -1 : 7, n % 2 ? -1 : 12};
+        if (n % 17 == 0) node.left = 0x7fc00001;  // lane 3 of the hi load: a NaN's bits
+        bool hc = node_interval(r, node, c0, c1);
+        same_int(hc, hb, "node_interval hit");
+        same(c0, b0, "node_interval t0"), same(c1, b1, "node_interval t1");
+    }
+    check_wide_hits<4>(rng);
+    check_wide_hits<8>(rng);
     std::printf("ok %ld\n", checks);
     return 0;
 #endif

@@ -15,7 +15,10 @@
 // that touch in that plane stay ordered along the ray.
 #pragma once
 
+#include <cstddef>
+
 #include "camera.h"
+#include "host_simd.h"
 
 namespace bvh {
 
@@ -28,13 +31,15 @@ struct VolumeFrame {
 
 // Ray segment inside the volume box, in voxel space.
 struct RaySegment {
-    V3f e;      // entry point
-    V3f d;      // direction (unit, tiny components flushed to 0)
-    V3f inv;    // 1/d per axis (0 where d is 0)
-    V3f ext;    // volume extent (nx, ny, nz)
-    float L;    // segment length; samples at s_k = k*dt < L
-    int64_t K;  // number of samples
+    V3f e;              // entry point
+    V3f d;              // direction (unit, tiny components flushed to 0)
+    V3f inv;            // 1/d per axis (0 where d is 0)
+    V3f ext;            // volume extent (nx, ny, nz)
+    float L;            // segment length; samples at s_k = k*dt < L
+    int32_t zero_axes;  // bit a set where d[a] == 0 (the host's SSE box test needs none)
+    int64_t K;          // number of samples
 };
+static_assert(sizeof(RaySegment) == 64, "RaySegment must stay 64 bytes");
 
 // Offset of sample k along the segment: the one formula for s_k on every path.
 BVH_HDI float sample_offset(int64_t k, float dt) {
@@ -90,6 +95,7 @@ BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt
     r.inv = {inv[0], inv[1], inv[2]};
     r.ext = {static_cast<float>(f.dims[0]), static_cast<float>(f.dims[1]), static_cast<float>(f.dims[2])};
     r.L = (hit && t_in < t_out) ? static_cast<float>(t_out - t_in) : 0.0f;
+    r.zero_axes = (d[0] == 0.0f ? 1 : 0) | (d[1] == 0.0f ? 2 : 0) | (d[2] == 0.0f ? 4 : 0);
     r.K = sample_count(r.L, dt);
     return r;
 }
@@ -119,8 +125,8 @@ BVH_HDI bool inside_slab(const RaySegment& r, int a, float lo, float hi) {
     return lo <= e && (e < hi || (e == hi && hi == r.ext[a]));
 }
 
-// Conservative interval [t0, t1] of the segment inside box [lo, hi]; false if none.
-BVH_HDI bool box_interval(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
+// The shared form of box_interval (CUDA, and host rays along a face or an edge): axis by axis.
+BVH_HDI bool box_interval_shared(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
     t0 = 0.0f;
     t1 = r.L;
     for (int a = 0; a < 3; ++a) {
@@ -134,6 +140,49 @@ BVH_HDI bool box_interval(const RaySegment& r, const float lo[3], const float hi
         }
     }
     return t0 <= t1;
+}
+
+#if BVH_HOST_SIMD
+// The host's form of box_interval for a ray with no zero direction component, the box's bounds
+// on SSE lanes x, y, z (lane 3 is ignored): each lane does slab_interval's operations
+// (min_of(a, b) is _mm_min_ps(b, a), max_of(a, b) is _mm_max_ps(b, a)), then box_interval's
+// folds run in axis order; t0, t1 and the answer are equal bit for bit
+// (tests/engine/host_simd_check.cpp). The ray's e and inv are read as four lanes each (the
+// field after each lands in lane 3).
+BVH_HDI_SAMPLE bool box_interval_simd(const RaySegment& r, __m128 lo, __m128 hi, float& t0, float& t1) {
+    static_assert(offsetof(RaySegment, d) == offsetof(RaySegment, e) + 12 &&
+                      offsetof(RaySegment, ext) == offsetof(RaySegment, inv) + 12,
+                  "four-lane loads of e and inv stay inside the ray");
+    __m128 e = _mm_loadu_ps(&r.e.x), inv = _mm_loadu_ps(&r.inv.x);
+    __m128 ta = _mm_mul_ps(_mm_sub_ps(lo, e), inv);
+    __m128 tb = _mm_mul_ps(_mm_sub_ps(hi, e), inv);
+    __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff)), rel = _mm_set1_ps(1e-6f);
+    __m128 tn = _mm_min_ps(tb, ta), tf = _mm_max_ps(tb, ta);
+    tn = _mm_sub_ps(tn, _mm_mul_ps(_mm_and_ps(tn, magnitude), rel));
+    tf = _mm_add_ps(tf, _mm_mul_ps(_mm_and_ps(tf, magnitude), rel));
+    float n[4], f[4];
+    _mm_storeu_ps(n, tn);
+    _mm_storeu_ps(f, tf);
+    float a0 = max_of(max_of(max_of(0.0f, n[0]), n[1]), n[2]);
+    float a1 = min_of(min_of(min_of(r.L, f[0]), f[1]), f[2]);
+    t0 = a0;
+    t1 = a1;
+    return a0 <= a1;
+}
+
+// True if the host's box_interval_simd may test boxes for ray r (no zero direction component).
+BVH_HDI_SAMPLE bool simd_box_ray(const RaySegment& r) { return r.zero_axes == 0; }
+#endif
+
+// Conservative interval [t0, t1] of the segment inside box [lo, hi]; false if none. On the
+// host a ray with no zero direction component takes the SSE form (the same bits).
+BVH_HDI_SAMPLE bool box_interval(const RaySegment& r, const float lo[3], const float hi[3], float& t0, float& t1) {
+#if BVH_HOST_SIMD
+    if (simd_box_ray(r))
+        return box_interval_simd(r, _mm_setr_ps(lo[0], lo[1], lo[2], 0.0f), _mm_setr_ps(hi[0], hi[1], hi[2], 0.0f), t0,
+                                 t1);
+#endif
+    return box_interval_shared(r, lo, hi, t0, t1);
 }
 
 }  // namespace bvh

@@ -62,6 +62,15 @@ BVH_HDI Node load_node(const Node* nodes, int i) {
 #endif
 }
 
+// box_interval of node n's box; on the host, for a ray with no zero direction component, the SSE
+// form reads the box as two four-lane loads (lane 3 holds the next field and is ignored).
+BVH_HDI_SAMPLE bool node_interval(const RaySegment& r, const Node& n, float& t0, float& t1) {
+#if BVH_HOST_SIMD
+    if (simd_box_ray(r)) return box_interval_simd(r, _mm_loadu_ps(n.lo), _mm_loadu_ps(n.hi), t0, t1);
+#endif
+    return box_interval(r, n.lo, n.hi, t0, t1);
+}
+
 // Marches one ray through the tree; nodes[0] is the root; n_nodes may be 0.
 // Leaves that hold empty bricks skip the samples in them by `occ` (brick_occupancy.h).
 template <class T, class Table>
@@ -73,7 +82,7 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
     ++cnt.fetches;
     ++cnt.tests;
     Node cur = load_node(nodes, 0);
-    if (!box_interval(r, cur.lo, cur.hi, t0, t1)) return;
+    if (!node_interval(r, cur, t0, t1)) return;
     int stack[kTraversalStackSize];
     int sp = 0;
     // "While-while" form (Aila and Laine 2009): descend to the next leaf in an inner loop, then
@@ -88,8 +97,8 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
             float a0, a1, b0, b1;
             cnt.fetches += 2;
             cnt.tests += 2;
-            bool hit_a = box_interval(r, a.lo, a.hi, a0, a1);
-            bool hit_b = box_interval(r, b.lo, b.hi, b0, b1);
+            bool hit_a = node_interval(r, a, a0, a1);
+            bool hit_b = node_interval(r, b, b0, b1);
             if (hit_a && hit_b) {
                 bool a_first = visit_first(r, a, b, a0, b0);
                 stack[sp++] = a_first ? cur.right : cur.left;
@@ -201,16 +210,11 @@ BVH_HDI void wide_child_box(const WideNode<W>& nd, int s, int B, const RaySegmen
     for (int a = 0; a < 3; ++a) wide_slot_bounds(nd, a, s, B, r.ext[a], lo[a], hi[a]);
 }
 
-// Tests the children of a wide node whose fields `m` holds; bit p of the result is set when
-// the child at order position p is hit. Axis by axis over all W slots (one row load per
-// bound and axis; loops the compiler can vectorise), with the arithmetic of box_interval in
-// its order, so each slot gets exactly box_interval's answer; the hits are then mapped to
-// order positions.
+// Slot-hit bits of a wide node's first `count` children (bit s: ray r hits child slot s), the
+// shared form: axis by axis over all W slots (one row load per bound and axis), with the
+// arithmetic of box_interval in its order, so each slot gets exactly box_interval's answer.
 template <int W>
-BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, const RaySegment& r, TraversalCounts& cnt) {
-    ++cnt.fetches;
-    int count = static_cast<int>(m.count);
-    cnt.tests += count;
+BVH_HDI uint32_t wide_slot_hits_shared(const WideNode<W>& nd, int count, int B, const RaySegment& r) {
     float t0[W], t1[W];
     bool inside[W];
     BVH_UNROLL
@@ -249,6 +253,79 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
     BVH_UNROLL
     for (int s = 0; s < W; ++s)
         if (s < count && inside[s] && t0[s] <= t1[s]) slot_hits |= 1u << s;
+    return slot_hits;
+}
+
+#if BVH_HOST_SIMD
+// The host's form of wide_slot_hits_shared: four slots per SSE register, each lane doing the
+// shared form's operations (bounds lo_b * B as float(lo_b) * B, exact for the integers of a
+// volume; min_of(a, b) is _mm_min_ps(b, a), max_of(a, b) is _mm_max_ps(b, a)); the same bits
+// (tests/engine/host_simd_check.cpp).
+template <int W>
+BVH_HDI_SAMPLE uint32_t wide_slot_hits_simd(const WideNode<W>& nd, int count, int B, const RaySegment& r) {
+    constexpr int G = W / 4;  // groups of four slots
+    __m128 t0[G], t1[G], inside[G];
+    for (int g = 0; g < G; ++g) {
+        t0[g] = _mm_setzero_ps();
+        t1[g] = _mm_set1_ps(r.L);
+        inside[g] = _mm_castsi128_ps(_mm_set1_epi32(-1));
+    }
+    const __m128 fB = _mm_set1_ps(static_cast<float>(B)), rel = _mm_set1_ps(1e-6f);
+    const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+    const __m128i zero = _mm_setzero_si128();
+    const float* ev = &r.e.x;
+    const float* iv = &r.inv.x;
+    const float* xv = &r.ext.x;
+    for (int a = 0; a < 3; ++a) {
+        __m128 e = _mm_set1_ps(ev[a]), inv = _mm_set1_ps(iv[a]), ext = _mm_set1_ps(xv[a]);
+        __m128i lo16, hi16;
+        if constexpr (W == 8) {
+            lo16 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nd.lo[a]));
+            hi16 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nd.hi[a]));
+        } else {
+            lo16 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(nd.lo[a]));
+            hi16 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(nd.hi[a]));
+        }
+        for (int g = 0; g < G; ++g) {
+            __m128i lo32 = g == 0 ? _mm_unpacklo_epi16(lo16, zero) : _mm_unpackhi_epi16(lo16, zero);
+            __m128i hi32 = g == 0 ? _mm_unpacklo_epi16(hi16, zero) : _mm_unpackhi_epi16(hi16, zero);
+            __m128 lo = _mm_mul_ps(_mm_cvtepi32_ps(lo32), fB);
+            __m128 hi = _mm_min_ps(ext, _mm_mul_ps(_mm_cvtepi32_ps(hi32), fB));
+            if (r.zero_axes & (1 << a)) {
+                __m128 upper = _mm_or_ps(_mm_cmplt_ps(e, hi), _mm_and_ps(_mm_cmpeq_ps(e, hi), _mm_cmpeq_ps(hi, ext)));
+                inside[g] = _mm_and_ps(inside[g], _mm_and_ps(_mm_cmple_ps(lo, e), upper));
+            } else {
+                __m128 ta = _mm_mul_ps(_mm_sub_ps(lo, e), inv);
+                __m128 tb = _mm_mul_ps(_mm_sub_ps(hi, e), inv);
+                __m128 tn = _mm_min_ps(tb, ta), tf = _mm_max_ps(tb, ta);
+                tn = _mm_sub_ps(tn, _mm_mul_ps(_mm_and_ps(tn, magnitude), rel));
+                tf = _mm_add_ps(tf, _mm_mul_ps(_mm_and_ps(tf, magnitude), rel));
+                t0[g] = _mm_max_ps(tn, t0[g]);
+                t1[g] = _mm_min_ps(tf, t1[g]);
+            }
+        }
+    }
+    uint32_t slot_hits = 0;
+    for (int g = 0; g < G; ++g)
+        slot_hits |= static_cast<uint32_t>(_mm_movemask_ps(_mm_and_ps(inside[g], _mm_cmple_ps(t0[g], t1[g]))))
+                     << (4 * g);
+    return slot_hits & ((1u << count) - 1u);
+}
+#endif
+
+// Tests the children of a wide node whose fields `m` holds; bit p of the result is set when
+// the child at order position p is hit: the slot hits (on the host in SSE lanes), mapped to
+// order positions.
+template <int W>
+BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, const RaySegment& r, TraversalCounts& cnt) {
+    ++cnt.fetches;
+    int count = static_cast<int>(m.count);
+    cnt.tests += count;
+#if BVH_HOST_SIMD
+    uint32_t slot_hits = wide_slot_hits_simd(nd, count, B, r);
+#else
+    uint32_t slot_hits = wide_slot_hits_shared(nd, count, B, r);
+#endif
     if (slot_hits == 0) return 0;
     uint32_t mask = 0;
     for (int p = 0; p < count; ++p)
@@ -327,7 +404,7 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
     float t0, t1;
     ++cnt.fetches;
     ++cnt.tests;
-    if (!box_interval(r, nodes[0].lo, nodes[0].hi, t0, t1)) return true;
+    if (!node_interval(r, nodes[0], t0, t1)) return true;
     key[0] = t0;
     val[0] = 0;
     size = 1;
@@ -359,7 +436,7 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
             int child = side == 0 ? n.left : n.right;
             ++cnt.fetches;
             ++cnt.tests;
-            if (!box_interval(r, nodes[child].lo, nodes[child].hi, t0, t1)) continue;
+            if (!node_interval(r, nodes[child], t0, t1)) continue;
             int64_t k0, k1;
             box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);
             if (k1 <= st.k_next) continue;
