@@ -217,6 +217,25 @@ int main() {
         same_int(hc, hb, "node_interval hit");
         same(c0, b0, "node_interval t0"), same(c1, b1, "node_interval t1");
     }
+    // Brick runs: run_inside's SSE form against the shared one, empty and full regions, bricks of
+    // 4 and 8, positions near and across brick faces, directions with zero components, caps 0 to large.
+    std::uniform_int_distribution<int> bcoord(0, 6), bbase(-2, 60), log2b(2, 3);
+    std::uniform_real_distribution<float> off(-1.5f, 9.5f), step(0.05f, 3.0f);
+    for (int n = 0; n < 200000; ++n) {
+        BrickOccupancy occ{nullptr, 8, 8, 8, log2b(rng)};
+        int b[3] = {bcoord(rng), bcoord(rng), bcoord(rng)};
+        int base[3] = {bbase(rng), bbase(rng), bbase(rng)};
+        V3f rel{off(rng), off(rng), off(rng)}, d{dir(rng), dir(rng), dir(rng)};
+        if (n % 4 == 0) d.x = 0.0f;
+        if (n % 9 == 0) d.z = 0.0f;
+        if (n % 37 == 0) d.y = 0.0f;
+        float dt = step(rng), lo = n % 2 ? -0.5f : 0.25f, hi = n % 3 ? 0.5f : -0.5f, margin = n % 5 ? 1e-3f : 0.0f;
+        int64_t cap = n % 7 == 0 ? 0 : (n % 3 == 0 ? 3 : 100000);
+        int64_t a = occ.run_inside(b, lo, hi, margin, _mm_setr_epi32(base[0], base[1], base[2], 0),
+                                   _mm_setr_ps(rel.x, rel.y, rel.z, 0.0f), _mm_setr_ps(d.x, d.y, d.z, 0.0f), dt, cap);
+        int64_t e = occ.run_inside(b, lo, hi, margin, base, rel, d, dt, cap);
+        same_int(static_cast<int>(a), static_cast<int>(e), "run_inside");
+    }
     check_wide_hits<4>(rng);
     check_wide_hits<8>(rng);
     std::printf("ok %ld\n", checks);

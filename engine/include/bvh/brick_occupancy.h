@@ -26,8 +26,9 @@ BVH_HDI int64_t occupancy_words(int64_t bricks) { return (bricks + 31) / 32; }
 // Read-only view of a tree's brick occupancy bitmap (bit id % 32 of word id / 32 for brick id,
 // x fastest); `words` null means the tree has none (every leaf box is exact).
 struct BrickOccupancy {
-    static constexpr bool kFilters = true;  // march_range tests bricks
-    static constexpr bool kJumps = true;    // and jumps over the samples of an empty one
+    static constexpr float kEmptyEdgeMargin = 1.0e-3f;  // voxels an empty run stops short of its region's edge
+    static constexpr bool kFilters = true;              // march_range tests bricks
+    static constexpr bool kJumps = true;                // and jumps over the samples of an empty one
     const uint32_t* words;
     int bnx, bny, bnz;  // bricks per axis
     int log2_b;         // log2 of the brick edge (a power of two)
@@ -64,17 +65,58 @@ struct BrickOccupancy {
         return steps > 0.0f ? static_cast<int64_t>(steps) : 0;
     }
 
+#if BVH_HOST_SIMD
+    // The host's form of run_inside, the position (base + rel), the direction and the axes on SSE
+    // lanes x, y, z (lane 3 zero): each lane does the shared form's operations, an axis with a
+    // zero direction component gives no bound, and the bounds' minimum with the cap is order-free
+    // (no NaN, and a zero's sign does not change the count); the same count
+    // (tests/engine/host_simd_check.cpp).
+    BVH_HDI_SAMPLE int64_t run_inside(const int b[3], float lo, float hi, float margin, __m128i base, __m128 rel,
+                                      __m128 d, float dt, int64_t cap) const {
+        __m128i first = _mm_sll_epi32(_mm_setr_epi32(b[0], b[1], b[2], 0), _mm_cvtsi32_si128(log2_b));
+        __m128i last = _mm_sll_epi32(_mm_setr_epi32(b[0] + 1, b[1] + 1, b[2] + 1, 0), _mm_cvtsi32_si128(log2_b));
+        __m128 edge_lo = _mm_add_ps(_mm_cvtepi32_ps(_mm_sub_epi32(first, base)), _mm_set1_ps(lo));
+        __m128 edge_hi = _mm_add_ps(_mm_cvtepi32_ps(_mm_sub_epi32(last, base)), _mm_set1_ps(hi));
+        __m128 zero = _mm_setzero_ps(), ahead = _mm_cmpgt_ps(d, zero);
+        __m128 edge = _mm_or_ps(_mm_and_ps(ahead, edge_hi), _mm_andnot_ps(ahead, edge_lo));
+        __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+        __m128 room = _mm_sub_ps(_mm_and_ps(_mm_sub_ps(edge, rel), magnitude), _mm_set1_ps(margin));
+        __m128 steps = _mm_div_ps(room, _mm_mul_ps(_mm_set1_ps(dt), _mm_and_ps(d, magnitude)));
+        __m128 still = _mm_cmpeq_ps(d, zero);  // no bound on this axis
+        steps = _mm_or_ps(_mm_and_ps(still, _mm_set1_ps(static_cast<float>(cap))), _mm_andnot_ps(still, steps));
+        steps = _mm_min_ps(steps, _mm_shuffle_ps(steps, steps, _MM_SHUFFLE(2, 3, 0, 1)));
+        steps = _mm_min_ps(steps, _mm_shuffle_ps(steps, steps, _MM_SHUFFLE(1, 0, 3, 2)));
+        float n = min_of(static_cast<float>(cap), _mm_cvtss_f32(steps));
+        return n > 0.0f ? static_cast<int64_t>(n) : 0;
+    }
+
+    // empty_run with the position and direction on SSE lanes (run_inside's host form).
+    BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, __m128i base, __m128 rel, __m128 d, float dt,
+                                     int64_t cap) const {
+        int b[3];
+        brick_of(c, b);
+        return run_inside(b, -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
+    }
+
+    // full_run with the position and direction on SSE lanes (run_inside's host form).
+    BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, __m128i base, __m128 rel, __m128 d, float dt,
+                                    int64_t cap) const {
+        int b[3];
+        brick_of(c, b);
+        return run_inside(b, -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);
+    }
+#endif
+
     // For a sample whose cell c maps to an empty brick b: how many of the next samples certainly
     // still have alpha 0, at most `cap`. Brick b covers the cells b*B - 1 .. b*B + B - 1 on each
     // axis, i.e. every position p with b*B - 1/2 <= p < b*B + B + 1/2; the count stops
-    // kEdgeMargin voxels short of that region's edge, far more than the ~1e-6 voxel by which
+    // kEmptyEdgeMargin voxels short of that region's edge, far more than the ~1e-6 voxel by which
     // marched positions can stray from the line.
     BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
                                      int64_t cap) const {
-        constexpr float kEdgeMargin = 1.0e-3f;
         int b[3];
         brick_of(c, b);
-        return run_inside(b, -0.5f, 0.5f, kEdgeMargin, base, rel, d, dt, cap);
+        return run_inside(b, -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
     }
 
     // For a sample whose cell c maps to a non-empty brick b: about how many of the next samples

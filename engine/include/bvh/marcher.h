@@ -219,23 +219,28 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
 #endif
         }
         float ds = static_cast<float>(k - ka) * dt;
-#if BVH_HOST_SIMD
-        TrilinearCell c = VoxelGrid<T>::cell(base4, _mm_add_ps(frac4, _mm_mul_ps(_mm_set1_ps(ds), d4)));
+#if BVH_HOST_SIMD  // the position's offset, cell and brick runs on SSE lanes (the same bits)
+        __m128 rel = _mm_add_ps(frac4, _mm_mul_ps(_mm_set1_ps(ds), d4));
+        TrilinearCell c = VoxelGrid<T>::cell(base4, rel);
+        const __m128i& at = base4;
+        const __m128& dir = d4;
 #else
-        TrilinearCell c = grid.cell(base, sample_rel(frac, r.d, ds));
+        V3f rel = sample_rel(frac, r.d, ds);
+        TrilinearCell c = grid.cell(base, rel);
+        const int* at = base;
+        const V3f& dir = r.d;
 #endif
         if constexpr (Filter::kFilters) {
             if (k >= test_at) {
-                V3f rel = sample_rel(frac, r.d, ds);
                 if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
                     int b[3];  // the empty brick (pre-integration asks whether the segment ending here is clear)
                     if constexpr (decltype(cls)::kSegments) filter.brick_of(c, b);
                     if (cls.drops(k, b)) {
                         if constexpr (Filter::kJumps) {
                             ++s.skips;
-                            k += filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                            k += filter.empty_run(c, at, rel, dir, dt, k1 - 1 - k);
                         } else {  // visited, not interpolated: this one and those certainly in the same region
-                            int64_t run = filter.empty_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                            int64_t run = filter.empty_run(c, at, rel, dir, dt, k1 - 1 - k);
                             s.samples += run + 1;
                             k += run;
                         }
@@ -244,7 +249,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
                     }
                     cls.cleared(k, b);  // taken below, its value in b's range; the next sample is tested
                 } else {
-                    test_at = k + 1 + filter.full_run(c, base, rel, r.d, dt, k1 - 1 - k);
+                    test_at = k + 1 + filter.full_run(c, at, rel, dir, dt, k1 - 1 - k);
                 }
             }
         }
