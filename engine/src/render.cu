@@ -362,7 +362,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             PhaseTimer fill;
             fill.start();
             if (!naive_occ.words) classify_for_naive();
-            int row_words = (s.nx + 31) / 32;
+            int row_words = cell_map_row_words(s.nx);
             cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
             thrust::for_each(
                 policies.async_policy(), thrust::counting_iterator<int64_t>(0),

@@ -94,22 +94,23 @@ int main() {
             }
             BrickOccupancy occ{words.data(), bg.bnx, bg.bny, bg.bnz, log2_pow2(cs.B)};
             // 1. The fill against brute force.
-            int row_words = (cs.nx + 31) / 32;
+            int row_words = cell_map_row_words(cs.nx);
             std::vector<uint32_t> map(static_cast<size_t>(cell_map_words(cs.nx, cs.ny, cs.nz)), 0u);
             if (limit >= 0) {
                 CellOccupancyOfBricks fill{grid, occ, limit, row_words, map.data()};
                 for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) fill(row);
             }
             CellMap cells{map.data(), cs.nx, cs.ny, cs.nz, row_words};
-            for (int k = 0; k + 1 < cs.nz; ++k)
-                for (int jj = 0; jj + 1 < cs.ny; ++jj)
-                    for (int i = 0; i + 1 < cs.nx; ++i) {
+            for (int k = -1; k < cs.nz; ++k)
+                for (int jj = -1; jj < cs.ny; ++jj)
+                    for (int i = -1; i < cs.nx; ++i) {
                         TrilinearCell c{};
                         c.i = i, c.j = jj, c.k = k;
                         CellCorners q = grid.corners(i, jj, k);
                         float vmin, vmax;
                         q.range(vmin, vmax);
-                        bool open = limit >= 0 && occ.keeps(c) && vmax > static_cast<float>(limit);
+                        bool face = i < 0 || jj < 0 || k < 0 || i > cs.nx - 2 || jj > cs.ny - 2 || k > cs.nz - 2;
+                        bool open = limit >= 0 && occ.keeps(c) && (face || vmax > static_cast<float>(limit));
                         bool filled = limit >= 0 && occ.keeps(c);
                         expect(cells.clear(c) == (filled ? !open : true) || limit < 0, "map bit", i, jj, k);
                     }

@@ -35,9 +35,12 @@ BVH_HDI bool values_clear(const TFTable& tf, float vmin, float vmax) {
     return tf.clear_through >= 0.0f && tf.position(vmax + (r + 1.0f) * kCellValueMargin) <= tf.clear_through;
 }
 
-// Words of the cell map (CellMap, grid.h) of an nx x ny x nz volume.
+// Words per cell row of the cell map (CellMap, grid.h) of a volume nx voxels wide (cells -1 .. nx - 1).
+inline int cell_map_row_words(int nx) { return (nx + 1 + 31) / 32; }
+
+// Words of the cell map of an nx x ny x nz volume.
 inline int64_t cell_map_words(int nx, int ny, int nz) {
-    return static_cast<int64_t>((nx + 31) / 32) * ny * static_cast<int64_t>(nz);
+    return static_cast<int64_t>(cell_map_row_words(nx)) * (ny + 1) * static_cast<int64_t>(nz + 1);
 }
 
 // The map pays when the image's rays have at least this many sample positions (pixels times the
@@ -57,23 +60,24 @@ inline int uint8_clear_limit(const TFTable& tf) {
     return limit;
 }
 
-// Fills the map's bits for the interior cells of the bricks a brick occupancy keeps, one brick
-// row (by, bz) per work item: the cells c of brick b are those brick_of maps to it,
-// b*B - 1 <= c <= b*B + B - 2 (to the volume's last cell in the last brick), so the cell rows of
-// one brick row are written by its item alone. `words` must be zero on entry; cells of other
-// bricks stay 0, which is exact too: a sample whose cell maps to a brick the range-mode
-// classification leaves clear has alpha 0 (rule 5).
+// Fills the map's bits for the cells of the bricks a brick occupancy keeps, one brick row (by, bz)
+// per work item: the cells c of brick b are those brick_of maps to it, b*B - 1 <= c <= b*B + B - 2
+// (from cell -1 in the first brick to the volume's last cell n - 1 in the last), so the cell rows
+// of one brick row are written by its item alone. An interior cell's bit is set where its largest
+// corner exceeds the limit, a face cell's (-1 or n - 1 on some axis) always. `words` must be zero on
+// entry; cells of other bricks stay 0, which is exact too: a sample whose cell maps to a brick the
+// range-mode classification leaves clear has alpha 0 (rule 5).
 struct CellOccupancyOfBricks {
     VoxelGrid<uint8_t> grid;
     BrickOccupancy occ;  // the bricks to fill (bnx, bny, bnz, log2_b and words)
     int limit;           // uint8_clear_limit
-    int row_words;
+    int row_words;       // cell_map_row_words(grid.nx)
     uint32_t* words;
 
-    // Cells [lo, hi] of brick b on an axis of n voxels, clipped to the interior cells.
+    // Cells [lo, hi] of brick b on an axis of n voxels (cells -1 .. n - 1).
     static void cell_span(int b, int B, int bn, int n, int& lo, int& hi) {
-        lo = max_of(b * B - 1, 0);
-        hi = b == bn - 1 ? n - 2 : min_of(b * B + B - 2, n - 2);
+        lo = b * B - 1;
+        hi = b == bn - 1 ? n - 1 : min_of(b * B + B - 2, n - 1);
     }
 
     void operator()(int64_t brick_row) const {
@@ -100,11 +104,25 @@ struct CellOccupancyOfBricks {
     // True if the brick occupancy keeps brick `id`.
     bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
 
-    // Sets the bits of cells i0..i1 of cell row (j, k) whose largest corner exceeds `limit`.
+    // Sets bits [from, to] of a row (bit = cell + 1).
+    static void set_bits(uint32_t* bits, int from, int to) {
+        for (int b = from; b <= to; ++b) bits[b >> 5] |= 1u << (b & 31);
+    }
+
+    // Sets the bits of cells i0..i1 of cell row (j, k): face cells, and interior cells whose
+    // largest corner exceeds `limit`.
     void fill_row(int j, int k, int i0, int i1) const {
+        uint32_t* bits = words + (static_cast<int64_t>(k + 1) * (grid.ny + 1) + (j + 1)) * row_words;
+        if (j < 0 || j > grid.ny - 2 || k < 0 || k > grid.nz - 2) {  // a face row: every cell open
+            set_bits(bits, i0 + 1, i1 + 1);
+            return;
+        }
+        if (i0 < 0) set_bits(bits, 0, 0);                        // cell -1
+        if (i1 > grid.nx - 2) set_bits(bits, grid.nx, grid.nx);  // cell nx - 1
+        i0 = max_of(i0, 0);
+        i1 = min_of(i1, grid.nx - 2);
         size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
         const uint8_t* row = grid.data + static_cast<size_t>(k) * sz + static_cast<size_t>(j) * sy;
-        uint32_t* bits = words + (static_cast<int64_t>(k) * grid.ny + j) * row_words;
         constexpr int kChunk = 15;  // cells per 16 corners
         for (int x0 = i0; x0 <= i1; x0 += kChunk) {
             int count = min_of(kChunk, i1 - x0 + 1);
@@ -130,7 +148,7 @@ struct CellOccupancyOfBricks {
                     if (m > limit) open |= 1u << x;
                 }
             }
-            int w = x0 >> 5, sh = x0 & 31;
+            int w = (x0 + 1) >> 5, sh = (x0 + 1) & 31;
             bits[w] |= open << sh;
             if (sh + count > 32) bits[w + 1] |= open >> (32 - sh);
         }

@@ -37,23 +37,24 @@ struct CellCorners {
     }
 };
 
-// Read-only view of a cell map (cell_occupancy.h fills it): bit i % 32 of word
-// (k * ny + j) * row_words + i / 32 is set where interior cell (i, j, k) (0 <= i < nx - 1, likewise
-// j and k) may give a sample that the render's table does not clear. Rows are padded to whole
-// words, so one row's bits never share a word with another's.
+// Read-only view of a cell map (cell_occupancy.h fills it) over the cells a sample inside the
+// volume box can interpolate in, -1 .. n - 1 on each axis: bit (i + 1) % 32 of word
+// ((k + 1) * (ny + 1) + j + 1) * row_words + (i + 1) / 32 is clear where every sample of cell
+// (i, j, k) is certainly cleared by the render's table. Rows are padded to whole words, so one
+// row's bits never share a word with another's; cells on the volume's faces (-1 or n - 1 on
+// some axis) are never marked clear.
 struct CellMap {
     const uint32_t* words = nullptr;  // null: no map, every cell is interpolated
     int nx = 0, ny = 0, nz = 0;
     int row_words = 0;
 
-    // True if every sample interpolated in cell c is clear (only interior cells of a map).
+    // True if every sample interpolated in cell c is clear; c must be a cell of a position in the
+    // volume box (-1 <= c.i <= nx - 1, likewise j and k), as every marched sample's cell is.
     BVH_HDI_SAMPLE bool clear(const TrilinearCell& c) const {
-        if (!words || static_cast<unsigned>(c.i) >= static_cast<unsigned>(nx - 1) ||
-            static_cast<unsigned>(c.j) >= static_cast<unsigned>(ny - 1) ||
-            static_cast<unsigned>(c.k) >= static_cast<unsigned>(nz - 1))
-            return false;
-        const uint32_t* row = words + (static_cast<int64_t>(c.k) * ny + c.j) * row_words;
-        return !((row[c.i >> 5] >> (c.i & 31)) & 1u);
+        if (!words) return false;
+        const uint32_t* row = words + (static_cast<int64_t>(c.k + 1) * (ny + 1) + (c.j + 1)) * row_words;
+        int i = c.i + 1;
+        return !((row[i >> 5] >> (i & 31)) & 1u);
     }
 };
 
