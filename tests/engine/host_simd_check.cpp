@@ -116,6 +116,15 @@ int main() {
         same(static_cast<float>(floor_to_int(x)), std::floor(x), "floor_to_int as float");
         same(lane(frac, 0), x - std::floor(x), "floor_parts fraction");
     }
+    // floor_to_int of doubles (the anchors' floors) against floor, near integers and negatives.
+    std::uniform_real_distribution<double> wide_d(-3.0e6, 3.0e6), narrow_d(-3.0, 3.0);
+    for (int n = 0; n < 200000; ++n) {
+        double x = n % 3 == 0 ? wide_d(rng) : narrow_d(rng);
+        if (n % 5 == 0) x = std::nearbyint(x);
+        if (n % 13 == 0) x = std::nextafter(std::nearbyint(x), n % 2 ? 1e300 : -1e300);
+        if (n % 17 == 0) x = -0.0;
+        same_int(floor_to_int(x), static_cast<int>(std::floor(x)), "floor_to_int (double)");
+    }
     // Trilinear cells from an anchor cell and an offset, the SSE form against VoxelGrid::cell.
     std::uniform_int_distribution<int> basev(-3, 300);
     std::uniform_real_distribution<float> rel(-2.5f, 20.0f);

@@ -119,10 +119,9 @@ BVH_HDI void sample_anchor(const RaySegment& r, int64_t ka, float dt, int base[3
     double s = static_cast<double>(ka) * static_cast<double>(dt);
     double p[3] = {r.e.x + s * r.d.x, r.e.y + s * r.d.y, r.e.z + s * r.d.z};
     float f[3];
-    for (int a = 0; a < 3; ++a) {
-        double fl = floor(p[a]);
-        base[a] = static_cast<int>(fl);
-        f[a] = static_cast<float>(p[a] - fl);
+    for (int a = 0; a < 3; ++a) {  // positions stay inside the volume box, far below 2^31
+        base[a] = floor_to_int(p[a]);
+        f[a] = static_cast<float>(p[a] - static_cast<double>(base[a]));
     }
     frac = {f[0], f[1], f[2]};
 }

@@ -108,4 +108,15 @@ BVH_HDI int floor_to_int(float x) {
 #endif
 }
 
+// floor(x) as an int for a finite double |x| < 2^31, the same value as static_cast<int>(floor(x)):
+// on the host a truncation and a compare (floor is a library call without SSE4.1), on CUDA floor.
+BVH_HDI int floor_to_int(double x) {
+#if defined(__CUDA_ARCH__)
+    return static_cast<int>(floor(x));
+#else
+    int i = static_cast<int>(x);
+    return i - (x < static_cast<double>(i) ? 1 : 0);
+#endif
+}
+
 }  // namespace bvh
