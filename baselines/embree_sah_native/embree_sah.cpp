@@ -30,8 +30,7 @@ typedef void* (*RTCCreateNodeFunction)(RTCThreadLocalAllocator, unsigned int, vo
 typedef void (*RTCSetNodeChildrenFunction)(void*, void**, unsigned int, void*);
 typedef void (*RTCSetNodeBoundsFunction)(void*, const RTCBounds**, unsigned int, void*);
 typedef void* (*RTCCreateLeafFunction)(RTCThreadLocalAllocator, const RTCBuildPrimitive*, size_t, void*);
-typedef void (*RTCSplitPrimitiveFunction)(const RTCBuildPrimitive*, unsigned int, float, RTCBounds*, RTCBounds*,
-                                          void*);
+typedef void (*RTCSplitPrimitiveFunction)(const RTCBuildPrimitive*, unsigned int, float, RTCBounds*, RTCBounds*, void*);
 typedef bool (*RTCProgressMonitorFunction)(void*, double);
 
 enum RTCBuildQuality { RTC_BUILD_QUALITY_LOW = 0, RTC_BUILD_QUALITY_MEDIUM = 1, RTC_BUILD_QUALITY_HIGH = 2 };
@@ -99,8 +98,12 @@ void set_children(void* node, void** children, unsigned int count, void*) {
 void set_bounds(void* node, const RTCBounds** bounds, unsigned int count, void*) {
     Node* n = static_cast<Node*>(node);
     for (unsigned int i = 0; i < count && i < 2; ++i) {
-        n->lo[i][0] = bounds[i]->lower_x; n->lo[i][1] = bounds[i]->lower_y; n->lo[i][2] = bounds[i]->lower_z;
-        n->hi[i][0] = bounds[i]->upper_x; n->hi[i][1] = bounds[i]->upper_y; n->hi[i][2] = bounds[i]->upper_z;
+        n->lo[i][0] = bounds[i]->lower_x;
+        n->lo[i][1] = bounds[i]->lower_y;
+        n->lo[i][2] = bounds[i]->lower_z;
+        n->hi[i][0] = bounds[i]->upper_x;
+        n->hi[i][1] = bounds[i]->upper_y;
+        n->hi[i][2] = bounds[i]->upper_z;
     }
 }
 
@@ -125,7 +128,10 @@ struct Flat {
 };
 
 void put_box(Flat& f, int64_t i, const float* lo, const float* hi) {
-    for (int a = 0; a < 3; ++a) { f.lo[3 * i + a] = lo[a]; f.hi[3 * i + a] = hi[a]; }
+    for (int a = 0; a < 3; ++a) {
+        f.lo[3 * i + a] = lo[a];
+        f.hi[3 * i + a] = hi[a];
+    }
 }
 
 // Writes node n (whose box is lo/hi) at the next index and its subtree after it; returns its index.
@@ -165,8 +171,12 @@ extern "C" int embree_sah_build(const float* lo, const float* hi, int64_t n, int
     float root_lo[3] = {lo[0], lo[1], lo[2]}, root_hi[3] = {hi[0], hi[1], hi[2]};
     for (int64_t i = 0; i < n; ++i) {
         RTCBuildPrimitive& p = prims[static_cast<size_t>(i)];
-        p.lower_x = lo[3 * i]; p.lower_y = lo[3 * i + 1]; p.lower_z = lo[3 * i + 2];
-        p.upper_x = hi[3 * i]; p.upper_y = hi[3 * i + 1]; p.upper_z = hi[3 * i + 2];
+        p.lower_x = lo[3 * i];
+        p.lower_y = lo[3 * i + 1];
+        p.lower_z = lo[3 * i + 2];
+        p.upper_x = hi[3 * i];
+        p.upper_y = hi[3 * i + 1];
+        p.upper_z = hi[3 * i + 2];
         p.geomID = 0;
         p.primID = static_cast<unsigned int>(i);
         for (int a = 0; a < 3; ++a) {
