@@ -45,6 +45,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from collections.abc import Callable
 
+from engine.vocabulary import DEFAULT_MODE
 from baselines import obvhs
 from baselines.embree import EmbreeBrickScene
 
@@ -91,7 +92,7 @@ def builder_names() -> list[str]:
     return list(_BUILDERS)
 
 
-def build(name: str, volume, tf, mode: str = "range", **options) -> BuildResult:
+def build(name: str, volume, tf, mode: str = DEFAULT_MODE, **options) -> BuildResult:
     """Build accelerator ``name`` for ``volume`` under transfer function ``tf`` and classification ``mode``."""
     if name not in _BUILDERS:
         raise ValueError(f"unknown builder {name!r}; registered: {', '.join(_BUILDERS)}")

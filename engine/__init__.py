@@ -18,7 +18,7 @@ from .transfer_function import TransferFunction
 from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
-from .vocabulary import CLASSIFICATIONS, GRID_PHASES, PHASES, PLOC_PHASES
+from .vocabulary import CLASSIFICATIONS, DEFAULT_MODE, GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
     "available_backends",
@@ -51,6 +51,7 @@ __all__ = [
     "validate_arrays",
     "BRICK_SIZES",
     "CLASSIFY_MODES",
+    "DEFAULT_MODE",
     "Volume",
     "vocabulary",
 ]

@@ -11,7 +11,7 @@ import numpy as np
 from . import _backend
 from .scene_key import SceneKey
 from .tree import BrickSet, Tree
-from .vocabulary import LEAF_SHAPES, MAX_PLOC_RADIUS, REFIT_MODES
+from .vocabulary import DEFAULT_MODE, LEAF_SHAPES, MAX_PLOC_RADIUS, REFIT_MODES
 from .vocabulary import TREE_WIDTHS as WIDTHS
 from .volume import Volume, check_mode, check_tf
 
@@ -49,7 +49,7 @@ class BuildInfo:
     bricks_total: int = 0
     bricks_nonempty: int = 0
     key_bits: int = 30
-    mode: str = "range"
+    mode: str = DEFAULT_MODE
     refit: str = "bottom_up"
     backend: str = "cpu"
     shape: str = "binary"  # shape_name(leaves, width, min_fill)
@@ -92,7 +92,7 @@ def check_shape(leaves, width, min_fill) -> tuple[int, int, float]:
 def build_lbvh(
     volume: Volume,
     tf,
-    mode: str = "range",
+    mode: str = DEFAULT_MODE,
     refit: str = "bottom_up",
     cache: bool = True,
     leaves: str = DEFAULT_LEAVES,
@@ -186,7 +186,7 @@ def _tree_of(core) -> Tree | None:
     return ref() if ref is not None else None
 
 
-def build_ploc(volume: Volume, tf, mode: str = "range", radius: int = 8):
+def build_ploc(volume: Volume, tf, mode: str = DEFAULT_MODE, radius: int = 8):
     """Builds a PLOC tree (Meister and Bittner 2018; engine/include/bvh/ploc.h) over the bricks
     of `volume` that `tf` makes non-empty, in the LBVH's Morton order, with search `radius`
     clusters on either side. Returns (Tree, BuildInfo); phases PLOC_PHASES, no rebuild cache.

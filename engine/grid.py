@@ -9,6 +9,7 @@ from . import _backend
 from .build import BuildInfo
 from .scene_key import SceneKey
 from .tree import BrickSet
+from .vocabulary import DEFAULT_MODE
 from .vocabulary import MAX_GRID_RADIUS as MAX_RADIUS
 from .volume import Volume, check_mode, check_tf
 
@@ -67,7 +68,7 @@ class MacrocellGrid:
         return f"MacrocellGrid({self.builder}, bricks={self.brick_dims}, backend={self.backend!r})"
 
 
-def build_grid(volume: Volume, tf, mode: str = "range", max_radius: int = 1):
+def build_grid(volume: Volume, tf, mode: str = DEFAULT_MODE, max_radius: int = 1):
     """Classifies `volume` under `tf` and builds its cell grid; returns (MacrocellGrid, BuildInfo).
 
     max_radius 1: the macrocell grid, whose build is the classification plus one byte per

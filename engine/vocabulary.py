@@ -17,6 +17,7 @@ def _codes(enum) -> dict:
 
 VOXEL_TYPES = _codes(_core.VoxelType)  # {"u8": 0, "u16": 1, "f32": 2}
 CLASSIFY_MODES = _codes(_core.ClassifyMode)  # {"paper": 0, "vote": 1, "range": 2}
+DEFAULT_MODE = "range"  # the classification every build, suite and builder defaults to (exact, fewest bricks)
 CLASSIFY_PATHS = tuple(_codes(_core.ClassifyPath))
 REFIT_MODES = _codes(_core.RefitMode)
 LEAF_SHAPES = _codes(_core.LeafShape)

@@ -14,6 +14,7 @@ from .vocabulary import (
     BRICK_SIZES,
     CLASSIFY_MODES,
     CLASSIFY_PATHS,
+    DEFAULT_MODE,
     MAX_ABS_ORIGIN,
     MAX_VOLUME_SIDE,
     MIN_SPACING_PER_ORIGIN,
@@ -141,7 +142,7 @@ class Volume:
         """(bnz, bny, bnx, 2) float32 min/max over each brick plus a one-voxel apron."""
         return self._core.brick_ranges()
 
-    def classify(self, tf, mode: str = "range", per_brick: bool = False, path: str | None = None):
+    def classify(self, tf, mode: str = DEFAULT_MODE, per_brick: bool = False, path: str | None = None):
         """Non-empty bricks under `tf` by classification `mode` ('paper', 'vote' or 'range').
 
         path: which implementation classifies vote/paper (for tests that compare them):

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.vocabulary import DEFAULT_MODE
 from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
 from harness.accuracy.image_compare import compare_images, save_difference_png, save_render_png
 from harness.run.machine_info import commit_info, machine_info
@@ -401,7 +402,7 @@ class Runner:
         def frame() -> dict:
             """One measured frame: build, render, compare with the reference; returns the repeat's fields."""
             result = registry.build(
-                config.builder.name, volume, tf, mode=config.mode or "range", **config.builder.options_dict()
+                config.builder.name, volume, tf, mode=config.mode or DEFAULT_MODE, **config.builder.options_dict()
             )
             image, info = render_build(
                 result,

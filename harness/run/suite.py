@@ -65,7 +65,7 @@ AXIS_DEFAULTS = {
     "seed": [0],
     "tf": ["sparse"],
     "backend": ["auto"],
-    "mode": ["range"],
+    "mode": [engine.DEFAULT_MODE],
     "brick_size": [8],
     "step": [0.5],
     "ert": [0.99],
