@@ -50,7 +50,10 @@ from baselines import obvhs
 from baselines.embree import EmbreeBrickScene
 
 OBVHS_PRESETS = ("fastest", "fast", "medium", "slow")
-PLOC_RADII = (8, 16)
+PLOC_RADII = (
+    8,
+    16,
+)  # search radii of the registered PLOC builders ploc-r8, ploc-r16 (benchmarks/gpu.py times them too)
 
 
 @dataclass

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.registry import PLOC_RADII  # engine.build_ploc search radii, as the registry names its builders
 from benchmarks.common import median as _median
 from harness.run.machine_info import commit_info
 from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
@@ -387,9 +388,6 @@ def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, 
             f"equal {out[grid.builder]['equals_naive_bitwise']}"
         )
     return out
-
-
-PLOC_RADII = (8, 16)  # engine.build_ploc search radii
 
 
 def bench_ploc(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:

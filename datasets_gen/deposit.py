@@ -95,6 +95,38 @@ def _wrap_index(shifted: float, size: int) -> tuple[int, int, float]:
     return cell, upper, frac
 
 
+@numba.njit(cache=True, inline="always")
+def _cell_corners(displacement, axis, k, j, i, k1, j1, i1, shift):
+    """Displacement component `axis` at lattice cell (k, j, i)'s 8 corners plus `shift`, corner (dk, dj, di) at 4dk+2dj+di."""
+    return (
+        displacement[axis, k, j, i] + shift,
+        displacement[axis, k, j, i1] + shift,
+        displacement[axis, k, j1, i] + shift,
+        displacement[axis, k, j1, i1] + shift,
+        displacement[axis, k1, j, i] + shift,
+        displacement[axis, k1, j, i1] + shift,
+        displacement[axis, k1, j1, i] + shift,
+        displacement[axis, k1, j1, i1] + shift,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _lerp_halves4(corners, v, w):
+    """One trilinear step along the slowest axis: v * first half + w * second half of 8 corners (v = 1 - w)."""
+    return (
+        v * corners[0] + w * corners[4],
+        v * corners[1] + w * corners[5],
+        v * corners[2] + w * corners[6],
+        v * corners[3] + w * corners[7],
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _lerp_halves2(edges, v, w):
+    """The next step along the middle axis: v * first half + w * second half of 4 edge values."""
+    return v * edges[0] + w * edges[2], v * edges[1] + w * edges[3]
+
+
 @numba.njit(cache=True)
 def _deposit_slab(displacement, scale, cell_refine, size, z0, thickness, plane_lo, plane_hi, cell_mass, slab):
     """Accumulate the CIC weights of every tracer landing in planes [z0, z0 + thickness) into slab (thickness, size, size)."""
@@ -121,55 +153,22 @@ def _deposit_slab(displacement, scale, cell_refine, size, z0, thickness, plane_l
                 shift_x = size - 0.5 - math.floor((i * scale + displacement[0, k, j, i]) / size) * size
                 shift_y = size - 0.5 - math.floor((j * scale + displacement[1, k, j, i]) / size) * size
                 shift_z = size - 0.5 - math.floor((k * scale + displacement[2, k, j, i]) / size) * size
-                c000x = displacement[0, k, j, i] + shift_x
-                c001x = displacement[0, k, j, i1] + shift_x
-                c010x = displacement[0, k, j1, i] + shift_x
-                c011x = displacement[0, k, j1, i1] + shift_x
-                c100x = displacement[0, k1, j, i] + shift_x
-                c101x = displacement[0, k1, j, i1] + shift_x
-                c110x = displacement[0, k1, j1, i] + shift_x
-                c111x = displacement[0, k1, j1, i1] + shift_x
-                c000y = displacement[1, k, j, i] + shift_y
-                c001y = displacement[1, k, j, i1] + shift_y
-                c010y = displacement[1, k, j1, i] + shift_y
-                c011y = displacement[1, k, j1, i1] + shift_y
-                c100y = displacement[1, k1, j, i] + shift_y
-                c101y = displacement[1, k1, j, i1] + shift_y
-                c110y = displacement[1, k1, j1, i] + shift_y
-                c111y = displacement[1, k1, j1, i1] + shift_y
-                c000z = displacement[2, k, j, i] + shift_z
-                c001z = displacement[2, k, j, i1] + shift_z
-                c010z = displacement[2, k, j1, i] + shift_z
-                c011z = displacement[2, k, j1, i1] + shift_z
-                c100z = displacement[2, k1, j, i] + shift_z
-                c101z = displacement[2, k1, j, i1] + shift_z
-                c110z = displacement[2, k1, j1, i] + shift_z
-                c111z = displacement[2, k1, j1, i1] + shift_z
+                cx = _cell_corners(displacement, 0, k, j, i, k1, j1, i1, shift_x)
+                cy = _cell_corners(displacement, 1, k, j, i, k1, j1, i1, shift_y)
+                cz = _cell_corners(displacement, 2, k, j, i, k1, j1, i1, shift_z)
                 for c in range(refine):
                     wz = (c + 0.5) * inv_refine
                     vz = 1.0 - wz
-                    e00x = vz * c000x + wz * c100x
-                    e01x = vz * c001x + wz * c101x
-                    e10x = vz * c010x + wz * c110x
-                    e11x = vz * c011x + wz * c111x
-                    e00y = vz * c000y + wz * c100y
-                    e01y = vz * c001y + wz * c101y
-                    e10y = vz * c010y + wz * c110y
-                    e11y = vz * c011y + wz * c111y
-                    e00z = vz * c000z + wz * c100z
-                    e01z = vz * c001z + wz * c101z
-                    e10z = vz * c010z + wz * c110z
-                    e11z = vz * c011z + wz * c111z
+                    ex = _lerp_halves4(cx, vz, wz)
+                    ey = _lerp_halves4(cy, vz, wz)
+                    ez = _lerp_halves4(cz, vz, wz)
                     qz = (k + wz) * scale
                     for b in range(refine):
                         wy = (b + 0.5) * inv_refine
                         vy = 1.0 - wy
-                        f0x = vy * e00x + wy * e10x
-                        f1x = vy * e01x + wy * e11x
-                        f0y = vy * e00y + wy * e10y
-                        f1y = vy * e01y + wy * e11y
-                        f0z = vy * e00z + wy * e10z
-                        f1z = vy * e01z + wy * e11z
+                        f0x, f1x = _lerp_halves2(ex, vy, wy)
+                        f0y, f1y = _lerp_halves2(ey, vy, wy)
+                        f0z, f1z = _lerp_halves2(ez, vy, wy)
                         qy = (j + wy) * scale
                         for a in range(refine):
                             wx = (a + 0.5) * inv_refine

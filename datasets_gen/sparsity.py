@@ -6,6 +6,11 @@ every side (clamped to the volume). With x = (v - lo) / (hi - lo) * (N - 1), the
 non-empty iff some table entry with alpha > 0 lies among indices
 floor(xmin) - 1 .. floor(xmax) + 2, clamped to [0, N - 1]. The volume is processed in
 z-slabs of bricks, so memory stays at a few slabs even for 1024^3 and larger volumes.
+
+The engine's `range` classification is the rule; this streamed form exists because
+datasets_gen sits below the engine and because a 2048^3 volume's statistics must not need
+a second copy of it. tests/datasets/test_datasets_presets.py checks it against the engine,
+brick for brick, on every preset.
 """
 
 from __future__ import annotations

@@ -33,15 +33,9 @@ void bind_build(nb::module_& m) {
         nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
         nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
         "Classify and build an LBVH of the given shape; returns tree, phase times and counts.");
-    m.def(
-        "build_ploc",
-        [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int radius) {
-            TransferFunctionData tf = tf_from(table, lo, hi);
-            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
-            return interruptible([&] { return v.build_ploc(tf, m, radius); });
-        },
-        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
-        "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");
+    m.def("build_ploc", classified_build(&VolumeCore::build_ploc), nb::arg("volume"), nb::arg("table"), nb::arg("lo"),
+          nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
+          "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");
     using Coords = nb::ndarray<const int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
     using Keys = nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     m.def(

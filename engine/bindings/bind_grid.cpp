@@ -22,15 +22,9 @@ void bind_grid(nb::module_& m) {
         .def_ro("times", &GridBuildOutput::times, "(phase, ms) pairs in pipeline order.")
         .def_ro("bricks_total", &GridBuildOutput::bricks_total)
         .def_ro("bricks_nonempty", &GridBuildOutput::bricks_nonempty);
-    m.def(
-        "build_grid",
-        [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int max_radius) {
-            TransferFunctionData tf = tf_from(table, lo, hi);
-            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
-            return interruptible([&] { return v.build_grid(tf, m, max_radius); });
-        },
-        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
-        "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");
+    m.def("build_grid", classified_build(&VolumeCore::build_grid), nb::arg("volume"), nb::arg("table"), nb::arg("lo"),
+          nb::arg("hi"), nb::arg("mode"), nb::arg("max_radius"),
+          "Classify and build a cell grid (max_radius 1: macrocells; more: capped distance field).");
     using Flags = nb::ndarray<const uint8_t, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
     m.def(
         "grid_cells",

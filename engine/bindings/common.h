@@ -78,6 +78,18 @@ inline TransferFunctionData tf_from(const TableArray& table, float lo, float hi)
     return tf;
 }
 
+// The binding of a VolumeCore build that classifies under a table, then builds with one int
+// parameter (build_ploc's radius, build_grid's max_radius): the table and mode are checked one
+// way for every such build, and the build runs interruptible.
+template <class Output>
+auto classified_build(Output (VolumeCore::*build)(const TransferFunctionData&, ClassifyMode, int)) {
+    return [build](VolumeCore& v, TableArray table, float lo, float hi, int mode, int parameter) {
+        TransferFunctionData tf = tf_from(table, lo, hi);
+        auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
+        return interruptible([&] { return (v.*build)(tf, m, parameter); });
+    };
+}
+
 // Reads a 3-vector of finite doubles from a Python sequence (ValueError otherwise).
 inline void read3(const nb::handle& seq, double out[3]) {
     if (nb::len(seq) != 3) throw std::invalid_argument("expected a vector of exactly 3 numbers");

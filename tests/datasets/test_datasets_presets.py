@@ -1,12 +1,11 @@
-"""Transfer-function presets and the brick-emptiness rule (engine `range` mode) used for sparsity."""
+"""Transfer-function presets and the brick-emptiness rule used for sparsity, checked against the engine's `range` mode."""
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 import pytest
 
+import engine
 from datasets_gen import presets, sparsity
 from datasets_gen.presets import TransferFunctionPreset
 
@@ -57,26 +56,10 @@ def test_unknown_names_raise():
         presets.get("nbody", "sparse", "int16")
 
 
-def reference_nonempty(array: np.ndarray, preset: TransferFunctionPreset, brick: int) -> np.ndarray:
-    """Brute-force statement of the engine's `range` rule, brick by brick."""
-    nz, ny, nx = array.shape
-    lo, hi = preset.domain
-    entries = preset.table.shape[0]
-    alpha = preset.table[:, 3]
-    shape = (-(-nz // brick), -(-ny // brick), -(-nx // brick))
-    out = np.zeros(shape, dtype=bool)
-    for bz, by, bx in itertools.product(*(range(s) for s in shape)):
-        block = array[
-            max(0, bz * brick - 1) : min(nz, bz * brick + brick + 1),
-            max(0, by * brick - 1) : min(ny, by * brick + brick + 1),
-            max(0, bx * brick - 1) : min(nx, bx * brick + brick + 1),
-        ]
-        xmin = (float(block.min()) - lo) / (hi - lo) * (entries - 1)
-        xmax = (float(block.max()) - lo) / (hi - lo) * (entries - 1)
-        first = int(np.clip(np.floor(xmin) - 1, 0, entries - 1))
-        last = int(np.clip(np.floor(xmax) + 2, 0, entries - 1))
-        out[bz, by, bx] = bool(np.any(alpha[first : last + 1] > 0))
-    return out
+def engine_nonempty(array: np.ndarray, preset: TransferFunctionPreset, brick: int) -> np.ndarray:
+    """The engine's `range` classification of `array` under `preset`: the rule sparsity.py must match."""
+    volume = engine.Volume(array, brick_size=brick)
+    return volume.classify(engine.TransferFunction(preset.table, preset.domain), "range").mask()
 
 
 def step_preset(threshold_entry: int, entries: int = 16, domain=(0.0, 15.0)) -> TransferFunctionPreset:
@@ -87,15 +70,31 @@ def step_preset(threshold_entry: int, entries: int = 16, domain=(0.0, 15.0)) -> 
 
 @pytest.mark.parametrize("dims", [(13, 9, 7), (8, 8, 8), (17, 1, 5)])
 @pytest.mark.parametrize("brick", [4, 8])
-def test_rule_matches_brute_force(dims, brick):
+def test_rule_matches_the_engine(dims, brick):
     rng = np.random.default_rng(7)
     array = (rng.random(dims) ** 6 * 15.0).astype(np.float32)
     for threshold in (3, 9, 14):
         preset = step_preset(threshold)
         bmin, bmax = sparsity.brick_value_ranges(array, brick)
         np.testing.assert_array_equal(
-            sparsity.nonempty_bricks(bmin, bmax, preset), reference_nonempty(array, preset, brick)
+            sparsity.nonempty_bricks(bmin, bmax, preset), engine_nonempty(array, preset, brick)
         )
+
+
+@pytest.mark.parametrize("dataset", presets.DATASET_NAMES)
+@pytest.mark.parametrize("name", presets.PRESET_NAMES)
+@pytest.mark.parametrize("dtype", ["uint8", "float32"])
+def test_rule_matches_the_engine_on_every_preset(dataset, name, dtype):
+    rng = np.random.default_rng(11)
+    preset = presets.get(dataset, name, dtype=dtype)
+    lo, hi = preset.domain
+    # one narrow band of values per 16^3 block, the bands spread over the domain and a little past it, so
+    # bricks (8^3 and their aprons) land on both sides of the table's edges
+    bands = np.kron(rng.random((4, 3, 5)) * 1.2 - 0.1, np.ones((16, 16, 16)))[:60, :41, :77]
+    values = lo + (hi - lo) * (bands + 0.01 * rng.random(bands.shape))
+    array = np.clip(np.round(values), 0, 255).astype(np.uint8) if dtype == "uint8" else values.astype(np.float32)
+    bmin, bmax = sparsity.brick_value_ranges(array, 8)
+    np.testing.assert_array_equal(sparsity.nonempty_bricks(bmin, bmax, preset), engine_nonempty(array, preset, 8))
 
 
 def test_apron_reaches_into_neighbouring_brick():
