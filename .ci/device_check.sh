@@ -3,7 +3,7 @@
 # the steps named in STEPS (default "tests engine"):
 #   tests    the gpu-marked tests under PYTEST_PATHS (default tests; PYTEST_ARGS adds arguments)
 #   engine   python -m benchmarks.engine on BENCH_BACKENDS (default "cuda cpu")
-#   benchgpu bvhbench bench-gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
+#   benchgpu python -m benchmarks.gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
 #   benchtune bench-gpu again under the environment assignments in TUNE_ENV (e.g.
 #            "BVH_CUDA_BVH_BLOCKS=2") with TUNE_ARGS (default --sizes 1024), JSON to $OUT/bench_gpu_tune.json
 #   pathchoice python -m benchmarks.path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
@@ -28,11 +28,11 @@ for b in ${BENCH_BACKENDS:-cuda cpu}; do
 done
 fi
 if [[ $steps == *" benchgpu "* ]]; then
-  python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
+  python3 -m benchmarks.gpu --out "$OUT/bench_gpu.json" ${BENCH_GPU_ARGS:-} 2>&1 | tee "$OUT/bench_gpu.log" | tail -45
 fi
 if [[ $steps == *" benchtune "* ]]; then
   echo "== bench-gpu under ${TUNE_ENV:-}"
-  env ${TUNE_ENV:-} python3 -m harness.cli bench-gpu --out "$OUT/bench_gpu_tune.json" ${TUNE_ARGS:---sizes 1024 --compare-image 0} \
+  env ${TUNE_ENV:-} python3 -m benchmarks.gpu --out "$OUT/bench_gpu_tune.json" ${TUNE_ARGS:---sizes 1024 --compare-image 0} \
     > "$OUT/bench_gpu_tune.log" 2>&1
   grep -E "render:|shape (binary|merged|merged-wide8|cost-wide8):" "$OUT/bench_gpu_tune.log" | cut -c1-200
 fi

@@ -3,7 +3,7 @@
 # runs, in this order and each under its own time limit (and never past CALL_BUDGET_S, default
 # 570 s, from the start):
 #   1. pytest -m gpu tests/engine
-#   2. bvhbench bench-gpu --skip ploc (every named shape, grids)   -> $OUT/bench_gpu.json
+#   2. python -m benchmarks.gpu --skip ploc (every named shape, grids)   -> $OUT/bench_gpu.json
 #   3. the CUDA path-choice fit (benchmarks.path_choice)            -> $OUT/path_choice_cuda.json
 #   4. bench-gpu at 1024^3 under BVH_CUDA_BVH_BLOCKS=2              -> $OUT/bench_gpu_tune.json
 #   5. the PLOC rows at 1024^3                                      -> $OUT/bench_gpu_ploc.json
@@ -38,7 +38,7 @@ step() {
   table+=("$(printf '%-14s %8s %6s' "$name" "rc=$rc" "$secs")")
 }
 
-bench=(python3 -m harness.cli bench-gpu)
+bench=(python3 -m benchmarks.gpu)
 step gpu-tests 150 python3 -m pytest tests/engine -m gpu -q -rs -p no:cacheprovider
 grep -E "^(FAILED|ERROR)|passed|failed" "$log" | tail -8 | cut -c1-300
 step bench-gpu 230 "${bench[@]}" --skip ploc --out "$OUT/bench_gpu.json"

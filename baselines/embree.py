@@ -81,6 +81,7 @@ _BOX_TRIANGLES = np.array(
 
 def _import_embreex():
     try:
+        # embreex (Embree) is imported on first use: where its wheel is missing, every other builder still runs
         from embreex.mesh_construction import TriangleMesh
         from embreex.rtcore_scene import EmbreeScene
     except ImportError as err:

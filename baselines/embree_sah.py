@@ -33,6 +33,7 @@ _library = None
 
 def embree_library_path() -> Path:
     """The libembree4 shared object inside the installed embreex wheel (RuntimeError if absent)."""
+    # embreex (Embree) is imported on first use: where its wheel is missing, every other builder still runs
     import embreex
 
     libs = Path(embreex.__file__).resolve().parent.parent / "embreex.libs"

@@ -42,12 +42,13 @@ depth_histogram, sah_cost, separable, overlapping_siblings, overlapping_fraction
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
-from engine.vocabulary import DEFAULT_MODE
-from baselines import obvhs
+import engine
+from baselines import embree_sah, obvhs
 from baselines.embree import EmbreeBrickScene
+from engine.vocabulary import DEFAULT_MODE
 
 OBVHS_PRESETS = ("fastest", "fast", "medium", "slow")
 PLOC_RADII = (
@@ -134,8 +135,6 @@ def _build_lbvh(
     width: int = 2,
     min_fill: float = 1.0,
 ) -> BuildResult:
-    import engine
-
     tree, info = engine.build_lbvh(
         volume, tf, mode=mode, refit=refit, cache=cache, leaves=leaves, width=width, min_fill=min_fill
     )
@@ -162,8 +161,6 @@ def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
 
 @register("embree-sah")
 def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "medium") -> BuildResult:
-    from baselines import embree_sah
-
     bricks = volume.classify(tf, mode=mode)
     result = embree_sah.build(bricks, max_leaf=max_leaf, quality=quality, backend=volume.backend)
     timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
@@ -181,8 +178,6 @@ def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "mediu
 
 
 def _build_grid(name: str, volume, tf, mode, max_radius: int) -> BuildResult:
-    import engine
-
     grid, info = engine.build_grid(volume, tf, mode=mode, max_radius=max_radius)
     return _engine_result(name, volume, mode, grid, info, grid.stats())
 
@@ -199,8 +194,6 @@ def _build_grid_distance(volume, tf, mode, max_radius: int = 8) -> BuildResult:
 
 def _build_ploc(radius: int):
     def builder(volume, tf, mode) -> BuildResult:
-        import engine
-
         tree, info = engine.build_ploc(volume, tf, mode=mode, radius=radius)
         return _engine_result(f"ploc-r{radius}", volume, mode, tree, info, {**tree.stats.as_dict(), "radius": radius})
 

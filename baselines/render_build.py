@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 
+import engine
 from baselines.embree import EmbreeBrickScene
 from baselines.registry import BuildResult
 
@@ -31,8 +32,6 @@ def render_build(
     box_tests, leaves_visited, rays, rays_hit, rays_in_volume: harness.run.result_row.RENDER_COUNTERS),
     and the path choice ("auto" or "forced") with the cost model's predictions.
     """
-    import engine
-
     enumerate_ms = 0.0
     accel = result.accelerator
     if isinstance(accel, EmbreeBrickScene):

@@ -78,6 +78,7 @@ class VtkRender:
 def _vtk():
     """The vtk classes this module uses (imported on first use), or VtkUnavailableError."""
     try:
+        # VTK is optional (the reference renderer only): imported on first use, so the harness runs without it
         import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (the ray-cast image display helper)
         from vtkmodules import vtkRenderingOpenGL2
         from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy

@@ -4,7 +4,7 @@ Each is a module run as ``python -m benchmarks.<name>``:
 
 - ``engine``: per-phase build times, bricks/s, naive vs BVH render time, copy/sort ceilings and the
   memory-floor rows, on one backend;
-- ``gpu``: every GPU target in one run with PASS/MISS (also ``bvhbench bench-gpu``);
+- ``gpu``: every GPU target in one run with PASS/MISS (``python -m benchmarks.gpu``, as every benchmark);
 - ``path_choice``: fits the render-path cost model and checks the automatic choice;
 - ``shapes``: the tree shapes' counters per ray and CPU render times against the binary tree;
 - ``structures``: LBVH shapes, PLOC and cell grids (rebuild, SAH, render, per-ray counters);
@@ -38,6 +38,6 @@ as now, so a reader of those keys reads both. Medians and IQRs are ``benchmarks.
 ``median_iqr`` over the repeats after the warm-up.
 
 Layering: benchmarks sit on top, beside the harness; they import datasets_gen, engine, baselines and
-the harness, and nothing below imports them (``harness.cli`` loads ``benchmarks.gpu`` only to
-register ``bvhbench bench-gpu``).
+the harness, and nothing below imports them, not even the ``bvhbench`` command: each runs as
+``python -m benchmarks.NAME`` (tests/test_repo_hygiene.py checks imports and ``importlib`` loads).
 """

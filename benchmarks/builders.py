@@ -24,24 +24,21 @@ from pathlib import Path
 
 import numpy as np
 
+import engine
 from baselines import obvhs, registry
 from baselines.embree import EmbreeBrickScene, core_count
 from baselines.render_build import render_build
 from benchmarks.common import median, write_json
+from datasets_gen import cache, presets
 
 
 def load_volume(dataset: str, size: int, seed: int, cache_dir: Path | None) -> np.ndarray:
     """The dataset's uint8 volume of ``size``^3 from the datasets_gen cache (generated once), writable."""
-    from datasets_gen import cache
-
     return np.array(cache.get_or_generate(dataset, size, "uint8", seed, directory=cache_dir).array)
 
 
 def preset_tf(dataset: str, preset: str):
     """The datasets_gen transfer-function preset as an engine TransferFunction."""
-    import engine
-    from datasets_gen import presets
-
     p = presets.get(dataset, preset, "uint8")
     return engine.TransferFunction(p.table, p.domain)
 
@@ -111,8 +108,6 @@ def obvhs_traversal(preset, bricks, rays, repeats) -> dict:
 
 def bench_volume(array, size, backends, builders, args) -> list[dict]:
     """All rows for one volume."""
-    import engine
-
     tf = preset_tf(args.dataset, args.preset)
     rows = []
     for backend in backends:
@@ -249,8 +244,6 @@ def summary(rows) -> str:
 
 def main(argv=None) -> int:
     """Command-line entry point."""
-    import engine
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
     parser.add_argument("--backends", nargs="+", default=["cpu"], choices=["cpu", "cuda"])

@@ -11,6 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+import engine
+from harness.run.machine_info import commit_info, machine_info
+
 FORMAT = 1  # the envelope's version; files written before it have no "format" key
 
 
@@ -33,9 +36,6 @@ def machine_record(backend: str | None = None) -> dict:
     """The machine a benchmark ran on: the results store's machine fields (host, CPU, threads, GPU, driver,
     machine_id), the platform string and, for `backend`, the engine's `device_info` (backend, device,
     threads), the keys the engine benchmarks wrote before the envelope."""
-    import engine
-    from harness.run.machine_info import machine_info
-
     record = {**machine_info(), "platform": platform.platform(), "python": sys.version.split()[0]}
     if backend is not None:
         record.update(engine.device_info(backend))
@@ -45,8 +45,6 @@ def machine_record(backend: str | None = None) -> dict:
 def envelope(bench: str, payload: dict, backend: str | None = None, argv: list[str] | None = None) -> dict:
     """The JSON envelope of one benchmark run: `bench`, `format`, `command`, `machine`, `commit`, `dirty`,
     then the benchmark's own keys (`payload`, which must not reuse those names)."""
-    from harness.run.machine_info import commit_info
-
     clash = sorted(set(payload) & {"bench", "format", "command", "machine", "commit", "dirty"})
     if clash:
         raise ValueError(f"payload keys {clash} are the envelope's")

@@ -26,16 +26,16 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from baselines import obvhs
+from baselines.embree import EmbreeBrickScene
+from benchmarks.common import median, write_json
+from datasets_gen import cache, nbody, presets
 from engine import ceilings
-from benchmarks.common import median
-from benchmarks.common import write_json
 from engine.scenes import clustered_standin
 
 
 def nbody_volume(size: int, seed: int = 0):
     """n-body volume (uint8) and its sparse preset from datasets_gen."""
-    from datasets_gen import nbody, presets
-
     data = nbody.generate(size, dtype="uint8", seed=seed)
     preset = presets.get("nbody", "sparse", dtype="uint8")
     arr = np.asarray(getattr(data, "array", data))
@@ -195,8 +195,6 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
     if baselines:
         bricks = vol.classify(tf, mode="range")
         try:
-            from baselines import obvhs
-
             row["obvhs_fastest_ms"] = obvhs.build(bricks, "fastest", max_prims_per_leaf=1, repeats=repeats).timings_ms[
                 "builder"
             ]
@@ -204,8 +202,6 @@ def build_floor(arr: np.ndarray, tf, backend: str, repeats: int, baselines: bool
         except Exception as err:  # no cargo / crate build failure: report, don't stop the run
             row["obvhs_error"] = str(err)[:120]
         try:
-            from baselines.embree import EmbreeBrickScene
-
             row["embree_commit_ms"] = median(
                 [
                     EmbreeBrickScene.from_brick_set(bricks, vol.dims).timings_ms["commit"]
@@ -223,8 +219,6 @@ def floor_rows(sizes, build_sizes, backend: str, repeats: int, threads: list[int
     out = {"threads": {}}
     volumes = {}
     for size in sorted(set(sizes) | set(build_sizes)):
-        from datasets_gen import cache
-
         volumes[size] = np.asarray(cache.get_or_generate("nbody", size, "uint8", 0).array)
     tf = nbody_volume_tf()
     for t in threads:
@@ -244,8 +238,6 @@ def floor_rows(sizes, build_sizes, backend: str, repeats: int, threads: list[int
 
 def nbody_volume_tf():
     """The n-body sparse preset (uint8) as a TransferFunction."""
-    from datasets_gen import presets
-
     preset = presets.get("nbody", "sparse", dtype="uint8")
     return engine.TransferFunction(preset.table, preset.domain)
 

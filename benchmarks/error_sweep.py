@@ -33,7 +33,7 @@ import numpy as np
 
 import engine
 from benchmarks.common import write_json
-from harness.report.accuracy_figures import plot_runtime_vs_error
+from datasets_gen import cache, presets
 from harness.accuracy.error_sweep import (
     BRICK_SIZES,
     ERTS,
@@ -48,6 +48,8 @@ from harness.accuracy.error_sweep import (
 )
 from harness.accuracy.image_metrics import image_error
 from harness.accuracy.reference_renderer import REFERENCE_STEP, render_reference
+from harness.accuracy.stress import run_suite, stability_markdown, write_stability_table
+from harness.report.accuracy_figures import plot_runtime_vs_error
 
 ROTATION = (20.0, 30.0, 0.0)
 
@@ -56,8 +58,6 @@ def load_scenes(names, size, image, seed=0, preset_names=("sparse",)) -> list[Sw
     """The named datasets ("nbody", "aneurism") at ``size``^3 uint8 with each of the named presets (a
     scene "NAMESIZE", or "NAMESIZE-PRESET" for presets other than sparse), one rotated orthographic
     view of ``image``^2 pixels each."""
-    from datasets_gen import cache, presets
-
     scenes = []
     for name in names:
         data = cache.get_or_generate(name, size, "uint8", seed)
@@ -195,8 +195,6 @@ def main(argv=None) -> int:
     print(errors_markdown(summary))
     stress_summary = None
     if not args.no_stress:
-        from harness.accuracy.stress import run_suite, stability_markdown, write_stability_table
-
         results = run_suite(include_slow=args.slow)
         write_stability_table(results, args.out / "stability.json", args.out / "stability.md")
         print(stability_markdown(results))

@@ -24,13 +24,18 @@ import sys
 import tempfile
 import time
 
+import numba
+import numpy as np
+
+from datasets_gen import nbody, presets, sparsity
+from datasets_gen.deposit_gpu import deposit_lattice_gpu
+from datasets_gen.generators import get_generator
+
 
 def gpu_deposit_timings(size: int, dtype: str, seed: int) -> dict:
     """Time the n-body simulation and the GPU deposit alone (result left in GPU memory, synchronised)."""
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
-
-    from datasets_gen import nbody
-    from datasets_gen.deposit_gpu import deposit_lattice_gpu
 
     started = time.perf_counter()
     displacement = nbody.simulate(seed) * (size / nbody.LATTICE_SIZE)
@@ -47,12 +52,6 @@ def gpu_deposit_timings(size: int, dtype: str, seed: int) -> dict:
 
 def run_one(name: str, size: int, dtype: str, seed: int, device: str = "cpu", sparsity_stats: bool = True) -> dict:
     """Generate one volume into a temporary memory-mapped file; return timings, peak RSS and brick fractions."""
-    import numba
-    import numpy as np
-
-    from datasets_gen import presets, sparsity
-    from datasets_gen.generators import get_generator
-
     generator = get_generator(name)
     device_args = {} if device == "cpu" else {"device": device}
     started = time.perf_counter()

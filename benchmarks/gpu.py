@@ -1,4 +1,4 @@
-"""`bvhbench bench-gpu`: checks and times the engine's GPU targets in one run and writes JSON.
+"""`python -m benchmarks.gpu`: checks and times the engine's GPU targets in one run and writes JSON.
 
 On the n-body volumes of datasets_gen (sparse preset, uint8; generated on the GPU where CuPy
 is there) at 1024^3 and 2048^3 with a 2160x2160 orthographic camera, measured side by side:
@@ -27,6 +27,7 @@ Each target is printed PASS or MISS with its margin; nothing is asserted (this i
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import sys
@@ -35,10 +36,13 @@ from pathlib import Path
 
 import numpy as np
 
+import engine
 from baselines.registry import PLOC_RADII  # engine.build_ploc search radii, as the registry names its builders
 from benchmarks.common import median as _median
-from harness.run.machine_info import commit_info
+from datasets_gen import nbody, presets
+from engine import ceilings
 from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
+from harness.run.machine_info import commit_info
 
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
 ROTATION = (20.0, 30.0, 0.0)
@@ -47,9 +51,12 @@ ROTATION = (20.0, 30.0, 0.0)
 SECTIONS = ("shapes", "grids", "ploc")  # optional per-size sections of the benchmark
 
 
-def register(subparsers) -> None:
-    """Adds the `bench-gpu` subcommand."""
-    p = subparsers.add_parser("bench-gpu", help="check and time the engine's GPU targets; print a table, write JSON")
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of `python -m benchmarks.gpu`."""
+    p = argparse.ArgumentParser(
+        prog="python -m benchmarks.gpu",
+        description="check and time the engine's GPU targets; print a table, write JSON",
+    )
     p.add_argument("--sizes", type=int, nargs="+", default=[1024, 2048], help="n-body edge lengths (default 1024 2048)")
     p.add_argument("--image", type=int, default=2160, help="square image edge in pixels (default 2160)")
     p.add_argument(
@@ -80,7 +87,7 @@ def register(subparsers) -> None:
         help=f"sections not to run ({', '.join(SECTIONS)}); their rows and targets are left out",
     )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT})")
-    p.set_defaults(func=bench_gpu_command)
+    return p
 
 
 class Log:
@@ -94,15 +101,11 @@ class Log:
 
 
 def _tf(preset):
-    import engine
-
     return engine.TransferFunction(preset.table, preset.domain)
 
 
 def changed_tf(preset):
     """The preset with alpha scaled by 0.9: a different table (so a rebuild follows a real change), same empty set."""
-    import engine
-
     table = preset.table.copy()
     table[:, 3] *= 0.9
     return engine.TransferFunction(table, preset.domain)
@@ -110,8 +113,6 @@ def changed_tf(preset):
 
 def generate_nbody(size: int, where: str, log: Log) -> tuple[np.ndarray, float, str]:
     """The n-body sparse-preset volume (uint8) of edge `size`; returns (array, seconds, where it was made)."""
-    from datasets_gen import nbody
-
     t0 = time.perf_counter()
     data = nbody.generate(size, "uint8", seed=0, device=where)
     seconds = time.perf_counter() - t0
@@ -122,8 +123,6 @@ def generate_nbody(size: int, where: str, log: Log) -> tuple[np.ndarray, float, 
 
 def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 2, shape: dict | None = None) -> dict:
     """Builds with cache off, cycling through tfs; medians of phases, their sum and the wall time (ms)."""
-    import engine
-
     runs, walls = [], []
     for r in range(warmup + repeats):
         tf = tfs[r % len(tfs)]
@@ -156,8 +155,6 @@ def time_builds(volume, tfs, mode: str, refit: str, repeats: int, warmup: int = 
 def time_render(volume, tf, camera, accel, repeats: int, force_bvh: bool = False, path: str = "auto") -> dict:
     """Median render time (ms) after one warm-up, with samples, samples/s, the path taken and
     how it was chosen, and the counters per ray entering the volume."""
-    import engine
-
     engine.render(volume, tf, camera, accel, force_bvh=force_bvh, path=path)
     times, image, info = [], None, None
     for _ in range(repeats):
@@ -197,10 +194,6 @@ def trees_identical(trees) -> bool:
 
 def bench_size(size: int, args, log: Log, ceiling: dict, first: bool) -> dict:
     """All measurements of one volume size."""
-    import engine
-    from engine import ceilings
-    from datasets_gen import presets
-
     arr, gen_s, made_on = generate_nbody(size, args.generate_on, log)
     sparse_p, dense_p = presets.get("nbody", "sparse"), presets.get("nbody", "dense")
     sparse, sparse2, dense = _tf(sparse_p), changed_tf(sparse_p), _tf(dense_p)
@@ -359,8 +352,6 @@ GRID_RADII = (1, 8, 16)  # engine.build_grid max_radius: 1 the macrocell grid, m
 def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:
     """The cell grids (macrocell DDA, distance fields) on the sparse preset: rebuild after a TF
     change beside the LBVH's range rebuild, render with counters, equality to naive, frame."""
-    import engine
-
     out = {}
     for radius in GRID_RADII:
         runs = []
@@ -393,8 +384,6 @@ def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, 
 def bench_ploc(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, size: int) -> dict:
     """PLOC trees on the sparse preset beside the binary LBVH: build (and bricks/s), SAH cost,
     node visits per ray and render time of the ordered traversal, equality to naive."""
-    import engine
-
     lbvh_sah = binary_build["tree"].validate().sah_cost
     out = {}
     for radius in PLOC_RADII:
@@ -427,8 +416,6 @@ def bench_ploc(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, s
 
 def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
     """Range rebuild and BVH render with another brick size (fewer, larger leaves): not a target, the trade-off."""
-    import engine
-
     vol = engine.Volume(arr, brick_size=brick_size, backend=args.backend)
     b = time_builds(vol, (tf,), "range", "bottom_up", args.repeats)
     cam = engine.OrthoCamera.fit(vol, args.image, args.image, ROTATION)
@@ -447,8 +434,6 @@ def render_with_brick_size(arr, tf, args, brick_size: int) -> dict:
 
 def compare_backends(vol, arr, tf, tree, edge: int, log: Log) -> dict:
     """GPU against CPU backend images (naive and BVH) at a small image: max abs difference per channel."""
-    import engine
-
     cpu = engine.Volume(arr, backend="cpu")
     cam = engine.OrthoCamera.fit(vol, edge, edge, ROTATION)
     cpu_tree, _ = engine.build_lbvh(cpu, tf, mode="range", cache=False, **engine.NAMED_SHAPES["binary"])
@@ -564,8 +549,6 @@ def targets(result: dict) -> list[dict]:
 
 def print_tables(result: dict) -> None:
     """Phase table, render table and the target list."""
-    import engine
-
     print(f"\ndevice: {result['machine'].get('device')}  copy {result['ceilings']['copy_gbs']:.0f} GB/s")
     head = " ".join(f"{p[:8]:>8}" for p in engine.PHASES)
     print(f"{'size':>5} {'build':<18} {head} {'total':>8} {'wall':>8} {'bricks':>9}")
@@ -639,18 +622,15 @@ def print_tables(result: dict) -> None:
 
 def bench_gpu_command(args) -> int:
     """Runs every measurement, writes the JSON and prints the tables; exit 2 if the backend is missing."""
-    import engine
-    from engine import ceilings
-
     if args.backend not in engine.available_backends():
         print(
-            f"bvhbench bench-gpu: the {args.backend} backend is not available here "
+            f"benchmarks.gpu: the {args.backend} backend is not available here "
             f"(available: {', '.join(engine.available_backends()) or 'none'})",
             file=sys.stderr,
         )
         return 2
     if any(s < 8 for s in args.sizes) or args.image < 1 or args.repeats < 1:
-        print("bvhbench bench-gpu: sizes must be >= 8, --image and --repeats >= 1", file=sys.stderr)
+        print("benchmarks.gpu: sizes must be >= 8, --image and --repeats >= 1", file=sys.stderr)
         return 2
     log = Log()
     copy_bytes = 1 << 30 if args.backend == "cuda" else 1 << 26
@@ -687,3 +667,12 @@ def bench_gpu_command(args) -> int:
     print_tables(result)
     print(f"\nwrote {args.out} ({result['total_s']:.0f} s in all)")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `python -m benchmarks.gpu`."""
+    return bench_gpu_command(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

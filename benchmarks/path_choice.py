@@ -23,9 +23,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import nnls
 
 import engine
 from benchmarks.common import median
+from datasets_gen import cache, presets
 from harness.run.machine_info import commit_info
 
 SHAPES = {
@@ -54,8 +56,6 @@ def median_render(volume, tf, cam, accel, path: str, repeats: int):
 
 def measure(backend: str, sizes, image: int, repeats: int, log=print) -> list[dict]:
     """One row per (volume, preset, view, shape): naive, forced and automatic times and counters."""
-    from datasets_gen import cache, presets
-
     rows = []
     for dataset in ("nbody", "aneurism"):
         for size in sizes if dataset == "nbody" else [max(sizes)]:
@@ -117,8 +117,6 @@ def _fit_class(sub: list[dict], empty: float) -> dict | None:
     """Non-negative least-squares weights (sample, skip, fetch, test, leaf) of the forced tree
     renders `sub`, in units of one interpolated naive sample of the same scene (its naive time over
     naive_units with weight `empty`), with their median relative error; None for too few rows."""
-    from scipy.optimize import nnls
-
     if len(sub) < 5:
         return None
     a = np.array([[r["samples"], r.get("skips", 0), r["fetches"], r["box_tests"], r["leaves"]] for r in sub], float)

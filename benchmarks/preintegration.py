@@ -28,6 +28,7 @@ import numpy as np
 
 import engine
 from benchmarks.common import median, write_json
+from datasets_gen import cache, presets
 from harness.accuracy.image_metrics import image_error
 from harness.accuracy.reference_renderer import render_reference
 
@@ -43,8 +44,6 @@ SPARSE_COST_TARGET = 1.3
 
 def scene(name, preset_name, size):
     """(array, transfer function, spacing, origin) of a datasets_gen volume and preset."""
-    from datasets_gen import cache, presets
-
     data = cache.get_or_generate(name, size, "uint8", 0)
     preset = presets.get(name, preset_name, "uint8")
     return np.ascontiguousarray(data.array), engine.TransferFunction(preset.table, preset.domain), data

@@ -4,7 +4,7 @@ vote and paper classification, a range build, naive and BVH renders of the n-bod
     ncu --kernel-name regex:'byte_runs_kernel|PixelRenderer' --section SpeedOfLight \
         python -m benchmarks.profile_kernels --size 1024 --image 2160
 
-Not a benchmark (no repeats, no timing printed beyond the engine's own): see `bvhbench bench-gpu`.
+Not a benchmark (no repeats, no timing printed beyond the engine's own): see `python -m benchmarks.gpu`.
 """
 
 from __future__ import annotations

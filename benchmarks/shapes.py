@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from datasets_gen import cache, presets
 
 VIEWS = {"axis": (0.0, 0.0, 0.0), "rotated": (20.0, 30.0, 0.0)}
 TIME_VIEWS = ((0.0, 0.0, 0.0), (30.0, 45.0, 0.0), (90.0, 20.0, 60.0))
@@ -37,8 +38,6 @@ TIME_TOLERANCE = 1.03
 
 
 def _scene(dataset: str, size: int):
-    from datasets_gen import cache, presets
-
     arr = np.asarray(cache.get_or_generate(dataset, size, "uint8", 0).array)
     p = presets.get(dataset, "sparse", dtype="uint8")
     return engine.Volume(arr), engine.TransferFunction(p.table, p.domain)

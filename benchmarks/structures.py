@@ -16,7 +16,9 @@ import argparse
 
 import numpy as np
 
+import engine
 from benchmarks.common import median
+from datasets_gen import cache, presets
 
 STRUCTURES = {
     "lbvh": dict(kind="lbvh"),
@@ -30,8 +32,6 @@ STRUCTURES = {
 
 
 def _build(volume, tf, spec):
-    import engine
-
     opts = {k: v for k, v in spec.items() if k != "kind"}
     if spec["kind"] == "lbvh":
         return engine.build_lbvh(volume, tf, mode="range", cache=False, **opts)
@@ -42,8 +42,6 @@ def _build(volume, tf, spec):
 
 def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dict]:
     """Rows of one volume: naive first, then every structure."""
-    import engine
-
     volume = engine.Volume(array, backend=backend)
     cam = engine.OrthoCamera.fit(volume, image, image, (30, 45, 0))
     path = {"lbvh": "bvh", "ploc": "auto", "grid": "auto"}
@@ -88,9 +86,6 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
 
 def main(argv=None) -> int:
     """Prints one table per dataset and size."""
-    import engine
-    from datasets_gen import cache, presets
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backend", default="cpu")
     ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256])

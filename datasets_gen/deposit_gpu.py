@@ -64,6 +64,7 @@ _KERNEL_NAMES = (
 def gpu_available() -> bool:
     """Whether CuPy imports and sees at least one CUDA device."""
     try:
+        # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
         import cupy
     except Exception:
         return False
@@ -76,6 +77,7 @@ def gpu_available() -> bool:
 def require_gpu() -> None:
     """Raise RuntimeError, saying what is missing, unless CuPy and a CUDA device are here."""
     try:
+        # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
         import cupy  # noqa: F401
     except Exception as err:
         raise RuntimeError(
@@ -97,6 +99,7 @@ def resolve_device(device: str, size: int) -> str:
 @functools.cache
 def _kernels() -> dict[str, Any]:
     """The CuPy RawKernels of kernels/deposit_tracers.cu, by name (compiled by NVRTC on first launch, disk-cached)."""
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     source = KERNEL_SOURCE.read_text()
@@ -130,6 +133,7 @@ def _unit_exponents(accumulator_bits: int, unit_exponents: tuple[int, ...] | Non
 
 def _slab_planes(size: int, bytes_per_plane: int, max_slab_planes: int | None) -> int:
     """Planes per slab: equal slabs, as few as fit in free GPU memory less a reserve (and at most max_slab_planes)."""
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     free, total = cupy.cuda.runtime.memGetInfo()
@@ -165,6 +169,7 @@ def _deposit(
     info: dict[str, Any] | None,
 ) -> None:
     """Fill out_device (cupy) or out_host (numpy) slab by slab, redoing everything with a coarser unit on overflow."""
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     kernels = _kernels()
@@ -259,6 +264,7 @@ def _deposit(
 
 def _free_pools() -> None:
     """Return CuPy's cached (unused) device and pinned blocks to the driver."""
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     cupy.get_default_memory_pool().free_all_blocks()
@@ -291,6 +297,7 @@ def deposit_lattice_gpu(
     dtype = _check_inputs(displacement, size, dtype)
     exponents = _unit_exponents(accumulator_bits, unit_exponents)
     require_gpu()
+    # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     out = cupy.empty((size, size, size), dtype=dtype)

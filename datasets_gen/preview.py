@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 
 def maximum_intensity_projection(array: np.ndarray, axis: str = "z", slab: int = 64) -> np.ndarray:
@@ -42,8 +43,6 @@ def to_display(image: np.ndarray) -> np.ndarray:
 
 def write_mip_png(array: np.ndarray, path: str | os.PathLike, axis: str = "z") -> Path:
     """Write the maximum-intensity projection along axis as a grey-scale PNG (image rows flipped so +y is up)."""
-    from PIL import Image
-
     path = Path(path)
     image = to_display(maximum_intensity_projection(array, axis))[::-1]
     Image.fromarray(np.ascontiguousarray(image)).save(path)

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from . import _backend
+
 
 def check_domain(domain, entries: int) -> tuple[float, float]:
     """(lo, hi) as floats if the domain survives float32 as the engine uses it, else a ValueError.
@@ -94,8 +96,6 @@ class TransferFunction:
         (N, N, 4) float32 premultiplied RGBA of the segment from entry i (row) to entry j, and the
         clear bounds (clear_through, clear_from): segments whose both table positions are at most
         clear_through, or both at least clear_from, have opacity 0."""
-        from . import _backend
-
         lo, hi = self.domain
         records, through, after = _backend.core("cpu").segment_table(self.table, lo, hi, float(step))
         return np.array(records), float(through), float(after)

@@ -10,6 +10,7 @@ import numpy as np
 from . import _backend
 from .scene_key import SceneKey, new_volume_token
 from .transfer_function import TransferFunction
+from .tree import BrickSet
 from .vocabulary import (
     BRICK_SIZES,
     CLASSIFY_MODES,
@@ -150,8 +151,6 @@ class Volume:
         functions) or 'slabs' (the cpu backend's slab streams); a path that does not apply
         falls back to 'per_brick'. per_brick=True is path='per_brick'.
         """
-        from .tree import BrickSet
-
         code = check_mode(mode)
         check_tf(tf)
         if path is None:

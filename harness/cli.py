@@ -2,24 +2,20 @@
 
 Each module that adds subcommands exposes `register(subparsers)`; this module only
 collects them, so a command can grow without touching the others. They sit at the top of the
-house (harness, benchmarks), never in the layers they drive: `bvhbench generate` and
-`bvhbench datasets` are `harness.datasets_cli`, so datasets_gen imports no harness module.
+harness, never in the layers they drive: `bvhbench generate` and `bvhbench datasets` are
+`harness.datasets_cli`, so datasets_gen imports no harness module. The benchmarks, a floor
+above, are not among them: each runs as `python -m benchmarks.NAME` (`benchmarks.gpu` too).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
+from importlib.metadata import PackageNotFoundError, version
 
-# Modules that contribute subcommands, in help order. A module missing here is skipped
-# only if it does not exist yet; any other import error is raised.
-COMMAND_MODULES = (
-    "harness.demo",
-    "harness.run_cli",
-    "benchmarks.gpu",
-    "harness.datasets_cli",
-)
+from harness import datasets_cli, demo, run_cli
+
+COMMAND_MODULES = (demo, run_cli, datasets_cli)  # the modules that contribute subcommands, in help order
 
 
 DESCRIPTION = (
@@ -35,8 +31,6 @@ EPILOG = (
 
 def _version() -> str:
     """The installed bvhbench version (the source tree's pyproject version when installed editable)."""
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("bvhbench")
     except PackageNotFoundError:
@@ -48,13 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bvhbench", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as err:
-            if err.name == name:
-                continue
-            raise
+    for module in COMMAND_MODULES:
         module.register(subparsers)
     return parser
 

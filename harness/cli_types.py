@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+import engine
+
 
 def int_at_least(minimum: int):
     """An argparse type: an integer >= minimum (else a usage error naming the bound)."""
@@ -43,16 +45,12 @@ def float_between(low: float, high: float, open_low: bool = True, open_high: boo
 
 def unavailable_backends(requested) -> list[str]:
     """The requested engine backends that are not built or have no device here (empty when all are usable)."""
-    import engine
-
     available = set(engine.available_backends())
     return [b for b in (requested or []) if b not in available]
 
 
 def backend_problem(requested) -> str | None:
     """One line saying which requested backends cannot run here and which can, or None when all can."""
-    import engine
-
     missing = unavailable_backends(requested)
     if not missing:
         return None

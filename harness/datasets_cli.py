@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from datasets_gen import cache, presets, sparsity
 from datasets_gen.generators import GENERATORS
 from datasets_gen.preview import write_mip_png
@@ -18,34 +20,21 @@ NOT_COMPUTED = "not computed"
 
 
 class _ProgressBar:
-    """A tqdm bar over 0..100 % driven by fraction callbacks (plain stderr lines if tqdm is absent)."""
+    """A tqdm bar over 0..100 % driven by fraction callbacks."""
 
     def __init__(self, label: str) -> None:
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            tqdm = None
-        self.bar = (
-            tqdm(total=100, desc=label, unit="%", bar_format="{l_bar}{bar}| {n}/100% [{elapsed}]") if tqdm else None
-        )
-        self.label = label
-        self.last = 0
+        self.bar = tqdm(total=100, desc=label, unit="%", bar_format="{l_bar}{bar}| {n}/100% [{elapsed}]")
 
     def __call__(self, fraction: float) -> None:
         percent = int(min(max(fraction, 0.0), 1.0) * 100.0 + 1e-9)  # whole percent, never backwards
-        if self.bar is not None:
-            if percent > self.bar.n:
-                self.bar.update(percent - self.bar.n)
-        elif percent - self.last >= 10 or percent >= 100 > self.last:
-            print(f"{self.label}: {percent}%", file=sys.stderr)
-            self.last = percent
+        if percent > self.bar.n:
+            self.bar.update(percent - self.bar.n)
 
     def close(self, finished: bool = False) -> None:
         """Finish the bar (at 100 % when the work finished)."""
         if finished:
             self(1.0)
-        if self.bar is not None:
-            self.bar.close()
+        self.bar.close()
 
 
 def _generate(args: argparse.Namespace) -> int:

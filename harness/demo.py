@@ -3,10 +3,14 @@ are equal bit for bit) that writes a PNG; the quickest check that an install wor
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
+import engine
+from engine.scenes import clustered_standin
 from harness.cli_types import backend_problem, int_at_least
 
 
@@ -33,17 +37,10 @@ def register(subparsers) -> None:
 def run(args) -> int:
     """Builds, renders both ways, compares, writes the PNG; returns 0 if the images are equal, 2 if the backend
     cannot run here."""
-    import sys
-
-    from PIL import Image
-
     problem = backend_problem([args.backend])
     if problem:
         print(f"bvhbench demo: {problem}", file=sys.stderr)
         return 2
-
-    import engine
-    from engine.scenes import clustered_standin
 
     arr, tf = clustered_standin(args.size, seed=1)
     vol = engine.Volume(arr, backend=args.backend)

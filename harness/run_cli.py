@@ -7,8 +7,17 @@ import sys
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
+import engine
 from harness.cli_types import backend_problem, float_between, int_at_least
-from harness.run.compare import DEFAULT_ALPHA, DEFAULT_FACTOR
+from harness.report.writer import write_report
+from harness.run.cluster import ClusterError, run_suite_on_cluster
+from harness.run.compare import DEFAULT_ALPHA, DEFAULT_FACTOR, SLOWER, compare_paths
+from harness.run.output_dir import check_output_dir, write_failure
+from harness.run.results_store import ResultsStore
+from harness.run.runner import run_suite
+from harness.run.suite import load_suite
 
 DEFAULT_OUT = Path("reports/latest")
 
@@ -120,11 +129,6 @@ def register(subparsers) -> None:
 
 def run_command(args) -> int:
     """Runs the suite into --out, then writes the report; exit 1 if a configuration failed, 130 if interrupted."""
-    from harness.report.writer import write_report
-    from harness.run.output_dir import check_output_dir, write_failure
-    from harness.run.runner import run_suite
-    from harness.run.suite import load_suite
-
     problem = backend_problem(args.backends)
     if problem:
         print(f"bvhbench run: {problem}", file=sys.stderr)
@@ -140,15 +144,11 @@ def run_command(args) -> int:
         return 2
     log = print
     if not args.no_progress:
-        from tqdm import tqdm
-
         log = tqdm.write
     started = time.perf_counter()
     print(f"suite {suite.name}: {suite.description}")
     try:
         if args.cluster:
-            from harness.run.cluster import ClusterError, run_suite_on_cluster
-
             try:
                 summary = run_suite_on_cluster(
                     suite,
@@ -183,8 +183,6 @@ def run_command(args) -> int:
         return 2
     elapsed = time.perf_counter() - started
     if summary.planned == 0:
-        import engine
-
         print(
             f"bvhbench run: suite {suite.name} has no configuration for the backends available here "
             f"({', '.join(args.backends or engine.available_backends())}); its backend axis names others",
@@ -202,8 +200,6 @@ def run_command(args) -> int:
             "interrupted: the finished configurations are stored; run the same command again to resume", file=sys.stderr
         )
         return 130
-    from harness.run.results_store import ResultsStore
-
     if not ResultsStore(args.out).exists():
         print("bvhbench run: no results to report (no configuration ran)", file=sys.stderr)
         return 1
@@ -224,9 +220,6 @@ def run_command(args) -> int:
 
 def report_command(args) -> int:
     """Writes index.html and report.md for stored results."""
-    from harness.report.writer import write_report
-    from harness.run.output_dir import check_output_dir
-
     out = args.out or (args.results if args.results.is_dir() else args.results.parent)
     try:
         check_output_dir(out)
@@ -244,8 +237,6 @@ def report_command(args) -> int:
 def compare_command(args) -> int:
     """Prints the comparison of B against A; with --fail-on-regression exit 1 if any configuration is SLOWER
     against its scene's control."""
-    from harness.run.compare import SLOWER, compare_paths
-
     try:
         table, text = compare_paths(args.a, args.b, args.metric, args.factor, args.alpha)
     except (FileNotFoundError, ValueError) as err:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import pytest
 
+import engine
+
 
 def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", default=False, help="also run tests marked slow")
@@ -21,8 +23,6 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _cuda_ready() -> bool:
-    import engine
-
     return "cuda" in engine.available_backends()
 
 

@@ -126,6 +126,7 @@ def check_vti_header(path: Path) -> None:
 def _pyvista():
     """The pyvista module, or an ImportError saying it is needed for .vti."""
     try:
+        # pyvista loads VTK and its OpenGL libraries: imported on first use, so what needs no 3-D view runs without them
         import pyvista
     except ImportError as err:
         raise ImportError("reading or writing .vti files needs pyvista (pip install pyvista)") from err

@@ -26,6 +26,7 @@ import csv
 import itertools
 import json
 import math
+import os
 import statistics
 import time
 from dataclasses import dataclass, field
@@ -34,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from baselines import obvhs, registry
+from baselines.render_build import render_build
 from harness.accuracy.image_metrics import image_error
 from harness.accuracy.reference_renderer import REFERENCE_STEP, render_reference
 
@@ -112,10 +115,6 @@ def available_builders(include_obvhs: bool = True, include_embree: bool = True) 
     """Builders usable here: naive and lbvh always; embree if embreex imports; obvhs-* if the
     obvhs binary exists (or BVHBENCH_OBVHS_BINARY names one). Nothing is built."""
     names = ["naive", "lbvh"]
-    try:
-        from baselines import registry
-    except ImportError:
-        return names
     known = set(registry.builder_names())
     if include_embree and "embree" in known:
         try:
@@ -125,10 +124,6 @@ def available_builders(include_obvhs: bool = True, include_embree: bool = True) 
         except ImportError:
             pass
     if include_obvhs:
-        import os
-
-        from baselines import obvhs
-
         prebuilt = os.environ.get("BVHBENCH_OBVHS_BINARY")
         if (prebuilt and Path(prebuilt).is_file()) or obvhs.binary_path().is_file():
             names.extend(n for n in OBVHS_BUILDERS if n in known)
@@ -140,44 +135,22 @@ def _camera(spec, volume):
 
 
 class _Renderer:
-    """Builds one accelerator and renders with it (the registry's builders, or the engine's own)."""
+    """Builds one accelerator through the registry and renders with it."""
 
     def __init__(self, builder, volume, tf, mode):
         self.builder = builder
         self.volume, self.tf = volume, tf
-        self.result = None
-        self.build_ms = 0.0
-        self.bricks_nonempty, self.bricks_total = None, volume.brick_count
-        try:
-            from baselines import registry
-        except ImportError:
-            registry = None
-        if registry is not None:
-            self.result = registry.build(builder, volume, tf, mode=mode)
-            self.build_ms = self.result.build_ms
-            if self.result.bricks is not None:
-                self.bricks_nonempty = self.result.bricks.count
-        elif builder == "lbvh":
-            self.tree, info = engine.build_lbvh(volume, tf, mode=mode, cache=False)
-            self.build_ms = info.total_ms
-            self.bricks_nonempty = info.bricks_nonempty
-        elif builder != "naive":
-            raise RuntimeError(f"builder {builder!r} needs the baselines package")
+        self.result = registry.build(builder, volume, tf, mode=mode)
+        self.build_ms = self.result.build_ms
+        self.bricks_total = volume.brick_count
+        self.bricks_nonempty = self.result.bricks.count if self.result.bricks is not None else None
 
     def render(self, camera, step, ert, classification):
         """(image, render_ms, frame_ms, samples, path, preintegration_ms) of one frame."""
-        if self.result is not None:
-            from baselines.render_build import render_build
-
-            img, info = render_build(
-                self.result, self.volume, self.tf, camera, step=step, ert=ert, classification=classification
-            )
-            return img, info["render_ms"], info["frame_ms"], info["samples"], info["path"], info["preintegration_ms"]
-        accel = None if self.builder == "naive" else self.tree
-        img, info = engine.render(
-            self.volume, self.tf, camera, accel, step=step, ert=ert, classification=classification
+        img, info = render_build(
+            self.result, self.volume, self.tf, camera, step=step, ert=ert, classification=classification
         )
-        return img, info.ms, info.ms, info.samples, info.path, info.preintegration_ms
+        return img, info["render_ms"], info["frame_ms"], info["samples"], info["path"], info["preintegration_ms"]
 
 
 def _timed(renderer, camera, step, ert, classification, repeats):

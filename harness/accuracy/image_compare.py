@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 BACKGROUND = (0.06, 0.06, 0.08)
 
@@ -50,8 +51,6 @@ def display_rgb(image: np.ndarray, background=BACKGROUND) -> np.ndarray:
 
 def _fit(rgb: np.ndarray, max_edge: int | None) -> np.ndarray:
     """Downscales (box-like, PIL) so the longer edge is at most max_edge; returns uint8 RGB."""
-    from PIL import Image
-
     if not max_edge or max(rgb.shape[:2]) <= max_edge:
         return rgb
     h, w = rgb.shape[:2]
@@ -62,8 +61,6 @@ def _fit(rgb: np.ndarray, max_edge: int | None) -> np.ndarray:
 
 def save_render_png(image: np.ndarray, path: Path, max_edge: int | None = 384) -> Path:
     """Writes a render as PNG (composited over the background, downscaled to max_edge)."""
-    from PIL import Image
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(_fit(display_rgb(image), max_edge)).save(path, optimize=True)
@@ -114,8 +111,6 @@ def difference_rgb(image: np.ndarray, reference: np.ndarray, halo_radius: int = 
 
 def save_difference_png(image: np.ndarray, reference: np.ndarray, path: Path, max_edge: int | None = 256) -> Path:
     """Writes one PNG with three panels: reference, image, and their difference map."""
-    from PIL import Image
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     panels = [_fit(display_rgb(reference), max_edge), _fit(display_rgb(image), max_edge)]

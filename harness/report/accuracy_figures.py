@@ -11,8 +11,11 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+from matplotlib.lines import Line2D
+
 import engine
 from harness.report.builder_style import builder_style, mode_fill
+from harness.report.figures import agg_pyplot, readable_log_axis
 
 RING_COLOURS = ("#000000", "#777777", "#BBBBBB")  # early-termination settings other than the most common one
 RMSE_FLOOR = 1e-7  # zero errors are drawn here on the log axis
@@ -47,8 +50,6 @@ def _classification(row) -> str:
 
 def _legend_entries(plt, builders, rings, classifications=(engine.DEFAULT_CLASSIFICATION,)) -> tuple[list, list]:
     """Legend handles and labels for every builder/mode series drawn, the rings and the Pareto front."""
-    from matplotlib.lines import Line2D
-
     handles, labels = [], []
     for b in builders:
         colour, marker = builder_style(b)
@@ -93,13 +94,7 @@ def plot_runtime_vs_error(rows, path, x: str = "frame_ms", y: str = "rmse", titl
     """Draws one panel per (dataset, camera): ``y`` (log) against ``x`` (log), colour and marker by builder, fill
     by mode, a ring for a less common early-termination setting, the Pareto front as a black staircase with each
     of its points labelled by step and brick size (one front per sample classification); writes ``path`` (PNG, SVG or PDF by suffix)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from harness.report.figures import readable_log_axis
-
+    plt = agg_pyplot()
     rows = [{**r, "builder": series_label(r)} for r in rows]
     if not rows:
         raise ValueError("no rows to plot")

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 # Okabe-Ito colours (distinguishable with the common colour-vision deficiencies), neighbours far apart.
 PHASE_COLOURS = {
@@ -32,8 +34,6 @@ LOG_FLOOR_SHARE = 0.5  # a log axis starts at this share of its smallest bar; wh
 def readable_log_axis(axis, values) -> None:
     """Log scale on a matplotlib axis (ax.xaxis or ax.yaxis) with plain-number tick labels; when the data span
     less than two decades the 2 and 5 minor ticks are labelled too, so a narrow range still reads."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
     finite = np.asarray([v for v in np.ravel(values) if np.isfinite(v) and v > 0], dtype=float)
     (axis.axes.set_xscale if axis is axis.axes.xaxis else axis.axes.set_yscale)("log")
     label = FuncFormatter(lambda v, _: f"{v:g}")
@@ -60,11 +60,11 @@ def clipped_whiskers(values: np.ndarray, half: np.ndarray, floor: float) -> np.n
     return np.vstack([lower, np.where(np.isfinite(values), half, 0.0)])
 
 
-def _pyplot():
-    """matplotlib.pyplot on the Agg backend."""
-    import matplotlib
-
+def agg_pyplot():
+    """matplotlib.pyplot on the Agg backend (every figure of the report is drawn off screen)."""
     matplotlib.use("Agg")
+    # pyplot picks its backend when it is first imported, so it is imported here, after use("Agg"),
+    # never at the top of a module
     import matplotlib.pyplot as plt
 
     return plt
@@ -93,7 +93,7 @@ def plot_phase_breakdown(scenes: pd.DataFrame, phases: list[str], path: Path) ->
     """Figure 3: stacked LBVH phase times (ms) per volume size, one panel per backend and mode."""
     if scenes.empty:
         return None
-    plt = _pyplot()
+    plt = agg_pyplot()
     panels = _panels(scenes, ["backend", "mode"])
     fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.2 * len(panels)), 4.2), squeeze=False)
     for ax, (title, sub) in zip(axes[0], panels):
@@ -123,7 +123,7 @@ def plot_build_render_share(scenes: pd.DataFrame, path: Path) -> Path | None:
     """Figure 4: share of LBVH construction and rendering in the frame time per volume size."""
     if scenes.empty:
         return None
-    plt = _pyplot()
+    plt = agg_pyplot()
     panels = _panels(scenes, ["backend", "mode"])
     fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.2 * len(panels)), 4.0), squeeze=False)
     for ax, (title, sub) in zip(axes[0], panels):
@@ -154,7 +154,7 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
     lower whiskers stop at the bottom of the axis."""
     if scenes.empty:
         return None
-    plt = _pyplot()
+    plt = agg_pyplot()
     panels = _panels(scenes, ["dataset", "dims", "backend", "tf"])
     cols = min(3, len(panels))
     rows = int(np.ceil(len(panels) / cols))

@@ -65,6 +65,7 @@ def render_leaves_view(
 
 def _boxes_grid(lo: np.ndarray, hi: np.ndarray):
     """An unstructured grid of hexahedra, one per box."""
+    # pyvista loads VTK and its OpenGL libraries: imported on first use, so what needs no 3-D view runs without them
     import pyvista as pv
 
     n = lo.shape[0]
@@ -77,6 +78,7 @@ def _boxes_grid(lo: np.ndarray, hi: np.ndarray):
 
 def _box_edges(lo: np.ndarray, hi: np.ndarray):
     """PolyData of the 12 edges of every box."""
+    # pyvista loads VTK and its OpenGL libraries: imported on first use, so what needs no 3-D view runs without them
     import pyvista as pv
 
     corners = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]])
@@ -91,6 +93,7 @@ def _box_edges(lo: np.ndarray, hi: np.ndarray):
 
 def draw(npz_path: Path, png_path: Path, title: str) -> None:
     """Draws the bricks and node boxes of one .npz into png_path (off-screen)."""
+    # pyvista loads VTK and its OpenGL libraries: imported on first use, so what needs no 3-D view runs without them
     import pyvista as pv
 
     data = np.load(npz_path)

@@ -35,6 +35,9 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
+from datasets_gen import cache
 from harness.run.machine_info import NOT_AVAILABLE, _nvidia_smi, commit_info, machine_info
 from harness.run.runner import Runner, RunSummary, _Flusher, _group, error_scene, gallery_scene, new_run_id
 from harness.run.suite import Configuration, Suite
@@ -152,6 +155,7 @@ def parse_local(spec: str) -> int | None:
 def connect(spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_TIMEOUT_S, log=print) -> ClusterHandle:
     """Starts `local:N` (N worker processes on this host) or connects to the Dask scheduler at an address and
     waits for its first worker; raises ClusterError with a one-line reason when neither works."""
+    # dask and distributed are imported only for --cluster: the serial runner neither pays for them nor needs them
     import dask
     from distributed import Client, Nanny, Scheduler, SpecCluster
 
@@ -317,8 +321,6 @@ def prepare_volumes(todo: list[Configuration], log=print) -> None:
     """Generates the volumes of `todo` into this host's dataset cache before the tasks start, so that local
     workers read them instead of generating one volume N times at once, beside other workers' timings. A volume
     that cannot be made is left to its tasks, which record the reason in error rows."""
-    from datasets_gen import cache
-
     for dataset, size, dtype, seed in OrderedDict.fromkeys(c.volume_key for c in todo):
         started = time.perf_counter()
         try:
@@ -359,6 +361,7 @@ def measure_task(
 ) -> dict:
     """Runs on a worker: measures `configs` with the serial runner into a scratch directory; returns the rows
     (with this worker's machine info), the files written there as {relative path: bytes} and the counts."""
+    # distributed is imported only on the cluster path: the serial runner neither pays for it nor needs it
     from distributed import get_worker
 
     worker = get_worker()
@@ -410,8 +413,6 @@ class _Progress:
         self.lock = threading.Lock()
         self.bar = None
         if progress:
-            from tqdm import tqdm
-
             self.bar = tqdm(total=total, unit="config", desc=f"{name} (cluster)", dynamic_ncols=True)
 
     def event(self, event) -> None:
@@ -457,6 +458,7 @@ def run_on_cluster(
 ) -> RunSummary:
     """Measures `suite` on the cluster into the results store at `out_dir` (this process writes every row);
     `on_event(message)` sees each worker progress event. Raises ClusterError for an unusable cluster."""
+    # distributed is imported only on the cluster path: the serial runner neither pays for it nor needs it
     from distributed import as_completed
 
     out_dir = Path(out_dir)

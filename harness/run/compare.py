@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from scipy.stats import mannwhitneyu
 
 from harness.run.result_row import CONTROL_BUILDER, SCENE_AXES, WORK_COUNTERS, upgrade_rows
 from harness.run.results_store import STATUS_OK, latest_rows, read_results
@@ -142,8 +143,6 @@ def against_control(times: pd.Series, control: pd.Series) -> np.ndarray:
 
 def mann_whitney_p(a, b) -> float:
     """Two-sided Mann-Whitney U p-value of two samples (1.0 when either has a single value or all are equal)."""
-    from scipy.stats import mannwhitneyu
-
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     if a.size < 2 or b.size < 2 or np.ptp(np.concatenate([a, b])) == 0:
         return 1.0

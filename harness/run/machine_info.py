@@ -12,6 +12,7 @@ import subprocess
 from functools import lru_cache
 from pathlib import Path
 
+import engine
 from harness.run.result_row import MACHINE_ID, MACHINE_IDENTITY
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -55,8 +56,6 @@ def _nvidia_smi() -> tuple[str, str]:
 @lru_cache(maxsize=1)
 def machine_info() -> dict:
     """Machine fields of every result row (MACHINE_FIELDS), plus machine_id, a digest of MACHINE_IDENTITY."""
-    import engine
-
     backends = engine.available_backends()
     cpu_threads = engine.device_info("cpu")["threads"] if "cpu" in backends else None
     gpu_name, driver = _nvidia_smi()

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
+import sys
 import time
 import uuid
 from collections import OrderedDict
@@ -28,10 +30,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from engine.vocabulary import DEFAULT_MODE
+import engine
+from baselines import embree_sah, obvhs, registry, vtk_fixed_point
+from baselines.render_build import render_build
 from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
+from datasets_gen import cache, presets
+from engine.vocabulary import DEFAULT_MODE
 from harness.accuracy.image_compare import compare_images, save_difference_png, save_render_png
+from harness.accuracy.image_metrics import image_error
+from harness.accuracy.reference_renderer import render_reference
 from harness.run.machine_info import commit_info, machine_info
 from harness.run.result_row import render_counters
 from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
@@ -110,8 +119,6 @@ class _Flusher:
 
 def _camera(config: Configuration, volume):
     """The engine camera of a configuration's view."""
-    import engine
-
     cls = engine.OrthoCamera if config.camera == "ortho" else engine.PerspectiveCamera
     return cls.fit(volume, config.width, config.height, rotation=config.rotation)
 
@@ -129,8 +136,6 @@ def _tree_rows(result) -> dict:
 def _save_tree(result, path: Path) -> Path | None:
     """Writes the brick boxes and, for tree builders, node boxes, node depths and each brick's position in
     leaf order as .npz (the input of harness.report.leaves_view); None if the build has no bricks."""
-    import engine
-
     if result.bricks is None:
         return None
     brick_lo, brick_hi = result.bricks.boxes()
@@ -249,16 +254,12 @@ class Runner:
         on first use when the suite needs them. Configurations of a builder whose set-up fails get an error row
         with the reason; returns the others. The vtk-fixed-point row needs VTK's offscreen window (probed once)."""
         if any(c.builder.name == VTK_FIXED_POINT for c in configs):
-            from baselines.vtk_fixed_point import offscreen_unavailable_reason
-
-            reason = offscreen_unavailable_reason()
+            reason = vtk_fixed_point.offscreen_unavailable_reason()  # a module attribute: tests replace it
             if reason is not None:
                 failed = [c for c in configs if c.builder.name == VTK_FIXED_POINT]
                 self._fail_all(failed, f"VTK reference unavailable: {reason}", flusher, bar, summary)
                 configs = [c for c in configs if c.builder.name != VTK_FIXED_POINT]
         if any(c.builder.name == "embree-sah" for c in configs):
-            from baselines import embree_sah
-
             try:
                 embree_sah.ensure_library()
             except Exception as err:
@@ -269,8 +270,6 @@ class Runner:
                 configs = [c for c in configs if c.builder.name != "embree-sah"]
         if not any(c.builder.name.startswith("obvhs") for c in configs):
             return configs
-        from baselines import obvhs
-
         started = time.perf_counter()
         if obvhs.needs_build():
             self.log("building the obvhs baseline with cargo (first use only; about a minute on two cores) ...")
@@ -287,8 +286,6 @@ class Runner:
         """A tqdm progress bar over configurations (None when progress is off)."""
         if not self.progress:
             return None
-        from tqdm import tqdm
-
         return tqdm(total=total, unit="config", desc=self.suite.name, dynamic_ncols=True)
 
     def _base_row(self, summary: RunSummary, config: Configuration) -> dict:
@@ -306,8 +303,6 @@ class Runner:
 
     def _run_volume(self, volume_key, configs, flusher, bar, summary) -> None:
         """Generates or loads one volume, then runs its configurations backend by backend."""
-        from datasets_gen import cache
-
         dataset, size, dtype, seed = volume_key
         started = time.perf_counter()
         try:
@@ -320,8 +315,6 @@ class Runner:
         generate_s = time.perf_counter() - started
         self.log(f"volume {dataset} {size}^3 {dtype} (seed {seed}) ready in {generate_s:.1f} s")
         for (backend, brick_size), group in _group(configs, lambda c: (c.backend, c.brick_size)).items():
-            import engine
-
             try:
                 volume = engine.Volume(data.array, data.spacing, data.origin, brick_size=brick_size, backend=backend)
             except Exception as err:
@@ -349,9 +342,6 @@ class Runner:
     @staticmethod
     def _transfer_function(dataset: str, preset: str, dtype: str):
         """The engine transfer function of a dataset preset."""
-        import engine
-        from datasets_gen import presets
-
         p = presets.get(dataset, preset, dtype)
         return engine.TransferFunction(p.table, p.domain)
 
@@ -380,8 +370,6 @@ class Runner:
     @staticmethod
     def _naive_image(config, volume, tf, camera):
         """The untimed naive render of a view."""
-        import engine
-
         image, _ = engine.render(
             volume, tf, camera, step=config.step, ert=config.ert or None, classification=config.classification
         )
@@ -390,9 +378,6 @@ class Runner:
     def _config_frame(self, config, data, volume, tf, camera, ref, setup, summary):
         """(frame, state, base row) of one configuration: the measured frame function, the first repeat's image
         and build it keeps in state, and the identity fields of its rows."""
-        from baselines import registry
-        from baselines.render_build import render_build
-
         base = {**self._base_row(summary, config), **setup}
         if config.builder.name == VTK_FIXED_POINT:
             return (*self.vtk_rows.config_frame(config, data, tf, camera, ref), base)
@@ -564,8 +549,6 @@ class Runner:
             self.error_references[optical_view] = reference
         if reference.pixels.size == 0:
             return {"ref_note": "no visible pixel in this view", "ref_step": reference.step, "ref_pixels": 0}
-        from harness.accuracy.image_metrics import image_error
-
         error = image_error(image.reshape(-1, 4)[reference.pixels], reference.colours)
         return {
             "ref_rmse": error.rmse,
@@ -578,8 +561,6 @@ class Runner:
 
     def _error_reference(self, data, tf, camera, naive_image, pixels: int) -> _ErrorReference:
         """Renders the float64 reference on `pixels` visible pixels (alpha > 0 in the naive image), fixed seed."""
-        from harness.accuracy.reference_renderer import render_reference
-
         step = float(self.accuracy.get("reference_step", 1.0 / 32.0))
         visible = np.flatnonzero(naive_image[..., 3].ravel() > 0)
         rng = np.random.default_rng(int(self.accuracy.get("seed", 0)))
@@ -596,11 +577,6 @@ def _generate_in_child(dataset: str, size: int, dtype: str, seed: int, log=print
     """Generates a volume into the dataset cache in a child process (`bvhbench generate`; its progress bar on
     stderr when progress is on) and opens the entry here. The measuring process never runs the generators, so no thread pool, nesting
     setting or heap they leave behind (numba's OpenMP layer, its workers) can touch a measured phase."""
-    import subprocess
-    import sys
-
-    from datasets_gen import cache
-
     log(f"generating {dataset} {size}^3 {dtype} (seed {seed}) in a child process")
     command = [
         sys.executable,

@@ -32,9 +32,10 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import tomllib
 
 import engine
 from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
@@ -225,8 +226,6 @@ class Suite:
         if stride < 1:
             raise ValueError(f"stride must be at least 1, got {stride}")
         if backends is None:
-            import engine
-
             backends = engine.available_backends()
         seen, out = set(), []
         for group in self.groups:

@@ -11,7 +11,9 @@ timed apart, so ``build_ms`` stays empty.
 
 from __future__ import annotations
 
+import engine
 from baselines.vtk_fixed_point import NAME, FixedPointRenderer
+from harness.accuracy.image_metrics import image_error
 
 IMAGE_CHECK_PSNR = "psnr"  # rows whose image is compared with naive by PSNR, not bit for bit
 NAIVE_PSNR = "naive_psnr"  # the column of such a row's PSNR (dB) against naive marching of the same view
@@ -36,9 +38,6 @@ class VtkRows:
     def config_frame(self, config, data, tf, camera, ref) -> tuple:
         """(frame, state) of one vtk-fixed-point configuration: the measured frame function and the state the runner
         reads after the rounds (the first repeat's image, no build result, no difference image)."""
-        import engine
-        from harness.accuracy.image_metrics import image_error
-
         threads = int(engine.device_info("cpu")["threads"] or 1)  # the engine's cpu threads, as our rows use
         renderer = self._renderer_for(config, data, tf, threads)
         state = {"image": None, "result": None, "diff_saved": None, "error": None}

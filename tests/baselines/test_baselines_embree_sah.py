@@ -8,6 +8,7 @@ import pytest
 
 from baselines import embree_sah, registry
 from baselines.render_build import render_build
+from engine.scenes import clustered_standin
 
 engine = pytest.importorskip("engine")
 
@@ -49,8 +50,6 @@ def test_empty_and_bad_arguments():
 
 @pytest.mark.parametrize("mode", ["range", "vote"])
 def test_registry_build_renders_the_naive_image(mode):
-    from engine.scenes import clustered_standin
-
     arr, tf = clustered_standin(48, seed=3)
     volume = engine.Volume(arr, backend="cpu")
     result = registry.build("embree-sah", volume, tf, mode=mode)

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from benchmarks.common import envelope, machine_record, median, median_iqr, write_json
+from harness.report.provenance import origin_of
 from tests.helpers import REPO_ROOT as ROOT
 
 
@@ -34,8 +35,6 @@ def test_envelope_keys_and_machine(tmp_path):
 def test_report_reads_old_and_new_meta(tmp_path):
     """The report's accuracy origin line reads reports/accuracy/meta.json (before the envelope) and an
     envelope written now."""
-    from harness.report.provenance import origin_of
-
     old = origin_of(ROOT / "reports" / "accuracy" / "error_sweep.json")
     assert "commit " in old and "unknown device" not in old and "unknown platform" not in old
     write_json(tmp_path / "meta.json", "error_sweep", {"datasets": ["nbody"], "size": 32}, backend="cpu")

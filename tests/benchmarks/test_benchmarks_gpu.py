@@ -1,4 +1,4 @@
-"""`bvhbench bench-gpu` end to end on the CPU backend at tiny sizes: every section is written,
+"""`python -m benchmarks.gpu` end to end on the CPU backend at tiny sizes: every section is written,
 the exactness checks hold, and every target of the GPU issue is evaluated (none is asserted:
 timings are not tested)."""
 
@@ -6,12 +6,14 @@ import json
 
 import pytest
 
-from harness import cli
+import engine
+from benchmarks import gpu
+from benchmarks.gpu import GRID_RADII, PLOC_RADII, SHAPES
 
 
 def run_bench(out, *args) -> dict:
     """bench-gpu on the CPU backend (one repeat, volumes generated on the CPU) with `args`; its JSON."""
-    rc = cli.main(["bench-gpu", "--backend", "cpu", "--repeats", "1", "--generate-on", "cpu", *args, "--out", str(out)])
+    rc = gpu.main(["--backend", "cpu", "--repeats", "1", "--generate-on", "cpu", *args, "--out", str(out)])
     assert rc == 0
     return json.loads(out.read_text())
 
@@ -35,8 +37,6 @@ def test_every_section_is_written(bench_result):
         assert row["dense"]["bricks_nonempty"] == row["bricks_total"]
     assert bench_result["rows"][0]["render"]["brick_size_16"]["bvh_ms"] > 0
     assert "render" in bench_result["rows"][0]["dense"]
-    from benchmarks.gpu import SHAPES
-
     for row in bench_result["rows"]:
         assert set(row["shapes"]) == set(SHAPES)
         binary = row["shapes"]["binary"]
@@ -49,8 +49,6 @@ def test_every_section_is_written(bench_result):
 
 
 def test_grid_rows_are_written(bench_result):
-    from benchmarks.gpu import GRID_RADII
-
     for row in bench_result["rows"]:
         assert len(row["grids"]) == len(GRID_RADII) and "grid-dda" in row["grids"]
         for g in row["grids"].values():
@@ -62,8 +60,6 @@ def test_grid_rows_are_written(bench_result):
 
 
 def test_ploc_rows_are_written(bench_result):
-    from benchmarks.gpu import PLOC_RADII
-
     for row in bench_result["rows"]:
         assert set(row["ploc"]) == {f"ploc-r{r}" for r in PLOC_RADII}
         for p in row["ploc"].values():
@@ -106,10 +102,8 @@ def test_targets_are_evaluated(bench_result):
 
 
 def test_missing_backend_is_a_clear_error(capsys, monkeypatch):
-    import engine
-
     monkeypatch.setattr(engine, "available_backends", lambda: ["cpu"])
-    assert cli.main(["bench-gpu", "--backend", "cuda", "--sizes", "16"]) == 2
+    assert gpu.main(["--backend", "cuda", "--sizes", "16"]) == 2
     assert "cuda backend is not available" in capsys.readouterr().err
 
 

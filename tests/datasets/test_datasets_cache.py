@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from datasets_gen import aneurism, cache
 from datasets_gen.generators import GENERATORS, Generator
@@ -185,8 +186,6 @@ def test_cli_generate_preview_and_list(tmp_path, capsys):
     assert "non-empty 8^3 bricks under the 'sparse' preset" in out
     pngs = list(tmp_path.glob("*.mip.png"))
     assert len(pngs) == 1
-    from PIL import Image
-
     assert Image.open(pngs[0]).size == (SIZE, SIZE)
     assert run_cli(["datasets", "--cache-dir", str(tmp_path)]) == 0
     listing = capsys.readouterr().out

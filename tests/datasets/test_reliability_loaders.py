@@ -19,6 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from datasets_gen.cache import _npy_layout
 from datasets_gen.loaders import VolumeFileError, load, save
 from datasets_gen.volume import VolumeData
 from tests.helpers import REPO_ROOT as ROOT
@@ -298,8 +299,6 @@ def test_fuzz_sidecar_fields(tmp_path_factory, suffix, changes):
 def test_npy_header_that_does_not_parse_is_a_volume_file_error(tmp_path, text):
     """Headers numpy's parser fails on with tokenize.TokenError (an unclosed bracket or string,
     the case the fuzz test found): the loader and the dataset cache refuse them cleanly."""
-    from datasets_gen.cache import _npy_layout
-
     path = tmp_path / "broken.npy"
     body = text.encode("latin1")
     pad = 63 - (10 + len(body)) % 64

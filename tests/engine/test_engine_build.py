@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import engine
+from engine import _backend
 from engine.scenes import blobs, dense_tf, threshold_tf
 from tests.helpers.scenes import build_brick_lbvh
 
@@ -134,8 +135,6 @@ def test_oversubscribed_threads_build_and_render():
 def test_links_equal_karras_split(backend, seed):
     """The built tree's internal links are KarrasSplit's over its sorted Morton codes (the cpu
     backend builds them with its O(n) stack pass, build_cpu.h), for sparse and scattered bricks."""
-    from engine import _backend
-
     rng = np.random.default_rng(seed)
     shape = tuple(int(s) for s in rng.integers(9, 70, 3))
     arr = (

@@ -192,8 +192,6 @@ def test_grid_is_checked_against_the_volume(backend):
 
 def test_grid_and_ploc_are_bound_to_their_scene():
     """A grid or PLOC tree built under one transfer function is refused under another."""
-    from engine.scenes import blobs, threshold_tf
-
     volume = engine.Volume(blobs((24, 24, 24)))
     cam = engine.OrthoCamera.fit(volume, 16, 16)
     grid, _ = engine.build_grid(volume, threshold_tf(60), max_radius=4)

@@ -5,6 +5,7 @@ import pytest
 
 import engine
 from engine.scenes import band_tf, blobs, shell, threshold_tf
+from tests.helpers.scenes import reference_ranges
 
 
 @pytest.mark.parametrize(
@@ -32,8 +33,6 @@ def test_opacity_correction():
 
 def reference_flags(arr, tf, b):
     """Range-mode rule in numpy: apron range -> table positions -> entries floor-1 .. floor+2."""
-    from tests.helpers.scenes import reference_ranges
-
     r = reference_ranges(arr.astype(np.float32), b)
     n = tf.size
     lo, hi = tf.domain

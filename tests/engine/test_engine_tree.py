@@ -5,7 +5,8 @@ import pytest
 
 import engine
 from engine.scenes import blobs, threshold_tf
-from tests.helpers.scenes import build_brick_lbvh
+from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import build_brick_lbvh, face_plane_camera
 
 
 @pytest.fixture
@@ -150,16 +151,12 @@ def overlapping_tree(bricks, seed):
 
 
 def test_ordered_traversal_for_overlapping_siblings(backend):
-    from tests.helpers.images import assert_images_equal
-
     v = engine.Volume(blobs((30, 26, 35), count=5), backend=backend)
     tf = threshold_tf()
     bricks = v.classify(tf)
     tree = overlapping_tree(bricks, seed=3)
     s = tree.validate()
     assert not s.separable and s.disjoint_leaves
-    from tests.helpers.scenes import face_plane_camera
-
     cams = [engine.PerspectiveCamera.fit(v, 40, 32, rot) for rot in ((0, 0, 0), (25, 35, 5), (0, 90, 0))]
     for rot, cam in enumerate(cams + [face_plane_camera(v, 2, 1.0), face_plane_camera(v, 0, -1.0)]):
         naive, _ = engine.render(v, tf, cam)

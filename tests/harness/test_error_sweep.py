@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import engine
-from harness.report.accuracy_figures import plot_runtime_vs_error
+from benchmarks import error_sweep as bench_error_sweep
+from engine.scenes import band_tf, blob_volume, ramp_tf
 from harness.accuracy.error_sweep import (
     ROW_FIELDS,
     SweepConfig,
@@ -21,7 +22,7 @@ from harness.accuracy.error_sweep import (
     run_sweep,
     write_rows,
 )
-from engine.scenes import band_tf, blob_volume, ramp_tf
+from harness.report.accuracy_figures import plot_runtime_vs_error
 
 
 @pytest.fixture(scope="module")
@@ -147,8 +148,6 @@ def test_available_builders_start_with_naive_and_lbvh():
 
 def test_bench_script_quick(tmp_path, monkeypatch):
     """benchmarks.error_sweep --quick writes every output file."""
-    from benchmarks import error_sweep as bench_error_sweep
-
     monkeypatch.setenv("BVHBENCH_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "accuracy"
     assert (

@@ -10,8 +10,10 @@ import pytest
 
 import engine
 from datasets_gen import cache
+from harness import datasets_cli
+from harness.cli import build_parser
+from harness.cli import main as cli_main
 from harness.datasets_cli import _ProgressBar
-from harness.cli import build_parser, main as cli_main
 
 NO_CUDA = "cuda" not in engine.available_backends()
 
@@ -83,8 +85,6 @@ def test_datasets_lists_sizes_numerically(tmp_path, capsys):
 
 
 def test_datasets_says_why_a_large_volume_has_no_sparse_fraction(tmp_path, capsys, monkeypatch):
-    from harness import datasets_cli
-
     cache.get_or_generate("nbody", 16, "uint8", 0, directory=tmp_path)
     monkeypatch.setattr(datasets_cli, "CHEAP_LISTING_BYTES", 0)  # every volume counts as large
     assert cli_main(["datasets", "--cache-dir", str(tmp_path)]) == 0

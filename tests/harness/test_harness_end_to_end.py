@@ -15,12 +15,15 @@ import pytest
 
 import engine
 from datasets_gen import cache
-from harness.run import runner as runner_module
 from harness.cli import main as cli_main
+from harness.report import stats as report_stats
 from harness.report.sections import SECTIONS
+from harness.report.sections.runtime_error import accuracy_rows
+from harness.report.summaries import config_summary
 from harness.report.writer import write_report
+from harness.run import runner as runner_module
 from harness.run.result_row import MACHINE_ID, MACHINE_IDENTITY
-from harness.run.results_store import ResultsStore, read_results
+from harness.run.results_store import ResultsStore, latest_rows, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
 from tests.helpers.cli import suite_text
@@ -133,10 +136,6 @@ def test_runtime_error_section_draws_the_accuracy_figure_and_a_sweep_file(tiny_r
     error_sweep = pytest.importorskip(
         "harness.accuracy.error_sweep", reason="the accuracy work's sweep module is not here"
     )
-    from harness.report.sections.runtime_error import accuracy_rows
-    from harness.report.summaries import config_summary
-    from harness.run.results_store import latest_rows
-
     found = sections((tiny_report / "index.html").read_text())
     assert "<img " in found["runtime-error"] and "No accuracy-sweep results were given" in found["runtime-error"]
     configs = config_summary(latest_rows(read_results(tiny_report)))
@@ -303,8 +302,6 @@ def test_html_report_opens_in_headless_chromium_with_every_image_loaded_and_ever
 
 def test_html_tables_fit_when_every_row_carries_long_timing_flags(tiny_report, tmp_path, monkeypatch):
     """On a loaded machine many rows get 'bimodal: ...' flags; the tables must still fit the page."""
-    from harness.report import stats as report_stats
-
     long_flags = "cap 2/3; bimodal: " + ", ".join(f"{p} {9.5 - i:.3g}x" for i, p in enumerate(engine.vocabulary.PHASES))
     monkeypatch.setattr(report_stats, "flags", lambda row: long_flags)
     out = tmp_path / "flagged"

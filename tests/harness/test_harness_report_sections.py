@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 
+from harness.report.accuracy_figures import series_label
 from harness.report.builder_style import BUILDER_STYLES, builder_style
 from harness.report.counters import tree_quality
 from harness.report.document import Paragraph, Table, to_markdown
@@ -141,8 +142,6 @@ def test_a_study_file_says_whether_it_is_from_the_run(tmp_path):
 
 
 def test_a_sweep_row_with_a_mode_field_is_drawn_as_builder_and_mode():
-    from harness.report.accuracy_figures import series_label
-
     assert series_label({"builder": "lbvh", "mode": "vote"}) == "lbvh/vote"
     assert series_label({"builder": "lbvh/range", "mode": "range"}) == "lbvh/range"
     assert series_label({"builder": "naive", "mode": None}) == "naive"

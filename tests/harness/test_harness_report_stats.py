@@ -3,12 +3,14 @@ configurations stopped on a cap and bimodal repeats are flagged (synthetic rows,
 
 from __future__ import annotations
 
+import pandas as pd
 import pytest
 
+from harness.report.document import Paragraph, Table, to_markdown
+from harness.report.sections.headline import equality_line, headline_winners
+from harness.report.stats import bimodal_timings, flags, max_over_min
 from harness.report.summaries import config_summary, scene_summary
 from harness.report.writer import build_document
-from harness.report.document import Paragraph, Table, to_markdown
-from harness.report.stats import bimodal_timings, flags, max_over_min
 from tests.helpers.rows import config, frame, rows_of
 
 
@@ -52,8 +54,6 @@ def test_capped_views_and_bimodal_repeats_are_flagged():
 
 
 def test_max_over_min_ignores_skipped_phases_and_microsecond_noise():
-    import pandas as pd
-
     assert max_over_min(pd.Series([0.0, 2.0, 4.0])) == pytest.approx(2.0)  # a 0 ms (skipped) repeat is left out
     assert max_over_min(pd.Series([0.006, 0.05])) != max_over_min(pd.Series([0.006, 0.05]))  # nan: all < 0.1 ms
     assert bimodal_timings(pd.DataFrame({"frame_ms": [1.0, 6.0]}), ["frame_ms"]) == "frame_ms 6x"
@@ -86,8 +86,6 @@ def test_timing_section_lists_median_iqr_min_repeats_and_the_bimodal_configurati
 
 
 def test_headline_names_the_winner_its_margins_and_the_equality_line(tmp_path):
-    from harness.report.sections.headline import equality_line, headline_winners
-
     naive = rows_of(config("naive", None), [30.0, 30.0, 30.0])
     lbvh = rows_of(config("lbvh", "range"), [10.0, 10.0, 10.0])
     embree = rows_of(config("embree", "range"), [12.5, 12.5, 12.5])

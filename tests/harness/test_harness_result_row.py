@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import pandas as pd
 
+import engine
+from baselines import registry
+from baselines.render_build import render_build
+from engine.scenes import blobs, threshold_tf
 from harness.run.machine_info import machine_info
 from harness.run.result_row import (
     IDENTITY_AXES,
@@ -30,11 +34,6 @@ def test_machine_info_writes_the_machine_fields():
 
 
 def test_a_render_gives_every_counter_under_its_row_name(backend):
-    import engine
-    from baselines import registry
-    from baselines.render_build import render_build
-    from engine.scenes import blobs, threshold_tf
-
     volume = engine.Volume(blobs(), backend=backend)
     tf = threshold_tf()
     camera = engine.OrthoCamera.fit(volume, 16, 16)
@@ -58,8 +57,6 @@ def test_old_counter_names_read_under_the_new_ones(tmp_path):
 
 
 def test_stores_from_before_the_classification_axis_read_as_point_samples(tmp_path):
-    import engine
-
     rows = pd.DataFrame(rows_of(config(), [1.0, 1.1]))
     assert "classification" in rows
     old = rows.drop(columns=["classification"])

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from harness.run.suite import Configuration, load_suite, parse_suite, suite_path, sweep_rotations
+import engine
+from baselines import registry
+from harness.run.suite import MODELESS_BUILDERS, Configuration, load_suite, parse_suite, suite_path, sweep_rotations
 
 BASE = """
 name = "t"
@@ -106,9 +108,6 @@ def test_shipped_suites_load(name, backend):
     assert suite_path(name).name == f"{name}.toml"
     configs = suite.configurations(backends=[backend])
     assert configs and all(c.backend == backend for c in configs)
-    from baselines import registry
-    from harness.run.suite import MODELESS_BUILDERS
-
     assert {c.builder.name for c in configs} <= set(registry.builder_names()) | set(MODELESS_BUILDERS)
 
 
@@ -125,8 +124,6 @@ def test_paper_suite_follows_the_paper_protocol():
 def test_classification_axis_expands_and_keeps_point_keys():
     """Point samples are the default; a point configuration keeps the key it had before the axis existed
     (old stores still compare), and each pre-integrated one has its own key and naive reference."""
-    import engine
-
     plain = parse_suite(BASE).configurations(backends=["cpu"])
     both = parse_suite(BASE + 'classification = ["point", "preintegrated"]\n').configurations(backends=["cpu"])
     assert {c.classification for c in plain} == {engine.DEFAULT_CLASSIFICATION}

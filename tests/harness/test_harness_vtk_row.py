@@ -11,7 +11,7 @@ from baselines import vtk_fixed_point
 from harness.report.sections.headline import equality_line
 from harness.report.summaries import config_summary
 from harness.report.writer import write_report
-from harness.run.results_store import read_results
+from harness.run.results_store import latest_rows, read_results
 from harness.run.runner import run_suite
 from harness.run.suite import parse_suite
 from harness.run.vtk_row import IMAGE_CHECK_PSNR
@@ -54,8 +54,6 @@ def test_vtk_row_is_measured_and_compared_by_psnr(tmp_path, dataset_cache):
     assert (vtk["interleaved"] == 3).all()  # timed in the same rounds as naive and the LBVH
     assert ours["image_equal"].astype(bool).all() and ours["image_check"].isna().all()
     assert not math.isnan(float(vtk["ref_psnr"].iloc[0]))  # also measured against the float64 reference
-    from harness.run.results_store import latest_rows
-
     assert "bit-identical" in equality_line(config_summary(latest_rows(rows)))
     paths = write_report(tmp_path, tmp_path / "report")
     markdown = paths.markdown.read_text()

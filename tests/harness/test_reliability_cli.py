@@ -138,7 +138,7 @@ def test_ctrl_c_while_the_report_is_written_exits_130_in_one_line(tmp_path, monk
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("harness.report.writer.write_report", interrupted)
+    monkeypatch.setattr("harness.run_cli.write_report", interrupted)  # the name `bvhbench report` calls
     assert cli.main(["report", str(tmp_path)]) == 130
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "interrupted" in err[0]

@@ -8,6 +8,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import nvidia.cu13 as cu13
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -16,8 +17,6 @@ HOST_FLAGS = ["-O2", "-std=c++17", "-ffp-contract=off", "-fno-fast-math"]  # as 
 
 def _cccl_include() -> Path:
     """Thrust/libcu++ headers from PyPI's nvidia-cuda-cccl (a test extra), as the engine's CMake finds them."""
-    import nvidia.cu13 as cu13  # a test extra, needed only by these checks
-
     return Path(list(cu13.__path__)[0]) / "include" / "cccl"
 
 

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from tests.helpers import REPO_ROOT
 
@@ -14,8 +15,6 @@ ARTIFACTS = Path(os.environ.get("BVHBENCH_TEST_ARTIFACTS", REPO_ROOT / "test-art
 
 
 def _to_png(img: np.ndarray, path: Path) -> None:
-    from PIL import Image
-
     rgba = np.clip(np.nan_to_num(img), 0.0, 1.0)
     Image.fromarray((rgba * 255 + 0.5).astype(np.uint8), mode="RGBA").save(path)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -10,8 +11,6 @@ from harness.accuracy.stress import run_suite, stability_markdown, write_stabili
 
 def main(argv=None) -> int:
     """``python -m harness.accuracy.stress``: runs the suite, prints the table, writes JSON/Markdown."""
-    import argparse
-
     parser = argparse.ArgumentParser(prog="python -m harness.accuracy.stress", description=main.__doc__)
     parser.add_argument("--slow", action="store_true", help="also run the slow cases")
     parser.add_argument("--case", action="append", help="run only this case (repeatable)")

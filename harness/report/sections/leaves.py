@@ -8,6 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from harness.report.document import ImageGrid, Paragraph, Section
+from harness.report.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
 from harness.report.sections.registry import ReportContext, section
 
 MAX_LEAF_VIEWS = 4
@@ -16,8 +17,6 @@ MAX_LEAF_VIEWS = 4
 @section("3-D view of bricks and BVH leaves", "leaves")
 def leaves_section(sec: Section, ctx: ReportContext) -> None:
     """pyvista off-screen views of the non-empty bricks and node boxes of saved builds."""
-    from harness.report.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
-
     configs = ctx.configs
     if configs.empty or "tree_npz" not in configs:
         sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))

@@ -7,17 +7,19 @@ from pathlib import Path
 
 import pandas as pd
 
+from harness.accuracy.error_sweep import pareto_front, pareto_rows, read_rows
+from harness.report.accuracy_figures import plot_runtime_vs_error
 from harness.report.columns import SCENE_COLUMNS
 from harness.report.document import Figure, Paragraph, Section, Table
 from harness.report.formatting import (
-    SCENE_HEADER,
-    scene_cells,
     NOT_MEASURED,
+    SCENE_HEADER,
     builder_mode,
     fmt,
     fmt_param,
     fmt_rotation,
     row_key,
+    scene_cells,
 )
 from harness.report.preset_notes import preset_paragraph
 from harness.report.provenance import age_against_run, origin_of
@@ -28,8 +30,6 @@ REGENERATE_STUDY = "python -m benchmarks.error_sweep"  # writes the sweep, the s
 
 def accuracy_rows(points: pd.DataFrame) -> list[dict]:
     """This run's error points as rows of harness.accuracy.error_sweep (its figure's input), Pareto front marked."""
-    from harness.accuracy.error_sweep import pareto_front
-
     rows = [
         {
             "dataset": f"{r['dataset']} {r['dims']} {r['tf']}",
@@ -96,8 +96,6 @@ def _points_table(points: pd.DataFrame, scenes: pd.DataFrame) -> Table:
 
 def _this_run_figure(sec: Section, ctx: ReportContext, points: pd.DataFrame) -> None:
     """The run-time-vs-error figure drawn from this run's points (every preset but dense)."""
-    from harness.report.accuracy_figures import plot_runtime_vs_error
-
     points = points[points["tf"] != "dense"] if not points.empty else points
     if points.empty:
         sec.add(Paragraph("No error points outside the dense preset in this run to draw the figure from.", note=True))
@@ -144,9 +142,6 @@ def _sweep(sec: Section, ctx: ReportContext) -> None:
             Paragraph(f"The accuracy-sweep file {sweep_path} does not exist, so the sweep is not shown.", note=True)
         )
         return
-    from harness.accuracy.error_sweep import pareto_rows, read_rows
-    from harness.report.accuracy_figures import plot_runtime_vs_error
-
     try:
         rows = read_rows(sweep_path)
         path = ctx.figure_path("accuracy_sweep.png")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from harness.accuracy.stress import registry as stress_registry
 from harness.report.document import Paragraph, Section, Table
 from harness.report.formatting import fmt
 from harness.report.provenance import age_against_run, origin_of
@@ -16,8 +17,6 @@ from harness.report.sections.runtime_error import REGENERATE_STUDY
 def case_drift(table: list[dict]) -> str | None:
     """Which registered stress cases the stored table lacks and which stored cases the code no longer has
     (None when they are the same set)."""
-    from harness.accuracy.stress import registry as stress_registry
-
     stored = [str(r.get("case")) for r in table]
     code = stress_registry.case_names(include_slow=True)
     slow = set(code) - set(stress_registry.case_names())
