@@ -15,7 +15,8 @@ from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import DEFAULT_CLASSIFICATION, RenderInfo, ray_setup, render
 from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
-from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
+from .tree import BrickSequence, BrickSet, Tree
+from .tree_validation import TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
 from .vocabulary import CLASSIFICATIONS, DEFAULT_MODE, GRID_PHASES, PHASES, PLOC_PHASES

@@ -157,45 +157,7 @@ def render(
         path = "bvh"
     _check_classification(classification, tf)
     module = _backend.core(volume.backend)
-    tree_core, seq_offsets, seq_bricks, grid_core = None, None, None, None
-    code, choice = PATH_NAIVE, "forced"
-    if isinstance(accel, (Tree, BrickSequence)):
-        _check_grid(volume, accel.bricks)
-        check_scene(accel.scene, volume, tf, f"{type(accel).__name__} {accel.builder!r}")
-    if isinstance(accel, Tree):
-        stats = accel.validate()
-        if not stats.separable and not stats.disjoint_leaves:
-            raise ValueError(
-                f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
-                "overlapping leaves: no front-to-back order exists"
-            )
-        if path != "naive":
-            tree_core = accel.core_for(volume.backend)
-            if not stats.separable:
-                code = PATH_BVH_ORDERED
-            elif path == "auto":
-                code, choice = PATH_AUTO, "auto"
-            else:
-                code = PATH_BVH
-    elif isinstance(accel, BrickSequence):
-        if accel.rays != cam["width"] * cam["height"]:
-            raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
-        code = PATH_SEQUENCE
-        seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
-    elif isinstance(accel, MacrocellGrid):
-        _check_grid(volume, accel)
-        if accel.dims != volume.dims:
-            raise ValueError(f"grid was built for a volume of {accel.dims} voxels, this one has {volume.dims}")
-        if accel.backend != volume.backend:
-            raise ValueError(f"grid was built on backend {accel.backend!r}, the volume is on {volume.backend!r}")
-        check_scene(accel.scene, volume, tf, f"grid {accel.builder!r}")
-        if path != "naive":
-            code, grid_core = PATH_GRID, accel._core
-    elif accel is not None:
-        raise TypeError(
-            "accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
-            f"got {type(accel).__name__}"
-        )
+    tree_core, seq_offsets, seq_bricks, grid_core, code, choice = _accelerator_inputs(accel, volume, tf, cam, path)
     with volume.lock:
         out = module.render(
             volume._core,
@@ -244,6 +206,51 @@ def render(
         preintegration_ms=float(out.preintegration_ms),
     )
     return out.image, info
+
+
+def _accelerator_inputs(accel, volume, tf, cam, path):
+    """What the engine's render takes of `accel` (checked against the volume, TF and camera):
+    (tree core, sequence offsets, sequence bricks, grid core, render path code, "auto" or "forced")."""
+    tree_core, seq_offsets, seq_bricks, grid_core = None, None, None, None
+    code, choice = PATH_NAIVE, "forced"
+    if isinstance(accel, (Tree, BrickSequence)):
+        _check_grid(volume, accel.bricks)
+        check_scene(accel.scene, volume, tf, f"{type(accel).__name__} {accel.builder!r}")
+    if isinstance(accel, Tree):
+        stats = accel.validate()
+        if not stats.separable and not stats.disjoint_leaves:
+            raise ValueError(
+                f"tree {accel.builder!r} has overlapping siblings ({stats.overlapping_siblings} nodes) and "
+                "overlapping leaves: no front-to-back order exists"
+            )
+        if path != "naive":
+            tree_core = accel.core_for(volume.backend)
+            if not stats.separable:
+                code = PATH_BVH_ORDERED
+            elif path == "auto":
+                code, choice = PATH_AUTO, "auto"
+            else:
+                code = PATH_BVH
+    elif isinstance(accel, BrickSequence):
+        if accel.rays != cam["width"] * cam["height"]:
+            raise ValueError(f"brick sequence has {accel.rays} rays, the camera {cam['width'] * cam['height']}")
+        code = PATH_SEQUENCE
+        seq_offsets, seq_bricks = accel.offsets, accel.linear_ids()
+    elif isinstance(accel, MacrocellGrid):
+        _check_grid(volume, accel)
+        if accel.dims != volume.dims:
+            raise ValueError(f"grid was built for a volume of {accel.dims} voxels, this one has {volume.dims}")
+        if accel.backend != volume.backend:
+            raise ValueError(f"grid was built on backend {accel.backend!r}, the volume is on {volume.backend!r}")
+        check_scene(accel.scene, volume, tf, f"grid {accel.builder!r}")
+        if path != "naive":
+            code, grid_core = PATH_GRID, accel._core
+    elif accel is not None:
+        raise TypeError(
+            "accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
+            f"got {type(accel).__name__}"
+        )
+    return tree_core, seq_offsets, seq_bricks, grid_core, code, choice
 
 
 def _check_classification(classification, tf):

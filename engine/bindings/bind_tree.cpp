@@ -4,36 +4,71 @@
 namespace bvh {
 namespace BVH_NS {
 
+using F3 = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;    // (n, 3) boxes from numpy
+using I1 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;  // (n,) indices from numpy
+
+// TreeCore.from_host: a tree from host node boxes, child links, prims and brick ids, checked
+// (check_nodes, check_prims) before it is uploaded.
+static auto tree_from_host(F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_ids) {
+    size_t n = lo.shape(0);
+    if (lo.shape(1) != 3 || hi.shape(0) != n || hi.shape(1) != 3 || left.shape(0) != n || right.shape(0) != n)
+        throw std::invalid_argument("lo, hi (n, 3) and left, right (n,) must describe the same nodes");
+    if (n > static_cast<size_t>(INT32_MAX)) throw std::invalid_argument("too many nodes");
+    std::vector<Node> nodes(n);
+    for (size_t i = 0; i < n; ++i) {
+        for (int a = 0; a < 3; ++a) {
+            nodes[i].lo[a] = lo.data()[3 * i + a];
+            nodes[i].hi[a] = hi.data()[3 * i + a];
+        }
+        nodes[i].left = left.data()[i];
+        nodes[i].right = right.data()[i];
+    }
+    int64_t n_prims = static_cast<int64_t>(prims.shape(0)), n_bricks = static_cast<int64_t>(brick_ids.shape(0));
+    check_nodes(nodes, n_prims);
+    check_prims(prims.data(), n_prims, brick_ids.data(), n_bricks);
+    return TreeCore::from_host(nodes.data(), n, prims.data(), n_prims, brick_ids.data(), n_bricks);
+}
+
+// TreeCore.to_host: a host copy of the tree as a dict of numpy arrays (lo, hi, left, right, prims,
+// brick_ids, and world boxes if built).
+static auto tree_to_host(const TreeCore& t) {
+    size_t n = t.node_count();
+    std::vector<Node> nodes(n);
+    t.copy_nodes(nodes.data());
+    std::vector<float> lo(3 * n), hi(3 * n);
+    std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
+    for (size_t i = 0; i < n; ++i) {
+        for (int a = 0; a < 3; ++a) {
+            lo[3 * i + a] = nodes[i].lo[a];
+            hi[3 * i + a] = nodes[i].hi[a];
+        }
+        left[i] = nodes[i].left;
+        right[i] = nodes[i].right;
+    }
+    t.copy_prims(prims.data());
+    t.copy_brick_ids(ids.data());
+    nb::dict d;
+    size_t np = prims.size(), nbk = ids.size();
+    d["lo"] = to_numpy(std::move(lo), {n, 3});
+    d["hi"] = to_numpy(std::move(hi), {n, 3});
+    d["left"] = to_numpy(std::move(left), {n});
+    d["right"] = to_numpy(std::move(right), {n});
+    d["prims"] = to_numpy(std::move(prims), {np});
+    d["brick_ids"] = to_numpy(std::move(ids), {nbk});
+    if (t.has_world_boxes()) {
+        std::vector<float> w(6 * n);
+        t.copy_world_boxes(w.data());
+        d["world"] = to_numpy(std::move(w), {n, 6});
+    }
+    return d;
+}
+
 void bind_tree(nb::module_& m) {
-    using F3 = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-    using I1 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     // dynamic_attr: engine.build_lbvh keeps a weak reference to the Python Tree wrapping a built
     // core on it, so that a rebuild-cache hit (the same core again) returns that Tree.
     nb::class_<TreeCore>(m, "TreeCore", nb::dynamic_attr(), "A common Tree resident on this backend.")
-        .def_static(
-            "from_host",
-            [](F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_ids) {
-                size_t n = lo.shape(0);
-                if (lo.shape(1) != 3 || hi.shape(0) != n || hi.shape(1) != 3 || left.shape(0) != n ||
-                    right.shape(0) != n)
-                    throw std::invalid_argument("lo, hi (n, 3) and left, right (n,) must describe the same nodes");
-                if (n > static_cast<size_t>(INT32_MAX)) throw std::invalid_argument("too many nodes");
-                std::vector<Node> nodes(n);
-                for (size_t i = 0; i < n; ++i) {
-                    for (int a = 0; a < 3; ++a) {
-                        nodes[i].lo[a] = lo.data()[3 * i + a];
-                        nodes[i].hi[a] = hi.data()[3 * i + a];
-                    }
-                    nodes[i].left = left.data()[i];
-                    nodes[i].right = right.data()[i];
-                }
-                int64_t n_prims = static_cast<int64_t>(prims.shape(0)),
-                        n_bricks = static_cast<int64_t>(brick_ids.shape(0));
-                check_nodes(nodes, n_prims);
-                check_prims(prims.data(), n_prims, brick_ids.data(), n_bricks);
-                return TreeCore::from_host(nodes.data(), n, prims.data(), n_prims, brick_ids.data(), n_bricks);
-            },
-            nb::arg("lo"), nb::arg("hi"), nb::arg("left"), nb::arg("right"), nb::arg("prims"), nb::arg("brick_ids"))
+        .def_static("from_host", tree_from_host, nb::arg("lo"), nb::arg("hi"), nb::arg("left"), nb::arg("right"),
+                    nb::arg("prims"), nb::arg("brick_ids"))
         .def_prop_ro("node_count", &TreeCore::node_count)
         .def_prop_ro("prim_count", &TreeCore::prim_count)
         .def_prop_ro("brick_count", &TreeCore::brick_count)
@@ -105,40 +140,8 @@ void bind_tree(nb::module_& m) {
                 return to_numpy(std::move(ids), {n});
             },
             "Linear ids of the bricks the tree indexes (its BrickSet order).")
-        .def(
-            "to_host",
-            [](const TreeCore& t) {
-                size_t n = t.node_count();
-                std::vector<Node> nodes(n);
-                t.copy_nodes(nodes.data());
-                std::vector<float> lo(3 * n), hi(3 * n);
-                std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
-                for (size_t i = 0; i < n; ++i) {
-                    for (int a = 0; a < 3; ++a) {
-                        lo[3 * i + a] = nodes[i].lo[a];
-                        hi[3 * i + a] = nodes[i].hi[a];
-                    }
-                    left[i] = nodes[i].left;
-                    right[i] = nodes[i].right;
-                }
-                t.copy_prims(prims.data());
-                t.copy_brick_ids(ids.data());
-                nb::dict d;
-                size_t np = prims.size(), nbk = ids.size();
-                d["lo"] = to_numpy(std::move(lo), {n, 3});
-                d["hi"] = to_numpy(std::move(hi), {n, 3});
-                d["left"] = to_numpy(std::move(left), {n});
-                d["right"] = to_numpy(std::move(right), {n});
-                d["prims"] = to_numpy(std::move(prims), {np});
-                d["brick_ids"] = to_numpy(std::move(ids), {nbk});
-                if (t.has_world_boxes()) {
-                    std::vector<float> w(6 * n);
-                    t.copy_world_boxes(w.data());
-                    d["world"] = to_numpy(std::move(w), {n, 6});
-                }
-                return d;
-            },
-            "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
+        .def("to_host", tree_to_host,
+             "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
 }
 
 }  // namespace BVH_NS

@@ -286,53 +286,235 @@ struct NegativeCount {
     BVH_HD int64_t operator()(int32_t v) const { return v < 0 ? 1 : 0; }
 };
 
+// Refuses a render whose inputs do not fit its path: a pre-integrated table too long, a brick
+// sequence without one list per pixel, a tree path without a tree, a grid of other bricks, an
+// ordered traversal of a wide tree.
+static void check_render_inputs(const TransferFunctionData& tfd, const TreeCore* tree, const BrickSequenceData* seq,
+                                const RenderParams& params, const DeviceVolume& s, int64_t n_pix) {
+    if (params.classification == SampleClassification::preintegrated &&
+        static_cast<int>(tfd.table.size()) > kMaxSegmentTableEntries)
+        throw std::invalid_argument("pre-integration takes transfer functions of at most " +
+                                    std::to_string(kMaxSegmentTableEntries) + " entries");
+    if (params.path == RenderPath::sequence && (!seq || seq->n_rays != n_pix))
+        throw std::invalid_argument("brick sequence must hold one list per pixel");
+    bool needs_tree = params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered ||
+                      params.path == RenderPath::automatic;
+    if (needs_tree && !tree) throw std::invalid_argument("bvh path needs a tree");
+    if (params.path == RenderPath::grid && (!params.grid || params.grid->cell_count() != s.grid.count()))
+        throw std::invalid_argument("grid path needs a cell grid of this volume's bricks");
+    if (params.path == RenderPath::bvh_ordered && tree && tree->width() != 2)
+        throw std::invalid_argument("the ordered traversal takes binary trees only");
+}
+
+// What the tracers read of a tree (none: nullptr, width 2): its width, its wide nodes (4- and
+// 8-wide trees) and their count, and its brick occupancy (none: words nullptr).
+struct TreeView {
+    int width = 2;               // 2, 4 or 8
+    const void* wide = nullptr;  // WideNode4 or WideNode8 array, or nullptr for a binary tree
+    int64_t n_nodes = 0;         // binary or wide nodes
+    BrickOccupancy occ;          // the tree's brick occupancy over this volume's bricks
+
+    // The view of `tree` (or nullptr) over the bricks of `s`; refuses an occupancy of other bricks.
+    static TreeView of(const TreeCore* tree, const DeviceVolume& s) {
+        TreeView v;
+        v.width = tree ? tree->width() : 2;
+        v.n_nodes = tree ? tree->node_count() : 0;
+        if (tree && v.width == 4) {
+            v.wide = raw(tree->impl->wide4);
+            v.n_nodes = tree->wide_count();
+        } else if (tree && v.width == 8) {
+            v.wide = raw(tree->impl->wide8);
+            v.n_nodes = tree->wide_count();
+        }
+        v.occ = BrickOccupancy{nullptr, s.grid.bnx, s.grid.bny, s.grid.bnz, log2_pow2(s.grid.B)};
+        if (tree && !tree->impl->occupancy.empty()) {
+            if (static_cast<int64_t>(tree->impl->occupancy.size()) != occupancy_words(s.grid.count()))
+                throw std::invalid_argument("the tree's brick occupancy does not match this volume's bricks");
+            v.occ.words = raw(tree->impl->occupancy);
+        }
+        return v;
+    }
+};
+
+// Calls f(width tag) with a tree width of 2, 4 or 8 as a compile-time constant.
+template <class F>
+void with_width(int width, F&& f) {
+    if (width == 4)
+        f(std::integral_constant<int, 4>{});
+    else if (width == 8)
+        f(std::integral_constant<int, 8>{});
+    else
+        f(std::integral_constant<int, 2>{});
+}
+
+// Renders every pixel with tracer `tr` into `po`: on CUDA one launch over the tiled pixels with the
+// path's occupancy; on the CPU bands of pixels (about kRenderBandSamples samples each), checking
+// for an interrupt between them.
+template <class Tracer>
+void draw_pixels(const Tracer& tr, const PixelOutputs& po, const CameraParams& cam, const DeviceVolume& s, float step) {
+    PixelRenderer<Tracer> f{tr, po};
+    int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
+#if defined(__CUDACC__)
+    (void)s;
+    (void)step;
+    (void)n_pix;
+    using Tiled = TiledPixels<decltype(f)>;
+    Tiled tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW};
+    int64_t items = Tiled::work_items(cam.width, cam.height);
+    if constexpr (Tracer::kPath == RenderPath::naive) {
+        launch_render<4>(tiled, items);  // 64 registers, 50 % occupancy, as under thrust::for_each
+    } else if constexpr (Tracer::kPath == RenderPath::bvh && Tracer::kWidth == 2) {
+        if (bvh_min_blocks() == 2)
+            launch_render<2>(tiled, items);
+        else
+            launch_render<3>(tiled, items);
+    } else {
+        launch_render<2>(tiled, items);
+    }
+#else
+    double ray_samples = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz) / step;
+    int64_t band = static_cast<int64_t>(kRenderBandSamples / (ray_samples > 1.0 ? ray_samples : 1.0));
+    band = band < kRenderBandMinPixels   ? kRenderBandMinPixels
+           : band > kRenderBandMaxPixels ? kRenderBandMaxPixels
+                                         : band;
+    for (int64_t begin = 0; begin < n_pix; begin += band) {
+        int64_t end = begin + band < n_pix ? begin + band : n_pix;
+        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
+                         thrust::counting_iterator<int64_t>(end), f);
+        if (end < n_pix) check_interrupt();
+    }
+#endif
+}
+
+// The automatic path's probe and choice: traces the probe layout's rays with the BVH tracer of a
+// tree of width `width`, sums their counts and prices both paths (path_cost.h); records the probe's
+// rays, counts, costs and time (since `timer` started, less the cell map's) in `out`, and returns
+// whether the BVH path costs no more than naive marching.
+template <class Tracer>
+bool probe_prefers_bvh(ScratchPolicies& policies, const Tracer& bvh_tracer, const CameraParams& cam, int width,
+                       PhaseTimer& timer, RenderOutput& out) {
+    ProbeLayout layout = ProbeLayout::of(cam.width, cam.height);
+    int64_t n_probe = layout.items();
+    thrust::device_vector<ProbeCounts> probe(n_probe);
+    thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
+                     thrust::counting_iterator<int64_t>(n_probe),
+                     ProbeRenderer<Tracer>{bvh_tracer, layout, cam.width, cam.height, raw(probe)});
+    ProbeCounts sum =
+        thrust::reduce(policies.policy(), probe.begin(), probe.end(), ProbeCounts{0, 0, 0, 0, 0, 0, 0}, ProbeSum{});
+    PathCost cost = path_cost(width);
+    double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
+    out.probe_rays = layout.rays(cam.width, cam.height);
+    int64_t counts[7] = {sum.naive_samples, sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves, sum.rays};
+    std::copy(counts, counts + 7, out.probe_counts);
+    out.cost_naive = cost.naive(sum.naive_samples, sum.samples) / rays;
+    out.cost_bvh = cost.bvh(sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves) / rays;
+    out.probe_ms = timer.stop() - out.cell_map_ms;
+    return out.cost_bvh <= out.cost_naive;
+}
+
+// Draws the image along `path` with tracers tracer(type tag, path tag, width tag) and draw(tracer),
+// the tree's width `width` chosen at compile time; the automatic path probes first
+// (probe_prefers_bvh) and records the path it took in out.path. Before a naive draw, ensure_naive()
+// makes the naive marcher's brick occupancy.
+template <class Tag, class MakeTracer, class Draw, class EnsureNaive>
+void draw_path(RenderPath path, Tag tag, int width, const MakeTracer& tracer, const Draw& draw,
+               const EnsureNaive& ensure_naive, ScratchPolicies& policies, const CameraParams& cam, PhaseTimer& timer,
+               RenderOutput& out) {
+    using W2 = std::integral_constant<int, 2>;
+    using NaiveTag = std::integral_constant<RenderPath, RenderPath::naive>;
+    using BvhTag = std::integral_constant<RenderPath, RenderPath::bvh>;
+    switch (path) {
+        case RenderPath::naive:
+            ensure_naive();
+            draw(tracer(tag, NaiveTag{}, W2{}));
+            break;
+        case RenderPath::bvh:
+            with_width(width, [&](auto w) { draw(tracer(tag, BvhTag{}, w)); });
+            break;
+        case RenderPath::sequence:
+            draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}, W2{}));
+            break;
+        case RenderPath::bvh_ordered:
+            draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{}, W2{}));
+            break;
+        case RenderPath::grid:
+            draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::grid>{}, W2{}));
+            break;
+        case RenderPath::automatic:
+            with_width(width, [&](auto w) {
+                auto bvh_tracer = tracer(tag, BvhTag{}, w);
+                if (probe_prefers_bvh(policies, bvh_tracer, cam, decltype(w)::value, timer, out)) {
+                    out.path = RenderPath::bvh;
+                    draw(bvh_tracer);
+                } else {
+                    out.path = RenderPath::naive;
+                    ensure_naive();
+                    draw(tracer(tag, NaiveTag{}, W2{}));
+                }
+            });
+            break;
+    }
+}
+
+// The per-pixel image and work counters of one render, by reference.
+struct PixelVectors {
+    thrust::device_vector<Rgba>& image;
+    thrust::device_vector<int32_t>&samples, &skips, &fetches, &tests, &leaves;
+    thrust::device_vector<uint8_t>& in_volume;
+};
+
+// Copies the image to `out` and reduces the per-pixel counters to its totals (and, with
+// pixel_stats, copies the samples, fetches, box tests and leaves of every pixel).
+static void reduce_counters(ScratchPolicies& policies, PixelVectors px, bool pixel_stats, RenderOutput& out) {
+    int64_t n_pix = static_cast<int64_t>(px.image.size());
+    out.image.resize(4 * n_pix);
+    thrust::copy(px.image.begin(), px.image.end(), reinterpret_cast<Rgba*>(out.image.data()));
+    out.total_samples = thrust::reduce(policies.policy(), px.samples.begin(), px.samples.end(), int64_t(0));
+    out.total_skips = thrust::reduce(policies.policy(), px.skips.begin(), px.skips.end(), int64_t(0));
+    out.total_fetches = thrust::reduce(policies.policy(), px.fetches.begin(), px.fetches.end(), int64_t(0));
+    out.total_box_tests = thrust::reduce(policies.policy(), px.tests.begin(), px.tests.end(), int64_t(0));
+    out.queue_overflows = thrust::transform_reduce(policies.policy(), px.leaves.begin(), px.leaves.end(),
+                                                   NegativeCount{}, int64_t(0), thrust::plus<int64_t>());
+    out.total_leaves =
+        thrust::reduce(policies.policy(), px.leaves.begin(), px.leaves.end(), int64_t(0)) + out.queue_overflows;
+    out.rays_hit = thrust::transform_reduce(policies.policy(), px.samples.begin(), px.samples.end(), PositiveCount{},
+                                            int64_t(0), thrust::plus<int64_t>());
+    out.rays_in_volume = thrust::reduce(policies.policy(), px.in_volume.begin(), px.in_volume.end(), int64_t(0));
+    if (pixel_stats) {
+        std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {{&px.samples, &out.samples},
+                                                                                      {&px.fetches, &out.fetches},
+                                                                                      {&px.tests, &out.box_tests},
+                                                                                      {&px.leaves, &out.leaves}};
+        for (auto& c : copies) {
+            c.second->resize(n_pix);
+            thrust::copy(c.first->begin(), c.first->end(), c.second->begin());
+        }
+    }
+}
+
 RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraParams& cam, const TreeCore* tree,
                                 const BrickSequenceData* seq, const RenderParams& params) {
     const DeviceVolume& s = impl->volume;  // the renderer keeps no state of its own
     ScratchPolicies& policies = *impl;
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
+    check_render_inputs(tfd, tree, seq, params, s, n_pix);
     DeviceTF tf(tfd, params.step);
     bool preintegrated = params.classification == SampleClassification::preintegrated;
-    if (preintegrated && static_cast<int>(tfd.table.size()) > kMaxSegmentTableEntries)
-        throw std::invalid_argument("pre-integration takes transfer functions of at most " +
-                                    std::to_string(kMaxSegmentTableEntries) + " entries");
     thrust::device_vector<Rgba> image(n_pix);
     thrust::device_vector<int32_t> samples(n_pix), skips(n_pix), fetches(n_pix), tests(n_pix), leaves(n_pix);
     thrust::device_vector<uint8_t> in_volume(n_pix);
     thrust::device_vector<int64_t> seq_offsets;
     thrust::device_vector<int32_t> seq_bricks;
     if (params.path == RenderPath::sequence) {
-        if (!seq || seq->n_rays != n_pix) throw std::invalid_argument("brick sequence must hold one list per pixel");
         seq_offsets.assign(seq->offsets, seq->offsets + n_pix + 1);
         seq_bricks.assign(seq->bricks, seq->bricks + seq->offsets[n_pix]);
     }
-    bool needs_tree = params.path == RenderPath::bvh || params.path == RenderPath::bvh_ordered ||
-                      params.path == RenderPath::automatic;
-    if (needs_tree && !tree) throw std::invalid_argument("bvh path needs a tree");
-    if (params.path == RenderPath::grid && (!params.grid || params.grid->cell_count() != s.grid.count()))
-        throw std::invalid_argument("grid path needs a cell grid of this volume's bricks");
-    int width = tree ? tree->width() : 2;
-    if (params.path == RenderPath::bvh_ordered && width != 2)
-        throw std::invalid_argument("the ordered traversal takes binary trees only");
-    const void* wide = nullptr;
-    int64_t n_nodes = tree ? tree->node_count() : 0;
-    if (tree && width == 4) {
-        wide = raw(tree->impl->wide4);
-        n_nodes = tree->wide_count();
-    } else if (tree && width == 8) {
-        wide = raw(tree->impl->wide8);
-        n_nodes = tree->wide_count();
-    }
+    const TreeView view = TreeView::of(tree, s);
+    const BrickOccupancy& occ = view.occ;
     RenderOutput out;
     out.width = cam.width;
     out.height = cam.height;
     out.path = params.path;
-    BrickOccupancy occ{nullptr, s.grid.bnx, s.grid.bny, s.grid.bnz, log2_pow2(s.grid.B)};
-    if (tree && !tree->impl->occupancy.empty()) {
-        if (static_cast<int64_t>(tree->impl->occupancy.size()) != occupancy_words(s.grid.count()))
-            throw std::invalid_argument("the tree's brick occupancy does not match this volume's bricks");
-        occ.words = raw(tree->impl->occupancy);
-    }
     // The naive marcher's brick test: the range-mode classification of the volume's bricks for this
     // TF, made when a naive render is drawn (one range query per brick, part of its time).
     thrust::device_vector<uint32_t> naive_words;
@@ -394,8 +576,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                                                      params.step,
                                                      1.0f - params.ert,
                                                      tree ? raw(tree->impl->nodes) : nullptr,
-                                                     wide,
-                                                     n_nodes,
+                                                     view.wide,
+                                                     view.n_nodes,
                                                      s.grid,
                                                      occ,
                                                      naive_occ,
@@ -404,106 +586,19 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                                                      params.grid ? raw(params.grid->impl->cells) : nullptr};
     };
     // Renders every pixel with `tr`.
-    auto draw = [&](auto tr) {
-        PixelRenderer<decltype(tr)> f{tr, po};
-#if defined(__CUDACC__)
-        using Tiled = TiledPixels<decltype(f)>;
-        using Tr = decltype(tr);
-        Tiled tiled{f, cam.width, cam.height, (cam.width + Tiled::kTileW - 1) / Tiled::kTileW};
-        int64_t items = Tiled::work_items(cam.width, cam.height);
-        if constexpr (Tr::kPath == RenderPath::naive) {
-            launch_render<4>(tiled, items);  // 64 registers, 50 % occupancy, as under thrust::for_each
-        } else if constexpr (Tr::kPath == RenderPath::bvh && Tr::kWidth == 2) {
-            if (bvh_min_blocks() == 2)
-                launch_render<2>(tiled, items);
-            else
-                launch_render<3>(tiled, items);
-        } else {
-            launch_render<2>(tiled, items);
-        }
-#else
-        double ray_samples = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz) / params.step;
-        int64_t band = static_cast<int64_t>(kRenderBandSamples / (ray_samples > 1.0 ? ray_samples : 1.0));
-        band = band < kRenderBandMinPixels   ? kRenderBandMinPixels
-               : band > kRenderBandMaxPixels ? kRenderBandMaxPixels
-                                             : band;
-        for (int64_t begin = 0; begin < n_pix; begin += band) {
-            int64_t end = begin + band < n_pix ? begin + band : n_pix;
-            thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
-                             thrust::counting_iterator<int64_t>(end), f);
-            if (end < n_pix) check_interrupt();
-        }
-#endif
-    };
-    using NaiveTag = std::integral_constant<RenderPath, RenderPath::naive>;
-    using BvhTag = std::integral_constant<RenderPath, RenderPath::bvh>;
-    // Calls f(width tag) with the tree's width.
-    auto with_width = [&](auto&& f) {
-        if (width == 4)
-            f(std::integral_constant<int, 4>{});
-        else if (width == 8)
-            f(std::integral_constant<int, 8>{});
-        else
-            f(std::integral_constant<int, 2>{});
-    };
+    auto draw = [&](auto tr) { draw_pixels(tr, po, cam, s, params.step); };
     PhaseTimer timer;
     // Renders with voxel type tag `tag` and classification table `table` (the point table, or it and
     // the segment table).
     auto render_with = [&](auto tag, auto table) {
-        using W2 = std::integral_constant<int, 2>;
         map_cells(tag);
         auto tracer = [&](auto type_tag, auto path_tag, auto width_tag) {
             return tracer_of(type_tag, path_tag, width_tag, table);
         };
-        switch (params.path) {
-            case RenderPath::naive:
-                if (!naive_occ.words) classify_for_naive();
-                draw(tracer(tag, NaiveTag{}, W2{}));
-                break;
-            case RenderPath::bvh:
-                with_width([&](auto w) { draw(tracer(tag, BvhTag{}, w)); });
-                break;
-            case RenderPath::sequence:
-                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::sequence>{}, W2{}));
-                break;
-            case RenderPath::bvh_ordered:
-                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::bvh_ordered>{}, W2{}));
-                break;
-            case RenderPath::grid:
-                draw(tracer(tag, std::integral_constant<RenderPath, RenderPath::grid>{}, W2{}));
-                break;
-            case RenderPath::automatic:
-                with_width([&](auto w) {
-                    auto bvh_tracer = tracer(tag, BvhTag{}, w);
-                    ProbeLayout layout = ProbeLayout::of(cam.width, cam.height);
-                    int64_t n_probe = layout.items();
-                    thrust::device_vector<ProbeCounts> probe(n_probe);
-                    thrust::for_each(
-                        policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                        thrust::counting_iterator<int64_t>(n_probe),
-                        ProbeRenderer<decltype(bvh_tracer)>{bvh_tracer, layout, cam.width, cam.height, raw(probe)});
-                    ProbeCounts sum = thrust::reduce(policies.policy(), probe.begin(), probe.end(),
-                                                     ProbeCounts{0, 0, 0, 0, 0, 0, 0}, ProbeSum{});
-                    PathCost cost = path_cost(decltype(w)::value);
-                    double rays = static_cast<double>(std::max<int64_t>(sum.rays, 1));
-                    out.probe_rays = layout.rays(cam.width, cam.height);
-                    int64_t counts[7] = {sum.naive_samples, sum.samples, sum.skips, sum.fetches,
-                                         sum.tests,         sum.leaves,  sum.rays};
-                    std::copy(counts, counts + 7, out.probe_counts);
-                    out.cost_naive = cost.naive(sum.naive_samples, sum.samples) / rays;
-                    out.cost_bvh = cost.bvh(sum.samples, sum.skips, sum.fetches, sum.tests, sum.leaves) / rays;
-                    out.probe_ms = timer.stop() - out.cell_map_ms;
-                    if (out.cost_bvh <= out.cost_naive) {
-                        out.path = RenderPath::bvh;
-                        draw(bvh_tracer);
-                    } else {
-                        out.path = RenderPath::naive;
-                        if (!naive_occ.words) classify_for_naive();
-                        draw(tracer(tag, NaiveTag{}, W2{}));
-                    }
-                });
-                break;
-        }
+        auto ensure_naive = [&] {
+            if (!naive_occ.words) classify_for_naive();
+        };
+        draw_path(params.path, tag, view.width, tracer, draw, ensure_naive, policies, cam, timer, out);
     };
     timer.start();
     s.with_voxel_type([&](auto tag) {
@@ -513,27 +608,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             render_with(tag, tf.view);
     });
     out.ms = timer.stop();
-    out.image.resize(4 * n_pix);
-    thrust::copy(image.begin(), image.end(), reinterpret_cast<Rgba*>(out.image.data()));
-    out.total_samples = thrust::reduce(policies.policy(), samples.begin(), samples.end(), int64_t(0));
-    out.total_skips = thrust::reduce(policies.policy(), skips.begin(), skips.end(), int64_t(0));
-    out.total_fetches = thrust::reduce(policies.policy(), fetches.begin(), fetches.end(), int64_t(0));
-    out.total_box_tests = thrust::reduce(policies.policy(), tests.begin(), tests.end(), int64_t(0));
-    out.queue_overflows = thrust::transform_reduce(policies.policy(), leaves.begin(), leaves.end(), NegativeCount{},
-                                                   int64_t(0), thrust::plus<int64_t>());
-    out.total_leaves =
-        thrust::reduce(policies.policy(), leaves.begin(), leaves.end(), int64_t(0)) + out.queue_overflows;
-    out.rays_hit = thrust::transform_reduce(policies.policy(), samples.begin(), samples.end(), PositiveCount{},
-                                            int64_t(0), thrust::plus<int64_t>());
-    out.rays_in_volume = thrust::reduce(policies.policy(), in_volume.begin(), in_volume.end(), int64_t(0));
-    if (params.pixel_stats) {
-        std::pair<thrust::device_vector<int32_t>*, std::vector<int32_t>*> copies[] = {
-            {&samples, &out.samples}, {&fetches, &out.fetches}, {&tests, &out.box_tests}, {&leaves, &out.leaves}};
-        for (auto& c : copies) {
-            c.second->resize(n_pix);
-            thrust::copy(c.first->begin(), c.first->end(), c.second->begin());
-        }
-    }
+    reduce_counters(policies, {image, samples, skips, fetches, tests, leaves, in_volume}, params.pixel_stats, out);
     return out;
 }
 

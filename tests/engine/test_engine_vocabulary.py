@@ -17,7 +17,7 @@ def test_python_names_are_the_extensions():
     assert engine.PHASES == tuple(core.LBVH_PHASES) and engine.PLOC_PHASES == tuple(core.PLOC_PHASES)
     assert engine.GRID_PHASES == tuple(core.GRID_PHASES) and engine.BRICK_SIZES == tuple(core.BRICK_SIZES)
     assert engine.CLASSIFY_MODES == {m.name: int(m) for m in core.ClassifyMode}
-    assert engine.tree.STACK_SIZE == core.TRAVERSAL_STACK_SIZE
+    assert engine.tree_validation.STACK_SIZE == core.TRAVERSAL_STACK_SIZE
     assert engine.camera.ORTHOGRAPHIC == core.CAMERA_ORTHOGRAPHIC != engine.camera.PERSPECTIVE
     assert {np.dtype(d).name for d in engine.volume.VOXEL_DTYPES} == {"uint8", "uint16", "float32"}
 
