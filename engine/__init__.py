@@ -15,7 +15,7 @@ from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import DEFAULT_CLASSIFICATION, RenderInfo, ray_setup, render
 from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
-from .tree import BrickSequence, BrickSet, Tree
+from .tree import BrickSequence, BrickSet, Tree, TreeLayout
 from .tree_validation import TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
@@ -48,6 +48,7 @@ __all__ = [
     "BrickSequence",
     "BrickSet",
     "Tree",
+    "TreeLayout",
     "TreeStats",
     "validate_arrays",
     "BRICK_SIZES",

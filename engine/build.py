@@ -174,8 +174,7 @@ def _build_locked(
             )
         return tree, info
     bricks = BrickSet(core.brick_ids(), volume.brick_dims, volume.brick_size, volume.dims, mode=mode, scene=scene)
-    builder = f"lbvh-{volume.backend}" if shape == "binary" else f"lbvh-{volume.backend}-{shape}"
-    tree = Tree(core, volume.backend, bricks, builder=builder)
+    tree = Tree(core, volume.backend, bricks, builder="lbvh", shape=shape)
     core.built_tree = weakref.ref(tree)
     return tree, info
 
@@ -223,4 +222,4 @@ def build_ploc(volume: Volume, tf, mode: str = DEFAULT_MODE, radius: int = 8):
         mode=mode,
         scene=SceneKey.of(volume, tf, mode),
     )
-    return Tree(core, volume.backend, bricks, builder=f"{name}-{volume.backend}"), info
+    return Tree(core, volume.backend, bricks, builder=name), info

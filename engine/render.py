@@ -183,7 +183,7 @@ def render(
         )
     info = RenderInfo(
         ms=float(out.ms),
-        path=_path_name(int(out.path), tree_core),
+        path=_path_name(int(out.path), accel.layout if tree_core is not None else None),
         samples=int(out.samples),
         leaves=int(out.leaves),
         rays=cam["width"] * cam["height"],
@@ -262,10 +262,10 @@ def _check_classification(classification, tf):
         )
 
 
-def _path_name(code: int, tree_core) -> str:
+def _path_name(code: int, layout) -> str:
+    """The name of render path `code` (the stack traversal's from the tree's layout tag)."""
     if code == PATH_BVH:
-        width = int(tree_core.width)
-        return "bvh" if width == 2 else f"bvh-wide{width}"
+        return layout.stack_path
     return {PATH_NAIVE: "naive", PATH_SEQUENCE: "sequence", PATH_BVH_ORDERED: "bvh-ordered", PATH_GRID: "grid"}[code]
 
 

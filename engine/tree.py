@@ -115,19 +115,35 @@ class WideTree:
         return ((packed[..., None] >> (pos * bits)) & (self.width - 1)).astype(np.int64)
 
 
+@dataclass(frozen=True)
+class TreeLayout:
+    """A tree's layout tag (as tinybvh's BVHBase::layout): the shape its builder gave it and the
+    children per traversed node. Render paths are named from it, never from the builder's name."""
+
+    shape: str = "binary"  # an LBVH's shape_name(leaves, width, min_fill) (engine.NAMED_SHAPES); else "binary"
+    width: int = 2  # children per traversed node: 2, 4 or 8
+
+    @property
+    def stack_path(self) -> str:
+        """The render path name of this layout's stack traversal: bvh, bvh-wide4 or bvh-wide8."""
+        return "bvh" if self.width == 2 else f"bvh-wide{self.width}"
+
+
 class Tree:
     """The common BVH: node boxes in voxel space, child links, leaf -> brick ranges.
 
     Arrays: lo, hi (M, 3) float32; left, right (M,) int32; prims (P,) int32. Node 0 is the
     root; an internal node has right >= 0 (children left, right); a leaf has right < 0 and
-    holds bricks prims[left : left - right], indices into `bricks`.
+    holds bricks prims[left : left - right], indices into `bricks`. `builder` names what built
+    it (lbvh, ploc-r8, embree-sah, imported, ...); `layout` tells its shape and node width.
     """
 
-    def __init__(self, core, backend, bricks: BrickSet, builder="lbvh", arrays=None):
+    def __init__(self, core, backend, bricks: BrickSet, builder="lbvh", arrays=None, shape="binary"):
         self._core = core
         self.backend = backend
         self.bricks = bricks
         self.builder = builder
+        self.shape = shape  # the layout's shape (see TreeLayout)
         self._arrays = arrays
         self._wide = None
         self._occupancy = None  # host copy of the occupancy bitmap once read (an empty array: none)
@@ -182,6 +198,11 @@ class Tree:
         return self._occupancy if self._occupancy.size else None
 
     @property
+    def layout(self) -> TreeLayout:
+        """The layout tag: the shape its builder gave it and the children per traversed node."""
+        return TreeLayout(self.shape, self.width)
+
+    @property
     def width(self) -> int:
         """Children per traversed node: 2 (binary nodes), 4 or 8 (wide nodes)."""
         return int(self._core.width) if self._core is not None else 2
@@ -209,7 +230,7 @@ class Tree:
         """This tree (same engine objects and statistics) over an equal BrickSet bound to another scene."""
         if bricks != self.bricks:
             raise ValueError("a tree can only be rebound to an equal BrickSet")
-        tree = Tree(self._core, self.backend, bricks, builder=self.builder, arrays=self._arrays)
+        tree = Tree(self._core, self.backend, bricks, builder=self.builder, arrays=self._arrays, shape=self.shape)
         tree._cores, tree._stats = self._cores, self._stats
         return tree
 

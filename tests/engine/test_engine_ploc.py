@@ -26,7 +26,7 @@ def test_ploc_equals_naive(backend, name, mode):
     trees = []
     for radius in RADII:
         tree, info = engine.build_ploc(volume, tf, mode=mode, radius=radius)
-        assert tuple(info.phases) == engine.PLOC_PHASES and tree.builder == f"ploc-r{radius}-{backend}"
+        assert tuple(info.phases) == engine.PLOC_PHASES and tree.builder == f"ploc-r{radius}"
         assert tree.bricks == lbvh.bricks and tree.node_count == 2 * tree.bricks.count - 1
         stats = tree.validate()
         assert stats.disjoint_leaves and stats.leaves == tree.bricks.count

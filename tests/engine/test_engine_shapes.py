@@ -141,7 +141,7 @@ def test_wide_trees_need_fewer_fetches(backend):
     for opts in SHAPE_OPTIONS[:6]:
         tree, _ = engine.build_lbvh(volume, tf, **opts)
         _, info = engine.render(volume, tf, cam, tree, path="bvh")
-        per_ray[tree.builder.split("-", 2)[-1] if "-" in tree.builder[5:] else "binary"] = info.per_ray()
+        per_ray[tree.layout.shape] = info.per_ray()
     binary = per_ray["binary"]
     for name, pr in per_ray.items():
         assert pr["samples"] == binary["samples"], name  # exact merging adds no samples
