@@ -15,10 +15,11 @@ from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import DEFAULT_CLASSIFICATION, RenderInfo, ray_setup, render
 from .scene_key import SceneKey, SceneMismatchError
 from .transfer_function import TransferFunction
-from .tree import BrickSequence, BrickSet, Tree, TreeStats, validate_arrays
+from .tree import BrickSequence, BrickSet, Tree, TreeLayout
+from .tree_validation import TreeStats, validate_arrays
 from .volume import BRICK_SIZES, CLASSIFY_MODES, Volume
 from . import vocabulary
-from .vocabulary import CLASSIFICATIONS, GRID_PHASES, PHASES, PLOC_PHASES
+from .vocabulary import CLASSIFICATIONS, DEFAULT_MODE, GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
     "available_backends",
@@ -47,10 +48,12 @@ __all__ = [
     "BrickSequence",
     "BrickSet",
     "Tree",
+    "TreeLayout",
     "TreeStats",
     "validate_arrays",
     "BRICK_SIZES",
     "CLASSIFY_MODES",
+    "DEFAULT_MODE",
     "Volume",
     "vocabulary",
 ]

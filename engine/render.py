@@ -157,6 +157,60 @@ def render(
         path = "bvh"
     _check_classification(classification, tf)
     module = _backend.core(volume.backend)
+    tree_core, seq_offsets, seq_bricks, grid_core, code, choice = _accelerator_inputs(accel, volume, tf, cam, path)
+    with volume.lock:
+        out = module.render(
+            volume._core,
+            tf.table,
+            tf.domain[0],
+            tf.domain[1],
+            cam,
+            tree_core,
+            seq_offsets,
+            seq_bricks,
+            code,
+            step,
+            ert,
+            bool(pixel_stats),
+            grid_core,
+            CLASSIFICATIONS.index(classification),
+            cell_map,
+        )
+    if out.queue_overflows:
+        raise RuntimeError(
+            f"ordered traversal queue overflowed on {out.queue_overflows} rays; the tree is too "
+            "deep or overlapping for exact ordered traversal"
+        )
+    info = RenderInfo(
+        ms=float(out.ms),
+        path=_path_name(int(out.path), accel.layout if tree_core is not None else None),
+        samples=int(out.samples),
+        leaves=int(out.leaves),
+        rays=cam["width"] * cam["height"],
+        rays_hit=int(out.rays_hit),
+        backend=volume.backend,
+        pixel_stats=out.pixel_stats,
+        fetches=int(out.fetches),
+        box_tests=int(out.box_tests),
+        skips=int(out.skips),
+        rays_in_volume=int(out.rays_in_volume),
+        choice=choice,
+        probe_rays=int(out.probe_rays),
+        cost_naive=float(out.cost_naive),
+        cost_bvh=float(out.cost_bvh),
+        probe_ms=float(out.probe_ms),
+        cell_map=bool(out.cell_map),
+        cell_map_ms=float(out.cell_map_ms),
+        probe_counts=out.probe_counts if choice == "auto" else None,
+        classification=classification,
+        preintegration_ms=float(out.preintegration_ms),
+    )
+    return out.image, info
+
+
+def _accelerator_inputs(accel, volume, tf, cam, path):
+    """What the engine's render takes of `accel` (checked against the volume, TF and camera):
+    (tree core, sequence offsets, sequence bricks, grid core, render path code, "auto" or "forced")."""
     tree_core, seq_offsets, seq_bricks, grid_core = None, None, None, None
     code, choice = PATH_NAIVE, "forced"
     if isinstance(accel, (Tree, BrickSequence)):
@@ -196,54 +250,7 @@ def render(
             "accel must be None, an engine.Tree, an engine.BrickSequence or an engine.MacrocellGrid, "
             f"got {type(accel).__name__}"
         )
-    with volume.lock:
-        out = module.render(
-            volume._core,
-            tf.table,
-            tf.domain[0],
-            tf.domain[1],
-            cam,
-            tree_core,
-            seq_offsets,
-            seq_bricks,
-            code,
-            step,
-            ert,
-            bool(pixel_stats),
-            grid_core,
-            CLASSIFICATIONS.index(classification),
-            cell_map,
-        )
-    if out.queue_overflows:
-        raise RuntimeError(
-            f"ordered traversal queue overflowed on {out.queue_overflows} rays; the tree is too "
-            "deep or overlapping for exact ordered traversal"
-        )
-    info = RenderInfo(
-        ms=float(out.ms),
-        path=_path_name(int(out.path), tree_core),
-        samples=int(out.samples),
-        leaves=int(out.leaves),
-        rays=cam["width"] * cam["height"],
-        rays_hit=int(out.rays_hit),
-        backend=volume.backend,
-        pixel_stats=out.pixel_stats,
-        fetches=int(out.fetches),
-        box_tests=int(out.box_tests),
-        skips=int(out.skips),
-        rays_in_volume=int(out.rays_in_volume),
-        choice=choice,
-        probe_rays=int(out.probe_rays),
-        cost_naive=float(out.cost_naive),
-        cost_bvh=float(out.cost_bvh),
-        probe_ms=float(out.probe_ms),
-        cell_map=bool(out.cell_map),
-        cell_map_ms=float(out.cell_map_ms),
-        probe_counts=out.probe_counts if choice == "auto" else None,
-        classification=classification,
-        preintegration_ms=float(out.preintegration_ms),
-    )
-    return out.image, info
+    return tree_core, seq_offsets, seq_bricks, grid_core, code, choice
 
 
 def _check_classification(classification, tf):
@@ -255,10 +262,10 @@ def _check_classification(classification, tf):
         )
 
 
-def _path_name(code: int, tree_core) -> str:
+def _path_name(code: int, layout) -> str:
+    """The name of render path `code` (the stack traversal's from the tree's layout tag)."""
     if code == PATH_BVH:
-        width = int(tree_core.width)
-        return "bvh" if width == 2 else f"bvh-wide{width}"
+        return layout.stack_path
     return {PATH_NAIVE: "naive", PATH_SEQUENCE: "sequence", PATH_BVH_ORDERED: "bvh-ordered", PATH_GRID: "grid"}[code]
 
 

@@ -10,10 +10,12 @@ import numpy as np
 from . import _backend
 from .scene_key import SceneKey, new_volume_token
 from .transfer_function import TransferFunction
+from .tree import BrickSet
 from .vocabulary import (
     BRICK_SIZES,
     CLASSIFY_MODES,
     CLASSIFY_PATHS,
+    DEFAULT_MODE,
     MAX_ABS_ORIGIN,
     MAX_VOLUME_SIDE,
     MIN_SPACING_PER_ORIGIN,
@@ -141,7 +143,7 @@ class Volume:
         """(bnz, bny, bnx, 2) float32 min/max over each brick plus a one-voxel apron."""
         return self._core.brick_ranges()
 
-    def classify(self, tf, mode: str = "range", per_brick: bool = False, path: str | None = None):
+    def classify(self, tf, mode: str = DEFAULT_MODE, per_brick: bool = False, path: str | None = None):
         """Non-empty bricks under `tf` by classification `mode` ('paper', 'vote' or 'range').
 
         path: which implementation classifies vote/paper (for tests that compare them):
@@ -149,8 +151,6 @@ class Volume:
         functions) or 'slabs' (the cpu backend's slab streams); a path that does not apply
         falls back to 'per_brick'. per_brick=True is path='per_brick'.
         """
-        from .tree import BrickSet
-
         code = check_mode(mode)
         check_tf(tf)
         if path is None:
