@@ -138,9 +138,9 @@ def render(
     table; "preintegrated" each segment between consecutive samples through a 2-D table built by
     the engine when the TF or step changes (engine/include/bvh/preintegration.h; its build time
     is `RenderInfo.preintegration_ms`). Every accelerator gives naive marching's image either way. `cell_map`
-    (CPU, uint8 volumes, point classification): skip the samples of cells the table certainly
-    clears uninterpolated (engine/include/bvh/cell_occupancy.h); False renders without it, for
-    checks and timing comparisons. The image is the same either way.
+    (CPU, uint8 volumes): skip the samples of cells the table certainly clears uninterpolated
+    (engine/include/bvh/cell_occupancy.h; pre-integrated, those whose segment is clear too); False
+    renders without it, for checks and timing comparisons. The image is the same either way.
     """
     if not isinstance(cell_map, bool):
         raise TypeError(f"cell_map must be True or False, got {cell_map!r}")

@@ -346,16 +346,24 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
                          OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(naive_words)});
         naive_occ.words = raw(naive_words);
     };
+    // The segment table of a pre-integrated render (built when the TF or step changed).
+    SegmentTable segments{nullptr, 0, {-1.0f, -1.0f}};
+    if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
     // CPU only: the cell map of the samples' per-cell test (cell_occupancy.h), for a uint8 volume
     // under a table that clears its low values, filled for the bricks the range-mode classification
-    // keeps (part of the render's time); every path samples through it.
+    // keeps (part of the render's time; under pre-integration the other bricks' cells are opened);
+    // every path samples through it.
     thrust::device_vector<uint32_t> cell_words;
     CellMap cell_map;
     auto map_cells = [&](auto type_tag) {
 #if !defined(__CUDACC__)
         if constexpr (std::is_same<decltype(type_tag), uint8_t>::value) {
-            int limit = uint8_clear_limit(tf.view);
-            if (!params.cell_map || preintegrated || limit < 0) return;  // segments need every sample's value
+            // Under pre-integration a clear cell's samples must lie at most at the segment table's
+            // clear_through (SegmentClassification::skips_clear), at most the point table's.
+            TFTable clears = tf.view;
+            if (preintegrated) clears.clear_through = min_of(clears.clear_through, segments.clear.clear_through);
+            int limit = uint8_clear_limit(clears);
+            if (!params.cell_map || limit < 0) return;
             double voxels = double(s.nx) * s.ny * s.nz;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
             if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerVoxel * voxels) return;
@@ -364,6 +372,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             if (!naive_occ.words) classify_for_naive();
             int row_words = (s.nx + 31) / 32;
             cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
+            if (preintegrated)  // the left-out bricks' values may lie above the features: their cells open
+                thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
+                                 thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
+                                 OpenCellsOfEmptyBricks{naive_occ, s.nx, s.ny, s.nz, row_words, raw(cell_words)});
             thrust::for_each(
                 policies.async_policy(), thrust::counting_iterator<int64_t>(0),
                 thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
@@ -377,9 +389,6 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
 #endif
     };
     PixelOutputs po{raw(image), raw(samples), raw(skips), raw(fetches), raw(tests), raw(leaves), raw(in_volume)};
-    // The segment table of a pre-integrated render (built when the TF or step changed).
-    SegmentTable segments{nullptr, 0, {-1.0f, -1.0f}};
-    if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
     // Tracer of voxel type T, path P, tree width W and classification table `table`.
     auto tracer_of = [&](auto type_tag, auto path_tag, auto width_tag, auto table) {
         using T = decltype(type_tag);

@@ -213,3 +213,93 @@ def test_degenerate_volumes(backend, shape, kind):
         for name, accel in accels.items():
             img, _ = engine.render(volume, tf, cam, accel, classification=PRE)
             assert_images_equal(img, naive, f"{backend}-degenerate-{shape}-{kind}-{name}")
+
+
+# The CPU cell map under pre-integration (cell_occupancy.h, SegmentClassification::skips_clear): a sample of
+# a clear cell goes uninterpolated only where the segment ending at it is clear, and the cells of bricks the
+# classification leaves out are opened (their values may lie above the features).
+
+
+def tiny_alpha_band(center=100, width=3):
+    """band_tf whose entries below the band have alpha 1e-20: positive raw alphas whose opacity-corrected
+    alpha is 0, so the segment table's clear_through lies below the point table's."""
+    tf = band_tf(center, width, (0.0, 255.0))
+    table = tf.table.copy()
+    lo = int(np.flatnonzero(table[:, 3] > 0)[0])
+    table[lo - 12 : lo, 3] = 1e-20
+    return engine.TransferFunction(table, tf.domain)
+
+
+def low_shell(shape=(19, 21, 23), seed=3):
+    """uint8 volume: a noisy low background, a ball at 100 (the band's centre) around a core at 200, patches
+    one value below and above the band's edges, and single voxels at 100 and 200 on brick corners."""
+    rng = np.random.default_rng(seed)
+    array = rng.integers(0, 90, shape).astype(np.uint8)
+    z, y, x = np.indices(shape)
+    r2 = (z - 9) ** 2 + (y - 10) ** 2 + (x - 11) ** 2
+    array[r2 <= 30] = 100
+    array[r2 <= 8] = 200
+    for value, (cz, cy, cx) in zip((96, 97, 103, 104), ((3, 3, 4), (15, 4, 5), (4, 16, 18), (15, 17, 4))):
+        array[(z - cz) ** 2 + (y - cy) ** 2 + (x - cx) ** 2 <= 3] = value
+    for value, (cz, cy, cx) in zip((100, 200, 200), ((8, 8, 16), (16, 8, 8), (shape[0] - 1, 0, shape[2] - 1))):
+        array[cz, cy, cx] = value
+    return array
+
+
+# name -> (array, transfer function, brick edge): thin features between low and high clear values
+CELL_MAP_SCENES = {
+    "jump-sheet": (jump_sheet, band_tf(100, 3, (0.0, 255.0)), BRICK),
+    "low-shell": (low_shell, band_tf(100, 3, (0.0, 255.0)), 4),
+    "tiny-alpha": (low_shell, tiny_alpha_band(), 4),
+}
+
+
+def map_views(volume, step):
+    """Rotated orthographic, perspective and grazing views, some from the jump sheet's high side (the rays
+    that go from a low-clear sample into a left-out brick of high values), with enough pixels for the cell
+    map to be made (kCellMapMinSamplesPerVoxel = 2 sample positions per voxel, with room)."""
+    voxels, diagonal = np.prod(volume.dims), np.linalg.norm(volume.dims)
+    side = max(40, int(np.ceil(np.sqrt(3.0 * voxels * step / diagonal))))
+    return {
+        "ortho-rot": engine.OrthoCamera.fit(volume, side, side, (30, 40, 10)),
+        "persp-rot": engine.PerspectiveCamera.fit(volume, side, side, (-25, 130, 70)),
+        "graze": engine.OrthoCamera.fit(volume, side, side, (0, 70, 0)),
+        "graze-back": engine.OrthoCamera.fit(volume, side, side, (0, -70, 0)),
+        "persp-back": engine.PerspectiveCamera.fit(volume, side, side, (10, -100, 20)),
+    }
+
+
+@pytest.mark.parametrize("scene", list(CELL_MAP_SCENES))
+def test_cell_map_with_segments_changes_nothing(scene):
+    make, tf, brick = CELL_MAP_SCENES[scene]
+    volume = engine.Volume(make(), brick_size=brick, backend="cpu")
+    trees = {
+        "exact": engine.build_lbvh(volume, tf, mode="range")[0],
+        "sparse-leaves": engine.build_lbvh(volume, tf, mode="range", leaves="merged", min_fill=0.05)[0],
+    }
+    for step in (0.25, 0.5, 1.7, 2.5 * brick):
+        for cam_name, cam in map_views(volume, step).items():
+            for ert in (0.9, None):
+                label = f"{scene}-{cam_name}-s{step}-ert{ert}"
+                ref, ri = engine.render(
+                    volume, tf, cam, step=step, ert=ert, path="naive", cell_map=False, classification=PRE
+                )
+                naive, ni = engine.render(volume, tf, cam, step=step, ert=ert, path="naive", classification=PRE)
+                assert ni.cell_map and not ri.cell_map and ni.samples == ri.samples, label
+                assert_images_equal(naive, ref, f"{label}-naive")
+                for name, tree in trees.items():
+                    img, bi = engine.render(volume, tf, cam, tree, step=step, ert=ert, path="bvh", classification=PRE)
+                    assert bi.cell_map, label
+                    assert_images_equal(img, ref, f"{label}-{name}")
+
+
+def test_cell_map_scenes_see_their_features():
+    """The scenes above are not trivially equal: their pre-integrated images carry opacity, and the tiny
+    alphas below the band reach the image (a segment over them has alpha > 0, a point sample 0)."""
+    for make, tf, brick in CELL_MAP_SCENES.values():
+        volume = engine.Volume(make(), brick_size=brick, backend="cpu")
+        img, _ = engine.render(volume, tf, engine.OrthoCamera.fit(volume, 32, 32, (30, 40, 10)), classification=PRE)
+        assert img[..., 3].max() > 0.1
+    _, clear_through, _ = tiny_alpha_band().preintegrated(0.5)
+    point_first = np.flatnonzero(tiny_alpha_band().opacity_corrected(0.5)[:, 3] > 0)[0]
+    assert clear_through < point_first - 1

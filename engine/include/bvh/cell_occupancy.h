@@ -11,9 +11,11 @@
 // per 4^3 block of voxels, vtkFixedPointVolumeRayCastHelper.h).
 //
 // The skipped samples are exactly some of those clear_at would drop, so images and counters
-// do not change. The map is a CPU tuning for every path: it is built per render (inside its time)
-// only for the cells of the bricks the range-mode classification keeps, with SSE2 over rows of
-// corners, and CUDA marches without it.
+// do not change (under pre-integration, only those whose segment is clear too:
+// SegmentClassification::skips_clear, with OpenCellsOfEmptyBricks below). The map is a CPU
+// tuning for every path: it is built per render (inside its time) only for the cells of the
+// bricks the range-mode classification keeps, with SSE2 over rows of corners, and CUDA marches
+// without it.
 #pragma once
 
 #include <cstring>
@@ -133,6 +135,63 @@ struct CellOccupancyOfBricks {
             int w = x0 >> 5, sh = x0 & 31;
             bits[w] |= open << sh;
             if (sh + count > 32) bits[w + 1] |= open >> (32 - sh);
+        }
+    }
+};
+
+// Under pre-integration a clear bit must also mean that the cell's samples lie at table positions
+// at most clear_through (a segment between two of them is clear, preintegration.h), which the
+// cells of bricks the classification leaves out need not satisfy (their values may lie above the
+// transfer function's features). Sets every bit of those cells, one brick row (by, bz) per work
+// item as CellOccupancyOfBricks fills the kept ones (the same cells per brick, cell_span): the
+// item's cell rows all get one mask, built in its first row and copied, so `words` must be zero on
+// entry and this must run before CellOccupancyOfBricks (which only sets bits). The two together
+// leave clear only the kept bricks' cells whose largest corner is at most their limit.
+struct OpenCellsOfEmptyBricks {
+    BrickOccupancy occ;  // the bricks kept (the others are opened)
+    int nx, ny, nz;      // the volume's voxels
+    int row_words;
+    uint32_t* words;
+
+    void operator()(int64_t brick_row) const {
+        int by = static_cast<int>(brick_row % occ.bny), bz = static_cast<int>(brick_row / occ.bny);
+        int j0, j1, k0, k1;
+        int B = 1 << occ.log2_b;
+        CellOccupancyOfBricks::cell_span(by, B, occ.bny, ny, j0, j1);
+        CellOccupancyOfBricks::cell_span(bz, B, occ.bnz, nz, k0, k1);
+        if (j0 > j1 || k0 > k1) return;  // no interior cells
+        uint32_t* first = row(j0, k0);
+        int64_t row0 = (static_cast<int64_t>(bz) * occ.bny + by) * occ.bnx;
+        for (int bx = 0; bx < occ.bnx; ++bx) {
+            if (kept(row0 + bx)) continue;
+            int last = bx;  // a run of left-out bricks along x: its cells in one span
+            while (last + 1 < occ.bnx && !kept(row0 + last + 1)) ++last;
+            int i0, i1, unused;
+            CellOccupancyOfBricks::cell_span(bx, B, occ.bnx, nx, i0, unused);
+            CellOccupancyOfBricks::cell_span(last, B, occ.bnx, nx, unused, i1);
+            set_bits(first, i0, i1);
+            bx = last;
+        }
+        for (int k = k0; k <= k1; ++k) {
+            for (int j = j0; j <= j1; ++j) {
+                if (j != j0 || k != k0)
+                    std::memcpy(row(j, k), first, sizeof(uint32_t) * static_cast<size_t>(row_words));
+            }
+        }
+    }
+
+    // The words of cell row (j, k).
+    uint32_t* row(int j, int k) const { return words + (static_cast<int64_t>(k) * ny + j) * row_words; }
+
+    // True if the brick occupancy keeps brick `id`.
+    bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
+
+    // Sets bits i0..i1 of one cell row (none where i1 < i0).
+    static void set_bits(uint32_t* bits, int i0, int i1) {
+        for (int i = i0; i <= i1;) {
+            int w = i >> 5, sh = i & 31, count = min_of(32 - sh, i1 - i + 1);
+            bits[w] |= count == 32 ? ~0u : ((1u << count) - 1u) << sh;
+            i += count;
         }
     }
 };

@@ -163,6 +163,10 @@ struct PointClassification {
     BVH_HDI_SAMPLE void cleared(int64_t, const int*) {}
     // Writes the ray's segment front back: point samples carry none.
     BVH_HDI_SAMPLE void store_front(SegmentFront&) const {}
+#if !defined(__CUDA_ARCH__)
+    // CPU cell map: a sample of a clear cell may always go uninterpolated (its alpha is 0).
+    BVH_HDI_SAMPLE bool skips_clear(int64_t) { return true; }
+#endif
     // Classifies and composites sample k at table position x; true if it changed the state.
     template <class Sums, class ValueAt>
     BVH_HDI_SAMPLE bool take(int64_t, float x, float& T, float& cT, Sums& sums, const ValueAt&) {
@@ -183,8 +187,9 @@ BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const Se
 // counts them as one skip, not as samples; one that visits (VisitEmpty, naive marching) counts
 // each of them as a sample, as testing them one by one would (each would find alpha 0).
 // A sample in a non-empty brick is taken, and so are the next ones in that brick without a test;
-// on the CPU, under point classification, a taken sample whose cell gives only clear samples (the
-// grid's cell map, cell_occupancy.h) is counted and not interpolated.
+// on the CPU, a taken sample whose cell gives only clear samples (the grid's cell map,
+// cell_occupancy.h) is counted and not interpolated where the classification allows it
+// (skips_clear: under pre-integration, where the segment ending at it is clear too).
 // `Table` picks the classification (classification_of): a TFTable classifies each sample, a
 // PreintegratedTF each segment between consecutive samples (preintegration.h).
 template <class T, class Table, class Filter>
@@ -250,9 +255,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         }
         ++s.samples;
 #if !defined(__CUDA_ARCH__)
-        if constexpr (!decltype(cls)::kSegments) {  // a segment needs its front sample's value
-            if (grid.cell_map.clear(c)) continue;   // CPU: every sample of this cell is clear (cell_occupancy.h)
-        }
+        if (grid.cell_map.clear(c) && cls.skips_clear(k)) continue;  // CPU: clear, uninterpolated (cell_occupancy.h)
 #endif
         float x = tf.table_x(grid.interpolate(c));
         if (!cls.take(k, x, s.T, s.cT, sums, value_at)) continue;  // alpha 0: the state is unchanged

@@ -41,6 +41,10 @@ struct SegmentFront {
     float x;    // 4 B
 };
 
+// SegmentFront::x of a sample the CPU cell map left uninterpolated: its table position is at most the
+// segment table's clear_through, its exact value unknown (table positions are never negative).
+constexpr float kClearFront = -1.0f;
+
 // The table positions beyond which every segment is clear (8 bytes): segments whose front and
 // back positions are both at most clear_through, or both at least clear_from, read only records of
 // opacity 0 (or of weight 0). clear_through is the first raw entry of alpha > 0 minus 1 (n where
@@ -140,13 +144,31 @@ struct SegmentClassification {
     // Writes the ray's segment front back (the next range of the ray continues from it).
     BVH_HDI_SAMPLE void store_front(SegmentFront& out) const { out = front; }
 
+#if !defined(__CUDA_ARCH__)
+    // CPU cell map (cell_occupancy.h): sample k lies in a cell whose samples all sit at table
+    // positions at most clear_through. It may go uninterpolated if k = 0 or sample k - 1 is known
+    // to sit there too (its front position, or kClearFront): the segment ending at k is then clear,
+    // and so is the tail. It becomes the front as kClearFront, its value not known; true if skipped.
+    BVH_HDI_SAMPLE bool skips_clear(int64_t k) {
+        if (k != 0 && !(front.k == k - 1 && front.x <= seg.clear.clear_through)) return false;
+        front = {k, kClearFront};
+        return true;
+    }
+#endif
+
     // Takes sample k at table position x: composites the segment from sample k - 1 (value_at(k - 1)
-    // where it was not taken) to k; true if it changed the state.
+    // where it was not taken, or was left uninterpolated and x is not clear) to k; true if it changed
+    // the state.
     template <class Sums, class ValueAt>
     BVH_HDI_SAMPLE bool take(int64_t k, float x, float& T, float& cT, Sums& sums, const ValueAt& value_at) {
         bool changed = false;
         if (k > 0) {
-            float xf = front.k == k - 1 ? front.x : tf.table_x(value_at(k - 1));
+            float xf = front.x;  // kClearFront with x clear: the segment is clear (clear_at below)
+#if !defined(__CUDA_ARCH__)
+            if (front.k != k - 1 || (xf < 0.0f && x > seg.clear.clear_through)) xf = tf.table_x(value_at(k - 1));
+#else
+            if (front.k != k - 1) xf = tf.table_x(value_at(k - 1));
+#endif
             if (!seg.clear_at(xf, x)) {
                 composite_segment(T, cT, sums, seg.colour_at(xf, x));
                 changed = true;
