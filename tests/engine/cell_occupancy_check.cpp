@@ -114,6 +114,27 @@ int main() {
                         bool filled = limit >= 0 && occ.keeps(c);
                         expect(cells.clear(c) == (filled ? !open : true) || limit < 0, "map bit", i, jj, k);
                     }
+            // 1b. Under pre-integration the left-out bricks' cells are opened first: then a cell is
+            // clear exactly where its brick is kept, it is interior and its largest corner is at most the limit.
+            std::vector<uint32_t> seg_map(static_cast<size_t>(cell_map_words(cs.nx, cs.ny, cs.nz)), 0u);
+            if (limit >= 0) {
+                OpenCellsOfEmptyBricks open_left{occ, cs.nx, cs.ny, cs.nz, row_words, seg_map.data()};
+                CellOccupancyOfBricks fill{grid, occ, limit, row_words, seg_map.data()};
+                for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) open_left(row);
+                for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) fill(row);
+                CellMap seg_cells{seg_map.data(), cs.nx, cs.ny, cs.nz, row_words};
+                for (int k = -1; k < cs.nz; ++k)
+                    for (int jj = -1; jj < cs.ny; ++jj)
+                        for (int i = -1; i < cs.nx; ++i) {
+                            TrilinearCell c{};
+                            c.i = i, c.j = jj, c.k = k;
+                            float vmin, vmax;
+                            grid.corners(i, jj, k).range(vmin, vmax);
+                            bool face = i < 0 || jj < 0 || k < 0 || i > cs.nx - 2 || jj > cs.ny - 2 || k > cs.nz - 2;
+                            bool clear = occ.keeps(c) && !face && vmax <= static_cast<float>(limit);
+                            expect(seg_cells.clear(c) == clear, "opened map bit", i, jj, k);
+                        }
+            }
             // 2. Exactness of the limit; 3. a limit two values too high is caught.
             if (limit >= 0) violations(grid, tf, limit, rng, true);
             if (limit + 2 <= 255) wrong_limit_violations += violations(grid, tf, limit + 2, rng, false);

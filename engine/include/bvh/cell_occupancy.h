@@ -62,6 +62,16 @@ inline int uint8_clear_limit(const TFTable& tf) {
     return limit;
 }
 
+// Sets the bits of cells i0..i1 (-1 <= i0, i1 <= nx - 1; none where i1 < i0) of one cell row of the
+// map (bit i + 1), a word at a time.
+inline void set_cell_bits(uint32_t* bits, int i0, int i1) {
+    for (int b = i0 + 1; b <= i1 + 1;) {
+        int w = b >> 5, sh = b & 31, count = min_of(32 - sh, i1 + 1 - b + 1);
+        bits[w] |= count == 32 ? ~0u : ((1u << count) - 1u) << sh;
+        b += count;
+    }
+}
+
 // Fills the map's bits for the cells of the bricks a brick occupancy keeps, one brick row (by, bz)
 // per work item: the cells c of brick b are those brick_of maps to it, b*B - 1 <= c <= b*B + B - 2
 // (from cell -1 in the first brick to the volume's last cell n - 1 in the last), so the cell rows
@@ -106,21 +116,16 @@ struct CellOccupancyOfBricks {
     // True if the brick occupancy keeps brick `id`.
     bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
 
-    // Sets bits [from, to] of a row (bit = cell + 1).
-    static void set_bits(uint32_t* bits, int from, int to) {
-        for (int b = from; b <= to; ++b) bits[b >> 5] |= 1u << (b & 31);
-    }
-
     // Sets the bits of cells i0..i1 of cell row (j, k): face cells, and interior cells whose
     // largest corner exceeds `limit`.
     void fill_row(int j, int k, int i0, int i1) const {
         uint32_t* bits = words + (static_cast<int64_t>(k + 1) * (grid.ny + 1) + (j + 1)) * row_words;
         if (j < 0 || j > grid.ny - 2 || k < 0 || k > grid.nz - 2) {  // a face row: every cell open
-            set_bits(bits, i0 + 1, i1 + 1);
+            set_cell_bits(bits, i0, i1);
             return;
         }
-        if (i0 < 0) set_bits(bits, 0, 0);                        // cell -1
-        if (i1 > grid.nx - 2) set_bits(bits, grid.nx, grid.nx);  // cell nx - 1
+        if (i0 < 0) set_cell_bits(bits, -1, -1);                              // cell -1
+        if (i1 > grid.nx - 2) set_cell_bits(bits, grid.nx - 1, grid.nx - 1);  // cell nx - 1
         i0 = max_of(i0, 0);
         i1 = min_of(i1, grid.nx - 2);
         size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
@@ -177,7 +182,6 @@ struct OpenCellsOfEmptyBricks {
         int B = 1 << occ.log2_b;
         CellOccupancyOfBricks::cell_span(by, B, occ.bny, ny, j0, j1);
         CellOccupancyOfBricks::cell_span(bz, B, occ.bnz, nz, k0, k1);
-        if (j0 > j1 || k0 > k1) return;  // no interior cells
         uint32_t* first = row(j0, k0);
         int64_t row0 = (static_cast<int64_t>(bz) * occ.bny + by) * occ.bnx;
         for (int bx = 0; bx < occ.bnx; ++bx) {
@@ -187,7 +191,7 @@ struct OpenCellsOfEmptyBricks {
             int i0, i1, unused;
             CellOccupancyOfBricks::cell_span(bx, B, occ.bnx, nx, i0, unused);
             CellOccupancyOfBricks::cell_span(last, B, occ.bnx, nx, unused, i1);
-            set_bits(first, i0, i1);
+            set_cell_bits(first, i0, i1);
             bx = last;
         }
         for (int k = k0; k <= k1; ++k) {
@@ -198,20 +202,11 @@ struct OpenCellsOfEmptyBricks {
         }
     }
 
-    // The words of cell row (j, k).
-    uint32_t* row(int j, int k) const { return words + (static_cast<int64_t>(k) * ny + j) * row_words; }
+    // The words of cell row (j, k) (-1 <= j <= ny - 1, likewise k).
+    uint32_t* row(int j, int k) const { return words + (static_cast<int64_t>(k + 1) * (ny + 1) + (j + 1)) * row_words; }
 
     // True if the brick occupancy keeps brick `id`.
     bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
-
-    // Sets bits i0..i1 of one cell row (none where i1 < i0).
-    static void set_bits(uint32_t* bits, int i0, int i1) {
-        for (int i = i0; i <= i1;) {
-            int w = i >> 5, sh = i & 31, count = min_of(32 - sh, i1 - i + 1);
-            bits[w] |= count == 32 ? ~0u : ((1u << count) - 1u) << sh;
-            i += count;
-        }
-    }
 };
 
 }  // namespace bvh
