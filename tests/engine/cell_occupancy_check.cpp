@@ -59,6 +59,20 @@ static long violations(const VoxelGrid<uint8_t>& g, const TFTable& tf, int limit
     return bad;
 }
 
+// Calls f(cell, on a face, largest corner value) for every cell -1..n-1 of the case's volume.
+template <class F>
+static void for_each_cell(const Case& cs, const VoxelGrid<uint8_t>& grid, F f) {
+    for (int k = -1; k < cs.nz; ++k)
+        for (int j = -1; j < cs.ny; ++j)
+            for (int i = -1; i < cs.nx; ++i) {
+                TrilinearCell c{};
+                c.i = i, c.j = j, c.k = k;
+                float vmin, vmax;
+                grid.corners(i, j, k).range(vmin, vmax);
+                f(c, i < 0 || j < 0 || k < 0 || i > cs.nx - 2 || j > cs.ny - 2 || k > cs.nz - 2, vmax);
+            }
+}
+
 int main() {
     std::mt19937 rng(20261220);
     const Case cases[] = {{1, 1, 1, 4}, {2, 2, 2, 4}, {3, 2, 5, 4}, {17, 9, 33, 8}, {31, 32, 33, 8}, {33, 17, 15, 4}};
@@ -101,19 +115,11 @@ int main() {
                 for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) fill(row);
             }
             CellMap cells{map.data(), cs.nx, cs.ny, cs.nz, row_words};
-            for (int k = -1; k < cs.nz; ++k)
-                for (int jj = -1; jj < cs.ny; ++jj)
-                    for (int i = -1; i < cs.nx; ++i) {
-                        TrilinearCell c{};
-                        c.i = i, c.j = jj, c.k = k;
-                        CellCorners q = grid.corners(i, jj, k);
-                        float vmin, vmax;
-                        q.range(vmin, vmax);
-                        bool face = i < 0 || jj < 0 || k < 0 || i > cs.nx - 2 || jj > cs.ny - 2 || k > cs.nz - 2;
-                        bool open = limit >= 0 && occ.keeps(c) && (face || vmax > static_cast<float>(limit));
-                        bool filled = limit >= 0 && occ.keeps(c);
-                        expect(cells.clear(c) == (filled ? !open : true) || limit < 0, "map bit", i, jj, k);
-                    }
+            for_each_cell(cs, grid, [&](const TrilinearCell& c, bool face, float vmax) {
+                bool open = limit >= 0 && occ.keeps(c) && (face || vmax > static_cast<float>(limit));
+                bool filled = limit >= 0 && occ.keeps(c);
+                expect(cells.clear(c) == (filled ? !open : true) || limit < 0, "map bit", c.i, c.j, c.k);
+            });
             // 1b. Under pre-integration the left-out bricks' cells are opened first: then a cell is
             // clear exactly where its brick is kept, it is interior and its largest corner is at most the limit.
             std::vector<uint32_t> seg_map(static_cast<size_t>(cell_map_words(cs.nx, cs.ny, cs.nz)), 0u);
@@ -123,17 +129,10 @@ int main() {
                 for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) open_left(row);
                 for (int64_t row = 0; row < static_cast<int64_t>(bg.bny) * bg.bnz; ++row) fill(row);
                 CellMap seg_cells{seg_map.data(), cs.nx, cs.ny, cs.nz, row_words};
-                for (int k = -1; k < cs.nz; ++k)
-                    for (int jj = -1; jj < cs.ny; ++jj)
-                        for (int i = -1; i < cs.nx; ++i) {
-                            TrilinearCell c{};
-                            c.i = i, c.j = jj, c.k = k;
-                            float vmin, vmax;
-                            grid.corners(i, jj, k).range(vmin, vmax);
-                            bool face = i < 0 || jj < 0 || k < 0 || i > cs.nx - 2 || jj > cs.ny - 2 || k > cs.nz - 2;
-                            bool clear = occ.keeps(c) && !face && vmax <= static_cast<float>(limit);
-                            expect(seg_cells.clear(c) == clear, "opened map bit", i, jj, k);
-                        }
+                for_each_cell(cs, grid, [&](const TrilinearCell& c, bool face, float vmax) {
+                    bool clear = occ.keeps(c) && !face && vmax <= static_cast<float>(limit);
+                    expect(seg_cells.clear(c) == clear, "opened map bit", c.i, c.j, c.k);
+                });
             }
             // 2. Exactness of the limit; 3. a limit two values too high is caught.
             if (limit >= 0) violations(grid, tf, limit, rng, true);
