@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -94,6 +95,18 @@ static void check_wide_hits(std::mt19937& rng) {
 }
 #endif
 
+// Floor input n of type F: values in (-wide, wide) or (-3, 3), some integers, neighbours of
+// integers and -0.
+template <class F>
+static F floor_input(std::mt19937& rng, int n, F wide) {
+    std::uniform_real_distribution<F> far(-wide, wide), near(F(-3), F(3));
+    F x = n % 3 == 0 ? far(rng) : near(rng);
+    if (n % 5 == 0) x = std::nearbyint(x);
+    if (n % 13 == 0) x = std::nextafter(std::nearbyint(x), (n % 2 ? 1 : -1) * std::numeric_limits<F>::max());
+    if (n % 17 == 0) x = F(-0.0);
+    return x;
+}
+
 int main() {
 #if !BVH_HOST_SIMD
     std::printf("no-simd\n");
@@ -101,12 +114,8 @@ int main() {
 #else
     std::mt19937 rng(12345);
     // floor_to_int and the lane floors against floorf, near integers, negatives and large values.
-    std::uniform_real_distribution<float> wide(-70000.0f, 70000.0f), narrow(-3.0f, 3.0f);
     for (int n = 0; n < 200000; ++n) {
-        float x = n % 3 == 0 ? wide(rng) : narrow(rng);
-        if (n % 5 == 0) x = std::nearbyint(x);
-        if (n % 13 == 0) x = std::nextafter(std::nearbyint(x), n % 2 ? 1e9f : -1e9f);
-        if (n % 17 == 0) x = -0.0f;
+        float x = floor_input(rng, n, 70000.0f);
         same_int(floor_to_int(x), static_cast<int>(std::floor(x)), "floor_to_int");
         __m128i fl;
         __m128 frac;
@@ -117,12 +126,8 @@ int main() {
         same(lane(frac, 0), x - std::floor(x), "floor_parts fraction");
     }
     // floor_to_int of doubles (the anchors' floors) against floor, near integers and negatives.
-    std::uniform_real_distribution<double> wide_d(-3.0e6, 3.0e6), narrow_d(-3.0, 3.0);
     for (int n = 0; n < 200000; ++n) {
-        double x = n % 3 == 0 ? wide_d(rng) : narrow_d(rng);
-        if (n % 5 == 0) x = std::nearbyint(x);
-        if (n % 13 == 0) x = std::nextafter(std::nearbyint(x), n % 2 ? 1e300 : -1e300);
-        if (n % 17 == 0) x = -0.0;
+        double x = floor_input(rng, n, 3.0e6);
         same_int(floor_to_int(x), static_cast<int>(std::floor(x)), "floor_to_int (double)");
     }
     // Trilinear cells from an anchor cell and an offset, the SSE form against VoxelGrid::cell.

@@ -89,22 +89,6 @@ struct BrickOccupancy {
         float n = min_of(static_cast<float>(cap), _mm_cvtss_f32(steps));
         return n > 0.0f ? static_cast<int64_t>(n) : 0;
     }
-
-    // empty_run with the position and direction on SSE lanes (run_inside's host form).
-    BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, __m128i base, __m128 rel, __m128 d, float dt,
-                                     int64_t cap) const {
-        int b[3];
-        brick_of(c, b);
-        return run_inside(b, -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
-    }
-
-    // full_run with the position and direction on SSE lanes (run_inside's host form).
-    BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, __m128i base, __m128 rel, __m128 d, float dt,
-                                    int64_t cap) const {
-        int b[3];
-        brick_of(c, b);
-        return run_inside(b, -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);
-    }
 #endif
 
     // For a sample whose cell c maps to an empty brick b: how many of the next samples certainly
@@ -112,8 +96,9 @@ struct BrickOccupancy {
     // axis, i.e. every position p with b*B - 1/2 <= p < b*B + B + 1/2; the count stops
     // kEmptyEdgeMargin voxels short of that region's edge, far more than the ~1e-6 voxel by which
     // marched positions can stray from the line.
-    BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
-                                     int64_t cap) const {
+    // The position and direction come as run_inside takes them: int[3] and V3f, or on the host SSE lanes.
+    template <class Base, class Vec>
+    BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, Base base, Vec rel, Vec d, float dt, int64_t cap) const {
         int b[3];
         brick_of(c, b);
         return run_inside(b, -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
@@ -123,8 +108,8 @@ struct BrickOccupancy {
     // map to b as well (cells b*B - 1 .. b*B + B - 2, positions b*B - 1/2 <= p < b*B + B - 1/2),
     // so that they are taken without testing their brick. Taking a sample is always exact, so
     // the count need not be conservative: an overshoot only samples a little into the next brick.
-    BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, const int base[3], V3f rel, V3f d, float dt,
-                                    int64_t cap) const {
+    template <class Base, class Vec>
+    BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, Base base, Vec rel, Vec d, float dt, int64_t cap) const {
         int b[3];
         brick_of(c, b);
         return run_inside(b, -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #if defined(__CUDACC__)
 #define BVH_HD __host__ __device__
@@ -94,28 +95,22 @@ BVH_HDI T clamp_to(T v, T lo, T hi) {
     return v < lo ? lo : (hi < v ? hi : v);
 }
 
-// floor(x) as an int, for finite |x| < 2^31: equal to static_cast<int>(floorf(x)), and
-// static_cast<float>(floor_to_int(x)) == floorf(x) bit for bit except at x = -0 (+0, not -0;
-// VoxelGrid::cell floors rel - 0.5f, which is never -0). On the host it is a truncation
-// and a compare (no SSE4.1 roundss without -march, and GCC's inline floorf branches); on CUDA
-// floorf is one instruction.
-BVH_HDI int floor_to_int(float x) {
+// floor(x) as an int, for a finite float or double |x| < 2^31: equal to static_cast<int>(floor(x)),
+// and for a float static_cast<float>(floor_to_int(x)) == floorf(x) bit for bit except at x = -0
+// (+0, not -0; VoxelGrid::cell floors rel - 0.5f, which is never -0). On the host it is a
+// truncation and a compare (no SSE4.1 roundss or roundsd without -march: GCC's inline floorf
+// branches and floor is a library call); on CUDA floor is one instruction.
+template <class F>
+BVH_HDI int floor_to_int(F x) {
+    static_assert(std::is_floating_point<F>::value, "floor_to_int takes a float or a double");
 #if defined(__CUDA_ARCH__)
-    return static_cast<int>(floorf(x));
+    if constexpr (std::is_same<F, float>::value)
+        return static_cast<int>(floorf(x));
+    else
+        return static_cast<int>(floor(x));
 #else
     int i = static_cast<int>(x);
-    return i - (x < static_cast<float>(i) ? 1 : 0);
-#endif
-}
-
-// floor(x) as an int for a finite double |x| < 2^31, the same value as static_cast<int>(floor(x)):
-// on the host a truncation and a compare (floor is a library call without SSE4.1), on CUDA floor.
-BVH_HDI int floor_to_int(double x) {
-#if defined(__CUDA_ARCH__)
-    return static_cast<int>(floor(x));
-#else
-    int i = static_cast<int>(x);
-    return i - (x < static_cast<double>(i) ? 1 : 0);
+    return i - (x < static_cast<F>(i) ? 1 : 0);
 #endif
 }
 
