@@ -65,8 +65,7 @@ static void for_each_cell(const Case& cs, const VoxelGrid<uint8_t>& grid, F f) {
     for (int k = -1; k < cs.nz; ++k)
         for (int j = -1; j < cs.ny; ++j)
             for (int i = -1; i < cs.nx; ++i) {
-                TrilinearCell c{};
-                c.i = i, c.j = j, c.k = k;
+                TrilinearCell c = cell_at(i, j, k, 0.0f, 0.0f, 0.0f);
                 float vmin, vmax;
                 grid.corners(i, j, k).range(vmin, vmax);
                 f(c, i < 0 || j < 0 || k < 0 || i > cs.nx - 2 || j > cs.ny - 2 || k > cs.nz - 2, vmax);

@@ -51,10 +51,9 @@ static void check_interpolation(std::mt19937& rng, int nx, int ny, int nz, doubl
     std::uniform_int_distribution<int> ci(-2, nx), cj(-2, ny), ck(-2, nz);
     std::uniform_real_distribution<float> w(0.0f, 1.0f);
     for (int n = 0; n < 20000; ++n) {
-        TrilinearCell c;
-        c.i = ci(rng), c.j = cj(rng), c.k = ck(rng);
-        c.fx = n % 7 == 0 ? 0.0f : w(rng), c.fy = n % 11 == 0 ? 0.0f : w(rng), c.fz = w(rng);
-        c.w = _mm_setr_ps(c.fx, c.fy, c.fz, 0.0f);
+        int i = ci(rng), j = cj(rng), k = ck(rng);
+        float fx = n % 7 == 0 ? 0.0f : w(rng), fy = n % 11 == 0 ? 0.0f : w(rng), fz = w(rng);
+        TrilinearCell c = cell_at(i, j, k, fx, fy, fz);
         same(g.interpolate_host_simd(c), g.interpolate_shared(c), "interpolate");
     }
 }
@@ -144,6 +143,12 @@ int main() {
         same(a.fx, b.fx, "cell fx"), same(a.fy, b.fy, "cell fy"), same(a.fz, b.fz, "cell fz");
         same(lane(a.w, 0), b.fx, "cell w.x"), same(lane(a.w, 1), b.fy, "cell w.y"),
             same(lane(a.w, 2), b.fz, "cell w.z");
+        int32_t q[4];
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(q), a.ijk);
+        same_int(q[0], b.i, "cell ijk.x"), same_int(q[1], b.j, "cell ijk.y"), same_int(q[2], b.k, "cell ijk.z");
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(q), b.ijk);
+        same_int(q[0], b.i, "cell_at ijk.x"), same_int(q[1], b.j, "cell_at ijk.y"),
+            same_int(q[2], b.k, "cell_at ijk.z");
     }
     // Interpolation: uint8 (the SSE loads of interior cells), uint16 and float volumes; sizes 1, 2, odd.
     const int dims[][3] = {{1, 1, 1}, {2, 2, 2}, {1, 5, 3}, {9, 7, 5}, {17, 3, 16}};
@@ -249,6 +254,25 @@ int main() {
                                    _mm_setr_ps(rel.x, rel.y, rel.z, 0.0f), _mm_setr_ps(d.x, d.y, d.z, 0.0f), dt, cap);
         int64_t e = occ.run_inside(b, lo, hi, margin, base, rel, d, dt, cap);
         same_int(static_cast<int>(a), static_cast<int>(e), "run_inside");
+    }
+    // Brick of a cell: brick_lanes (16-bit clamps) against brick_of, every cell -1 .. n - 1 of
+    // volumes whose sizes are and are not multiples of the brick, bricks of 1, 4 and 8.
+    const int extents[][4] = {{1, 1, 1, 0},  {8, 9, 7, 3},    {17, 16, 33, 2},
+                              {32, 1, 5, 3}, {300, 8, 65, 3}, {5, 5, 5, 0}};
+    for (const auto& e : extents) {
+        int l = e[3], B = 1 << l;
+        BrickOccupancy occ{nullptr, (e[0] + B - 1) / B, (e[1] + B - 1) / B, (e[2] + B - 1) / B, l};
+        for (int k = -1; k < e[2]; ++k)
+            for (int j = -1; j < e[1]; ++j)
+                for (int i = -1; i < e[0]; i += (i > 20 && i < e[0] - 20) ? 7 : 1) {
+                    TrilinearCell c = cell_at(i, j, k, 0.0f, 0.0f, 0.0f);
+                    int want[3];
+                    occ.brick_of(c, want);
+                    int32_t got[4];
+                    _mm_storeu_si128(reinterpret_cast<__m128i*>(got), occ.brick_lanes(c.ijk));
+                    same_int(got[0], want[0], "brick_lanes x"), same_int(got[1], want[1], "brick_lanes y");
+                    same_int(got[2], want[2], "brick_lanes z");
+                }
     }
     check_wide_hits<4>(rng);
     check_wide_hits<8>(rng);

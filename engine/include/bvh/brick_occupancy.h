@@ -40,10 +40,26 @@ struct BrickOccupancy {
         b[2] = clamp_to((c.k + 1) >> log2_b, 0, bnz - 1);
     }
 
+#if BVH_HOST_SIMD
+    // brick_of on SSE lanes i, j, k: the same shift, and the clamps in 16-bit halves, exact for
+    // lanes in -32768 .. 32767 (a cell lies in -1 .. n - 1, and n < 2^15 on every axis).
+    BVH_HDI_SAMPLE __m128i brick_lanes(__m128i ijk) const {
+        __m128i b = _mm_sra_epi32(_mm_add_epi32(ijk, _mm_set1_epi32(1)), _mm_cvtsi32_si128(log2_b));
+        b = _mm_max_epi16(b, _mm_setzero_si128());  // a negative lane's halves are both negative
+        return _mm_min_epi16(b, _mm_setr_epi32(bnx - 1, bny - 1, bnz - 1, 0));
+    }
+#endif
+
     // True if a sample interpolating in cell c may have a non-zero alpha (its brick is non-empty).
     BVH_HDI_SAMPLE bool keeps(const TrilinearCell& c) const {
+#if BVH_HOST_SIMD
+        __m128i b4 = brick_lanes(c.ijk);
+        int b[3] = {_mm_cvtsi128_si32(b4), _mm_cvtsi128_si32(_mm_shuffle_epi32(b4, _MM_SHUFFLE(1, 1, 1, 1))),
+                    _mm_cvtsi128_si32(_mm_shuffle_epi32(b4, _MM_SHUFFLE(2, 2, 2, 2)))};
+#else
         int b[3];
         brick_of(c, b);
+#endif
         int64_t id = (static_cast<int64_t>(b[2]) * bny + b[1]) * bnx + b[0];
         return (words[id >> 5] >> (id & 31)) & 1u;
     }
@@ -73,8 +89,14 @@ struct BrickOccupancy {
     // (tests/engine/host_simd_check.cpp).
     BVH_HDI_SAMPLE int64_t run_inside(const int b[3], float lo, float hi, float margin, __m128i base, __m128 rel,
                                       __m128 d, float dt, int64_t cap) const {
-        __m128i first = _mm_sll_epi32(_mm_setr_epi32(b[0], b[1], b[2], 0), _mm_cvtsi32_si128(log2_b));
-        __m128i last = _mm_sll_epi32(_mm_setr_epi32(b[0] + 1, b[1] + 1, b[2] + 1, 0), _mm_cvtsi32_si128(log2_b));
+        return run_inside(_mm_setr_epi32(b[0], b[1], b[2], 0), lo, hi, margin, base, rel, d, dt, cap);
+    }
+
+    // run_inside with brick b on SSE lanes x, y, z as well.
+    BVH_HDI_SAMPLE int64_t run_inside(__m128i b, float lo, float hi, float margin, __m128i base, __m128 rel, __m128 d,
+                                      float dt, int64_t cap) const {
+        __m128i first = _mm_sll_epi32(b, _mm_cvtsi32_si128(log2_b));
+        __m128i last = _mm_sll_epi32(_mm_add_epi32(b, _mm_set1_epi32(1)), _mm_cvtsi32_si128(log2_b));
         __m128 edge_lo = _mm_add_ps(_mm_cvtepi32_ps(_mm_sub_epi32(first, base)), _mm_set1_ps(lo));
         __m128 edge_hi = _mm_add_ps(_mm_cvtepi32_ps(_mm_sub_epi32(last, base)), _mm_set1_ps(hi));
         __m128 zero = _mm_setzero_ps(), ahead = _mm_cmpgt_ps(d, zero);
@@ -99,9 +121,7 @@ struct BrickOccupancy {
     // The position and direction come as run_inside takes them: int[3] and V3f, or on the host SSE lanes.
     template <class Base, class Vec>
     BVH_HDI_SAMPLE int64_t empty_run(const TrilinearCell& c, Base base, Vec rel, Vec d, float dt, int64_t cap) const {
-        int b[3];
-        brick_of(c, b);
-        return run_inside(b, -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
+        return run_inside(brick_for_run(c, base), -0.5f, 0.5f, kEmptyEdgeMargin, base, rel, d, dt, cap);
     }
 
     // For a sample whose cell c maps to a non-empty brick b: about how many of the next samples
@@ -110,9 +130,27 @@ struct BrickOccupancy {
     // the count need not be conservative: an overshoot only samples a little into the next brick.
     template <class Base, class Vec>
     BVH_HDI_SAMPLE int64_t full_run(const TrilinearCell& c, Base base, Vec rel, Vec d, float dt, int64_t cap) const {
+        return run_inside(brick_for_run(c, base), -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);
+    }
+
+    // Brick of cell c in the form run_inside takes with a position of type Base: int[3] with
+    // int[3], SSE lanes with SSE lanes (brick_lanes, the same values).
+    struct BrickCoords {
         int b[3];
-        brick_of(c, b);
-        return run_inside(b, -0.5f, -0.5f, 0.0f, base, rel, d, dt, cap);
+        BVH_HDI_SAMPLE operator const int*() const { return b; }
+    };
+    template <class Base>
+    BVH_HDI_SAMPLE auto brick_for_run(const TrilinearCell& c, Base) const {
+#if BVH_HOST_SIMD
+        if constexpr (std::is_same<Base, __m128i>::value)
+            return brick_lanes(c.ijk);
+        else
+#endif
+        {
+            BrickCoords r;
+            brick_of(c, r.b);
+            return r;
+        }
     }
 
     // True if this tree has a bitmap and a leaf of `count` bricks with voxel box [lo, hi] (on

@@ -12,13 +12,27 @@
 namespace bvh {
 
 // The cell a trilinear sample interpolates in: lower corner (i, j, k), unclamped, and weights.
+// Made by VoxelGrid::cell or cell_at, which fill the host's lanes as well.
 struct TrilinearCell {
     int i, j, k;
     float fx, fy, fz;
 #if BVH_HOST_SIMD
-    __m128 w;  // on the host also the weights as lanes x, y, z (the SSE2 interpolation reads them)
+    __m128 w;     // on the host also the weights as lanes x, y, z (the SSE2 interpolation reads them)
+    __m128i ijk;  // and the corner as lanes i, j, k (lane 3 unused; the brick tests read them)
 #endif
 };
+
+// The cell with corner (i, j, k) and weights (fx, fy, fz), its host lanes filled.
+BVH_HDI_SAMPLE TrilinearCell cell_at(int i, int j, int k, float fx, float fy, float fz) {
+    TrilinearCell c;
+    c.i = i, c.j = j, c.k = k;
+    c.fx = fx, c.fy = fy, c.fz = fz;
+#if BVH_HOST_SIMD
+    c.w = _mm_setr_ps(fx, fy, fz, 0.0f);
+    c.ijk = _mm_setr_epi32(i, j, k, 0);
+#endif
+    return c;
+}
 
 // The eight voxel values a trilinear cell blends (clamped to the volume), x fastest:
 // v[dx + 2*dy + 4*dz] is voxel (i + dx, j + dy, k + dz).
@@ -76,17 +90,8 @@ struct VoxelGrid {
     BVH_HDI_SAMPLE TrilinearCell cell(const int base[3], V3f rel) const {
         float ux = rel.x - 0.5f, uy = rel.y - 0.5f, uz = rel.z - 0.5f;
         int ix = floor_to_int(ux), iy = floor_to_int(uy), iz = floor_to_int(uz);
-        TrilinearCell c;
-        c.i = base[0] + ix;
-        c.j = base[1] + iy;
-        c.k = base[2] + iz;
-        c.fx = ux - static_cast<float>(ix);
-        c.fy = uy - static_cast<float>(iy);
-        c.fz = uz - static_cast<float>(iz);
-#if BVH_HOST_SIMD
-        c.w = _mm_setr_ps(c.fx, c.fy, c.fz, 0.0f);
-#endif
-        return c;
+        return cell_at(base[0] + ix, base[1] + iy, base[2] + iz, ux - static_cast<float>(ix),
+                       uy - static_cast<float>(iy), uz - static_cast<float>(iz));
     }
 
 #if BVH_HOST_SIMD
@@ -101,7 +106,7 @@ struct VoxelGrid {
         int32_t q[4];
         _mm_storeu_ps(f, w);
         _mm_storeu_si128(reinterpret_cast<__m128i*>(q), ijk);
-        return {q[0], q[1], q[2], f[0], f[1], f[2], w};
+        return {q[0], q[1], q[2], f[0], f[1], f[2], w, ijk};
     }
 #endif
 

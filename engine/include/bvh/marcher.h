@@ -209,10 +209,25 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
     int64_t ka = -1;
     int64_t test_at = k0;  // the next sample whose brick is tested
 #if BVH_HOST_SIMD
-    __m128 d4 = _mm_setr_ps(r.d.x, r.d.y, r.d.z, 0.0f), frac4 = _mm_setzero_ps();
+    __m128 d4 = _mm_setr_ps(r.d.x, r.d.y, r.d.z, 0.0f), frac4 = _mm_setzero_ps(), rel = frac4;
     __m128i base4 = _mm_setzero_si128();
+    const __m128i& at = base4;  // the position's offset, cell and brick runs on SSE lanes (the same bits)
+    const __m128& dir = d4;
+    // Cell of sample j (whose anchor is ka), its offset left in rel.
+    auto locate = [&](int64_t j) {
+        rel = _mm_add_ps(frac4, _mm_mul_ps(_mm_set1_ps(static_cast<float>(j - ka) * dt), d4));
+        return VoxelGrid<T>::cell(base4, rel);
+    };
+#else
+    V3f rel{0.0f, 0.0f, 0.0f};
+    const int* at = base;
+    const V3f& dir = r.d;
+    auto locate = [&](int64_t j) {
+        rel = sample_rel(frac, r.d, static_cast<float>(j - ka) * dt);
+        return grid.cell(base, rel);
+    };
 #endif
-    for (int64_t k = k0; k < k1; ++k) {
+    for (int64_t k = k0; k < k1;) {
         int64_t a = k & ~(kAnchorSamples - 1);
         if (a != ka) {
             ka = a;
@@ -222,18 +237,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
             base4 = _mm_setr_epi32(base[0], base[1], base[2], 0);
 #endif
         }
-        float ds = static_cast<float>(k - ka) * dt;
-#if BVH_HOST_SIMD  // the position's offset, cell and brick runs on SSE lanes (the same bits)
-        __m128 rel = _mm_add_ps(frac4, _mm_mul_ps(_mm_set1_ps(ds), d4));
-        TrilinearCell c = VoxelGrid<T>::cell(base4, rel);
-        const __m128i& at = base4;
-        const __m128& dir = d4;
-#else
-        V3f rel = sample_rel(frac, r.d, ds);
-        TrilinearCell c = grid.cell(base, rel);
-        const int* at = base;
-        const V3f& dir = r.d;
-#endif
+        TrilinearCell c = locate(k);
         if constexpr (Filter::kFilters) {
             if (k >= test_at) {
                 if (!filter.keeps(c)) {  // alpha 0 here and for the next samples in the same empty brick
@@ -249,6 +253,7 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
                             k += run;
                         }
                         cls.cleared(k, b);
+                        ++k;
                         continue;
                     }
                     cls.cleared(k, b);  // taken below, its value in b's range; the next sample is tested
@@ -257,20 +262,31 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
                 }
             }
         }
-        ++s.samples;
+        // Sample k is taken, and so are the next ones up to `end` in one tight loop: no brick is
+        // tested before test_at, and their anchor is ka's.
+        int64_t end = min_of(k1, ka + kAnchorSamples);
+        if constexpr (Filter::kFilters) end = min_of(end, max_of(test_at, k + 1));
+        int64_t first = k;
+        for (;;) {
 #if !defined(__CUDA_ARCH__)
-        if (grid.cell_map.clear(c) && cls.skips_clear(k)) continue;  // CPU: clear, uninterpolated (cell_occupancy.h)
+            if (!(grid.cell_map.clear(c) && cls.skips_clear(k)))  // CPU: a clear cell's sample is not interpolated
 #endif
-        float x = tf.table_x(grid.interpolate(c));
-        if (!cls.take(k, x, s.T, s.cT, sums, value_at)) continue;  // alpha 0: the state is unchanged
-        if (s.T <= t_stop) {
-            s.done = true;
-            s.k_next = k + 1;
-            cls.store_front(s.front);
-            sums.store(s);
-            st = s;
-            return;
+            {
+                float x = tf.table_x(grid.interpolate(c));
+                if (cls.take(k, x, s.T, s.cT, sums, value_at) && s.T <= t_stop) {  // taken, and the ray ends
+                    s.samples += k + 1 - first;
+                    s.done = true;
+                    s.k_next = k + 1;
+                    cls.store_front(s.front);
+                    sums.store(s);
+                    st = s;
+                    return;
+                }
+            }
+            if (++k >= end) break;
+            c = locate(k);
         }
+        s.samples += k - first;
     }
     s.k_next = max_of(s.k_next, k1);
     cls.store_front(s.front);
