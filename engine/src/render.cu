@@ -379,8 +379,8 @@ void draw_pixels(const Tracer& tr, const PixelOutputs& po, const CameraParams& c
                                          : band;
     for (int64_t begin = 0; begin < n_pix; begin += band) {
         int64_t end = begin + band < n_pix ? begin + band : n_pix;
-        thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
-                         thrust::counting_iterator<int64_t>(end), f);
+#pragma omp parallel for schedule(dynamic, kRenderChunkPixels)
+        for (int64_t pix = begin; pix < end; ++pix) f(pix);
         if (end < n_pix) check_interrupt();
     }
 #endif

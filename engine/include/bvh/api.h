@@ -189,6 +189,10 @@ struct RenderParams {
 constexpr double kRenderBandSamples = kInterruptBandWork;
 constexpr int64_t kRenderBandMinPixels = int64_t(1) << 10;
 constexpr int64_t kRenderBandMaxPixels = int64_t(1) << 20;
+// Within a band the threads take chunks of this many consecutive pixels as they finish the last
+// (a dynamic schedule): the work per pixel is uneven, and a static split of a 256^2 n-body 256^3
+// image gave one of two threads 63 % of the BVH path's samples.
+constexpr int64_t kRenderChunkPixels = 64;
 
 // Rendered image, its time and traversal statistics.
 struct RenderOutput {
