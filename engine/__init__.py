@@ -9,7 +9,7 @@ images are equal bit for bit (docs/ARCHITECTURE.md, the exact-equality contract)
 """
 
 from ._backend import available_backends, device_info
-from .build import NAMED_SHAPES, BuildInfo, build_lbvh, build_ploc, shape_name
+from .build import NAMED_SHAPES, BuildInfo, CostWeights, build_lbvh, build_ploc, default_cost_weights, shape_name
 from .grid import MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
 from .render import DEFAULT_CLASSIFICATION, RenderInfo, ray_setup, render
@@ -31,6 +31,8 @@ __all__ = [
     "build_ploc",
     "BuildInfo",
     "build_lbvh",
+    "CostWeights",
+    "default_cost_weights",
     "OrthoCamera",
     "PerspectiveCamera",
     "rotation_matrix",

@@ -40,6 +40,33 @@ NAMED_SHAPES = {
 }
 
 
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights of cost leaves (engine/include/bvh/shape.h), in units of one interpolated naive sample: entering a
+    leaf, fetching and testing one child box, one jump over an empty brick inside a leaf. Finite and >= 0."""
+
+    leaf: float
+    node: float
+    skip: float
+
+    def __post_init__(self):
+        for name in ("leaf", "node", "skip"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ValueError(f"cost weight {name} must be a number, got {value!r}")
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"cost weight {name} must be finite and >= 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+
+def default_cost_weights(backend: str = "cpu") -> CostWeights:
+    """The cost-leaf weights of `backend`'s render cost model (its binary weights in
+    engine/include/bvh/path_cost.h): what build_lbvh(leaves="cost") weighs by when given no `cost_weights`.
+    They differ between backends by design (a CPU fit, a CUDA fit), so the same scene may give other cost
+    trees on each; pass one backend's weights to the other to build its tree there."""
+    return CostWeights(*_backend.core(backend).default_leaf_costs())
+
+
 @dataclass
 class BuildInfo:
     """Phase timings (ms, pipeline order) and counts of one build."""
@@ -53,6 +80,7 @@ class BuildInfo:
     refit: str = "bottom_up"
     backend: str = "cpu"
     shape: str = "binary"  # shape_name(leaves, width, min_fill)
+    cost_weights: CostWeights | None = None  # cost leaves: the weights the build used (given or the backend's)
 
     @property
     def total_ms(self) -> float:
@@ -98,6 +126,7 @@ def build_lbvh(
     leaves: str = DEFAULT_LEAVES,
     width: int = 2,
     min_fill: float = 1.0,
+    cost_weights: CostWeights | None = None,
 ):
     """Builds an LBVH over the bricks of `volume` that `tf` makes non-empty.
 
@@ -113,6 +142,9 @@ def build_lbvh(
     bricks (min_fill < 1, cost leaves) skip the samples in them by the tree's brick occupancy
     bitmap (engine/include/bvh/brick_occupancy.h). Any shape other than the default (binary,
     one brick per leaf) costs one more phase, `shape`. Images do not depend on the shape.
+
+    `cost_weights` (cost leaves only; a CostWeights) replaces the backend's weights
+    (default_cost_weights(volume.backend)): with the same weights both backends build the same tree.
     """
     if not isinstance(volume, Volume):
         raise TypeError(f"expected an engine.Volume, got {type(volume).__name__}")
@@ -121,8 +153,13 @@ def build_lbvh(
     if refit not in REFIT_MODES:
         raise ValueError(f"unknown refit variant {refit!r}: expected one of {tuple(REFIT_MODES)}")
     leaf_code, width, min_fill = check_shape(leaves, width, min_fill)
+    if cost_weights is not None:
+        if not isinstance(cost_weights, CostWeights):
+            raise TypeError(f"cost_weights must be an engine.CostWeights, got {type(cost_weights).__name__}")
+        if leaves != "cost":
+            raise ValueError("cost_weights apply to cost leaves only (leaves='cost')")
     with volume.lock:
-        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill)
+        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill, cost_weights)
 
 
 def _build_locked(
@@ -136,8 +173,11 @@ def _build_locked(
     leaf_code: int,
     width: int,
     min_fill: float,
+    cost_weights: CostWeights | None,
 ):
     """build_lbvh's engine call and tree cache, with the volume's lock held."""
+    given = cost_weights is not None
+    weights = cost_weights or CostWeights(0.0, 0.0, 0.0)
     out = _backend.core(volume.backend).build_lbvh(
         volume._core,
         tf.table,
@@ -149,8 +189,14 @@ def _build_locked(
         leaf_code,
         min_fill,
         width,
+        given,
+        weights.leaf,
+        weights.node,
+        weights.skip,
     )
     shape = shape_name(leaves, width, min_fill)
+    if leaves == "cost" and not given:
+        cost_weights = default_cost_weights(volume.backend)
     info = BuildInfo(
         phases=dict(out.times),
         cached=out.cached,
@@ -161,6 +207,7 @@ def _build_locked(
         refit=refit,
         backend=volume.backend,
         shape=shape,
+        cost_weights=cost_weights if leaves == "cost" else None,
     )
     core = out.tree
     scene = SceneKey.of(volume, tf, mode)

@@ -141,6 +141,11 @@ static int64_t shape_depth_first_cpu(const ShapeInput& in, const uint8_t* leafy,
 }
 #endif
 
+LeafCosts default_leaf_costs() {
+    PathCost pc = path_cost(2);
+    return LeafCosts{pc.leaf, pc.fetch + pc.test, pc.skip};
+}
+
 void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, const BrickGrid& grid, const ShapeOptions& shape) {
     const int brick_size = grid.B;
     int64_t n_nodes = 2 * static_cast<int64_t>(n) - 1;
@@ -157,9 +162,8 @@ void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, const BrickGrid& grid, co
     grow_to(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
     ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, brick_size};
     if (shape.leaves == LeafShape::cost && n > 1) {
-        PathCost pc = path_cost(2);
-        LeafCostWeights w{static_cast<float>(pc.leaf), static_cast<float>(pc.fetch + pc.test),
-                          static_cast<float>(pc.skip)};
+        LeafCosts c = shape.given_costs ? shape.costs : default_leaf_costs();
+        LeafCostWeights w{static_cast<float>(c.leaf), static_cast<float>(c.node), static_cast<float>(c.skip)};
         grow_to(shape_cost, n_nodes);
         grow_to(shape_arrivals, static_cast<size_t>(n - 1));
         thrust::fill_n(async_policy(), shape_arrivals.begin(), n - 1, 0);

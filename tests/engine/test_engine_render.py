@@ -8,7 +8,7 @@ import pytest
 import engine
 from engine.scenes import blobs, dense_tf, threshold_tf
 from tests.helpers.images import assert_images_equal
-from tests.helpers.scenes import SHAPES, VOLUMES, cameras, face_plane_camera
+from tests.helpers.scenes import SHAPES, VOLUMES, cameras, face_plane_camera, with_test_cost_weights
 
 
 @pytest.mark.parametrize("classification", engine.CLASSIFICATIONS)
@@ -203,8 +203,10 @@ def test_render_argument_errors():
 
 @pytest.mark.gpu
 def test_cuda_images_match_cpu():
-    """Same scene on both backends: within 1e-5 per channel (the stated cross-backend tolerance);
-    prints whether they are bit-identical."""
+    """Same scene on both backends: the same trees, images within 1e-5 per channel (the stated
+    cross-backend tolerance) and equal counters; prints whether the images are bit-identical. Cost
+    leaves are weighed by TEST_COST_WEIGHTS on both backends (their own weights differ by design:
+    test_engine_shapes.py holds each default build to its backend's weights)."""
     if "cuda" not in engine.available_backends():
         pytest.skip("no CUDA backend/GPU here")
     rows = []
@@ -212,9 +214,12 @@ def test_cuda_images_match_cpu():
         arr = make()
         vols = {b: engine.Volume(arr, spacing=spacing, backend=b) for b in ("cpu", "cuda")}
         for shape, (opts, _) in SHAPES.items():
+            opts = with_test_cost_weights(opts)
             trees = {b: engine.build_lbvh(v, tf, mode="range", **opts)[0] for b, v in vols.items()}
-            assert np.array_equal(trees["cpu"].arrays["left"], trees["cuda"].arrays["left"])
-            assert np.array_equal(trees["cpu"].arrays["lo"], trees["cuda"].arrays["lo"])
+            for key in ("left", "right", "lo", "hi", "prims"):
+                assert np.array_equal(trees["cpu"].arrays[key], trees["cuda"].arrays[key]), (name, shape, key)
+            occupancy = [trees[b].occupancy for b in ("cpu", "cuda")]
+            assert (occupancy[0] is None and occupancy[1] is None) or np.array_equal(*occupancy), (name, shape)
             if trees["cpu"].wide is not None:
                 assert np.array_equal(trees["cpu"].wide.records, trees["cuda"].wide.records), shape
                 assert np.array_equal(trees["cpu"].wide.leaves, trees["cuda"].wide.leaves), shape

@@ -8,6 +8,7 @@ import pytest
 import engine
 from engine.scenes import blobs, threshold_tf
 from tests.helpers.images import assert_images_equal
+from tests.helpers.scenes import TEST_COST_WEIGHTS
 
 SHAPE_OPTIONS = [
     dict(leaves="brick"),
@@ -86,11 +87,16 @@ def test_merged_leaves_follow_fill(backend):
     assert li.skips > 0 and ei.skips == 0 and li.samples <= ei.samples
 
 
-@pytest.mark.parametrize("opts", [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5), dict(leaves="cost")])
+@pytest.mark.parametrize(
+    "opts",
+    [dict(leaves="merged"), dict(leaves="merged", min_fill=0.5), dict(leaves="cost", cost_weights=TEST_COST_WEIGHTS)],
+    ids=["merged", "merged0.5", "cost"],
+)
 def test_binary_shapes_are_in_depth_first_order(backend, opts):
     """A shaped binary tree lists its nodes in pre-order: a stack walk from the root (left child
     first) meets node 0, 1, 2, ... in turn, and every node is met once; the leaves' prim ranges
-    follow each other in the same order."""
+    follow each other in the same order. Cost leaves are weighed by TEST_COST_WEIGHTS, which give
+    a tree of several leaves here on every backend (a backend's own weights may merge it into one)."""
     volume, tf = sparse_scene(backend)
     tree, _ = engine.build_lbvh(volume, tf, **opts)
     left, right = tree.arrays["left"], tree.arrays["right"]
@@ -126,6 +132,53 @@ def test_cost_leaves_merge_where_jumps_pay(backend):
         cam = engine.OrthoCamera.fit(volume, 48, 24, (30, 45, 0))
         naive, _ = engine.render(volume, TF, cam)
         assert_images_equal(engine.render(volume, TF, cam, tree, path="bvh")[0], naive, f"{backend}-cost-{leaves}")
+
+
+def test_cost_leaves_default_to_the_backends_weights(backend):
+    """A cost-leaf build given no weights weighs by its backend's (engine.default_cost_weights, path_cost.h):
+    the same tree as one given those weights, and BuildInfo names them; other weights give another tree, and
+    the rebuild cache tells weights apart. Weights are checked."""
+    volume, tf = sparse_scene(backend)
+    own = engine.default_cost_weights(backend)
+    default, info = engine.build_lbvh(volume, tf, leaves="cost", cache=False)
+    given, given_info = engine.build_lbvh(volume, tf, leaves="cost", cost_weights=own, cache=False)
+    assert info.cost_weights == given_info.cost_weights == own
+    for key in ("left", "right", "lo", "hi", "prims"):
+        assert np.array_equal(default.arrays[key], given.arrays[key]), key
+    one_leaf = engine.CostWeights(leaf=own.leaf, node=own.node, skip=0.0)  # jumps free: the whole tree is a leaf
+    assert engine.build_lbvh(volume, tf, leaves="cost", cost_weights=one_leaf, cache=False)[0].validate().nodes == 1
+    assert default.validate().nodes > 1  # this scene's 72 of 720 bricks: a real tree under both backends' weights
+    first, _ = engine.build_lbvh(volume, tf, leaves="cost", cost_weights=TEST_COST_WEIGHTS)
+    again, again_info = engine.build_lbvh(volume, tf, leaves="cost", cost_weights=TEST_COST_WEIGHTS)
+    assert again_info.cached and again is first
+    other, other_info = engine.build_lbvh(volume, tf, leaves="cost", cost_weights=one_leaf)
+    assert not other_info.cached and other.validate().nodes == 1
+    assert engine.build_lbvh(volume, tf, leaves="merged")[1].cost_weights is None
+    with pytest.raises(ValueError, match="cost leaves only"):
+        engine.build_lbvh(volume, tf, leaves="merged", cost_weights=own)
+    with pytest.raises(TypeError, match="CostWeights"):
+        engine.build_lbvh(volume, tf, leaves="cost", cost_weights=(0.0, 1.0, 1.0))
+    for bad in (-1.0, float("nan"), float("inf"), True, "1"):
+        with pytest.raises(ValueError, match="cost weight"):
+            engine.CostWeights(leaf=bad, node=1.0, skip=1.0)
+
+
+@pytest.mark.gpu
+def test_cuda_cost_tree_is_the_cpu_tree_under_cudas_weights():
+    """The CUDA default cost tree is the tree the CPU builds when given CUDA's weights: so a CPU machine can
+    tell which cost trees a GPU will build (reports/gpu_notes.md predicts them so)."""
+    if "cuda" not in engine.available_backends():
+        pytest.skip("no CUDA backend/GPU here")
+    cuda_weights = engine.default_cost_weights("cuda")
+    assert cuda_weights != engine.default_cost_weights("cpu")  # per backend by design (path_cost.h)
+    (cuda_volume, tf), (cpu_volume, _) = sparse_scene("cuda"), sparse_scene("cpu")
+    for width in (2, 8):
+        cuda_tree, _ = engine.build_lbvh(cuda_volume, tf, leaves="cost", width=width)
+        cpu_tree, _ = engine.build_lbvh(cpu_volume, tf, leaves="cost", width=width, cost_weights=cuda_weights)
+        for key in ("left", "right", "lo", "hi", "prims"):
+            assert np.array_equal(cuda_tree.arrays[key], cpu_tree.arrays[key]), (width, key)
+        if width > 2:
+            assert np.array_equal(cuda_tree.wide.records, cpu_tree.wide.records)
 
 
 def sparse_scene(backend="cpu"):

@@ -31,6 +31,17 @@ SHAPES = {
     "cost-wide4": (dict(leaves="cost", width=4), "bvh-wide4"),
 }
 
+# Cost-leaf weights that the cross-backend and order tests give every backend: the backends' own weights differ by
+# design (a CPU fit, a CUDA fit; engine.default_cost_weights) and may merge a small scene into one leaf. All three
+# terms non-zero; on every volume above and the shape tests' sparse scene they give a tree of several leaves
+# (blobs-u8 19 nodes, shell-u16 5, cubes-f32 3, blobs-aniso 11; 2026-12-20).
+TEST_COST_WEIGHTS = engine.CostWeights(leaf=0.5, node=1.0, skip=3.0)
+
+
+def with_test_cost_weights(opts: dict) -> dict:
+    """Shape options `opts` with TEST_COST_WEIGHTS where they ask for cost leaves."""
+    return {**opts, "cost_weights": TEST_COST_WEIGHTS} if opts.get("leaves") == "cost" else dict(opts)
+
 
 def face_plane_camera(volume, axis, sign, pixel=1.0):
     """engine.scenes.face_plane_camera of `volume` with two pixels of margin: with pixel 1 every ray runs

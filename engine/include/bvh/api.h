@@ -45,15 +45,30 @@ constexpr int kSampleClassificationCount = 2;
 // than traversing it (a SAH-style bottom-up decision, shape.h).
 enum class LeafShape : int { brick = 0, merged = 1, cost = 2 };
 
+// Weights of cost leaves (shape.h), in units of one interpolated naive sample: entering a leaf,
+// fetching and testing one child box, one jump over an empty brick inside a leaf. A build given
+// none takes this backend's render cost model (default_leaf_costs(), path_cost.h), which differs
+// between backends by design; given weights build the same tree on both backends.
+struct LeafCosts {
+    double leaf = 0.0;
+    double node = 0.0;
+    double skip = 0.0;
+
+    bool operator==(const LeafCosts& o) const { return leaf == o.leaf && node == o.node && skip == o.skip; }
+};
+
 // Tree shape options of build_lbvh (shape.h). The default is the paper's tree: binary, one
 // brick per leaf, Karras node layout (no shaping pass).
 struct ShapeOptions {
     LeafShape leaves = LeafShape::brick;
-    double min_fill = 1.0;  // merged leaves: least share of the box the subtree's bricks fill
-    int width = 2;          // 2 (binary), 4 or 8 children per node
+    double min_fill = 1.0;     // merged leaves: least share of the box the subtree's bricks fill
+    int width = 2;             // 2 (binary), 4 or 8 children per node
+    bool given_costs = false;  // cost leaves: weigh by `costs` instead of this backend's default
+    LeafCosts costs;
 
     bool operator==(const ShapeOptions& o) const {
-        return leaves == o.leaves && min_fill == o.min_fill && width == o.width;
+        return leaves == o.leaves && min_fill == o.min_fill && width == o.width && given_costs == o.given_costs &&
+               (!given_costs || costs == o.costs);
     }
     // True when the build runs the shaping pass (anything but the default).
     bool shaped() const { return leaves != LeafShape::brick || width != 2; }
@@ -259,6 +274,10 @@ public:
     struct Impl;
     std::unique_ptr<Impl> impl;
 };
+
+// This backend's cost-leaf weights (its binary weights of path_cost.h): what a cost-leaf build
+// that is given none weighs by.
+LeafCosts default_leaf_costs();
 
 // Single pipeline stages on this backend, for tests against Python references:
 // Morton codes of brick coordinates (x,y,z triples) with 30 or 63 bits.
