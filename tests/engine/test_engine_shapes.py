@@ -118,20 +118,26 @@ def test_binary_shapes_are_in_depth_first_order(backend, opts):
 
 def test_cost_leaves_merge_where_jumps_pay(backend):
     """Cost leaves merge exact boxes always, and a box with empty bricks where jumping over them
-    costs less than traversing its children: the row {0, 1, 3, 4} (one empty brick) is one leaf;
-    two bricks at opposite corners of a 16^3-brick volume (a ray through the box would jump over
-    some 16 empty bricks, while few rays hit either child) stay two leaves. Images never change."""
+    costs less than traversing its children: under TEST_COST_WEIGHTS the row {0, 1, 3, 4} (one
+    empty brick) is one leaf; two bricks at opposite corners of a 16^3-brick volume (a ray through
+    the box would jump over some 16 empty bricks, while few rays hit either child) stay two leaves.
+    (A backend's own weights may decide the row otherwise: CUDA's of 2026-12-20 price a node at 0,
+    and two leaves that 0.89 of the rays through their parent enter cost less than one.) Images
+    never change, under the given weights or the backend's."""
     row = engine.Volume(brick_row(2, gap=3), backend=backend)
     corners = np.zeros((128, 128, 128), np.uint8)
     corners[:8, :8, :8] = corners[-8:, -8:, -8:] = 200
     corners = engine.Volume(corners, backend=backend)
     for volume, leaves in ((row, 1), (corners, 2)):
-        tree, _ = engine.build_lbvh(volume, TF, leaves="cost")
+        tree, _ = engine.build_lbvh(volume, TF, leaves="cost", cost_weights=TEST_COST_WEIGHTS)
         assert tree.validate().leaves == leaves
-        assert np.array_equal(tree.occupancy, engine.tree.brick_occupancy(tree.bricks))
+        own, _ = engine.build_lbvh(volume, TF, leaves="cost")
         cam = engine.OrthoCamera.fit(volume, 48, 24, (30, 45, 0))
         naive, _ = engine.render(volume, TF, cam)
-        assert_images_equal(engine.render(volume, TF, cam, tree, path="bvh")[0], naive, f"{backend}-cost-{leaves}")
+        for t, weights in ((tree, "test"), (own, "own")):
+            assert np.array_equal(t.occupancy, engine.tree.brick_occupancy(t.bricks))
+            img = engine.render(volume, TF, cam, t, path="bvh")[0]
+            assert_images_equal(img, naive, f"{backend}-cost-{leaves}-{weights}")
 
 
 def test_cost_leaves_default_to_the_backends_weights(backend):

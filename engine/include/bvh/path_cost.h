@@ -41,14 +41,18 @@ struct PathCost {
 // Weights of this backend for trees of `width` children per node.
 inline PathCost path_cost(int width) {
 #if defined(__CUDACC__)
-    // Fit of the H100 measurement of commit 91ae70a, 2026-12-15 (reports/gpu_notes.md, "run 3"; benchmarks.path_choice
-    // --backend cuda, 72 forced renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and
-    // dense presets, median error 19 % binary, 14 % wide): a binary step's two fetches and tests cost about 2.9 samples
-    // (tests and fetches are collinear, so the weight sits on the fetch); a wide node about 11 samples plus a third of
-    // one per child tested; leaves cost nothing separate. The jump weight (0.15) is an estimate: no GPU has run leaves
-    // that skip empty bricks yet, nor naive marching that counts positions in empty bricks without interpolating them
-    // (empty 1.0 prices them as that measurement's naive marching paid for them, until a GPU fit).
-    return width == 2 ? PathCost{0.60, 1.44, 0.0, 0.0, 0.15, 1.0} : PathCost{0.92, 10.8, 0.33, 0.0, 0.15, 1.0};
+    // Fit of the H200 measurement of commit da8aaba, 2026-12-20 (reports/gpu_notes.md, "run 4";
+    // reports/bench/path_choice_cuda_h200_da8aaba.json: benchmarks.path_choice --backend cuda, 72 binary and 54
+    // wide forced renders of n-body and the aneurism-like 256^3 at 1024^2 under the sparse, narrow and dense
+    // presets, 7 shapes; median error 11 % binary, 13 % wide): a naive position in an empty brick costs 0.02 of an
+    // interpolated sample (a bit read, the run counted at once); a tree sample 0.77 (binary) or 0.86 (wide); a jump
+    // over an empty brick inside a leaf 0.43 or 4.1; a leaf 4.8 or 6.0. Fetches and tests got weight 0: they are
+    // collinear with leaves in the fit's trees (one fetch per leaf in its one-leaf cost trees, 10-20 per leaf in
+    // the others), so the leaf weight carries the traversal down to a leaf and any fixed per-ray cost of the tree
+    // kernel. Cost leaves (shape.h) therefore see internal nodes as free and merge wherever the jumps a ray makes
+    // over a subtree's empty bricks (0.43 each) cost less than the leaf entries saved (4.8 each): n-body 256^3
+    // sparse becomes one leaf, 512^3 and 1024^3 keep trees (reports/gpu_notes.md, "Predictions for run 5").
+    return width == 2 ? PathCost{0.770, 0.0, 0.0, 4.791, 0.427, 0.02} : PathCost{0.862, 0.0, 0.0, 6.037, 4.121, 0.02};
 #else
     // CPU fit (benchmarks.path_choice --cpu-time, 2-core development machine under load,
     // 2026-12-20, commit be39132, with the cell map of cell_occupancy.h; 189 renders of n-body
