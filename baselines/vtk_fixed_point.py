@@ -54,16 +54,39 @@ NAME = "vtk-fixed-point"  # the harness row's builder name and the benchmarks' l
 OFFSCREEN_WINDOW = "vtkEGLRenderWindow"  # VTK's offscreen window without a display (EGL; Mesa here)
 PROBE_TIMEOUT_S = 60.0
 PROBE_OK = "offscreen window ok"
+PROBE_NOT_INSTALLED_EXIT = 3  # the probe's exit code when vtk, or its offscreen window class, is not installed
 _PROBE = f"""
 import sys
-from baselines.vtk_fixed_point import probe_in_process
-probe_in_process()
+from baselines.vtk_fixed_point import VtkNotInstalledError, probe_in_process
+try:
+    probe_in_process()
+except VtkNotInstalledError as err:
+    print(f"{{type(err).__name__}}: {{err}}", file=sys.stderr)
+    sys.exit({PROBE_NOT_INSTALLED_EXIT})
 print({PROBE_OK!r})
 """
 
 
 class VtkUnavailableError(RuntimeError):
     """vtk cannot be imported here, or cannot open an offscreen render window."""
+
+
+class VtkNotInstalledError(VtkUnavailableError):
+    """vtk is not installed here (not importable), or its wheel lacks the offscreen window class: the reference is not
+    available on this machine, which is no failure of it (VTK is optional)."""
+
+
+@dataclass(frozen=True)
+class OffscreenProbe:
+    """What the offscreen probe found: `reason` is None where VTK's offscreen window renders here, else why not in
+    one line; `installed` is False where vtk (or its offscreen window class) is not installed at all."""
+
+    reason: str | None
+    installed: bool = True
+
+    @property
+    def ok(self) -> bool:
+        return self.reason is None
 
 
 @dataclass(frozen=True)
@@ -92,10 +115,10 @@ def _vtk():
         )
         from vtkmodules.vtkRenderingVolume import vtkFixedPointVolumeRayCastMapper
     except ImportError as err:
-        raise VtkUnavailableError(f"vtk is not importable: {err}") from None
+        raise VtkNotInstalledError(f"vtk is not importable: {err}") from None
     window = getattr(vtkRenderingOpenGL2, OFFSCREEN_WINDOW, None)
     if window is None:
-        raise VtkUnavailableError(f"the installed vtk wheel has no {OFFSCREEN_WINDOW}")
+        raise VtkNotInstalledError(f"the installed vtk wheel has no {OFFSCREEN_WINDOW}")
     return dict(
         window=window,
         numpy_to_vtk=numpy_to_vtk,
@@ -129,8 +152,13 @@ def probe_in_process() -> None:
 
 
 def offscreen_unavailable_reason(timeout_s: float = PROBE_TIMEOUT_S) -> str | None:
-    """None if VTK's offscreen window renders here, else the reason in one line. The probe runs in a child process,
-    so a driver that aborts or hangs instead of failing cleanly cannot take this process with it."""
+    """None if VTK's offscreen window renders here, else the reason in one line (probe_offscreen's)."""
+    return probe_offscreen(timeout_s).reason
+
+
+def probe_offscreen(timeout_s: float = PROBE_TIMEOUT_S) -> OffscreenProbe:
+    """Whether VTK's offscreen window renders here, why not, and whether vtk is installed at all. The probe runs in a
+    child process, so a driver that aborts or hangs instead of failing cleanly cannot take this process with it."""
     try:
         done = subprocess.run(
             [sys.executable, "-c", _PROBE],
@@ -140,11 +168,14 @@ def offscreen_unavailable_reason(timeout_s: float = PROBE_TIMEOUT_S) -> str | No
             env=dict(os.environ),
         )
     except subprocess.TimeoutExpired:
-        return f"{OFFSCREEN_WINDOW} probe did not finish within {timeout_s:g} s"
+        return OffscreenProbe(f"{OFFSCREEN_WINDOW} probe did not finish within {timeout_s:g} s")
     if done.returncode == 0 and PROBE_OK in done.stdout:
-        return None
+        return OffscreenProbe(None)
     lines = [line for line in (done.stderr or done.stdout).strip().splitlines() if line.strip()]
-    return f"{OFFSCREEN_WINDOW} probe failed (exit {done.returncode}): {lines[-1] if lines else 'no output'}"
+    last = lines[-1] if lines else "no output"
+    if done.returncode == PROBE_NOT_INSTALLED_EXIT:
+        return OffscreenProbe(f"VTK is not installed here ({last})", installed=False)
+    return OffscreenProbe(f"{OFFSCREEN_WINDOW} probe failed (exit {done.returncode}): {last}")
 
 
 def _voxel_array(array) -> np.ndarray:

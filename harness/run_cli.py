@@ -189,12 +189,16 @@ def run_command(args) -> int:
             file=sys.stderr,
         )
         return 2
+    unavailable = f", {summary.unavailable} not available here" if summary.unavailable else ""
     print(
         f"run {summary.run_id}: {summary.measured} measured, {summary.skipped} skipped (already measured), "
-        f"{summary.failed} failed, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}"
+        f"{summary.failed} failed{unavailable}, {summary.rows} rows in {elapsed / 60:.1f} min -> {args.out}"
     )
     for label, message in summary.errors[:20]:
         print(f"  failed: {label}: {message}", file=sys.stderr)
+    for reason in sorted({message for _, message in summary.unavailable_reasons}):
+        labels = [label for label, message in summary.unavailable_reasons if message == reason]
+        print(f"  not available here ({len(labels)} configurations, not a failure): {reason}", file=sys.stderr)
     if summary.interrupted:
         print(
             "interrupted: the finished configurations are stored; run the same command again to resume", file=sys.stderr

@@ -389,6 +389,8 @@ def measure_task(
             "measured": summary.measured,
             "failed": summary.failed,
             "errors": summary.errors,
+            "unavailable": summary.unavailable,
+            "unavailable_reasons": summary.unavailable_reasons,
             "worker": str(worker.name),
         }
     finally:
@@ -554,6 +556,8 @@ def run_on_cluster(
             summary.measured += result["measured"]
             summary.failed += result["failed"]
             summary.errors.extend(result["errors"])
+            summary.unavailable += result["unavailable"]
+            summary.unavailable_reasons.extend(result["unavailable_reasons"])
             bar.task_done([c.key for c in configs_of_task], result["worker"])
     except KeyboardInterrupt:
         summary.interrupted = True

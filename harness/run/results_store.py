@@ -39,6 +39,10 @@ PARTS_DIR = "results.parts"
 LOCK_FILE = ".results.lock"
 STATUS_OK = "ok"
 STATUS_ERROR = "error"
+# A configuration of an optional external reference whose software is not installed on the machine (VTK): recorded
+# with the reason, shown as not available, never counted as a failure; like an error row it is measured again on the
+# next run (measured_keys holds only ok rows).
+STATUS_UNAVAILABLE = "unavailable"
 ROW_ID = "row_id"
 DIGEST_KEY = b"bvhbench.digest"
 FOLDED_KEY = b"bvhbench.folded"

@@ -43,7 +43,7 @@ from harness.accuracy.image_metrics import image_error
 from harness.accuracy.reference_renderer import render_reference
 from harness.run.machine_info import commit_info, machine_info
 from harness.run.result_row import render_counters
-from harness.run.results_store import STATUS_ERROR, STATUS_OK, ResultsStore
+from harness.run.results_store import STATUS_ERROR, STATUS_OK, STATUS_UNAVAILABLE, ResultsStore
 from harness.run.suite import Configuration, Suite
 from harness.run.timing import measure_interleaved
 from harness.run.vtk_row import VtkRows
@@ -74,16 +74,19 @@ MAX_SAVED_TREE_BRICKS = 500_000  # larger builds are not saved for the 3-D view 
 
 @dataclass
 class RunSummary:
-    """What a run did: configurations planned, skipped, measured, failed, and the rows written."""
+    """What a run did: configurations planned, skipped, measured, failed, not available (an optional external
+    reference not installed here: no failure), and the rows written."""
 
     run_id: str
     planned: int = 0
     skipped: int = 0
     measured: int = 0
     failed: int = 0
+    unavailable: int = 0
     rows: int = 0
     interrupted: bool = False
     errors: list = field(default_factory=list)
+    unavailable_reasons: list = field(default_factory=list)  # (label, reason) per configuration not available
 
 
 def new_run_id() -> str:
@@ -252,12 +255,15 @@ class Runner:
     def _prepare_builders(self, configs, flusher, bar, summary) -> list:
         """Set-up outside every measurement: compiles the embree-sah helper and builds the obvhs binary (cargo)
         on first use when the suite needs them. Configurations of a builder whose set-up fails get an error row
-        with the reason; returns the others. The vtk-fixed-point row needs VTK's offscreen window (probed once)."""
+        with the reason; returns the others. The vtk-fixed-point row needs VTK's offscreen window (probed once): where
+        vtk is not installed (it is optional), its configurations are recorded as not available, with the reason, and
+        the run is not failed by them; where it is installed and the probe fails, they are error rows."""
         if any(c.builder.name == VTK_FIXED_POINT for c in configs):
-            reason = vtk_fixed_point.offscreen_unavailable_reason()  # a module attribute: tests replace it
-            if reason is not None:
-                failed = [c for c in configs if c.builder.name == VTK_FIXED_POINT]
-                self._fail_all(failed, f"VTK reference unavailable: {reason}", flusher, bar, summary)
+            probe = vtk_fixed_point.probe_offscreen()  # a module attribute: tests replace it
+            if not probe.ok:
+                vtk_configs = [c for c in configs if c.builder.name == VTK_FIXED_POINT]
+                status = STATUS_ERROR if probe.installed else STATUS_UNAVAILABLE
+                self._fail_all(vtk_configs, f"VTK reference unavailable: {probe.reason}", flusher, bar, summary, status)
                 configs = [c for c in configs if c.builder.name != VTK_FIXED_POINT]
         if any(c.builder.name == "embree-sah" for c in configs):
             try:
@@ -465,21 +471,26 @@ class Runner:
             for i, values in enumerate(measurement.repeats)
         ]
 
-    def _fail_all(self, configs, message, flusher, bar, summary) -> None:
-        """Records one error row per configuration with the shared reason."""
+    def _fail_all(self, configs, message, flusher, bar, summary, status: str = STATUS_ERROR) -> None:
+        """Records one error row per configuration with the shared reason (with STATUS_UNAVAILABLE: one row saying
+        the configuration is not available here, counted in summary.unavailable instead of summary.failed)."""
         rows = []
         for config in configs:
             rows.append(
                 {
                     **self._base_row(summary, config),
                     "repeat": 0,
-                    "status": STATUS_ERROR,
+                    "status": status,
                     "error": message,
                     "measured_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
                 }
             )
-            summary.failed += 1
-            summary.errors.append((config.label, message))
+            if status == STATUS_UNAVAILABLE:
+                summary.unavailable += 1
+                summary.unavailable_reasons.append((config.label, message))
+            else:
+                summary.failed += 1
+                summary.errors.append((config.label, message))
             if bar is not None:
                 bar.update(1)
         flusher.add(rows)

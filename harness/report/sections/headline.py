@@ -16,6 +16,7 @@ from harness.report.external_reference import PSNR_VS_NAIVE, is_accelerated, is_
 from harness.report.formatting import builder_mode, fmt, times_versus
 from harness.report.sections.registry import ReportContext, section
 from harness.report.summaries import point_classified, primary_scenes
+from harness.run.results_store import STATUS_UNAVAILABLE
 
 _SHAPE_DEFAULTS = inspect.signature(engine.build_lbvh).parameters
 DEFAULT_SHAPE = engine.shape_name(
@@ -94,6 +95,22 @@ def default_render_rows(scenes: pd.DataFrame) -> pd.DataFrame:
     """Scenes of our default render: the LBVH in range mode with build_lbvh's default tree shape."""
     shape = scenes["tree_shape"] if "tree_shape" in scenes else pd.Series("", index=scenes.index)
     return scenes[(scenes["builder_name"] == "lbvh") & (scenes["mode"] == "range") & (shape == DEFAULT_SHAPE)]
+
+
+def unavailable_sentences(latest: pd.DataFrame) -> list[str]:
+    """Per builder with configurations not available on the machine (an optional external reference that is not
+    installed there): how many, and why (the Run section lists them)."""
+    if latest.empty or "status" not in latest:
+        return []
+    gone = latest[latest["status"] == STATUS_UNAVAILABLE].drop_duplicates("config_key")
+    out = []
+    for builder, rows in gone.groupby("builder", sort=True):
+        reasons = "; ".join(sorted(set(rows["error"].dropna().astype(str))))
+        out.append(
+            f"{builder}: not available on this machine ({len(rows)} configurations, not measured and not counted "
+            f"as failed): {reasons}."
+        )
+    return out
 
 
 def external_sentences(scenes: pd.DataFrame) -> list[str]:
@@ -207,6 +224,8 @@ def headline_section(sec: Section, ctx: ReportContext) -> None:
         sec.add(Paragraph(winner_sentence(w)))
     for sentence in external_sentences(ctx.scenes):
         sec.add(Paragraph(sentence))
+    for sentence in unavailable_sentences(ctx.latest):
+        sec.add(Paragraph(sentence, note=True))
     sec.add(Paragraph(equality_line(ctx.configs)))
     noise = noise_sentence(ctx.configs, target_spread(ctx.rows))
     if noise:

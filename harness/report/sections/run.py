@@ -1,5 +1,5 @@
 """Run: the suites and runs in the store, the timing method, why repeats stopped, the commit the rows come from
-against this checkout, shared-CPU timings and failed configurations."""
+against this checkout, shared-CPU timings, failed configurations and those not available on the machine."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from harness.report.formatting import fmt_rotation
 from harness.report.provenance import checkout_commit, commits_touching
 from harness.report.sections.registry import ReportContext, section
 from harness.report.summaries import shared_cpu_rows
-from harness.run.results_store import STATUS_OK
+from harness.run.results_store import STATUS_OK, STATUS_UNAVAILABLE
 
 
 def commit_line(latest: pd.DataFrame, run_commit: str | None) -> str | None:
@@ -51,10 +51,12 @@ def run_section(sec: Section, ctx: ReportContext) -> None:
         .reset_index()
     )
     ok = latest[latest["status"] == STATUS_OK]
-    failed = latest[latest["status"] != STATUS_OK].drop_duplicates("config_key")
+    unavailable = latest[latest["status"] == STATUS_UNAVAILABLE].drop_duplicates("config_key")
+    failed = latest[~latest["status"].isin([STATUS_OK, STATUS_UNAVAILABLE])].drop_duplicates("config_key")
+    not_here = f", {len(unavailable)} not available on this machine" if len(unavailable) else ""
     sec.add(
         Paragraph(
-            f"{configs.shape[0]} configurations measured ({len(ok)} timed repeats), {len(failed)} failed, "
+            f"{configs.shape[0]} configurations measured ({len(ok)} timed repeats), {len(failed)} failed{not_here}, "
             f"from {len(runs)} run(s) of suite(s) {', '.join(sorted(rows['suite'].astype(str).unique()))}. "
             "Each configuration's latest run is used. A frame is one build of the accelerator plus one "
             "render; timings are medians over repeats, averaged over views."
@@ -96,23 +98,21 @@ def run_section(sec: Section, ctx: ReportContext) -> None:
                 "the rows carry cpu_workers_on_host."
             )
         )
+    columns = ["dataset", "size", "tf", "builder", "mode", "backend", "rotation"]
     if len(failed):
         sec.add(
             Table(
-                ["dataset", "size", "tf", "builder", "mode", "backend", "rotation", "error"],
-                [
-                    [
-                        r["dataset"],
-                        r["size"],
-                        r["tf"],
-                        r["builder"],
-                        r["mode"],
-                        r["backend"],
-                        fmt_rotation(r),
-                        r["error"],
-                    ]
-                    for _, r in failed.iterrows()
-                ],
+                [*columns, "error"],
+                [[*(r[c] for c in columns[:-1]), fmt_rotation(r), r["error"]] for _, r in failed.iterrows()],
                 "Failed configurations (no timings; the reason is recorded)",
+            )
+        )
+    if len(unavailable):
+        sec.add(
+            Table(
+                [*columns, "reason"],
+                [[*(r[c] for c in columns[:-1]), fmt_rotation(r), r["error"]] for _, r in unavailable.iterrows()],
+                "Not available on this machine (an optional external reference that is not installed here: "
+                "not measured, not a failure; a later run measures them where it is installed)",
             )
         )
