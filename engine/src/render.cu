@@ -36,6 +36,7 @@ struct PixelTracer {
     VoxelGrid<T> grid;
     Table tf;
     CameraParams cam;
+    PixelDirection dir;  // pixel_direction(cam, frame)
     VolumeFrame frame;
     float dt, t_stop;  // step; early termination when transmittance <= t_stop
     const Node* nodes;
@@ -50,7 +51,7 @@ struct PixelTracer {
 
     // Marches the ray of pixel `pix`; r, st and cnt receive its segment, state and counts.
     BVH_HD void trace(int64_t pix, RaySegment& r, MarchState& st, TraversalCounts& cnt) const {
-        r = pixel_segment(cam, frame, dt, pix);
+        r = pixel_segment(cam, dir, frame, dt, pix);
         st = march_start();
         cnt = {0, 0, 0};
         if (r.K == 0) return;
@@ -260,6 +261,7 @@ constexpr double kRaySetupWork = 10.0;
 // Ray segment of each pixel, for callers that enumerate bricks themselves.
 struct RaySetupFunctor {
     CameraParams cam;
+    PixelDirection pixel_dir;  // pixel_direction(cam, frame)
     VolumeFrame frame;
     float dt;
     float* entry;
@@ -268,7 +270,7 @@ struct RaySetupFunctor {
     int64_t* count;
 
     BVH_HD void operator()(int64_t pix) const {
-        RaySegment r = pixel_segment(cam, frame, dt, pix);
+        RaySegment r = pixel_segment(cam, pixel_dir, frame, dt, pix);
         for (int a = 0; a < 3; ++a) {
             entry[3 * pix + a] = r.e[a];
             dir[3 * pix + a] = r.d[a];
@@ -581,6 +583,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         return PixelTracer<T, P, W, decltype(table)>{grid,
                                                      table,
                                                      cam,
+                                                     pixel_direction(cam, s.frame),
                                                      s.frame,
                                                      params.step,
                                                      1.0f - params.ert,
@@ -625,7 +628,8 @@ RaySetupOutput VolumeCore::ray_setup(const CameraParams& cam, float step) {
     int64_t n_pix = static_cast<int64_t>(cam.width) * cam.height;
     thrust::device_vector<float> entry(3 * n_pix), dir(3 * n_pix), length(n_pix);
     thrust::device_vector<int64_t> count(n_pix);
-    RaySetupFunctor setup{cam, impl->volume.frame, step, raw(entry), raw(dir), raw(length), raw(count)};
+    const VolumeFrame& frame = impl->volume.frame;
+    RaySetupFunctor setup{cam, pixel_direction(cam, frame), frame, step, raw(entry), raw(dir), raw(length), raw(count)};
     run_banded(n_pix, interrupt_band(kRaySetupWork), [&](int64_t begin, int64_t end) {
         thrust::for_each(thrust::device, thrust::counting_iterator<int64_t>(begin),
                          thrust::counting_iterator<int64_t>(end), setup);

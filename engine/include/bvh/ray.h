@@ -55,40 +55,56 @@ BVH_HDI int64_t sample_count(float L, float dt) {
     return k;
 }
 
-// Voxel-space segment of a world ray; K == 0 when it misses the volume.
-BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt) {
-    RaySegment r;
-    double ov[3], dv[3];
-    for (int a = 0; a < 3; ++a) {
-        ov[a] = (w.o[a] - f.origin[a]) / f.spacing[a];
-        dv[a] = w.d[a] / f.spacing[a];
-    }
+// Voxel-space point of world point o.
+BVH_HDI void voxel_origin(const V3d& o, const VolumeFrame& f, double ov[3]) {
+    for (int a = 0; a < 3; ++a) ov[a] = (o[a] - f.origin[a]) / f.spacing[a];
+}
+
+// Unit voxel-space direction dv of world direction wd, tiny components flushed to 0; false when the
+// ray misses for its direction alone: a zero length, or a zero component whose axis the origin ov
+// lies outside (from that axis on, the components are 0).
+BVH_HDI bool unit_direction(const V3d& wd, const double ov[3], const VolumeFrame& f, double dv[3]) {
+    for (int a = 0; a < 3; ++a) dv[a] = wd[a] / f.spacing[a];
     double n = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-    double t_in = 0.0, t_out = INFINITY;
     bool hit = n > 0.0;
     for (int a = 0; a < 3; ++a) {
         dv[a] = hit ? dv[a] / n : 0.0;
         if (fabs(dv[a]) < 1e-20) dv[a] = 0.0;
-        double ext = f.dims[a];
-        if (dv[a] == 0.0) {
-            if (ov[a] < 0.0 || ov[a] > ext) hit = false;
-        } else {
-            double t0 = (0.0 - ov[a]) / dv[a], t1 = (ext - ov[a]) / dv[a];
-            if (t0 > t1) {
-                double t = t0;
-                t0 = t1;
-                t1 = t;
-            }
-            t_in = t0 > t_in ? t0 : t_in;
-            t_out = t1 < t_out ? t1 : t_out;
-        }
+        if (dv[a] == 0.0 && (ov[a] < 0.0 || ov[a] > static_cast<double>(f.dims[a]))) hit = false;
     }
-    float e[3], d[3], inv[3];
+    return hit;
+}
+
+// The float direction d of unit direction dv and its reciprocals (0 where d is 0).
+BVH_HDI void float_direction(const double dv[3], float d[3], float inv[3]) {
+    for (int a = 0; a < 3; ++a) {
+        d[a] = static_cast<float>(dv[a]);
+        inv[a] = d[a] != 0.0f ? 1.0f / d[a] : 0.0f;
+    }
+}
+
+// The segment of the ray from ov along dv (d, inv its float form) clipped to the volume box;
+// `hit` is unit_direction's answer.
+BVH_HDI RaySegment clip_to_volume(const double ov[3], const double dv[3], bool hit, const float d[3],
+                                  const float inv[3], const VolumeFrame& f, float dt) {
+    double t_in = 0.0, t_out = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+        if (dv[a] == 0.0) continue;
+        double ext = f.dims[a];
+        double t0 = (0.0 - ov[a]) / dv[a], t1 = (ext - ov[a]) / dv[a];
+        if (t0 > t1) {
+            double t = t0;
+            t0 = t1;
+            t1 = t;
+        }
+        t_in = t0 > t_in ? t0 : t_in;
+        t_out = t1 < t_out ? t1 : t_out;
+    }
+    RaySegment r;
+    float e[3];
     for (int a = 0; a < 3; ++a) {
         double p = ov[a] + dv[a] * (hit && t_in < t_out ? t_in : 0.0);
         e[a] = clamp_to(static_cast<float>(p), 0.0f, static_cast<float>(f.dims[a]));
-        d[a] = static_cast<float>(dv[a]);
-        inv[a] = d[a] != 0.0f ? 1.0f / d[a] : 0.0f;
     }
     r.e = {e[0], e[1], e[2]};
     r.d = {d[0], d[1], d[2]};
@@ -100,10 +116,46 @@ BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt
     return r;
 }
 
-// Segment of the ray through pixel `pix` (row-major, row 0 at the top).
-BVH_HDI RaySegment pixel_segment(const CameraParams& cam, const VolumeFrame& f, float dt, int64_t pix) {
+// Voxel-space segment of a world ray; K == 0 when it misses the volume.
+BVH_HDI RaySegment ray_segment(const WorldRay& w, const VolumeFrame& f, float dt) {
+    double ov[3], dv[3];
+    voxel_origin(w.o, f, ov);
+    bool hit = unit_direction(w.d, ov, f, dv);
+    float d[3], inv[3];
+    float_direction(dv, d, inv);
+    return clip_to_volume(ov, dv, hit, d, inv, f, dt);
+}
+
+// The direction part of every pixel's ray setup, made once per image where it is the same for all
+// pixels: an orthographic camera whose voxel-space direction has a length and no zero component
+// (so unit_direction reads no origin). `shared` false: each pixel sets its ray up in full.
+struct PixelDirection {
+    double dv[3];
+    float d[3], inv[3];
+    bool shared;
+};
+
+// The pixels' shared direction of camera c in frame f, if they have one.
+BVH_HDI PixelDirection pixel_direction(const CameraParams& c, const VolumeFrame& f) {
+    PixelDirection p{};
+    if (c.kind != kOrthographic) return p;
+    const double nowhere[3] = {-1.0, -1.0, -1.0};  // outside every axis: a zero component misses
+    if (!unit_direction(V3d{c.forward[0], c.forward[1], c.forward[2]}, nowhere, f, p.dv)) return p;
+    float_direction(p.dv, p.d, p.inv);
+    p.shared = true;
+    return p;
+}
+
+// Segment of the ray through pixel `pix` (row-major, row 0 at the top); `dir` from
+// pixel_direction(cam, f) (the same bits as setting the ray up in full).
+BVH_HDI RaySegment pixel_segment(const CameraParams& cam, const PixelDirection& dir, const VolumeFrame& f, float dt,
+                                 int64_t pix) {
     int ix = static_cast<int>(pix % cam.width), iy = static_cast<int>(pix / cam.width);
-    return ray_segment(camera_ray(cam, ix, iy), f, dt);
+    WorldRay w = camera_ray(cam, ix, iy);
+    if (!dir.shared) return ray_segment(w, f, dt);
+    double ov[3];
+    voxel_origin(w.o, f, ov);
+    return clip_to_volume(ov, dir.dv, true, dir.d, dir.inv, f, dt);
 }
 
 // Widened interval [tn, tf] of the segment between the planes lo and hi of axis a (d[a] != 0):

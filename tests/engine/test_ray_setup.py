@@ -1,0 +1,20 @@
+"""A pixel's ray set up from the image's shared direction (pixel_direction, engine/include/bvh/ray.h)
+equals the ray set up in full, bit for bit: ray_setup_check.cpp compares both forms over random
+orthographic and perspective cameras and volume frames, axis-aligned directions included."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tests.helpers.host_check import build_and_run
+
+SOURCE = Path(__file__).with_name("ray_setup_check.cpp")
+
+
+def test_shared_direction_gives_the_full_setup(tmp_path):
+    run = build_and_run(SOURCE, tmp_path)
+    out = run.stdout.strip()
+    assert run.returncode == 0 and out.startswith("ok "), out + run.stderr
+    checks, shared = (int(x) for x in out.split()[1:3])
+    assert checks > 100_000
+    assert 200 < shared < 320  # most orthographic images share; axis-aligned ones and perspective do not
