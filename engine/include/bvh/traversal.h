@@ -62,6 +62,25 @@ BVH_HDI Node load_node(const Node* nodes, int i) {
 #endif
 }
 
+// A node record as traversal holds it. CUDA: a copy in registers (load_node). Host: a pointer into
+// the tree, whose record stays in L1: a copy went through the stack, and node_interval's four-lane
+// reloads of its box then straddled the copy's stores.
+#if defined(__CUDA_ARCH__)
+struct NodeHandle {
+    Node n;
+    BVH_HDI const Node& operator*() const { return n; }
+    BVH_HDI const Node* operator->() const { return &n; }
+};
+BVH_HDI NodeHandle node_at(const Node* nodes, int i) { return {load_node(nodes, i)}; }
+#else
+struct NodeHandle {
+    const Node* p;
+    const Node& operator*() const { return *p; }
+    const Node* operator->() const { return p; }
+};
+inline NodeHandle node_at(const Node* nodes, int i) { return {nodes + i}; }
+#endif
+
 // box_interval of node n's box; on the host, for a ray with no zero direction component, the SSE
 // form reads the box as two four-lane loads (lane 3 holds the next field and is ignored).
 BVH_HDI_SAMPLE bool node_interval(const RaySegment& r, const Node& n, float& t0, float& t1) {
@@ -81,8 +100,8 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
     float t0, t1;
     ++cnt.fetches;
     ++cnt.tests;
-    Node cur = load_node(nodes, 0);
-    if (!node_interval(r, cur, t0, t1)) return;
+    NodeHandle cur = node_at(nodes, 0);
+    if (!node_interval(r, *cur, t0, t1)) return;
     int stack[kTraversalStackSize];
     int sp = 0;
     // "While-while" form (Aila and Laine 2009): descend to the next leaf in an inner loop, then
@@ -91,17 +110,17 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
     // The record of the node being entered was loaded when its box was tested, so a descent
     // step costs one dependent round of loads (the two children), not two.
     while (true) {
-        while (!is_leaf(cur)) {
-            Node a = load_node(nodes, cur.left);
-            Node b = load_node(nodes, cur.right);
+        while (!is_leaf(*cur)) {
+            NodeHandle a = node_at(nodes, cur->left);
+            NodeHandle b = node_at(nodes, cur->right);
             float a0, a1, b0, b1;
             cnt.fetches += 2;
             cnt.tests += 2;
-            bool hit_a = node_interval(r, a, a0, a1);
-            bool hit_b = node_interval(r, b, b0, b1);
+            bool hit_a = node_interval(r, *a, a0, a1);
+            bool hit_b = node_interval(r, *b, b0, b1);
             if (hit_a && hit_b) {
-                bool a_first = visit_first(r, a, b, a0, b0);
-                stack[sp++] = a_first ? cur.right : cur.left;
+                bool a_first = visit_first(r, *a, *b, a0, b0);
+                stack[sp++] = a_first ? cur->right : cur->left;
                 cur = a_first ? a : b;
             } else if (hit_a) {
                 cur = a;
@@ -109,16 +128,16 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
                 cur = b;
             } else {
                 if (sp == 0) return;
-                cur = load_node(nodes, stack[--sp]);
+                cur = node_at(nodes, stack[--sp]);
             }
         }
         ++cnt.leaves;
-        if (occ.filters(cur.lo, cur.hi, -cur.right))
-            march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st, occ);
+        if (occ.filters(cur->lo, cur->hi, -cur->right))
+            march_box(r, cur->lo, cur->hi, grid, tf, dt, t_stop, st, occ);
         else
-            march_box(r, cur.lo, cur.hi, grid, tf, dt, t_stop, st);
+            march_box(r, cur->lo, cur->hi, grid, tf, dt, t_stop, st);
         if (st.done || sp == 0) return;
-        cur = load_node(nodes, stack[--sp]);
+        cur = node_at(nodes, stack[--sp]);
     }
 }
 
