@@ -107,7 +107,14 @@ struct CellOccupancyOfBricks {
             cell_span(bx, B, occ.bnx, grid.nx, i0, unused);
             cell_span(last, B, occ.bnx, grid.nx, unused, i1);
             for (int k = k0; k <= k1; ++k) {
-                for (int j = j0; j <= j1; ++j) fill_row(j, k, i0, i1);
+                if (k < 0 || k > grid.nz - 2) {  // a face plane: every row open
+                    for (int j = j0; j <= j1; ++j) fill_row(j, k, i0, i1);
+                    continue;
+                }
+                int ja = max_of(j0, 0), jb = min_of(j1, grid.ny - 2);  // the interior rows
+                for (int j = j0; j < ja; ++j) fill_row(j, k, i0, i1);
+                if (ja <= jb) fill_interior_rows(k, ja, jb, i0, i1);
+                for (int j = max_of(jb + 1, j0); j <= j1; ++j) fill_row(j, k, i0, i1);
             }
             bx = last;
         }
@@ -115,6 +122,21 @@ struct CellOccupancyOfBricks {
 
     // True if the brick occupancy keeps brick `id`.
     bool kept(int64_t id) const { return (occ.words[id >> 5] >> (id & 31)) & 1u; }
+
+    // fill_row for the interior rows ja..jb of plane k (0 <= ja, jb <= ny - 2, 0 <= k <= nz - 2),
+    // stepping the rows' pointers instead of forming them per row: the same bits.
+    void fill_interior_rows(int k, int ja, int jb, int i0, int i1) const {
+        uint32_t* bits = words + (static_cast<int64_t>(k + 1) * (grid.ny + 1) + (ja + 1)) * row_words;
+        size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
+        const uint8_t* row = grid.data + static_cast<size_t>(k) * sz + static_cast<size_t>(ja) * sy;
+        bool low_face = i0<0, high_face = i1> grid.nx - 2;
+        int c0 = max_of(i0, 0), c1 = min_of(i1, grid.nx - 2);
+        for (int j = ja; j <= jb; ++j, bits += row_words, row += sy) {
+            if (low_face) set_cell_bits(bits, -1, -1);                     // cell -1
+            if (high_face) set_cell_bits(bits, grid.nx - 1, grid.nx - 1);  // cell nx - 1
+            fill_interior_cells(bits, row, c0, c1);
+        }
+    }
 
     // Sets the bits of cells i0..i1 of cell row (j, k): face cells, and interior cells whose
     // largest corner exceeds `limit`.
@@ -126,10 +148,16 @@ struct CellOccupancyOfBricks {
         }
         if (i0 < 0) set_cell_bits(bits, -1, -1);                              // cell -1
         if (i1 > grid.nx - 2) set_cell_bits(bits, grid.nx - 1, grid.nx - 1);  // cell nx - 1
-        i0 = max_of(i0, 0);
-        i1 = min_of(i1, grid.nx - 2);
         size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
         const uint8_t* row = grid.data + static_cast<size_t>(k) * sz + static_cast<size_t>(j) * sy;
+        fill_interior_cells(bits, row, max_of(i0, 0), min_of(i1, grid.nx - 2));
+    }
+
+    // Sets the bits (in cell row `bits`) of the interior cells i0..i1 (0 <= i0, i1 <= nx - 2) of
+    // the row whose corners start at voxel row `row` (plane k, row j; interior on y and z) whose
+    // largest corner exceeds `limit`, 15 cells per SSE2 step.
+    void fill_interior_cells(uint32_t* bits, const uint8_t* row, int i0, int i1) const {
+        size_t sy = static_cast<size_t>(grid.nx), sz = sy * static_cast<size_t>(grid.ny);
         constexpr int kChunk = 15;  // cells per 16 corners
         for (int x0 = i0; x0 <= i1; x0 += kChunk) {
             int count = min_of(kChunk, i1 - x0 + 1);
