@@ -64,7 +64,8 @@ def default_cost_weights(backend: str = "cpu") -> CostWeights:
     engine/include/bvh/path_cost.h): what build_lbvh(leaves="cost") weighs by when given no `cost_weights`.
     They differ between backends by design (a CPU fit, a CUDA fit), so the same scene may give other cost
     trees on each; pass one backend's weights to the other to build its tree there."""
-    return CostWeights(*_backend.core(backend).default_leaf_costs())
+    costs = _backend.core(backend).default_leaf_costs()
+    return CostWeights(costs.leaf, costs.node, costs.skip)
 
 
 @dataclass
@@ -158,44 +159,27 @@ def build_lbvh(
             raise TypeError(f"cost_weights must be an engine.CostWeights, got {type(cost_weights).__name__}")
         if leaves != "cost":
             raise ValueError("cost_weights apply to cost leaves only (leaves='cost')")
+    module = _backend.core(volume.backend)
+    costs = None if cost_weights is None else module.LeafCosts(cost_weights.leaf, cost_weights.node, cost_weights.skip)
+    options = module.ShapeOptions(leaves=module.LeafShape(leaf_code), min_fill=min_fill, width=width, costs=costs)
     with volume.lock:
-        return _build_locked(volume, tf, mode, code, refit, cache, leaves, leaf_code, width, min_fill, cost_weights)
+        out = module.build_lbvh(
+            volume._core,
+            tf.table,
+            tf.domain[0],
+            tf.domain[1],
+            mode=module.ClassifyMode(code),
+            refit=module.RefitMode(REFIT_MODES[refit]),
+            use_cache=bool(cache),
+            shape=options,
+        )
+        return _built_tree(volume, tf, out, mode, refit, leaves, width, min_fill, cost_weights)
 
 
-def _build_locked(
-    volume: Volume,
-    tf,
-    mode: str,
-    code: int,
-    refit: str,
-    cache: bool,
-    leaves: str,
-    leaf_code: int,
-    width: int,
-    min_fill: float,
-    cost_weights: CostWeights | None,
-):
-    """build_lbvh's engine call and tree cache, with the volume's lock held."""
-    given = cost_weights is not None
-    weights = cost_weights or CostWeights(0.0, 0.0, 0.0)
-    out = _backend.core(volume.backend).build_lbvh(
-        volume._core,
-        tf.table,
-        tf.domain[0],
-        tf.domain[1],
-        code,
-        REFIT_MODES[refit],
-        bool(cache),
-        leaf_code,
-        min_fill,
-        width,
-        given,
-        weights.leaf,
-        weights.node,
-        weights.skip,
-    )
+def _built_tree(volume: Volume, tf, out, mode: str, refit: str, leaves: str, width: int, min_fill: float, cost_weights):
+    """build_lbvh's Tree and BuildInfo of engine result `out`, with the volume's lock held (the tree cache)."""
     shape = shape_name(leaves, width, min_fill)
-    if leaves == "cost" and not given:
+    if leaves == "cost" and cost_weights is None:
         cost_weights = default_cost_weights(volume.backend)
     info = BuildInfo(
         phases=dict(out.times),

@@ -164,17 +164,17 @@ def render(
             tf.table,
             tf.domain[0],
             tf.domain[1],
-            cam,
-            tree_core,
-            seq_offsets,
-            seq_bricks,
-            code,
-            step,
-            ert,
-            bool(pixel_stats),
-            grid_core,
-            CLASSIFICATIONS.index(classification),
-            cell_map,
+            camera=module.Camera(**cam),
+            path=module.RenderPath(code),
+            step=step,
+            ert=ert,
+            tree=tree_core,
+            seq_offsets=seq_offsets,
+            seq_bricks=seq_bricks,
+            grid=grid_core,
+            pixel_stats=bool(pixel_stats),
+            classification=module.SampleClassification[classification],
+            cell_map=cell_map,
         )
     if out.queue_overflows:
         raise RuntimeError(
@@ -283,5 +283,5 @@ def ray_setup(volume: Volume, camera, step: float = 0.5) -> dict:
     module = _backend.core(volume.backend)
     cam = _check_camera(camera, volume)
     with volume.lock:
-        out = module.ray_setup(volume._core, cam, step)
+        out = module.ray_setup(volume._core, module.Camera(**cam), step)
     return {"entry": out.entry, "dir": out.dir, "length": out.length, "samples": out.samples}

@@ -238,7 +238,9 @@ class Tree:
     def arrays(self) -> dict:
         """Host copies of lo, hi, left, right, prims (and world boxes for built trees), read-only."""
         if self._arrays is None:
-            arrays = dict(self._core.to_host())
+            host = self._core.to_host()
+            names = ("lo", "hi", "left", "right", "prims", "brick_ids") + (("world",) if host.world is not None else ())
+            arrays = {name: getattr(host, name) for name in names}
             for value in arrays.values():
                 value.setflags(write=False)
             self._arrays = arrays

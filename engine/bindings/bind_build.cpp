@@ -1,8 +1,4 @@
 // bind_build.cpp — build_lbvh: the timed LBVH pipeline with its rebuild cache.
-#include <algorithm>
-#include <cmath>
-#include <iterator>
-
 #include "common.h"
 
 namespace bvh {
@@ -16,42 +12,45 @@ void bind_build(nb::module_& m) {
         .def_ro("bricks_total", &BuildOutput::bricks_total)
         .def_ro("bricks_nonempty", &BuildOutput::bricks_nonempty)
         .def_ro("key_bits", &BuildOutput::key_bits, "Morton code width used (30 or 63).");
+    nb::class_<LeafCosts>(m, "LeafCosts", "Weights of cost leaves (shape.h): leaf entry, node fetch, empty-brick jump.")
+        .def(
+            "__init__",
+            [](LeafCosts* self, double leaf, double node, double skip) {
+                new (self) LeafCosts(checked_costs(leaf, node, skip));
+            },
+            nb::arg("leaf"), nb::arg("node"), nb::arg("skip"))
+        .def_ro("leaf", &LeafCosts::leaf)
+        .def_ro("node", &LeafCosts::node)
+        .def_ro("skip", &LeafCosts::skip);
+    nb::class_<ShapeOptions>(m, "ShapeOptions", "The tree shape build_lbvh builds (shape.h); default: the paper's.")
+        .def(
+            "__init__",
+            [](ShapeOptions* self, LeafShape leaves, double min_fill, int width, std::optional<LeafCosts> costs) {
+                new (self) ShapeOptions(checked_shape(leaves, min_fill, width, costs));
+            },
+            nb::kw_only(), nb::arg("leaves") = LeafShape::brick, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
+            nb::arg("costs").none() = nb::none(),
+            "costs: cost leaves only; None weighs them by this backend's default_leaf_costs().")
+        .def_ro("leaves", &ShapeOptions::leaves)
+        .def_ro("min_fill", &ShapeOptions::min_fill)
+        .def_ro("width", &ShapeOptions::width)
+        .def_prop_ro(
+            "costs",
+            [](const ShapeOptions& s) { return s.given_costs ? std::optional<LeafCosts>(s.costs) : std::nullopt; },
+            "The given cost weights, None when the backend's are used.");
     m.def(
         "build_lbvh",
-        [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int refit, bool use_cache, int leaves,
-           double min_fill, int width, bool given_costs, double cost_leaf, double cost_node, double cost_skip) {
+        [](VolumeCore& v, TableArray table, float lo, float hi, ClassifyMode mode, RefitMode refit, bool use_cache,
+           const ShapeOptions& shape) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            if (leaves < 0 || leaves > 2)
-                throw std::invalid_argument("leaves must be 0 (brick), 1 (merged) or 2 (cost)");
-            if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
-            if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
-                throw std::invalid_argument("width must be 2, 4 or 8");
-            LeafCosts costs{cost_leaf, cost_node, cost_skip};
-            if (given_costs && leaves != static_cast<int>(LeafShape::cost))
-                throw std::invalid_argument("cost weights apply to cost leaves only (leaves 2)");
-            // float weights in shape.h: at most FLT_MAX, so that no weight turns into infinity there
-            for (double w : {cost_leaf, cost_node, cost_skip})
-                if (given_costs && !(std::isfinite(w) && w >= 0.0 && w <= 3.0e38))
-                    throw std::invalid_argument("cost weights must be finite, non-negative and at most 3e38");
-            ShapeOptions shape{static_cast<LeafShape>(leaves), min_fill, width, given_costs,
-                               given_costs ? costs : LeafCosts{}};
-            auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
-            auto r = enum_code<RefitMode>(refit, kRefitModeCount, "refit mode");
-            return interruptible([&] { return v.build_lbvh(tf, m, r, use_cache, shape); });
+            return interruptible([&] { return v.build_lbvh(tf, mode, refit, use_cache, shape); });
         },
-        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("refit"),
-        nb::arg("use_cache"), nb::arg("leaves") = 0, nb::arg("min_fill") = 1.0, nb::arg("width") = 2,
-        nb::arg("given_costs") = false, nb::arg("cost_leaf") = 0.0, nb::arg("cost_node") = 0.0,
-        nb::arg("cost_skip") = 0.0,
+        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::kw_only(), nb::arg("mode"),
+        nb::arg("refit") = RefitMode::bottom_up, nb::arg("use_cache") = false, nb::arg("shape") = ShapeOptions{},
         "Classify and build an LBVH of the given shape (cost leaves weighed by the given costs, else by this "
         "backend's); returns tree, phase times and counts.");
-    m.def(
-        "default_leaf_costs",
-        [] {
-            LeafCosts c = default_leaf_costs();
-            return nb::make_tuple(c.leaf, c.node, c.skip);
-        },
-        "This backend's cost-leaf weights (leaf, node, skip): what cost leaves are weighed by when given none.");
+    m.def("default_leaf_costs", &default_leaf_costs,
+          "This backend's cost-leaf weights: what cost leaves are weighed by when given none.");
     m.def("build_ploc", classified_build(&VolumeCore::build_ploc), nb::arg("volume"), nb::arg("table"), nb::arg("lo"),
           nb::arg("hi"), nb::arg("mode"), nb::arg("radius"),
           "Classify and build a PLOC tree over the non-empty bricks; returns tree, phase times and counts.");

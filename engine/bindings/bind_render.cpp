@@ -70,27 +70,40 @@ void bind_render(nb::module_& m) {
         .def_prop_ro("dir", [](Rays r) { return result_array(r.h, r.p->dir, {rows(r), cols(r), 3}); })
         .def_prop_ro("length", [](Rays r) { return result_array(r.h, r.p->length, {rows(r), cols(r)}); })
         .def_prop_ro("samples", [](Rays r) { return result_array(r.h, r.p->samples, {rows(r), cols(r)}); });
+    nb::class_<CameraArg>(m, "Camera", "A camera record (camera.h), every number checked when it is made.")
+        .def(
+            "__init__",
+            [](CameraArg* self, int kind, long long width, long long height, Vec3 eye, Vec3 forward, Vec3 right,
+               Vec3 up, double pixel_size, double tan_half_fovy) {
+                new (self)
+                    CameraArg{camera_params(kind, width, height, eye, forward, right, up, pixel_size, tan_half_fovy)};
+            },
+            nb::kw_only(), nb::arg("kind"), nb::arg("width"), nb::arg("height"), nb::arg("eye"), nb::arg("forward"),
+            nb::arg("right"), nb::arg("up"), nb::arg("pixel_size"), nb::arg("tan_half_fovy"),
+            "Takes the keywords of engine.camera's Camera.params(); kind: CAMERA_ORTHOGRAPHIC or CAMERA_PERSPECTIVE.")
+        .def_prop_ro("kind", [](const CameraArg& c) { return c.params.kind; })
+        .def_prop_ro("width", [](const CameraArg& c) { return c.params.width; })
+        .def_prop_ro("height", [](const CameraArg& c) { return c.params.height; });
     using I64 = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     using I32 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     m.def(
         "render",
-        [](VolumeCore& v, TableArray table, float lo, float hi, nb::dict cam_d, const TreeCore* tree,
-           std::optional<I64> seq_offsets, std::optional<I32> seq_bricks, int path, float step, float ert,
-           bool pixel_stats, const GridCore* grid, int classification, bool cell_map) {
+        [](VolumeCore& v, TableArray table, float lo, float hi, const CameraArg& camera, RenderPath path, float step,
+           float ert, const TreeCore* tree, std::optional<I64> seq_offsets, std::optional<I32> seq_bricks,
+           const GridCore* grid, bool pixel_stats, SampleClassification classification, bool cell_map) {
             TransferFunctionData tf = tf_from(table, lo, hi);
-            CameraParams cam = camera_from(cam_d);
+            const CameraParams& cam = camera.params;
             const VolumeFrame& frame = v.frame();
             check_camera_for(cam, frame);
             RenderParams p;
-            p.path = enum_code<RenderPath>(path, kRenderPathCount, "render path");
+            p.path = path;
             p.step = checked_step(step, frame);
             check_image_work(cam, p.step, frame);
             p.ert = checked_ert(ert);
             p.pixel_stats = pixel_stats;
             p.cell_map = cell_map;
             p.grid = grid;
-            p.classification =
-                enum_code<SampleClassification>(classification, kSampleClassificationCount, "sample classification");
+            p.classification = classification;
             // Validated copies: the engine never reads arrays that Python could change meanwhile.
             std::vector<int64_t> offsets;
             std::vector<int32_t> bricks;
@@ -105,10 +118,12 @@ void bind_render(nb::module_& m) {
             RenderOutput out = interruptible([&] { return v.render(tf, cam, tree, has_seq ? &seq : nullptr, p); });
             return out;
         },
-        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("camera"), nb::arg("tree").none(),
-        nb::arg("seq_offsets").none(), nb::arg("seq_bricks").none(), nb::arg("path"), nb::arg("step"), nb::arg("ert"),
-        nb::arg("pixel_stats"), nb::arg("grid").none() = nb::none(), nb::arg("classification") = 0,
-        nb::arg("cell_map") = true, "Render one image; returns image, time and traversal statistics.");
+        nb::arg("volume"), nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::kw_only(), nb::arg("camera"),
+        nb::arg("path"), nb::arg("step"), nb::arg("ert"), nb::arg("tree").none() = nb::none(),
+        nb::arg("seq_offsets").none() = nb::none(), nb::arg("seq_bricks").none() = nb::none(),
+        nb::arg("grid").none() = nb::none(), nb::arg("pixel_stats") = false,
+        nb::arg("classification") = SampleClassification::point, nb::arg("cell_map") = true,
+        "Render one image; returns image, time and traversal statistics.");
     m.def(
         "segment_table",
         [](TableArray table, float lo, float hi, float step) {
@@ -126,11 +141,10 @@ void bind_render(nb::module_& m) {
         "front entry, clear_through and clear_from.");
     m.def(
         "ray_setup",
-        [](VolumeCore& v, nb::dict cam_d, float step) {
-            CameraParams cam = camera_from(cam_d);
-            check_camera_for(cam, v.frame());
+        [](VolumeCore& v, const CameraArg& camera, float step) {
+            check_camera_for(camera.params, v.frame());
             float checked = checked_step(step, v.frame());
-            return interruptible([&] { return v.ray_setup(cam, checked); });
+            return interruptible([&] { return v.ray_setup(camera.params, checked); });
         },
         nb::arg("volume"), nb::arg("camera"), nb::arg("step"), "Voxel-space ray segment of every pixel.");
 }

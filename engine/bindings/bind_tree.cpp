@@ -29,41 +29,60 @@ static auto tree_from_host(F3 lo, F3 hi, I1 left, I1 right, I1 prims, I1 brick_i
     return TreeCore::from_host(nodes.data(), n, prims.data(), n_prims, brick_ids.data(), n_bricks);
 }
 
-// TreeCore.to_host: a host copy of the tree as a dict of numpy arrays (lo, hi, left, right, prims,
-// brick_ids, and world boxes if built).
-static auto tree_to_host(const TreeCore& t) {
-    size_t n = t.node_count();
+// TreeCore.to_host: a host copy of the tree, its arrays read as numpy views (TreeArrays).
+struct HostTree {
+    size_t nodes = 0;
+    bool has_world = false;
+    std::vector<float> lo, hi, world;  // (n, 3), (n, 3), (n, 6) world boxes when built
+    std::vector<int32_t> left, right, prims, brick_ids;
+};
+
+static HostTree tree_to_host(const TreeCore& t) {
+    HostTree h;
+    size_t n = h.nodes = t.node_count();
     std::vector<Node> nodes(n);
     t.copy_nodes(nodes.data());
-    std::vector<float> lo(3 * n), hi(3 * n);
-    std::vector<int32_t> left(n), right(n), prims(t.prim_count()), ids(t.brick_count());
+    h.lo.resize(3 * n);
+    h.hi.resize(3 * n);
+    h.left.resize(n);
+    h.right.resize(n);
+    h.prims.resize(t.prim_count());
+    h.brick_ids.resize(t.brick_count());
     for (size_t i = 0; i < n; ++i) {
         for (int a = 0; a < 3; ++a) {
-            lo[3 * i + a] = nodes[i].lo[a];
-            hi[3 * i + a] = nodes[i].hi[a];
+            h.lo[3 * i + a] = nodes[i].lo[a];
+            h.hi[3 * i + a] = nodes[i].hi[a];
         }
-        left[i] = nodes[i].left;
-        right[i] = nodes[i].right;
+        h.left[i] = nodes[i].left;
+        h.right[i] = nodes[i].right;
     }
-    t.copy_prims(prims.data());
-    t.copy_brick_ids(ids.data());
-    nb::dict d;
-    size_t np = prims.size(), nbk = ids.size();
-    d["lo"] = to_numpy(std::move(lo), {n, 3});
-    d["hi"] = to_numpy(std::move(hi), {n, 3});
-    d["left"] = to_numpy(std::move(left), {n});
-    d["right"] = to_numpy(std::move(right), {n});
-    d["prims"] = to_numpy(std::move(prims), {np});
-    d["brick_ids"] = to_numpy(std::move(ids), {nbk});
-    if (t.has_world_boxes()) {
-        std::vector<float> w(6 * n);
-        t.copy_world_boxes(w.data());
-        d["world"] = to_numpy(std::move(w), {n, 6});
+    t.copy_prims(h.prims.data());
+    t.copy_brick_ids(h.brick_ids.data());
+    h.has_world = t.has_world_boxes();
+    if (h.has_world) {
+        h.world.resize(6 * n);
+        t.copy_world_boxes(h.world.data());
     }
-    return d;
+    return h;
 }
 
 void bind_tree(nb::module_& m) {
+    using Host = nb::pointer_and_handle<HostTree>;
+    nb::class_<HostTree>(m, "TreeArrays", "Host copy of a tree (TreeCore.to_host): numpy views kept alive by it.")
+        .def_prop_ro("lo", [](Host t) { return result_view(t.h, t.p->lo, {t.p->nodes, 3}); })
+        .def_prop_ro("hi", [](Host t) { return result_view(t.h, t.p->hi, {t.p->nodes, 3}); })
+        .def_prop_ro("left", [](Host t) { return result_view(t.h, t.p->left, {t.p->nodes}); })
+        .def_prop_ro("right", [](Host t) { return result_view(t.h, t.p->right, {t.p->nodes}); })
+        .def_prop_ro("prims", [](Host t) { return result_view(t.h, t.p->prims, {t.p->prims.size()}); })
+        .def_prop_ro("brick_ids", [](Host t) { return result_view(t.h, t.p->brick_ids, {t.p->brick_ids.size()}); })
+        .def_prop_ro(
+            "world",
+            [](Host t) {
+                using World = nb::ndarray<nb::numpy, float>;
+                return t.p->has_world ? std::optional<World>(result_view(t.h, t.p->world, {t.p->nodes, 6}))
+                                      : std::nullopt;
+            },
+            "(n, 6) world boxes of a built tree, None when the tree has none.");
     // dynamic_attr: engine.build_lbvh keeps a weak reference to the Python Tree wrapping a built
     // core on it, so that a rebuild-cache hit (the same core again) returns that Tree.
     nb::class_<TreeCore>(m, "TreeCore", nb::dynamic_attr(), "A common Tree resident on this backend.")
@@ -141,7 +160,7 @@ void bind_tree(nb::module_& m) {
             },
             "Linear ids of the bricks the tree indexes (its BrickSet order).")
         .def("to_host", tree_to_host,
-             "Host copy: dict of lo, hi, left, right, prims, brick_ids (and world boxes if built).");
+             "Host copy (TreeArrays): lo, hi, left, right, prims, brick_ids and, if built, world boxes.");
 }
 
 }  // namespace BVH_NS

@@ -29,12 +29,11 @@ void bind_volume(nb::module_& m) {
     nb::class_<VolumeCore>(m, "VolumeCore", "A volume resident on this backend.")
         .def(
             "__init__",
-            [](VolumeCore* self, Voxels data, int dtype, int brick_size, nb::handle origin, nb::handle spacing) {
+            [](VolumeCore* self, Voxels data, VoxelType type, int brick_size, Vec3 origin, Vec3 spacing) {
                 double o[3], s[3];
-                read3(origin, o);
-                read3(spacing, s);
+                finite3(origin, o, "origin");
+                finite3(spacing, s, "spacing");
                 check_geometry(o, s);
-                auto type = enum_code<VoxelType>(dtype, kVoxelTypeCount, "voxel type");
                 if (data.dtype() != voxel_dtype(type))
                     throw std::invalid_argument("voxel array's dtype does not match the voxel type code");
                 if (std::find(std::begin(kBrickSizes), std::end(kBrickSizes), brick_size) == std::end(kBrickSizes))
@@ -66,19 +65,17 @@ void bind_volume(nb::module_& m) {
             "Per-brick (min, max) over brick + apron, shape (bnz, bny, bnx, 2).")
         .def(
             "classify",
-            [](VolumeCore& v, TableArray table, float lo, float hi, int mode, int path) {
+            [](VolumeCore& v, TableArray table, float lo, float hi, ClassifyMode mode, ClassifyPath path) {
                 TransferFunctionData tf = tf_from(table, lo, hi);
-                auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
-                auto p = enum_code<ClassifyPath>(path, kClassifyPathCount, "classify path");
                 double ms = 0.0;
-                std::vector<int32_t> ids = interruptible([&] { return v.classify(tf, m, &ms, p); });
+                std::vector<int32_t> ids = interruptible([&] { return v.classify(tf, mode, &ms, path); });
                 size_t n = ids.size();
                 return nb::make_tuple(to_numpy(std::move(ids), {n}), ms);
             },
-            nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("path") = 0,
-            "Non-empty brick linear ids (ascending) and the classification time in ms; path: 0 fastest, "
-            "1 per-brick reference functors, 2 uint8 runs, 3 cpu slabs (a path that does not apply "
-            "falls back to 1).")
+            nb::arg("table"), nb::arg("lo"), nb::arg("hi"), nb::arg("mode"), nb::arg("path") = ClassifyPath::fastest,
+            "Non-empty brick linear ids (ascending) and the classification time in ms; path: fastest, "
+            "per_brick reference functors, uint8 runs, cpu slabs (a path that does not apply falls back "
+            "to per_brick).")
         .def("clear_cache", &VolumeCore::clear_cache, "Forget the trees kept for rebuilds.");
 }
 

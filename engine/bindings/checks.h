@@ -1,11 +1,15 @@
-// checks.h — what the bindings check before the engine runs: enum codes, the step and the
-// early-termination opacity, cameras against the volume, brick sequences, and the structure
-// of trees and wide records handed in from the host. A direct call into the extension with any
-// arrays or numbers raises ValueError instead of reaching a kernel with them.
+// checks.h — what the bindings check before the engine runs (enum codes are checked by their
+// nanobind types): tree shape options and cost weights, the step and the early-termination
+// opacity, cameras against the volume, brick sequences, and the structure of trees and wide
+// records handed in from the host. A direct call into the extension with any arrays or numbers
+// raises ValueError (or TypeError, for a value of the wrong type) instead of reaching a kernel.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -16,13 +20,23 @@
 namespace bvh {
 namespace BVH_NS {
 
-// An enum code in [0, count), ValueError naming `what` otherwise.
-template <class Enum>
-Enum enum_code(int code, int count, const char* what) {
-    if (code < 0 || code >= count)
-        throw std::invalid_argument(std::string(what) + " code must be in [0, " + std::to_string(count - 1) +
-                                    "], got " + std::to_string(code));
-    return static_cast<Enum>(code);
+// Cost-leaf weights (shape.h) that are finite, non-negative and at most 3e38: the weights are
+// floats there, and no weight may turn into infinity.
+inline LeafCosts checked_costs(double leaf, double node, double skip) {
+    for (double w : {leaf, node, skip})
+        if (!(std::isfinite(w) && w >= 0.0 && w <= 3.0e38))
+            throw std::invalid_argument("cost weights must be finite, non-negative and at most 3e38");
+    return {leaf, node, skip};
+}
+
+// Shape options of build_lbvh: min_fill in (0, 1], a width of kTreeWidths, and cost weights
+// only for cost leaves (none: this backend's, default_leaf_costs()).
+inline ShapeOptions checked_shape(LeafShape leaves, double min_fill, int width, const std::optional<LeafCosts>& costs) {
+    if (!(min_fill > 0.0 && min_fill <= 1.0)) throw std::invalid_argument("min_fill must be in (0, 1]");
+    if (std::find(std::begin(kTreeWidths), std::end(kTreeWidths), width) == std::end(kTreeWidths))
+        throw std::invalid_argument("width must be 2, 4 or 8");
+    if (costs && leaves != LeafShape::cost) throw std::invalid_argument("cost weights apply to cost leaves only");
+    return {leaves, min_fill, width, costs.has_value(), costs.value_or(LeafCosts{})};
 }
 
 // Length of the volume box's diagonal in voxels.

@@ -4,12 +4,14 @@
 
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
@@ -79,67 +81,80 @@ inline TransferFunctionData tf_from(const TableArray& table, float lo, float hi)
 }
 
 // The binding of a VolumeCore build that classifies under a table, then builds with one int
-// parameter (build_ploc's radius, build_grid's max_radius): the table and mode are checked one
-// way for every such build, and the build runs interruptible.
+// parameter (build_ploc's radius, build_grid's max_radius): the table is checked one way for
+// every such build, and the build runs interruptible.
 template <class Output>
 auto classified_build(Output (VolumeCore::*build)(const TransferFunctionData&, ClassifyMode, int)) {
-    return [build](VolumeCore& v, TableArray table, float lo, float hi, int mode, int parameter) {
+    return [build](VolumeCore& v, TableArray table, float lo, float hi, ClassifyMode mode, int parameter) {
         TransferFunctionData tf = tf_from(table, lo, hi);
-        auto m = enum_code<ClassifyMode>(mode, kClassifyModeCount, "classification mode");
-        return interruptible([&] { return (v.*build)(tf, m, parameter); });
+        return interruptible([&] { return (v.*build)(tf, mode, parameter); });
     };
 }
 
-// Reads a 3-vector of finite doubles from a Python sequence (ValueError otherwise).
-inline void read3(const nb::handle& seq, double out[3]) {
-    if (nb::len(seq) != 3) throw std::invalid_argument("expected a vector of exactly 3 numbers");
+// Three doubles from Python (any sequence of 3 numbers; TypeError otherwise).
+using Vec3 = std::array<double, 3>;
+
+// The components of a 3-vector, each finite (ValueError naming `what` otherwise).
+inline void finite3(const Vec3& v, double out[3], const char* what) {
     for (int a = 0; a < 3; ++a) {
-        out[a] = nb::cast<double>(seq[a]);
-        if (!std::isfinite(out[a])) throw std::invalid_argument("vector components must be finite");
+        if (!std::isfinite(v[a])) throw std::invalid_argument(std::string(what) + " components must be finite");
+        out[a] = v[a];
     }
 }
 
-// A finite double from a Python number, ValueError naming `what` otherwise.
-inline double finite_double(const nb::handle& value, const char* what) {
-    double v = nb::cast<double>(value);
+// A finite double, ValueError naming `what` otherwise.
+inline double finite_double(double v, const char* what) {
     if (!std::isfinite(v)) throw std::invalid_argument(std::string(what) + " must be finite");
     return v;
 }
 
-// An image side in [1, kMaxImageSide] from a Python integer (ValueError otherwise, never a bad_cast).
-inline int image_side(const nb::handle& value, const char* what) {
-    long long v = 0;
-    if (!nb::try_cast<long long>(value, v) || v < 1 || v > kMaxImageSide)
+// An image side in [1, kMaxImageSide] (ValueError otherwise).
+inline int image_side(long long v, const char* what) {
+    if (v < 1 || v > kMaxImageSide)
         throw std::invalid_argument(std::string("camera ") + what + " must be an integer in [1, " +
                                     std::to_string(kMaxImageSide) + "]");
     return static_cast<int>(v);
 }
 
-// Camera from the dict produced by engine.camera (`Camera.params()`); every number is checked.
-inline CameraParams camera_from(const nb::dict& d) {
+// The camera that render and ray_setup take (Python: the module's `Camera`, made with the
+// keywords of engine.camera's `Camera.params()`): camera.h's record, every number checked when
+// it is made. CameraParams lives outside the backend namespace, so each backend's module binds
+// this wrapper of its own (one C++ type may be registered by one module only).
+struct CameraArg {
+    CameraParams params;
+};
+
+inline CameraParams camera_params(int kind, long long width, long long height, const Vec3& eye, const Vec3& forward,
+                                  const Vec3& right, const Vec3& up, double pixel_size, double tan_half_fovy) {
     CameraParams c{};
-    c.kind = nb::cast<int>(d["kind"]);
-    if (c.kind != kOrthographic && c.kind != kPerspective) throw std::invalid_argument("unknown camera kind");
-    c.width = image_side(d["width"], "width");
-    c.height = image_side(d["height"], "height");
-    read3(d["eye"], c.eye);
-    read3(d["forward"], c.forward);
-    read3(d["right"], c.right);
-    read3(d["up"], c.up);
-    c.pixel_size = finite_double(d["pixel_size"], "camera pixel_size");
-    c.tan_half_fovy = finite_double(d["tan_half_fovy"], "camera tan_half_fovy");
+    if (kind != kOrthographic && kind != kPerspective) throw std::invalid_argument("unknown camera kind");
+    c.kind = kind;
+    c.width = image_side(width, "width");
+    c.height = image_side(height, "height");
+    finite3(eye, c.eye, "camera eye");
+    finite3(forward, c.forward, "camera forward");
+    finite3(right, c.right, "camera right");
+    finite3(up, c.up, "camera up");
+    c.pixel_size = finite_double(pixel_size, "camera pixel_size");
+    c.tan_half_fovy = finite_double(tan_half_fovy, "camera tan_half_fovy");
     double scale = c.kind == kOrthographic ? c.pixel_size : c.tan_half_fovy;
     if (!(scale > 0.0)) throw std::invalid_argument("camera pixel_size / tan_half_fovy must be positive");
     return c;
 }
 
 // A numpy view of the vector `v` held by the Python result object `owner` (which the array keeps
-// alive: no copy), or None when `v` is empty (a per-pixel output that was not asked for).
+// alive: no copy).
+template <class T>
+nb::ndarray<nb::numpy, T> result_view(nb::handle owner, std::vector<T>& v, std::initializer_list<size_t> shape) {
+    return nb::ndarray<nb::numpy, T>(v.data(), shape.size(), shape.begin(), owner);
+}
+
+// The same view, or None when `v` is empty (a per-pixel output that was not asked for).
 template <class T>
 std::optional<nb::ndarray<nb::numpy, T>> result_array(nb::handle owner, std::vector<T>& v,
                                                       std::initializer_list<size_t> shape) {
     if (v.empty()) return std::nullopt;
-    return nb::ndarray<nb::numpy, T>(v.data(), shape.size(), shape.begin(), owner);
+    return result_view(owner, v, shape);
 }
 
 void bind_volume(nb::module_& m);

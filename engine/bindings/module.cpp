@@ -19,10 +19,10 @@ BVH_NB_MODULE(BVH_MODULE_NAME, m) {
           nb::call_guard<nb::gil_scoped_release>(), "Device-to-device copy bandwidth, GB/s (read + write).");
     m.def("sort_pairs_ms", &sort_pairs_ms, nb::arg("n"), nb::arg("repeats") = 5,
           nb::call_guard<nb::gil_scoped_release>(), "Bare radix sort of n 32-bit key/value pairs, ms.");
+    bind_constants(m);  // first: the enums are argument types (and defaults) of the calls bound after
     bind_volume(m);
     bind_tree(m);
     bind_build(m);
     bind_render(m);
     bind_grid(m);
-    bind_constants(m);
 }

@@ -18,12 +18,12 @@ def _scene():
 def test_build_results_are_typed():
     vol, tf = _scene()
     core = _backend.core(vol.backend)
-    out = core.build_lbvh(vol._core, tf.table, tf.domain[0], tf.domain[1], 2, 0, True)
+    out = core.build_lbvh(vol._core, tf.table, *tf.domain, mode=core.ClassifyMode.range, use_cache=True)
     assert type(out).__name__ == "TreeBuildResult"
     assert [name for name, _ in out.times] == list(engine.vocabulary.PHASES)
     assert out.bricks_total == vol.brick_count and 0 < out.bricks_nonempty <= out.bricks_total
     assert not out.cached and out.key_bits == 30 and out.tree.brick_count == out.bricks_nonempty
-    again = core.build_lbvh(vol._core, tf.table, tf.domain[0], tf.domain[1], 2, 0, True)
+    again = core.build_lbvh(vol._core, tf.table, *tf.domain, mode=core.ClassifyMode.range, use_cache=True)
     assert again.cached and again.tree is out.tree  # the rebuild cache's tree, the same Python object
     grid = core.build_grid(vol._core, tf.table, tf.domain[0], tf.domain[1], 2, 1)
     assert type(grid).__name__ == "GridBuildResult" and grid.bricks_nonempty == out.bricks_nonempty
@@ -35,9 +35,8 @@ def test_render_result_arrays_outlive_the_result():
     cam = engine.PerspectiveCamera.fit(vol, 20, 12)
     core = _backend.core(vol.backend)
     want, _ = engine.render(vol, tf, cam)
-    out = core.render(
-        vol._core, tf.table, tf.domain[0], tf.domain[1], cam.params(), None, None, None, 0, 0.5, 2.0, True
-    )
+    camera, naive = core.Camera(**cam.params()), core.RenderPath.naive
+    out = core.render(vol._core, tf.table, *tf.domain, camera=camera, path=naive, step=0.5, ert=2.0, pixel_stats=True)
     assert type(out).__name__ == "RenderResult" and int(out.path) == int(engine.vocabulary.RenderPath.naive)
     image, stats = out.image, out.pixel_stats
     assert image.shape == (12, 20, 4) and image.dtype == np.float32
@@ -46,9 +45,7 @@ def test_render_result_arrays_outlive_the_result():
     del out
     gc.collect()
     assert np.array_equal(image, want)  # the view keeps the result's storage alive
-    plain = core.render(
-        vol._core, tf.table, tf.domain[0], tf.domain[1], cam.params(), None, None, None, 0, 0.5, 2.0, False
-    )
+    plain = core.render(vol._core, tf.table, *tf.domain, camera=camera, path=naive, step=0.5, ert=2.0)
     assert plain.pixel_stats is None
     rays = engine.ray_setup(vol, cam)
     assert rays["entry"].shape == (12, 20, 3) and rays["samples"].shape == (12, 20)

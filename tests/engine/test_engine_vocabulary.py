@@ -47,10 +47,12 @@ def test_the_limits_are_the_ones_cpp_enforces():
     tf = threshold_tf()
     core = _backend.core("cpu")
     for width in vocabulary.TREE_WIDTHS:
-        core.build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], 2, 0, False, 0, 1.0, width)
+        core.build_lbvh(
+            volume._core, tf.table, *tf.domain, mode=core.ClassifyMode.range, shape=core.ShapeOptions(width=width)
+        )
     for width in (3, 16):
         with pytest.raises(ValueError, match="width"):
-            core.build_lbvh(volume._core, tf.table, tf.domain[0], tf.domain[1], 2, 0, False, 0, 1.0, width)
+            core.ShapeOptions(width=width)
     core.build_grid(volume._core, tf.table, tf.domain[0], tf.domain[1], 2, vocabulary.MAX_GRID_RADIUS)
     with pytest.raises(ValueError, match="max_radius"):
         core.build_grid(volume._core, tf.table, tf.domain[0], tf.domain[1], 2, vocabulary.MAX_GRID_RADIUS + 1)

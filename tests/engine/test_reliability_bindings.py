@@ -34,8 +34,17 @@ def test_sequence_offsets_past_the_brick_array_are_refused(scene):
     offsets = np.zeros(n + 1, np.int64)
     offsets[-1] = 10**6
     with pytest.raises(ValueError, match="sequence offsets"):
-        _backend.core("cpu").render(
-            volume._core, tf.table, *tf.domain, cam.params(), None, offsets, np.zeros(0, np.int32), 2, 0.5, 0.99, False
+        core = _backend.core("cpu")
+        core.render(
+            volume._core,
+            tf.table,
+            *tf.domain,
+            camera=core.Camera(**cam.params()),
+            path=core.RenderPath.sequence,
+            step=0.5,
+            ert=0.99,
+            seq_offsets=offsets,
+            seq_bricks=np.zeros(0, np.int32),
         )
 
 

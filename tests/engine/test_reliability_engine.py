@@ -61,7 +61,7 @@ def test_binding_refuses_degenerate_domain(scene, lo, hi):
     with pytest.raises(ValueError, match="domain"):
         volume._core.classify(tf.table, lo, hi, 2, False)
     with pytest.raises(ValueError, match="domain"):
-        core.render(volume._core, tf.table, lo, hi, cam.params(), None, None, None, 0, 0.5, 2.0, False)
+        core.render(volume._core, tf.table, lo, hi, camera=core.Camera(**cam.params()), path=0, step=0.5, ert=2.0)
 
 
 @pytest.mark.parametrize(
@@ -108,12 +108,14 @@ def test_render_refuses_bad_camera_params(scene, field, value):
         ("kind", 3),
     ],
 )
-def test_binding_refuses_bad_camera_dict(scene, field, value):
+def test_binding_refuses_bad_camera_record(scene, field, value):
+    """The extension's Camera checks every number when it is made: a value out of range is a
+    ValueError, one of the wrong type (a 2-vector) a TypeError."""
     volume, tf, _ = scene
     params = engine.PerspectiveCamera.fit(volume, 8, 8).params()
     params[field] = value
-    with pytest.raises(ValueError):
-        _backend.core("cpu").render(volume._core, tf.table, 0.0, 255.0, params, None, None, None, 0, 0.5, 2.0, False)
+    with pytest.raises(TypeError if field in ("eye", "up") else ValueError):
+        _backend.core("cpu").Camera(**params)
 
 
 def test_camera_constructors_check_vectors_and_sizes(scene):

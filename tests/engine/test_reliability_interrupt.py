@@ -97,9 +97,9 @@ def test_unbounded_steps_are_refused_by_python_and_the_extension(scene, step):
     with pytest.raises(ValueError, match="step"):
         engine.ray_setup(volume, cam, step=step)
     with pytest.raises(ValueError, match="step"):
-        core.render(volume._core, tf.table, *tf.domain, cam.params(), None, None, None, 0, step, 0.99, False)
+        core.render(volume._core, tf.table, *tf.domain, camera=core.Camera(**cam.params()), path=0, step=step, ert=0.99)
     with pytest.raises(ValueError, match="step"):
-        core.ray_setup(volume._core, cam.params(), step)
+        core.ray_setup(volume._core, core.Camera(**cam.params()), step)
 
 
 def test_giant_camera_at_a_tiny_step_is_refused_up_front(scene):
@@ -109,9 +109,8 @@ def test_giant_camera_at_a_tiny_step_is_refused_up_front(scene):
     with pytest.raises(ValueError, match="2\\^40"):
         engine.render(volume, tf, cam, step=1e-3)
     with pytest.raises(ValueError, match="2\\^40"):
-        _backend.core("cpu").render(
-            volume._core, tf.table, *tf.domain, cam.params(), None, None, None, 0, 1e-3, 0.99, False
-        )
+        core = _backend.core("cpu")
+        core.render(volume._core, tf.table, *tf.domain, camera=core.Camera(**cam.params()), path=0, step=1e-3, ert=0.99)
 
 
 def test_ploc_radius_beyond_the_limit_is_refused(scene):

@@ -40,9 +40,20 @@ class Scene:
     def render(self, tree=None, offsets=None, bricks=None, path=0, step=0.5, ert=0.99, cam=None, grid=None):
         """One call of the render binding over this scene."""
         t = self.tf
-        cam = self.cam.params() if cam is None else cam
-        args = (self.volume._core, t.table, t.domain[0], t.domain[1], cam, tree, offsets, bricks, path, step, ert)
-        return CORE.render(*args, False, grid)
+        camera = CORE.Camera(**(self.cam.params() if cam is None else cam))
+        return CORE.render(
+            self.volume._core,
+            t.table,
+            *t.domain,
+            camera=camera,
+            path=path,
+            step=step,
+            ert=ert,
+            tree=tree,
+            seq_offsets=offsets,
+            seq_bricks=bricks,
+            grid=grid,
+        )
 
     def tree_core(self, arrays, ids):
         """TreeCore.from_host of binary tree arrays."""
@@ -145,7 +156,8 @@ def fuzz_classify_and_build(scene, rng):
     elif kind == 1:
         refit = int(rng.choice([-1, 0, 1, 2]))
         leaves, width = int(rng.choice([-1, 0, 1, 2, 3])), int(rng.choice([1, 2, 4, 8, 16]))
-        CORE.build_lbvh(v, table, t.domain[0], t.domain[1], mode, refit, False, leaves, float(rng.random()), width)
+        shape = CORE.ShapeOptions(leaves=leaves, min_fill=float(rng.random()), width=width)
+        CORE.build_lbvh(v, table, *t.domain, mode=mode, refit=refit, shape=shape)
     elif kind == 2:
         CORE.build_ploc(v, table, t.domain[0], t.domain[1], mode, int(rng.choice(INTERESTING)))
     else:
@@ -184,7 +196,7 @@ def fuzz_camera(scene, rng):
     if rng.random() < 0.5:
         scene.render(cam=cam, step=step, path=int(rng.choice([-1, 0, 2, 5, 6])), ert=float(rng.choice([0.99, 0, -1])))
     else:
-        CORE.ray_setup(scene.volume._core, cam, step)
+        CORE.ray_setup(scene.volume._core, CORE.Camera(**cam), step)
 
 
 BINDINGS = {
