@@ -132,6 +132,22 @@ def check_params(params: dict, volume) -> dict:
     return params
 
 
+def _params(camera, kind: int, pixel_size: float = 0.0, tan_half_fovy: float = 0.0) -> dict:
+    """The parameter record of `camera` read by the engine (the keywords of the extension's Camera):
+    its kind, image size and basis, and the scale of its kind (the other one 0)."""
+    return {
+        "kind": kind,
+        "width": camera.width,
+        "height": camera.height,
+        "eye": camera.eye.tolist(),
+        "forward": camera.forward.tolist(),
+        "right": camera.right.tolist(),
+        "up": camera.up.tolist(),
+        "pixel_size": pixel_size,
+        "tan_half_fovy": tan_half_fovy,
+    }
+
+
 def _view(volume, rotation):
     """Centre, world diagonal, and rotated forward/up of the default view (looking along -z)."""
     lo, hi = volume.world_bounds()
@@ -162,17 +178,7 @@ class OrthoCamera:
 
     def params(self) -> dict:
         """Parameter record read by the engine."""
-        return {
-            "kind": ORTHOGRAPHIC,
-            "width": self.width,
-            "height": self.height,
-            "eye": self.eye.tolist(),
-            "forward": self.forward.tolist(),
-            "right": self.right.tolist(),
-            "up": self.up.tolist(),
-            "pixel_size": self.pixel_size,
-            "tan_half_fovy": 0.0,
-        }
+        return _params(self, ORTHOGRAPHIC, pixel_size=self.pixel_size)
 
     def __repr__(self) -> str:
         return f"OrthoCamera({self.width}x{self.height}, eye={self.eye.tolist()}, forward={self.forward.tolist()})"
@@ -203,17 +209,7 @@ class PerspectiveCamera:
 
     def params(self) -> dict:
         """Parameter record read by the engine."""
-        return {
-            "kind": PERSPECTIVE,
-            "width": self.width,
-            "height": self.height,
-            "eye": self.eye.tolist(),
-            "forward": self.forward.tolist(),
-            "right": self.right.tolist(),
-            "up": self.up.tolist(),
-            "pixel_size": 0.0,
-            "tan_half_fovy": math.tan(math.radians(self.fovy) / 2),
-        }
+        return _params(self, PERSPECTIVE, tan_half_fovy=math.tan(math.radians(self.fovy) / 2))
 
     def __repr__(self) -> str:
         return f"PerspectiveCamera({self.width}x{self.height}, eye={self.eye.tolist()}, fovy={self.fovy})"
