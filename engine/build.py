@@ -166,8 +166,7 @@ def build_lbvh(
         out = module.build_lbvh(
             volume._core,
             tf.table,
-            tf.domain[0],
-            tf.domain[1],
+            *tf.domain,
             mode=module.ClassifyMode(code),
             refit=module.RefitMode(REFIT_MODES[refit]),
             use_cache=bool(cache),

@@ -162,8 +162,7 @@ def render(
         out = module.render(
             volume._core,
             tf.table,
-            tf.domain[0],
-            tf.domain[1],
+            *tf.domain,
             camera=module.Camera(**cam),
             path=module.RenderPath(code),
             step=step,

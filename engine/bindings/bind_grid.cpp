@@ -29,14 +29,9 @@ void bind_grid(nb::module_& m) {
     m.def(
         "grid_cells",
         [](Flags flags, int max_radius, bool per_brick) {
-            for (int a = 0; a < 3; ++a)
-                if (flags.shape(a) < 1 || flags.shape(a) > static_cast<size_t>(kMaxVolumeSide))
-                    throw std::invalid_argument("flags must have 1 to " + std::to_string(kMaxVolumeSide) +
-                                                " bricks per axis");
-            int bnz = static_cast<int>(flags.shape(0)), bny = static_cast<int>(flags.shape(1)),
-                bnx = static_cast<int>(flags.shape(2));
+            std::array<int, 3> n = checked_extents(flags, "flags", "bricks");  // bnx, bny, bnz
             std::vector<uint8_t> out =
-                interruptible([&] { return grid_cells(flags.data(), bnx, bny, bnz, max_radius, per_brick); });
+                interruptible([&] { return grid_cells(flags.data(), n[0], n[1], n[2], max_radius, per_brick); });
             return to_numpy(std::move(out), {flags.shape(0), flags.shape(1), flags.shape(2)});
         },
         nb::arg("flags"), nb::arg("max_radius"), nb::arg("per_brick"),

@@ -38,13 +38,8 @@ void bind_volume(nb::module_& m) {
                     throw std::invalid_argument("voxel array's dtype does not match the voxel type code");
                 if (std::find(std::begin(kBrickSizes), std::end(kBrickSizes), brick_size) == std::end(kBrickSizes))
                     throw std::invalid_argument("brick_size must be 4, 8, 16 or 32");
-                for (int a = 0; a < 3; ++a)
-                    if (data.shape(a) < 1 || data.shape(a) > static_cast<size_t>(kMaxVolumeSide))
-                        throw std::invalid_argument("volume axes must hold 1 to " + std::to_string(kMaxVolumeSide) +
-                                                    " voxels");
-                int nz = static_cast<int>(data.shape(0)), ny = static_cast<int>(data.shape(1)),
-                    nx = static_cast<int>(data.shape(2));
-                interruptible([&] { new (self) VolumeCore(data.data(), type, nx, ny, nz, brick_size, o, s); });
+                std::array<int, 3> n = checked_extents(data, "volume", "voxels");  // nx, ny, nz
+                interruptible([&] { new (self) VolumeCore(data.data(), type, n[0], n[1], n[2], brick_size, o, s); });
             },
             nb::arg("data"), nb::arg("dtype"), nb::arg("brick_size"), nb::arg("origin"), nb::arg("spacing"))
         .def_prop_ro(

@@ -91,6 +91,17 @@ auto classified_build(Output (VolumeCore::*build)(const TransferFunctionData&, C
     };
 }
 
+// The (x, y, z) extents of a (z, y, x) array, each in [1, kMaxVolumeSide]: ValueError naming the
+// array (`what`) and its entries (`unit`) otherwise.
+template <class Array>
+std::array<int, 3> checked_extents(const Array& a, const char* what, const char* unit) {
+    for (int k = 0; k < 3; ++k)
+        if (a.shape(k) < 1 || a.shape(k) > static_cast<size_t>(kMaxVolumeSide))
+            throw std::invalid_argument(std::string(what) + " must have 1 to " + std::to_string(kMaxVolumeSide) + " " +
+                                        unit + " per axis");
+    return {static_cast<int>(a.shape(2)), static_cast<int>(a.shape(1)), static_cast<int>(a.shape(0))};
+}
+
 // Three doubles from Python (any sequence of 3 numbers; TypeError otherwise).
 using Vec3 = std::array<double, 3>;
 
