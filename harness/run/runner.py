@@ -629,18 +629,9 @@ def gallery_scene(config: Configuration) -> tuple:
 
 
 def error_scene(config: Configuration) -> tuple:
-    """The scene whose first [accuracy] `views` rotations get the float64 reference error (Runner.error_views key)."""
-    return (
-        config.volume_key,
-        config.tf,
-        config.backend,
-        config.brick_size,
-        config.step,
-        config.ert,
-        config.width,
-        config.height,
-        config.camera,
-    )
+    """The scene whose first [accuracy] `views` rotations get the float64 reference error (Runner.error_views key):
+    the gallery's scene, at one early-termination opacity."""
+    return (*gallery_scene(config), config.ert)
 
 
 def _group(items, key) -> OrderedDict:
