@@ -28,20 +28,16 @@ from engine import DEFAULT_CLASSIFICATION
 if TYPE_CHECKING:
     import pandas as pd
 
+# The axes a suite sweeps and a row is identified by, in order: the volume and its transfer
+# function, the builder, then the engine's settings (harness/run/suite.py's AXES take them too).
+VOLUME_AXES = ("dataset", "size", "dtype", "seed", "tf")
+ENGINE_AXES = ("backend", "mode", "brick_size", "step", "ert")
 IDENTITY_AXES = (
-    "dataset",
-    "size",
-    "dtype",
-    "seed",
-    "tf",
+    *VOLUME_AXES,
     "builder",
     "builder_name",
     "builder_options",
-    "backend",
-    "mode",
-    "brick_size",
-    "step",
-    "ert",
+    *ENGINE_AXES,
     "image_w",
     "image_h",
     "camera",

@@ -39,22 +39,14 @@ import tomllib
 
 import engine
 from baselines.vtk_fixed_point import NAME as VTK_FIXED_POINT
-from harness.run.result_row import IDENTITY_AXES
+from harness.run.result_row import ENGINE_AXES, IDENTITY_AXES, VOLUME_AXES
 from harness.run.timing import TimingPolicy
 
 SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"  # harness/suites
 AXES = (
-    "dataset",
-    "size",
-    "dtype",
-    "seed",
-    "tf",
+    *VOLUME_AXES,
     "builder",
-    "backend",
-    "mode",
-    "brick_size",
-    "step",
-    "ert",
+    *ENGINE_AXES,
     "classification",
     "image",
     "camera",
