@@ -227,6 +227,15 @@ def _run_binary(args: list[str]) -> dict:
     return json.loads(done.stdout)
 
 
+def _binary_args(command: str, boxes_path, preset: str, repeats: int, max_prims_per_leaf, *more) -> list[str]:
+    """The binary's arguments for `command` over the boxes file: the preset, the repeats (at least 1),
+    the preset's leaf size overridden unless `max_prims_per_leaf` is None, and the command's own `more`."""
+    args = [command, "--boxes", str(boxes_path), "--preset", preset, "--repeats", str(max(1, repeats)), *map(str, more)]
+    if max_prims_per_leaf is not None:
+        args += ["--max-prims-per-leaf", str(int(max_prims_per_leaf))]
+    return args
+
+
 def _check_preset(preset: str) -> None:
     if preset not in PRESETS:
         raise ValueError(f"unknown obvhs preset {preset!r}; one of {', '.join(PRESETS)}")
@@ -253,19 +262,7 @@ def build(
         start = time.perf_counter()
         write_boxes(boxes_path, lo, hi)
         write_ms = (time.perf_counter() - start) * 1e3
-        args = [
-            "build",
-            "--boxes",
-            boxes_path,
-            "--preset",
-            preset,
-            "--tree-out",
-            tree_path,
-            "--repeats",
-            str(max(1, repeats)),
-        ]
-        if max_prims_per_leaf is not None:
-            args += ["--max-prims-per-leaf", str(int(max_prims_per_leaf))]
+        args = _binary_args("build", boxes_path, preset, repeats, max_prims_per_leaf, "--tree-out", tree_path)
         start = time.perf_counter()
         report = _run_binary(args)
         process_ms = (time.perf_counter() - start) * 1e3
@@ -322,21 +319,8 @@ def traverse_any_hit(
         hits_path = os.path.join(tmp, "hits.bin")
         write_boxes(boxes_path, lo, hi)
         write_rays(rays_path, origin, direction, tmax)
-        args = [
-            "traverse",
-            "--boxes",
-            boxes_path,
-            "--rays",
-            rays_path,
-            "--preset",
-            preset,
-            "--hits-out",
-            hits_path,
-            "--repeats",
-            str(max(1, repeats)),
-        ]
-        if max_prims_per_leaf is not None:
-            args += ["--max-prims-per-leaf", str(int(max_prims_per_leaf))]
+        more = ("--rays", rays_path, "--hits-out", hits_path)
+        args = _binary_args("traverse", boxes_path, preset, repeats, max_prims_per_leaf, *more)
         if threads is not None:
             args += ["--threads", str(int(threads))]
         report = _run_binary(args)

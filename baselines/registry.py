@@ -142,39 +142,34 @@ def _build_lbvh(
     return _engine_result("lbvh", volume, mode, tree, info, stats)
 
 
+def _classified_result(name: str, volume, mode, bricks, accelerator, timings_ms: dict, phase: str, stats: dict):
+    """BuildResult of a build outside the engine over the engine's classification `bricks`: its
+    construction is the classification and the builder's `phase`."""
+    return BuildResult(
+        builder=name,
+        backend=volume.backend,
+        mode=mode,
+        accelerator=accelerator,
+        bricks=bricks,
+        timings_ms={"classify": float(bricks.classify_ms), **timings_ms},
+        build_phases=("classify", phase),
+        stats=stats,
+    )
+
+
 @register("embree")
 def _build_embree(volume, tf, mode, robust: bool = True) -> BuildResult:
     bricks = volume.classify(tf, mode=mode)
     scene = EmbreeBrickScene.from_brick_set(bricks, volume.dims, robust=robust)
-    timings = {"classify": float(bricks.classify_ms), **scene.timings_ms}
-    return BuildResult(
-        builder="embree",
-        backend=volume.backend,
-        mode=mode,
-        accelerator=scene,
-        bricks=bricks,
-        timings_ms=timings,
-        build_phases=("classify", "commit"),
-        stats=scene.stats(),
-    )
+    return _classified_result("embree", volume, mode, bricks, scene, scene.timings_ms, "commit", scene.stats())
 
 
 @register("embree-sah")
 def _build_embree_sah(volume, tf, mode, max_leaf: int = 1, quality: str = "medium") -> BuildResult:
     bricks = volume.classify(tf, mode=mode)
     result = embree_sah.build(bricks, max_leaf=max_leaf, quality=quality, backend=volume.backend)
-    timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
     stats = {**result.tree.stats.as_dict(), "max_leaf": max_leaf, "quality": quality}
-    return BuildResult(
-        builder="embree-sah",
-        backend=volume.backend,
-        mode=mode,
-        accelerator=result.tree,
-        bricks=bricks,
-        timings_ms=timings,
-        build_phases=("classify", "builder"),
-        stats=stats,
-    )
+    return _classified_result("embree-sah", volume, mode, bricks, result.tree, result.timings_ms, "builder", stats)
 
 
 def _build_grid(name: str, volume, tf, mode, max_radius: int) -> BuildResult:
@@ -210,21 +205,12 @@ def _build_obvhs(preset: str):
         result = obvhs.build(
             bricks, preset, max_prims_per_leaf=max_prims_per_leaf, repeats=repeats, backend=volume.backend
         )
-        timings = {"classify": float(bricks.classify_ms), **result.timings_ms}
         stats = result.tree.stats.as_dict()
         stats["preset_params"] = result.report.get("params", {})
         stats["build_threads"] = result.report.get("build_threads")
         stats["max_prims_per_leaf"] = result.report["params"]["max_prims_per_leaf"]
-        return BuildResult(
-            builder=f"obvhs-{preset}",
-            backend=volume.backend,
-            mode=mode,
-            accelerator=result.tree,
-            bricks=bricks,
-            timings_ms=timings,
-            build_phases=("classify", "builder"),
-            stats=stats,
-        )
+        name = f"obvhs-{preset}"
+        return _classified_result(name, volume, mode, bricks, result.tree, result.timings_ms, "builder", stats)
 
     return builder
 
