@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from datasets_gen.vessel_tree import VesselTree, grow_tree
-from datasets_gen.volume import VolumeData
+from datasets_gen.volume import VolumeData, check_request
 
 GENERATOR_VERSION = 1
 DEFAULT_SIZE = 256
@@ -116,14 +116,7 @@ def generate(
     out: optional preallocated C-contiguous (size, size, size) array of that dtype;
     progress(fraction) reports 0..1.
     """
-    size = int(size)
-    if size < MIN_SIZE:
-        raise ValueError(f"aneurism size must be at least {MIN_SIZE}, got {size}")
-    dtype = np.dtype(dtype).name
-    if dtype not in DTYPES:
-        raise ValueError(f"aneurism dtype must be one of {DTYPES}, got {dtype!r}")
-    if out is not None and (out.shape != (size,) * 3 or out.dtype != np.dtype(dtype) or not out.flags.c_contiguous):
-        raise ValueError(f"out must be a C-contiguous {(size,) * 3} {dtype} array, got {out.shape} {out.dtype}")
+    size, dtype = check_request("aneurism", size, dtype, out, MIN_SIZE, DTYPES)
     rng = np.random.default_rng(seed)
     tree = grow_tree(size, rng)
     if progress is not None:

@@ -25,7 +25,7 @@ from datasets_gen.deposit import deposit_lattice
 from datasets_gen.deposit_gpu import deposit_lattice_gpu_into, require_gpu, resolve_device
 from datasets_gen.initial_conditions import gaussian_density_modes, zeldovich_displacement
 from datasets_gen.pm_gravity import run_particle_mesh
-from datasets_gen.volume import VolumeData
+from datasets_gen.volume import VolumeData, check_request
 
 GENERATOR_VERSION = 1
 LATTICE_SIZE = 128
@@ -79,16 +79,9 @@ def generate(
     runs on the CPU; the GPU deposit differs from the CPU one by float rounding only (see the
     module docstring) and is itself deterministic.
     """
-    size = int(size)
-    if size < MIN_SIZE:
-        raise ValueError(f"n-body size must be at least {MIN_SIZE}, got {size}")
-    dtype = np.dtype(dtype).name
-    if dtype not in DTYPES:
-        raise ValueError(f"n-body dtype must be one of {DTYPES}, got {dtype!r}")
+    size, dtype = check_request("n-body", size, dtype, out, MIN_SIZE, DTYPES)
     if out is None:
         out = np.empty((size, size, size), dtype=dtype)
-    elif out.shape != (size, size, size) or out.dtype != np.dtype(dtype) or not out.flags.c_contiguous:
-        raise ValueError(f"out must be a C-contiguous {(size,) * 3} {dtype} array, got {out.shape} {out.dtype}")
     device = resolve_device(device, size)
     if device == "gpu":
         require_gpu()

@@ -10,6 +10,21 @@ import numpy as np
 SUPPORTED_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32))
 
 
+def check_request(name: str, size, dtype, out, min_size: int, dtypes: tuple[str, ...]) -> tuple[int, str]:
+    """A generator's validated (size, dtype name): size at least `min_size`, dtype one of `dtypes`,
+    and `out`, when given, a C-contiguous (size, size, size) array of that dtype (ValueError naming
+    generator `name` otherwise)."""
+    size = int(size)
+    if size < min_size:
+        raise ValueError(f"{name} size must be at least {min_size}, got {size}")
+    dtype = np.dtype(dtype).name
+    if dtype not in dtypes:
+        raise ValueError(f"{name} dtype must be one of {dtypes}, got {dtype!r}")
+    if out is not None and (out.shape != (size,) * 3 or out.dtype != np.dtype(dtype) or not out.flags.c_contiguous):
+        raise ValueError(f"out must be a C-contiguous {(size,) * 3} {dtype} array, got {out.shape} {out.dtype}")
+    return size, dtype
+
+
 @dataclass
 class VolumeData:
     """A scalar volume: C-contiguous array (nz, ny, nx), x fastest, with world-space placement.
