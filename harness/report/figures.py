@@ -89,16 +89,35 @@ def _sorted_volumes(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.assign(_voxels=frame["size"].astype(float) ** 3).sort_values(["dataset", "_voxels"])
 
 
+def _size_panels(scenes: pd.DataFrame, height: float):
+    """A row of panels, one per backend and mode: (plt, fig, axes, [(axis, title, its rows by volume size,
+    their volume labels)])."""
+    plt = agg_pyplot()
+    panels = _panels(scenes, ["backend", "mode"])
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.2 * len(panels)), height), squeeze=False)
+    out = []
+    for ax, (title, sub) in zip(axes[0], panels):
+        sub = _sorted_volumes(sub)
+        out.append((ax, title, sub, [_volume_label(r) for _, r in sub.iterrows()]))
+    return plt, fig, axes, out
+
+
+def _save_panels(plt, fig, axes, title: str, path: Path) -> Path:
+    """Writes a row of per-size panels: the legend right of the last panel, the title above; closes the figure."""
+    axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_phase_breakdown(scenes: pd.DataFrame, phases: list[str], path: Path) -> Path | None:
     """Figure 3: stacked LBVH phase times (ms) per volume size, one panel per backend and mode."""
     if scenes.empty:
         return None
-    plt = agg_pyplot()
-    panels = _panels(scenes, ["backend", "mode"])
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.2 * len(panels)), 4.2), squeeze=False)
-    for ax, (title, sub) in zip(axes[0], panels):
-        sub = _sorted_volumes(sub)
-        labels = [_volume_label(r) for _, r in sub.iterrows()]
+    plt, fig, axes, panels = _size_panels(scenes, 4.2)
+    for ax, title, sub, labels in panels:
         x = np.arange(len(sub))
         bottom = np.zeros(len(sub))
         for phase in phases:
@@ -111,24 +130,15 @@ def plot_phase_breakdown(scenes: pd.DataFrame, phases: list[str], path: Path) ->
         if ax is axes[0][0]:
             ax.set_ylabel("phase time (ms)")
         ax.set_title(title, fontsize=10)
-    axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.suptitle("LBVH construction: time per phase and volume size", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    return _save_panels(plt, fig, axes, "LBVH construction: time per phase and volume size", path)
 
 
 def plot_build_render_share(scenes: pd.DataFrame, path: Path) -> Path | None:
     """Figure 4: share of LBVH construction and rendering in the frame time per volume size."""
     if scenes.empty:
         return None
-    plt = agg_pyplot()
-    panels = _panels(scenes, ["backend", "mode"])
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.2 * len(panels)), 4.0), squeeze=False)
-    for ax, (title, sub) in zip(axes[0], panels):
-        sub = _sorted_volumes(sub)
-        labels = [_volume_label(r) for _, r in sub.iterrows()]
+    plt, fig, axes, panels = _size_panels(scenes, 4.0)
+    for ax, title, sub, labels in panels:
         frame = sub["frame_ms"].to_numpy(dtype=float)
         build = 100 * sub["build_ms"].to_numpy(dtype=float) / frame
         x = np.arange(len(sub))
@@ -141,12 +151,7 @@ def plot_build_render_share(scenes: pd.DataFrame, path: Path) -> Path | None:
         if ax is axes[0][0]:
             ax.set_ylabel("share of the frame time (%)")
         ax.set_title(title, fontsize=10)
-    axes[0][-1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.suptitle("LBVH frame: construction vs rendering share", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    return _save_panels(plt, fig, axes, "LBVH frame: construction vs rendering share", path)
 
 
 def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
@@ -169,24 +174,13 @@ def plot_builder_comparison(scenes: pd.DataFrame, path: Path) -> Path | None:
         shown = np.concatenate([build, render])
         shown = shown[np.isfinite(shown) & (shown > 0)]
         floor = LOG_FLOOR_SHARE * shown.min() if shown.size else 1e-3
-        ax.bar(
-            x - 0.2,
-            build,
-            0.4,
-            label="build",
-            color=BUILD_COLOUR,
-            yerr=clipped_whiskers(build, half_iqr(sub, "build_ms"), floor),
-            error_kw=ERROR_BAR,
+        bars = (
+            (-0.2, build, "build_ms", "build", BUILD_COLOUR),
+            (0.2, render, "render_ms", "render (+ Embree enumeration)", RENDER_COLOUR),
         )
-        ax.bar(
-            x + 0.2,
-            render,
-            0.4,
-            label="render (+ Embree enumeration)",
-            color=RENDER_COLOUR,
-            yerr=clipped_whiskers(render, half_iqr(sub, "render_ms"), floor),
-            error_kw=ERROR_BAR,
-        )
+        for offset, values, column, label, colour in bars:
+            whiskers = clipped_whiskers(values, half_iqr(sub, column), floor)
+            ax.bar(x + offset, values, 0.4, label=label, color=colour, yerr=whiskers, error_kw=ERROR_BAR)
         readable_log_axis(ax.yaxis, np.concatenate([build, render]))
         ax.set_ylim(bottom=floor)
         ax.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
