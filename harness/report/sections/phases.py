@@ -24,12 +24,20 @@ def phase_cell(row, phase: str) -> str:
     return fmt(value)
 
 
+def _lbvh_rows(sec: Section, ctx: ReportContext, why_nothing: str):
+    """The LBVH rows of the sparse preset that figures 3 and 4 draw, or None (and a note saying so) if there are none."""
+    lbvh = lbvh_sparse(ctx.scenes)
+    if lbvh.empty:
+        sec.add(Paragraph(f"No LBVH rows with the sparse transfer function: {why_nothing}.", note=True))
+        return None
+    return lbvh
+
+
 @section("Figure 3: LBVH phases per size", "figure3")
 def figure3_section(sec: Section, ctx: ReportContext) -> None:
     """Figure 3: per-phase LBVH times per size, and the numbers."""
-    lbvh = lbvh_sparse(ctx.scenes)
-    if lbvh.empty:
-        sec.add(Paragraph("No LBVH rows with the sparse transfer function: nothing to break down.", note=True))
+    lbvh = _lbvh_rows(sec, ctx, "nothing to break down")
+    if lbvh is None:
         return
     phases = [p for p in LBVH_PHASES if f"phase_{p}_ms" in lbvh]
     path = report_figures.plot_phase_breakdown(lbvh, phases, ctx.figure_path("figure3_phases.png"))
@@ -59,9 +67,8 @@ def figure3_section(sec: Section, ctx: ReportContext) -> None:
 @section("Figure 4: construction vs rendering", "figure4")
 def figure4_section(sec: Section, ctx: ReportContext) -> None:
     """Figure 4: construction vs rendering share of the LBVH frame per size."""
-    lbvh = lbvh_sparse(ctx.scenes)
-    if lbvh.empty:
-        sec.add(Paragraph("No LBVH rows with the sparse transfer function: no frame to split.", note=True))
+    lbvh = _lbvh_rows(sec, ctx, "no frame to split")
+    if lbvh is None:
         return
     path = report_figures.plot_build_render_share(lbvh, ctx.figure_path("figure4_share.png"))
     ctx.figures.append(path)
