@@ -7,13 +7,13 @@ Every builder sits behind one call (``baselines.registry``)::
 
     result = registry.build("obvhs-medium", volume, tf, mode="range")   # BuildResult
     result.build_ms, result.timings_ms, result.stats
-    image, info = render_build(result, volume, tf, camera)              # same image as naive
+    image, info = render_build(result, volume, tf, camera)              # same image as naive; FrameInfo
 
 Modules:
 
 - ``registry``: builders by name (``naive``, ``lbvh``, ``embree``, ``obvhs-fastest``,
   ``obvhs-fast``, ``obvhs-medium``, ``obvhs-slow``) returning ``BuildResult``;
-- ``render_build``: one frame with any result (tree, Embree brick lists, or naive);
+- ``render_build``: one frame with any result (tree, Embree brick lists, or naive), its ``FrameInfo``;
 - ``embree``: Embree's SAH BVH over the brick boxes and the front-to-back brick enumeration;
 - ``brick_sequences``: the per-ray brick-list rule (shared with the engine) and its
   brute-force reference, as ``engine.BrickSequence``;

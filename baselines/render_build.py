@@ -9,10 +9,36 @@ engine marches those lists (``engine.BrickSequence``). Its frame time is therefo
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import engine
 from baselines.embree import EmbreeBrickScene
 from baselines.registry import BuildResult
+
+
+@dataclass(frozen=True)
+class FrameInfo:
+    """One frame of render_build: times, the path taken and the work counters under the result row's names
+    (samples, box_tests, leaves_visited, rays, rays_hit, fetches, skips, rays_in_volume:
+    harness.run.result_row.RENDER_COUNTERS)."""
+
+    path: str
+    render_ms: float  # the engine's render
+    enumerate_ms: float  # Embree ray setup + casts (0 for other accelerators)
+    frame_ms: float  # their sum
+    samples: int
+    box_tests: int
+    leaves_visited: int
+    rays: int
+    rays_hit: int
+    fetches: int
+    skips: int
+    rays_in_volume: int
+    choice: str  # "auto" (the cost model chose the path) or "forced"
+    cost_naive: float
+    cost_bvh: float
+    classification: str
+    preintegration_ms: float
 
 
 def render_build(
@@ -25,13 +51,7 @@ def render_build(
     threads: int | None = None,
     classification: str | None = None,
 ):
-    """Return (float32 RGBA image (H, W, 4), info dict) of ``camera``'s view with ``result``'s accelerator.
-
-    info: path, render_ms (engine), enumerate_ms (Embree ray setup + casts, 0 otherwise),
-    frame_ms (their sum), the counters under the result row's names (samples, skips, fetches,
-    box_tests, leaves_visited, rays, rays_hit, rays_in_volume: harness.run.result_row.RENDER_COUNTERS),
-    and the path choice ("auto" or "forced") with the cost model's predictions.
-    """
+    """Return (float32 RGBA image (H, W, 4), FrameInfo) of ``camera``'s view with ``result``'s accelerator."""
     enumerate_ms = 0.0
     accel = result.accelerator
     if isinstance(accel, EmbreeBrickScene):
@@ -41,22 +61,22 @@ def render_build(
         enumerate_ms = (time.perf_counter() - start) * 1e3
     classification = classification or engine.DEFAULT_CLASSIFICATION
     image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert, classification=classification)
-    return image, {
-        "path": info.path,
-        "render_ms": info.ms,
-        "enumerate_ms": enumerate_ms,
-        "frame_ms": info.ms + enumerate_ms,
-        "samples": info.samples,
-        "box_tests": info.box_tests,
-        "leaves_visited": info.leaves,
-        "rays": info.rays,
-        "rays_hit": info.rays_hit,
-        "fetches": info.fetches,
-        "skips": info.skips,
-        "rays_in_volume": info.rays_in_volume,
-        "choice": info.choice,
-        "cost_naive": info.cost_naive,
-        "cost_bvh": info.cost_bvh,
-        "classification": info.classification,
-        "preintegration_ms": info.preintegration_ms,
-    }
+    return image, FrameInfo(
+        path=info.path,
+        render_ms=info.ms,
+        enumerate_ms=enumerate_ms,
+        frame_ms=info.ms + enumerate_ms,
+        samples=info.samples,
+        box_tests=info.box_tests,
+        leaves_visited=info.leaves,
+        rays=info.rays,
+        rays_hit=info.rays_hit,
+        fetches=info.fetches,
+        skips=info.skips,
+        rays_in_volume=info.rays_in_volume,
+        choice=info.choice,
+        cost_naive=info.cost_naive,
+        cost_bvh=info.cost_bvh,
+        classification=info.classification,
+        preintegration_ms=info.preintegration_ms,
+    )

@@ -65,8 +65,8 @@ def time_renders(result, volume, tf, camera, repeats, step):
     """Warm-up render, then ``repeats`` renders; returns the image and median times."""
     image, info = render_build(result, volume, tf, camera, step=step)
     infos = [render_build(result, volume, tf, camera, step=step)[1] for _ in range(repeats)]
-    out = {k: median([i[k] for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
-    out.update({k: info[k] for k in ("path", "samples", "box_tests", "leaves_visited", "rays_hit")})
+    out = {k: median([getattr(i, k) for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
+    out.update({k: getattr(info, k) for k in ("path", "samples", "box_tests", "leaves_visited", "rays_hit")})
     return image, out
 
 

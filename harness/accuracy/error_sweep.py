@@ -150,7 +150,7 @@ class _Renderer:
         img, info = render_build(
             self.result, self.volume, self.tf, camera, step=step, ert=ert, classification=classification
         )
-        return img, info["render_ms"], info["frame_ms"], info["samples"], info["path"], info["preintegration_ms"]
+        return img, info.render_ms, info.frame_ms, info.samples, info.path, info.preintegration_ms
 
 
 def _timed(renderer, camera, step, ert, classification, repeats):

@@ -79,9 +79,9 @@ RENAMED_COLUMNS = {"nodes_visited": "box_tests"}  # old name -> the name used no
 ADDED_COLUMNS = {"classification": DEFAULT_CLASSIFICATION}
 
 
-def render_counters(info: dict) -> dict:
-    """The RENDER_COUNTERS of a render's info dict (baselines.render_build), as row columns."""
-    return {name: info[name] for name in RENDER_COUNTERS}
+def render_counters(info) -> dict:
+    """The RENDER_COUNTERS of a frame's info (baselines.render_build.FrameInfo), as row columns."""
+    return {name: getattr(info, name) for name in RENDER_COUNTERS}
 
 
 def upgrade_rows(frame: pd.DataFrame) -> pd.DataFrame:

@@ -404,7 +404,7 @@ class Runner:
                 ert=config.ert or None,
                 classification=config.classification,
             )
-            state["preintegration_ms"] = state["preintegration_ms"] or info["preintegration_ms"]
+            state["preintegration_ms"] = state["preintegration_ms"] or info.preintegration_ms
             if ref.image is None:
                 ref.image = image
             comparison = compare_images(image, ref.image)
@@ -414,16 +414,16 @@ class Runner:
                 state["diff_saved"] = self._save_difference(config, image, ref.image)
             return {
                 "build_ms": result.build_ms,
-                "render_ms": info["render_ms"],
-                "enumerate_ms": info["enumerate_ms"],
-                "frame_ms": result.build_ms + info["frame_ms"],
+                "render_ms": info.render_ms,
+                "enumerate_ms": info.enumerate_ms,
+                "frame_ms": result.build_ms + info.frame_ms,
                 **{f"phase_{k}_ms": float(v) for k, v in result.timings_ms.items()},
                 **_tree_rows(result),
-                "render_path": info["path"],
+                "render_path": info.path,
                 **render_counters(info),
-                "render_choice": info["choice"],
-                "cost_naive": info["cost_naive"],
-                "cost_bvh": info["cost_bvh"],
+                "render_choice": info.choice,
+                "cost_naive": info.cost_naive,
+                "cost_bvh": info.cost_bvh,
                 **comparison.as_row(),
             }
 

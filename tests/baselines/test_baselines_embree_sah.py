@@ -60,4 +60,4 @@ def test_registry_build_renders_the_naive_image(mode):
         naive, _ = engine.render(volume, tf, camera)
         image, info = render_build(result, volume, tf, camera)
         assert np.array_equal(image, naive), (mode, rotation)
-        assert info["path"].startswith("bvh")
+        assert info.path.startswith("bvh")

@@ -79,13 +79,13 @@ def test_images_equal_naive(backend, volumes, builder, volume_name, mode, classi
     for camera_name, make_camera in CAMERAS.items():
         camera = make_camera(volume)
         reference, ref_info = render_build(naive, volume, tf, camera, classification=classification)
-        assert ref_info["path"] == "naive" and np.any(reference[..., 3] > 0)
+        assert ref_info.path == "naive" and np.any(reference[..., 3] > 0)
         image, info = render_build(result, volume, tf, camera, classification=classification)
-        assert info["classification"] == classification
+        assert info.classification == classification
         assert_images_equal(
             image, reference, f"{builder}_{volume_name}_{mode}_{camera_name}_{backend}_{classification}"
         )
-        assert info["frame_ms"] >= info["render_ms"] >= 0
+        assert info.frame_ms >= info.render_ms >= 0
 
 
 def tiny_volume(kind: str, backend: str):
