@@ -61,22 +61,13 @@ def render_build(
         enumerate_ms = (time.perf_counter() - start) * 1e3
     classification = classification or engine.DEFAULT_CLASSIFICATION
     image, info = engine.render(volume, tf, camera, accel=accel, step=step, ert=ert, classification=classification)
+    # the engine's names, but for the leaves entered (leaves_visited in a row) and the two times
+    same = ("path", "samples", "box_tests", "rays", "rays_hit", "fetches", "skips", "rays_in_volume", "choice")
+    same += ("cost_naive", "cost_bvh", "classification", "preintegration_ms")
     return image, FrameInfo(
-        path=info.path,
         render_ms=info.ms,
         enumerate_ms=enumerate_ms,
         frame_ms=info.ms + enumerate_ms,
-        samples=info.samples,
-        box_tests=info.box_tests,
         leaves_visited=info.leaves,
-        rays=info.rays,
-        rays_hit=info.rays_hit,
-        fetches=info.fetches,
-        skips=info.skips,
-        rays_in_volume=info.rays_in_volume,
-        choice=info.choice,
-        cost_naive=info.cost_naive,
-        cost_bvh=info.cost_bvh,
-        classification=info.classification,
-        preintegration_ms=info.preintegration_ms,
+        **{name: getattr(info, name) for name in same},
     )
