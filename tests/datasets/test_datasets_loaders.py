@@ -36,14 +36,28 @@ def assert_same(loaded: VolumeData, original: VolumeData) -> None:
     np.testing.assert_allclose(loaded.origin, original.origin)
 
 
-@pytest.mark.parametrize("dtype", ["uint8", "uint16", "float32"])
-@pytest.mark.parametrize("byte_order", ["little", "big"])
-def test_raw_round_trip(tmp_path, dtype, byte_order):
+DTYPES = ["uint8", "uint16", "float32"]
+# Each writer's round trip by name: the file's suffix, the writer and its options, and whether the
+# file can be loaded memory-mapped too (vti files, read through pyvista, are tested on their own).
+ROUND_TRIPS = {
+    "raw-little": (".raw", write_raw, {"byte_order": "little"}, True),
+    "raw-big": (".raw", write_raw, {"byte_order": "big"}, True),
+    "npy": (".npy", save, {}, True),
+    "nrrd-raw": (".nrrd", write_nrrd, {"encoding": "raw"}, False),
+    "nrrd-gzip": (".nrrd", write_nrrd, {"encoding": "gzip"}, False),
+}
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("kind", ROUND_TRIPS)
+def test_round_trip(tmp_path, dtype, kind):
+    suffix, write, options, mappable = ROUND_TRIPS[kind]
     volume = make_volume(dtype)
-    path = tmp_path / "v.raw"
-    write_raw(path, volume, byte_order=byte_order)
+    path = tmp_path / f"v{suffix}"
+    write(path, volume, **options)
     assert_same(load(path), volume)
-    assert_same(load(path, mmap=True), volume)
+    if mappable:
+        assert_same(load(path, mmap=True), volume)
 
 
 def test_raw_sidecar_by_stem(tmp_path):
@@ -54,30 +68,12 @@ def test_raw_sidecar_by_stem(tmp_path):
     assert_same(load(path), volume)
 
 
-@pytest.mark.parametrize("dtype", ["uint8", "uint16", "float32"])
-def test_npy_round_trip(tmp_path, dtype):
-    volume = make_volume(dtype)
-    path = tmp_path / "v.npy"
-    save(path, volume)
-    assert_same(load(path), volume)
-    assert_same(load(path, mmap=True), volume)
-
-
 def test_npy_without_sidecar_defaults(tmp_path):
     array = np.arange(7 * 9 * 13, dtype=np.uint16).reshape(13, 9, 7)
     np.save(tmp_path / "plain.npy", array)
     loaded = load(tmp_path / "plain.npy")
     np.testing.assert_array_equal(loaded.array, array)
     assert loaded.spacing == (1.0, 1.0, 1.0) and loaded.origin == (0.0, 0.0, 0.0)
-
-
-@pytest.mark.parametrize("dtype", ["uint8", "uint16", "float32"])
-@pytest.mark.parametrize("encoding", ["raw", "gzip"])
-def test_nrrd_round_trip(tmp_path, dtype, encoding):
-    volume = make_volume(dtype)
-    path = tmp_path / "v.nrrd"
-    write_nrrd(path, volume, encoding=encoding)
-    assert_same(load(path), volume)
 
 
 def _nrrd_bytes(header_lines: list[str], data: bytes) -> bytes:
@@ -129,7 +125,7 @@ def test_nrrd_reads_common_variants(tmp_path):
     np.testing.assert_array_equal(load(ascii_path).array.ravel(), [1, 2, 3, 4])
 
 
-@pytest.mark.parametrize("dtype", ["uint8", "uint16", "float32"])
+@pytest.mark.parametrize("dtype", DTYPES)
 @pytest.mark.parametrize("cell_data", [False, True])
 def test_vti_round_trip(tmp_path, dtype, cell_data):
     pytest.importorskip("pyvista")
