@@ -346,6 +346,15 @@ def bench_shapes(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log,
     return out
 
 
+def _structure_frame(build_ms: float, rend: dict, naive: dict) -> dict:
+    """A structure's render (without its image), its frame (rebuild + render) and whether its image equals naive's."""
+    return {
+        "render": {k: v for k, v in rend.items() if k != "image"},
+        "frame_ms": build_ms + rend["ms"],
+        "equals_naive_bitwise": bool(np.array_equal(naive["image"], rend["image"])),
+    }
+
+
 GRID_RADII = (1, 8, 16)  # engine.build_grid max_radius: 1 the macrocell grid, more the distance field
 
 
@@ -366,10 +375,8 @@ def bench_grids(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, 
             "build_ms": build_ms,
             "phases_ms": {p: _median([i.phases[p] for i in runs]) for p in engine.GRID_PHASES},
             "build_over_lbvh_range_rebuild": build_ms / binary_build["build_ms"] if binary_build["build_ms"] else None,
-            "render": {k: v for k, v in rend.items() if k != "image"},
             "speedup_over_naive": naive["ms"] / rend["ms"] if rend["ms"] > 0 else None,
-            "frame_ms": build_ms + rend["ms"],
-            "equals_naive_bitwise": bool(np.array_equal(naive["image"], rend["image"])),
+            **_structure_frame(build_ms, rend, naive),
         }
         pr = rend["per_ray"]
         log(
@@ -401,9 +408,7 @@ def bench_ploc(vol, tfs, cam, naive: dict, binary_build: dict, args, log: Log, s
             "post_classify_bricks_per_s": info.bricks_nonempty / (post / 1e3) if post > 0 else None,
             "sah_cost": sah,
             "lbvh_sah_cost": lbvh_sah,
-            "render": {k: v for k, v in rend.items() if k != "image"},
-            "frame_ms": build_ms + rend["ms"],
-            "equals_naive_bitwise": bool(np.array_equal(naive["image"], rend["image"])),
+            **_structure_frame(build_ms, rend, naive),
         }
         pr = rend["per_ray"]
         log(
