@@ -246,7 +246,7 @@ def main(argv=None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
-    parser.add_argument("--backends", nargs="+", default=["cpu"], choices=["cpu", "cuda"])
+    parser.add_argument("--backends", nargs="+", default=["cpu"], choices=engine.BACKENDS)
     parser.add_argument("--builders", nargs="+", default=registry.builder_names())
     parser.add_argument("--mode", default="range", choices=list(engine.CLASSIFY_MODES))
     parser.add_argument("--repeats", type=int, default=3)

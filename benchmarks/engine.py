@@ -340,7 +340,7 @@ def print_table(rows):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=engine._backend.BACKENDS)
+    ap.add_argument("--backend", default="cpu", choices=engine.BACKENDS)
     ap.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
     ap.add_argument("--source", choices=("nbody", "standin"), default="nbody")
     ap.add_argument("--repeats", type=int, default=3)

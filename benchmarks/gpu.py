@@ -42,6 +42,7 @@ from benchmarks.common import median as _median
 from datasets_gen import nbody, presets
 from engine import ceilings
 from engine.build import NAMED_SHAPES as SHAPES  # tree shapes measured side by side
+from harness.cli_types import add_backend_option
 from harness.run.machine_info import commit_info
 
 DEFAULT_OUT = Path("reports/bench/bench_gpu.json")
@@ -59,11 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--sizes", type=int, nargs="+", default=[1024, 2048], help="n-body edge lengths (default 1024 2048)")
     p.add_argument("--image", type=int, default=2160, help="square image edge in pixels (default 2160)")
-    p.add_argument(
-        "--backend",
-        default="cuda",
-        choices=("cuda", "cpu"),
-        help="engine backend to time (default cuda; cpu runs the same checks, for smoke tests)",
+    add_backend_option(
+        p, "cuda", help="engine backend to time (default cuda; cpu runs the same checks, for smoke tests)"
     )
     p.add_argument(
         "--generate-on",

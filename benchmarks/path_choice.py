@@ -258,7 +258,7 @@ def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=engine._backend.BACKENDS)
+    ap.add_argument("--backend", default="cpu", choices=engine.BACKENDS)
     ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256], help="n-body sizes (aneurism: the largest)")
     ap.add_argument("--image", type=int, default=256)
     ap.add_argument("--repeats", type=int, default=3)

@@ -23,7 +23,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--image", type=int, default=2160)
-    ap.add_argument("--backend", default="cuda", choices=engine._backend.BACKENDS)
+    ap.add_argument("--backend", default="cuda", choices=engine.BACKENDS)
     ap.add_argument("--generate-on", default="auto", choices=("auto", "gpu", "cpu"))
     args = ap.parse_args(argv)
     arr = np.asarray(nbody.generate(args.size, "uint8", seed=0, device=args.generate_on).array)

@@ -8,7 +8,7 @@ images are equal bit for bit (docs/ARCHITECTURE.md, the exact-equality contract)
     img, rinfo = engine.render(vol, tf, engine.OrthoCamera.fit(vol, 512, 512), accel=tree)
 """
 
-from ._backend import available_backends, device_info
+from ._backend import BACKENDS, available_backends, device_info
 from .build import NAMED_SHAPES, BuildInfo, CostWeights, build_lbvh, build_ploc, default_cost_weights, shape_name
 from .grid import MacrocellGrid, build_grid
 from .camera import OrthoCamera, PerspectiveCamera, rotation_matrix
@@ -22,6 +22,7 @@ from . import vocabulary
 from .vocabulary import CLASSIFICATIONS, DEFAULT_MODE, GRID_PHASES, PHASES, PLOC_PHASES
 
 __all__ = [
+    "BACKENDS",
     "available_backends",
     "device_info",
     "NAMED_SHAPES",

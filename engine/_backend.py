@@ -11,7 +11,7 @@ import os
 # (must be set before the OpenMP runtime loads with the extension module).
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-BACKENDS = ("cpu", "cuda")
+BACKENDS = ("cpu", "cuda")  # every backend the engine has, built here or not (available_backends: usable ones)
 
 
 @functools.cache

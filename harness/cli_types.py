@@ -43,6 +43,11 @@ def float_between(low: float, high: float, open_low: bool = True, open_high: boo
     return parse
 
 
+def add_backend_option(parser: argparse.ArgumentParser, default: str, help: str) -> None:
+    """A `--backend` option taking one of the engine's backends (engine.BACKENDS)."""
+    parser.add_argument("--backend", default=default, choices=engine.BACKENDS, help=help)
+
+
 def unavailable_backends(requested) -> list[str]:
     """The requested engine backends that are not built or have no device here (empty when all are usable)."""
     available = set(engine.available_backends())

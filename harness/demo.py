@@ -11,7 +11,7 @@ from PIL import Image
 
 import engine
 from engine.scenes import clustered_standin
-from harness.cli_types import backend_problem, int_at_least
+from harness.cli_types import add_backend_option, backend_problem, int_at_least
 
 
 def register(subparsers) -> None:
@@ -19,11 +19,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="render a small synthetic volume naive and with the LBVH, write a PNG")
     p.add_argument("--size", type=int_at_least(16), default=128, help="volume edge in voxels (default 128)")
     p.add_argument("--image", type=int_at_least(1), default=256, help="image edge in pixels (default 256)")
-    p.add_argument(
-        "--backend",
-        default="cpu",
-        choices=("cpu", "cuda"),
-        help="engine backend: cpu (Thrust/OpenMP, default) or cuda (needs the CUDA build and a GPU)",
+    add_backend_option(
+        p, "cpu", help="engine backend: cpu (Thrust/OpenMP, default) or cuda (needs the CUDA build and a GPU)"
     )
     p.add_argument(
         "--out",

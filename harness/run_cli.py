@@ -44,7 +44,7 @@ def register(subparsers) -> None:
         "--backend",
         action="append",
         dest="backends",
-        choices=("cpu", "cuda"),
+        choices=engine.BACKENDS,
         help="restrict to these backends (repeatable; default: every available backend)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
