@@ -573,20 +573,12 @@ def run_on_cluster(
 
 
 def run_suite_on_cluster(
-    suite: Suite,
-    out_dir,
-    spec: str,
-    cpu_workers_per_host: int = 1,
-    timeout: float = CONNECT_TIMEOUT_S,
-    stride: int = 1,
-    force: bool = False,
-    progress: bool = True,
-    log=print,
-    backends: list[str] | None = None,
+    suite: Suite, out_dir, spec: str, cpu_workers_per_host: int = 1, timeout: float = CONNECT_TIMEOUT_S, **options
 ) -> RunSummary:
-    """Connects to (or starts) the cluster `spec`, measures `suite` into `out_dir` on it, and disconnects."""
-    handle = connect(spec, cpu_workers_per_host, timeout, log=log)
+    """Connects to (or starts) the cluster `spec`, measures `suite` into `out_dir` on it, and disconnects;
+    `options` are run_on_cluster's (stride, force, progress, log, backends, on_event)."""
+    handle = connect(spec, cpu_workers_per_host, timeout, log=options.get("log", print))
     try:
-        return run_on_cluster(suite, out_dir, handle, stride, force, progress, log, backends)
+        return run_on_cluster(suite, out_dir, handle, **options)
     finally:
         handle.close()
