@@ -87,15 +87,11 @@ def builder_mode(row) -> str:
 SCENE_HEADER = ("dataset", "dims", "tf", "backend", "builder", "mode", "step", "ert")  # a scene's identity columns
 
 
+def cells(row, columns) -> list:
+    """A row's values under `columns`, as they are (names, labels and counts that need no formatting)."""
+    return [row[column] for column in columns]
+
+
 def scene_cells(row) -> list:
     """A row's cells under SCENE_HEADER (its first six alone name the configuration without its setting)."""
-    return [
-        row["dataset"],
-        row["dims"],
-        row["tf"],
-        row["backend"],
-        row["builder"],
-        row["mode"],
-        fmt_param(row["step"]),
-        fmt_param(row["ert"]),
-    ]
+    return [*cells(row, SCENE_HEADER[:6]), fmt_param(row["step"]), fmt_param(row["ert"])]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from harness.report.document import ImageGrid, Paragraph, Section, Table
 from harness.report.external_reference import PSNR_VS_NAIVE, is_accelerated, is_external
-from harness.report.formatting import SCENE_HEADER, fmt, scene_cells, fmt_param, fmt_rotation
+from harness.report.formatting import SCENE_HEADER, cells, fmt, scene_cells, fmt_param, fmt_rotation
 from harness.report.sections.registry import ReportContext, section
 
 SORT = ["dataset", "size", "tf", "backend", "builder", "mode", "step", "ert"]
@@ -21,11 +21,7 @@ def external_table(scenes) -> Table | None:
         ["dataset", "dims", "tf", "backend", "renderer", "step", "views", "PSNR vs naive (dB)", "render ms"],
         [
             [
-                r["dataset"],
-                r["dims"],
-                r["tf"],
-                r["backend"],
-                r["builder"],
+                *cells(r, ("dataset", "dims", "tf", "backend", "builder")),
                 fmt_param(r["step"]),
                 int(r["views"]),
                 fmt(r.get(PSNR_VS_NAIVE)),

@@ -5,13 +5,14 @@ from __future__ import annotations
 from harness.report import figures as report_figures
 from harness.report.columns import LBVH_PHASES
 from harness.report.document import Figure, Paragraph, Section, Table
-from harness.report.formatting import fmt
+from harness.report.formatting import cells, fmt
 from harness.report.sections.registry import ReportContext, section
 from harness.report.summaries import lbvh_sparse
 
 # CPU passes fused into another report their time in the phase that runs them (docs/ARCHITECTURE.md): morton
 # inside sort; with the bottom-up refit, refit and an unshaped tree's world boxes inside split.
 CPU_FUSED_INTO = {"morton": "sort", "refit": "split", "world": "split"}
+LBVH_KEY = ("dataset", "dims", "backend", "mode")  # what names a row of figures 3 and 4 (sparse preset, LBVH)
 FUSED_MAX_MS = 0.001  # a fusable CPU phase under 1 µs did not run on its own (no CPU pass is that short)
 
 
@@ -50,13 +51,13 @@ def figure3_section(sec: Section, ctx: ReportContext) -> None:
         )
     )
     body = [
-        [r["dataset"], r["dims"], r["backend"], r["mode"], *[phase_cell(r, p) for p in phases], fmt(r["build_ms"])]
+        [*cells(r, LBVH_KEY), *[phase_cell(r, p) for p in phases], fmt(r["build_ms"])]
         for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()
     ]
     fused = ", ".join(f"{p} in {h}" for p, h in CPU_FUSED_INTO.items())
     sec.add(
         Table(
-            ["dataset", "dims", "backend", "mode", *phases, "total"],
+            [*LBVH_KEY, *phases, "total"],
             body,
             "Phase medians (ms). 'in sort', 'in split': on the cpu backend that pass runs fused into the named "
             f"phase ({fused}), whose time includes it; its own timer reads about 0.",
@@ -74,15 +75,7 @@ def figure4_section(sec: Section, ctx: ReportContext) -> None:
     ctx.figures.append(path)
     sec.add(Figure(ctx.relative(path), "Share of construction and rendering in the LBVH frame time"))
     body = [
-        [
-            r["dataset"],
-            r["dims"],
-            r["backend"],
-            r["mode"],
-            fmt(r["build_ms"]),
-            fmt(r["render_ms"]),
-            f"{100 * r['build_ms'] / r['frame_ms']:.1f}%",
-        ]
+        [*cells(r, LBVH_KEY), fmt(r["build_ms"]), fmt(r["render_ms"]), f"{100 * r['build_ms'] / r['frame_ms']:.1f}%"]
         for _, r in lbvh.sort_values(["dataset", "size", "backend", "mode"]).iterrows()
     ]
-    sec.add(Table(["dataset", "dims", "backend", "mode", "construction ms", "render ms", "construction share"], body))
+    sec.add(Table([*LBVH_KEY, "construction ms", "render ms", "construction share"], body))
