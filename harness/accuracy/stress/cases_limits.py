@@ -9,7 +9,7 @@ from engine.scenes import blob_volume, ramp_tf
 from harness.accuracy.image_metrics import image_error
 from harness.accuracy.reference_renderer import render_reference
 from harness.accuracy.stress.check import TOL_GRID
-from harness.accuracy.stress.registry import StressResult, case
+from harness.accuracy.stress.registry import StressResult, case, fast_and_slow
 from harness.accuracy.stress.rss import render_in_subprocess
 
 
@@ -111,13 +111,5 @@ def _large_image_case(name, size) -> StressResult:
     )
 
 
-@case("1024x1024 image (memory)")
-def image_1024() -> StressResult:
-    """A 1024x1024 render in a fresh process: peak RSS growth per pixel (fast variant)."""
-    return _large_image_case("1024x1024 image (memory)", 1024)
-
-
-@case("4096x4096 image (memory)", slow=True)
-def image_4096() -> StressResult:
-    """A 4096x4096 render in a fresh process: peak RSS growth per pixel."""
-    return _large_image_case("4096x4096 image (memory)", 4096)
+# A 1024x1024 and a 4096x4096 render in a fresh process: peak RSS growth per pixel.
+fast_and_slow(_large_image_case, ("1024x1024 image (memory)", 1024), ("4096x4096 image (memory)", 4096))

@@ -13,7 +13,7 @@ from harness.accuracy.stress.float32_model import (
     engine_sample_offsets,
     sample_position_study,
 )
-from harness.accuracy.stress.registry import StressResult, case
+from harness.accuracy.stress.registry import StressResult, case, fast_and_slow
 
 
 @case("sample positions after 10^6 samples")
@@ -110,13 +110,5 @@ def _tiny_step_case(name, nz):
     )
 
 
-@case("step 1e-3 voxel (2e6 samples)")
-def tiny_step_fast() -> StressResult:
-    """Step 1e-3 along a 1x1x2000 column: 2e6 samples on one ray (fast variant)."""
-    return _tiny_step_case("step 1e-3 voxel (2e6 samples)", 2000)
-
-
-@case("step 1e-3 voxel (past 2^24 samples)", slow=True)
-def tiny_step_slow() -> StressResult:
-    """Step 1e-3 along a 1x1x17000 column: 1.7e7 > 2^24 samples on one ray."""
-    return _tiny_step_case("step 1e-3 voxel (past 2^24 samples)", 17000)
+# Step 1e-3 along a 1x1x2000 column (2e6 samples on one ray) and a 1x1x17000 one (1.7e7 > 2^24 samples).
+fast_and_slow(_tiny_step_case, ("step 1e-3 voxel (2e6 samples)", 2000), ("step 1e-3 voxel (past 2^24 samples)", 17000))

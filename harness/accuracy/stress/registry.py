@@ -51,6 +51,13 @@ def case(name: str, slow: bool = False):
     return wrap
 
 
+def fast_and_slow(run: Callable[[str, int], StressResult], fast: tuple[str, int], slow: tuple[str, int]) -> None:
+    """Registers one check at two sizes: `run(name, size)` as the case `fast` = (name, size) of the default
+    run and as the `slow` one, left out of it."""
+    for (name, size), is_slow in ((fast, False), (slow, True)):
+        case(name, slow=is_slow)(lambda name=name, size=size: run(name, size))
+
+
 def case_names(include_slow: bool = False) -> list[str]:
     """Names of the registered cases, in registration order."""
     return [c.name for c in CASES.values() if include_slow or not c.slow]
