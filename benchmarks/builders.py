@@ -65,8 +65,8 @@ def time_renders(result, volume, tf, camera, repeats, step):
     """Warm-up render, then ``repeats`` renders; returns the image and median times."""
     image, info = render_build(result, volume, tf, camera, step=step)
     infos = [render_build(result, volume, tf, camera, step=step)[1] for _ in range(repeats)]
-    out = {k: median([i[k] for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
-    out.update({k: info[k] for k in ("path", "samples", "box_tests", "leaves_visited", "rays_hit")})
+    out = {k: median([getattr(i, k) for i in infos]) for k in ("render_ms", "enumerate_ms", "frame_ms")}
+    out.update({k: getattr(info, k) for k in ("path", "samples", "box_tests", "leaves_visited", "rays_hit")})
     return image, out
 
 
@@ -246,7 +246,7 @@ def main(argv=None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
-    parser.add_argument("--backends", nargs="+", default=["cpu"], choices=["cpu", "cuda"])
+    parser.add_argument("--backends", nargs="+", default=["cpu"], choices=engine.BACKENDS)
     parser.add_argument("--builders", nargs="+", default=registry.builder_names())
     parser.add_argument("--mode", default="range", choices=list(engine.CLASSIFY_MODES))
     parser.add_argument("--repeats", type=int, default=3)

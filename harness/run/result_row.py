@@ -28,20 +28,16 @@ from engine import DEFAULT_CLASSIFICATION
 if TYPE_CHECKING:
     import pandas as pd
 
+# The axes a suite sweeps and a row is identified by, in order: the volume and its transfer
+# function, the builder, then the engine's settings (harness/run/suite.py's AXES take them too).
+VOLUME_AXES = ("dataset", "size", "dtype", "seed", "tf")
+ENGINE_AXES = ("backend", "mode", "brick_size", "step", "ert")
 IDENTITY_AXES = (
-    "dataset",
-    "size",
-    "dtype",
-    "seed",
-    "tf",
+    *VOLUME_AXES,
     "builder",
     "builder_name",
     "builder_options",
-    "backend",
-    "mode",
-    "brick_size",
-    "step",
-    "ert",
+    *ENGINE_AXES,
     "image_w",
     "image_h",
     "camera",
@@ -83,9 +79,9 @@ RENAMED_COLUMNS = {"nodes_visited": "box_tests"}  # old name -> the name used no
 ADDED_COLUMNS = {"classification": DEFAULT_CLASSIFICATION}
 
 
-def render_counters(info: dict) -> dict:
-    """The RENDER_COUNTERS of a render's info dict (baselines.render_build), as row columns."""
-    return {name: info[name] for name in RENDER_COUNTERS}
+def render_counters(info) -> dict:
+    """The RENDER_COUNTERS of a frame's info (baselines.render_build.FrameInfo), as row columns."""
+    return {name: getattr(info, name) for name in RENDER_COUNTERS}
 
 
 def upgrade_rows(frame: pd.DataFrame) -> pd.DataFrame:
