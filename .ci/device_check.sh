@@ -5,7 +5,7 @@
 #   engine   python -m benchmarks.engine on BENCH_BACKENDS (default "cuda cpu")
 #   benchgpu python -m benchmarks.gpu (BENCH_GPU_ARGS adds arguments), JSON to $OUT/bench_gpu.json
 #   benchtune bench-gpu again under the environment assignments in TUNE_ENV (e.g.
-#            "BVH_CUDA_BVH_BLOCKS=2") with TUNE_ARGS (default --sizes 1024), JSON to $OUT/bench_gpu_tune.json
+#            "CUDA_LAUNCH_BLOCKING=1") with TUNE_ARGS (default --sizes 1024), JSON to $OUT/bench_gpu_tune.json
 #   pathchoice python -m benchmarks.path_choice on cuda (PATH_CHOICE_ARGS), JSON to $OUT/path_choice_cuda.json
 #   profile  Nsight Compute (SpeedOfLight, occupancy, warp stalls) over benchmarks.profile_kernels, to $OUT/ncu.txt
 #   suite    bvhbench run --suite ${SUITE:-quick} into reports/gpu_reference (at most SUITE_TIMEOUT s,

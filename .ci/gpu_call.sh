@@ -5,9 +5,10 @@
 #   1. pytest -m gpu tests/engine
 #   2. python -m benchmarks.gpu --skip ploc (every named shape, grids)   -> $OUT/bench_gpu.json
 #   3. the CUDA path-choice fit (benchmarks.path_choice)            -> $OUT/path_choice_cuda.json
-#   4. bench-gpu at 1024^3 under BVH_CUDA_BVH_BLOCKS=2              -> $OUT/bench_gpu_tune.json
-#   5. the PLOC rows at 1024^3                                      -> $OUT/bench_gpu_ploc.json
-#   6. the rest of pytest -m gpu, then the quick suite with cuda rows into reports/gpu_reference
+#   4. the PLOC rows at 1024^3                                      -> $OUT/bench_gpu_ploc.json
+#      (the former step 4, bench-gpu under BVH_CUDA_BVH_BLOCKS=2, decided that knob in run 4:
+#      3 blocks per SM, now hard-wired)
+#   5. the rest of pytest -m gpu, then the quick suite with cuda rows into reports/gpu_reference
 #      (the store resumes across calls)                             -> $OUT/report.tar.gz
 # Every step's output goes to $OUT/call.log; a table of steps (exit code, seconds) is printed last.
 # Carry .whl (the embreex cp312 wheel) and .devbin (obvhs_bvh). Run from the repository root.
@@ -46,8 +47,6 @@ grep -E "render:|frame|shape [a-z0-9.-]+:|TARGET|target" "$log" | tail -40 | cut
 step path-choice 80 python3 -m benchmarks.path_choice --backend cuda --sizes 256 --image 1024 --repeats 2 \
   --out "$OUT/path_choice_cuda.json"
 grep -A3 "ms per naive sample" "$log" | tail -4
-step blocks2 50 env BVH_CUDA_BVH_BLOCKS=2 "${bench[@]}" --sizes 1024 --compare-image 0 --skip ploc grids \
-  --out "$OUT/bench_gpu_tune.json"
 step ploc 45 "${bench[@]}" --sizes 1024 --compare-image 0 --skip shapes grids --out "$OUT/bench_gpu_ploc.json"
 step gpu-tests-rest 90 python3 -m pytest tests -m gpu -q -rs -p no:cacheprovider --ignore=tests/engine
 step quick-suite 330 python3 -m harness.cli run --suite quick --out reports/gpu_reference --no-progress

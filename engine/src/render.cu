@@ -243,16 +243,6 @@ void launch_render(const F& f, int64_t n) {
     if (err != cudaSuccess) throw std::runtime_error(std::string("render kernel launch: ") + cudaGetErrorString(err));
 }
 
-// Blocks per SM the binary-tree kernel is compiled for: 3 (at most 85 registers, 37.5 %
-// occupancy) unless BVH_CUDA_BVH_BLOCKS=2 (up to 128 registers, 25 %, no spills); a tuning
-// knob for the GPU run that decides between them (reports/gpu_notes.md), read once.
-inline int bvh_min_blocks() {
-    static const int value = [] {
-        const char* v = std::getenv("BVH_CUDA_BVH_BLOCKS");
-        return v && std::string(v) == "2" ? 2 : 3;
-    }();
-    return value;
-}
 #endif
 
 // Work units (interrupt.h: about one sample each) of one pixel's ray setup.
@@ -366,10 +356,10 @@ void draw_pixels(const Tracer& tr, const PixelOutputs& po, const CameraParams& c
     if constexpr (Tracer::kPath == RenderPath::naive) {
         launch_render<4>(tiled, items);  // 64 registers, 50 % occupancy, as under thrust::for_each
     } else if constexpr (Tracer::kPath == RenderPath::bvh && Tracer::kWidth == 2) {
-        if (bvh_min_blocks() == 2)
-            launch_render<2>(tiled, items);
-        else
-            launch_render<3>(tiled, items);
+        // 3 blocks per SM (at most 85 registers, 37.5 % occupancy): faster than 2 (128 registers,
+        // no spills) on every shape at 1024^3 on an H200 (run 4, da8aaba, reports/gpu_notes.md:
+        // binary 10.14 against 11.41 ms, merged 9.40 against 10.54).
+        launch_render<3>(tiled, items);
     } else {
         launch_render<2>(tiled, items);
     }
