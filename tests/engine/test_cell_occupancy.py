@@ -17,17 +17,14 @@ import pytest
 
 import engine
 from engine.scenes import threshold_tf
-from tests.helpers.host_check import build_and_run
+from tests.helpers.host_check import check_counts
 from tests.helpers.images import assert_images_equal
 
 SOURCE = Path(__file__).with_name("cell_occupancy_check.cpp")
 
 
 def test_cell_map_bits_and_exactness(tmp_path):
-    run = build_and_run(SOURCE, tmp_path)
-    out = run.stdout.strip()
-    assert run.returncode == 0 and out.startswith("ok "), out + run.stderr
-    checks, caught = (int(v) for v in out.split()[1:3])
+    checks, caught = check_counts(SOURCE, tmp_path, 2)
     assert checks > 1_000_000 and caught > 0
 
 

@@ -6,15 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.helpers.host_check import build_and_run
+from tests.helpers.host_check import check_counts
 
 SOURCE = Path(__file__).with_name("ray_setup_check.cpp")
 
 
 def test_shared_direction_gives_the_full_setup(tmp_path):
-    run = build_and_run(SOURCE, tmp_path)
-    out = run.stdout.strip()
-    assert run.returncode == 0 and out.startswith("ok "), out + run.stderr
-    checks, shared = (int(x) for x in out.split()[1:3])
+    checks, shared = check_counts(SOURCE, tmp_path, 2)
     assert checks > 100_000
     assert 200 < shared < 320  # most orthographic images share; axis-aligned ones and perspective do not

@@ -44,3 +44,12 @@ def build_and_run(source: Path, tmp_path: Path) -> subprocess.CompletedProcess:
     build = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr[-4000:]
     return subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+
+
+def check_counts(source: Path, tmp_path: Path, fields: int) -> list[int]:
+    """Builds and runs a check program that prints "ok <n1> <n2> ..." on success (or its first
+    failure, exiting 1); asserts that it passed and returns the first `fields` numbers."""
+    run = build_and_run(source, tmp_path)
+    out = run.stdout.strip()
+    assert run.returncode == 0 and out.startswith("ok "), out + run.stderr
+    return [int(v) for v in out.split()[1 : 1 + fields]]
