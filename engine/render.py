@@ -55,7 +55,7 @@ class RenderInfo:
     skips: int = 0
     # CPU: the samples went through a cell map (clear cells' samples counted, not interpolated)
     cell_map: bool = False
-    cell_map_ms: float = 0.0  # the map's fill time (part of ms; not of probe_ms)
+    cell_map_ms: float = 0.0  # the map's fill time (part of ms; not of probe_ms; 0 when the kept one was used)
     classification: str = DEFAULT_CLASSIFICATION  # "point" or "preintegrated" (segments between samples)
     # "preintegrated": time to build the segment table for this TF and step (0 when reused), not in ms
     preintegration_ms: float = 0.0

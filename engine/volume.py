@@ -170,7 +170,8 @@ class Volume:
         )
 
     def clear_cache(self) -> None:
-        """Drop the trees kept for rebuilds with an unchanged classification."""
+        """Drop the trees kept for rebuilds with an unchanged classification, and the brick occupancy and
+        cell map kept for renders with the last transfer function and step."""
         with self.lock:
             self._core.clear_cache()
 

@@ -71,7 +71,8 @@ void bind_volume(nb::module_& m) {
             "Non-empty brick linear ids (ascending) and the classification time in ms; path: fastest, "
             "per_brick reference functors, uint8 runs, cpu slabs (a path that does not apply falls back "
             "to per_brick).")
-        .def("clear_cache", &VolumeCore::clear_cache, "Forget the trees kept for rebuilds.");
+        .def("clear_cache", &VolumeCore::clear_cache,
+             "Forget the trees kept for rebuilds and the render maps kept for the last TF and step.");
 }
 
 }  // namespace BVH_NS

@@ -508,26 +508,28 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     out.height = cam.height;
     out.path = params.path;
     // The naive marcher's brick test: the range-mode classification of the volume's bricks for this
-    // TF, made when a naive render is drawn (one range query per brick, part of its time).
-    thrust::device_vector<uint32_t> naive_words;
+    // TF, made when a naive render is drawn (one range query per brick, part of its time) and kept
+    // with the cell map for the next render with the same TF and step (state/render_maps.h).
+    RenderMapsCache& maps = impl->render_maps;
+    maps.key_to(tfd, params.step);
     BrickOccupancy naive_occ = occ;
-    naive_occ.words = nullptr;
+    naive_occ.words = maps.brick_words.empty() ? nullptr : raw(maps.brick_words);
     auto classify_for_naive = [&]() {
         int64_t words = occupancy_words(s.grid.count());
-        naive_words.resize(static_cast<size_t>(words));
+        maps.brick_words.resize(static_cast<size_t>(words));
         thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
                          thrust::counting_iterator<int64_t>(words),
-                         OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(naive_words)});
-        naive_occ.words = raw(naive_words);
+                         OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(maps.brick_words)});
+        naive_occ.words = raw(maps.brick_words);
     };
     // The segment table of a pre-integrated render (built when the TF or step changed).
     SegmentTable segments{nullptr, 0, {-1.0f, -1.0f}};
     if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
     // CPU only: the cell map of the samples' per-cell test (cell_occupancy.h), for a uint8 volume
     // under a table that clears its low values, filled for the bricks the range-mode classification
-    // keeps (part of the render's time; under pre-integration the other bricks' cells are opened);
-    // every path samples through it.
-    thrust::device_vector<uint32_t> cell_words;
+    // keeps (part of the render's time where it is filled, kept for the next render with the same
+    // TF and step; under pre-integration the other bricks' cells are opened); every path samples
+    // through it.
     CellMap cell_map;
     auto map_cells = [&](auto type_tag) {
 #if !defined(__CUDACC__)
@@ -541,22 +543,27 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             double voxels = double(s.nx) * s.ny * s.nz;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
             if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerVoxel * voxels) return;
-            PhaseTimer fill;
-            fill.start();
-            if (!naive_occ.words) classify_for_naive();
             int row_words = cell_map_row_words(s.nx);
-            cell_words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
-            if (preintegrated)  // the left-out bricks' values may lie above the features: their cells open
-                thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                                 thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
-                                 OpenCellsOfEmptyBricks{naive_occ, s.nx, s.ny, s.nz, row_words, raw(cell_words)});
-            thrust::for_each(
-                policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
-                CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(cell_words)});
-            cell_map = {raw(cell_words), s.nx, s.ny, s.nz, row_words};
+            if (!maps.has_cells(limit, preintegrated)) {
+                PhaseTimer fill;
+                fill.start();
+                if (!naive_occ.words) classify_for_naive();
+                thrust::device_vector<uint32_t>& words = maps.cell_words;
+                words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
+                if (preintegrated)  // the left-out bricks' values may lie above the features: their cells open
+                    thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
+                                     thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
+                                     OpenCellsOfEmptyBricks{naive_occ, s.nx, s.ny, s.nz, row_words, raw(words)});
+                thrust::for_each(
+                    policies.async_policy(), thrust::counting_iterator<int64_t>(0),
+                    thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
+                    CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(words)});
+                maps.cell_limit = limit;
+                maps.cell_preintegrated = preintegrated;
+                out.cell_map_ms = fill.stop();
+            }
+            cell_map = {raw(maps.cell_words), s.nx, s.ny, s.nz, row_words};
             out.cell_map = true;
-            out.cell_map_ms = fill.stop();
         }
 #else
         (void)type_tag;

@@ -106,7 +106,10 @@ void VolumeCore::copy_brick_ranges(BrickRange* out) const {
     thrust::copy(impl->volume.ranges.begin(), impl->volume.ranges.end(), out);
 }
 
-void VolumeCore::clear_cache() { impl->lbvh.cache.clear(); }
+void VolumeCore::clear_cache() {
+    impl->lbvh.cache.clear();
+    impl->render_maps.clear();
+}
 
 DeviceTF::DeviceTF(const TransferFunctionData& tf, float step) {
     int n = static_cast<int>(tf.table.size());

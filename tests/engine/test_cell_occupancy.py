@@ -85,3 +85,43 @@ def test_cell_map_is_left_out_where_it_cannot_pay():
     assert not info.cell_map
     _, info = engine.render(volume, threshold_tf(60.0), big, path="naive")
     assert info.cell_map
+
+
+def test_maps_are_kept_for_one_transfer_function_and_step():
+    """The naive brick occupancy and the cell map are kept for the last TF and step
+    (state/render_maps.h): a render that changes the table, its domain, the step or the classification
+    gets maps of its own (its image and counters equal a fresh volume's), one that changes none of
+    them reuses the kept ones (no fill time), and clear_cache drops them."""
+    arr = around_threshold((17, 19, 21), 60.0, 0)
+    kept = engine.Volume(arr, brick_size=4, backend="cpu")
+    cam = engine.OrthoCamera.fit(kept, 96, 80, (30, 40, 10))
+    low, high = threshold_tf(40.0), threshold_tf(119.99)
+    narrow = engine.TransferFunction(high.table, (0.0, 100.0))  # the same table over another domain
+    sequence = [
+        (low, 0.5, "point"),
+        (low, 0.5, "point"),
+        (high, 0.5, "point"),
+        (narrow, 0.5, "point"),
+        (low, 0.5, "point"),
+        (low, 0.25, "point"),
+        (low, 0.25, "preintegrated"),
+        (low, 0.25, "point"),
+    ]
+    last = None
+    for n, (tf, step, classification) in enumerate(sequence):
+        fresh = engine.Volume(arr, brick_size=4, backend="cpu")
+        for path in ("naive", "bvh"):
+            tree = engine.build_lbvh(kept, tf)[0] if path == "bvh" else None
+            fresh_tree = engine.build_lbvh(fresh, tf)[0] if path == "bvh" else None
+            args = dict(step=step, path=path, classification=classification)
+            img, info = engine.render(kept, tf, cam, accel=tree, **args)
+            ref, ref_info = engine.render(fresh, tf, cam, accel=fresh_tree, **args)
+            assert_images_equal(img, ref, f"kept-maps-{n}-{path}")
+            assert (info.samples, info.skips, info.cell_map) == (ref_info.samples, ref_info.skips, True)
+            assert (ref_info.cell_map_ms > 0.0) == (path == "naive")  # the fresh volume's first render fills
+            key = (tf, step, classification)
+            assert (info.cell_map_ms == 0.0) == (key == last), (n, path)
+            last = key
+    kept.clear_cache()
+    _, info = engine.render(kept, low, cam, step=0.25, path="naive")
+    assert info.cell_map_ms > 0.0

@@ -112,6 +112,15 @@ struct TransferFunctionData {
     float lo = 0.0f, hi = 1.0f;
 };
 
+// True if raw tables a and b hold equal entries (what the per-TF caches of a volume compare).
+inline bool same_entries(const std::vector<Rgba>& a, const std::vector<Rgba>& b) {
+    if (a.size() != b.size()) return false;
+    for (size_t q = 0; q < a.size(); ++q) {
+        if (a[q].r != b[q].r || a[q].g != b[q].g || a[q].b != b[q].b || a[q].a != b[q].a) return false;
+    }
+    return true;
+}
+
 // A BVH held by one backend: nodes, prims, world-space boxes and the brick ids it indexes.
 class TreeCore {
 public:
@@ -230,7 +239,7 @@ struct RenderOutput {
     int64_t probe_counts[7] = {0, 0, 0, 0, 0, 0, 0};
     double ms = 0.0;
     bool cell_map = false;     // cpu: the samples went through a cell map (cell_occupancy.h)
-    double cell_map_ms = 0.0;  // its fill time (part of ms, not of probe_ms)
+    double cell_map_ms = 0.0;  // its fill time (part of ms, not of probe_ms; 0 when the kept map was used)
     // Pre-integrated renders: time to build and upload the segment table (0 when reused), not in ms.
     double preintegration_ms = 0.0;
 };
@@ -264,6 +273,7 @@ public:
                                   ClassifyPath path = ClassifyPath::fastest);
     BuildOutput build_lbvh(const TransferFunctionData& tf, ClassifyMode mode, RefitMode refit, bool use_cache,
                            const ShapeOptions& shape = {});
+    // Forgets the trees kept for rebuilds and the render maps kept for the last TF and step.
     void clear_cache();
     // Classifies and builds a PLOC tree (ploc.h) with the given search radius; no cache, no
     // world boxes; phases classify, compact, morton, sort, cluster.

@@ -12,6 +12,7 @@
 #include "state/device_volume.h"
 #include "state/grid_builder.h"
 #include "state/lbvh_builder.h"
+#include "state/render_maps.h"
 #include "state/segment_table.h"
 #include "state/tree_storage.h"
 
@@ -27,6 +28,7 @@ struct VolumeCore::Impl : ScratchPolicies {
     LbvhBuilder lbvh;
     GridBuilder grids;
     SegmentTableCache segment_table;  // pre-integrated renders' table (kept across renders)
+    RenderMapsCache render_maps;      // the naive brick occupancy and the cell map (kept across renders)
 
     // Uploads the volume (DeviceVolume) and sizes the classification flags to its bricks.
     Impl(const void* data, VoxelType type, int nx, int ny, int nz, int brick_size, const double origin[3],

@@ -23,14 +23,7 @@ struct SegmentTableCache {
     SegmentTable view{nullptr, 0, {-1.0f, -1.0f}};
 
     // True if the table was built from raw table `tf` and step `dt`.
-    bool holds(const TransferFunctionData& tf, float dt) const {
-        if (step != dt || raw.size() != tf.table.size()) return false;
-        for (size_t q = 0; q < raw.size(); ++q) {
-            const Rgba &a = raw[q], &b = tf.table[q];
-            if (a.r != b.r || a.g != b.g || a.b != b.b || a.a != b.a) return false;
-        }
-        return true;
-    }
+    bool holds(const TransferFunctionData& tf, float dt) const { return step == dt && same_entries(raw, tf.table); }
 
     // The table of raw transfer function `tf` for step dt; build_ms receives the time spent
     // building and uploading it (0 when the last one is reused).
