@@ -269,7 +269,8 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
         int64_t first = k;
         for (;;) {
 #if !defined(__CUDA_ARCH__)
-            if (!(grid.cell_map.clear(c) && cls.skips_clear(k)))  // CPU: a clear cell's sample is not interpolated
+            // CPU: a clear cell's sample is not interpolated (94 % of them on n-body 256^3 sparse)
+            if (BVH_UNLIKELY(!(grid.cell_map.clear(c) && cls.skips_clear(k))))
 #endif
             {
                 float x = tf.table_x(grid.interpolate(c));

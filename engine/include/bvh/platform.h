@@ -32,6 +32,14 @@
 #define BVH_UNROLL
 #endif
 
+// A condition that is rarely true, for the host compiler's block layout (the marching loop's
+// interpolation of a sample the cell map does not clear: 6 % of them on n-body 256^3 sparse).
+#if defined(__GNUC__) || defined(__clang__)
+#define BVH_UNLIKELY(c) __builtin_expect(!!(c), 0)
+#else
+#define BVH_UNLIKELY(c) (c)
+#endif
+
 // Each backend gets its own namespace so the cpu and cuda extension modules never share a
 // C++ type name (nanobind registers types by their typeid).
 #if defined(BVH_BACKEND_CUDA)
