@@ -1,4 +1,4 @@
-"""Path-choice benchmark: fits the render cost model of engine/include/bvh/path_cost.h and checks
+"""Path-choice benchmark: fits the render cost model of engine/include/bvh/render/path_cost.h and checks
 the automatic choice between naive marching and tree traversal.
 
     python -m benchmarks.path_choice [--backend cpu|cuda] [--sizes 128 256] [--image 256] [--out FILE]

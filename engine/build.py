@@ -42,7 +42,7 @@ NAMED_SHAPES = {
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Weights of cost leaves (engine/include/bvh/shape.h), in units of one interpolated naive sample: entering a
+    """Weights of cost leaves (engine/include/bvh/build/shape.h), in units of one interpolated naive sample: entering a
     leaf, fetching and testing one child box, one jump over an empty brick inside a leaf. Finite and >= 0."""
 
     leaf: float
@@ -61,7 +61,7 @@ class CostWeights:
 
 def default_cost_weights(backend: str = "cpu") -> CostWeights:
     """The cost-leaf weights of `backend`'s render cost model (its binary weights in
-    engine/include/bvh/path_cost.h): what build_lbvh(leaves="cost") weighs by when given no `cost_weights`.
+    engine/include/bvh/render/path_cost.h): what build_lbvh(leaves="cost") weighs by when given no `cost_weights`.
     They differ between backends by design (a CPU fit, a CUDA fit), so the same scene may give other cost
     trees on each; pass one backend's weights to the other to build its tree there."""
     costs = _backend.core(backend).default_leaf_costs()
@@ -135,13 +135,13 @@ def build_lbvh(
     (same mode, refit and shape) returns that tree: BuildInfo.cached is True and only
     `classify` and `cache_check` are timed.
 
-    Shape (engine/include/bvh/shape.h): `leaves="merged"` turns every subtree whose bricks fill
+    Shape (engine/include/bvh/build/shape.h): `leaves="merged"` turns every subtree whose bricks fill
     at least `min_fill` of its box (1.0: exactly) into one leaf; `width` 4 or 8 collapses the
     binary tree into wide nodes traversed with per-octant child order. `leaves="cost"` merges
     where the backend's render cost model predicts marching the subtree's box (a jump over
     each empty brick a ray crosses in it) cheaper than traversing it. Leaves that hold empty
     bricks (min_fill < 1, cost leaves) skip the samples in them by the tree's brick occupancy
-    bitmap (engine/include/bvh/brick_occupancy.h). Any shape other than the default (binary,
+    bitmap (engine/include/bvh/render/brick_occupancy.h). Any shape other than the default (binary,
     one brick per leaf) costs one more phase, `shape`. Images do not depend on the shape.
 
     `cost_weights` (cost leaves only; a CostWeights) replaces the backend's weights
@@ -216,7 +216,7 @@ def _tree_of(core) -> Tree | None:
 
 
 def build_ploc(volume: Volume, tf, mode: str = DEFAULT_MODE, radius: int = 8):
-    """Builds a PLOC tree (Meister and Bittner 2018; engine/include/bvh/ploc.h) over the bricks
+    """Builds a PLOC tree (Meister and Bittner 2018; engine/include/bvh/build/ploc.h) over the bricks
     of `volume` that `tf` makes non-empty, in the LBVH's Morton order, with search `radius`
     clusters on either side. Returns (Tree, BuildInfo); phases PLOC_PHASES, no rebuild cache.
     Siblings may overlap, so engine.render takes the ordered traversal; images equal naive.

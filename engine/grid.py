@@ -1,5 +1,5 @@
 """build_grid: the brick grid as the accelerator (a value-range macrocell grid, as in Open VKL),
-optionally with a Chebyshev distance field for multi-brick jumps (engine/include/bvh/grid_dda.h)."""
+optionally with a Chebyshev distance field for multi-brick jumps (engine/include/bvh/render/grid_dda.h)."""
 
 from __future__ import annotations
 

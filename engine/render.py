@@ -131,15 +131,15 @@ def render(
     with overlapping siblings (PLOC trees) the ordered best-first traversal, whose leaves must
     be disjoint. With a stack-traversed tree, `path` chooses: "auto" (default) traces a probe
     of about 4096 rays with the tree and renders with naive marching or the tree, whichever
-    the engine's cost model predicts faster (engine/include/bvh/path_cost.h); "bvh" always
+    the engine's cost model predicts faster (engine/include/bvh/render/path_cost.h); "bvh" always
     traverses the tree (as does `force_bvh`); "naive" ignores it. The image is the same either
     way. `step` is in voxels; `ert` is the early-termination opacity (None: off).
     `classification`: "point" (default) classifies each sample through the opacity-corrected
     table; "preintegrated" each segment between consecutive samples through a 2-D table built by
-    the engine when the TF or step changes (engine/include/bvh/preintegration.h; its build time
+    the engine when the TF or step changes (engine/include/bvh/render/preintegration.h; its build time
     is `RenderInfo.preintegration_ms`). Every accelerator gives naive marching's image either way. `cell_map`
     (CPU, uint8 volumes): skip the samples of cells the table certainly clears uninterpolated
-    (engine/include/bvh/cell_occupancy.h; pre-integrated, those whose segment is clear too); False
+    (engine/include/bvh/render/cell_occupancy.h; pre-integrated, those whose segment is clear too); False
     renders without it, for checks and timing comparisons. The image is the same either way.
     """
     if not isinstance(cell_map, bool):

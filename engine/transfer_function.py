@@ -92,7 +92,7 @@ class TransferFunction:
         return out
 
     def preintegrated(self, step: float) -> tuple[np.ndarray, float, float]:
-        """The engine's pre-integrated table for `step` (engine/include/bvh/preintegration.h):
+        """The engine's pre-integrated table for `step` (engine/include/bvh/render/preintegration.h):
         (N, N, 4) float32 premultiplied RGBA of the segment from entry i (row) to entry j, and the
         clear bounds (clear_through, clear_from): segments whose both table positions are at most
         clear_through, or both at least clear_from, have opacity 0."""

@@ -79,7 +79,7 @@ class BrickSet:
 
 
 def wide_dtype(width: int) -> np.dtype:
-    """numpy layout of one WideNode<width> record (engine/include/bvh/records.h)."""
+    """numpy layout of one WideNode<width> record (engine/include/bvh/core/records.h)."""
     order_bytes = 1 if width == 4 else 3
     dt = np.dtype(
         [
@@ -279,7 +279,7 @@ class Tree:
 
 
 def brick_occupancy(bricks: BrickSet) -> np.ndarray:
-    """The occupancy bitmap of a tree over `bricks` (engine/include/bvh/brick_occupancy.h): one
+    """The occupancy bitmap of a tree over `bricks` (engine/include/bvh/render/brick_occupancy.h): one
     bit per brick of the grid, bit id % 32 of uint32 word id // 32 set for each non-empty brick."""
     bx, by, bz = bricks.brick_dims
     total = bx * by * bz

@@ -6,9 +6,9 @@
 
 #include "common.h"
 
-#include "bvh/grid_dda.h"
-#include "bvh/marcher.h"
-#include "bvh/traversal.h"
+#include "bvh/render/grid_dda.h"
+#include "bvh/render/marcher.h"
+#include "bvh/render/traversal.h"
 
 namespace bvh {
 namespace BVH_NS {

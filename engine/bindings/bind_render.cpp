@@ -1,7 +1,7 @@
 // bind_render.cpp — render (naive, bvh, brick sequence) and per-pixel ray setup.
 #include "common.h"
 
-#include "bvh/preintegration.h"
+#include "bvh/render/preintegration.h"
 
 namespace bvh {
 namespace BVH_NS {

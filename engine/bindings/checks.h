@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "bvh/api.h"
-#include "bvh/traversal.h"
+#include "bvh/render/traversal.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -17,17 +17,17 @@
 
 #include "bvh/core_impl.h"
 #if !defined(__CUDACC__)
-#include "bvh/build_cpu.h"
+#include "bvh/cpu/build_cpu.h"
 #endif
 
 #if defined(__CUDACC__)
 #include <cub/device/device_radix_sort.cuh>
 #endif
-#include "bvh/karras.h"
-#include "bvh/morton.h"
-#include "bvh/omp_levels.h"
-#include "bvh/ploc.h"
-#include "bvh/refit.h"
+#include "bvh/backend/omp_levels.h"
+#include "bvh/build/karras.h"
+#include "bvh/build/morton.h"
+#include "bvh/build/ploc.h"
+#include "bvh/build/refit.h"
 
 namespace bvh {
 namespace BVH_NS {

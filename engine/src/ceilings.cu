@@ -8,13 +8,13 @@
 #include <algorithm>
 #include <vector>
 
+#include "bvh/backend/omp_levels.h"
 #include "bvh/core_impl.h"
-#include "bvh/omp_levels.h"
 
 #if defined(__CUDACC__)
 #include <cub/device/device_radix_sort.cuh>
 #else
-#include "bvh/build_cpu.h"
+#include "bvh/cpu/build_cpu.h"
 #endif
 
 namespace bvh {

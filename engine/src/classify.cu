@@ -15,10 +15,10 @@
 
 #include <algorithm>
 
-#include "bvh/byte_runs.h"
+#include "bvh/build/byte_runs.h"
 #include "bvh/core_impl.h"
 #if !defined(__CUDACC__)
-#include "bvh/cpu_classify.h"
+#include "bvh/cpu/cpu_classify.h"
 #endif
 
 namespace bvh {

@@ -7,7 +7,7 @@
 #include <thrust/iterator/counting_iterator.h>
 
 #include "bvh/core_impl.h"
-#include "bvh/grid_dda.h"
+#include "bvh/render/grid_dda.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -17,11 +17,11 @@
 #include <string>
 #include <type_traits>
 
-#include "bvh/cell_occupancy.h"
 #include "bvh/core_impl.h"
-#include "bvh/grid_dda.h"
-#include "bvh/path_cost.h"
-#include "bvh/traversal.h"
+#include "bvh/render/cell_occupancy.h"
+#include "bvh/render/grid_dda.h"
+#include "bvh/render/path_cost.h"
+#include "bvh/render/traversal.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -7,10 +7,10 @@
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/scan.h>
 
-#include "bvh/brick_occupancy.h"
+#include "bvh/build/shape.h"
 #include "bvh/core_impl.h"
-#include "bvh/path_cost.h"
-#include "bvh/shape.h"
+#include "bvh/render/brick_occupancy.h"
+#include "bvh/render/path_cost.h"
 
 #include <utility>
 #include <vector>

@@ -11,7 +11,7 @@ classification. The reference integrates the continuous model both classificatio
 trilinear field along the ray, extinction and colour linear in value between table entries,
 emission-absorption): point samples converge to it as the step shrinks, and pre-integrated segments
 integrate it exactly between samples under a field linear from one sample to the next
-(engine/include/bvh/preintegration.h). A point is on the Pareto front of its dataset, camera and
+(engine/include/bvh/render/preintegration.h). A point is on the Pareto front of its dataset, camera and
 sample classification if no other point there is both at most as
 slow (``frame_ms``) and at most as wrong (``rmse``), one of them strictly (Pareto optimality;
 e.g. Kung, Luccio, Preparata, "On finding the maxima of a set of vectors", JACM 22(4), 1975).

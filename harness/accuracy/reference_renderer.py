@@ -4,7 +4,7 @@ Method: the emission-absorption model of Max ("Optical models for direct volume 
 IEEE TVCG 1995), evaluated by front-to-back compositing of short segments in float64 numpy,
 vectorised over rays and samples and written independently of the engine's float32 marchers.
 It shares only the camera model with the engine: ray origins and directions come from the
-camera's ``params()`` record (the pixel-centre formula of engine/include/bvh/camera.h); the
+camera's ``params()`` record (the pixel-centre formula of engine/include/bvh/core/camera.h); the
 world -> voxel mapping, the clipping, the sampling, the interpolation and the compositing are
 all done here in float64.
 

@@ -13,7 +13,7 @@
 #include <random>
 #include <vector>
 
-#include "bvh/cell_occupancy.h"
+#include "bvh/render/cell_occupancy.h"
 
 using namespace bvh;
 

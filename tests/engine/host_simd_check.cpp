@@ -10,8 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "bvh/marcher.h"
-#include "bvh/traversal.h"
+#include "bvh/render/marcher.h"
+#include "bvh/render/traversal.h"
 
 using namespace bvh;
 

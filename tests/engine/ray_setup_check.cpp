@@ -11,7 +11,7 @@
 #include <cstring>
 #include <random>
 
-#include "bvh/ray.h"
+#include "bvh/core/ray.h"
 
 using namespace bvh;
 

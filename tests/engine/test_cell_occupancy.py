@@ -1,4 +1,4 @@
-"""The CPU backend's cell map for naive marching (engine/include/bvh/cell_occupancy.h): a sample of a
+"""The CPU backend's cell map for naive marching (engine/include/bvh/render/cell_occupancy.h): a sample of a
 cell whose largest corner the table certainly clears is counted and not interpolated.
 
 cell_occupancy_check.cpp checks the map's bits against brute force and that every sample a clear

@@ -1,4 +1,4 @@
-"""Leaves that hold empty bricks (engine/include/bvh/brick_occupancy.h): they jump over the samples in
+"""Leaves that hold empty bricks (engine/include/bvh/render/brick_occupancy.h): they jump over the samples in
 their empty bricks by the tree's occupancy bitmap, and images stay bit-identical to naive marching on
 volumes built to catch a wrong jump (bricks full and empty in a checkerboard, single voxels on brick
 corners that make neighbours non-empty through their apron only, sizes that are not multiples of the

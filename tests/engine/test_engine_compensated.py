@@ -1,4 +1,4 @@
-"""Compensated transmittance (engine/include/bvh/compensated.h): the float32 opacity of a long ray stays
+"""Compensated transmittance (engine/include/bvh/core/compensated.h): the float32 opacity of a long ray stays
 within 1e-5 relative of float64 on the same sample grid, where a plain float32 product drifts past it; and
 images at step 0.05 within 1e-5 of float64, for point and pre-integrated classification alike."""
 

@@ -1,4 +1,4 @@
-"""Pre-integrated classification (engine/include/bvh/preintegration.h): the segment table against a
+"""Pre-integrated classification (engine/include/bvh/render/preintegration.h): the segment table against a
 float64 integration of the same model, its exact zeros and diagonal; and images of every accelerator
 bit-identical to naive marching with pre-integration on, on scenes built to catch a wrong skip of a
 segment (docs/ARCHITECTURE.md, the exact-equality contract, rule 8)."""

@@ -1,4 +1,4 @@
-"""Tree shapes (engine/include/bvh/shape.h): merged leaves, depth-first order and wide nodes validate,
+"""Tree shapes (engine/include/bvh/build/shape.h): merged leaves, depth-first order and wide nodes validate,
 render bit-identically to naive marching at degenerate and 2^k+-1 brick counts, need fewer node
 fetches than the binary tree, and `validate()` rejects broken wide trees."""
 

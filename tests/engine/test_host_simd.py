@@ -1,4 +1,4 @@
-"""The CPU backend's SSE2 per-sample arithmetic (engine/include/bvh/host_simd.h) equals the shared
+"""The CPU backend's SSE2 per-sample arithmetic (engine/include/bvh/core/host_simd.h) equals the shared
 scalar code that CUDA runs, bit for bit: host_simd_check.cpp is compiled with the engine's host
 flags and run (floors, cells, interpolation, table blends, compositing)."""
 

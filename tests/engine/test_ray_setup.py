@@ -1,4 +1,4 @@
-"""A pixel's ray set up from the image's shared direction (pixel_direction, engine/include/bvh/ray.h)
+"""A pixel's ray set up from the image's shared direction (pixel_direction, engine/include/bvh/core/ray.h)
 equals the ray set up in full, bit for bit: ray_setup_check.cpp compares both forms over random
 orthographic and perspective cameras and volume frames, axis-aligned directions included."""
 

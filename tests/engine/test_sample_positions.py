@@ -1,6 +1,6 @@
 """Sample positions: how the engine computes s_k and the sample position, and how far from exact they are.
 
-The engine (engine/include/bvh/marcher.h ``march_range``) computes, with e, d the float32
+The engine (engine/include/bvh/render/marcher.h ``march_range``) computes, with e, d the float32
 entry point and unit direction of the ray segment in voxel space and dt = float(step):
 
     k_a = k - (k mod 32)                          (an anchor every 32 samples)

@@ -8,10 +8,10 @@
 #include <utility>
 #include <vector>
 
-#include "camera.h"
-#include "interrupt.h"
-#include "ray.h"
-#include "records.h"
+#include "bvh/core/camera.h"
+#include "bvh/core/ray.h"
+#include "bvh/core/records.h"
+#include "bvh/interrupt.h"
 
 namespace bvh {
 namespace BVH_NS {

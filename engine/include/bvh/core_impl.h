@@ -4,16 +4,16 @@
 // .cu files.
 #pragma once
 
-#include "api.h"
-#include "scratch_allocator.h"
-#include "state/classifier.h"
-#include "state/device_support.h"
-#include "state/device_tf.h"
-#include "state/device_volume.h"
-#include "state/grid_builder.h"
-#include "state/lbvh_builder.h"
-#include "state/segment_table.h"
-#include "state/tree_storage.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/backend/scratch_allocator.h"
+#include "bvh/state/classifier.h"
+#include "bvh/state/device_tf.h"
+#include "bvh/state/device_volume.h"
+#include "bvh/state/grid_builder.h"
+#include "bvh/state/lbvh_builder.h"
+#include "bvh/state/segment_table.h"
+#include "bvh/state/tree_storage.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -20,7 +20,7 @@ details); ``run_suite`` runs them and ``write_stability_table`` writes the table
 expectation, result, passed) as JSON and Markdown for the report. ``python -m
 harness.accuracy.stress --json PATH`` runs the suite in its own process.
 
-The sample-position cases mirror the engine's formula (engine/include/bvh/ray.h
+The sample-position cases mirror the engine's formula (engine/include/bvh/core/ray.h
 ``sample_offset``, marcher.h ``march_range``) in numpy float32: s_k = float(double(k) *
 double(dt)), p = e + s_k * d, each product and sum rounded to float32 (the engine is built
 with floating-point contraction off, so there is no FMA).

@@ -1,4 +1,4 @@
-"""Stress cases of pre-integrated classification (engine/include/bvh/preintegration.h): near-constant
+"""Stress cases of pre-integrated classification (engine/include/bvh/render/preintegration.h): near-constant
 segments (the table's diagonal), a one-entry spike (the steepest TF), uint8 and float32 volumes, tables of
 256 and 1024 entries. Each checks the LBVH (binary and sparse wide leaves, modes vote and range, early
 termination off and on) against naive marching bit for bit with pre-integration on, and the pre-integrated

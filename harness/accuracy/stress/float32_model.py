@@ -1,4 +1,4 @@
-"""A numpy float32 model of the engine's sample offsets, positions and counts (engine/include/bvh/ray.h
+"""A numpy float32 model of the engine's sample offsets, positions and counts (engine/include/bvh/core/ray.h
 ``sample_offset``, ``sample_count``; marcher.h ``march_range``), and the position-error study built on it.
 
 Each product and sum is rounded to float32 as the engine does (built with floating-point contraction

@@ -10,15 +10,15 @@
 #include <cstdint>
 #include <memory>
 
-#include "../api.h"
-#include "../platform.h"
-#include "../transfer_function.h"
-#include "device_support.h"
-#include "device_tf.h"
-#include "device_volume.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/core/platform.h"
+#include "bvh/core/transfer_function.h"
+#include "bvh/state/device_tf.h"
+#include "bvh/state/device_volume.h"
 
 #if !defined(__CUDACC__)
-#include "../cpu_classify.h"
+#include "bvh/cpu/cpu_classify.h"
 #endif
 
 namespace bvh {

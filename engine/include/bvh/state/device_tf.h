@@ -6,9 +6,9 @@
 
 #include <cstdint>
 
-#include "../api.h"
-#include "../transfer_function.h"
-#include "device_support.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/core/transfer_function.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -6,11 +6,11 @@
 
 #include <cstdint>
 
-#include "../api.h"
-#include "../bricks.h"
-#include "../grid.h"
-#include "../ray.h"
-#include "device_support.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/grid.h"
+#include "bvh/core/ray.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "../api.h"
+#include "bvh/api.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -8,12 +8,12 @@
 #include <cstdint>
 #include <memory>
 
-#include "../api.h"
-#include "../bricks.h"
-#include "../karras.h"
-#include "../records.h"
-#include "device_support.h"
-#include "tree_storage.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/build/karras.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/records.h"
+#include "bvh/state/tree_storage.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -8,9 +8,9 @@
 #include <chrono>
 #include <vector>
 
-#include "../api.h"
-#include "../preintegration.h"
-#include "device_support.h"
+#include "bvh/api.h"
+#include "bvh/backend/device_support.h"
+#include "bvh/render/preintegration.h"
 
 namespace bvh {
 namespace BVH_NS {

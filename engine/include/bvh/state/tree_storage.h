@@ -8,8 +8,8 @@
 #include <memory>
 #include <mutex>
 
-#include "../api.h"
-#include "../records.h"
+#include "bvh/api.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "../scratch_allocator.h"
+#include "bvh/backend/scratch_allocator.h"
 
 #if defined(__CUDACC__)
 #include <cuda_runtime.h>

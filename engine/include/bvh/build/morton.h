@@ -5,7 +5,7 @@
 // k-d Trees", HPG 2012, section 4 (the bit-interleaving expansion).
 #pragma once
 
-#include "bricks.h"
+#include "bvh/core/bricks.h"
 
 namespace bvh {
 

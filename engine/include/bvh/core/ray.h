@@ -17,8 +17,8 @@
 
 #include <cstddef>
 
-#include "camera.h"
-#include "host_simd.h"
+#include "bvh/core/camera.h"
+#include "bvh/core/host_simd.h"
 
 namespace bvh {
 

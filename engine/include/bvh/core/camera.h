@@ -2,7 +2,7 @@
 // paper's setup) and perspective (pinhole) models share one parameter record.
 #pragma once
 
-#include "vec.h"
+#include "bvh/core/vec.h"
 
 namespace bvh {
 

@@ -15,12 +15,12 @@
 // once, and every sample inside the box is taken (docs/ARCHITECTURE.md, the exact-equality contract).
 #pragma once
 
-#include "brick_occupancy.h"
-#include "compensated.h"
-#include "grid.h"
-#include "preintegration.h"
-#include "ray.h"
-#include "transfer_function.h"
+#include "bvh/core/compensated.h"
+#include "bvh/core/grid.h"
+#include "bvh/core/ray.h"
+#include "bvh/core/transfer_function.h"
+#include "bvh/render/brick_occupancy.h"
+#include "bvh/render/preintegration.h"
 
 namespace bvh {
 

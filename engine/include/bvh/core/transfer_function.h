@@ -9,8 +9,8 @@
 // escape it.
 #pragma once
 
-#include "host_simd.h"
-#include "records.h"
+#include "bvh/core/host_simd.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 

@@ -20,9 +20,9 @@
 
 #include <cstring>
 
-#include "brick_occupancy.h"
-#include "grid.h"
-#include "transfer_function.h"
+#include "bvh/core/grid.h"
+#include "bvh/core/transfer_function.h"
+#include "bvh/render/brick_occupancy.h"
 
 namespace bvh {
 

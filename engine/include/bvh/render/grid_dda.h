@@ -31,9 +31,9 @@
 // jumps), leaves = bricks marched.
 #pragma once
 
-#include "bricks.h"
-#include "marcher.h"
-#include "traversal.h"
+#include "bvh/core/bricks.h"
+#include "bvh/render/marcher.h"
+#include "bvh/render/traversal.h"
 
 namespace bvh {
 

@@ -7,7 +7,7 @@
 // node 0 is the root (for n == 1 the single leaf is node 0).
 #pragma once
 
-#include "records.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 

@@ -29,9 +29,9 @@
 #include <type_traits>
 #include <vector>
 
-#include "bricks.h"
-#include "interrupt.h"
-#include "transfer_function.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/transfer_function.h"
+#include "bvh/interrupt.h"
 
 namespace bvh {
 

@@ -1,7 +1,7 @@
 // vec.h — minimal 3-vectors in float (per-sample work) and double (camera and ray setup).
 #pragma once
 
-#include "platform.h"
+#include "bvh/core/platform.h"
 
 namespace bvh {
 

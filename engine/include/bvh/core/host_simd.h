@@ -10,7 +10,7 @@
 
 #include <cstring>
 
-#include "platform.h"
+#include "bvh/core/platform.h"
 
 #if !defined(__CUDACC__) && defined(__SSE2__)
 #define BVH_HOST_SIMD 1

@@ -21,7 +21,7 @@
 // and the last clusters (at most kPlocFinish) finish in one single-block kernel (below).
 #pragma once
 
-#include "records.h"
+#include "bvh/core/records.h"
 
 #if defined(__CUDACC__)
 #include <cub/block/block_reduce.cuh>

@@ -31,9 +31,9 @@
 
 #include <cuda/atomic>
 
-#include "bricks.h"
-#include "karras.h"
-#include "records.h"
+#include "bvh/build/karras.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 

@@ -14,9 +14,9 @@
 
 #include <cuda/atomic>
 
-#include "bricks.h"
-#include "grid.h"
-#include "transfer_function.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/grid.h"
+#include "bvh/core/transfer_function.h"
 
 namespace bvh {
 

@@ -31,12 +31,12 @@
 #include <emmintrin.h>
 #endif
 
-#include "bricks.h"
-#include "karras.h"
-#include "morton.h"
-#include "platform.h"
-#include "records.h"
-#include "refit.h"
+#include "bvh/build/karras.h"
+#include "bvh/build/morton.h"
+#include "bvh/build/refit.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/platform.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 

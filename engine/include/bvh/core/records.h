@@ -3,7 +3,7 @@
 #pragma once
 
 #include <cstddef>
-#include "platform.h"
+#include "bvh/core/platform.h"
 
 namespace bvh {
 

@@ -6,8 +6,8 @@
 
 #include <type_traits>
 
-#include "host_simd.h"
-#include "vec.h"
+#include "bvh/core/host_simd.h"
+#include "bvh/core/vec.h"
 
 namespace bvh {
 

@@ -4,7 +4,7 @@
 // Each needs contraction off (no FMA folding of the compensation), which the build sets.
 #pragma once
 
-#include "platform.h"
+#include "bvh/core/platform.h"
 
 namespace bvh {
 

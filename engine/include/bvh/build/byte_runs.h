@@ -21,8 +21,8 @@
 
 #include <cstring>
 
-#include "bricks.h"
-#include "transfer_function.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/transfer_function.h"
 
 namespace bvh {
 

@@ -24,10 +24,10 @@
 #include <cmath>
 #include <vector>
 
-#include "compensated.h"
-#include "platform.h"
-#include "records.h"
-#include "transfer_function.h"
+#include "bvh/core/compensated.h"
+#include "bvh/core/platform.h"
+#include "bvh/core/records.h"
+#include "bvh/core/transfer_function.h"
 
 namespace bvh {
 

@@ -14,8 +14,8 @@
 // a zero component on all of them the half-open box rule lets the ray touch one child only.
 #pragma once
 
-#include "marcher.h"
-#include "shape.h"
+#include "bvh/build/shape.h"
+#include "bvh/render/marcher.h"
 
 namespace bvh {
 

@@ -3,7 +3,7 @@
 // apron range is the voxels whose values any sample inside that box can touch.
 #pragma once
 
-#include "vec.h"
+#include "bvh/core/vec.h"
 
 namespace bvh {
 

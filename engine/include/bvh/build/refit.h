@@ -13,8 +13,8 @@
 #pragma once
 
 #include <cuda/atomic>
-#include "bricks.h"
-#include "records.h"
+#include "bvh/core/bricks.h"
+#include "bvh/core/records.h"
 
 namespace bvh {
 
