@@ -217,21 +217,6 @@ struct DepthFirstPlace {
     }
 };
 
-// Packed child order of a wide node for octant o: position p's slot at bits [p*b, p*b + b).
-template <int W>
-BVH_HDI uint32_t order_word(const WideNode<W>& nd, int o) {
-    uint32_t packed = nd.order[o][0];
-    if (WideNode<W>::kOrderBytes == 3)
-        packed |= static_cast<uint32_t>(nd.order[o][1]) << 8 | static_cast<uint32_t>(nd.order[o][2]) << 16;
-    return packed;
-}
-
-// Slot at order position p of a packed order.
-template <int W>
-BVH_HDI int order_slot(uint32_t packed, int p) {
-    return static_cast<int>(packed >> (p * WideNode<W>::kOrderBits)) & (W - 1);
-}
-
 // Wide level, pass 1: wide node w = level_begin + i collapses the binary subtree under
 // src[w]: greedy opening, child boxes, leaf ranges, per-octant order; members[i*W + s] is
 // the binary node in slot s; counts[i] the number of internal children.

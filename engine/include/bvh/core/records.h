@@ -1,5 +1,6 @@
 // records.h — the fixed-size records shared by every builder and traverser: BVH nodes and
-// per-brick value ranges. Layouts are part of the Python API (engine.tree mirrors them).
+// per-brick value ranges, and the decoding of a wide node's child order. Layouts are part of the
+// Python API (engine.tree mirrors them).
 #pragma once
 
 #include <cstddef>
@@ -50,6 +51,21 @@ static_assert(sizeof(WideNode<4>) == 64, "WideNode<4> must stay 64 bytes");
 static_assert(sizeof(WideNode<8>) == 128, "WideNode<8> must stay 128 bytes");
 static_assert(offsetof(WideNode<4>, first_child) == 56, "WideNode<4>.first_child at byte 56");
 static_assert(offsetof(WideNode<8>, first_child) == 120, "WideNode<8>.first_child at byte 120");
+
+// Packed child order of a wide node for octant o: position p's slot at bits [p*b, p*b + b).
+template <int W>
+BVH_HDI uint32_t order_word(const WideNode<W>& nd, int o) {
+    uint32_t packed = nd.order[o][0];
+    if (WideNode<W>::kOrderBytes == 3)
+        packed |= static_cast<uint32_t>(nd.order[o][1]) << 8 | static_cast<uint32_t>(nd.order[o][2]) << 16;
+    return packed;
+}
+
+// Slot at order position p of a packed order.
+template <int W>
+BVH_HDI int order_slot(uint32_t packed, int p) {
+    return static_cast<int>(packed >> (p * WideNode<W>::kOrderBits)) & (W - 1);
+}
 
 // Bricks of one leaf slot of a wide node: prims[first .. first + count - 1] (count 0: no slot).
 struct WideLeaf {

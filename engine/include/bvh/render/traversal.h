@@ -14,7 +14,7 @@
 // a zero component on all of them the half-open box rule lets the ray touch one child only.
 #pragma once
 
-#include "bvh/build/shape.h"
+#include "bvh/core/records.h"
 #include "bvh/render/marcher.h"
 
 namespace bvh {
