@@ -20,10 +20,7 @@
 #include "bvh/cpu/build_cpu.h"
 #endif
 
-#if defined(__CUDACC__)
-#include <cub/device/device_radix_sort.cuh>
-#endif
-#include "bvh/backend/omp_levels.h"
+#include "bvh/backend/parallel_primitives.h"
 #include "bvh/build/karras.h"
 #include "bvh/build/morton.h"
 #include "bvh/build/ploc.h"
@@ -71,55 +68,12 @@ thrust::device_vector<uint64_t>& key_buffer<uint64_t>(LbvhBuilder& s) {
     return s.keys64;
 }
 
-template <class T>
-static void grow(thrust::device_vector<T>& v, size_t n) {
-    if (v.size() < n) v.resize(n);
-}
-
-// Sorts (keys, values) by key over bits [0, end_bit) after fill(i) wrote pair i (the keys are
-// unique: Morton codes of distinct bricks); returns where the sorted pairs are (the input
-// buffers or the second halves). CUDA: CUB radix sort over the used bits only (fill ran
-// before); CPU (build_cpu.h): a rank sort in a bitmap of the key space where it is dense, else
-// the OpenMP LSD radix sort over the same bits, either running fill in its first pass.
-template <class Key, class Fill>
-static std::pair<Key*, int32_t*> sort_pairs(LbvhBuilder& s, Key* keys, int32_t* values, int n, int end_bit,
-                                            const Fill& fill) {
-#if defined(__CUDACC__)
-    (void)fill;
-    cub::DoubleBuffer<Key> k(keys, keys + n);
-    cub::DoubleBuffer<int32_t> v(values, values + n);
-    size_t bytes = 0;
-    cuda_check(cub::DeviceRadixSort::SortPairs(nullptr, bytes, k, v, n, 0, end_bit), "radix sort (size)");
-    char* temp = s.scratch.allocate(static_cast<std::ptrdiff_t>(bytes));
-    cudaError_t e = cub::DeviceRadixSort::SortPairs(temp, bytes, k, v, n, 0, end_bit);
-    s.scratch.deallocate(temp, bytes);
-    cuda_check(e, "radix sort");
-    return {k.Current(), v.Current()};
-#else
-    (void)s;
-    SingleLevelOpenMP single_level;
-    if (rank_sort_fits(n, end_bit)) return rank_sort_unique_cpu(keys, values, keys + n, values + n, n, end_bit, fill);
-    return radix_sort_pairs_cpu(keys, values, keys + n, values + n, n, end_bit, fill);
-#endif
-}
-
 // Bits of a Morton code that can be non-zero on this brick grid.
 static int morton_end_bit(const BrickGrid& bg, int key_bits) {
     int most = max_of(bg.bnx, max_of(bg.bny, bg.bnz)) - 1;
     int per_axis = 0;
     while ((1 << per_axis) <= most) ++per_axis;
     return min_of(3 * max_of(per_axis, 1), key_bits);
-}
-
-// Calls f(i) for i in [0, n): Thrust (asynchronous) on CUDA, one OpenMP loop on the CPU.
-template <class F>
-static void for_each_index(LbvhBuilder& s, int64_t n, const F& f) {
-#if defined(__CUDACC__)
-    thrust::for_each(s.async_policy(), thrust::counting_iterator<int64_t>(0), thrust::counting_iterator<int64_t>(n), f);
-#else
-    (void)s;
-    for_n_cpu(n, f);
-#endif
 }
 
 // Morton codes and radix sort of n >= 1 compacted bricks (phases morton, sort); returns the
@@ -244,16 +198,7 @@ static int compact_bricks(LbvhBuilder& s, const thrust::device_vector<uint8_t>& 
                           PhaseTimes& times) {
     PhaseTimer timer;
     timer.start();
-#if defined(__CUDACC__)
-    grow(s.compacted, flags.size());
-    int n = static_cast<int>(compact_flagged(s.policy(), flags, s.compacted));
-    t.brick_ids.assign(s.compacted.begin(), s.compacted.begin() + n);
-#else
-    int n = static_cast<int>(compact_flags_cpu(raw(flags), static_cast<int64_t>(flags.size()), [&](int64_t total) {
-        t.brick_ids.resize(total);  // written in place: the pooled tree's storage, no copy
-        return raw(t.brick_ids);
-    }));
-#endif
+    int n = static_cast<int>(compact_flags(s, flags, s.compacted, t.brick_ids));  // CPU: in the pooled storage
     times.emplace_back("compact", timer.stop());
     check_interrupt_after(static_cast<int64_t>(flags.size()));
     return n;

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 
+#include "bvh/backend/parallel_primitives.h"
 #include "bvh/build/byte_runs.h"
 #include "bvh/core_impl.h"
 #if !defined(__CUDACC__)
@@ -364,10 +365,10 @@ std::vector<int32_t> VolumeCore::classify(const TransferFunctionData& tfd, Class
     Classifier& c = impl->classifier;
     double t = c.classify_timed(impl->volume, tfd, mode, path);
     if (ms) *ms = t;
-    thrust::device_vector<int32_t> ids(c.flags.size());
-    int64_t n = compact_flagged(c.policy(), c.flags, ids);
-    std::vector<int32_t> out(n);
-    thrust::copy(ids.begin(), ids.begin() + n, out.begin());
+    thrust::device_vector<int32_t> buffer, ids;
+    compact_flags(c, c.flags, buffer, ids);
+    std::vector<int32_t> out(ids.size());
+    thrust::copy(ids.begin(), ids.end(), out.begin());
     return out;
 }
 

@@ -6,6 +6,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "bvh/backend/parallel_primitives.h"
 #include "bvh/core_impl.h"
 #include "bvh/render/grid_dda.h"
 

@@ -7,6 +7,7 @@
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/scan.h>
 
+#include "bvh/backend/parallel_primitives.h"
 #include "bvh/build/shape.h"
 #include "bvh/core_impl.h"
 #include "bvh/render/brick_occupancy.h"
@@ -17,11 +18,6 @@
 
 namespace bvh {
 namespace BVH_NS {
-
-template <class T>
-static void grow_to(thrust::device_vector<T>& v, size_t n) {
-    if (v.size() < n) v.resize(n);
-}
 
 // One level: select, scan, link under `policy`; returns the next level's size. On the CPU the
 // scan runs on the calling thread (a level's few thousand counts take microseconds).
@@ -89,9 +85,9 @@ template <int W>
 static void shape_wide(LbvhBuilder& s, TreeCore::Impl& t, const ShapeInput& in) {
     size_t cap = static_cast<size_t>(max_of(in.n - 1, 1));
     auto& wide = wide_scratch<W>(s);
-    grow_to(wide, cap);
-    grow_to(s.shape_wide_leaves, cap * W);
-    grow_to(s.shape_members, cap * W);
+    grow(wide, cap);
+    grow(s.shape_wide_leaves, cap * W);
+    grow(s.shape_members, cap * W);
     WideShapeSelect<W> select{in,
                               raw(s.shape_leafy),
                               raw(s.shape_src),
@@ -155,17 +151,17 @@ void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, const BrickGrid& grid, co
         thrust::for_each(async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
                          MarkOccupied{raw(t.brick_ids), raw(t.occupancy)});
     }
-    grow_to(shape_leafy, n_nodes);
-    grow_to(shape_src, n_nodes);
-    grow_to(shape_counts, n_nodes);
-    grow_to(shape_scan, n_nodes);
-    grow_to(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
+    grow(shape_leafy, n_nodes);
+    grow(shape_src, n_nodes);
+    grow(shape_counts, n_nodes);
+    grow(shape_scan, n_nodes);
+    grow(leaf_ranges, static_cast<size_t>(max_of(n - 1, 1)));
     ShapeInput in{raw(t.nodes), raw(leaf_ranges), n, brick_size};
     if (shape.leaves == LeafShape::cost && n > 1) {
         LeafCosts c = shape.given_costs ? shape.costs : default_leaf_costs();
         LeafCostWeights w{static_cast<float>(c.leaf), static_cast<float>(c.node), static_cast<float>(c.skip)};
-        grow_to(shape_cost, n_nodes);
-        grow_to(shape_arrivals, static_cast<size_t>(n - 1));
+        grow(shape_cost, n_nodes);
+        grow(shape_arrivals, static_cast<size_t>(n - 1));
         thrust::fill_n(async_policy(), shape_arrivals.begin(), n - 1, 0);
         thrust::for_each(
             async_policy(), thrust::counting_iterator<int>(0), thrust::counting_iterator<int>(n),
@@ -176,7 +172,7 @@ void LbvhBuilder::shape_tree(TreeCore::Impl& t, int n, const BrickGrid& grid, co
                          MarkShapeLeaves{in, shape.leaves != LeafShape::brick, shape.min_fill, raw(shape_leafy)});
     }
     if (shape.width == 2) {
-        grow_to(shape_nodes, n_nodes);
+        grow(shape_nodes, n_nodes);
 #if defined(__CUDACC__)
         // Depth-first: reach and depth, ends per leaf position, their scan, placement.
         thrust::fill_n(async_policy(), shape_counts.begin(), n, 0);

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "bvh/backend/scratch_allocator.h"
+#include "bvh/core/platform.h"
 
 #if defined(__CUDACC__)
 #include <cuda_runtime.h>

@@ -3,9 +3,7 @@
 // cpu backend the slab thresholds and NaN scan derived from them (classify.cu).
 #pragma once
 
-#include <thrust/copy.h>
 #include <thrust/device_vector.h>
-#include <thrust/iterator/counting_iterator.h>
 
 #include <cstdint>
 #include <memory>
@@ -23,22 +21,6 @@
 
 namespace bvh {
 namespace BVH_NS {
-
-// Predicate of a classification flag (one byte per brick): the brick is non-empty.
-struct FlagIsSet {
-    BVH_HD bool operator()(uint8_t f) const { return f != 0; }
-};
-
-// Writes the linear ids of the bricks whose flag is set, ascending, to the front of `out`
-// (at least flags.size() long); returns how many.
-template <class Policy>
-int64_t compact_flagged(Policy&& policy, const thrust::device_vector<uint8_t>& flags,
-                        thrust::device_vector<int32_t>& out) {
-    auto first = thrust::counting_iterator<int32_t>(0);
-    auto end = thrust::copy_if(policy, first, first + static_cast<int32_t>(flags.size()), flags.begin(), out.begin(),
-                               FlagIsSet{});
-    return static_cast<int64_t>(end - out.begin());
-}
 
 #if !defined(__CUDACC__)
 // CPU classification thresholds (cpu_classify.h) of one mode, for transfer function version tf_version.
