@@ -35,7 +35,7 @@ import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -155,20 +155,37 @@ def _launch_blocks(threads: int) -> int:
     return int(max(1, min(-(-threads // BLOCK_THREADS), MAX_GRID_BLOCKS)))
 
 
+class _Options(NamedTuple):
+    """The keyword options of a GPU deposit (deposit_lattice_gpu), the unit exponents resolved."""
+
+    accumulator_bits: int
+    unit_exponents: tuple[int, ...]
+    max_slab_planes: int | None
+    info: dict[str, Any] | None
+
+
+def _options(
+    accumulator_bits: int,
+    unit_exponents: tuple[int, ...] | None,
+    max_slab_planes: int | None,
+    info: dict[str, Any] | None,
+) -> _Options:
+    """The options of one deposit; unit_exponents None: those of UNIT_EXPONENTS for the word."""
+    return _Options(accumulator_bits, _unit_exponents(accumulator_bits, unit_exponents), max_slab_planes, info)
+
+
 def _deposit(
     displacement: np.ndarray,
     size: int,
     dtype: str,
     log_range: tuple[float, float],
     progress: Callable[[float], None] | None,
-    accumulator_bits: int,
-    unit_exponents: tuple[int, ...],
-    max_slab_planes: int | None,
+    options: _Options,
     out_device: Any,
     out_host: np.ndarray | None,
-    info: dict[str, Any] | None,
 ) -> None:
     """Fill out_device (cupy) or out_host (numpy) slab by slab, redoing everything with a coarser unit on overflow."""
+    accumulator_bits, unit_exponents, max_slab_planes, info = options
     # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
@@ -295,26 +312,14 @@ def deposit_lattice_gpu(
     """
     size = int(size)
     dtype = _check_inputs(displacement, size, dtype)
-    exponents = _unit_exponents(accumulator_bits, unit_exponents)
+    options = _options(accumulator_bits, unit_exponents, max_slab_planes, info)
     require_gpu()
     # CuPy is optional (a CUDA GPU only): imported on first use, so the CPU deposit runs without it
     import cupy
 
     out = cupy.empty((size, size, size), dtype=dtype)
     try:
-        _deposit(
-            displacement,
-            size,
-            dtype,
-            log_range,
-            progress,
-            accumulator_bits,
-            exponents,
-            max_slab_planes,
-            out,
-            None,
-            info,
-        )
+        _deposit(displacement, size, dtype, log_range, progress, options, out, None)
     except BaseException:
         del out
         _free_pools()
@@ -344,23 +349,11 @@ def deposit_lattice_gpu_into(
     if out.shape != (size, size, size):
         raise ValueError(f"output must be a cube, got {out.shape}")
     dtype = _check_inputs(displacement, size, out.dtype)
-    exponents = _unit_exponents(accumulator_bits, unit_exponents)
+    options = _options(accumulator_bits, unit_exponents, max_slab_planes, info)
     require_gpu()
     target = out if out.flags.c_contiguous else np.empty(out.shape, dtype=out.dtype)
     try:
-        _deposit(
-            displacement,
-            size,
-            dtype,
-            log_range,
-            progress,
-            accumulator_bits,
-            exponents,
-            max_slab_planes,
-            None,
-            target,
-            info,
-        )
+        _deposit(displacement, size, dtype, log_range, progress, options, None, target)
     finally:
         _free_pools()
     if target is not out:
