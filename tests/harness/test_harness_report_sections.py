@@ -6,20 +6,23 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from harness.report.accuracy_figures import series_label
 from harness.report.builder_style import BUILDER_STYLES, builder_style
 from harness.report.counters import tree_quality
-from harness.report.document import Paragraph, Table, to_markdown
+from harness.report.document import Paragraph, Section, Table, to_markdown
 from harness.report.external_reference import PSNR_VS_NAIVE, VTK_FIXED_POINT
 from harness.report.figures import clipped_whiskers
 from harness.report.footnotes import Footnotes
 from harness.report.formatting import builder_mode
 from harness.report.provenance import age_against_run
 from harness.report.sections import SECTIONS, section
+from harness.report.sections.registry import needing
 from harness.report.sections.headline import DEFAULT_SHAPE, equality_line, headline_winners, winner_sentence
 from harness.report.sections.phases import phase_cell
 from harness.report.sections.table1 import frame_vs_fastest
@@ -129,6 +132,18 @@ def test_sections_are_registered_once_in_report_order():
     assert anchors[0] == "headline" and anchors[-1] == "machine" and len(set(anchors)) == len(anchors)
     with pytest.raises(ValueError, match="registered twice"):
         section("Headline again", "headline")(lambda sec, ctx: None)
+
+
+def test_a_section_needing_a_stored_column_notes_its_absence():
+    calls = []
+    write = needing(lambda sec, ctx: calls.append(sec), "render_png", "No renders stored.")
+    empty = Section("Gallery", "gallery")
+    write(empty, SimpleNamespace(configs=pd.DataFrame({"size": [16]})))
+    assert calls == [] and empty.blocks == [Paragraph("No renders stored.", note=True)]
+    write(Section("Gallery", "gallery"), SimpleNamespace(configs=pd.DataFrame({"render_png": ["a.png"]})))
+    assert len(calls) == 1
+    with pytest.raises(ValueError, match="says nothing"):
+        section("Leaves again", "leaves-again", needs="tree_npz")
 
 
 def test_a_study_file_says_whether_it_is_from_the_run(tmp_path):

@@ -8,18 +8,17 @@ from harness.report.sections.registry import ReportContext, section
 from harness.report.summaries import primary_scenes, scene_summary
 
 
-@section("Gallery", "gallery")
+NO_RENDERS = "No renders stored with these results."
+
+
+@section("Gallery", "gallery", needs="render_png", missing=NO_RENDERS)
 def gallery_section(sec: Section, ctx: ReportContext) -> None:
     """The stored naive renders (equal to every exact accelerated image of the same view)."""
-    configs = ctx.configs
-    if configs.empty or "render_png" not in configs:
-        sec.add(Paragraph("No renders stored with these results.", note=True))
-        return
     items, missing = [], 0
     seen = set()
-    primary = primary_scenes(scene_summary(configs))
+    primary = primary_scenes(scene_summary(ctx.configs))
     setting = ["dataset", "size", "backend", "step", "ert", "brick_size", "image_w", "image_h", "camera"]
-    configs = configs.merge(primary[setting].drop_duplicates(), on=setting, how="inner")
+    configs = ctx.configs.merge(primary[setting].drop_duplicates(), on=setting, how="inner")
     for _, r in configs.sort_values(["dataset", "size", "tf", "backend", "rot_x", "rot_y", "rot_z"]).iterrows():
         p = r["render_png"]
         if not isinstance(p, str) or p in seen:
@@ -41,7 +40,7 @@ def gallery_section(sec: Section, ctx: ReportContext) -> None:
             Paragraph(
                 f"{missing} render image(s) named by the rows are not on disk next to the results."
                 if missing
-                else "No renders stored with these results.",
+                else NO_RENDERS,
                 note=True,
             )
         )

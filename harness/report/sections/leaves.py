@@ -12,19 +12,17 @@ from harness.report.leaves_view import NODE_DEPTH_SHOWN, render_leaves_view
 from harness.report.sections.registry import ReportContext, section
 
 MAX_LEAF_VIEWS = 4
+NO_BUILDS = "No saved builds (brick and leaf boxes) with these results."
 
 
-@section("3-D view of bricks and BVH leaves", "leaves")
+@section("3-D view of bricks and BVH leaves", "leaves", needs="tree_npz", missing=NO_BUILDS)
 def leaves_section(sec: Section, ctx: ReportContext) -> None:
     """pyvista off-screen views of the non-empty bricks and node boxes of saved builds."""
     configs = ctx.configs
-    if configs.empty or "tree_npz" not in configs:
-        sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))
-        return
     trees = configs[configs["tree_npz"].map(lambda p: isinstance(p, str) and (ctx.out_dir / p).is_file())]
     trees = trees[trees["tf"] != "dense"]
     if trees.empty:
-        sec.add(Paragraph("No saved builds (brick and leaf boxes) with these results.", note=True))
+        sec.add(Paragraph(NO_BUILDS, note=True))
         return
     trees = trees.sort_values(["size", "dataset"], kind="stable")
     lbvh = trees[(trees["builder_name"] == "lbvh") & (trees["mode"] == "range")].drop_duplicates(["dataset", "size"])

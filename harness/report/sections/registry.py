@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.report.document import Section
+from harness.report.document import Paragraph, Section
 
 FIGURES_DIR = "figures"
 
@@ -54,13 +54,29 @@ class SectionSpec:
 SECTIONS: list[SectionSpec] = []
 
 
-def section(title: str, anchor: str):
-    """Decorator: registers fn(sec, ctx) as the report section `title` with page anchor `anchor`."""
+def section(title: str, anchor: str, *, needs: str | None = None, missing: str = ""):
+    """Decorator: registers fn(sec, ctx) as the report section `title` with page anchor `anchor`. With `needs`, a
+    stored column the section draws from (files of a run: renders, saved builds), the section is called only when
+    some configuration has that column; otherwise it holds the note `missing`."""
+    if needs is not None and not missing:
+        raise ValueError(f"report section {anchor!r} needs {needs!r} but says nothing when it is missing")
 
     def wrap(fn):
         if any(s.anchor == anchor for s in SECTIONS):
             raise ValueError(f"report section {anchor!r} is registered twice")
-        SECTIONS.append(SectionSpec(title, anchor, fn))
+        SECTIONS.append(SectionSpec(title, anchor, fn if needs is None else needing(fn, needs, missing)))
         return fn
 
     return wrap
+
+
+def needing(fn, column: str, missing: str):
+    """fn(sec, ctx), called only where ctx.configs has `column`; else the section holds the note `missing`."""
+
+    def write(sec: Section, ctx: ReportContext) -> None:
+        if ctx.configs.empty or column not in ctx.configs:
+            sec.add(Paragraph(missing, note=True))
+            return
+        fn(sec, ctx)
+
+    return write
