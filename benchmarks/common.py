@@ -1,8 +1,9 @@
-"""What every benchmark shares: the median/IQR of repeats, the machine record and the JSON envelope
-(the format is described in the package docstring, `benchmarks/__init__.py`)."""
+"""What every benchmark shares: the median/IQR of repeats, the machine record, the JSON envelope (the format is
+described in the package docstring, `benchmarks/__init__.py`) and the render benchmarks' common options."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import statistics
@@ -73,3 +74,18 @@ def _jsonable(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
+
+
+def benchmark_parser(
+    doc: str, *, sizes: list[int], image: int, repeats: int, backend: str | None = "cpu", sizes_help: str | None = None
+) -> argparse.ArgumentParser:
+    """The parser of a render benchmark: `doc`'s first line as its description and the options those scripts share,
+    at the script's defaults: --backend (one of engine.BACKENDS; none if `backend` is None), --sizes (n-body edge
+    lengths), --image (pixels per side) and --repeats."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    if backend is not None:
+        ap.add_argument("--backend", default=backend, choices=engine.BACKENDS)
+    ap.add_argument("--sizes", type=int, nargs="+", default=sizes, help=sizes_help)
+    ap.add_argument("--image", type=int, default=image)
+    ap.add_argument("--repeats", type=int, default=repeats)
+    return ap

@@ -18,7 +18,6 @@ Timings: one warm-up, then the median of --repeats runs. Not a test: nothing is 
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ import numpy as np
 import engine
 from baselines import obvhs
 from baselines.embree import EmbreeBrickScene
-from benchmarks.common import median, write_json
+from benchmarks.common import benchmark_parser, median, write_json
 from datasets_gen import cache, nbody, presets
 from engine import ceilings
 from engine.scenes import clustered_standin
@@ -339,12 +338,8 @@ def print_table(rows):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=engine.BACKENDS)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
+    ap = benchmark_parser(__doc__, sizes=[256, 512], image=512, repeats=3)
     ap.add_argument("--source", choices=("nbody", "standin"), default="nbody")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--image", type=int, default=512)
     ap.add_argument("--out", type=Path, default=Path("reports/bench_engine.json"))
     ap.add_argument(
         "--build-sizes",

@@ -16,7 +16,6 @@ test: nothing is asserted.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -26,7 +25,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 import engine
-from benchmarks.common import median
+from benchmarks.common import benchmark_parser, median
 from datasets_gen import cache, presets
 from harness.run.machine_info import commit_info
 
@@ -257,11 +256,9 @@ def print_report(fit: dict, table: list[dict], refit: list[dict] | None = None) 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu", choices=engine.BACKENDS)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256], help="n-body sizes (aneurism: the largest)")
-    ap.add_argument("--image", type=int, default=256)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap = benchmark_parser(
+        __doc__, sizes=[128, 256], image=256, repeats=3, sizes_help="n-body sizes (aneurism: the largest)"
+    )
     ap.add_argument("--out", type=Path, default=Path("reports/bench/path_choice.json"))
     ap.add_argument(
         "--cpu-time",

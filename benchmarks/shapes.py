@@ -21,7 +21,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import engine
+from benchmarks.common import benchmark_parser
 from datasets_gen import cache, presets
 
 VIEWS = {"axis": (0.0, 0.0, 0.0), "rotated": (20.0, 30.0, 0.0)}
@@ -168,11 +168,10 @@ def mark(ok: bool) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[512, 1024], help="n-body sizes of the counter rows")
+    ap = benchmark_parser(
+        __doc__, sizes=[512, 1024], image=256, repeats=5, backend=None, sizes_help="n-body sizes of the counter rows"
+    )
     ap.add_argument("--time-sizes", type=int, nargs="+", default=[128, 256], help="n-body sizes of the time rows")
-    ap.add_argument("--image", type=int, default=256)
-    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", type=Path, default=Path("reports/bench/shapes_cpu.json"))
     args = ap.parse_args(argv)
     count_rows = counters(args.sizes, args.image)

@@ -12,12 +12,11 @@ Timings on a shared machine are noisy: compare ratios of one run.
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
 import engine
-from benchmarks.common import median
+from benchmarks.common import benchmark_parser, median
 from datasets_gen import cache, presets
 
 STRUCTURES = {
@@ -86,12 +85,8 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
 
 def main(argv=None) -> int:
     """Prints one table per dataset and size."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256])
+    ap = benchmark_parser(__doc__, sizes=[128, 256], image=256, repeats=3)
     ap.add_argument("--datasets", nargs="+", default=["nbody", "aneurism"])
-    ap.add_argument("--image", type=int, default=256)
-    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
     print(f"device: {engine.device_info(args.backend) if hasattr(engine, 'device_info') else args.backend}")
     for dataset in args.datasets:
