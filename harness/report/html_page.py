@@ -31,6 +31,9 @@ figcaption { font-style: italic; font-size: 0.9em; }
 .note { background: #fff6e0; border-left: 4px solid #e0a800; padding: 0.5em 1em; }
 .subtitle { color: #555; }
 """
+# The page's style sheet on one line: a page is written, never edited, and its rules, kept above, are not copied
+# line by line into every committed report.
+PAGE_STYLE = " ".join(line.strip() for line in STYLE.splitlines() if line.strip())
 
 
 NUMERIC = re.compile(
@@ -113,6 +116,6 @@ def to_html(doc: Document) -> str:
     ]
     return (
         f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{escape(doc.title)}</title>'
-        f"<style>{STYLE}</style></head><body><h1>{escape(doc.title)}</h1>"
+        f"<style>{PAGE_STYLE}</style></head><body><h1>{escape(doc.title)}</h1>"
         f'<p class="subtitle">{escape(doc.subtitle)}</p><nav>{nav}</nav>' + "".join(parts) + "</body></html>\n"
     )
