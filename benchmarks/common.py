@@ -1,5 +1,6 @@
 """What every benchmark shares: the median/IQR of repeats, the machine record, the JSON envelope (the format is
-described in the package docstring, `benchmarks/__init__.py`) and the render benchmarks' common options."""
+described in the package docstring, `benchmarks/__init__.py`), the render benchmarks' common options and their
+per-ray counter columns."""
 
 from __future__ import annotations
 
@@ -74,6 +75,16 @@ def _jsonable(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
+
+
+# The header of the per-ray counter columns in the benchmarks' tables (per_ray_cells writes the cells).
+PER_RAY_HEADER = f"{'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}"
+
+
+def per_ray_cells(per_ray: dict) -> str:
+    """A render's per-ray counters (node fetches, box tests, leaves, samples) as cells under PER_RAY_HEADER."""
+    pr = per_ray
+    return f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}"
 
 
 def benchmark_parser(

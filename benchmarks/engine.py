@@ -27,7 +27,7 @@ import numpy as np
 import engine
 from baselines import obvhs
 from baselines.embree import EmbreeBrickScene
-from benchmarks.common import benchmark_parser, median, write_json
+from benchmarks.common import PER_RAY_HEADER, benchmark_parser, median, per_ray_cells, write_json
 from datasets_gen import cache, nbody, presets
 from engine import ceilings
 from engine.scenes import clustered_standin
@@ -318,7 +318,7 @@ def print_table(rows):
         )
     print(
         f"\n{'size':>5} {'shape':<17} {'build ms':>9} {'shape ms':>9} {'tree ms':>9} {'auto ms':>9} {'auto path':<10} "
-        f"{'x naive':>8} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}"
+        f"{'x naive':>8} {PER_RAY_HEADER}"
     )
     for row in rows:
         for name, sh in row.get("shapes", {}).items():
@@ -326,7 +326,7 @@ def print_table(rows):
             print(
                 f"{row['size']:>5} {name:<17} {sh['build_ms']:>9.3f} {sh['shape_ms']:>9.3f} {sh['bvh']['ms']:>9.2f} "
                 f"{sh['auto']['ms']:>9.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive'] or 0:>8.2f} "
-                f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}"
+                f"{per_ray_cells(pr)}"
             )
     print(f"\n{'size':>5} {'copy GB/s':>10} {'vote read GB/s':>15} {'bare sort ms':>13} {'sort/bare':>10}")
     for row in rows:

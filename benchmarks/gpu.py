@@ -38,6 +38,7 @@ import numpy as np
 
 import engine
 from baselines.registry import PLOC_RADII  # engine.build_ploc search radii, as the registry names its builders
+from benchmarks.common import PER_RAY_HEADER, per_ray_cells
 from benchmarks.common import median as _median
 from datasets_gen import nbody, presets
 from engine import ceilings
@@ -578,8 +579,7 @@ def print_tables(result: dict) -> None:
         )
     print(
         f"\n{'size':>5} {'shape':<17} {'build':>7} {'shape':>6} {'tree ms':>8} {'auto ms':>8} {'auto path':<10} "
-        f"{'x naive':>7} {'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} "
-        f"{'skips/ray':>9} eq"
+        f"{'x naive':>7} {'frame':>7} {PER_RAY_HEADER} {'skips/ray':>9} eq"
     )
     for row in result["rows"]:
         for name, sh in row.get("shapes", {}).items():
@@ -587,13 +587,12 @@ def print_tables(result: dict) -> None:
             print(
                 f"{row['size']:>5} {name:<17} {sh['build_ms']:>7.3f} {sh['shape_ms']:>6.3f} {sh['forced']['ms']:>8.2f} "
                 f"{sh['auto']['ms']:>8.2f} {sh['auto']['path']:<10} {sh['speedup_auto_over_naive']:>7.2f} "
-                f"{sh['auto_frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
-                f"{pr['samples']:>11.1f} {pr.get('skips', 0.0):>9.1f} "
+                f"{sh['auto_frame_ms']:>7.2f} {per_ray_cells(pr)} {pr.get('skips', 0.0):>9.1f} "
                 f"{int(sh['forced_equals_naive_bitwise'] and sh['auto_equals_naive_bitwise'])}"
             )
     print(
         f"\n{'size':>5} {'structure':<17} {'build':>7} {'ratio':>7} {'render':>8} {'path':<11} {'x naive':>7} "
-        f"{'frame':>7} {'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq"
+        f"{'frame':>7} {PER_RAY_HEADER} eq"
     )
     print("      (ratio: grids, rebuild / LBVH range rebuild; PLOC, SAH / LBVH SAH)")
     for row in result["rows"]:
@@ -607,8 +606,7 @@ def print_tables(result: dict) -> None:
             print(
                 f"{row['size']:>5} {name:<17} {x['build_ms']:>7.3f} {ratio or 0:>7.2f} {ms:>8.2f} "
                 f"{x['render']['path']:<11} {row['render']['naive']['ms'] / ms if ms > 0 else 0:>7.2f} "
-                f"{x['frame_ms']:>7.2f} {pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} "
-                f"{pr['samples']:>11.1f} {int(x['equals_naive_bitwise'])}"
+                f"{x['frame_ms']:>7.2f} {per_ray_cells(pr)} {int(x['equals_naive_bitwise'])}"
             )
     for row in result["rows"]:
         b16 = row["render"].get("brick_size_16")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 import engine
-from benchmarks.common import benchmark_parser, median
+from benchmarks.common import PER_RAY_HEADER, benchmark_parser, median, per_ray_cells
 from datasets_gen import cache, presets
 
 STRUCTURES = {
@@ -101,15 +101,13 @@ def main(argv=None) -> int:
             rows = bench_volume(np.array(data.array), tfs, args.backend, args.image, args.repeats)
             print(f"\n{dataset} {size}^3, {args.image}^2, sparse preset")
             print(
-                f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
-                f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq"
+                f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {PER_RAY_HEADER} eq"
             )
             for r in rows:
                 sah = f"{r['sah']:>6.1f}" if r["sah"] is not None else f"{'-':>6}"
                 print(
                     f"{r['structure']:<18} {r['build_ms']:>8.2f} {sah} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
-                    f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
-                    f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}"
+                    f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {per_ray_cells(r)} {int(r['equal'])}"
                 )
     return 0
 
