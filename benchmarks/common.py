@@ -1,8 +1,10 @@
-"""What every benchmark shares: the median/IQR of repeats, the machine record and the JSON envelope
-(the format is described in the package docstring, `benchmarks/__init__.py`)."""
+"""What every benchmark shares: the median/IQR of repeats, the machine record, the JSON envelope (the format is
+described in the package docstring, `benchmarks/__init__.py`), the render benchmarks' common options and their
+per-ray counter columns."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import statistics
@@ -73,3 +75,28 @@ def _jsonable(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
+
+
+# The header of the per-ray counter columns in the benchmarks' tables (per_ray_cells writes the cells).
+PER_RAY_HEADER = f"{'fetch/ray':>9} {'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11}"
+
+
+def per_ray_cells(per_ray: dict) -> str:
+    """A render's per-ray counters (node fetches, box tests, leaves, samples) as cells under PER_RAY_HEADER."""
+    pr = per_ray
+    return f"{pr['fetches']:>9.1f} {pr['box_tests']:>9.1f} {pr['leaves']:>10.2f} {pr['samples']:>11.1f}"
+
+
+def benchmark_parser(
+    doc: str, *, sizes: list[int], image: int, repeats: int, backend: str | None = "cpu", sizes_help: str | None = None
+) -> argparse.ArgumentParser:
+    """The parser of a render benchmark: `doc`'s first line as its description and the options those scripts share,
+    at the script's defaults: --backend (one of engine.BACKENDS; none if `backend` is None), --sizes (n-body edge
+    lengths), --image (pixels per side) and --repeats."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    if backend is not None:
+        ap.add_argument("--backend", default=backend, choices=engine.BACKENDS)
+    ap.add_argument("--sizes", type=int, nargs="+", default=sizes, help=sizes_help)
+    ap.add_argument("--image", type=int, default=image)
+    ap.add_argument("--repeats", type=int, default=repeats)
+    return ap

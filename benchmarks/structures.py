@@ -12,12 +12,11 @@ Timings on a shared machine are noisy: compare ratios of one run.
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
 import engine
-from benchmarks.common import median
+from benchmarks.common import PER_RAY_HEADER, benchmark_parser, median, per_ray_cells
 from datasets_gen import cache, presets
 
 STRUCTURES = {
@@ -86,12 +85,8 @@ def bench_volume(array, tfs, backend: str, image: int, repeats: int) -> list[dic
 
 def main(argv=None) -> int:
     """Prints one table per dataset and size."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="cpu")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 256])
+    ap = benchmark_parser(__doc__, sizes=[128, 256], image=256, repeats=3)
     ap.add_argument("--datasets", nargs="+", default=["nbody", "aneurism"])
-    ap.add_argument("--image", type=int, default=256)
-    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
     print(f"device: {engine.device_info(args.backend) if hasattr(engine, 'device_info') else args.backend}")
     for dataset in args.datasets:
@@ -106,15 +101,13 @@ def main(argv=None) -> int:
             rows = bench_volume(np.array(data.array), tfs, args.backend, args.image, args.repeats)
             print(f"\n{dataset} {size}^3, {args.image}^2, sparse preset")
             print(
-                f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {'fetch/ray':>9} "
-                f"{'tests/ray':>9} {'leaves/ray':>10} {'samples/ray':>11} eq"
+                f"{'structure':<18} {'build':>8} {'sah':>6} {'render':>8} {'frame':>8} {'x naive':>7} {PER_RAY_HEADER} eq"
             )
             for r in rows:
                 sah = f"{r['sah']:>6.1f}" if r["sah"] is not None else f"{'-':>6}"
                 print(
                     f"{r['structure']:<18} {r['build_ms']:>8.2f} {sah} {r['render_ms']:>8.1f} {r['frame_ms']:>8.1f} "
-                    f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {r['fetches']:>9.1f} {r['box_tests']:>9.1f} "
-                    f"{r['leaves']:>10.2f} {r['samples']:>11.1f} {int(r['equal'])}"
+                    f"{rows[0]['frame_ms'] / r['frame_ms']:>7.2f} {per_ray_cells(r)} {int(r['equal'])}"
                 )
     return 0
 

@@ -6,8 +6,9 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "bvh/backend/parallel_primitives.h"
 #include "bvh/core_impl.h"
-#include "bvh/grid_dda.h"
+#include "bvh/render/grid_dda.h"
 
 namespace bvh {
 namespace BVH_NS {

@@ -11,7 +11,7 @@
 
 #include <vector>
 
-#include "../api.h"
+#include "bvh/api.h"
 
 namespace bvh {
 namespace BVH_NS {
