@@ -33,12 +33,10 @@ template <class T, RenderPath Path, int Width, class Table>
 struct PixelTracer {
     static constexpr RenderPath kPath = Path;
     static constexpr int kWidth = Width;
-    VoxelGrid<T> grid;
-    Table tf;
+    Sampler<T, Table> smp;  // voxels, table, step and early-termination transmittance
     CameraParams cam;
     PixelDirection dir;  // pixel_direction(cam, frame)
     VolumeFrame frame;
-    float dt, t_stop;  // step; early termination when transmittance <= t_stop
     const Node* nodes;
     const void* wide;  // WideNode<Width> records when Width > 2
     int64_t n_nodes;
@@ -51,28 +49,28 @@ struct PixelTracer {
 
     // Marches the ray of pixel `pix`; r, st and cnt receive its segment, state and counts.
     BVH_HD void trace(int64_t pix, RaySegment& r, MarchState& st, TraversalCounts& cnt) const {
-        r = pixel_segment(cam, dir, frame, dt, pix);
+        r = pixel_segment(cam, dir, frame, smp.dt, pix);
         st = march_start();
         cnt = {0, 0, 0};
         if (r.K == 0) return;
         if constexpr (Path == RenderPath::naive) {
-            march_range(r, 0, r.K, grid, tf, dt, t_stop, st, VisitEmpty{naive_occ});
+            march_range(r, 0, r.K, smp, st, VisitEmpty{naive_occ});
         } else if constexpr (Path == RenderPath::bvh && Width == 2) {
-            traverse_bvh(nodes, n_nodes, occ, r, grid, tf, dt, t_stop, st, cnt);
+            traverse_bvh(nodes, n_nodes, occ, r, smp, st, cnt);
         } else if constexpr (Path == RenderPath::bvh) {
-            traverse_wide<T, Width, Table>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, occ, r, grid,
-                                           tf, dt, t_stop, st, cnt);
+            traverse_wide<T, Width, Table>(static_cast<const WideNode<Width>*>(wide), n_nodes, bricks.B, occ, r, smp,
+                                           st, cnt);
         } else if constexpr (Path == RenderPath::bvh_ordered) {
-            if (!traverse_bvh_ordered(nodes, n_nodes, r, grid, tf, dt, t_stop, st, cnt)) cnt.leaves = -1;
+            if (!traverse_bvh_ordered(nodes, n_nodes, r, smp, st, cnt)) cnt.leaves = -1;
         } else if constexpr (Path == RenderPath::grid) {
-            traverse_grid(cells, bricks, r, grid, tf, dt, t_stop, st, cnt);
+            traverse_grid(cells, bricks, r, smp, st, cnt);
         } else {
             for (int64_t q = seq_offsets[pix]; q < seq_offsets[pix + 1] && !st.done; ++q) {
                 float lo[3], hi[3];
                 bricks.box(bricks.coord(seq_bricks[q]), lo, hi);
                 ++cnt.tests;
                 ++cnt.leaves;
-                march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+                march_box(r, lo, hi, smp, st);
             }
         }
     }
@@ -577,13 +575,10 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
         constexpr int W = decltype(width_tag)::value;
         VoxelGrid<T> grid = s.voxel_grid<T>();
         grid.cell_map = cell_map;
-        return PixelTracer<T, P, W, decltype(table)>{grid,
-                                                     table,
+        return PixelTracer<T, P, W, decltype(table)>{{grid, table, params.step, 1.0f - params.ert},
                                                      cam,
                                                      pixel_direction(cam, s.frame),
                                                      s.frame,
-                                                     params.step,
-                                                     1.0f - params.ert,
                                                      tree ? raw(tree->impl->nodes) : nullptr,
                                                      view.wide,
                                                      view.n_nodes,

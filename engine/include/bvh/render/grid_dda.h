@@ -167,8 +167,7 @@ BVH_HDI int64_t sweep_cell(const SweepAxis ax[3], const BrickGrid& bg, int ux, i
 // over the whole windows (0 when one is non-empty or the windows hold no brick).
 template <class T, class Table>
 BVH_HDI int sweep_visit(const uint8_t* cells, const BrickGrid& bg, const SweepAxis ax[3], int a_fixed, int u_fixed,
-                        const RaySegment& r, const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop,
-                        MarchState& st, TraversalCounts& cnt) {
+                        const RaySegment& r, const Sampler<T, Table>& smp, MarchState& st, TraversalCounts& cnt) {
     int least = kMaxGridRadius + 1;
     for (int uz = ax[2].first; uz < ax[2].next; ++uz)
         for (int uy = ax[1].first; uy < ax[1].next; ++uy)
@@ -182,7 +181,7 @@ BVH_HDI int sweep_visit(const uint8_t* cells, const BrickGrid& bg, const SweepAx
                 float lo[3], hi[3];
                 bg.box(bg.coord(id), lo, hi);
                 ++cnt.leaves;
-                march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+                march_box(r, lo, hi, smp, st);
             }
     return least > kMaxGridRadius ? 0 : least;
 }
@@ -209,13 +208,13 @@ BVH_HDI bool sweep_jump(const RaySegment& r, SweepAxis ax[3], int least, Travers
 
 // Marches one ray through the cell grid (one byte per brick, see above), front to back.
 template <class T, class Table>
-BVH_HDI void traverse_grid(const uint8_t* cells, const BrickGrid& bg, const RaySegment& r, const VoxelGrid<T>& grid,
-                           const Table& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+BVH_HDI void traverse_grid(const uint8_t* cells, const BrickGrid& bg, const RaySegment& r, const Sampler<T, Table>& smp,
+                           MarchState& st, TraversalCounts& cnt) {
     if (r.K == 0 || bg.count() == 0) return;
     SweepAxis ax[3];
     sweep_start(r, bg, ax);
     ++cnt.tests;
-    int least = sweep_visit(cells, bg, ax, -1, 0, r, grid, tf, dt, t_stop, st, cnt);
+    int least = sweep_visit(cells, bg, ax, -1, 0, r, smp, st, cnt);
     if (!sweep_jump(r, ax, least, cnt)) return;
     while (!st.done) {
         int aj = 0, al = 0;
@@ -228,7 +227,7 @@ BVH_HDI void traverse_grid(const uint8_t* cells, const BrickGrid& bg, const RayS
             if (ax[aj].join > r.L) return;
             int u = ax[aj].next++;
             sweep_events(r, aj, ax[aj]);
-            least = sweep_visit(cells, bg, ax, aj, u, r, grid, tf, dt, t_stop, st, cnt);
+            least = sweep_visit(cells, bg, ax, aj, u, r, smp, st, cnt);
             if (!sweep_jump(r, ax, least, cnt)) return;
         } else {
             ++ax[al].first;

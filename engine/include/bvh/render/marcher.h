@@ -178,8 +178,20 @@ struct PointClassification {
 // The classification march_range uses for a table: a TFTable classifies points.
 BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const SegmentFront&, int64_t) { return {tf}; }
 
+// What every sample of a render reads besides its ray: the voxels (and on the CPU the cell map),
+// the classification table, the step and the transmittance at which a ray ends. One record
+// travels through every path's marching and traversal functions, as Warp's bvh_query_t carries
+// a query's state.
+template <class T, class Table>
+struct Sampler {
+    VoxelGrid<T> grid;
+    Table tf;      // TFTable (each sample classified) or PreintegratedTF (each segment)
+    float dt;      // the step, in voxels
+    float t_stop;  // a ray ends when its transmittance falls to t_stop (1 - ert)
+};
+
 // Marches samples k in [k0, k1) (k0 >= k_next is the caller's duty); stops when the
-// transmittance falls to t_stop (= 1 - ert). A sample whose cell the filter does not keep
+// transmittance falls to smp.t_stop (= 1 - ert). A sample whose cell the filter does not keep
 // (brick_occupancy.h: it lies in an empty brick, so its alpha is 0) is not interpolated, and the
 // state is unchanged as compositing it would leave it; so are the samples after it that certainly
 // lie in the same empty brick's alpha-0 region (empty_run). A filter that jumps (BrickOccupancy)
@@ -192,15 +204,16 @@ BVH_HDI_SAMPLE PointClassification classification_of(const TFTable& tf, const Se
 // `Table` picks the classification (classification_of): a TFTable classifies each sample, a
 // PreintegratedTF each segment between consecutive samples (preintegration.h).
 template <class T, class Table, class Filter>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid_in, const Table& tf_in,
-                         float dt, float t_stop, MarchState& st, const Filter& filter_in) {
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Sampler<T, Table>& smp, MarchState& st,
+                         const Filter& filter_in) {
     // The state, the grid, the table and the filter live in local copies: the voxel loads of a uint8
     // volume may alias any memory, so through references the host compiler stored every state field
     // after every sample and reloaded the others.
-    const VoxelGrid<T> grid = grid_in;
+    const VoxelGrid<T> grid = smp.grid;
+    const float dt = smp.dt, t_stop = smp.t_stop;
     const Filter filter = filter_in;
     MarchState s = st;
-    auto cls = classification_of(tf_in, s.front, r.K);  // the classification and its per-ray state
+    auto cls = classification_of(smp.tf, s.front, r.K);  // the classification and its per-ray state
     const TFTable& tf = cls.tf;
     auto value_at = [&](int64_t j) { return sample_value(r, j, dt, grid); };
     ColourSums sums(s);
@@ -297,9 +310,8 @@ BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Voxe
 
 // Marches every sample k in [k0, k1).
 template <class T, class Table>
-BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const VoxelGrid<T>& grid, const Table& tf,
-                         float dt, float t_stop, MarchState& st) {
-    march_range(r, k0, k1, grid, tf, dt, t_stop, st, KeepAll{});
+BVH_HDI void march_range(const RaySegment& r, int64_t k0, int64_t k1, const Sampler<T, Table>& smp, MarchState& st) {
+    march_range(r, k0, k1, smp, st, KeepAll{});
 }
 
 // Sample index range of a box interval: [floor(t0/dt) - 1, floor(t1/dt) + 2) within [k_next, K).
@@ -314,21 +326,21 @@ BVH_HDI void box_sample_range(const RaySegment& r, float t0, float t1, float dt,
 // Marches the not-yet-taken samples inside box [lo, hi] that the filter keeps; returns false
 // if the ray misses the box.
 template <class T, class Table, class Filter>
-BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
-                       const Table& tf, float dt, float t_stop, MarchState& st, const Filter& filter) {
+BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const Sampler<T, Table>& smp,
+                       MarchState& st, const Filter& filter) {
     float t0, t1;
     if (!box_interval(r, lo, hi, t0, t1)) return false;
     int64_t k0, k1;
-    box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);
-    if (k0 < k1) march_range(r, k0, k1, grid, tf, dt, t_stop, st, filter);
+    box_sample_range(r, t0, t1, smp.dt, st.k_next, k0, k1);
+    if (k0 < k1) march_range(r, k0, k1, smp, st, filter);
     return true;
 }
 
 // Marches every not-yet-taken sample inside box [lo, hi]; returns false if the ray misses it.
 template <class T, class Table>
-BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const VoxelGrid<T>& grid,
-                       const Table& tf, float dt, float t_stop, MarchState& st) {
-    return march_box(r, lo, hi, grid, tf, dt, t_stop, st, KeepAll{});
+BVH_HDI bool march_box(const RaySegment& r, const float lo[3], const float hi[3], const Sampler<T, Table>& smp,
+                       MarchState& st) {
+    return march_box(r, lo, hi, smp, st, KeepAll{});
 }
 
 }  // namespace bvh

@@ -94,8 +94,7 @@ BVH_HDI_SAMPLE bool node_interval(const RaySegment& r, const Node& n, float& t0,
 // Leaves that hold empty bricks skip the samples in them by `occ` (brick_occupancy.h).
 template <class T, class Table>
 BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupancy& occ, const RaySegment& r,
-                          const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop, MarchState& st,
-                          TraversalCounts& cnt) {
+                          const Sampler<T, Table>& smp, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     float t0, t1;
     ++cnt.fetches;
@@ -133,9 +132,9 @@ BVH_HDI void traverse_bvh(const Node* nodes, int64_t n_nodes, const BrickOccupan
         }
         ++cnt.leaves;
         if (occ.filters(cur->lo, cur->hi, -cur->right))
-            march_box(r, cur->lo, cur->hi, grid, tf, dt, t_stop, st, occ);
+            march_box(r, cur->lo, cur->hi, smp, st, occ);
         else
-            march_box(r, cur->lo, cur->hi, grid, tf, dt, t_stop, st);
+            march_box(r, cur->lo, cur->hi, smp, st);
         if (st.done || sp == 0) return;
         cur = node_at(nodes, stack[--sp]);
     }
@@ -360,8 +359,7 @@ BVH_HDI uint32_t wide_hits(const WideNode<W>& nd, const WideMeta& m, int B, cons
 // Leaf slots that hold empty bricks (the node's sparse_mask) skip the samples in them by `occ`.
 template <class T, int W, class Table>
 BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, const BrickOccupancy& occ,
-                           const RaySegment& r, const VoxelGrid<T>& grid, const Table& tf, float dt, float t_stop,
-                           MarchState& st, TraversalCounts& cnt) {
+                           const RaySegment& r, const Sampler<T, Table>& smp, MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return;
     int oct = ray_octant(r);
     int stack_node[kTraversalStackSize];
@@ -398,9 +396,9 @@ BVH_HDI void traverse_wide(const WideNode<W>* nodes, int64_t n_nodes, int B, con
         wide_child_box(nodes[node], s, B, r, lo, hi);
         ++cnt.leaves;
         if (occ.words && ((m.sparse_mask >> s) & 1u))
-            march_box(r, lo, hi, grid, tf, dt, t_stop, st, occ);
+            march_box(r, lo, hi, smp, st, occ);
         else
-            march_box(r, lo, hi, grid, tf, dt, t_stop, st);
+            march_box(r, lo, hi, smp, st);
         if (st.done) return;
     }
 }
@@ -414,8 +412,8 @@ constexpr int kOrderedQueueSize = 128;
 // samples all precede k_next are dropped. Returns false if the queue overflowed (the image
 // is then incomplete and the caller reports it).
 template <class T, class Table>
-BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RaySegment& r, const VoxelGrid<T>& grid,
-                                  const Table& tf, float dt, float t_stop, MarchState& st, TraversalCounts& cnt) {
+BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RaySegment& r, const Sampler<T, Table>& smp,
+                                  MarchState& st, TraversalCounts& cnt) {
     if (n_nodes == 0 || r.K == 0) return true;
     float key[kOrderedQueueSize];
     int val[kOrderedQueueSize];
@@ -447,7 +445,7 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
         const Node& n = nodes[node];
         if (is_leaf(n)) {
             ++cnt.leaves;
-            march_box(r, n.lo, n.hi, grid, tf, dt, t_stop, st);
+            march_box(r, n.lo, n.hi, smp, st);
             if (st.done) return true;
             continue;
         }
@@ -457,7 +455,7 @@ BVH_HDI bool traverse_bvh_ordered(const Node* nodes, int64_t n_nodes, const RayS
             ++cnt.tests;
             if (!node_interval(r, nodes[child], t0, t1)) continue;
             int64_t k0, k1;
-            box_sample_range(r, t0, t1, dt, st.k_next, k0, k1);
+            box_sample_range(r, t0, t1, smp.dt, st.k_next, k0, k1);
             if (k1 <= st.k_next) continue;
             if (size == kOrderedQueueSize) return false;
             int j = size++;
