@@ -15,7 +15,8 @@ using Rays = nb::pointer_and_handle<RaySetupOutput>;
 static size_t rows(const Rays& r) { return static_cast<size_t>(r.p->height); }
 static size_t cols(const Rays& r) { return static_cast<size_t>(r.p->width); }
 
-void bind_render(nb::module_& m) {
+// The render's and the ray setup's result types.
+static void bind_render_results(nb::module_& m) {
     using Self = nb::pointer_and_handle<RenderOutput>;
     nb::class_<RenderOutput>(m, "RenderResult", "Image, time and traversal statistics of one render.")
         .def_prop_ro(
@@ -70,6 +71,10 @@ void bind_render(nb::module_& m) {
         .def_prop_ro("dir", [](Rays r) { return result_array(r.h, r.p->dir, {rows(r), cols(r), 3}); })
         .def_prop_ro("length", [](Rays r) { return result_array(r.h, r.p->length, {rows(r), cols(r)}); })
         .def_prop_ro("samples", [](Rays r) { return result_array(r.h, r.p->samples, {rows(r), cols(r)}); });
+}
+
+// The typed camera record render and ray_setup take.
+static void bind_camera(nb::module_& m) {
     nb::class_<CameraArg>(m, "Camera", "A camera record (camera.h), every number checked when it is made.")
         .def(
             "__init__",
@@ -84,6 +89,11 @@ void bind_render(nb::module_& m) {
         .def_prop_ro("kind", [](const CameraArg& c) { return c.params.kind; })
         .def_prop_ro("width", [](const CameraArg& c) { return c.params.width; })
         .def_prop_ro("height", [](const CameraArg& c) { return c.params.height; });
+}
+
+void bind_render(nb::module_& m) {
+    bind_render_results(m);
+    bind_camera(m);
     using I64 = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     using I32 = nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
     m.def(

@@ -512,14 +512,7 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
     maps.key_to(tfd, params.step);
     BrickOccupancy naive_occ = occ;
     naive_occ.words = maps.brick_words.empty() ? nullptr : raw(maps.brick_words);
-    auto classify_for_naive = [&]() {
-        int64_t words = occupancy_words(s.grid.count());
-        maps.brick_words.resize(static_cast<size_t>(words));
-        thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                         thrust::counting_iterator<int64_t>(words),
-                         OccupancyOfRanges{raw(s.ranges), tf.view, s.grid.count(), raw(maps.brick_words)});
-        naive_occ.words = raw(maps.brick_words);
-    };
+    auto classify_for_naive = [&]() { naive_occ = maps.naive_occupancy(s, tf.view, policies, occ); };
     // The segment table of a pre-integrated render (built when the TF or step changed).
     SegmentTable segments{nullptr, 0, {-1.0f, -1.0f}};
     if (preintegrated) segments = impl->segment_table.table_for(tfd, params.step, out.preintegration_ms);
@@ -541,26 +534,8 @@ RenderOutput VolumeCore::render(const TransferFunctionData& tfd, const CameraPar
             double voxels = double(s.nx) * s.ny * s.nz;
             double diagonal = sqrt(double(s.nx) * s.nx + double(s.ny) * s.ny + double(s.nz) * s.nz);
             if (static_cast<double>(n_pix) * diagonal / params.step < kCellMapMinSamplesPerVoxel * voxels) return;
-            int row_words = cell_map_row_words(s.nx);
-            if (!maps.has_cells(limit, preintegrated)) {
-                PhaseTimer fill;
-                fill.start();
-                if (!naive_occ.words) classify_for_naive();
-                thrust::device_vector<uint32_t>& words = maps.cell_words;
-                words.assign(static_cast<size_t>(cell_map_words(s.nx, s.ny, s.nz)), 0u);
-                if (preintegrated)  // the left-out bricks' values may lie above the features: their cells open
-                    thrust::for_each(policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                                     thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
-                                     OpenCellsOfEmptyBricks{naive_occ, s.nx, s.ny, s.nz, row_words, raw(words)});
-                thrust::for_each(
-                    policies.async_policy(), thrust::counting_iterator<int64_t>(0),
-                    thrust::counting_iterator<int64_t>(static_cast<int64_t>(s.grid.bny) * s.grid.bnz),
-                    CellOccupancyOfBricks{s.voxel_grid<uint8_t>(), naive_occ, limit, row_words, raw(words)});
-                maps.cell_limit = limit;
-                maps.cell_preintegrated = preintegrated;
-                out.cell_map_ms = fill.stop();
-            }
-            cell_map = {raw(maps.cell_words), s.nx, s.ny, s.nz, row_words};
+            if (!naive_occ.words) classify_for_naive();
+            cell_map = maps.cell_map(s, naive_occ, limit, preintegrated, policies, out.cell_map_ms);
             out.cell_map = true;
         }
 #else
