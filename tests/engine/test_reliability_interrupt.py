@@ -52,7 +52,7 @@ ENTRY_POINTS = {
         "block = np.random.default_rng(0).integers(0, 255, (64, 64, 64), dtype=np.uint8)\n"
         "vol = engine.Volume(np.tile(block, (16, 16, 16)), brick_size=8)",
         "vol.classify(tf, 'vote')",
-        0.1,
+        0.02,  # the call takes 0.13-0.17 s on the quiet 2-core machine (2026-12-20): SIGINT well inside it
         "",
     ),
     "grid_cells": (
